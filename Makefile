@@ -1,0 +1,105 @@
+# omnisim build. `make` builds the library and the CLI into build/,
+# `make test` runs the whole test suite (plain, then under ASan/UBSan),
+# `make bench` the benchmarks, `make install` installs (PREFIX, DESTDIR).
+
+VERSION := 0.1.0
+PREFIX ?= /usr/local
+DESTDIR ?=
+BUILD ?= build
+
+CC ?= cc
+OPT ?= -O2
+WARN := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wsign-conversion \
+        -Wdouble-promotion -Wfloat-equal -Wundef -Wcast-align -Wstrict-prototypes \
+        -Wmissing-prototypes -Wpointer-arith -Wwrite-strings -Wvla
+CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L
+CFLAGS_ALL := $(WARN) $(OPT) -g $(SANITIZE) $(CFLAGS)
+LDFLAGS_ALL := $(SANITIZE) $(LDFLAGS)
+
+PKGS_CLI := inih osmesa libpng
+PKGS_TEST := check
+
+LIB_SRC := $(wildcard lib/*.c)
+CLI_SRC := $(wildcard cli/*.c)
+CLI_MAIN := cli/main.c
+CLI_CORE := $(filter-out $(CLI_MAIN),$(CLI_SRC))
+TEST_SRC := $(wildcard tests/*.c)
+BENCH_SRC := $(wildcard bench/*.c)
+HEADERS := $(wildcard include/omnisim/*.h) $(wildcard cli/*.h)
+
+LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
+CLI_CORE_OBJ := $(CLI_CORE:%.c=$(BUILD)/%.o)
+TEST_OBJ := $(TEST_SRC:%.c=$(BUILD)/%.o)
+BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/%.o)
+
+LIBA := $(BUILD)/libomnisim.a
+CLI := $(BUILD)/omnisim
+CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -lm
+TEST_RUNNER := $(BUILD)/tests/run-tests
+BENCH := $(BUILD)/bench/omnisim-bench
+
+.PHONY: all test test-unit test-sanitize bench install uninstall clean deps
+
+all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
+
+$(BUILD)/%.o: %.c $(HEADERS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) -Icli $(CPPFLAGS) $(CFLAGS_ALL) -c $< -o $@
+
+$(LIBA): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+# The CLI minus main() is an archive too, so the tests link its modules.
+$(BUILD)/libomnisim-cli.a: $(CLI_CORE_OBJ)
+	rm -f $@
+	ar rcs $@ $^
+
+$(CLI): $(BUILD)/cli/main.o $(BUILD)/libomnisim-cli.a $(LIBA)
+	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
+
+$(BUILD)/omnisim.pc: omnisim.pc.in Makefile
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' $< > $@
+
+$(TEST_RUNNER): $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) $(shell pkg-config --libs $(PKGS_TEST)) -o $@
+
+$(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
+
+# The suite, then the same suite built with ASan and UBSan in its own folder.
+test: test-unit test-sanitize
+
+test-unit: $(TEST_RUNNER) $(CLI)
+	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) $(TEST_RUNNER)
+
+test-sanitize:
+	$(MAKE) --no-print-directory BUILD=build-sanitize OPT=-O1 \
+	    SANITIZE="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
+	    test-unit
+
+bench: $(BENCH) $(CLI)
+	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini
+
+deps:
+	scripts/install-deps.sh
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/include/omnisim \
+	    $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/omnisim/scenarios
+	install -m 644 $(LIBA) $(DESTDIR)$(PREFIX)/lib/
+	install -m 644 include/omnisim/*.h $(DESTDIR)$(PREFIX)/include/omnisim/
+	install -m 644 $(BUILD)/omnisim.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/
+	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
+	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
+
+uninstall:
+	rm -rf $(DESTDIR)$(PREFIX)/include/omnisim $(DESTDIR)$(PREFIX)/share/omnisim
+	rm -f $(DESTDIR)$(PREFIX)/lib/libomnisim.a $(DESTDIR)$(PREFIX)/lib/pkgconfig/omnisim.pc \
+	    $(DESTDIR)$(PREFIX)/bin/omnisim
+
+clean:
+	rm -rf build build-sanitize

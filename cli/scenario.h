@@ -1,0 +1,55 @@
+/* Scenario files: INI into model parameters, a command schedule and run options. */
+#ifndef OMNISIM_CLI_SCENARIO_H
+#define OMNISIM_CLI_SCENARIO_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include <omnisim/omnisim.h>
+
+#define SCENARIO_MAX_EVENTS 4096
+#define SCENARIO_FRAME_VOLTAGE 2 /* [command] frame = voltage: terminal volts per wheel */
+
+typedef struct {
+    double t;                             /* s */
+    double value[OMNI_MAX_WHEELS];        /* set-point, voltages, or (fx, fy, tau) */
+    int line;                             /* where it was written, for messages */
+} scenario_event;
+
+typedef struct {
+    char path[4096];       /* as given */
+    char name[256];        /* base name without .ini: the output files' stem */
+
+    omni_params params;    /* resolved model parameters */
+    double duration;       /* s, [sim] duration (required) */
+
+    int command_frame;     /* OMNI_FRAME_LOCAL, OMNI_FRAME_WHEELS or SCENARIO_FRAME_VOLTAGE */
+    size_t command_count;  /* sorted by time */
+    scenario_event command[SCENARIO_MAX_EVENTS];
+    size_t external_count; /* sorted by time; value = fx, fy, tau */
+    scenario_event external[SCENARIO_MAX_EVENTS];
+
+    double output_interval; /* s, CSV row period (a multiple of sim.dt) */
+    int plots;              /* [output] plots: write NAME.png and NAME.gp */
+    int field;              /* [output] field: write NAME-field.png */
+
+    int can_node;           /* [can] node 0..15 */
+    double can_period;      /* s, telemetry period */
+    char can_bus[64];       /* bus name served over TCP */
+    double can_timeout;     /* s, command watchdog; 0 = off */
+} scenario;
+
+/* Loads path, then applies each "section.key=value" of sets[] as if written in
+ * the file. On error returns -1 with "FILE:LINE: message" (or "--set ...: message")
+ * in err. The scenario is large: allocate it, do not put it on the stack. */
+int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count,
+                  char *err, size_t err_size);
+
+/* Fills in with what the schedule commands at time t (the latest command and
+ * external force at or before t); in must have been set up by omni_inputs_init. */
+void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in);
+
+/* Writes every resolved parameter with its unit, one "section.key = value unit" a line. */
+void scenario_print(const scenario *sc, FILE *stream);
+
+#endif

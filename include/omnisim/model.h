@@ -1,0 +1,332 @@
+/*
+ * omnisim model: an omnidirectional robot with 3..6 wheels, wheel slip on a
+ * friction curve, per-wheel normal loads, DC motors behind a gearbox, discrete
+ * motor controllers with encoders, and the rigid body in its rotating frame.
+ *
+ * Frames and signs follow docs/MODEL.md: world frame W (x, y on the floor,
+ * heading CCW), local frame L (x forward, y left). Wheel i sits at polar angle
+ * alpha_i, distance L_i; it rolls along e_t = (-sin alpha, cos alpha), and a
+ * positive wheel speed pushes the robot along +e_t.
+ *
+ * Memory: every object is owned by the caller; nothing here allocates, keeps
+ * static mutable data, does I/O or reads a clock. Functions are reentrant:
+ * any number of models and states may be stepped from any number of threads
+ * as long as each state is used by one thread at a time.
+ *
+ * Use:
+ *     omni_params p;  omni_default_params(&p, 3);  ...edit p...
+ *     omni_model m;   omni_error e;
+ *     if (omni_model_init(&m, &p, &e) != OMNI_OK) { report e.message, e.key, e.wheel }
+ *     omni_state s;   omni_reset(&m, &s);
+ *     omni_inputs in; omni_inputs_init(&m, &in);  ...set in.setpoint...
+ *     for (;;) {
+ *         omni_control(&m, &s, &in);          // controller tick at time t (if due)
+ *         omni_observe(&m, &s, &in, &out);    // signals at t, just after the tick
+ *         if (omni_advance(&m, &s, &in) != OMNI_OK) break;   // state t -> t + dt
+ *     }
+ */
+#ifndef OMNISIM_MODEL_H
+#define OMNISIM_MODEL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "scalar.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define OMNI_MIN_WHEELS 3
+#define OMNI_MAX_WHEELS 6
+#define OMNI_MAX_TABLE 16 /* points of a tabulated friction curve */
+
+/* Return codes: 0 is success, errors are negative. */
+enum omni_status {
+    OMNI_OK = 0,
+    OMNI_ERR_PARAM = -1,    /* a parameter is out of range or inconsistent */
+    OMNI_ERR_DIVERGED = -2, /* the state became non-finite or absurd */
+    OMNI_ERR_INPUT = -3     /* an input is non-finite or does not fit the model */
+};
+
+enum omni_integrator {
+    OMNI_INTEGRATOR_DEFAULT = 0, /* ROS2: 2nd-order L-stable Rosenbrock (W-method) */
+    OMNI_INTEGRATOR_RK4 = 1      /* classic explicit Runge-Kutta, the reference */
+};
+
+enum omni_friction_model {
+    OMNI_FRICTION_ATAN = 0,   /* mu = mu_max (2/pi) atan(k s) */
+    OMNI_FRICTION_LINEAR = 1, /* mu = mu_max clamp(s / knee, -1, 1) */
+    OMNI_FRICTION_TABLE = 2   /* piecewise linear through (s, mu/mu_max), odd */
+};
+
+enum omni_load_mode {
+    OMNI_LOAD_GIVEN = 0,  /* normal forces as given per wheel */
+    OMNI_LOAD_COG = 1,    /* static equilibrium from the centre of gravity */
+    OMNI_LOAD_DYNAMIC = 2 /* cog plus load transfer from the CoG height */
+};
+
+enum omni_controller_type {
+    OMNI_CONTROLLER_PID = 0,       /* discrete PID on motor speed, clamping anti-windup */
+    OMNI_CONTROLLER_OPEN_LOOP = 1, /* U = k_e w_m,set: back-EMF feed-forward, no feedback */
+    OMNI_CONTROLLER_NONE = 2       /* terminal voltages come from omni_inputs.voltage */
+};
+
+enum omni_frame {
+    OMNI_FRAME_LOCAL = 0, /* set-point (vx, vy, omega) in L: m/s, m/s, rad/s */
+    OMNI_FRAME_WHEELS = 1 /* set-point is one wheel speed per wheel, rad/s (wheel side) */
+};
+
+/* Bits of omni_state.flags and omni_outputs.flags (the CAN Status flags). */
+#define OMNI_FLAG_ENABLED 0x01u         /* drive enabled (not coasting) */
+#define OMNI_FLAG_SATURATED 0x02u       /* some controller output hit the supply */
+#define OMNI_FLAG_SLIPPING 0x04u        /* some wheel beyond the friction peak's knee */
+#define OMNI_FLAG_CURRENT_LIMITED 0x08u /* some driver is limiting its current */
+
+/* ---- parameters: constant during a run ------------------------------------ */
+
+typedef struct {
+    omni_real angle;    /* rad, polar angle alpha_i of the wheel from the L x axis */
+    omni_real distance; /* m, L_i, centre to wheel contact */
+    omni_real radius;   /* m, r_i */
+    omni_real inertia;  /* kg m^2, wheel and its shaft, without the rotor */
+    omni_real damping;  /* N m s/rad, bearing friction b on the wheel */
+    omni_real normal;   /* N, normal force in load mode "given" */
+    omni_real mu_max;   /* 1, peak friction coefficient of this wheel */
+} omni_wheel_params;
+
+typedef struct {
+    /* [sim] */
+    omni_real dt;     /* s, integration step; controller.period is a multiple of it */
+    int integrator;   /* enum omni_integrator */
+    omni_real gravity; /* m/s^2 */
+    uint32_t seed;     /* initial encoder phases (where each encoder sits within a
+                          count at t = 0); 0 puts every encoder at the start of a count */
+
+    /* [robot] */
+    omni_real mass;    /* kg */
+    omni_real inertia; /* kg m^2, about the vertical axis through the centre */
+    int wheel_count;   /* 3..OMNI_MAX_WHEELS */
+    omni_wheel_params wheel[OMNI_MAX_WHEELS];
+
+    /* [load] */
+    int load_mode;        /* enum omni_load_mode */
+    omni_real cog_x;      /* m, centre of gravity in L */
+    omni_real cog_y;      /* m */
+    omni_real cog_height; /* m, above the floor (load mode "dynamic") */
+
+    /* [friction] */
+    int friction_model;       /* enum omni_friction_model */
+    omni_real friction_k;     /* s/m, atan slope factor */
+    omni_real friction_knee;  /* m/s, slip where the linear curve saturates */
+    int table_count;          /* points in table_slip / table_mu (model "table") */
+    omni_real table_slip[OMNI_MAX_TABLE]; /* m/s, increasing, first 0 */
+    omni_real table_mu[OMNI_MAX_TABLE];   /* 1, mu at that slip (scaled by mu_max/peak) */
+    omni_real roller_damping; /* N s/m, roller resistance along e_r */
+
+    /* [motor] */
+    omni_real kt;            /* N m/A, torque constant */
+    omni_real ke;            /* V s/rad, back-EMF constant */
+    omni_real resistance;    /* ohm, armature */
+    omni_real inductance;    /* H, armature; 0 = quasi-static current */
+    omni_real rotor_inertia; /* kg m^2, motor side */
+    omni_real supply;        /* V, |U| limit */
+    omni_real current_limit; /* A, driver limit on |I|; 0 = none */
+
+    /* [gear] */
+    omni_real gear_ratio; /* 1, motor speed / wheel speed */
+    omni_real gear_efficiency; /* 1, multiplies the torque in both directions */
+
+    /* [encoder] */
+    int32_t cpr; /* counts per motor revolution (quadrature); 0 = ideal speed */
+
+    /* [controller] */
+    int controller_type;  /* enum omni_controller_type */
+    omni_real period;     /* s, T_c */
+    omni_real kp;         /* V s/rad, on motor speed error */
+    omni_real ki;         /* V/rad */
+    omni_real kd;         /* V s^2/rad */
+    omni_real kd_filter;  /* s, derivative filter time constant T_f */
+
+    /* [command] (how set-points are shaped; the values are inputs) */
+    omni_real accel_limit; /* largest set-point change per second, in the
+                              set-point's unit per second; 0 = none */
+} omni_params;
+
+/* Fills *p with the documented defaults for a robot with wheel_count wheels
+ * (clamped to the supported range). Wheels are laid clockwise from
+ * 180/n degrees: 60, 300, 180 for three wheels. */
+#define omni_default_params OMNI_ABI(omni_default_params)
+void omni_default_params(omni_params *p, int wheel_count);
+
+/* What omni_model_init found wrong: a fixed message, the key as the scenario
+ * names it ("mass", "radius"), its section ("robot", "wheel") and the
+ * 1-based wheel number for per-wheel keys (0 otherwise). */
+typedef struct {
+    const char *message;
+    const char *section;
+    const char *key;
+    int wheel;
+} omni_error;
+
+/* ---- the model: parameters plus what is derived from them ------------------ */
+
+typedef struct {
+    omni_params p;
+    int n;                               /* wheel count */
+    int steps_per_tick;                  /* controller period / dt */
+    omni_real sin_a[OMNI_MAX_WHEELS];    /* sin alpha_i */
+    omni_real cos_a[OMNI_MAX_WHEELS];    /* cos alpha_i */
+    omni_real j_eff[OMNI_MAX_WHEELS];    /* kg m^2, wheel side: J_wheel + G^2 J_rotor */
+    omni_real fk[3][OMNI_MAX_WHEELS];    /* forward kinematics: body velocity from rim speeds */
+    omni_real load_static[OMNI_MAX_WHEELS]; /* N, normal forces at rest */
+    omni_real load_transfer[2][OMNI_MAX_WHEELS]; /* dN_i/d(m h a_x), dN_i/d(m h a_y) */
+    omni_real table_peak;                /* largest table mu, for scaling by mu_max */
+} omni_model;
+
+/* Checks *p and derives the model. Returns OMNI_OK, or OMNI_ERR_PARAM with
+ * *err saying what is wrong (err may be NULL). O(1); never fails otherwise. */
+#define omni_model_init OMNI_ABI(omni_model_init)
+int omni_model_init(omni_model *m, const omni_params *p, omni_error *err);
+
+/* ---- state: what the integrator advances, plus the discrete controller ---- */
+
+typedef struct {
+    omni_real electrical; /* J, integral of sum U I */
+    omni_real copper;     /* J, sum R I^2 */
+    omni_real gear;       /* J, sum (1 - eta) tau_m w_m (signed) */
+    omni_real bearing;    /* J, sum b w^2 */
+    omni_real slip;       /* J, sum -F s (slip) + roller losses */
+    omni_real external;   /* J, work of the external force and torque */
+} omni_energy;
+
+typedef struct {
+    uint64_t step;        /* steps since reset: t = step * dt */
+    omni_real pose[3];    /* x (m), y (m), heading (rad) in W; heading unwrapped */
+    omni_real vel[3];     /* vx (m/s), vy (m/s), omega (rad/s) in L */
+    omni_real wheel[OMNI_MAX_WHEELS];   /* rad/s, wheel side */
+    omni_real current[OMNI_MAX_WHEELS]; /* A, armature (integrated when inductance > 0) */
+    uint32_t enc_count[OMNI_MAX_WHEELS]; /* encoder counter, wraps modulo 2^32 */
+    omni_real enc_phase[OMNI_MAX_WHEELS]; /* counts, fraction [0, 1) past enc_count */
+    omni_energy energy;
+
+    /* discrete controller, updated at ticks */
+    omni_real command[OMNI_MAX_WHEELS]; /* ramped set-point in its frame */
+    int command_frame;                  /* frame of command[] */
+    omni_real motor_set[OMNI_MAX_WHEELS];  /* rad/s, motor side set speed */
+    omni_real motor_meas[OMNI_MAX_WHEELS]; /* rad/s, motor side measured speed */
+    uint32_t enc_prev[OMNI_MAX_WHEELS];    /* encoder count at the previous tick */
+    omni_real integral[OMNI_MAX_WHEELS];   /* V, PID integrator */
+    omni_real deriv[OMNI_MAX_WHEELS];      /* V, filtered PID derivative term */
+    omni_real voltage_cmd[OMNI_MAX_WHEELS]; /* V, controller output, held until the next tick */
+    unsigned flags;       /* OMNI_FLAG_* of the last tick */
+    int ticked;           /* the controller has run at least once since reset */
+
+    /* default integrator */
+    omni_real substep;    /* s, the substep to try first in the next step */
+    uint64_t substeps;    /* substeps taken since reset (diagnostic) */
+} omni_state;
+
+/* Puts the robot at rest at the origin, heading 0, t = 0. */
+#define omni_reset OMNI_ABI(omni_reset)
+void omni_reset(const omni_model *m, omni_state *s);
+
+/* ---- inputs: what the world and the higher-level software provide --------- */
+
+typedef struct {
+    int frame;                           /* enum omni_frame of setpoint[] */
+    omni_real setpoint[OMNI_MAX_WHEELS]; /* local: vx, vy, omega; wheels: rad/s each */
+    omni_real voltage[OMNI_MAX_WHEELS];  /* V, terminal voltages (controller "none") */
+    omni_real force[2];  /* N, external force on the body, in L */
+    omni_real torque;    /* N m, external torque about the vertical axis */
+    int enabled;         /* 0: drive disabled, motors coast (open terminals) */
+} omni_inputs;
+
+/* Zero set-point in the local frame, zero voltages and forces, drive enabled. */
+#define omni_inputs_init OMNI_ABI(omni_inputs_init)
+void omni_inputs_init(const omni_model *m, omni_inputs *in);
+
+/* ---- outputs: signals derived from a state and inputs ---------------------- */
+
+typedef struct {
+    omni_real t;                            /* s */
+    omni_real slip[OMNI_MAX_WHEELS];        /* m/s, s_i = v_t,i - r_i w_i */
+    omni_real mu[OMNI_MAX_WHEELS];          /* 1, friction coefficient in use */
+    omni_real force[OMNI_MAX_WHEELS];       /* N, traction on the robot along e_t */
+    omni_real roller_force[OMNI_MAX_WHEELS]; /* N, along e_r */
+    omni_real normal[OMNI_MAX_WHEELS];      /* N */
+    omni_real current[OMNI_MAX_WHEELS];     /* A */
+    omni_real voltage[OMNI_MAX_WHEELS];     /* V, terminal voltage after driver limits */
+    omni_real torque[OMNI_MAX_WHEELS];      /* N m, motor torque k_t I (motor side) */
+    omni_real wheel_set[OMNI_MAX_WHEELS];   /* rad/s, wheel side set speed */
+    omni_real wheel_meas[OMNI_MAX_WHEELS];  /* rad/s, wheel side, as the encoder measured it */
+    omni_real accel[3];       /* m/s^2, m/s^2, rad/s^2: inertial acceleration in L */
+    omni_real power;          /* W, electrical power in: sum U I */
+    unsigned flags;           /* OMNI_FLAG_* */
+} omni_outputs;
+
+/* Runs the controller tick if one is due at the state's time (every
+ * steps_per_tick steps, the first at t = 0): ramps the set-point, reads the
+ * encoders, computes the voltages to hold until the next tick. Returns
+ * OMNI_ERR_INPUT (and leaves the state as it was) for a non-finite input. */
+#define omni_control OMNI_ABI(omni_control)
+int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in);
+
+/* Advances the state by one dt with the held voltages and the inputs' forces.
+ * Returns OMNI_ERR_DIVERGED if the new state is non-finite or absurd (then
+ * the state keeps its last good value). */
+#define omni_advance OMNI_ABI(omni_advance)
+int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in);
+
+/* omni_control then omni_advance. */
+#define omni_step OMNI_ABI(omni_step)
+int omni_step(const omni_model *m, omni_state *s, const omni_inputs *in);
+
+/* The signals at the state's time, with the voltages currently held. */
+#define omni_observe OMNI_ABI(omni_observe)
+void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *in,
+                  omni_outputs *out);
+
+/* Simulated time of a state, s. */
+#define omni_time OMNI_ABI(omni_time)
+omni_real omni_time(const omni_model *m, const omni_state *s);
+
+/* ---- kinematics and curves, for callers and tests -------------------------- */
+
+/* Wheel set speeds (rad/s) for a body velocity in L. */
+#define omni_inverse_kinematics OMNI_ABI(omni_inverse_kinematics)
+void omni_inverse_kinematics(const omni_model *m, const omni_real body[3],
+                             omni_real wheel[OMNI_MAX_WHEELS]);
+
+/* Body velocity in L from wheel speeds (least squares for n > 3). */
+#define omni_forward_kinematics OMNI_ABI(omni_forward_kinematics)
+void omni_forward_kinematics(const omni_model *m, const omni_real wheel[OMNI_MAX_WHEELS],
+                             omni_real body[3]);
+
+/* Friction coefficient at slip s for a wheel with peak mu_max, and its slope
+ * d mu / d s (may be NULL). */
+#define omni_friction OMNI_ABI(omni_friction)
+omni_real omni_friction(const omni_model *m, omni_real mu_max, omni_real s, omni_real *slope);
+
+/* ---- the plant alone, for a firmware test harness -------------------------
+ *
+ * With controller_type OMNI_CONTROLLER_NONE the library's controller is out of
+ * the loop: the harness's firmware reads omni_encoder_count() and the
+ * currents of omni_observe(), writes omni_inputs.voltage (the drivers still
+ * apply the supply and current limits), and calls omni_run_period() once per
+ * controller period. */
+
+/* The encoder counter of wheel i (0-based) as a 32-bit up/down counter; a
+ * firmware with a 16-bit timer takes the low 16 bits. */
+#define omni_encoder_count OMNI_ABI(omni_encoder_count)
+uint32_t omni_encoder_count(const omni_state *s, int wheel);
+
+/* Advances one controller period (steps_per_tick steps). */
+#define omni_run_period OMNI_ABI(omni_run_period)
+int omni_run_period(const omni_model *m, omni_state *s, const omni_inputs *in);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,11 @@
+/* omnisim: physical simulation of omnidirectional robots. The one header to include. */
+#ifndef OMNISIM_H
+#define OMNISIM_H
+
+#define OMNISIM_VERSION "0.1.0"
+
+#include "scalar.h"
+#include "model.h"
+#include "params.h"
+
+#endif

@@ -1,0 +1,69 @@
+/*
+ * The parameter table: every model parameter once, with the section and key a
+ * scenario file names it by, its unit, default and range. Defaults, range
+ * checks, the scenario loader, `omnisim check` and the docs all read it.
+ */
+#ifndef OMNISIM_PARAMS_H
+#define OMNISIM_PARAMS_H
+
+#include <stddef.h>
+
+#include "model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum omni_param_kind {
+    OMNI_PARAM_REAL = 0, /* omni_real */
+    OMNI_PARAM_INT = 1,  /* int (int32_t for cpr, see omni_param_info.size) */
+    OMNI_PARAM_ENUM = 2, /* int holding an index into names[] */
+    OMNI_PARAM_TABLE = 3 /* the friction table: "slip:mu, slip:mu, ..." (table_count, _slip, _mu) */
+};
+
+enum omni_param_scope {
+    OMNI_SCOPE_GLOBAL = 0,    /* a field of omni_params */
+    OMNI_SCOPE_WHEEL = 1,     /* a field of omni_wheel_params; set for all wheels in its
+                                 section, or for wheel N in [wheel.N] */
+    OMNI_SCOPE_WHEEL_ONLY = 2 /* a field of omni_wheel_params, only in [wheel.N] */
+};
+
+#define OMNI_RANGE_MIN_OPEN 0x1u /* value must be > min (not >=) */
+#define OMNI_RANGE_MAX_OPEN 0x2u /* value must be < max (not <=) */
+
+typedef struct {
+    const char *section; /* "robot", "wheel", "friction", ... */
+    const char *key;     /* as in the scenario file */
+    const char *unit;    /* of the file's value ("deg" for angles), "" if none */
+    const char *help;    /* one line */
+    int kind;            /* enum omni_param_kind */
+    int scope;           /* enum omni_param_scope */
+    size_t offset;       /* in omni_params, or in omni_wheel_params for wheel scopes */
+    size_t size;         /* of the field, for integer kinds */
+    double def;          /* default, in the file's unit; wheel angle/normal: see help */
+    double min, max;     /* range, in the file's unit */
+    unsigned range_flags; /* OMNI_RANGE_* */
+    double scale;        /* stored value = file value * scale (degrees to radians) */
+    const char *const *names; /* enum kind: value names, NULL-terminated */
+} omni_param_info;
+
+/* The table of model parameters and its length. */
+#define omni_param_table OMNI_ABI(omni_param_table)
+extern const omni_param_info omni_param_table[];
+#define omni_param_count OMNI_ABI(omni_param_count)
+extern const size_t omni_param_count;
+
+/* Address of the field an entry describes in *p (wheel: 0-based, for wheel scopes). */
+#define omni_param_field OMNI_ABI(omni_param_field)
+void *omni_param_field(const omni_param_info *info, omni_params *p, int wheel);
+
+/* Checks a value (in the file's unit) against an entry's range; returns NULL
+ * if it fits, else a fixed message ("must be > 0", ...). */
+#define omni_param_range_error OMNI_ABI(omni_param_range_error)
+const char *omni_param_range_error(const omni_param_info *info, double value);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

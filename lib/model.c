@@ -1,0 +1,209 @@
+/* Model set-up: the parameter check, derived constants, kinematics, friction curves. */
+#include <omnisim/model.h>
+
+#include "internal.h"
+
+static int fail(omni_error *err, const char *section, const char *key, int wheel, const char *message)
+{
+    if (err != NULL) {
+        err->message = message;
+        err->section = section;
+        err->key = key;
+        err->wheel = wheel;
+    }
+    return OMNI_ERR_PARAM;
+}
+
+/* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale. */
+static int invert3(omni_real a[3][3], omni_real inv[3][3])
+{
+    omni_real c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+    omni_real c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    omni_real c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    omni_real det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    omni_real scale = OMNI_R(0.0);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            scale = omni_fabs(a[i][j]) > scale ? omni_fabs(a[i][j]) : scale;
+    if (!(omni_fabs(det) > OMNI_R(1e-9) * scale * scale * scale))
+        return 0;
+    inv[0][0] = c00 / det;
+    inv[1][0] = c01 / det;
+    inv[2][0] = c02 / det;
+    inv[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) / det;
+    inv[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / det;
+    inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
+    inv[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) / det;
+    inv[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / det;
+    inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
+    return 1;
+}
+
+/* Pseudo-inverse rows of an n x 3 matrix given by its rows: pinv = (A^T A)^-1 A^T. */
+static int pseudo_inverse(omni_real rows[][3], int n, omni_real pinv[3][OMNI_MAX_WHEELS])
+{
+    omni_real ata[3][3] = {{0}}, inv[3][3];
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < 3; j++)
+            for (int k = 0; k < 3; k++)
+                ata[j][k] += rows[i][j] * rows[i][k];
+    if (!invert3(ata, inv))
+        return 0;
+    for (int j = 0; j < 3; j++)
+        for (int i = 0; i < n; i++)
+            pinv[j][i] = inv[j][0] * rows[i][0] + inv[j][1] * rows[i][1] + inv[j][2] * rows[i][2];
+    return 1;
+}
+
+static int check_friction_table(const omni_params *p, omni_real *peak, omni_error *err)
+{
+    if (p->table_count < 2 || p->table_count > OMNI_MAX_TABLE)
+        return fail(err, "friction", "table", 0, "needs 2 to 16 slip:mu points");
+    if (omni_fabs(p->table_slip[0]) > OMNI_R(0.0) || omni_fabs(p->table_mu[0]) > OMNI_R(0.0))
+        return fail(err, "friction", "table", 0, "must start at 0:0 (the curve is odd)");
+    *peak = OMNI_R(0.0);
+    for (int k = 0; k < p->table_count; k++) {
+        if (!omni_isfinite(p->table_slip[k]) || !omni_isfinite(p->table_mu[k]))
+            return fail(err, "friction", "table", 0, "has a value that is not a finite number");
+        if (k > 0 && !(p->table_slip[k] > p->table_slip[k - 1]))
+            return fail(err, "friction", "table", 0, "slip values must increase");
+        if (p->table_mu[k] < OMNI_R(0.0))
+            return fail(err, "friction", "table", 0, "mu values must be >= 0");
+        if (p->table_mu[k] > *peak)
+            *peak = p->table_mu[k];
+    }
+    if (!(*peak > OMNI_R(0.0)))
+        return fail(err, "friction", "table", 0, "has no positive mu");
+    return OMNI_OK;
+}
+
+int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
+{
+    int rc = omni_check_table_ranges(p, err);
+    if (rc != OMNI_OK)
+        return rc;
+
+    m->p = *p;
+    m->n = p->wheel_count;
+    const int n = m->n;
+
+    omni_real ratio = p->period / p->dt;
+    omni_real steps = omni_floor(ratio + OMNI_R(0.5));
+    if (steps < OMNI_R(1.0) || omni_fabs(ratio - steps) > OMNI_R(1e-6) * ratio)
+        return fail(err, "controller", "period", 0, "must be a whole multiple of sim.dt");
+    if (steps > OMNI_R(1e6))
+        return fail(err, "controller", "period", 0, "is more than a million steps");
+    m->steps_per_tick = (int)steps;
+
+    omni_real kin[OMNI_MAX_WHEELS][3], pos[OMNI_MAX_WHEELS][3];
+    for (int i = 0; i < n; i++) {
+        const omni_wheel_params *w = &p->wheel[i];
+        m->sin_a[i] = omni_sin(w->angle);
+        m->cos_a[i] = omni_cos(w->angle);
+        m->j_eff[i] = w->inertia + p->gear_ratio * p->gear_ratio * p->rotor_inertia;
+        if (!(m->j_eff[i] > OMNI_R(0.0)))
+            return fail(err, "wheel", "inertia", i + 1, "and motor.rotor_inertia are both 0: no inertia");
+        kin[i][0] = -m->sin_a[i];
+        kin[i][1] = m->cos_a[i];
+        kin[i][2] = w->distance;
+        pos[i][0] = OMNI_R(1.0);
+        pos[i][1] = w->distance * m->cos_a[i];
+        pos[i][2] = w->distance * m->sin_a[i];
+    }
+
+    if (!pseudo_inverse(kin, n, m->fk))
+        return fail(err, "wheel", "angle_deg", 0,
+                    "the wheel directions leave the body uncontrollable (some motion moves no wheel)");
+    for (int j = 0; j < 3; j++)
+        for (int i = 0; i < n; i++)
+            m->fk[j][i] *= p->wheel[i].radius;
+
+    /* Static loads N = P b with P the minimum-norm inverse of the equilibrium rows. */
+    omni_real pinv[3][OMNI_MAX_WHEELS];
+    if (!pseudo_inverse(pos, n, pinv))
+        return fail(err, "wheel", "angle_deg", 0, "the wheels stand on one line: the robot would tip");
+    omni_real weight = p->mass * p->gravity;
+    for (int i = 0; i < n; i++) {
+        if (p->load_mode == OMNI_LOAD_GIVEN)
+            m->load_static[i] = p->wheel[i].normal;
+        else
+            m->load_static[i] = weight * (pinv[0][i] + pinv[1][i] * p->cog_x + pinv[2][i] * p->cog_y);
+        m->load_transfer[0][i] = -pinv[1][i];
+        m->load_transfer[1][i] = -pinv[2][i];
+        if (p->load_mode != OMNI_LOAD_GIVEN && m->load_static[i] < -OMNI_R(1e-9) * weight)
+            return fail(err, "load", "cog_x", 0,
+                        "puts the centre of gravity outside the wheels' support polygon");
+        if (m->load_static[i] < OMNI_R(0.0))
+            m->load_static[i] = OMNI_R(0.0);
+    }
+
+    m->table_peak = OMNI_R(1.0);
+    if (p->friction_model == OMNI_FRICTION_TABLE) {
+        rc = check_friction_table(p, &m->table_peak, err);
+        if (rc != OMNI_OK)
+            return rc;
+    }
+    return OMNI_OK;
+}
+
+omni_real omni_time(const omni_model *m, const omni_state *s)
+{
+    return (omni_real)s->step * m->p.dt;
+}
+
+void omni_inverse_kinematics(const omni_model *m, const omni_real body[3], omni_real wheel[OMNI_MAX_WHEELS])
+{
+    for (int i = 0; i < m->n; i++) {
+        omni_real vt = -m->sin_a[i] * body[0] + m->cos_a[i] * body[1] + m->p.wheel[i].distance * body[2];
+        wheel[i] = vt / m->p.wheel[i].radius;
+    }
+}
+
+void omni_forward_kinematics(const omni_model *m, const omni_real wheel[OMNI_MAX_WHEELS], omni_real body[3])
+{
+    for (int j = 0; j < 3; j++) {
+        omni_real sum = OMNI_R(0.0);
+        for (int i = 0; i < m->n; i++)
+            sum += m->fk[j][i] * wheel[i];
+        body[j] = sum;
+    }
+}
+
+omni_real omni_friction(const omni_model *m, omni_real mu_max, omni_real s, omni_real *slope)
+{
+    const omni_params *p = &m->p;
+    omni_real mu, dmu;
+    if (p->friction_model == OMNI_FRICTION_LINEAR) {
+        omni_real x = s / p->friction_knee;
+        if (x > OMNI_R(1.0) || x < OMNI_R(-1.0)) {
+            mu = x > OMNI_R(0.0) ? mu_max : -mu_max;
+            dmu = OMNI_R(0.0);
+        } else {
+            mu = mu_max * x;
+            dmu = mu_max / p->friction_knee;
+        }
+    } else if (p->friction_model == OMNI_FRICTION_TABLE) {
+        omni_real a = omni_fabs(s), scale = mu_max / m->table_peak;
+        int last = p->table_count - 1, k = 1;
+        while (k < last && a > p->table_slip[k])
+            k++;
+        if (a >= p->table_slip[last]) {
+            mu = p->table_mu[last];
+            dmu = OMNI_R(0.0);
+        } else {
+            omni_real ds = p->table_slip[k] - p->table_slip[k - 1];
+            dmu = (p->table_mu[k] - p->table_mu[k - 1]) / ds;
+            mu = p->table_mu[k - 1] + dmu * (a - p->table_slip[k - 1]);
+        }
+        mu *= s < OMNI_R(0.0) ? -scale : scale;
+        dmu *= scale;
+    } else {
+        omni_real ks = p->friction_k * s;
+        omni_real c = mu_max * (OMNI_R(2.0) / OMNI_PI);
+        mu = c * omni_atan(ks);
+        dmu = c * p->friction_k / (OMNI_R(1.0) + ks * ks);
+    }
+    if (slope != NULL)
+        *slope = dmu;
+    return mu;
+}

@@ -1,0 +1,280 @@
+/* Reset, the discrete controller tick, the step, and the observed signals. */
+#include <omnisim/model.h>
+
+#include "internal.h"
+
+/* Limits beyond which a state is taken as diverged: far beyond any robot. */
+#define ABSURD_SPEED OMNI_R(1e3)       /* m/s */
+#define ABSURD_SPIN OMNI_R(1e5)        /* rad/s, body or wheel */
+#define ABSURD_CURRENT OMNI_R(1e6)     /* A */
+#define ABSURD_DISTANCE OMNI_R(1e7)    /* m */
+
+/* splitmix32-style hash: the seed's encoder phases, no global state. */
+static uint32_t mix(uint32_t x)
+{
+    x += 0x9E3779B9u;
+    x = (x ^ (x >> 16)) * 0x85EBCA6Bu;
+    x = (x ^ (x >> 13)) * 0xC2B2AE35u;
+    return x ^ (x >> 16);
+}
+
+void omni_reset(const omni_model *m, omni_state *s)
+{
+    omni_state zero = {0};
+    *s = zero;
+    s->command_frame = OMNI_FRAME_LOCAL;
+    for (int i = 0; i < m->n; i++) {
+        if (m->p.seed != 0u)
+            s->enc_phase[i] = (omni_real)(mix(m->p.seed * 8u + (uint32_t)i) >> 8) * OMNI_R(5.9604644775390625e-8);
+    }
+}
+
+void omni_inputs_init(const omni_model *m, omni_inputs *in)
+{
+    omni_inputs zero = {0};
+    (void)m;
+    *in = zero;
+    in->frame = OMNI_FRAME_LOCAL;
+    in->enabled = 1;
+}
+
+static int inputs_finite(const omni_model *m, const omni_inputs *in)
+{
+    if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
+        return 0;
+    for (int i = 0; i < OMNI_MAX_WHEELS && i < m->n; i++)
+        if (!omni_isfinite(in->setpoint[i]) || !omni_isfinite(in->voltage[i]))
+            return 0;
+    if (in->frame == OMNI_FRAME_LOCAL && !omni_isfinite(in->setpoint[2]))
+        return 0;
+    return omni_isfinite(in->force[0]) && omni_isfinite(in->force[1]) && omni_isfinite(in->torque);
+}
+
+/* Converts the ramped set-point to another frame, so a frame switch does not jump. */
+static void convert_command(const omni_model *m, omni_state *s, int frame)
+{
+    omni_real out[OMNI_MAX_WHEELS] = {0};
+    if (frame == OMNI_FRAME_WHEELS)
+        omni_inverse_kinematics(m, s->command, out);
+    else
+        omni_forward_kinematics(m, s->command, out);
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++)
+        s->command[i] = out[i];
+    s->command_frame = frame;
+}
+
+static void ramp_command(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    const int count = in->frame == OMNI_FRAME_LOCAL ? 3 : m->n;
+    if (s->command_frame != in->frame)
+        convert_command(m, s, in->frame);
+    omni_real delta[OMNI_MAX_WHEELS], largest = OMNI_R(0.0);
+    for (int j = 0; j < count; j++) {
+        delta[j] = in->setpoint[j] - s->command[j];
+        if (omni_fabs(delta[j]) > largest)
+            largest = omni_fabs(delta[j]);
+    }
+    /* Every component arrives together, so a ramped move keeps its direction. */
+    omni_real allowed = m->p.accel_limit * m->p.period;
+    int limited = m->p.accel_limit > OMNI_R(0.0) && largest > allowed;
+    for (int j = 0; j < count; j++)
+        s->command[j] = limited ? s->command[j] + delta[j] * (allowed / largest) : in->setpoint[j];
+}
+
+int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    const omni_params *p = &m->p;
+    if (!inputs_finite(m, in))
+        return OMNI_ERR_INPUT;
+    if (s->step % (uint64_t)m->steps_per_tick != 0u)
+        return OMNI_OK;
+
+    ramp_command(m, s, in);
+    omni_real wheel_set[OMNI_MAX_WHEELS];
+    if (in->frame == OMNI_FRAME_LOCAL)
+        omni_inverse_kinematics(m, s->command, wheel_set);
+    else
+        for (int i = 0; i < m->n; i++)
+            wheel_set[i] = s->command[i];
+
+    const omni_real Tc = p->period;
+    unsigned flags = in->enabled ? OMNI_FLAG_ENABLED : 0u;
+    for (int i = 0; i < m->n; i++) {
+        s->motor_set[i] = p->gear_ratio * wheel_set[i];
+
+        /* 1. Measure. */
+        omni_real meas;
+        if (p->cpr > 0) {
+            int32_t counts = (int32_t)(s->enc_count[i] - s->enc_prev[i]);
+            meas = (omni_real)counts * (OMNI_R(2.0) * OMNI_PI) / ((omni_real)p->cpr * Tc);
+            s->enc_prev[i] = s->enc_count[i];
+        } else {
+            meas = p->gear_ratio * s->wheel[i];
+        }
+        omni_real previous = s->ticked ? s->motor_meas[i] : meas;
+        s->motor_meas[i] = meas;
+
+        /* 2.-4. Error, controller, output held until the next tick. */
+        omni_real u;
+        if (!in->enabled) {
+            u = OMNI_R(0.0);
+            s->integral[i] = OMNI_R(0.0);
+            s->deriv[i] = OMNI_R(0.0);
+        } else if (p->controller_type == OMNI_CONTROLLER_PID) {
+            omni_real e = s->motor_set[i] - meas;
+            if (p->kd > OMNI_R(0.0))
+                s->deriv[i] = (p->kd_filter * s->deriv[i] - p->kd * (meas - previous)) / (p->kd_filter + Tc);
+            omni_real step_i = p->ki * Tc * e;
+            u = p->kp * e + s->integral[i] + step_i + s->deriv[i];
+            if (u <= p->supply && u >= -p->supply) {
+                s->integral[i] += step_i;
+            } else {
+                u = omni_clamp(u, -p->supply, p->supply);
+                flags |= OMNI_FLAG_SATURATED;
+            }
+        } else if (p->controller_type == OMNI_CONTROLLER_OPEN_LOOP) {
+            u = p->ke * s->motor_set[i];
+            if (u > p->supply || u < -p->supply) {
+                u = omni_clamp(u, -p->supply, p->supply);
+                flags |= OMNI_FLAG_SATURATED;
+            }
+        } else {
+            u = in->voltage[i];
+            if (u > p->supply || u < -p->supply)
+                flags |= OMNI_FLAG_SATURATED;
+        }
+        s->voltage_cmd[i] = u;
+    }
+    s->flags = flags;
+    s->ticked = 1;
+    return OMNI_OK;
+}
+
+static void pack(const omni_model *m, const omni_state *s, omni_real *y)
+{
+    const int n = m->n;
+    for (int k = 0; k < 3; k++) {
+        y[Y_POSE + k] = s->pose[k];
+        y[Y_VEL + k] = s->vel[k];
+    }
+    for (int i = 0; i < n; i++) {
+        y[Y_WHEEL + i] = s->wheel[i];
+        y[Y_CURRENT(n) + i] = s->current[i];
+        y[Y_ANGLE(n) + i] = OMNI_R(0.0);
+    }
+    omni_real *e = &y[Y_ENERGY(n)];
+    e[0] = s->energy.electrical;
+    e[1] = s->energy.copper;
+    e[2] = s->energy.gear;
+    e[3] = s->energy.bearing;
+    e[4] = s->energy.slip;
+    e[5] = s->energy.external;
+}
+
+static int sane(const omni_model *m, const omni_real *y)
+{
+    const int n = m->n;
+    for (int k = 0; k < Y_SIZE(n); k++)
+        if (!omni_isfinite(y[k]))
+            return 0;
+    if (omni_fabs(y[Y_POSE]) > ABSURD_DISTANCE || omni_fabs(y[Y_POSE + 1]) > ABSURD_DISTANCE)
+        return 0;
+    if (omni_fabs(y[Y_VEL]) > ABSURD_SPEED || omni_fabs(y[Y_VEL + 1]) > ABSURD_SPEED ||
+        omni_fabs(y[Y_VEL + 2]) > ABSURD_SPIN)
+        return 0;
+    for (int i = 0; i < n; i++)
+        if (omni_fabs(y[Y_WHEEL + i]) > ABSURD_SPIN || omni_fabs(y[Y_CURRENT(n) + i]) > ABSURD_CURRENT)
+            return 0;
+    return 1;
+}
+
+static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
+{
+    const int n = m->n;
+    for (int k = 0; k < 3; k++) {
+        s->pose[k] = y[Y_POSE + k];
+        s->vel[k] = y[Y_VEL + k];
+    }
+    const omni_real counts_per_rad = (omni_real)m->p.cpr / (OMNI_R(2.0) * OMNI_PI);
+    for (int i = 0; i < n; i++) {
+        s->wheel[i] = y[Y_WHEEL + i];
+        s->current[i] = m->p.inductance > OMNI_R(0.0) ? y[Y_CURRENT(n) + i] : OMNI_R(0.0);
+        if (m->p.cpr > 0) {
+            omni_real phase = s->enc_phase[i] + y[Y_ANGLE(n) + i] * counts_per_rad;
+            omni_real whole = omni_floor(phase);
+            s->enc_count[i] += (uint32_t)(int64_t)whole;
+            s->enc_phase[i] = phase - whole;
+        }
+    }
+    const omni_real *e = &y[Y_ENERGY(n)];
+    s->energy.electrical = e[0];
+    s->energy.copper = e[1];
+    s->energy.gear = e[2];
+    s->energy.bearing = e[3];
+    s->energy.slip = e[4];
+    s->energy.external = e[5];
+}
+
+int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    omni_real y[Y_MAX];
+    if (!inputs_finite(m, in))
+        return OMNI_ERR_INPUT;
+    pack(m, s, y);
+    if (m->p.integrator == OMNI_INTEGRATOR_RK4)
+        omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt);
+    else
+        s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep);
+    if (!sane(m, y))
+        return OMNI_ERR_DIVERGED;
+    unpack(m, s, y);
+    s->step++;
+    return OMNI_OK;
+}
+
+int omni_step(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    int rc = omni_control(m, s, in);
+    return rc != OMNI_OK ? rc : omni_advance(m, s, in);
+}
+
+int omni_run_period(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    for (int k = 0; k < m->steps_per_tick; k++) {
+        int rc = omni_step(m, s, in);
+        if (rc != OMNI_OK)
+            return rc;
+    }
+    return OMNI_OK;
+}
+
+uint32_t omni_encoder_count(const omni_state *s, int wheel)
+{
+    return s->enc_count[wheel];
+}
+
+void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *in, omni_outputs *out)
+{
+    omni_real y[Y_MAX], dy[Y_MAX];
+    omni_eval aux;
+    pack(m, s, y);
+    omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
+    out->t = omni_time(m, s);
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
+        int used = i < m->n;
+        out->slip[i] = used ? aux.slip[i] : OMNI_R(0.0);
+        out->mu[i] = used ? aux.mu[i] : OMNI_R(0.0);
+        out->force[i] = used ? aux.force[i] : OMNI_R(0.0);
+        out->roller_force[i] = used ? aux.roller[i] : OMNI_R(0.0);
+        out->normal[i] = used ? aux.normal[i] : OMNI_R(0.0);
+        out->current[i] = used ? aux.current[i] : OMNI_R(0.0);
+        out->voltage[i] = used ? aux.voltage[i] : OMNI_R(0.0);
+        out->torque[i] = used ? m->p.kt * aux.current[i] : OMNI_R(0.0);
+        out->wheel_set[i] = used ? s->motor_set[i] / m->p.gear_ratio : OMNI_R(0.0);
+        out->wheel_meas[i] = used ? s->motor_meas[i] / m->p.gear_ratio : OMNI_R(0.0);
+    }
+    for (int k = 0; k < 3; k++)
+        out->accel[k] = aux.accel[k];
+    out->power = aux.power;
+    out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux.flags;
+}

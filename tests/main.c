@@ -1,0 +1,46 @@
+/* The test runner: every module's suite. Extra arguments name suites to run alone.
+ * Environment: OMNISIM_CLI (the built CLI), OMNISIM_ROOT (the source tree). */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "suites.h"
+
+typedef struct {
+    const char *name;
+    Suite *(*make)(void);
+} suite_entry;
+
+#define OMNISIM_SUITE_ENTRY(name) {#name, suite_##name},
+static const suite_entry all_suites[] = {OMNISIM_TEST_SUITES(OMNISIM_SUITE_ENTRY)};
+
+static int wanted(const char *name, int argc, char **argv)
+{
+    if (argc <= 1)
+        return 1;
+    for (int i = 1; i < argc; i++)
+        if (strcmp(argv[i], name) == 0)
+            return 1;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    SRunner *runner = NULL;
+    for (size_t i = 0; i < sizeof all_suites / sizeof all_suites[0]; i++) {
+        if (!wanted(all_suites[i].name, argc, argv))
+            continue;
+        if (runner == NULL)
+            runner = srunner_create(all_suites[i].make());
+        else
+            srunner_add_suite(runner, all_suites[i].make());
+    }
+    if (runner == NULL) {
+        fprintf(stderr, "run-tests: no suite matches\n");
+        return 2;
+    }
+    srunner_run_all(runner, CK_NORMAL);
+    int failed = srunner_ntests_failed(runner);
+    srunner_free(runner);
+    return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
+}

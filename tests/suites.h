@@ -1,0 +1,22 @@
+/* One Check suite per module; tests/main.c runs them all. */
+#ifndef OMNISIM_TEST_SUITES_H
+#define OMNISIM_TEST_SUITES_H
+
+#include <check.h>
+
+/* Each line: X(name) for a function Suite *suite_name(void) in tests/test_name.c. */
+#define OMNISIM_TEST_SUITES(X) \
+    X(params)                  \
+    X(kinematics)              \
+    X(friction)                \
+    X(model)                   \
+    X(control)                 \
+    X(integrate)               \
+    X(validation)              \
+    X(scenario)                \
+    X(cli)
+
+#define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
+OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)
+
+#endif
