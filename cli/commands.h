@@ -1,0 +1,12 @@
+/* The subcommands of the omnisim CLI; each returns the process exit status
+ * (0 success, 1 the simulation failed, 2 bad usage or input). */
+#ifndef OMNISIM_CLI_COMMANDS_H
+#define OMNISIM_CLI_COMMANDS_H
+
+#define EXIT_SIM_FAILED 1
+#define EXIT_BAD_INPUT 2
+
+int cmd_run(int argc, char **argv);
+int cmd_check(int argc, char **argv);
+
+#endif

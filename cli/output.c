@@ -1,0 +1,93 @@
+/* The run's CSV. Numbers are printed with "%.9g" in the C locale (the CLI
+ * never switches LC_NUMERIC), so the decimal point is '.' whatever the user's locale. */
+#include "output.h"
+
+#include <errno.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+int make_dirs(const char *dir)
+{
+    char path[4096];
+    if (snprintf(path, sizeof path, "%s", dir) >= (int)sizeof path) {
+        errno = ENAMETOOLONG;
+        return -1;
+    }
+    for (char *p = path + 1; *p != '\0'; p++) {
+        if (*p != '/')
+            continue;
+        *p = '\0';
+        if (mkdir(path, 0777) != 0 && errno != EEXIST)
+            return -1;
+        *p = '/';
+    }
+    if (mkdir(path, 0777) != 0 && errno != EEXIST)
+        return -1;
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return -1;
+    if (!S_ISDIR(st.st_mode)) {
+        errno = ENOTDIR;
+        return -1;
+    }
+    return 0;
+}
+
+int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size)
+{
+    memset(w, 0, sizeof *w);
+    w->wheels = wheels;
+    snprintf(w->final_path, sizeof w->final_path, "%s/%s.csv", dir, name);
+    snprintf(w->temp_path, sizeof w->temp_path, "%s/.%s.csv.%ld.tmp", dir, name, (long)getpid());
+    w->file = fopen(w->temp_path, "w");
+    if (w->file == NULL) {
+        snprintf(err, err_size, "%s: cannot create: %s", w->final_path, strerror(errno));
+        return -1;
+    }
+    setvbuf(w->file, w->buffer, _IOFBF, sizeof w->buffer);
+    fputs("t,x,y,heading,vx,vy,omega", w->file);
+    for (int i = 1; i <= wheels; i++)
+        fprintf(w->file, ",w%d,w%d_set,slip%d,force%d,normal%d,current%d,voltage%d", i, i, i, i, i, i, i);
+    fputc('\n', w->file);
+    return 0;
+}
+
+void csv_row(csv_writer *w, const omni_state *s, const omni_outputs *out)
+{
+    FILE *f = w->file;
+    fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (double)out->t, (double)s->pose[0], (double)s->pose[1],
+            (double)s->pose[2], (double)s->vel[0], (double)s->vel[1], (double)s->vel[2]);
+    for (int i = 0; i < w->wheels; i++)
+        fprintf(f, ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (double)s->wheel[i], (double)out->wheel_set[i],
+                (double)out->slip[i], (double)out->force[i], (double)out->normal[i], (double)out->current[i],
+                (double)out->voltage[i]);
+    fputc('\n', f);
+}
+
+int csv_commit(csv_writer *w, char *err, size_t err_size)
+{
+    int failed = ferror(w->file);
+    if (fclose(w->file) != 0)
+        failed = 1;
+    w->file = NULL;
+    if (failed) {
+        snprintf(err, err_size, "%s: write error: %s", w->final_path, strerror(errno));
+        unlink(w->temp_path);
+        return -1;
+    }
+    if (rename(w->temp_path, w->final_path) != 0) {
+        snprintf(err, err_size, "%s: cannot rename into place: %s", w->final_path, strerror(errno));
+        unlink(w->temp_path);
+        return -1;
+    }
+    return 0;
+}
+
+void csv_discard(csv_writer *w)
+{
+    if (w->file != NULL)
+        fclose(w->file);
+    w->file = NULL;
+    unlink(w->temp_path);
+}

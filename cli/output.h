@@ -1,0 +1,33 @@
+/* Output files of a run: the CSV (INTERFACES.md columns), written under a
+ * temporary name and renamed into place only when complete. */
+#ifndef OMNISIM_CLI_OUTPUT_H
+#define OMNISIM_CLI_OUTPUT_H
+
+#include <stdio.h>
+
+#include <omnisim/omnisim.h>
+
+typedef struct {
+    FILE *file;
+    char final_path[4200];
+    char temp_path[4300];
+    int wheels;
+    char buffer[1 << 16]; /* stdio buffer: rows are many and small */
+} csv_writer;
+
+/* Creates dir (and its parents) if missing. Returns 0, or -1 with errno set. */
+int make_dirs(const char *dir);
+
+/* Opens dir/NAME.csv for writing under a temporary name and writes the header. */
+int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size);
+
+/* One row: the state at t and the signals just after the controller tick at t. */
+void csv_row(csv_writer *w, const omni_state *s, const omni_outputs *out);
+
+/* Flushes, closes and renames into place; on error removes the temporary file. */
+int csv_commit(csv_writer *w, char *err, size_t err_size);
+
+/* Closes and removes the temporary file (a failed run leaves nothing behind). */
+void csv_discard(csv_writer *w);
+
+#endif
