@@ -25,7 +25,7 @@ CLI_MAIN := cli/main.c
 CLI_CORE := $(filter-out $(CLI_MAIN),$(CLI_SRC))
 TEST_SRC := $(wildcard tests/*.c)
 BENCH_SRC := $(wildcard bench/*.c)
-HEADERS := $(wildcard include/omnisim/*.h) $(wildcard cli/*.h)
+HEADERS := $(wildcard include/omnisim/*.h) $(wildcard cli/*.h) $(wildcard lib/*.h) $(wildcard tests/*.h)
 
 LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
 CLI_CORE_OBJ := $(CLI_CORE:%.c=$(BUILD)/%.o)
@@ -44,7 +44,10 @@ all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
 
 $(BUILD)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) -Icli $(CPPFLAGS) $(CFLAGS_ALL) -c $< -o $@
+	$(CC) $(CPPFLAGS_ALL) -Icli $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -c $< -o $@
+
+# Check's assertion macros mix integer and floating types freely.
+$(BUILD)/tests/%.o: EXTRA_WARN := -Wno-conversion -Wno-sign-conversion -Wno-double-promotion -Wno-float-equal
 
 $(LIBA): $(LIB_OBJ)
 	@mkdir -p $(dir $@)
@@ -95,6 +98,7 @@ install: all
 	install -m 644 $(BUILD)/omnisim.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
+	install -m 644 omnisim.dbc $(DESTDIR)$(PREFIX)/share/omnisim/
 
 uninstall:
 	rm -rf $(DESTDIR)$(PREFIX)/include/omnisim $(DESTDIR)$(PREFIX)/share/omnisim
@@ -103,3 +107,13 @@ uninstall:
 
 clean:
 	rm -rf build build-sanitize
+
+# `omnisim serve` benchmarks (latency, realtime jitter, TCP throughput): their own program.
+BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve
+.PHONY: bench-serve
+$(BENCH_SERVE): bench/serve/bench_serve.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) $(CPPFLAGS) $(CFLAGS_ALL) $< $(LDFLAGS_ALL) -lm -o $@
+bench-serve: $(BENCH_SERVE) $(CLI)
+	$(BENCH_SERVE) $(abspath $(CLI)) scenarios/paper_fig5.ini
+bench: bench-serve

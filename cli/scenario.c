@@ -33,6 +33,9 @@ typedef struct {
     int overlong;
     entry *entries;
     size_t count;
+    char sections[256][SECTION_SIZE]; /* every [section] header, even without keys */
+    int section_lines[256];
+    size_t section_count;
     char *err;
     size_t err_size;
     int failed;
@@ -89,6 +92,18 @@ static char *read_line(char *str, int num, void *stream)
     size_t lead = strspn(str, " \t\r");
     if (lead > 0)
         memmove(str, str + lead, strlen(str + lead) + 1);
+    char *close = str[0] == '[' ? strchr(str, ']') : NULL;
+    if (close != NULL && ld->section_count < sizeof ld->sections / sizeof ld->sections[0]) {
+        size_t name_len = (size_t)(close - str - 1);
+        char *name = ld->sections[ld->section_count];
+        snprintf(name, SECTION_SIZE, "%.*s", (int)(name_len < SECTION_SIZE ? name_len : SECTION_SIZE - 1), str + 1);
+        /* inih strips blanks inside the brackets too */
+        while (name[0] == ' ' || name[0] == '\t')
+            memmove(name, name + 1, strlen(name));
+        for (size_t n = strlen(name); n > 0 && (name[n - 1] == ' ' || name[n - 1] == '\t'); n--)
+            name[n - 1] = '\0';
+        ld->section_lines[ld->section_count++] = ld->line;
+    }
     return str;
 }
 
@@ -437,9 +452,17 @@ static int resolve(loader *ld, scenario *sc)
     }
     omni_default_params(p, wheels);
 
-    /* Sections must be known, and wheel sections must name an existing wheel. */
-    for (size_t k = 0; k < ld->count; k++) {
-        entry *e = &ld->entries[k];
+    /* Sections must be known, and wheel sections must name an existing wheel
+     * (headers first: a section without keys reaches no handler). */
+    for (size_t k = 0; k < ld->section_count + ld->count; k++) {
+        entry header = {{0}, {0}, {0}, 0, NULL, 0};
+        entry *e = &header;
+        if (k < ld->section_count) {
+            snprintf(header.section, sizeof header.section, "%s", ld->sections[k]);
+            header.line = ld->section_lines[k];
+        } else {
+            e = &ld->entries[k - ld->section_count];
+        }
         int n = wheel_section_number(e->section);
         if (n < 0 || n > wheels)
             return failf(ld, e, "[%s]: the robot has wheels 1 to %d (robot.wheels)", e->section, wheels);
@@ -586,7 +609,11 @@ static void base_name(const char *path, char *name, size_t size)
 int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count, char *err,
                   size_t err_size)
 {
-    loader ld = {path, NULL, 0, 0, NULL, 0, err, err_size, 0};
+    static const loader empty;
+    loader ld = empty;
+    ld.path = path;
+    ld.err = err;
+    ld.err_size = err_size;
     err[0] = '\0';
     memset(sc, 0, sizeof *sc);
     snprintf(sc->path, sizeof sc->path, "%s", path);
@@ -701,14 +728,21 @@ void scenario_print(const scenario *sc, FILE *out)
         fprintf(out, "%s.%s = ", info->section, info->key);
         print_value(out, info, p, 0);
     }
+    omni_model *m = malloc(sizeof *m);
+    int derived = m != NULL && omni_model_init(m, p, NULL) == OMNI_OK && p->load_mode != OMNI_LOAD_GIVEN;
     for (int i = 0; i < p->wheel_count; i++)
         for (size_t t = 0; t < omni_param_count; t++) {
             const omni_param_info *info = &omni_param_table[t];
             if (info->scope == OMNI_SCOPE_GLOBAL)
                 continue;
             fprintf(out, "wheel.%d.%s = ", i + 1, info->key);
-            print_value(out, info, p, i);
+            if (derived && info->offset == offsetof(omni_wheel_params, normal))
+                fprintf(out, "%.9g N (at rest, from load.mode = %s)\n", (double)m->load_static[i],
+                        p->load_mode == OMNI_LOAD_COG ? "cog" : "dynamic");
+            else
+                print_value(out, info, p, i);
         }
+    free(m);
     fprintf(out, "command.frame = %s\n", frames[sc->command_frame]);
     const char *unit = sc->command_frame == OMNI_FRAME_LOCAL ? "m/s m/s rad/s" :
                        sc->command_frame == OMNI_FRAME_WHEELS ? "rad/s each" : "V each";

@@ -42,8 +42,8 @@ const omni_param_info omni_param_table[] = {
     INT("robot", "wheels", "", "number of wheels", P_OFF(wheel_count), 3.0, OMNI_MIN_WHEELS,
         OMNI_MAX_WHEELS),
 
-    REAL("wheel", "angle_deg", "deg", "polar angle of the wheel, CCW from forward (default: layout)",
-         WO, W_OFF(angle), 0.0, -360.0, 360.0, 0u),
+    {"wheel", "angle_deg", "deg", "polar angle of the wheel, CCW from forward (default: layout)",
+     OMNI_PARAM_REAL, WO, W_OFF(angle), 0.0, -360.0, 360.0, 0u, DEG, NULL},
     REAL("wheel", "radius", "m", "wheel radius", W, W_OFF(radius), 0.05, 0.0, 1.0, OPEN_MIN),
     REAL("wheel", "distance", "m", "distance of the wheel's contact from the centre", W, W_OFF(distance),
          0.20, 0.0, 10.0, OPEN_MIN),

@@ -1,0 +1,297 @@
+/* The CLI end to end: the real binary (OMNISIM_CLI) on the shipped scenarios. */
+#include <dirent.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "suites.h"
+#include "test_util.h"
+
+static char tmp[] = "/tmp/omnisim-cli-XXXXXX";
+
+static void setup(void)
+{
+    ck_assert_ptr_nonnull(mkdtemp(tmp));
+}
+
+static void teardown(void)
+{
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
+    ck_assert_int_eq(system(cmd), 0);
+    strcpy(tmp, "/tmp/omnisim-cli-XXXXXX");
+}
+
+/* Runs "omnisim ARGS" (a shell fragment) with stdout and stderr into tmp/out.txt and
+ * tmp/err.txt; returns the exit status. */
+static int omnisim(const char *env, const char *args)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "cd '%s' && %s '%s' %s > '%s/out.txt' 2> '%s/err.txt'", source_root(), env,
+             cli_path(), args, tmp, tmp);
+    int rc = system(cmd);
+    ck_assert_msg(rc != -1 && WIFEXITED(rc), "could not run %s", cmd);
+    return WEXITSTATUS(rc);
+}
+
+static char *slurp(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *buf = malloc((size_t)n + 1);
+    ck_assert_ptr_nonnull(buf);
+    ck_assert_uint_eq(fread(buf, 1, (size_t)n, f), (size_t)n);
+    buf[n] = '\0';
+    fclose(f);
+    if (size != NULL)
+        *size = (size_t)n;
+    return buf;
+}
+
+static char *tmp_file(const char *name)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", tmp, name);
+    return slurp(path, NULL);
+}
+
+static int count_files(const char *path)
+{
+    DIR *d = opendir(path);
+    if (d == NULL)
+        return 0;
+    int n = 0;
+    for (struct dirent *e; (e = readdir(d)) != NULL;)
+        n += e->d_name[0] != '.' || (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0);
+    closedir(d);
+    return n;
+}
+
+static const char header3[] =
+    "t,x,y,heading,vx,vy,omega,"
+    "w1,w1_set,slip1,force1,normal1,current1,voltage1,"
+    "w2,w2_set,slip2,force2,normal2,current2,voltage2,"
+    "w3,w3_set,slip3,force3,normal3,current3,voltage3\n";
+
+START_TEST(run_paper_fig5_writes_the_csv)
+{
+    char args[1024];
+    snprintf(args, sizeof args, "run scenarios/paper_fig5.ini -o '%s/out' --no-plots", tmp);
+    ck_assert_int_eq(omnisim("", args), 0);
+    char *out = tmp_file("out.txt");
+    ck_assert_msg(strstr(out, "final pose") && strstr(out, "peak slip") && strstr(out, "wall"), "%s", out);
+    free(out);
+    char *csv = tmp_file("out/paper_fig5.csv");
+    ck_assert_ptr_nonnull(csv);
+    ck_assert_int_eq(strncmp(csv, header3, strlen(header3)), 0);
+    int rows = 0;
+    for (const char *p = csv; *p; p++)
+        rows += *p == '\n';
+    ck_assert_int_eq(rows, 1 + 3001); /* header, t = 0 .. 3 s every 1 ms */
+    ck_assert_msg(strstr(csv, "\n0,0,0,0,0,0,0,") != NULL, "row 0 is t = 0 at rest");
+    ck_assert_msg(strstr(csv, "\n3,") != NULL, "last row at t = 3");
+    free(csv);
+    snprintf(args, sizeof args, "%s/out", tmp);
+    ck_assert_int_eq(count_files(args), 1); /* --no-plots: the CSV only, no temporary left */
+}
+END_TEST
+
+START_TEST(runs_are_byte_identical)
+{
+    char args[1024];
+    size_t na, nb;
+    snprintf(args, sizeof args, "run scenarios/command_sequence.ini -o '%s/a' --no-plots", tmp);
+    ck_assert_int_eq(omnisim("", args), 0);
+    snprintf(args, sizeof args, "run scenarios/command_sequence.ini -o '%s/b' --no-plots", tmp);
+    ck_assert_int_eq(omnisim("", args), 0);
+    char pa[512], pb[512];
+    snprintf(pa, sizeof pa, "%s/a/command_sequence.csv", tmp);
+    snprintf(pb, sizeof pb, "%s/b/command_sequence.csv", tmp);
+    char *a = slurp(pa, &na), *b = slurp(pb, &nb);
+    ck_assert_uint_eq(na, nb);
+    ck_assert_int_eq(memcmp(a, b, na), 0);
+    free(a);
+    free(b);
+}
+END_TEST
+
+START_TEST(decimal_point_under_a_comma_locale)
+{
+    /* A locale whose decimal separator is ',' (built into tmp with localedef). */
+    char env[1024], cmd[1024];
+    snprintf(cmd, sizeof cmd, "localedef -i de_DE -f UTF-8 '%s/de_DE.UTF-8' 2>/dev/null", tmp);
+    int built = system(cmd);
+    ck_assert_msg(built == 0, "localedef could not build de_DE.UTF-8 (package locales is needed)");
+    snprintf(env, sizeof env, "LOCPATH='%s' LC_ALL=de_DE.UTF-8", tmp);
+    snprintf(cmd, sizeof cmd, "LOCPATH='%s' LC_ALL=de_DE.UTF-8 /usr/bin/printf '%%.1f' 0.5 > '%s/probe.txt'", tmp, tmp);
+    ck_assert_int_eq(system(cmd), 0);
+    char *probe = tmp_file("probe.txt");
+    ck_assert_msg(strcmp(probe, "0,5") == 0, "the locale does not use a comma (%s)", probe);
+    free(probe);
+    char args[1024];
+    snprintf(args, sizeof args, "run scenarios/paper_fig5.ini -o '%s/out' --no-plots --set output.interval=0.5", tmp);
+    ck_assert_int_eq(omnisim(env, args), 0);
+    char *csv = tmp_file("out/paper_fig5.csv");
+    ck_assert_ptr_nonnull(csv);
+    ck_assert_msg(strstr(csv, "\n0.5,") != NULL, "t = 0.5 must print with a point");
+    ck_assert_msg(strchr(strchr(csv, '\n') + 1, ';') == NULL, "no ';' separators");
+    /* Every row has exactly 28 fields: no comma inside a number. */
+    for (char *line = strchr(csv, '\n') + 1; *line; line = strchr(line, '\n') + 1) {
+        int commas = 0;
+        for (char *p = line; *p && *p != '\n'; p++)
+            commas += *p == ',';
+        ck_assert_int_eq(commas, 27);
+    }
+    free(csv);
+}
+END_TEST
+
+/* Golden outputs: every shipped scenario at a 10 ms sample interval against
+ * tests/golden/NAME.csv. Tolerance |a - b| <= 1e-6 (1 + |b|): the model is
+ * deterministic, so on one platform the files match exactly; the tolerance
+ * absorbs a different libm's last bits. */
+static void compare_golden(const char *name)
+{
+    char args[2048], path[4096], golden[4096];
+    snprintf(args, sizeof args, "run scenarios/%s.ini -o '%s/g' --no-plots --set output.interval=0.01", name, tmp);
+    ck_assert_int_eq(omnisim("", args), 0);
+    snprintf(path, sizeof path, "%s/g/%s.csv", tmp, name);
+    snprintf(golden, sizeof golden, "%s/tests/golden/%s.csv", source_root(), name);
+    FILE *a = fopen(path, "r"), *b = fopen(golden, "r");
+    ck_assert_msg(a != NULL && b != NULL, "missing %s or %s", path, golden);
+    char la[8192], lb[8192];
+    int line = 0;
+    double worst = 0.0;
+    while (fgets(lb, sizeof lb, b) != NULL) {
+        line++;
+        ck_assert_msg(fgets(la, sizeof la, a) != NULL, "%s: ends before line %d", name, line);
+        if (line == 1) {
+            ck_assert_str_eq(la, lb);
+            continue;
+        }
+        char *pa = la, *pb = lb;
+        for (int col = 0; *pb && *pb != '\n'; col++) {
+            char *ea, *eb;
+            double va = strtod(pa, &ea), vb = strtod(pb, &eb);
+            double err = fabs(va - vb) / (1.0 + fabs(vb));
+            worst = fmax(worst, err);
+            ck_assert_msg(err <= 1e-6, "%s line %d column %d: %.12g, golden %.12g", name, line, col + 1, va, vb);
+            pa = *ea == ',' ? ea + 1 : ea;
+            pb = *eb == ',' ? eb + 1 : eb;
+        }
+    }
+    ck_assert_msg(fgets(la, sizeof la, a) == NULL, "%s: longer than its golden file", name);
+    fclose(a);
+    fclose(b);
+}
+
+START_TEST(golden_outputs)
+{
+    static const char *const names[] = {"paper_fig5", "equal_loads", "spin_in_place", "command_sequence",
+                                        "four_wheels", "cog_offset", "dynamic_braking", "motor_step"};
+    compare_golden(names[_i]);
+}
+END_TEST
+
+static void expect_bad(const char *ini, const char *extra, const char *fragment)
+{
+    char path[512], args[2048];
+    snprintf(path, sizeof path, "%s/bad.ini", tmp);
+    FILE *f = fopen(path, "w");
+    fputs(ini, f);
+    fclose(f);
+    snprintf(args, sizeof args, "run '%s' -o '%s/bad-out' %s", path, tmp, extra);
+    ck_assert_int_eq(omnisim("", args), 2);
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, fragment) != NULL, "stderr '%s' lacks '%s'", err, fragment);
+    free(err);
+    snprintf(path, sizeof path, "%s/bad-out", tmp);
+    ck_assert_int_eq(count_files(path), 0);
+}
+
+START_TEST(bad_input_exits_2_and_writes_nothing)
+{
+    expect_bad("[sim]\nduration = 1\n[robot]\nmass = -3\n", "", "bad.ini:4: mass = -3: must be > 0");
+    expect_bad("[sim]\nduration = 1\n[robto]\n", "", "bad.ini:3: unknown section [robto]");
+    expect_bad("[sim]\nduration = 1\nduration = 2\n", "", "bad.ini:3: duplicate key");
+    expect_bad("[sim]\nduration = 1\n[command]\n0 = 1 2\n", "", "bad.ini:4:");
+    expect_bad("[sim]\nduration = 1\n", "--set robot.mass=heavy", "--set robot.mass=heavy:");
+    expect_bad("[sim]\nduration = 1\n", "--frobnicate", "unknown option");
+    ck_assert_int_eq(omnisim("", "run /nonexistent/none.ini"), 2);
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "/nonexistent/none.ini: cannot open") != NULL, "%s", err);
+    free(err);
+}
+END_TEST
+
+START_TEST(diverged_run_exits_1_and_writes_nothing)
+{
+    /* Explicit RK4 at 1 ms with the armature inductance on (L/R = 0.27 ms) is unstable. */
+    char args[1024], path[512];
+    snprintf(args, sizeof args,
+             "run scenarios/paper_fig5.ini -o '%s/out' --set sim.integrator=rk4 --set motor.inductance=8.2e-5", tmp);
+    ck_assert_int_eq(omnisim("", args), 1);
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "diverged at t =") != NULL, "%s", err);
+    free(err);
+    snprintf(path, sizeof path, "%s/out", tmp);
+    ck_assert_int_eq(count_files(path), 0);
+}
+END_TEST
+
+START_TEST(check_prints_every_parameter_with_its_unit)
+{
+    ck_assert_int_eq(omnisim("", "check scenarios/paper_fig5.ini"), 0);
+    char *out = tmp_file("out.txt");
+    static const char *const lines[] = {"sim.duration = 3 s", "robot.mass = 17 kg", "wheel.1.normal = 60.43 N",
+                                        "wheel.2.angle_deg = 300 deg", "motor.kt = 0.0302 N m/A",
+                                        "controller.kp = 0.1 V s/rad", "command.0 = 2 0 0 m/s m/s rad/s",
+                                        "friction.model = atan", "can.node = 1"};
+    for (size_t k = 0; k < sizeof lines / sizeof lines[0]; k++)
+        ck_assert_msg(strstr(out, lines[k]) != NULL, "check output lacks '%s'", lines[k]);
+    for (size_t k = 0; k < omni_param_count; k++) {
+        char key[128];
+        snprintf(key, sizeof key, "%s.%s = ", omni_param_table[k].section, omni_param_table[k].key);
+        if (omni_param_table[k].scope == OMNI_SCOPE_GLOBAL)
+            ck_assert_msg(strstr(out, key) != NULL, "check output lacks %s", key);
+    }
+    free(out);
+}
+END_TEST
+
+START_TEST(usage_and_version)
+{
+    ck_assert_int_eq(omnisim("", "--version"), 0);
+    char *out = tmp_file("out.txt");
+    ck_assert_msg(strncmp(out, "omnisim ", 8) == 0, "%s", out);
+    free(out);
+    ck_assert_int_eq(omnisim("", "--help"), 0);
+    ck_assert_int_eq(omnisim("", "fly"), 2);
+    ck_assert_int_eq(omnisim("", ""), 2);
+    ck_assert_int_eq(omnisim("", "run"), 2);
+}
+END_TEST
+
+Suite *suite_cli(void)
+{
+    Suite *s = suite_create("cli");
+    TCase *tc = tcase_create("run");
+    tcase_set_timeout(tc, 120);
+    tcase_add_checked_fixture(tc, setup, teardown);
+    tcase_add_test(tc, run_paper_fig5_writes_the_csv);
+    tcase_add_test(tc, runs_are_byte_identical);
+    tcase_add_test(tc, decimal_point_under_a_comma_locale);
+    tcase_add_loop_test(tc, golden_outputs, 0, 8);
+    tcase_add_test(tc, bad_input_exits_2_and_writes_nothing);
+    tcase_add_test(tc, diverged_run_exits_1_and_writes_nothing);
+    tcase_add_test(tc, check_prints_every_parameter_with_its_unit);
+    tcase_add_test(tc, usage_and_version);
+    suite_add_tcase(s, tc);
+    return s;
+}

@@ -1,0 +1,145 @@
+/* Normal forces, the continuous dynamics and its Jacobian, energy. */
+#include "../lib/internal.h"
+#include "suites.h"
+#include "test_util.h"
+
+START_TEST(cog_loads_balance_weight_and_moment)
+{
+    for (int n = 3; n <= 4; n++) {
+        omni_params p;
+        omni_model m;
+        omni_default_params(&p, n);
+        p.load_mode = OMNI_LOAD_COG;
+        p.cog_x = 0.03;
+        p.cog_y = -0.02;
+        make_model(&m, &p);
+        double sum = 0, mx = 0, my = 0, w = p.mass * p.gravity;
+        for (int i = 0; i < n; i++) {
+            sum += m.load_static[i];
+            mx += m.load_static[i] * p.wheel[i].distance * cos(p.wheel[i].angle);
+            my += m.load_static[i] * p.wheel[i].distance * sin(p.wheel[i].angle);
+        }
+        ck_assert_near(sum, w, 1e-9);
+        ck_assert_near(mx, w * 0.03, 1e-9);
+        ck_assert_near(my, w * -0.02, 1e-9);
+    }
+}
+END_TEST
+
+/* Evaluates the dynamics at a state with the given body velocity, wheel slips and voltages. */
+static void evaluate(const omni_model *m, const double vel[3], const double slip[3], const double u[3],
+                     const omni_inputs *in, omni_real *y, omni_real *dy, omni_eval *aux, omni_real *jac)
+{
+    for (int k = 0; k < Y_MAX; k++)
+        y[k] = 0.0;
+    omni_real body[3] = {vel[0], vel[1], vel[2]}, w[OMNI_MAX_WHEELS];
+    omni_inverse_kinematics(m, body, w);
+    for (int k = 0; k < 3; k++)
+        y[Y_VEL + k] = vel[k];
+    for (int i = 0; i < m->n; i++)
+        y[Y_WHEEL + i] = w[i] - slip[i] / m->p.wheel[i].radius;
+    omni_real volts[OMNI_MAX_WHEELS] = {u[0], u[1], u[2]};
+    omni_rhs(m, y, volts, in, dy, aux, jac);
+}
+
+START_TEST(dynamic_loads_shift_backwards_when_accelerating)
+{
+    omni_params p;
+    omni_model m;
+    paper_params(&p);
+    p.load_mode = OMNI_LOAD_DYNAMIC;
+    p.cog_height = 0.3;
+    make_model(&m, &p);
+    omni_inputs in;
+    omni_inputs_init(&m, &in);
+    omni_real y[Y_MAX], dy[Y_MAX];
+    omni_eval aux;
+    /* Wheels 1 and 2 spinning forward hard: the robot accelerates along +x. */
+    double vel[3] = {0.5, 0, 0}, slip[3] = {1.0, -1.0, 0.0}, u[3] = {0, 0, 0};
+    evaluate(&m, vel, slip, u, &in, y, dy, &aux, NULL);
+    ck_assert_msg(aux.accel[0] > 1.0, "accel %g", aux.accel[0]);
+    double sum = aux.normal[0] + aux.normal[1] + aux.normal[2];
+    ck_assert_near(sum, p.mass * p.gravity, 1e-9);
+    ck_assert_msg(aux.normal[2] > m.load_static[2], "the rear wheel gains load: %g vs %g", aux.normal[2],
+                  m.load_static[2]);
+    /* Consistency: the moment of the loads equals m g p_cg - m h a. */
+    double mx = 0;
+    for (int i = 0; i < 3; i++)
+        mx += aux.normal[i] * p.wheel[i].distance * cos(p.wheel[i].angle);
+    ck_assert_near(mx, -p.mass * p.cog_height * aux.accel[0], 1e-9);
+}
+END_TEST
+
+START_TEST(lifted_wheel_keeps_total_load)
+{
+    omni_params p;
+    omni_model m;
+    paper_params(&p);
+    p.load_mode = OMNI_LOAD_DYNAMIC;
+    p.cog_height = 3.0; /* absurdly high: braking lifts the rear wheel */
+    make_model(&m, &p);
+    omni_inputs in;
+    omni_inputs_init(&m, &in);
+    in.force[0] = -300.0; /* a hard push backwards */
+    omni_real y[Y_MAX], dy[Y_MAX];
+    omni_eval aux;
+    double vel[3] = {1.0, 0, 0}, slip[3] = {0, 0, 0}, u[3] = {0, 0, 0};
+    evaluate(&m, vel, slip, u, &in, y, dy, &aux, NULL);
+    double sum = 0;
+    for (int i = 0; i < 3; i++) {
+        ck_assert_msg(aux.normal[i] >= 0.0, "wheel %d pulls the floor", i + 1);
+        sum += aux.normal[i];
+    }
+    ck_assert_near(aux.normal[0] + aux.normal[1], sum, 1e-9); /* wheel 3 is in the air */
+    ck_assert_near(sum, p.mass * p.gravity, 1e-9);
+}
+END_TEST
+
+START_TEST(jacobian_matches_finite_differences)
+{
+    for (int inductive = 0; inductive < 2; inductive++) {
+        omni_params p;
+        omni_model m;
+        paper_params(&p);
+        p.inductance = inductive ? 8.2e-5 : 0.0;
+        p.roller_damping = 2.0;
+        p.wheel[0].damping = 0.01;
+        make_model(&m, &p);
+        omni_inputs in;
+        omni_inputs_init(&m, &in);
+        omni_real y[Y_MAX], dy[Y_MAX], dy2[Y_MAX], jac[Z_MAX * Z_MAX];
+        omni_eval aux;
+        /* Small slips: there the chord slope the integrator uses equals the tangent. */
+        double vel[3] = {1.2, 0.3, 0.7}, slip[3] = {1e-6, -2e-6, 3e-6}, u[3] = {5, -3, 2};
+        evaluate(&m, vel, slip, u, &in, y, dy, &aux, jac);
+        const int d = omni_block_size(&m);
+        for (int c = 0; c < d; c++) {
+            omni_real yy[Y_MAX];
+            for (int k = 0; k < Y_MAX; k++)
+                yy[k] = y[k];
+            double h = 1e-7;
+            yy[Y_VEL + c] += h;
+            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){5, -3, 2}, &in, dy2, &aux, NULL);
+            for (int r = 0; r < d; r++) {
+                double fd = (dy2[Y_VEL + r] - dy[Y_VEL + r]) / h;
+                ck_assert_msg(fabs(fd - jac[r * d + c]) <= 2e-3 * (1.0 + fabs(fd)),
+                              "La %d: d f%d / d z%d = %g, finite difference %g", inductive, r, c, jac[r * d + c], fd);
+            }
+        }
+    }
+}
+END_TEST
+
+Suite *suite_model(void)
+{
+    Suite *s = suite_create("model");
+    TCase *tc = tcase_create("loads");
+    tcase_add_test(tc, cog_loads_balance_weight_and_moment);
+    tcase_add_test(tc, dynamic_loads_shift_backwards_when_accelerating);
+    tcase_add_test(tc, lifted_wheel_keeps_total_load);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("dynamics");
+    tcase_add_test(tc, jacobian_matches_finite_differences);
+    suite_add_tcase(s, tc);
+    return s;
+}

@@ -1,0 +1,158 @@
+/* The scenario loader: resolution, --set, and every class of bad input. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "scenario.h"
+#include "suites.h"
+#include "test_util.h"
+
+static char dir[] = "/tmp/omnisim-scenario-XXXXXX";
+static scenario *sc;
+
+static void setup(void)
+{
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    sc = malloc(sizeof *sc);
+}
+
+static void teardown(void)
+{
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    ck_assert_int_eq(system(cmd), 0);
+    strcpy(dir, "/tmp/omnisim-scenario-XXXXXX");
+    free(sc);
+}
+
+/* Writes text to DIR/name.ini and loads it; returns the loader's status. */
+static int load_text(const char *text, const char *const *sets, size_t set_count, char *err, size_t size)
+{
+    char path[256];
+    snprintf(path, sizeof path, "%s/case.ini", dir);
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs(text, f);
+    fclose(f);
+    return scenario_load(sc, path, sets, set_count, err, size);
+}
+
+static void expect_error(const char *text, int line, const char *fragment)
+{
+    char err[4096], place[64];
+    ck_assert_msg(load_text(text, NULL, 0, err, sizeof err) != 0, "accepted:\n%s", text);
+    snprintf(place, sizeof place, "case.ini:%d: ", line);
+    if (line > 0)
+        ck_assert_msg(strstr(err, place) != NULL, "'%s' does not name line %d", err, line);
+    ck_assert_msg(strstr(err, fragment) != NULL, "'%s' does not say '%s'", err, fragment);
+}
+
+START_TEST(resolves_sections_and_defaults)
+{
+    char err[4096];
+    int rc = load_text("[sim]\nduration = 2 ; inline comment\n[wheel]\nradius = 0.06\n"
+                       "[wheel.2]\nradius = 0.07   # hash comment\nnormal = 40\n"
+                       "[friction]\nmu_max = 0.3\n[wheel.3]\nmu_max = 0.2\n"
+                       "[command]\n1.5 = 1 0 0\n0 = 0 0 1\n",
+                       NULL, 0, err, sizeof err);
+    ck_assert_msg(rc == 0, "%s", err);
+    ck_assert_str_eq(sc->name, "case");
+    ck_assert_near(sc->duration, 2.0, 0.0);
+    ck_assert_near(sc->params.wheel[0].radius, 0.06, 1e-15);
+    ck_assert_near(sc->params.wheel[1].radius, 0.07, 1e-15);
+    ck_assert_near(sc->params.wheel[1].normal, 40.0, 0.0);
+    ck_assert_near(sc->params.wheel[0].normal, 17.0 * 9.81 / 3.0, 1e-9);
+    ck_assert_near(sc->params.wheel[0].mu_max, 0.3, 1e-15);
+    ck_assert_near(sc->params.wheel[2].mu_max, 0.2, 1e-15);
+    ck_assert_uint_eq(sc->command_count, 2);
+    ck_assert_near(sc->command[0].t, 0.0, 0.0); /* sorted */
+    omni_inputs in;
+    omni_inputs_init(NULL, &in);
+    scenario_inputs_at(sc, 1.499, &in);
+    ck_assert_near(in.setpoint[2], 1.0, 0.0);
+    scenario_inputs_at(sc, 1.5, &in);
+    ck_assert_near(in.setpoint[0], 1.0, 0.0);
+}
+END_TEST
+
+START_TEST(set_overrides_as_if_in_the_file)
+{
+    char err[4096];
+    const char *sets[] = {"wheel.2.normal=48", "robot.mass = 20", "command.0.5=0 1 0"};
+    int rc = load_text("[sim]\nduration = 1\n[robot]\nmass = 17\n", sets, 3, err, sizeof err);
+    ck_assert_msg(rc == 0, "%s", err);
+    ck_assert_near(sc->params.wheel[1].normal, 48.0, 0.0);
+    ck_assert_near(sc->params.mass, 20.0, 0.0);
+    ck_assert_uint_eq(sc->command_count, 1);
+    const char *bad[] = {"wheel.2.normal=abc"};
+    ck_assert_int_ne(load_text("[sim]\nduration = 1\n", bad, 1, err, sizeof err), 0);
+    ck_assert_msg(strstr(err, "--set wheel.2.normal=abc") != NULL, "%s", err);
+    const char *malformed[] = {"mass=3"};
+    ck_assert_int_ne(load_text("[sim]\nduration = 1\n", malformed, 1, err, sizeof err), 0);
+    ck_assert_msg(strstr(err, "SECTION.KEY=VALUE") != NULL, "%s", err);
+}
+END_TEST
+
+START_TEST(bad_input_names_file_and_line)
+{
+    expect_error("[sim]\nduration = 1\n[robt]\nmass = 3\n", 3, "unknown section [robt]");
+    expect_error("[sim]\nduration = 1\n[robt]\n", 3, "unknown section [robt]");
+    expect_error("[sim]\nduration = 1\n[robot]\nmas = 3\n", 4, "unknown key 'mas'");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = 3\nmass = 4\n", 5, "duplicate key");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = 3kg\n", 4, "not a finite number");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = nan\n", 4, "not a finite number");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = inf\n", 4, "not a finite number");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = -17\n", 4, "must be > 0");
+    expect_error("[sim]\nduration = 1\n[wheel.2]\nradius = 0\n", 4, "must be > 0");
+    expect_error("[sim]\nduration = 1\n[robot]\nwheels = 7\n", 4, "3 to 6 wheels");
+    expect_error("[sim]\nduration = 1\n[wheel.4]\nradius = 0.05\n", 3, "wheels 1 to 3");
+    expect_error("[sim]\nduration = 1\n[wheel.1]\nangle_deg = 0\n[wheel.2]\nangle_deg = 0\n[wheel.3]\nangle_deg = 180\n",
+                 0, "uncontrollable");
+    expect_error("[sim]\nduration = 1\n[command]\n0 = 1 0\n", 4, "expected 3 values");
+    expect_error("[sim]\nduration = 1\n[command]\n0 = 1 x 0\n", 4, "finite numbers");
+    expect_error("[sim]\nduration = 1\n[command]\nsoon = 1 0 0\n", 4, "not a time");
+    expect_error("[sim]\nduration = 1\n[command]\n1 = 1 0 0\n1.0 = 0 0 0\n", 5, "given twice");
+    expect_error("[robot]\nmass = 17\n", 0, "duration is required");
+    expect_error("[sim]\nduration = 1\n[friction]\nmodel = coulomb\n", 4, "must be one of atan, linear, table");
+    expect_error("[sim]\nduration = 1\nthis line is not ini\n", 3, "syntax error");
+    expect_error("[sim]\nduration = 1\n[controller]\nperiod = 0.0015\n", 4, "whole multiple of sim.dt");
+    expect_error("[sim]\nduration = 1\n[controller]\ntype = none\n", 4, "frame = voltage");
+    expect_error("[sim]\nduration = 1\n[can]\nnode = 16\n", 4, "0 to 15");
+    expect_error("[sim]\nduration = 1\n[friction]\nmodel = table\ntable = 0:0, 0.1\n", 5, "slip:mu");
+}
+END_TEST
+
+START_TEST(missing_file_is_an_error)
+{
+    char err[4096];
+    ck_assert_int_ne(scenario_load(sc, "/nonexistent/x.ini", NULL, 0, err, sizeof err), 0);
+    ck_assert_msg(strstr(err, "/nonexistent/x.ini: cannot open") != NULL, "%s", err);
+}
+END_TEST
+
+START_TEST(every_shipped_scenario_loads)
+{
+    static const char *const names[] = {"paper_fig5", "equal_loads", "spin_in_place", "command_sequence",
+                                        "four_wheels", "cog_offset", "dynamic_braking", "motor_step"};
+    for (size_t k = 0; k < sizeof names / sizeof names[0]; k++) {
+        char path[4096], err[4096];
+        snprintf(path, sizeof path, "%s/scenarios/%s.ini", source_root(), names[k]);
+        ck_assert_msg(scenario_load(sc, path, NULL, 0, err, sizeof err) == 0, "%s", err);
+    }
+}
+END_TEST
+
+Suite *suite_scenario(void)
+{
+    Suite *s = suite_create("scenario");
+    TCase *tc = tcase_create("loader");
+    tcase_add_checked_fixture(tc, setup, teardown);
+    tcase_add_test(tc, resolves_sections_and_defaults);
+    tcase_add_test(tc, set_overrides_as_if_in_the_file);
+    tcase_add_test(tc, bad_input_names_file_and_line);
+    tcase_add_test(tc, missing_file_is_an_error);
+    tcase_add_test(tc, every_shipped_scenario_loads);
+    suite_add_tcase(s, tc);
+    return s;
+}

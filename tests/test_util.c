@@ -1,0 +1,59 @@
+#include "test_util.h"
+
+#include <stdlib.h>
+
+void paper_params(omni_params *p)
+{
+    omni_default_params(p, 3);
+    p->mass = 17.0;
+    p->inertia = 0.227;
+    p->wheel[0].normal = 60.43;
+    p->wheel[1].normal = 50.63;
+    p->wheel[2].normal = 55.53;
+}
+
+void make_model(omni_model *m, const omni_params *p)
+{
+    omni_error e = {0};
+    int rc = omni_model_init(m, p, &e);
+    ck_assert_msg(rc == OMNI_OK, "model rejected: %s.%s (wheel %d) %s", e.section, e.key, e.wheel, e.message);
+}
+
+int run_constant(const omni_model *m, double vx, double vy, double omega, double duration, double reach,
+                 run_result *r)
+{
+    omni_inputs in;
+    omni_reset(m, &r->s);
+    omni_inputs_init(m, &in);
+    in.setpoint[0] = vx;
+    in.setpoint[1] = vy;
+    in.setpoint[2] = omega;
+    r->peak_accel_x = 0.0;
+    r->t_reach = -1.0;
+    long steps = lround(duration / m->p.dt);
+    for (long k = 0;; k++) {
+        omni_control(m, &r->s, &in);
+        omni_observe(m, &r->s, &in, &r->out);
+        if (r->out.accel[0] > r->peak_accel_x)
+            r->peak_accel_x = r->out.accel[0];
+        if (r->t_reach < 0.0 && r->s.vel[0] >= reach)
+            r->t_reach = (double)r->out.t;
+        if (k == steps)
+            return OMNI_OK;
+        int rc = omni_advance(m, &r->s, &in);
+        if (rc != OMNI_OK)
+            return rc;
+    }
+}
+
+const char *source_root(void)
+{
+    const char *root = getenv("OMNISIM_ROOT");
+    return root != NULL ? root : ".";
+}
+
+const char *cli_path(void)
+{
+    const char *cli = getenv("OMNISIM_CLI");
+    return cli != NULL ? cli : "build/omnisim";
+}

@@ -1,0 +1,39 @@
+/* Shared helpers of the test suites. */
+#ifndef OMNISIM_TEST_UTIL_H
+#define OMNISIM_TEST_UTIL_H
+
+#include <check.h>
+#include <math.h>
+
+#include <omnisim/omnisim.h>
+
+#define TEST_PI 3.14159265358979323846
+
+/* The paper's robot (docs/MODEL.md validation case 4) on the default layout. */
+void paper_params(omni_params *p);
+
+/* A model from params, failing the test if the parameters are rejected. */
+void make_model(omni_model *m, const omni_params *p);
+
+/* Runs for duration s at a constant set-point (local frame) from rest. */
+typedef struct {
+    omni_state s;
+    omni_outputs out;     /* at the end */
+    double peak_accel_x;  /* m/s^2, largest inertial acceleration along x seen */
+    double t_reach;       /* s, first time vx >= reach (or -1) */
+} run_result;
+int run_constant(const omni_model *m, double vx, double vy, double omega, double duration, double reach,
+                 run_result *r);
+
+/* The source tree and the built CLI (from the environment the Makefile sets). */
+const char *source_root(void);
+const char *cli_path(void);
+
+#define ck_assert_near(x, y, tol)                                                                  \
+    do {                                                                                           \
+        double x_ = (double)(x), y_ = (double)(y), t_ = (double)(tol);                             \
+        ck_assert_msg(fabs(x_ - y_) <= t_, "%s = %.12g, expected %s = %.12g within %.3g (off by %.3g)", \
+                      #x, x_, #y, y_, t_, fabs(x_ - y_));                                          \
+    } while (0)
+
+#endif

@@ -1,0 +1,223 @@
+/* The validation cases of docs/MODEL.md, each with its tolerance. */
+#include <string.h>
+
+#include "suites.h"
+#include "test_util.h"
+
+/* 1. A wheel in the air, 24 V: w_m = w0 (1 - exp(-t/tau)), tolerance 0.2 % of w0. */
+START_TEST(case1_free_wheel_step_response)
+{
+    omni_params p;
+    omni_model m;
+    omni_default_params(&p, 3);
+    for (int i = 0; i < 3; i++)
+        p.wheel[i].normal = 0.0;
+    p.controller_type = OMNI_CONTROLLER_NONE;
+    p.dt = 1e-4;
+    make_model(&m, &p);
+    double w0 = 24.0 / p.ke;
+    double J = p.wheel[0].inertia + p.gear_ratio * p.gear_ratio * p.rotor_inertia;
+    double tau = J * p.resistance / (p.gear_efficiency * p.gear_ratio * p.gear_ratio * p.kt * p.ke);
+    ck_assert_near(w0, 794.7, 0.05);
+    omni_state s;
+    omni_inputs in;
+    omni_reset(&m, &s);
+    omni_inputs_init(&m, &in);
+    for (int i = 0; i < 3; i++)
+        in.voltage[i] = 24.0;
+    for (int k = 0; k <= 500; k++) {
+        double t = k * 1e-4;
+        double expect = w0 * (1.0 - exp(-t / tau));
+        ck_assert_near(p.gear_ratio * s.wheel[0], expect, 2e-3 * w0);
+        ck_assert_near(s.wheel[1], s.wheel[0], 0.0);
+        omni_step(&m, &s, &in);
+    }
+}
+END_TEST
+
+/* 2. High friction: no slip; body velocity = forward kinematics of the wheel speeds to 1e-6. */
+START_TEST(case2_no_slip_limit)
+{
+    omni_params p;
+    omni_model m;
+    paper_params(&p);
+    for (int i = 0; i < 3; i++)
+        p.wheel[i].mu_max = 5.0;
+    p.friction_k = 1000.0;
+    p.cpr = 0;
+    make_model(&m, &p);
+    run_result r;
+    /* Straight motion: a turning robot needs centripetal traction, hence slip. */
+    ck_assert_int_eq(run_constant(&m, 1.0, 0.5, 0.0, 2.0, 10.0, &r), OMNI_OK);
+    omni_real odo[3];
+    omni_forward_kinematics(&m, r.s.wheel, odo);
+    for (int k = 0; k < 3; k++)
+        ck_assert_near(r.s.vel[k], odo[k], 1e-6);
+    for (int i = 0; i < 3; i++)
+        ck_assert_near(r.out.slip[i], 0.0, 1e-6);
+}
+END_TEST
+
+/* 3. Equal loads, wheels spinning hard: a_x = mu g / sqrt(3) = 1.416 m/s^2, vy = omega = 0. */
+START_TEST(case3_friction_limited_acceleration)
+{
+    omni_params p;
+    omni_model m;
+    omni_default_params(&p, 3);
+    p.friction_model = OMNI_FRICTION_LINEAR; /* reaches mu_max exactly once slipping */
+    p.friction_knee = 0.01;
+    p.cpr = 0; /* a quantising encoder breaks the mirror symmetry slightly (case 5) */
+    make_model(&m, &p);
+    run_result r;
+    ck_assert_int_eq(run_constant(&m, 3.0, 0.0, 0.0, 1.0, 10.0, &r), OMNI_OK);
+    double a = p.wheel[0].mu_max * p.gravity / sqrt(3.0);
+    ck_assert_near(a, 1.416, 5e-4);
+    ck_assert_near(r.out.accel[0], a, 1e-9 + 1e-6 * a);
+    ck_assert_near(r.s.vel[0], a * 1.0, 0.01 * a); /* minus the few ms of spin-up */
+    ck_assert_near(r.s.vel[1], 0.0, 1e-12);
+    ck_assert_near(r.s.vel[2], 0.0, 1e-12);
+}
+END_TEST
+
+/* 4. The paper's experiment. */
+START_TEST(case4_paper_experiment)
+{
+    omni_params p;
+    omni_model m;
+    paper_params(&p);
+    make_model(&m, &p);
+    omni_state s;
+    omni_inputs in;
+    omni_outputs out;
+    omni_reset(&m, &s);
+    omni_inputs_init(&m, &in);
+    in.setpoint[0] = 2.0;
+    double peak_accel = 0, t_reach = -1, max_slip_gap = 0, max_heading = 0;
+    for (int k = 0; k <= 3000; k++) {
+        omni_control(&m, &s, &in);
+        omni_observe(&m, &s, &in, &out);
+        double t = k * 1e-3;
+        if (t > 0.05 && t < 0.8) { /* sliding, |s| > 0.6 m/s: |F| = mu N (atan: within 1 %) */
+            ck_assert_near(fabs(out.force[0]), 15.11, 0.01 * 15.11);
+            ck_assert_near(fabs(out.force[1]), 12.66, 0.01 * 12.66);
+            max_slip_gap = fmax(max_slip_gap, fabs(fabs(out.slip[0]) - fabs(out.slip[1])));
+        }
+        peak_accel = fmax(peak_accel, out.accel[0]);
+        if (t_reach < 0 && s.vel[0] >= 2.0 * 0.99)
+            t_reach = t;
+        max_heading = fmax(max_heading, fabs(s.pose[2]));
+        if (k < 3000)
+            ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_OK);
+    }
+    ck_assert_msg(peak_accel <= 1.416 + 1e-3, "a_x peaked at %g", peak_accel);
+    ck_assert_msg(t_reach >= 1.41 * 0.99, "reached 2 m/s at %g s", t_reach);
+    ck_assert_msg(max_slip_gap > 0.05, "slips of wheels 1 and 2 should differ (by %g)", max_slip_gap);
+    ck_assert_msg(max_heading > 0.1 && fabs(s.pose[1]) > 0.1, "the robot should curve");
+    ck_assert_near(s.vel[0], 2.0, 0.02);
+    ck_assert_near(s.vel[1], 0.0, 0.02);
+    ck_assert_near(s.vel[2], 0.0, 0.02);
+}
+END_TEST
+
+static void run_loads(double n1, double n2, int cpr, run_result *r)
+{
+    omni_params p;
+    omni_model m;
+    paper_params(&p);
+    p.wheel[0].normal = n1;
+    p.wheel[1].normal = n2;
+    p.cpr = cpr;
+    make_model(&m, &p);
+    ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, 3.0, 10.0, r), OMNI_OK);
+}
+
+/* 5. Mirror symmetry. Exact to rounding with an ideal encoder; a quantising
+ * encoder (floor of a signed count) is not mirror-symmetric itself, so with it
+ * the tolerance is 1 mm. */
+START_TEST(case5_mirror_symmetry)
+{
+    run_result a, b;
+    run_loads(55.0, 55.0, 0, &a);
+    ck_assert_near(a.s.pose[2], 0.0, 1e-12);
+    ck_assert_near(a.s.pose[1], 0.0, 1e-12);
+    run_loads(60.43, 50.63, 0, &a);
+    run_loads(50.63, 60.43, 0, &b);
+    ck_assert_near(a.s.pose[0], b.s.pose[0], 1e-9);
+    ck_assert_near(a.s.pose[1], -b.s.pose[1], 1e-9);
+    ck_assert_near(a.s.pose[2], -b.s.pose[2], 1e-9);
+    run_loads(60.43, 50.63, 2000, &a);
+    run_loads(50.63, 60.43, 2000, &b);
+    ck_assert_near(a.s.pose[1], -b.s.pose[1], 1e-3);
+    ck_assert_near(a.s.pose[2], -b.s.pose[2], 1e-3);
+}
+END_TEST
+
+/* 7. Determinism: two runs give identical states, bit for bit. */
+START_TEST(case7_determinism)
+{
+    run_result a, b;
+    run_loads(60.43, 50.63, 2000, &a);
+    run_loads(60.43, 50.63, 2000, &b);
+    ck_assert_int_eq(memcmp(&a.s, &b.s, sizeof a.s), 0);
+}
+END_TEST
+
+/* 8. Energy: electrical = copper + gear + bearing + slip + change of kinetic
+ * energy (+ the inductor's), to integration accuracy: 1e-6 of the electrical
+ * energy with RK4 at 0.1 ms, 1e-3 with the default integrator at 1 ms. */
+static void energy_case(int integrator, double dt, double inductance, double tol)
+{
+    omni_params p;
+    omni_model m;
+    paper_params(&p);
+    p.integrator = integrator;
+    p.dt = dt;
+    p.inductance = inductance;
+    p.roller_damping = 1.5;
+    for (int i = 0; i < 3; i++)
+        p.wheel[i].damping = 2e-3;
+    make_model(&m, &p);
+    omni_state s;
+    omni_inputs in;
+    omni_reset(&m, &s);
+    omni_inputs_init(&m, &in);
+    in.setpoint[0] = 2.0;
+    in.setpoint[2] = 1.0;
+    long steps = lround(2.0 / dt);
+    for (long k = 0; k < steps; k++)
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    double ke = 0.5 * p.mass * (s.vel[0] * s.vel[0] + s.vel[1] * s.vel[1]) + 0.5 * p.inertia * s.vel[2] * s.vel[2];
+    for (int i = 0; i < 3; i++)
+        ke += 0.5 * m.j_eff[i] * s.wheel[i] * s.wheel[i] + 0.5 * p.inductance * s.current[i] * s.current[i];
+    const omni_energy *e = &s.energy;
+    double losses = e->copper + e->gear + e->bearing + e->slip;
+    ck_assert_msg(e->bearing > 0 && e->slip > 0 && e->copper > 0, "every loss should be exercised");
+    ck_assert_msg(fabs(e->electrical - losses - ke) <= tol * e->electrical,
+                  "integrator %d: in %.9g J, losses %.9g J, kinetic %.9g J: imbalance %.3g J", integrator,
+                  e->electrical, losses, ke, e->electrical - losses - ke);
+}
+
+START_TEST(case8_energy_balance)
+{
+    energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, 1e-6);
+    energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, 1e-6);
+    energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 0.0, 1e-3);
+    energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 8.2e-5, 1e-3);
+}
+END_TEST
+
+Suite *suite_validation(void)
+{
+    Suite *s = suite_create("validation");
+    TCase *tc = tcase_create("cases");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, case1_free_wheel_step_response);
+    tcase_add_test(tc, case2_no_slip_limit);
+    tcase_add_test(tc, case3_friction_limited_acceleration);
+    tcase_add_test(tc, case4_paper_experiment);
+    tcase_add_test(tc, case5_mirror_symmetry);
+    tcase_add_test(tc, case7_determinism);
+    tcase_add_test(tc, case8_energy_balance);
+    suite_add_tcase(s, tc);
+    return s;
+}
