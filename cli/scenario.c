@@ -335,7 +335,7 @@ static int apply_cli_key(loader *ld, entry *e, scenario *sc)
             if (len == 0 || len >= sizeof sc->can_bus || strpbrk(e->value, " \t<>") != NULL)
                 return failf(ld, e, "bus = '%s': must be a name of 1 to %zu characters without spaces or <>",
                              e->value, sizeof sc->can_bus - 1);
-            snprintf(sc->can_bus, sizeof sc->can_bus, "%s", e->value);
+            memcpy(sc->can_bus, e->value, len + 1); /* fits: checked above */
             return 0;
         }
         if (!parse_real(e->value, &v))

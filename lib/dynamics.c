@@ -49,62 +49,71 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
 }
 
 void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,
-              omni_real *dy, omni_eval *aux, omni_real *jac)
+              omni_real *dy, omni_eval *aux, omni_jacobian *jac)
 {
     const omni_params *p = &m->p;
     const int n = m->n;
     const int inductive = p->inductance > OMNI_R(0.0);
+    const int atan_curve = p->friction_model == OMNI_FRICTION_ATAN;
     const omni_real vx = y[Y_VEL], vy = y[Y_VEL + 1], om = y[Y_VEL + 2];
-    const omni_real G = p->gear_ratio, R = p->resistance;
-    const omni_real c_roll = p->roller_damping;
+    const omni_real R = p->resistance, inv_R = OMNI_R(1.0) / R, c_roll = p->roller_damping;
+    const omni_real k = p->friction_k, atan_scale = OMNI_R(2.0) / OMNI_PI;
     unsigned flags = 0u;
 
     /* Slip and friction coefficient; the loads may depend on them. */
+    omni_real fx = in->force[0], fy = in->force[1], tz = in->torque, p_slip = OMNI_R(0.0);
     for (int i = 0; i < n; i++) {
-        omni_real vt = -m->sin_a[i] * vx + m->cos_a[i] * vy + p->wheel[i].distance * om;
-        aux->slip[i] = vt - p->wheel[i].radius * y[Y_WHEEL + i];
-        aux->mu[i] = omni_friction(m, p->wheel[i].mu_max, aux->slip[i], &aux->dmu[i]);
-        aux->roller[i] = -c_roll * (m->cos_a[i] * vx + m->sin_a[i] * vy);
-        if (omni_fabs(aux->mu[i]) >= OMNI_R(0.9) * p->wheel[i].mu_max && p->wheel[i].mu_max > OMNI_R(0.0))
+        const omni_wheel_params *w = &p->wheel[i];
+        const omni_real s = -m->sin_a[i] * vx + m->cos_a[i] * vy + w->distance * om - w->radius * y[Y_WHEEL + i];
+        omni_real mu, dmu;
+        if (atan_curve) { /* the default curve, inline */
+            const omni_real ks = k * s, c = w->mu_max * atan_scale;
+            mu = c * omni_atan(ks);
+            dmu = c * k / (OMNI_R(1.0) + ks * ks);
+        } else {
+            mu = omni_friction(m, w->mu_max, s, &dmu);
+        }
+        aux->slip[i] = s;
+        aux->mu[i] = mu;
+        aux->dmu[i] = dmu;
+        if (omni_fabs(mu) >= OMNI_R(0.9) * w->mu_max && w->mu_max > OMNI_R(0.0))
             flags |= OMNI_FLAG_SLIPPING;
-    }
-
-    omni_real rest_x = in->force[0], rest_y = in->force[1];
-    for (int i = 0; i < n; i++) {
-        rest_x += aux->roller[i] * m->cos_a[i];
-        rest_y += aux->roller[i] * m->sin_a[i];
+        const omni_real v_r = m->cos_a[i] * vx + m->sin_a[i] * vy, roller = -c_roll * v_r;
+        aux->roller[i] = roller;
+        fx += roller * m->cos_a[i];
+        fy += roller * m->sin_a[i];
+        p_slip -= roller * v_r;
     }
     if (p->load_mode == OMNI_LOAD_DYNAMIC)
-        dynamic_loads(m, aux->mu, rest_x, rest_y, aux->normal);
+        dynamic_loads(m, aux->mu, fx, fy, aux->normal);
     else
         for (int i = 0; i < n; i++)
             aux->normal[i] = m->load_static[i];
 
-    omni_real fx = rest_x, fy = rest_y, tz = in->torque;
-    omni_real p_elec = OMNI_R(0.0), p_copper = OMNI_R(0.0), p_gear = OMNI_R(0.0);
-    omni_real p_bearing = OMNI_R(0.0), p_slip = OMNI_R(0.0);
+    omni_real p_elec = OMNI_R(0.0), p_copper = OMNI_R(0.0), p_gear = OMNI_R(0.0), p_bearing = OMNI_R(0.0);
+    const omni_real emf_k = m->emf_per_wheel;
     for (int i = 0; i < n; i++) {
         const omni_wheel_params *w = &p->wheel[i];
-        omni_real F = -aux->mu[i] * aux->normal[i];
+        const omni_real F = -aux->mu[i] * aux->normal[i];
         aux->force[i] = F;
-        fx += -F * m->sin_a[i];
+        fx -= F * m->sin_a[i];
         fy += F * m->cos_a[i];
         tz += w->distance * F;
+        p_slip -= F * aux->slip[i];
 
         /* The driver: supply limit, then current limit by lowering U. */
-        omni_real wheel = y[Y_WHEEL + i];
-        omni_real emf = p->ke * G * wheel;
+        const omni_real wheel = y[Y_WHEEL + i], emf = emf_k * wheel;
         omni_real U = omni_clamp(u[i], -p->supply, p->supply), du_dw = OMNI_R(0.0), I;
         if (!in->enabled) {
             U = emf; /* open terminals */
             I = inductive ? y[Y_CURRENT(n) + i] : OMNI_R(0.0);
-            du_dw = p->ke * G;
+            du_dw = emf_k;
         } else {
             if (p->current_limit > OMNI_R(0.0)) {
                 omni_real lo = emf - R * p->current_limit, hi = emf + R * p->current_limit;
                 if (U < lo || U > hi) {
                     U = U < lo ? lo : hi;
-                    du_dw = p->ke * G;
+                    du_dw = emf_k;
                     flags |= OMNI_FLAG_CURRENT_LIMITED;
                 }
                 if (U > p->supply || U < -p->supply) {
@@ -112,14 +121,14 @@ void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const
                     du_dw = OMNI_R(0.0);
                 }
             }
-            I = inductive ? y[Y_CURRENT(n) + i] : (U - emf) / R;
+            I = inductive ? y[Y_CURRENT(n) + i] : (U - emf) * inv_R;
         }
         aux->voltage[i] = U;
         aux->current[i] = I;
         aux->du_dw[i] = du_dw;
 
-        omni_real tau_m = p->kt * I, w_m = G * wheel;
-        dy[Y_WHEEL + i] = (p->gear_efficiency * G * tau_m - w->radius * F - w->damping * wheel) / m->j_eff[i];
+        const omni_real tau_m = p->kt * I, w_m = p->gear_ratio * wheel;
+        dy[Y_WHEEL + i] = (m->torque_per_amp * I - w->radius * F - w->damping * wheel) * m->inv_j[i];
         if (inductive)
             dy[Y_CURRENT(n) + i] = in->enabled ? (U - emf - R * I) / p->inductance : -R * I / p->inductance;
         else
@@ -130,14 +139,13 @@ void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const
         p_copper += R * I * I;
         p_gear += (OMNI_R(1.0) - p->gear_efficiency) * tau_m * w_m;
         p_bearing += w->damping * wheel * wheel;
-        p_slip += -F * aux->slip[i] - aux->roller[i] * (m->cos_a[i] * vx + m->sin_a[i] * vy);
     }
 
     const omni_real heading = y[Y_POSE + 2];
     const omni_real ch = omni_cos(heading), sh = omni_sin(heading);
-    aux->accel[0] = fx / p->mass;
-    aux->accel[1] = fy / p->mass;
-    aux->accel[2] = tz / p->inertia;
+    aux->accel[0] = fx * m->inv_mass;
+    aux->accel[1] = fy * m->inv_mass;
+    aux->accel[2] = tz * m->inv_inertia;
     dy[Y_POSE] = vx * ch - vy * sh;
     dy[Y_POSE + 1] = vx * sh + vy * ch;
     dy[Y_POSE + 2] = om;
@@ -160,14 +168,14 @@ void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const
 
     /* Jacobian of the velocity block z = (vx, vy, omega, w_1..n[, I_1..n]),
      * loads frozen (a W-method keeps its order with an inexact Jacobian). */
-    const int d = omni_block_size(m);
-    for (int k = 0; k < d * d; k++)
-        jac[k] = OMNI_R(0.0);
-    const omni_real inv_m = OMNI_R(1.0) / p->mass, inv_I = OMNI_R(1.0) / p->inertia;
+    const omni_real inv_m = m->inv_mass, G = p->gear_ratio;
+    const omni_real scale[3] = {inv_m, inv_m, m->inv_inertia};
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++)
+            jac->body[a][b] = OMNI_R(0.0);
     for (int i = 0; i < n; i++) {
         const omni_wheel_params *w = &p->wheel[i];
-        omni_real e_t[3] = {-m->sin_a[i], m->cos_a[i], w->distance};
-        omni_real g_r[2] = {m->cos_a[i], m->sin_a[i]};
+        const omni_real e_t[3] = {-m->sin_a[i], m->cos_a[i], w->distance};
         /* dF/ds by the chord mu(s)/s, not the tangent: at or above the knee the
          * tangent is flat and a step would cross the steep grip region and
          * overshoot to the other side; the chord keeps F(s) -> 0 as s -> 0
@@ -175,37 +183,61 @@ void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const
         omni_real s_i = aux->slip[i];
         omni_real chord = omni_fabs(s_i) > OMNI_R(1e-9) ? aux->mu[i] / s_i : aux->dmu[i];
         omni_real D = -(chord > aux->dmu[i] ? chord : aux->dmu[i]) * aux->normal[i]; /* <= 0 */
-        omni_real scale[3] = {inv_m, inv_m, inv_I};
         /* Body rows: d(Q_body)/dv = D e_t e_t^T - c g g^T; d/dw_i = -r D e_t. */
         for (int a = 0; a < 3; a++) {
-            for (int b = 0; b < 3; b++) {
-                omni_real v = D * e_t[a] * e_t[b];
-                if (a < 2 && b < 2)
-                    v -= c_roll * g_r[a] * g_r[b];
-                jac[a * d + b] += v * scale[a];
-            }
-            jac[a * d + 3 + i] += -w->radius * D * e_t[a] * scale[a];
+            for (int b = 0; b < 3; b++)
+                jac->body[a][b] += D * e_t[a] * e_t[b] * scale[a];
+            jac->body_wheel[a][i] = -w->radius * D * e_t[a] * scale[a];
         }
         /* Wheel row: J dw/dt = eta G kt I - r F - b w. */
-        omni_real inv_j = OMNI_R(1.0) / m->j_eff[i];
-        int row = (3 + i) * d;
+        const omni_real inv_j = m->inv_j[i];
         for (int b = 0; b < 3; b++)
-            jac[row + b] = -w->radius * D * e_t[b] * inv_j;
-        omni_real dtorque = p->gear_efficiency * G * p->kt;
-        omni_real dI_dw = in->enabled ? (aux->du_dw[i] - p->ke * G) / R : OMNI_R(0.0);
+            jac->wheel_body[i][b] = -w->radius * D * e_t[b] * inv_j;
+        const omni_real dtorque = p->gear_efficiency * G * p->kt;
+        const omni_real dU = in->enabled ? aux->du_dw[i] - p->ke * G : OMNI_R(0.0);
+        const omni_real ww = (w->radius * w->radius * D - w->damping) * inv_j;
         if (inductive) {
-            jac[row + 3 + i] = (w->radius * w->radius * D - w->damping) * inv_j;
-            jac[row + 3 + n + i] = dtorque * inv_j;
-            int irow = (3 + n + i) * d;
-            jac[irow + 3 + i] = in->enabled ? (aux->du_dw[i] - p->ke * G) / p->inductance : OMNI_R(0.0);
-            jac[irow + 3 + n + i] = -R / p->inductance;
+            jac->ww[i] = ww;
+            jac->wi[i] = dtorque * inv_j;
+            jac->iw[i] = dU / p->inductance;
+            jac->ii[i] = -R / p->inductance;
         } else {
-            jac[row + 3 + i] = (w->radius * w->radius * D - w->damping + dtorque * dI_dw) * inv_j;
+            jac->ww[i] = ww + dtorque * dU / R * inv_j;
+            jac->wi[i] = jac->iw[i] = jac->ii[i] = OMNI_R(0.0);
         }
     }
-    /* The rotating frame's terms: dvx/dt += omega vy, dvy/dt -= omega vx. */
-    jac[0 * d + 1] += om;
-    jac[0 * d + 2] += vy;
-    jac[1 * d + 0] -= om;
-    jac[1 * d + 2] -= vx;
+    /* The rollers, and the rotating frame's terms: dvx/dt += omega vy, dvy/dt -= omega vx. */
+    for (int i = 0; i < n; i++) {
+        const omni_real g_r[2] = {m->cos_a[i], m->sin_a[i]};
+        for (int a = 0; a < 2; a++)
+            for (int b = 0; b < 2; b++)
+                jac->body[a][b] -= c_roll * g_r[a] * g_r[b] * inv_m;
+    }
+    jac->body[0][1] += om;
+    jac->body[0][2] += vy;
+    jac->body[1][0] -= om;
+    jac->body[1][2] -= vx;
+}
+
+void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense)
+{
+    const int n = m->n, d = omni_block_size(m);
+    for (int k = 0; k < d * d; k++)
+        dense[k] = OMNI_R(0.0);
+    for (int a = 0; a < 3; a++) {
+        for (int b = 0; b < 3; b++)
+            dense[a * d + b] = jac->body[a][b];
+        for (int i = 0; i < n; i++)
+            dense[a * d + 3 + i] = jac->body_wheel[a][i];
+    }
+    for (int i = 0; i < n; i++) {
+        for (int b = 0; b < 3; b++)
+            dense[(3 + i) * d + b] = jac->wheel_body[i][b];
+        dense[(3 + i) * d + 3 + i] = jac->ww[i];
+        if (d > 3 + n) {
+            dense[(3 + i) * d + 3 + n + i] = jac->wi[i];
+            dense[(3 + n + i) * d + 3 + i] = jac->iw[i];
+            dense[(3 + n + i) * d + 3 + n + i] = jac->ii[i];
+        }
+    }
 }

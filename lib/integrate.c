@@ -24,51 +24,76 @@
 #define ROS2_RTOL OMNI_R(3e-3)
 #define ROS2_MIN_FRACTION OMNI_R(1.0 / 4096.0) /* smallest substep, of dt */
 
-int omni_lu_factor(omni_real *a, int d, int *pivot)
+/* Inverts a 3x3 matrix by cofactors; returns 0 if it is singular. */
+static int invert3(const omni_real a[3][3], omni_real inv[3][3])
 {
-    for (int k = 0; k < d; k++) {
-        int best = k;
-        for (int i = k + 1; i < d; i++)
-            if (omni_fabs(a[i * d + k]) > omni_fabs(a[best * d + k]))
-                best = i;
-        pivot[k] = best;
-        if (!(omni_fabs(a[best * d + k]) > OMNI_R(0.0)))
-            return 0;
-        if (best != k)
-            for (int j = 0; j < d; j++) {
-                omni_real t = a[k * d + j];
-                a[k * d + j] = a[best * d + j];
-                a[best * d + j] = t;
-            }
-        omni_real inv = OMNI_R(1.0) / a[k * d + k];
-        for (int i = k + 1; i < d; i++) {
-            omni_real f = a[i * d + k] * inv;
-            a[i * d + k] = f;
-            if (f > OMNI_R(0.0) || f < OMNI_R(0.0))
-                for (int j = k + 1; j < d; j++)
-                    a[i * d + j] -= f * a[k * d + j];
-        }
-    }
+    omni_real c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
+    omni_real c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
+    omni_real c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
+    omni_real det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    if (!(omni_fabs(det) > OMNI_R(0.0)) || !omni_isfinite(det))
+        return 0;
+    omni_real r = OMNI_R(1.0) / det;
+    inv[0][0] = c00 * r;
+    inv[1][0] = c01 * r;
+    inv[2][0] = c02 * r;
+    inv[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) * r;
+    inv[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) * r;
+    inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) * r;
+    inv[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) * r;
+    inv[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) * r;
+    inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) * r;
     return 1;
 }
 
-void omni_lu_solve(const omni_real *lu, const int *pivot, int d, omni_real *b)
+int omni_w_factor(const omni_model *m, const omni_jacobian *jac, omni_real g, omni_w_factors *f)
 {
-    /* The factorisation swapped whole rows (its multipliers too): permute
-     * b completely first, then substitute forward. */
-    for (int k = 0; k < d; k++)
-        if (pivot[k] != k) {
-            omni_real t = b[k];
-            b[k] = b[pivot[k]];
-            b[pivot[k]] = t;
+    const int n = m->n;
+    omni_real schur[3][3];
+    for (int a = 0; a < 3; a++)
+        for (int b = 0; b < 3; b++)
+            schur[a][b] = (a == b ? OMNI_R(1.0) : OMNI_R(0.0)) - g * jac->body[a][b];
+    for (int i = 0; i < n; i++) {
+        /* The wheel's own block of W: [1 - g ww, -g wi; -g iw, 1 - g ii] (1 - g ii = 1
+         * without inductance, where wi = iw = ii = 0). */
+        omni_real d00 = OMNI_R(1.0) - g * jac->ww[i], d01 = -g * jac->wi[i];
+        omni_real d10 = -g * jac->iw[i], d11 = OMNI_R(1.0) - g * jac->ii[i];
+        omni_real det = d00 * d11 - d01 * d10;
+        if (!(omni_fabs(det) > OMNI_R(0.0)))
+            return 0;
+        f->d_inv[i][0][0] = d11 / det;
+        f->d_inv[i][0][1] = -d01 / det;
+        f->d_inv[i][1][0] = -d10 / det;
+        f->d_inv[i][1][1] = d00 / det;
+        for (int a = 0; a < 3; a++) {
+            f->b[a][i] = -g * jac->body_wheel[a][i];
+            f->c[i][a] = -g * jac->wheel_body[i][a];
         }
-    for (int k = 0; k < d; k++)
-        for (int i = k + 1; i < d; i++)
-            b[i] -= lu[i * d + k] * b[k];
-    for (int k = d - 1; k >= 0; k--) {
-        for (int j = k + 1; j < d; j++)
-            b[k] -= lu[k * d + j] * b[j];
-        b[k] /= lu[k * d + k];
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++)
+                schur[a][b] -= f->b[a][i] * f->d_inv[i][0][0] * f->c[i][b];
+    }
+    return invert3((const omni_real(*)[3])schur, f->s_inv);
+}
+
+void omni_w_solve(const omni_model *m, const omni_w_factors *f, omni_real *z)
+{
+    const int n = m->n, inductive = m->p.inductance > OMNI_R(0.0);
+    omni_real tw[OMNI_MAX_WHEELS], ti[OMNI_MAX_WHEELS], rb[3] = {z[0], z[1], z[2]};
+    for (int i = 0; i < n; i++) {
+        omni_real rw = z[3 + i], ri = inductive ? z[3 + n + i] : OMNI_R(0.0);
+        tw[i] = f->d_inv[i][0][0] * rw + f->d_inv[i][0][1] * ri;
+        ti[i] = f->d_inv[i][1][0] * rw + f->d_inv[i][1][1] * ri;
+        for (int a = 0; a < 3; a++)
+            rb[a] -= f->b[a][i] * tw[i];
+    }
+    for (int a = 0; a < 3; a++)
+        z[a] = f->s_inv[a][0] * rb[0] + f->s_inv[a][1] * rb[1] + f->s_inv[a][2] * rb[2];
+    for (int i = 0; i < n; i++) {
+        omni_real cy = f->c[i][0] * z[0] + f->c[i][1] * z[1] + f->c[i][2] * z[2];
+        z[3 + i] = tw[i] - f->d_inv[i][0][0] * cy;
+        if (inductive)
+            z[3 + n + i] = ti[i] - f->d_inv[i][1][0] * cy;
     }
 }
 
@@ -80,20 +105,17 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
 {
     const omni_real gamma = OMNI_R(1.7071067811865475);
     const int size = Y_SIZE(m->n), d = omni_block_size(m), n = m->n;
-    omni_real w[Z_MAX * Z_MAX], k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
-    int pivot[Z_MAX];
+    omni_real k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
+    omni_jacobian jac;
+    omni_w_factors w;
     omni_eval aux;
 
-    omni_rhs(m, y, u, in, k1, &aux, w);
-    for (int k = 0; k < d * d; k++)
-        w[k] *= -gamma * h;
-    for (int k = 0; k < d; k++)
-        w[k * d + k] += OMNI_R(1.0);
+    omni_rhs(m, y, u, in, k1, &aux, &jac);
     /* W is I minus a small multiple of a Jacobian with a non-positive
      * dominant part; a singular W means h is absurd for the model. */
-    int invertible = omni_lu_factor(w, d, pivot);
+    int invertible = omni_w_factor(m, &jac, gamma * h, &w);
     if (invertible)
-        omni_lu_solve(w, pivot, d, &k1[Y_VEL]);
+        omni_w_solve(m, &w, &k1[Y_VEL]);
 
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
@@ -101,7 +123,7 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
     for (int k = 0; k < size; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
     if (invertible)
-        omni_lu_solve(w, pivot, d, &k2[Y_VEL]);
+        omni_w_solve(m, &w, &k2[Y_VEL]);
 
     /* Error: y_ros2 - (y_n + h k1) = h (k1 + k2) / 2 on the velocity block,
      * filtered through W^-1 (Shampine): the embedded first-order solution is
@@ -111,7 +133,7 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
     for (int k = 0; k < d; k++)
         err[k] = h * OMNI_R(0.5) * (k1[Y_VEL + k] + k2[Y_VEL + k]);
     if (invertible)
-        omni_lu_solve(w, pivot, d, err);
+        omni_w_solve(m, &w, err);
     omni_real norm = OMNI_R(0.0);
     for (int k = Y_VEL; k < Y_VEL + d; k++) {
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);

@@ -37,10 +37,25 @@ typedef struct {
     unsigned flags;
 } omni_eval;
 
+/* The velocity block's Jacobian, by its structure: the body couples to every
+ * wheel speed, a wheel to the body and to its own current, and nothing else. */
+typedef struct {
+    omni_real body[3][3];                    /* d(body rates) / d(vx, vy, omega) */
+    omni_real body_wheel[3][OMNI_MAX_WHEELS]; /* d(body rates) / d w_i */
+    omni_real wheel_body[OMNI_MAX_WHEELS][3]; /* d(dw_i/dt) / d(vx, vy, omega) */
+    omni_real ww[OMNI_MAX_WHEELS];           /* d(dw_i/dt) / d w_i */
+    omni_real wi[OMNI_MAX_WHEELS];           /* d(dw_i/dt) / d I_i (inductive armature) */
+    omni_real iw[OMNI_MAX_WHEELS];           /* d(dI_i/dt) / d w_i */
+    omni_real ii[OMNI_MAX_WHEELS];           /* d(dI_i/dt) / d I_i */
+} omni_jacobian;
+
 /* dy = f(y) with the held voltages u and the inputs' forces; fills aux, and
- * the velocity block's Jacobian (row-major, omni_block_size squared) if jac. */
+ * the velocity block's Jacobian if jac is not NULL. */
 void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,
-              omni_real *dy, omni_eval *aux, omni_real *jac);
+              omni_real *dy, omni_eval *aux, omni_jacobian *jac);
+
+/* The Jacobian as a dense row-major matrix of omni_block_size squared (for tests). */
+void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense);
 
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
  * substep to try first, updated; returns the substeps taken), or RK4 in one. */
@@ -49,10 +64,20 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
 void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
                         omni_real h);
 
-/* Solves A x = b in place (b becomes x) for a d x d row-major A, which it
- * overwrites with its LU factors; partial pivoting. Returns 0 if singular. */
-int omni_lu_factor(omni_real *a, int d, int *pivot);
-void omni_lu_solve(const omni_real *lu, const int *pivot, int d, omni_real *b);
+/* W = I - g J factored by its structure: the wheels' own blocks (1x1, or 2x2
+ * with the armature current) are inverted and eliminated, leaving a 3x3 Schur
+ * complement for the body. O(n) instead of the O(n^3) of a dense LU. */
+typedef struct {
+    omni_real s_inv[3][3];                   /* inverse Schur complement */
+    omni_real b[3][OMNI_MAX_WHEELS];         /* W's body rows, wheel columns */
+    omni_real c[OMNI_MAX_WHEELS][3];         /* W's wheel rows, body columns */
+    omni_real d_inv[OMNI_MAX_WHEELS][2][2];  /* inverse per-wheel blocks (w, I) */
+} omni_w_factors;
+
+/* Returns 0 if W is singular (then f is unusable). */
+int omni_w_factor(const omni_model *m, const omni_jacobian *jac, omni_real g, omni_w_factors *f);
+/* Solves W z = r in place; z is the velocity block (vx, vy, omega, w_1..n, I_1..n). */
+void omni_w_solve(const omni_model *m, const omni_w_factors *f, omni_real *z);
 
 omni_real omni_default_wheel_angle(int i, int n);
 int omni_check_table_ranges(const omni_params *p, omni_error *err);

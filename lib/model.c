@@ -137,6 +137,13 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
             m->load_static[i] = OMNI_R(0.0);
     }
 
+    for (int i = 0; i < n; i++)
+        m->inv_j[i] = OMNI_R(1.0) / m->j_eff[i];
+    m->inv_mass = OMNI_R(1.0) / p->mass;
+    m->inv_inertia = OMNI_R(1.0) / p->inertia;
+    m->emf_per_wheel = p->ke * p->gear_ratio;
+    m->torque_per_amp = p->gear_efficiency * p->gear_ratio * p->kt;
+
     m->table_peak = OMNI_R(1.0);
     if (p->friction_model == OMNI_FRICTION_TABLE) {
         rc = check_friction_table(p, &m->table_peak, err);

@@ -28,7 +28,7 @@ END_TEST
 
 /* Evaluates the dynamics at a state with the given body velocity, wheel slips and voltages. */
 static void evaluate(const omni_model *m, const double vel[3], const double slip[3], const double u[3],
-                     const omni_inputs *in, omni_real *y, omni_real *dy, omni_eval *aux, omni_real *jac)
+                     const omni_inputs *in, omni_real *y, omni_real *dy, omni_eval *aux, omni_jacobian *jac)
 {
     for (int k = 0; k < Y_MAX; k++)
         y[k] = 0.0;
@@ -108,10 +108,12 @@ START_TEST(jacobian_matches_finite_differences)
         omni_inputs in;
         omni_inputs_init(&m, &in);
         omni_real y[Y_MAX], dy[Y_MAX], dy2[Y_MAX], jac[Z_MAX * Z_MAX];
+        omni_jacobian structured;
         omni_eval aux;
         /* Small slips: there the chord slope the integrator uses equals the tangent. */
         double vel[3] = {1.2, 0.3, 0.7}, slip[3] = {1e-6, -2e-6, 3e-6}, u[3] = {5, -3, 2};
-        evaluate(&m, vel, slip, u, &in, y, dy, &aux, jac);
+        evaluate(&m, vel, slip, u, &in, y, dy, &aux, &structured);
+        omni_jacobian_dense(&m, &structured, jac);
         const int d = omni_block_size(&m);
         for (int c = 0; c < d; c++) {
             omni_real yy[Y_MAX];
@@ -130,6 +132,40 @@ START_TEST(jacobian_matches_finite_differences)
 }
 END_TEST
 
+START_TEST(structured_solve_matches_dense)
+{
+    for (int inductive = 0; inductive < 2; inductive++) {
+        omni_params p;
+        omni_model m;
+        paper_params(&p);
+        p.inductance = inductive ? 8.2e-5 : 0.0;
+        make_model(&m, &p);
+        omni_inputs in;
+        omni_inputs_init(&m, &in);
+        omni_real y[Y_MAX], dy[Y_MAX], dense[Z_MAX * Z_MAX];
+        omni_jacobian jac;
+        omni_eval aux;
+        double vel[3] = {0.8, -0.2, 1.1}, slip[3] = {0.3, -0.01, 0.002}, u[3] = {12, -3, 2};
+        evaluate(&m, vel, slip, u, &in, y, dy, &aux, &jac);
+        omni_jacobian_dense(&m, &jac, dense);
+        const int d = omni_block_size(&m);
+        const double g = 1.7e-3;
+        omni_w_factors f;
+        ck_assert_int_eq(omni_w_factor(&m, &jac, g, &f), 1);
+        omni_real z[Z_MAX], r[Z_MAX];
+        for (int k = 0; k < d; k++)
+            z[k] = r[k] = sin(1.0 + k);
+        omni_w_solve(&m, &f, z);
+        for (int a = 0; a < d; a++) { /* (I - g J) z == r */
+            double sum = z[a];
+            for (int b = 0; b < d; b++)
+                sum -= g * dense[a * d + b] * z[b];
+            ck_assert_near(sum, r[a], 1e-9 * (1.0 + fabs(r[a])));
+        }
+    }
+}
+END_TEST
+
 Suite *suite_model(void)
 {
     Suite *s = suite_create("model");
@@ -140,6 +176,7 @@ Suite *suite_model(void)
     suite_add_tcase(s, tc);
     tc = tcase_create("dynamics");
     tcase_add_test(tc, jacobian_matches_finite_differences);
+    tcase_add_test(tc, structured_solve_matches_dense);
     suite_add_tcase(s, tc);
     return s;
 }

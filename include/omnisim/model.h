@@ -182,6 +182,11 @@ typedef struct {
     omni_real load_static[OMNI_MAX_WHEELS]; /* N, normal forces at rest */
     omni_real load_transfer[2][OMNI_MAX_WHEELS]; /* dN_i/d(m h a_x), dN_i/d(m h a_y) */
     omni_real table_peak;                /* largest table mu, for scaling by mu_max */
+    /* constants of the hot loop */
+    omni_real inv_j[OMNI_MAX_WHEELS];    /* 1/kg m^2, 1 / j_eff */
+    omni_real inv_mass, inv_inertia;     /* 1/kg, 1/(kg m^2) */
+    omni_real emf_per_wheel;             /* V s/rad, k_e G: back-EMF per wheel speed */
+    omni_real torque_per_amp;            /* N m/A, eta G k_t: wheel torque per ampere */
 } omni_model;
 
 /* Checks *p and derives the model. Returns OMNI_OK, or OMNI_ERR_PARAM with
