@@ -176,13 +176,7 @@ void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const
     for (int i = 0; i < n; i++) {
         const omni_wheel_params *w = &p->wheel[i];
         const omni_real e_t[3] = {-m->sin_a[i], m->cos_a[i], w->distance};
-        /* dF/ds by the chord mu(s)/s, not the tangent: at or above the knee the
-         * tangent is flat and a step would cross the steep grip region and
-         * overshoot to the other side; the chord keeps F(s) -> 0 as s -> 0
-         * implicit. Any W keeps ROS2 second order. */
-        omni_real s_i = aux->slip[i];
-        omni_real chord = omni_fabs(s_i) > OMNI_R(1e-9) ? aux->mu[i] / s_i : aux->dmu[i];
-        omni_real D = -(chord > aux->dmu[i] ? chord : aux->dmu[i]) * aux->normal[i]; /* <= 0 */
+        const omni_real D = -aux->dmu[i] * aux->normal[i]; /* dF/ds <= 0 */
         /* Body rows: d(Q_body)/dv = D e_t e_t^T - c g g^T; d/dw_i = -r D e_t. */
         for (int a = 0; a < 3; a++) {
             for (int b = 0; b < 3; b++)

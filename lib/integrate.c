@@ -7,7 +7,16 @@
  *     y_n+1 = y_n + h (3/2 k1 + 1/2 k2)
  * second order for any W (so the Jacobian may be approximate: loads frozen,
  * limits piecewise) and L-stable with the exact one, so the stiff slip and
- * armature modes are damped, not amplified, at a 1 ms step. Only the velocity
+ * armature modes are damped, not amplified, at a 1 ms step.
+ *
+ * Each 1 ms step is taken in substeps chosen by two criteria: the embedded
+ * first-order error estimate (filtered through W^-1, Shampine, so that the
+ * damped stiff modes do not count), and the change of each friction curve's
+ * chord slope mu(s)/s across the substep: where a wheel passes the curve's
+ * knee between sliding and grip, the linearisation in W stops describing the
+ * force and the substep shrinks. Elsewhere one substep per step is the rule
+ * (1.01 on paper_fig5). The substep sequence depends only on the state, so
+ * runs stay deterministic. Only the velocity
  * block (body velocity, wheel speeds, currents) carries a Jacobian; for the
  * other rows (pose, shaft angles, energies) W = I and the scheme is Heun's.
  *
@@ -22,6 +31,7 @@
 #define ROS2_ATOL_WHEEL OMNI_R(3e-2)   /* rad/s */
 #define ROS2_ATOL_CURRENT OMNI_R(3e-2) /* A */
 #define ROS2_RTOL OMNI_R(3e-3)
+#define ROS2_CHORD_RATIO OMNI_R(2.0)  /* largest change of a friction chord slope per substep */
 #define ROS2_MIN_FRACTION OMNI_R(1.0 / 4096.0) /* smallest substep, of dt */
 
 /* Inverts a 3x3 matrix by cofactors; returns 0 if it is singular. */
@@ -97,6 +107,12 @@ void omni_w_solve(const omni_model *m, const omni_w_factors *f, omni_real *z)
     }
 }
 
+/* The chord slope mu(s)/s of a friction curve at slip s (its slope at 0). */
+static omni_real chord_slope(omni_real mu, omni_real slope, omni_real s)
+{
+    return omni_fabs(s) > OMNI_R(1e-9) ? mu / s : slope;
+}
+
 /* One ROS2 step of size h: y becomes the second-order solution; returns the
  * scaled norm of its difference to the embedded first-order one (<= 1 is
  * within tolerance). */
@@ -119,6 +135,9 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
 
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
+    omni_real chord0[OMNI_MAX_WHEELS];
+    for (int i = 0; i < m->n; i++)
+        chord0[i] = chord_slope(aux.mu[i], aux.dmu[i], aux.slip[i]);
     omni_rhs(m, y2, u, in, k2, &aux, NULL);
     for (int k = 0; k < size; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
@@ -143,6 +162,23 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
     }
     for (int k = 0; k < size; k++)
         y[k] += h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
+
+    /* The linearisation holds while the friction curve's chord slope does not
+     * change much across the step: crossing the knee between grip and
+     * sliding it changes by orders of magnitude, and there the step must
+     * shrink (the error estimate alone, filtered, does not see it). */
+    for (int i = 0; i < n; i++) {
+        const omni_wheel_params *wp = &m->p.wheel[i];
+        omni_real s1 = -m->sin_a[i] * y[Y_VEL] + m->cos_a[i] * y[Y_VEL + 1] + wp->distance * y[Y_VEL + 2] -
+                       wp->radius * y[Y_WHEEL + i];
+        omni_real slope, mu = omni_friction(m, wp->mu_max, s1, &slope);
+        omni_real c1 = chord_slope(mu, slope, s1), c0 = chord0[i];
+        omni_real lo = c1 < c0 ? c1 : c0, hi = c1 < c0 ? c0 : c1;
+        omni_real change = (hi / (lo > OMNI_R(1e-30) ? lo : OMNI_R(1e-30)) - OMNI_R(1.0)) /
+                           (ROS2_CHORD_RATIO - OMNI_R(1.0));
+        if (aux.normal[i] > OMNI_R(0.0) && change > norm)
+            norm = change;
+    }
     return invertible ? norm : OMNI_R(1e30);
 }
 

@@ -1,0 +1,213 @@
+/* `make bench`: speed and accuracy of the model on a scenario (default
+ * scenarios/paper_fig5.ini), measured in one run so that ratios compare like
+ * with like:
+ *   - steps per second and simulated seconds per wall second of the model
+ *     alone (set-point schedule, controller, integrator), for both integrators;
+ *   - the same through the CLI (`omnisim run --no-plots`, CSV at every step),
+ *     which is the model plus CSV output plus process start;
+ *   - the default integrator's error against a converged RK4 reference, at
+ *     the end and worst over the run.
+ * Targets (issue "The model library and omnisim run"): the default within
+ * 1 mm, 1e-3 rad and 1e-3 m/s of the reference over the whole run; the model
+ * alone >= 5000x real time; a CLI run writing CSV at 1 ms >= 300x. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "scenario.h"
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+typedef struct {
+    double pose[3], vel[3];
+} sample;
+
+/* Runs the scenario with the given integrator and step; stores a sample every
+ * `every` steps (if samples) and returns the number of steps, or -1 on divergence. */
+static long simulate(const scenario *sc, int integrator, double dt, long every, sample *samples)
+{
+    omni_params p = sc->params;
+    p.integrator = integrator;
+    p.dt = (omni_real)dt;
+    omni_model m;
+    omni_error err;
+    if (omni_model_init(&m, &p, &err) != OMNI_OK) {
+        fprintf(stderr, "bench: %s.%s %s\n", err.section, err.key, err.message);
+        exit(2);
+    }
+    omni_state s;
+    omni_inputs in;
+    omni_reset(&m, &s);
+    omni_inputs_init(&m, &in);
+    long steps = lround(sc->duration / dt);
+    for (long k = 0;; k++) {
+        scenario_inputs_at(sc, (double)k * dt, &in);
+        omni_control(&m, &s, &in);
+        if (samples != NULL && k % every == 0) {
+            sample *o = &samples[k / every];
+            for (int j = 0; j < 3; j++) {
+                o->pose[j] = (double)s.pose[j];
+                o->vel[j] = (double)s.vel[j];
+            }
+        }
+        if (k == steps)
+            return steps;
+        if (omni_advance(&m, &s, &in) != OMNI_OK)
+            return -1;
+    }
+}
+
+/* Repeats a run for at least min_wall seconds; returns steps per second. */
+static double steps_per_second(const scenario *sc, int integrator, double dt, double min_wall)
+{
+    long total = 0;
+    double start = now(), elapsed;
+    do {
+        long steps = simulate(sc, integrator, dt, 1, NULL);
+        if (steps < 0)
+            return 0.0;
+        total += steps;
+        elapsed = now() - start;
+    } while (elapsed < min_wall);
+    return (double)total / elapsed;
+}
+
+/* Wall time of one `omnisim run --no-plots`, the best of reps. */
+static double cli_seconds(const char *cli, const char *path, int reps)
+{
+    char dir[] = "/tmp/omnisim-bench-XXXXXX";
+    if (mkdtemp(dir) == NULL)
+        return -1.0;
+    double best = 1e30;
+    for (int r = 0; r < reps; r++) {
+        double start = now();
+        fflush(stdout);
+        pid_t pid = fork();
+        if (pid == 0) {
+            if (freopen("/dev/null", "w", stdout) == NULL)
+                _exit(127);
+            execl(cli, cli, "run", path, "-o", dir, "--no-plots", (char *)NULL);
+            _exit(127);
+        }
+        int status;
+        if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+            return -1.0;
+        double t = now() - start;
+        best = t < best ? t : best;
+    }
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0)
+        return -1.0;
+    return best;
+}
+
+/* Prints the default integrator's error against RK4 at 1e-5 s; returns 1 if
+ * within the targets over the whole run. */
+static int accuracy(const scenario *sc, double dt, const char *label)
+{
+    const double dt_ref = 1e-5;
+    const long ratio = lround(dt / dt_ref), rows = lround(sc->duration / dt) + 1;
+    sample *ref = calloc((size_t)rows, sizeof *ref), *fine = calloc((size_t)rows, sizeof *fine);
+    sample *def = calloc((size_t)rows, sizeof *def);
+    if (ref == NULL || fine == NULL || def == NULL)
+        exit(1);
+    if (simulate(sc, OMNI_INTEGRATOR_RK4, dt_ref, ratio, ref) < 0 ||
+        simulate(sc, OMNI_INTEGRATOR_RK4, dt_ref / 2, 2 * ratio, fine) < 0 ||
+        simulate(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1, def) < 0) {
+        printf("accuracy: a run diverged\n");
+        exit(1);
+    }
+    double worst_pos = 0, worst_head = 0, worst_vel = 0, conv = 0, worst_vel_t = 0;
+    int worst_vel_j = 0;
+    for (long k = 0; k < rows; k++) {
+        worst_pos = fmax(worst_pos, hypot(def[k].pose[0] - ref[k].pose[0], def[k].pose[1] - ref[k].pose[1]));
+        worst_head = fmax(worst_head, fabs(def[k].pose[2] - ref[k].pose[2]));
+        for (int j = 0; j < 3; j++) {
+            if (fabs(def[k].vel[j] - ref[k].vel[j]) > worst_vel) {
+                worst_vel = fabs(def[k].vel[j] - ref[k].vel[j]);
+                worst_vel_t = (double)k * dt;
+                worst_vel_j = j;
+            }
+            conv = fmax(conv, fabs(fine[k].pose[j] - ref[k].pose[j]));
+        }
+    }
+    const sample *a = &def[rows - 1], *b = &ref[rows - 1];
+    static const char *const names[] = {"vx", "vy", "omega"};
+    printf("default integrator at %g s against RK4 at %g s, %s\n", dt, dt_ref, label);
+    printf("  (the reference: halving its step moves the pose by %.2g)\n", conv);
+    printf("  final: position %.3g m, heading %.3g rad, velocity vx %.3g, vy %.3g m/s, omega %.3g rad/s\n",
+           hypot(a->pose[0] - b->pose[0], a->pose[1] - b->pose[1]), fabs(a->pose[2] - b->pose[2]),
+           a->vel[0] - b->vel[0], a->vel[1] - b->vel[1], a->vel[2] - b->vel[2]);
+    printf("  worst over the run: position %.3g m, heading %.3g rad, velocity %.3g (%s at t = %.3f s)\n", worst_pos,
+           worst_head, worst_vel, names[worst_vel_j], worst_vel_t);
+    free(ref);
+    free(fine);
+    free(def);
+    return worst_pos <= 1e-3 && worst_head <= 1e-3 && worst_vel <= 1e-3;
+}
+
+int main(int argc, char **argv)
+{
+    const char *path = argc > 1 ? argv[1] : "scenarios/paper_fig5.ini";
+    const char *cli = getenv("OMNISIM_CLI") != NULL ? getenv("OMNISIM_CLI") : "build/omnisim";
+    scenario *sc = malloc(sizeof *sc);
+    char err[4096];
+    if (sc == NULL || scenario_load(sc, path, NULL, 0, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", sc ? err : "out of memory");
+        return 2;
+    }
+    const double dt = 1e-3;
+    printf("omnisim benchmark: %s, %.3g s simulated, dt = %g s, %s build\n\n", path, sc->duration, dt,
+           OMNI_NUM_NAME);
+
+    /* Speed, model alone. */
+    double sps_default = steps_per_second(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1.5);
+    double sps_rk4 = steps_per_second(sc, OMNI_INTEGRATOR_RK4, dt, 1.5);
+    printf("model alone (schedule + controller + integrator, one core):\n");
+    printf("  %-28s %12.0f steps/s  %8.0fx real time\n", "default (ROS2, substeps)", sps_default,
+           sps_default * dt);
+    printf("  %-28s %12.0f steps/s  %8.0fx real time\n", "rk4", sps_rk4, sps_rk4 * dt);
+    printf("  ratio default / rk4: %.2f\n\n", sps_default / sps_rk4);
+
+    /* Speed through the CLI, CSV every step. */
+    double wall = cli_seconds(cli, path, 5);
+    if (wall > 0.0)
+        printf("omnisim run --no-plots (CSV every %g s, whole process, best of 5): %.4f s wall, %.0fx real time\n\n",
+               sc->output_interval, wall, sc->duration / wall);
+    else
+        printf("omnisim run: could not run %s\n\n", cli);
+
+    /* Accuracy against converged RK4: as the scenario says, and with an ideal
+     * encoder (cpr = 0), which separates integration error from the effect of
+     * counts that move to a neighbouring tick. */
+    int ok = 1;
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1 && sc->params.cpr == 0)
+            break;
+        scenario *variant = malloc(sizeof *variant);
+        if (variant == NULL)
+            return 1;
+        *variant = *sc;
+        if (pass == 1)
+            variant->params.cpr = 0;
+        printf("%s", pass == 0 ? "" : "\n");
+        ok &= accuracy(variant, dt, pass == 0 ? "as the scenario says" : "with an ideal encoder (encoder.cpr = 0)");
+        free(variant);
+    }
+    printf("  target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, worst over the run, as the scenario says): %s\n",
+           ok ? "met" : "NOT met");
+    printf("\ntargets: model alone >= 5000x: %s; CLI with CSV >= 300x: %s\n",
+           sps_default * dt >= 5000 ? "met" : "NOT met", wall > 0 && sc->duration / wall >= 300 ? "met" : "NOT met");
+    free(sc);
+    return 0;
+}
