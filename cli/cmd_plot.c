@@ -1,0 +1,137 @@
+/* `omnisim plot NAME.csv [-o DIR]`: draws the pictures of a run again from its CSV. */
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+
+#include "plot.h"
+#include "plot_io.h"
+
+static const char plot_usage[] =
+    "usage: omnisim plot NAME.csv [-o DIR]\n"
+    "Draws DIR/NAME.png and DIR/NAME.gp (the paper's Fig. 5, by gnuplot) and DIR/NAME-field.png\n"
+    "(the top view, by OSMesa) from the CSV of a run. DIR defaults to the CSV's folder.\n";
+
+/* mkdir -p: every missing folder on the way. */
+static int make_folders(const char *path)
+{
+    char partial[PLOT_PATH_MAX];
+    size_t length = strlen(path);
+    if (length == 0 || length >= sizeof partial) {
+        errno = ENAMETOOLONG;
+        return -1;
+    }
+    memcpy(partial, path, length + 1);
+    for (size_t i = 1; i <= length; i++) {
+        if (partial[i] != '/' && partial[i] != '\0')
+            continue;
+        char kept = partial[i];
+        partial[i] = '\0';
+        struct stat info;
+        if (stat(partial, &info) != 0) {
+            if (mkdir(partial, 0777) != 0 && errno != EEXIST)
+                return -1;
+        } else if (!S_ISDIR(info.st_mode)) {
+            errno = ENOTDIR;
+            return -1;
+        }
+        partial[i] = kept;
+    }
+    return 0;
+}
+
+/* How one picture went: 0 drawn or renderer unavailable (a notice), 1 failed, 2 bad CSV.
+ * dir/files are the files drawn, for the message. */
+static int report(int result, const char *err, const char *dir, const char *files)
+{
+    if (result == PLOT_OK) {
+        printf("omnisim plot: wrote %s%s%s\n", dir, dir[strlen(dir) - 1] == '/' ? "" : "/", files);
+        return 0;
+    }
+    if (result == PLOT_UNAVAILABLE) {
+        fprintf(stderr, "omnisim plot: notice: %s\n", err);
+        return 0;
+    }
+    fprintf(stderr, "omnisim plot: %s\n", err);
+    return result == PLOT_BAD_CSV ? 2 : 1;
+}
+
+int cmd_plot(int argc, char **argv)
+{
+    const char *csv_path = NULL, *out_dir = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "-h") == 0 || strcmp(argv[i], "--help") == 0) {
+            fputs(plot_usage, stdout);
+            return 0;
+        }
+        if (strcmp(argv[i], "-o") == 0) {
+            if (i + 1 >= argc || argv[i + 1][0] == '\0') {
+                fprintf(stderr, "omnisim plot: -o needs a folder\n%s", plot_usage);
+                return 2;
+            }
+            out_dir = argv[++i];
+        } else if (argv[i][0] == '-' && argv[i][1] != '\0') {
+            fprintf(stderr, "omnisim plot: unknown option '%s'\n%s", argv[i], plot_usage);
+            return 2;
+        } else if (csv_path == NULL) {
+            csv_path = argv[i];
+        } else {
+            fprintf(stderr, "omnisim plot: one CSV at a time ('%s' and '%s')\n%s", csv_path,
+                    argv[i], plot_usage);
+            return 2;
+        }
+    }
+    if (csv_path == NULL || csv_path[0] == '\0') {
+        fprintf(stderr, "omnisim plot: which CSV?\n%s", plot_usage);
+        return 2;
+    }
+
+    /* NAME is the CSV's base name without ".csv"; DIR defaults to its folder. */
+    const char *slash = strrchr(csv_path, '/');
+    const char *base = slash == NULL ? csv_path : slash + 1;
+    size_t base_length = strlen(base);
+    if (base_length > 4 && strcmp(base + base_length - 4, ".csv") == 0)
+        base_length -= 4;
+    char name[256], csv_dir[PLOT_PATH_MAX];
+    if (base_length == 0 || base_length >= sizeof name) {
+        fprintf(stderr, "omnisim plot: %s: not a CSV file name\n", csv_path);
+        return 2;
+    }
+    memcpy(name, base, base_length);
+    name[base_length] = '\0';
+    if (out_dir == NULL) {
+        if (slash == NULL)
+            snprintf(csv_dir, sizeof csv_dir, ".");
+        else if (slash == csv_path)
+            snprintf(csv_dir, sizeof csv_dir, "/");
+        else
+            snprintf(csv_dir, sizeof csv_dir, "%.*s", (int)(slash - csv_path), csv_path);
+        out_dir = csv_dir;
+    }
+
+    /* A bad CSV is bad input (2), found before any folder is made. */
+    char err[1024] = "";
+    csv_table table;
+    csv_layout layout;
+    if (plot_load_csv(csv_path, &table, &layout, err, sizeof err) != 0) {
+        fprintf(stderr, "omnisim plot: %s\n", err);
+        return 2;
+    }
+    csv_free(&table);
+    if (make_folders(out_dir) != 0) {
+        fprintf(stderr, "omnisim plot: %s: %s\n", out_dir, strerror(errno));
+        return 1;
+    }
+
+    char files[3 * sizeof name];
+    int figure = plot_figure(csv_path, out_dir, name, err, sizeof err);
+    snprintf(files, sizeof files, "%s.png and %s.gp", name, name);
+    int status = report(figure, err, out_dir, files);
+
+    err[0] = '\0';
+    int field = plot_field(csv_path, out_dir, name, NULL, err, sizeof err);
+    snprintf(files, sizeof files, "%s-field.png", name);
+    int field_status = report(field, err, out_dir, files);
+    return status > field_status ? status : field_status;
+}

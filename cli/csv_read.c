@@ -1,0 +1,331 @@
+/* Reading an omnisim CSV back: a header of names, then rows of numbers. */
+#include "csv_read.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static void set_error(char *err, size_t err_size, const char *format, ...)
+{
+    if (err == NULL || err_size == 0)
+        return;
+    va_list args;
+    va_start(args, format);
+    vsnprintf(err, err_size, format, args);
+    va_end(args);
+}
+
+static int is_blank(char c)
+{
+    return c == ' ' || c == '\t';
+}
+
+/* Strips the line ending (LF or CRLF) in place. */
+static void chomp(char *line)
+{
+    size_t length = strlen(line);
+    while (length > 0 && (line[length - 1] == '\n' || line[length - 1] == '\r'))
+        line[--length] = '\0';
+}
+
+static int line_is_empty(const char *line)
+{
+    for (; *line != '\0'; line++)
+        if (!is_blank(*line))
+            return 0;
+    return 1;
+}
+
+/* Splits line at commas in place; fields[] points into line, without surrounding blanks.
+ * Returns the number of fields, or capacity + 1 when there are more than capacity. */
+static size_t split_fields(char *line, char **fields, size_t capacity)
+{
+    size_t count = 0;
+    char *start = line;
+    for (;;) {
+        char *end = strchr(start, ',');
+        if (end != NULL)
+            *end = '\0';
+        if (count == capacity)
+            return capacity + 1;
+        while (is_blank(*start))
+            start++;
+        size_t length = strlen(start);
+        while (length > 0 && is_blank(start[length - 1]))
+            start[--length] = '\0';
+        fields[count++] = start;
+        if (end == NULL)
+            return count;
+        start = end + 1;
+    }
+}
+
+static size_t count_fields(const char *line)
+{
+    size_t count = 1;
+    for (; *line != '\0'; line++)
+        if (*line == ',')
+            count++;
+    return count;
+}
+
+/* A number as omnisim writes it ("%.9g" or similar, '.' as decimal point). */
+static int parse_number(const char *text, double *value)
+{
+    if (*text == '\0')
+        return -1;
+    char *end = NULL;
+    errno = 0;
+    double parsed = strtod(text, &end);
+    if (end == text || *end != '\0' || !isfinite(parsed))
+        return -1;
+    if (errno == ERANGE && fabs(parsed) > 1.0)
+        return -1;
+    *value = parsed;
+    return 0;
+}
+
+void csv_free(csv_table *table)
+{
+    if (table->names != NULL)
+        for (size_t i = 0; i < table->column_count; i++)
+            free(table->names[i]);
+    free(table->names);
+    free(table->values);
+    table->names = NULL;
+    table->values = NULL;
+    table->column_count = 0;
+    table->row_count = 0;
+}
+
+static int read_header(csv_table *table, char *line, char **fields, const char *path, char *err,
+                       size_t err_size)
+{
+    size_t count = split_fields(line, fields, count_fields(line));
+    table->names = calloc(count, sizeof *table->names);
+    if (table->names == NULL) {
+        set_error(err, err_size, "%s: out of memory", path);
+        return -1;
+    }
+    table->column_count = count;
+    for (size_t i = 0; i < count; i++) {
+        if (fields[i][0] == '\0') {
+            set_error(err, err_size, "%s:1: column %zu has an empty name", path, i + 1);
+            return -1;
+        }
+        for (size_t j = 0; j < i; j++)
+            if (strcmp(table->names[j], fields[i]) == 0) {
+                set_error(err, err_size, "%s:1: column '%s' appears twice", path, fields[i]);
+                return -1;
+            }
+        size_t size = strlen(fields[i]) + 1;
+        table->names[i] = malloc(size);
+        if (table->names[i] == NULL) {
+            set_error(err, err_size, "%s: out of memory", path);
+            return -1;
+        }
+        memcpy(table->names[i], fields[i], size);
+    }
+    return 0;
+}
+
+/* Makes room for one more row. */
+static int grow_rows(csv_table *table, size_t *row_capacity)
+{
+    if (table->row_count < *row_capacity)
+        return 0;
+    size_t capacity = *row_capacity == 0 ? 1024 : 2 * *row_capacity;
+    if (capacity > (size_t)-1 / sizeof(double) / table->column_count)
+        return -1;
+    double *grown = realloc(table->values, capacity * table->column_count * sizeof(double));
+    if (grown == NULL)
+        return -1;
+    table->values = grown;
+    *row_capacity = capacity;
+    return 0;
+}
+
+static int read_rows(csv_table *table, FILE *file, char **fields, const char *path, char *err,
+                     size_t err_size)
+{
+    char *line = NULL;
+    size_t line_size = 0;
+    size_t row_capacity = 0;
+    long line_number = 1;
+    long time_column = csv_column(table, "t");
+    int result = 0;
+    while (getline(&line, &line_size, file) >= 0) {
+        line_number++;
+        chomp(line);
+        if (line_is_empty(line))
+            continue;
+        size_t count = split_fields(line, fields, table->column_count);
+        if (count != table->column_count) {
+            if (count > table->column_count)
+                set_error(err, err_size, "%s:%ld: more than the header's %zu fields", path,
+                          line_number, table->column_count);
+            else
+                set_error(err, err_size, "%s:%ld: %zu fields, the header has %zu", path,
+                          line_number, count, table->column_count);
+            result = -1;
+            break;
+        }
+        if (grow_rows(table, &row_capacity) != 0) {
+            set_error(err, err_size, "%s:%ld: out of memory", path, line_number);
+            result = -1;
+            break;
+        }
+        double *row = table->values + table->row_count * table->column_count;
+        for (size_t i = 0; i < count && result == 0; i++)
+            if (parse_number(fields[i], &row[i]) != 0) {
+                set_error(err, err_size, "%s:%ld: column '%s': '%s' is not a finite number", path,
+                          line_number, table->names[i], fields[i]);
+                result = -1;
+            }
+        if (result != 0)
+            break;
+        if (time_column >= 0 && table->row_count > 0) {
+            size_t tc = (size_t)time_column;
+            double previous = row[tc - table->column_count];
+            if (row[tc] < previous) {
+                set_error(err, err_size, "%s:%ld: time goes backwards (%.9g after %.9g)", path,
+                          line_number, row[tc], previous);
+                result = -1;
+                break;
+            }
+        }
+        table->row_count++;
+    }
+    if (result == 0 && ferror(file)) {
+        set_error(err, err_size, "%s:%ld: read error", path, line_number);
+        result = -1;
+    }
+    if (result == 0 && table->row_count == 0) {
+        set_error(err, err_size, "%s:%ld: no data rows after the header", path, line_number);
+        result = -1;
+    }
+    free(line);
+    return result;
+}
+
+int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
+{
+    table->column_count = 0;
+    table->names = NULL;
+    table->row_count = 0;
+    table->values = NULL;
+
+    FILE *file = fopen(path, "r");
+    if (file == NULL) {
+        set_error(err, err_size, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    char *line = NULL;
+    size_t line_size = 0;
+    char **fields = NULL;
+    int result = -1;
+    if (getline(&line, &line_size, file) < 0) {
+        set_error(err, err_size, "%s:1: empty file, expected a header row", path);
+        goto done;
+    }
+    chomp(line);
+    /* A byte-order mark, as some spreadsheets write. */
+    if (strncmp(line, "\xef\xbb\xbf", 3) == 0)
+        memmove(line, line + 3, strlen(line + 3) + 1);
+    if (line_is_empty(line)) {
+        set_error(err, err_size, "%s:1: empty header row", path);
+        goto done;
+    }
+    /* One more than the header needs, so that a longer row is seen as such. */
+    fields = malloc((count_fields(line) + 1) * sizeof *fields);
+    if (fields == NULL) {
+        set_error(err, err_size, "%s: out of memory", path);
+        goto done;
+    }
+    if (read_header(table, line, fields, path, err, err_size) != 0)
+        goto done;
+    result = read_rows(table, file, fields, path, err, err_size);
+done:
+    free(fields);
+    free(line);
+    fclose(file);
+    if (result != 0)
+        csv_free(table);
+    return result;
+}
+
+long csv_column(const csv_table *table, const char *name)
+{
+    for (size_t i = 0; i < table->column_count; i++)
+        if (strcmp(table->names[i], name) == 0)
+            return (long)i;
+    return -1;
+}
+
+double csv_value(const csv_table *table, size_t row, size_t column)
+{
+    return table->values[row * table->column_count + column];
+}
+
+static int find_column(const csv_table *table, const char *name, size_t *index, const char *file,
+                       char *err, size_t err_size)
+{
+    long found = csv_column(table, name);
+    if (found < 0) {
+        set_error(err, err_size, "%s:1: no column '%s' in the header", file, name);
+        return -1;
+    }
+    *index = (size_t)found;
+    return 0;
+}
+
+int csv_layout_find(const csv_table *table, const char *file, csv_layout *layout, char *err,
+                    size_t err_size)
+{
+    memset(layout, 0, sizeof *layout);
+    struct {
+        const char *name;
+        size_t *index;
+    } body[CSV_BODY_COLUMNS] = {
+        {"t", &layout->t},   {"x", &layout->x},   {"y", &layout->y},         {"heading", &layout->heading},
+        {"vx", &layout->vx}, {"vy", &layout->vy}, {"omega", &layout->omega},
+    };
+    for (size_t i = 0; i < CSV_BODY_COLUMNS; i++)
+        if (find_column(table, body[i].name, body[i].index, file, err, err_size) != 0)
+            return -1;
+
+    int wheels = 0;
+    char name[32];
+    for (;;) {
+        snprintf(name, sizeof name, "w%d", wheels + 1);
+        if (csv_column(table, name) < 0)
+            break;
+        wheels++;
+    }
+    if (wheels < 3 || wheels > CSV_MAX_WHEELS) {
+        set_error(err, err_size, "%s:1: %d wheel columns (w1, w2, ...), expected 3 to %d", file,
+                  wheels, CSV_MAX_WHEELS);
+        return -1;
+    }
+    layout->wheel_count = wheels;
+    for (int i = 0; i < wheels; i++) {
+        struct {
+            const char *stem;
+            size_t *index;
+        } wheel[CSV_WHEEL_COLUMNS] = {
+            {"w%d", &layout->w[i]},         {"w%d_set", &layout->w_set[i]},
+            {"slip%d", &layout->slip[i]},   {"force%d", &layout->force[i]},
+            {"normal%d", &layout->normal[i]}, {"current%d", &layout->current[i]},
+            {"voltage%d", &layout->voltage[i]},
+        };
+        for (size_t k = 0; k < CSV_WHEEL_COLUMNS; k++) {
+            snprintf(name, sizeof name, wheel[k].stem, i + 1);
+            if (find_column(table, name, wheel[k].index, file, err, err_size) != 0)
+                return -1;
+        }
+    }
+    return 0;
+}

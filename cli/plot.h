@@ -1,0 +1,94 @@
+/* The pictures of a run, drawn from its CSV (docs/plots.md):
+ *   NAME.png + NAME.gp   the paper's Fig. 5 as four panels, by gnuplot (pngcairo) in a child process;
+ *   NAME-field.png       a top view of the floor with the robot's path, by OSMesa, written with libpng.
+ * Every output is written to a hidden temporary name in the output folder and renamed at the
+ * end, so a failure leaves no half-written file behind. */
+#ifndef OMNISIM_CLI_PLOT_H
+#define OMNISIM_CLI_PLOT_H
+
+#include <stddef.h>
+
+#include "csv_read.h"
+
+/* Results of plot_figure and plot_field. */
+#define PLOT_OK 0
+#define PLOT_UNAVAILABLE 1 /* gnuplot or OSMesa is missing: tell the user, it is not an error */
+#define PLOT_ERROR (-1)    /* could not draw or write the picture (err says why) */
+#define PLOT_BAD_CSV (-2)  /* the CSV is unreadable or malformed (err says "FILE:LINE: ...") */
+
+#define PLOT_MAX_WHEELS CSV_MAX_WHEELS
+
+/* Picture sizes, px. */
+#define PLOT_FIGURE_WIDTH 1600
+#define PLOT_FIGURE_HEIGHT 1200
+#define PLOT_FIELD_WIDTH 1600
+#define PLOT_FIELD_HEIGHT 1200
+
+/* Colours of the field view, 0xRRGGBB, so that tests and docs can name them. */
+#define PLOT_FIELD_PATH_RGB 0xd62728u   /* the path of the robot's centre */
+#define PLOT_FIELD_FLOOR_RGB 0xf2f2eeu  /* the floor */
+#define PLOT_FIELD_CARPET_RGB 0xd9ead3u /* the floor inside a RoboCup field's boundary */
+#define PLOT_FIELD_LINE_RGB 0xffffffu   /* RoboCup field lines */
+#define PLOT_FIELD_PANEL_RGB 0xffffffu  /* the legend panel */
+
+/* RoboCup mid-size field (docs/plots.md): 18 m x 12 m, centred at the origin. */
+#define PLOT_MSL_LENGTH 18.0
+#define PLOT_MSL_WIDTH 12.0
+
+/* The robot as drawn in the field view: wheel i at polar angle angle_deg[i] and distance
+ * distance[i] from the centre (robot frame, x forward, y left), radius radius[i]. */
+typedef struct {
+    int wheel_count;                     /* 3..PLOT_MAX_WHEELS */
+    double angle_deg[PLOT_MAX_WHEELS];   /* deg, CCW from the robot's x axis */
+    double distance[PLOT_MAX_WHEELS];    /* m */
+    double radius[PLOT_MAX_WHEELS];      /* m */
+} plot_geometry;
+
+/* The default layout for n wheels (MODEL.md): angle 180/n - (i-1) 360/n deg (60, 300, 180 for
+ * three), distance 0.20 m, radius 0.05 m. */
+void plot_geometry_default(plot_geometry *geometry, int wheel_count);
+
+/* How the field view maps the floor to pixels. Pixel (column, row) counts from the top-left
+ * corner of the picture; pixel centres are at +0.5. */
+typedef struct {
+    int width, height;             /* picture, px */
+    int map_left, map_top;         /* the map's viewport in the picture, px */
+    int map_width, map_height;     /* px */
+    double centre_x, centre_y;     /* m, the floor point at the centre of the viewport */
+    double scale;                  /* px per m */
+    double grid_step;              /* m between grid lines */
+    int field_lines;               /* 1 when the RoboCup field is drawn */
+    double snapshot_interval;      /* s between the drawn robot outlines */
+} plot_field_view;
+
+/* The framing that plot_field chooses for this CSV: the path's bounding box, grown by the
+ * robot's size and a margin, fills the viewport; field lines when the path's bounding box lies
+ * inside the 18 m x 12 m field centred at the origin. */
+void plot_field_frame(const csv_table *table, const csv_layout *layout,
+                      const plot_geometry *geometry, plot_field_view *view);
+
+/* Floor point (x, y) in m to picture coordinates in px (column right, row down). */
+void plot_field_to_pixel(const plot_field_view *view, double x, double y, double *column,
+                         double *row);
+
+/* Writes out_dir/NAME.gp (reading the CSV by its path relative to out_dir) and runs gnuplot in
+ * out_dir to draw out_dir/NAME.png. out_dir must exist. Returns PLOT_OK, PLOT_UNAVAILABLE
+ * (no gnuplot on PATH, or one without the pngcairo terminal; nothing written), PLOT_BAD_CSV or
+ * PLOT_ERROR, with a message in err for all but PLOT_OK. */
+int plot_figure(const char *csv_path, const char *out_dir, const char *name, char *err,
+                size_t err_size);
+
+/* Renders out_dir/NAME-field.png off-screen. geometry may be NULL for the default layout of
+ * the CSV's wheel count; otherwise its wheel count must match the CSV's. The same CSV gives
+ * the same bytes. Returns PLOT_OK, PLOT_UNAVAILABLE (no OSMesa context could be created;
+ * nothing written), PLOT_BAD_CSV or PLOT_ERROR, with a message in err for all but PLOT_OK. */
+int plot_field(const char *csv_path, const char *out_dir, const char *name,
+               const plot_geometry *geometry, char *err, size_t err_size);
+
+/* `omnisim plot NAME.csv [-o DIR]` (argv[0] is "plot"): draws both pictures again into DIR
+ * (default: the CSV's folder; created if missing). Prints a notice and carries on when a
+ * renderer is unavailable. Returns the exit status: 0 done, 1 a picture could not be
+ * written, 2 bad usage or a bad CSV. */
+int cmd_plot(int argc, char **argv);
+
+#endif

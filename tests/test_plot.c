@@ -1,0 +1,810 @@
+/* The plots: reading a CSV back, the Fig. 5 figure through gnuplot, the field view through
+ * OSMesa, and `omnisim plot`. Each test writes a synthetic CSV of a robot driving a known
+ * curve into its own temporary folder; nothing needs a display. */
+#include <check.h>
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <png.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "csv_read.h"
+#include "plot.h"
+#include "suites.h"
+
+#define ARC_RADIUS 1.5 /* m, the curve of the synthetic runs on the field */
+#define ARC_RATE 0.3   /* rad/s */
+
+/* --- fixtures and helpers -------------------------------------------------------------------- */
+
+static char temp_dir[256];
+static char saved_path[4096]; /* PATH, which some tests empty or replace */
+
+static void remove_tree(const char *path)
+{
+    DIR *dir = opendir(path);
+    if (dir != NULL) {
+        struct dirent *entry;
+        while ((entry = readdir(dir)) != NULL) {
+            if (strcmp(entry->d_name, ".") == 0 || strcmp(entry->d_name, "..") == 0)
+                continue;
+            char child[1024];
+            snprintf(child, sizeof child, "%s/%s", path, entry->d_name);
+            struct stat info;
+            if (lstat(child, &info) == 0 && S_ISDIR(info.st_mode))
+                remove_tree(child);
+            else
+                unlink(child);
+        }
+        closedir(dir);
+    }
+    rmdir(path);
+}
+
+static void setup(void)
+{
+    const char *tmp = getenv("TMPDIR");
+    snprintf(temp_dir, sizeof temp_dir, "%s/omnisim-plot-XXXXXX", tmp != NULL && tmp[0] != '\0' ? tmp : "/tmp");
+    ck_assert_ptr_nonnull(mkdtemp(temp_dir));
+    const char *path = getenv("PATH");
+    snprintf(saved_path, sizeof saved_path, "%s", path != NULL ? path : "");
+    /* Everything must work without a display. */
+    unsetenv("DISPLAY");
+    unsetenv("WAYLAND_DISPLAY");
+}
+
+static void teardown(void)
+{
+    setenv("PATH", saved_path, 1);
+    remove_tree(temp_dir);
+}
+
+static void path_in(char *out, size_t size, const char *file)
+{
+    snprintf(out, size, "%s/%s", temp_dir, file);
+}
+
+typedef enum { ROUTE_ARC, ROUTE_LONG } route;
+
+/* The pose at time t: ROUTE_ARC turns on a circle of ARC_RADIUS from the origin (it stays on
+ * the RoboCup field); ROUTE_LONG drives 2 m/s along x, weaving, far beyond the field. */
+static void route_pose(route kind, double t, double *x, double *y, double *heading)
+{
+    if (kind == ROUTE_ARC) {
+        *x = ARC_RADIUS * sin(ARC_RATE * t);
+        *y = ARC_RADIUS * (1.0 - cos(ARC_RATE * t));
+        *heading = ARC_RATE * t;
+    } else {
+        *x = 2.0 * t;
+        *y = 0.5 * sin(t);
+        *heading = 0.1 * t;
+    }
+}
+
+/* An omnisim CSV of rows samples dt apart. */
+static void write_run_csv(const char *path, int wheels, size_t rows, double dt, route kind)
+{
+    FILE *file = fopen(path, "w");
+    ck_assert_ptr_nonnull(file);
+    fputs("t,x,y,heading,vx,vy,omega", file);
+    for (int i = 1; i <= wheels; i++)
+        fprintf(file, ",w%d,w%d_set,slip%d,force%d,normal%d,current%d,voltage%d", i, i, i, i, i, i, i);
+    fputc('\n', file);
+    for (size_t k = 0; k < rows; k++) {
+        double t = (double)k * dt, x, y, heading;
+        route_pose(kind, t, &x, &y, &heading);
+        fprintf(file, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", t, x, y, heading, 1.0 - exp(-t),
+                0.05 * sin(t), ARC_RATE);
+        for (int i = 0; i < wheels; i++) {
+            double slip = -0.4 * exp(-t) * (i + 1) / wheels;
+            fprintf(file, ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", 40.0 * (1.0 - exp(-t)) + i, 40.0,
+                    slip, -25.0 * slip, 55.0, 2.0 + slip, 12.0);
+        }
+        fputc('\n', file);
+    }
+    ck_assert_int_eq(fclose(file), 0);
+}
+
+static void write_text(const char *path, const char *text)
+{
+    FILE *file = fopen(path, "w");
+    ck_assert_ptr_nonnull(file);
+    fputs(text, file);
+    ck_assert_int_eq(fclose(file), 0);
+}
+
+static int file_exists(const char *path)
+{
+    struct stat info;
+    return stat(path, &info) == 0;
+}
+
+static size_t count_entries(const char *path)
+{
+    DIR *dir = opendir(path);
+    ck_assert_ptr_nonnull(dir);
+    size_t count = 0;
+    struct dirent *entry;
+    while ((entry = readdir(dir)) != NULL)
+        if (strcmp(entry->d_name, ".") != 0 && strcmp(entry->d_name, "..") != 0)
+            count++;
+    closedir(dir);
+    return count;
+}
+
+/* The whole file, NUL-terminated; *size its length. */
+static char *read_all(const char *path, size_t *size)
+{
+    FILE *file = fopen(path, "rb");
+    ck_assert_ptr_nonnull(file);
+    ck_assert_int_eq(fseek(file, 0, SEEK_END), 0);
+    long length = ftell(file);
+    ck_assert_int_ge(length, 0);
+    rewind(file);
+    char *data = malloc((size_t)length + 1);
+    ck_assert_ptr_nonnull(data);
+    ck_assert_uint_eq(fread(data, 1, (size_t)length, file), (size_t)length);
+    data[length] = '\0';
+    fclose(file);
+    *size = (size_t)length;
+    return data;
+}
+
+/* A PNG read back with libpng as 8-bit RGB. */
+typedef struct {
+    unsigned width, height;
+    unsigned char *rgb;
+} picture;
+
+static picture read_png(const char *path)
+{
+    png_image image;
+    memset(&image, 0, sizeof image);
+    image.version = PNG_IMAGE_VERSION;
+    ck_assert_msg(png_image_begin_read_from_file(&image, path) != 0, "%s: %s", path, image.message);
+    image.format = PNG_FORMAT_RGB;
+    picture result = {image.width, image.height, malloc(PNG_IMAGE_SIZE(image))};
+    ck_assert_ptr_nonnull(result.rgb);
+    ck_assert_msg(png_image_finish_read(&image, NULL, result.rgb, 0, NULL) != 0, "%s: %s", path,
+                  image.message);
+    return result;
+}
+
+/* The colour 0xRRGGBB at a pixel; PIXEL_OUTSIDE off the picture. (No ck_assert here: in fork
+ * mode each one is a message to the runner, too slow for every pixel.) */
+#define PIXEL_OUTSIDE 0xff000000u
+static unsigned pixel_at(const picture *p, long column, long row)
+{
+    if (column < 0 || row < 0 || (unsigned long)column >= p->width || (unsigned long)row >= p->height)
+        return PIXEL_OUTSIDE;
+    const unsigned char *px = p->rgb + ((size_t)row * p->width + (size_t)column) * 3;
+    return (unsigned)px[0] << 16 | (unsigned)px[1] << 8 | (unsigned)px[2];
+}
+
+/* Runs argv[0] (found on PATH) in dir, silently; returns its exit status or -1. */
+static int run_in(const char *dir, char *const argv[])
+{
+    pid_t child = fork();
+    ck_assert_int_ge(child, 0);
+    if (child == 0) {
+        int null_fd = open("/dev/null", O_RDWR);
+        dup2(null_fd, STDIN_FILENO);
+        dup2(null_fd, STDOUT_FILENO);
+        dup2(null_fd, STDERR_FILENO);
+        if (chdir(dir) == 0)
+            execvp(argv[0], argv);
+        _exit(127);
+    }
+    int status = 0;
+    ck_assert_int_eq(waitpid(child, &status, 0), child);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/* A stand-in "gnuplot" on PATH: a shell script that prints message and exits 1. */
+static void install_fake_gnuplot(const char *message)
+{
+    char bin[1024], script[1200], text[1024];
+    path_in(bin, sizeof bin, "bin");
+    ck_assert_int_eq(mkdir(bin, 0755), 0);
+    snprintf(script, sizeof script, "%s/gnuplot", bin);
+    snprintf(text, sizeof text, "#!/bin/sh\necho '%s' >&2\nexit 1\n", message);
+    write_text(script, text);
+    ck_assert_int_eq(chmod(script, 0755), 0);
+    ck_assert_int_eq(setenv("PATH", bin, 1), 0);
+}
+
+/* Runs fn with stdout and stderr sent to /dev/null (the command prints notices). */
+static int quietly(int (*fn)(int, char **), int argc, char **argv)
+{
+    fflush(stdout);
+    fflush(stderr);
+    int saved_out = dup(STDOUT_FILENO), saved_err = dup(STDERR_FILENO);
+    int null_fd = open("/dev/null", O_WRONLY);
+    dup2(null_fd, STDOUT_FILENO);
+    dup2(null_fd, STDERR_FILENO);
+    int result = fn(argc, argv);
+    fflush(stdout);
+    fflush(stderr);
+    dup2(saved_out, STDOUT_FILENO);
+    dup2(saved_err, STDERR_FILENO);
+    close(null_fd);
+    close(saved_out);
+    close(saved_err);
+    return result;
+}
+
+/* --- reading the CSV ------------------------------------------------------------------------- */
+
+START_TEST(csv_reads_columns_and_rows)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 101, 0.01, ROUTE_ARC);
+    csv_table table;
+    ck_assert_msg(csv_read(csv, &table, err, sizeof err) == 0, "%s", err);
+    ck_assert_uint_eq(table.column_count, 7 + 3 * 7);
+    ck_assert_uint_eq(table.row_count, 101);
+    ck_assert_int_eq(csv_column(&table, "t"), 0);
+    ck_assert_int_eq(csv_column(&table, "voltage3"), 27);
+    ck_assert_int_eq(csv_column(&table, "slip4"), -1);
+    csv_layout layout;
+    ck_assert_msg(csv_layout_find(&table, csv, &layout, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(layout.wheel_count, 3);
+    double x, y, heading;
+    route_pose(ROUTE_ARC, 1.0, &x, &y, &heading);
+    ck_assert(fabs(csv_value(&table, 100, layout.t) - 1.0) < 1e-12);
+    ck_assert(fabs(csv_value(&table, 100, layout.x) - x) < 1e-8);
+    ck_assert(fabs(csv_value(&table, 100, layout.heading) - heading) < 1e-8);
+    ck_assert_uint_eq(layout.slip[1], 7 + 7 + 2);
+    csv_free(&table);
+    ck_assert_uint_eq(table.row_count, 0);
+
+    /* A spreadsheet's byte-order mark and CRLF line ends are fine. */
+    write_text(csv, "\xef\xbb\xbft,x\r\n0,1.5\r\n");
+    ck_assert_msg(csv_read(csv, &table, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(csv_column(&table, "t"), 0);
+    ck_assert(fabs(csv_value(&table, 0, 1) - 1.5) < 1e-12);
+    csv_free(&table);
+}
+END_TEST
+
+START_TEST(csv_infers_wheel_count)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "four.csv");
+    write_run_csv(csv, 4, 3, 0.5, ROUTE_LONG);
+    csv_table table;
+    csv_layout layout;
+    ck_assert_msg(csv_read(csv, &table, err, sizeof err) == 0, "%s", err);
+    ck_assert_msg(csv_layout_find(&table, csv, &layout, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(layout.wheel_count, 4);
+    ck_assert_uint_eq(layout.voltage[3], table.column_count - 1);
+    csv_free(&table);
+}
+END_TEST
+
+START_TEST(csv_errors_name_file_and_line)
+{
+    static const struct {
+        const char *text;
+        const char *message; /* after "FILE:" */
+    } cases[] = {
+        {"", "1: empty file"},
+        {"t,x\n", "1: no data rows"},
+        {"t,x\n0,1\n0.1\n", "3: 1 fields, the header has 2"},
+        {"t,x\n0,1\n0.1,2,3\n", "3: more than the header's 2 fields"},
+        {"t,x\n0,1\n\n0.1,zero\n", "4: column 'x': 'zero' is not a finite number"},
+        {"t,x\n0,nan\n", "2: column 'x': 'nan' is not a finite number"},
+        {"t,x\n0,1\n0.2,1\n0.1,1\n", "4: time goes backwards"},
+        {"t,x,x\n0,1,2\n", "1: column 'x' appears twice"},
+        {"t,,x\n0,1,2\n", "1: column 2 has an empty name"},
+    };
+    char csv[1024], err[1024], expected[2200];
+    path_in(csv, sizeof csv, "bad.csv");
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        write_text(csv, cases[i].text);
+        csv_table table;
+        err[0] = '\0';
+        ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), -1);
+        snprintf(expected, sizeof expected, "%s:%s", csv, cases[i].message);
+        ck_assert_msg(strncmp(err, expected, strlen(expected)) == 0, "case %zu: got '%s', want '%s'",
+                      i, err, expected);
+        ck_assert_ptr_null(table.values);
+    }
+
+    /* Readable as a CSV but not an omnisim one. */
+    write_text(csv, "t,x,y,heading,vx,vy,omega,w1,w2\n0,0,0,0,0,0,0,0,0\n");
+    csv_table table;
+    csv_layout layout;
+    ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), 0);
+    ck_assert_int_eq(csv_layout_find(&table, csv, &layout, err, sizeof err), -1);
+    snprintf(expected, sizeof expected, "%s:1: 2 wheel columns", csv);
+    ck_assert_msg(strncmp(err, expected, strlen(expected)) == 0, "got '%s'", err);
+    csv_free(&table);
+
+    char missing[1024];
+    path_in(missing, sizeof missing, "absent.csv");
+    ck_assert_int_eq(csv_read(missing, &table, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, "absent.csv: ") != NULL, "got '%s'", err);
+}
+END_TEST
+
+START_TEST(default_geometry_follows_the_model)
+{
+    plot_geometry geometry;
+    plot_geometry_default(&geometry, 3);
+    ck_assert_int_eq(geometry.wheel_count, 3);
+    const double three[3] = {60.0, 300.0, 180.0};
+    for (int i = 0; i < 3; i++) {
+        ck_assert(fabs(geometry.angle_deg[i] - three[i]) < 1e-9);
+        ck_assert(fabs(geometry.distance[i] - 0.20) < 1e-12);
+        ck_assert(fabs(geometry.radius[i] - 0.05) < 1e-12);
+    }
+    plot_geometry_default(&geometry, 4);
+    const double four[4] = {45.0, 315.0, 225.0, 135.0};
+    for (int i = 0; i < 4; i++)
+        ck_assert(fabs(geometry.angle_deg[i] - four[i]) < 1e-9);
+    plot_geometry_default(&geometry, 6);
+    ck_assert(fabs(geometry.angle_deg[4] - 150.0) < 1e-9);
+    ck_assert(fabs(geometry.angle_deg[5] - 90.0) < 1e-9);
+}
+END_TEST
+
+/* --- the figure (gnuplot) ----------------------------------------------------------------- */
+
+START_TEST(figure_is_a_png_of_the_expected_size)
+{
+    char csv[1024], png[1024], gp[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    path_in(png, sizeof png, "run.png");
+    path_in(gp, sizeof gp, "run.gp");
+    write_run_csv(csv, 3, 2001, 0.005, ROUTE_ARC);
+    ck_assert_msg(plot_figure(csv, temp_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
+    picture figure = read_png(png);
+    ck_assert_uint_eq(figure.width, PLOT_FIGURE_WIDTH);
+    ck_assert_uint_eq(figure.height, PLOT_FIGURE_HEIGHT);
+    free(figure.rgb);
+
+    size_t size;
+    char *script = read_all(gp, &size);
+    ck_assert_msg(strstr(script, "datafile = 'run.csv'") != NULL, "the script reads run.csv by a relative path");
+    ck_assert_ptr_nonnull(strstr(script, "pngcairo"));
+    ck_assert_ptr_nonnull(strstr(script, "wheels = 3"));
+    ck_assert_ptr_null(strstr(script, temp_dir)); /* nothing absolute */
+    free(script);
+    ck_assert_uint_eq(count_entries(temp_dir), 3); /* the CSV, the PNG, the script: no leftovers */
+}
+END_TEST
+
+START_TEST(figure_script_draws_it_again)
+{
+    char csv[1024], png[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "again.csv");
+    path_in(png, sizeof png, "again.png");
+    write_run_csv(csv, 4, 501, 0.02, ROUTE_LONG);
+    ck_assert_msg(plot_figure(csv, temp_dir, "again", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_int_eq(unlink(png), 0);
+    char arg0[] = "gnuplot", arg1[] = "again.gp";
+    char *argv[] = {arg0, arg1, NULL};
+    ck_assert_int_eq(run_in(temp_dir, argv), 0);
+    picture figure = read_png(png);
+    ck_assert_uint_eq(figure.width, PLOT_FIGURE_WIDTH);
+    ck_assert_uint_eq(figure.height, PLOT_FIGURE_HEIGHT);
+    free(figure.rgb);
+}
+END_TEST
+
+START_TEST(figure_reads_a_csv_elsewhere_relatively)
+{
+    char data[1024], out[1024], csv[1100], gp[1100], err[1024] = "";
+    path_in(data, sizeof data, "data");
+    path_in(out, sizeof out, "pictures");
+    ck_assert_int_eq(mkdir(data, 0755), 0);
+    ck_assert_int_eq(mkdir(out, 0755), 0);
+    snprintf(csv, sizeof csv, "%s/it's.csv", data); /* a quote, to be escaped in the script */
+    snprintf(gp, sizeof gp, "%s/it's.gp", out);
+    write_run_csv(csv, 3, 201, 0.05, ROUTE_ARC);
+    ck_assert_msg(plot_figure(csv, out, "it's", err, sizeof err) == PLOT_OK, "%s", err);
+    size_t size;
+    char *script = read_all(gp, &size);
+    ck_assert_msg(strstr(script, "datafile = '../data/it''s.csv'") != NULL, "%s", script);
+    free(script);
+
+    char png[1200];
+    snprintf(png, sizeof png, "%s/it's.png", out);
+    ck_assert_int_eq(unlink(png), 0);
+    char arg0[] = "gnuplot", arg1[] = "it's.gp";
+    char *argv[] = {arg0, arg1, NULL};
+    ck_assert_int_eq(run_in(out, argv), 0);
+    picture figure = read_png(png);
+    ck_assert_uint_eq(figure.width, PLOT_FIGURE_WIDTH);
+    free(figure.rgb);
+}
+END_TEST
+
+START_TEST(figure_without_gnuplot_is_unavailable)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    ck_assert_int_eq(setenv("PATH", "", 1), 0);
+    ck_assert_int_eq(plot_figure(csv, temp_dir, "run", err, sizeof err), PLOT_UNAVAILABLE);
+    ck_assert_msg(strstr(err, "gnuplot not found") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 1); /* only the CSV */
+}
+END_TEST
+
+START_TEST(figure_gnuplot_failure_leaves_nothing)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    install_fake_gnuplot("out of ink");
+    ck_assert_int_eq(plot_figure(csv, temp_dir, "run", err, sizeof err), PLOT_ERROR);
+    ck_assert_msg(strstr(err, "out of ink") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and bin/ */
+}
+END_TEST
+
+START_TEST(figure_gnuplot_without_pngcairo_is_unavailable)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    install_fake_gnuplot("line 12: unknown or ambiguous terminal type");
+    ck_assert_int_eq(plot_figure(csv, temp_dir, "run", err, sizeof err), PLOT_UNAVAILABLE);
+    ck_assert_msg(strstr(err, "pngcairo") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 2);
+}
+END_TEST
+
+START_TEST(figure_bad_csv_names_the_line)
+{
+    char csv[1024], err[1024] = "", expected[1200];
+    path_in(csv, sizeof csv, "bad.csv");
+    write_text(csv, "t,x,y,heading,vx,vy,omega\n0,0,0,0,0,0,0\n");
+    ck_assert_int_eq(plot_figure(csv, temp_dir, "bad", err, sizeof err), PLOT_BAD_CSV);
+    snprintf(expected, sizeof expected, "%s:1: ", csv);
+    ck_assert_msg(strncmp(err, expected, strlen(expected)) == 0, "got '%s'", err);
+    ck_assert_int_eq(plot_field(csv, temp_dir, "bad", NULL, err, sizeof err), PLOT_BAD_CSV);
+    ck_assert_uint_eq(count_entries(temp_dir), 1);
+}
+END_TEST
+
+/* --- the field view (OSMesa) ------------------------------------------------------------------- */
+
+/* Draws the field view of a synthetic run; returns the picture and, in view, its framing. */
+static picture draw_field(const char *name, int wheels, size_t rows, double dt, route kind,
+                          plot_field_view *view)
+{
+    char csv[1024], png[1024], file[300], err[1024] = "";
+    snprintf(file, sizeof file, "%s.csv", name);
+    path_in(csv, sizeof csv, file);
+    snprintf(file, sizeof file, "%s-field.png", name);
+    path_in(png, sizeof png, file);
+    write_run_csv(csv, wheels, rows, dt, kind);
+    ck_assert_msg(plot_field(csv, temp_dir, name, NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    csv_table table;
+    csv_layout layout;
+    ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), 0);
+    ck_assert_int_eq(csv_layout_find(&table, csv, &layout, err, sizeof err), 0);
+    plot_field_frame(&table, &layout, NULL, view);
+    csv_free(&table);
+    return read_png(png);
+}
+
+START_TEST(field_is_a_png_of_the_expected_size)
+{
+    plot_field_view view;
+    picture field = draw_field("run", 3, 1001, 0.01, ROUTE_ARC, &view);
+    ck_assert_uint_eq(field.width, PLOT_FIELD_WIDTH);
+    ck_assert_uint_eq(field.height, PLOT_FIELD_HEIGHT);
+    ck_assert_int_eq(view.width, PLOT_FIELD_WIDTH);
+    ck_assert_int_eq(view.height, PLOT_FIELD_HEIGHT);
+    free(field.rgb);
+    ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and the picture: no leftovers */
+}
+END_TEST
+
+START_TEST(field_is_deterministic)
+{
+    char csv[1024], png[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "same.csv");
+    path_in(png, sizeof png, "same-field.png");
+    write_run_csv(csv, 3, 2001, 0.005, ROUTE_ARC);
+    ck_assert_msg(plot_field(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    size_t first_size, second_size;
+    char *first = read_all(png, &first_size);
+    ck_assert_msg(plot_field(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    char *second = read_all(png, &second_size);
+    ck_assert_uint_eq(first_size, second_size);
+    ck_assert_msg(memcmp(first, second, first_size) == 0, "two renders differ");
+    free(first);
+    free(second);
+}
+END_TEST
+
+/* The path is drawn where the CSV says the robot went: at sampled rows, the pixel under the
+ * robot's centre has the path's colour; and every pixel of that colour in the map lies on the
+ * path. */
+START_TEST(field_shows_the_path_where_the_robot_went)
+{
+    for (int k = 0; k < 2; k++) {
+        route kind = k == 0 ? ROUTE_ARC : ROUTE_LONG;
+        const size_t rows = 2001;
+        const double dt = 0.005;
+        plot_field_view view;
+        picture field = draw_field(k == 0 ? "arc" : "long", 3, rows, dt, kind, &view);
+        /* The floor's x runs right and its y up the picture, at one scale; the whole path is
+         * inside the map. */
+        double c0, r0, c1, r1;
+        plot_field_to_pixel(&view, view.centre_x, view.centre_y, &c0, &r0);
+        plot_field_to_pixel(&view, view.centre_x + 1.0, view.centre_y + 1.0, &c1, &r1);
+        ck_assert(fabs(c0 - (view.map_left + 0.5 * view.map_width)) < 1e-9);
+        ck_assert(fabs(r0 - (view.map_top + 0.5 * view.map_height)) < 1e-9);
+        ck_assert(fabs((c1 - c0) - view.scale) < 1e-9 && fabs((r0 - r1) - view.scale) < 1e-9);
+        for (size_t row = 0; row < rows; row++) {
+            double x, y, heading, column, line;
+            route_pose(kind, (double)row * dt, &x, &y, &heading);
+            plot_field_to_pixel(&view, x, y, &column, &line);
+            if (!(column > view.map_left + 20 && column < view.map_left + view.map_width - 20 &&
+                  line > view.map_top + 20 && line < view.map_top + view.map_height - 20))
+                ck_abort_msg("route %d row %zu outside the map at (%.1f, %.1f) px", k, row, column, line);
+        }
+        for (size_t row = 0; row < rows; row += 50) {
+            double x, y, heading, column, line;
+            route_pose(kind, (double)row * dt, &x, &y, &heading);
+            plot_field_to_pixel(&view, x, y, &column, &line);
+            unsigned colour = pixel_at(&field, lround(floor(column)), lround(floor(line)));
+            ck_assert_msg(colour == PLOT_FIELD_PATH_RGB, "route %d row %zu at (%.1f, %.1f) px: %06x", k,
+                          row, column, line, colour);
+        }
+
+        double *track = malloc(2 * rows * sizeof *track);
+        ck_assert_ptr_nonnull(track);
+        for (size_t row = 0; row < rows; row++) {
+            double x, y, heading;
+            route_pose(kind, (double)row * dt, &x, &y, &heading);
+            plot_field_to_pixel(&view, x, y, &track[2 * row], &track[2 * row + 1]);
+        }
+        size_t path_pixels = 0;
+        for (int line = view.map_top; line < view.map_top + view.map_height; line++)
+            for (int column = view.map_left; column < view.map_left + view.map_width; column++) {
+                if (pixel_at(&field, column, line) != PLOT_FIELD_PATH_RGB)
+                    continue;
+                path_pixels++;
+                double nearest_squared = HUGE_VAL;
+                for (size_t row = 0; row < rows; row++) {
+                    double dx = track[2 * row] - (column + 0.5), dy = track[2 * row + 1] - (line + 0.5);
+                    nearest_squared = fmin(nearest_squared, dx * dx + dy * dy);
+                }
+                double nearest = sqrt(nearest_squared);
+                if (!(nearest < 3.5))
+                    ck_abort_msg("route %d: path colour at (%d, %d), %.1f px off the path", k, column,
+                                 line, nearest);
+            }
+        ck_assert_uint_gt(path_pixels, 1000);
+        free(track);
+        free(field.rgb);
+    }
+}
+END_TEST
+
+/* Away from the path, the robot outlines and the grid lines, the map shows the floor. */
+START_TEST(field_shows_the_floor_elsewhere)
+{
+    const size_t rows = 1001;
+    const double dt = 0.01;
+    plot_field_view view;
+    picture field = draw_field("long", 3, rows, dt, ROUTE_LONG, &view);
+    ck_assert_int_eq(view.field_lines, 0);
+    double clear_px = fmax(0.25 * view.scale, 20.0) + 8.0; /* beyond any robot outline */
+    double track[2 * 1001];
+    for (size_t row = 0; row < rows; row++) {
+        double x, y, heading;
+        route_pose(ROUTE_LONG, (double)row * dt, &x, &y, &heading);
+        plot_field_to_pixel(&view, x, y, &track[2 * row], &track[2 * row + 1]);
+    }
+    size_t checked = 0;
+    for (int line = view.map_top + 5; line < view.map_top + view.map_height - 5; line += 23)
+        for (int column = view.map_left + 5; column < view.map_left + view.map_width - 5; column += 23) {
+            double x = view.centre_x + (column + 0.5 - view.map_left - 0.5 * view.map_width) / view.scale;
+            double y = view.centre_y - (line + 0.5 - view.map_top - 0.5 * view.map_height) / view.scale;
+            double grid_x = fabs(x - view.grid_step * round(x / view.grid_step)) * view.scale;
+            double grid_y = fabs(y - view.grid_step * round(y / view.grid_step)) * view.scale;
+            if (grid_x < 2.0 || grid_y < 2.0)
+                continue;
+            double nearest_squared = HUGE_VAL;
+            for (size_t row = 0; row < rows; row++) {
+                double dx = track[2 * row] - column, dy = track[2 * row + 1] - line;
+                nearest_squared = fmin(nearest_squared, dx * dx + dy * dy);
+            }
+            if (nearest_squared < clear_px * clear_px)
+                continue;
+            unsigned colour = pixel_at(&field, column, line);
+            if (colour != PLOT_FIELD_FLOOR_RGB)
+                ck_abort_msg("(%d, %d) px: %06x, want the floor", column, line, colour);
+            checked++;
+        }
+    ck_assert_uint_gt(checked, 500);
+    free(field.rgb);
+}
+END_TEST
+
+/* A path inside the 18 m x 12 m field centred at the origin gets the field: carpet and lines. */
+START_TEST(field_lines_on_a_robocup_field)
+{
+    plot_field_view view;
+    picture field = draw_field("arc", 3, 1001, 0.01, ROUTE_ARC, &view);
+    ck_assert_int_eq(view.field_lines, 1);
+    /* The halfway line x = 0 at the arc's centre, a robot's length away from the path. */
+    double column, line;
+    plot_field_to_pixel(&view, 0.0, ARC_RADIUS, &column, &line);
+    ck_assert_uint_eq(pixel_at(&field, lround(floor(column)), lround(floor(line))), PLOT_FIELD_LINE_RGB);
+    /* Carpet in the middle of a grid square between the line and the path. */
+    double step = view.grid_step;
+    double x = step * (floor(0.6 / step) + 0.5), y = step * (floor(ARC_RADIUS / step) + 0.5);
+    plot_field_to_pixel(&view, x, y, &column, &line);
+    ck_assert_uint_eq(pixel_at(&field, lround(floor(column)), lround(floor(line))), PLOT_FIELD_CARPET_RGB);
+    free(field.rgb);
+}
+END_TEST
+
+START_TEST(field_takes_the_robot_geometry)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "four.csv");
+    write_run_csv(csv, 4, 101, 0.1, ROUTE_ARC);
+    plot_geometry geometry;
+    plot_geometry_default(&geometry, 3);
+    ck_assert_int_eq(plot_field(csv, temp_dir, "four", &geometry, err, sizeof err), PLOT_ERROR);
+    ck_assert_msg(strstr(err, "3 wheels, the CSV 4") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 1);
+
+    plot_geometry_default(&geometry, 4);
+    geometry.distance[0] = 0.3; /* a wider robot frames a wider view */
+    ck_assert_msg(plot_field(csv, temp_dir, "four", &geometry, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 2);
+}
+END_TEST
+
+START_TEST(field_of_a_10_s_run_is_quick)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "ten.csv");
+    write_run_csv(csv, 3, 10001, 0.001, ROUTE_ARC);
+    struct timespec start, end;
+    clock_gettime(CLOCK_MONOTONIC, &start);
+    ck_assert_msg(plot_field(csv, temp_dir, "ten", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    clock_gettime(CLOCK_MONOTONIC, &end);
+    double seconds = (double)(end.tv_sec - start.tv_sec) + 1e-9 * (double)(end.tv_nsec - start.tv_nsec);
+    printf("plot: field view of a 10,001-row CSV in %.3f s\n", seconds);
+    /* A loose bound for loaded machines and sanitizer builds; typically 0.2 s. */
+    ck_assert_msg(seconds < 5.0, "%.3f s", seconds);
+}
+END_TEST
+
+/* --- omnisim plot --------------------------------------------------------------------------- */
+
+START_TEST(plot_command_draws_all_pictures)
+{
+    char csv[1024], out[1024], file[2200];
+    path_in(csv, sizeof csv, "cmd.csv");
+    path_in(out, sizeof out, "new/pictures");
+    write_run_csv(csv, 3, 301, 0.01, ROUTE_ARC);
+    char arg0[] = "plot", arg2[] = "-o";
+    char *argv[] = {arg0, csv, arg2, out, NULL};
+    ck_assert_int_eq(quietly(cmd_plot, 4, argv), 0);
+    const char *made[] = {"cmd.png", "cmd.gp", "cmd-field.png"};
+    for (size_t i = 0; i < 3; i++) {
+        snprintf(file, sizeof file, "%s/%s", out, made[i]);
+        ck_assert_msg(file_exists(file), "%s missing", file);
+    }
+    ck_assert_uint_eq(count_entries(out), 3);
+
+    /* Without -o: beside the CSV. */
+    char *beside[] = {arg0, csv, NULL};
+    ck_assert_int_eq(quietly(cmd_plot, 2, beside), 0);
+    ck_assert_uint_eq(count_entries(temp_dir), 5); /* cmd.csv, new/, and the three pictures */
+
+    /* Without gnuplot: a notice, the field view, exit 0. */
+    ck_assert_int_eq(setenv("PATH", "", 1), 0);
+    remove_tree(out);
+    ck_assert_int_eq(quietly(cmd_plot, 4, argv), 0);
+    ck_assert_uint_eq(count_entries(out), 1);
+}
+END_TEST
+
+START_TEST(plot_command_rejects_bad_usage)
+{
+    char csv[1024], bad[1024], missing[1024];
+    path_in(csv, sizeof csv, "ok.csv");
+    path_in(bad, sizeof bad, "bad.csv");
+    path_in(missing, sizeof missing, "missing.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    write_text(bad, "t,x\n0,1\n");
+    char arg0[] = "plot", opt_o[] = "-o", opt_x[] = "--fast";
+    char *none[] = {arg0, NULL};
+    char *no_dir[] = {arg0, csv, opt_o, NULL};
+    char *unknown[] = {arg0, opt_x, csv, NULL};
+    char *two[] = {arg0, csv, csv, NULL};
+    char *malformed[] = {arg0, bad, NULL};
+    char *absent[] = {arg0, missing, NULL};
+    ck_assert_int_eq(quietly(cmd_plot, 1, none), 2);
+    ck_assert_int_eq(quietly(cmd_plot, 3, no_dir), 2);
+    ck_assert_int_eq(quietly(cmd_plot, 3, unknown), 2);
+    ck_assert_int_eq(quietly(cmd_plot, 3, two), 2);
+    ck_assert_int_eq(quietly(cmd_plot, 2, malformed), 2);
+    ck_assert_int_eq(quietly(cmd_plot, 2, absent), 2);
+    ck_assert_uint_eq(count_entries(temp_dir), 2); /* nothing drawn */
+}
+END_TEST
+
+/* The built binary, when the test runner is given one. */
+START_TEST(plot_command_end_to_end)
+{
+    const char *cli = getenv("OMNISIM_CLI");
+    if (cli == NULL || access(cli, X_OK) != 0) {
+        printf("plot: skipped the end-to-end run of 'omnisim plot': OMNISIM_CLI is not an executable\n");
+        return;
+    }
+    char csv[1024], file[1200];
+    path_in(csv, sizeof csv, "e2e.csv");
+    write_run_csv(csv, 3, 1001, 0.01, ROUTE_ARC);
+    char *program = strdup(cli);
+    char arg1[] = "plot", arg2[] = "e2e.csv", arg3[] = "-o", arg4[] = "out";
+    char *argv[] = {program, arg1, arg2, arg3, arg4, NULL};
+    ck_assert_int_eq(run_in(temp_dir, argv), 0);
+    free(program);
+    const char *made[] = {"out/e2e.png", "out/e2e-field.png", "out/e2e.gp"};
+    for (size_t i = 0; i < 3; i++) {
+        path_in(file, sizeof file, made[i]);
+        ck_assert_msg(file_exists(file), "%s missing", file);
+        if (i < 2) {
+            picture p = read_png(file);
+            ck_assert_uint_eq(p.width, 1600);
+            ck_assert_uint_eq(p.height, 1200);
+            free(p.rgb);
+        }
+    }
+}
+END_TEST
+
+Suite *suite_plot(void)
+{
+    Suite *suite = suite_create("plot");
+    struct {
+        const char *name;
+        const TTest *tests[8];
+    } groups[] = {
+        {"csv", {csv_reads_columns_and_rows, csv_infers_wheel_count, csv_errors_name_file_and_line,
+                 default_geometry_follows_the_model, NULL}},
+        {"figure", {figure_is_a_png_of_the_expected_size, figure_script_draws_it_again,
+                    figure_reads_a_csv_elsewhere_relatively, figure_without_gnuplot_is_unavailable,
+                    figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,
+                    figure_bad_csv_names_the_line, NULL}},
+        {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic,
+                   field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,
+                   field_lines_on_a_robocup_field, field_takes_the_robot_geometry,
+                   field_of_a_10_s_run_is_quick, NULL}},
+        {"command", {plot_command_draws_all_pictures, plot_command_rejects_bad_usage,
+                     plot_command_end_to_end, NULL}},
+    };
+    for (size_t g = 0; g < sizeof groups / sizeof groups[0]; g++) {
+        TCase *tc = tcase_create(groups[g].name);
+        tcase_add_checked_fixture(tc, setup, teardown);
+        tcase_set_timeout(tc, 120);
+        for (size_t i = 0; groups[g].tests[i] != NULL; i++)
+            tcase_add_test(tc, groups[g].tests[i]);
+        suite_add_tcase(suite, tc);
+    }
+    return suite;
+}
