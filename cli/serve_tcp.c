@@ -1,0 +1,594 @@
+/*
+ * The socketcand rawmode subset over TCP: many clients on one poll() loop,
+ * each with a bounded output queue, all of them nodes on one simulated bus.
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include "serve_io.h"
+
+#define MSG_MAX 160          /* longest message body kept; a valid one is < 50 */
+#define RX_CHUNK 16384       /* one recv() */
+#define READS_PER_POLL 8     /* recv() calls per client per poll round (fairness) */
+#define HOLD_NS 50000000     /* after < rawmode > answered, hold frames back 50 ms */
+#define ACCEPTS_PER_POLL 64
+#define MAX_TOKENS 16
+
+enum { C_FREE = 0, C_HELLO, C_OPEN, C_RAW };
+
+typedef struct {
+    int fd;
+    int state;
+    int dead;                 /* close at the end of this round */
+    int blocked;              /* the last send() would have blocked */
+    int64_t hold_until;       /* ns; 0 = not held */
+    int in_msg, overlong;
+    size_t msg_len;
+    char msg[MSG_MAX];
+    char *q;                  /* output queue: bytes [q_off, q_off + q_len) */
+    size_t q_off, q_len;
+} tcp_client;
+
+struct tcp_server {
+    int listen_fd;
+    char bus[64];
+    char address[160];
+    int max_clients;
+    size_t queue_bytes;
+    tcp_client *clients;
+    int *pfd_slot;            /* for each pollfd added: client slot, -1 the listener */
+    size_t pfd_count;
+    int live;
+    tcp_stats st;
+    char rx[RX_CHUNK];
+};
+
+static int set_nonblocking(int fd)
+{
+    int fl = fcntl(fd, F_GETFL, 0);
+    return fl < 0 ? -1 : fcntl(fd, F_SETFL, fl | O_NONBLOCK);
+}
+
+tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
+                            size_t queue_bytes, char *err, size_t err_size)
+{
+    char host[256] = "127.0.0.1";
+    const char *port = spec;
+    const char *colon = strrchr(spec, ':');
+    if (colon != NULL) {
+        size_t len = (size_t)(colon - spec);
+        const char *h = spec;
+        if (len >= 2 && h[0] == '[' && h[len - 1] == ']') {
+            h++;
+            len -= 2;
+        }
+        if (len == 0 || len >= sizeof host) {
+            snprintf(err, err_size, "--tcp %s: bad host", spec);
+            return NULL;
+        }
+        memcpy(host, h, len);
+        host[len] = '\0';
+        port = colon + 1;
+    }
+    char *end = NULL;
+    long pn = strtol(port, &end, 10);
+    if (*port == '\0' || *end != '\0' || pn < 0 || pn > 65535) {
+        snprintf(err, err_size, "--tcp %s: bad port", spec);
+        return NULL;
+    }
+    if (max_clients < 1 || queue_bytes < 256) {
+        snprintf(err, err_size, "bad client limits");
+        return NULL;
+    }
+
+    struct addrinfo hints, *res = NULL;
+    memset(&hints, 0, sizeof hints);
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_STREAM;
+    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
+    int gai = getaddrinfo(host, port, &hints, &res);
+    if (gai != 0) {
+        snprintf(err, err_size, "--tcp %s: %s", spec, gai_strerror(gai));
+        return NULL;
+    }
+    int fd = -1;
+    int saved = 0;
+    for (struct addrinfo *ai = res; ai != NULL; ai = ai->ai_next) {
+        fd = socket(ai->ai_family, ai->ai_socktype, ai->ai_protocol);
+        if (fd < 0) {
+            saved = errno;
+            continue;
+        }
+        int one = 1;
+        setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+        if (bind(fd, ai->ai_addr, ai->ai_addrlen) == 0 && listen(fd, 64) == 0 &&
+            set_nonblocking(fd) == 0)
+            break;
+        saved = errno;
+        close(fd);
+        fd = -1;
+    }
+    freeaddrinfo(res);
+    if (fd < 0) {
+        snprintf(err, err_size, "--tcp %s: %s", spec, strerror(saved));
+        return NULL;
+    }
+
+    tcp_server *t = calloc(1, sizeof *t);
+    if (t != NULL) {
+        t->clients = calloc((size_t)max_clients, sizeof *t->clients);
+        t->pfd_slot = calloc((size_t)max_clients + 1, sizeof *t->pfd_slot);
+    }
+    if (t == NULL || t->clients == NULL || t->pfd_slot == NULL) {
+        if (t != NULL) {
+            free(t->clients);
+            free(t->pfd_slot);
+        }
+        free(t);
+        close(fd);
+        snprintf(err, err_size, "out of memory");
+        return NULL;
+    }
+    for (int i = 0; i < max_clients; i++)
+        t->clients[i].fd = -1;
+    t->listen_fd = fd;
+    t->max_clients = max_clients;
+    t->queue_bytes = queue_bytes;
+    snprintf(t->bus, sizeof t->bus, "%s", bus);
+
+    struct sockaddr_storage sa;
+    socklen_t sl = sizeof sa;
+    char hbuf[128] = "?", pbuf[16] = "?";
+    if (getsockname(fd, (struct sockaddr *)&sa, &sl) == 0)
+        getnameinfo((struct sockaddr *)&sa, sl, hbuf, sizeof hbuf, pbuf, sizeof pbuf,
+                    NI_NUMERICHOST | NI_NUMERICSERV);
+    if (sa.ss_family == AF_INET6)
+        snprintf(t->address, sizeof t->address, "[%s]:%s", hbuf, pbuf);
+    else
+        snprintf(t->address, sizeof t->address, "%s:%s", hbuf, pbuf);
+    return t;
+}
+
+const char *tcp_server_address(const tcp_server *t) { return t->address; }
+
+size_t tcp_server_max_fds(const tcp_server *t) { return (size_t)t->max_clients + 1; }
+
+static int held(const tcp_client *c, int64_t now)
+{
+    return c->hold_until != 0 && now < c->hold_until;
+}
+
+size_t tcp_server_pollfds(tcp_server *t, struct pollfd *fds, int64_t now_ns)
+{
+    size_t n = 0;
+    fds[n].fd = t->listen_fd;
+    fds[n].events = POLLIN;
+    fds[n].revents = 0;
+    t->pfd_slot[n++] = -1;
+    for (int i = 0; i < t->max_clients; i++) {
+        tcp_client *c = &t->clients[i];
+        if (c->fd < 0)
+            continue;
+        if (c->hold_until != 0 && now_ns >= c->hold_until)
+            c->hold_until = 0;
+        fds[n].fd = c->fd;
+        fds[n].events = POLLIN;
+        if (c->q_len > 0 && !held(c, now_ns))
+            fds[n].events |= POLLOUT;
+        fds[n].revents = 0;
+        t->pfd_slot[n++] = i;
+    }
+    t->pfd_count = n;
+    return n;
+}
+
+static void client_flush(tcp_client *c, int64_t now)
+{
+    if (c->fd < 0 || c->dead || held(c, now))
+        return;
+    while (c->q_len > 0) {
+        ssize_t w = send(c->fd, c->q + c->q_off, c->q_len, MSG_NOSIGNAL | MSG_DONTWAIT);
+        if (w > 0) {
+            c->q_off += (size_t)w;
+            c->q_len -= (size_t)w;
+            continue;
+        }
+        if (w < 0 && errno == EINTR)
+            continue;
+        if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+            c->blocked = 1;
+        else
+            c->dead = 1;
+        break;
+    }
+    if (c->q_len == 0)
+        c->q_off = 0;
+}
+
+/* Queues len bytes whole, or drops them (returns 0). */
+static int client_push(tcp_server *t, tcp_client *c, const char *data, size_t len, int64_t now)
+{
+    if (c->q == NULL) {
+        c->q = malloc(t->queue_bytes);
+        if (c->q == NULL)
+            return 0;
+    }
+    if (c->q_off + c->q_len + len > t->queue_bytes && c->q_off > 0) {
+        memmove(c->q, c->q + c->q_off, c->q_len);
+        c->q_off = 0;
+    }
+    if (c->q_len + len > t->queue_bytes && !c->blocked) {
+        client_flush(c, now);
+        if (c->q_off > 0) {
+            memmove(c->q, c->q + c->q_off, c->q_len);
+            c->q_off = 0;
+        }
+    }
+    if (c->q_len + len > t->queue_bytes) {
+        t->st.dropped++;
+        return 0;
+    }
+    memcpy(c->q + c->q_off + c->q_len, data, len);
+    c->q_len += len;
+    return 1;
+}
+
+static void reply(tcp_server *t, tcp_client *c, const char *text, int64_t now)
+{
+    client_push(t, c, text, strlen(text), now);
+}
+
+/* A reply that must travel alone in its TCP segment: python-can reads it with
+ * one recv() and compares the text. */
+static void reply_alone(tcp_server *t, tcp_client *c, const char *text, int64_t now)
+{
+    client_flush(c, now);
+    reply(t, c, text, now);
+    client_flush(c, now);
+}
+
+static void client_close(tcp_server *t, tcp_client *c)
+{
+    if (c->fd < 0)
+        return;
+    if (c->in_msg && c->msg_len > 0)
+        t->st.closed_mid_message++;
+    close(c->fd);
+    char *q = c->q;
+    memset(c, 0, sizeof *c);
+    c->fd = -1;
+    c->q = q; /* kept for the next client of this slot */
+    t->live--;
+}
+
+static int hexval(char ch)
+{
+    if (ch >= '0' && ch <= '9')
+        return ch - '0';
+    if (ch >= 'a' && ch <= 'f')
+        return ch - 'a' + 10;
+    if (ch >= 'A' && ch <= 'F')
+        return ch - 'A' + 10;
+    return -1;
+}
+
+/* Parses 1..maxdigits hex digits; -1 if not that. */
+static long parse_hex(const char *s, size_t maxdigits)
+{
+    size_t len = strlen(s);
+    if (len == 0 || len > maxdigits)
+        return -1;
+    long v = 0;
+    for (size_t i = 0; i < len; i++) {
+        int d = hexval(s[i]);
+        if (d < 0)
+            return -1;
+        v = v * 16 + d;
+    }
+    return v;
+}
+
+/* "send ID DLC B0 ..." tokens into a frame; 0 on success. */
+static int parse_send(char **tok, int ntok, omni_can_frame *f)
+{
+    memset(f, 0, sizeof *f);
+    if (ntok < 3)
+        return -1;
+    long id = parse_hex(tok[1], 8);
+    if (id < 0)
+        return -1;
+    if (strlen(tok[1]) == 8 || id > 0x7FF) {
+        f->flags |= OMNI_CAN_FLAG_EXT;
+        id &= 0x1FFFFFFFL; /* SavvyCAN sets bit 31 for extended IDs */
+    }
+    f->id = (uint32_t)id;
+    const char *d = tok[2];
+    if (d[0] < '0' || d[0] > '9' || (d[1] != '\0' && (d[1] < '0' || d[1] > '9' || d[2] != '\0')))
+        return -1;
+    int dlc = d[1] == '\0' ? d[0] - '0' : (d[0] - '0') * 10 + (d[1] - '0');
+    if (dlc > 8 || ntok != 3 + dlc)
+        return -1;
+    f->dlc = (uint8_t)dlc;
+    for (int i = 0; i < dlc; i++) {
+        long b = parse_hex(tok[3 + i], 2);
+        if (b < 0)
+            return -1;
+        f->data[i] = (uint8_t)b;
+    }
+    return 0;
+}
+
+static void handle_message(tcp_server *t, int slot, int64_t now, serve_rx_fn fn, void *ctx)
+{
+    tcp_client *c = &t->clients[slot];
+    char *tok[MAX_TOKENS];
+    int ntok = 0;
+    c->msg[c->msg_len] = '\0';
+    char *p = c->msg;
+    for (;;) {
+        while (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n')
+            *p++ = '\0';
+        if (*p == '\0')
+            break;
+        if (ntok == MAX_TOKENS) {
+            ntok = -1;
+            break;
+        }
+        tok[ntok++] = p;
+        while (*p != '\0' && *p != ' ' && *p != '\t' && *p != '\r' && *p != '\n')
+            p++;
+    }
+    if (ntok <= 0) {
+        t->st.unknown_commands++;
+        reply(t, c, "< error unknown command >", now);
+        return;
+    }
+    if (strcmp(tok[0], "send") == 0) {
+        if (c->state == C_HELLO) {
+            t->st.not_open++;
+            reply(t, c, "< error bus not open >", now);
+            return;
+        }
+        omni_can_frame f;
+        if (parse_send(tok, ntok, &f) != 0) {
+            t->st.bad_frames++;
+            reply(t, c, "< error bad frame >", now);
+            return;
+        }
+        t->st.frames_in++;
+        fn(ctx, &f, slot);
+    } else if (strcmp(tok[0], "open") == 0 && ntok == 2) {
+        if (c->state == C_HELLO && strcmp(tok[1], t->bus) == 0) {
+            c->state = C_OPEN;
+            reply_alone(t, c, "< ok >", now);
+        } else {
+            t->st.bad_bus++;
+            reply(t, c, "< error could not open bus >", now);
+        }
+    } else if (strcmp(tok[0], "rawmode") == 0 && ntok == 1) {
+        if (c->state == C_HELLO) {
+            t->st.not_open++;
+            reply(t, c, "< error bus not open >", now);
+        } else {
+            int was_raw = c->state == C_RAW;
+            c->state = C_RAW;
+            reply_alone(t, c, "< ok >", now);
+            if (!was_raw)
+                c->hold_until = now + HOLD_NS;
+        }
+    } else if (strcmp(tok[0], "echo") == 0 && ntok == 1) {
+        reply(t, c, "< echo >", now);
+    } else {
+        t->st.unknown_commands++;
+        reply(t, c, "< error unknown command >", now);
+    }
+}
+
+static void handle_bytes(tcp_server *t, int slot, const char *buf, size_t n, int64_t now,
+                         serve_rx_fn fn, void *ctx)
+{
+    tcp_client *c = &t->clients[slot];
+    for (size_t i = 0; i < n && c->fd >= 0; i++) {
+        char b = buf[i];
+        if (!c->in_msg) {
+            if (b == '<') {
+                c->in_msg = 1;
+                c->msg_len = 0;
+                c->overlong = 0;
+            } else if (b != ' ' && b != '\t' && b != '\r' && b != '\n') {
+                t->st.garbage_bytes++;
+            }
+        } else if (b == '<') {
+            /* a message that never closed: drop it, start again here */
+            t->st.garbage_bytes += c->msg_len + 1;
+            c->msg_len = 0;
+            c->overlong = 0;
+        } else if (b == '>') {
+            c->in_msg = 0;
+            if (c->overlong) {
+                t->st.overlong++;
+                reply(t, c, "< error message too long >", now);
+            } else {
+                handle_message(t, slot, now, fn, ctx);
+            }
+            c->msg_len = 0;
+        } else if (c->msg_len < MSG_MAX - 1) {
+            c->msg[c->msg_len++] = b == '\0' ? '\x01' : b;
+        } else {
+            c->overlong = 1;
+        }
+    }
+}
+
+static void accept_clients(tcp_server *t)
+{
+    for (int k = 0; k < ACCEPTS_PER_POLL; k++) {
+        int fd = accept(t->listen_fd, NULL, NULL);
+        if (fd < 0)
+            return;
+        int slot = -1;
+        for (int i = 0; i < t->max_clients; i++)
+            if (t->clients[i].fd < 0) {
+                slot = i;
+                break;
+            }
+        if (slot < 0 || set_nonblocking(fd) != 0) {
+            static const char busy[] = "< error too many clients >";
+            if (send(fd, busy, sizeof busy - 1, MSG_NOSIGNAL | MSG_DONTWAIT) < 0) {
+                /* nothing more to tell it */
+            }
+            close(fd);
+            t->st.refused++;
+            continue;
+        }
+        int one = 1;
+        setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+        /* a fixed kernel buffer (no autotuning up to megabytes): what a stuck
+         * client can hold up is this plus its queue */
+        int sndbuf = t->queue_bytes > (size_t)(1 << 20) ? 1 << 20 : (int)t->queue_bytes;
+        setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
+        tcp_client *c = &t->clients[slot];
+        char *q = c->q;
+        memset(c, 0, sizeof *c);
+        c->q = q;
+        c->fd = fd;
+        c->state = C_HELLO;
+        t->live++;
+        t->st.accepted++;
+        if ((uint64_t)t->live > t->st.max_concurrent)
+            t->st.max_concurrent = (uint64_t)t->live;
+        static const char hi[] = "< hi >";
+        if (send(fd, hi, sizeof hi - 1, MSG_NOSIGNAL | MSG_DONTWAIT) != (ssize_t)(sizeof hi - 1))
+            c->dead = 1;
+    }
+}
+
+void tcp_server_handle(tcp_server *t, const struct pollfd *fds, size_t n, int64_t now_ns,
+                       serve_rx_fn fn, void *ctx)
+{
+    if (n > t->pfd_count)
+        n = t->pfd_count;
+    for (size_t k = 0; k < n; k++) {
+        if (fds[k].revents == 0)
+            continue;
+        int slot = t->pfd_slot[k];
+        if (slot < 0) {
+            accept_clients(t);
+            continue;
+        }
+        tcp_client *c = &t->clients[slot];
+        if (c->fd != fds[k].fd)
+            continue;
+        if (fds[k].revents & POLLOUT) {
+            c->blocked = 0;
+            client_flush(c, now_ns);
+        }
+        if (fds[k].revents & (POLLIN | POLLHUP | POLLERR)) {
+            for (int r = 0; r < READS_PER_POLL && c->fd >= 0 && !c->dead; r++) {
+                ssize_t got = recv(c->fd, t->rx, sizeof t->rx, MSG_DONTWAIT);
+                if (got > 0) {
+                    handle_bytes(t, slot, t->rx, (size_t)got, now_ns, fn, ctx);
+                    if ((size_t)got < sizeof t->rx)
+                        break;
+                    continue;
+                }
+                if (got < 0 && errno == EINTR)
+                    continue;
+                if (got < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+                    break;
+                c->dead = 1; /* end of stream or a reset */
+            }
+        }
+    }
+    for (int i = 0; i < t->max_clients; i++)
+        if (t->clients[i].fd >= 0 && t->clients[i].dead)
+            client_close(t, &t->clients[i]);
+}
+
+void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, int except)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    char text[80];
+    int n = (f->flags & OMNI_CAN_FLAG_EXT)
+                ? snprintf(text, sizeof text, "< frame %08X %llu.%06llu ", (unsigned)f->id,
+                           (unsigned long long)(stamp_us / 1000000u),
+                           (unsigned long long)(stamp_us % 1000000u))
+                : snprintf(text, sizeof text, "< frame %03X %llu.%06llu ", (unsigned)f->id,
+                           (unsigned long long)(stamp_us / 1000000u),
+                           (unsigned long long)(stamp_us % 1000000u));
+    if (n < 0 || (size_t)n + 20 > sizeof text)
+        return;
+    size_t len = (size_t)n;
+    unsigned dlc = f->dlc > 8 ? 8u : f->dlc;
+    if (f->flags & OMNI_CAN_FLAG_RTR)
+        dlc = 0;
+    for (unsigned i = 0; i < dlc; i++) {
+        text[len++] = hex[f->data[i] >> 4];
+        text[len++] = hex[f->data[i] & 0xFu];
+    }
+    text[len++] = ' ';
+    text[len++] = '>';
+    int64_t now = serve_now_ns();
+    for (int i = 0; i < t->max_clients; i++) {
+        tcp_client *c = &t->clients[i];
+        if (c->fd < 0 || c->dead || c->state != C_RAW || i == except)
+            continue;
+        if (client_push(t, c, text, len, now))
+            t->st.frames_queued++;
+    }
+}
+
+void tcp_server_flush(tcp_server *t, int64_t now_ns)
+{
+    for (int i = 0; i < t->max_clients; i++) {
+        tcp_client *c = &t->clients[i];
+        if (c->fd >= 0 && c->q_len > 0 && !c->blocked)
+            client_flush(c, now_ns);
+    }
+    for (int i = 0; i < t->max_clients; i++)
+        if (t->clients[i].fd >= 0 && t->clients[i].dead)
+            client_close(t, &t->clients[i]);
+}
+
+int64_t tcp_server_next_wake(const tcp_server *t)
+{
+    int64_t wake = -1;
+    for (int i = 0; i < t->max_clients; i++) {
+        const tcp_client *c = &t->clients[i];
+        if (c->fd >= 0 && c->hold_until != 0 && c->q_len > 0 &&
+            (wake < 0 || c->hold_until < wake))
+            wake = c->hold_until;
+    }
+    return wake;
+}
+
+int tcp_server_pending(const tcp_server *t)
+{
+    for (int i = 0; i < t->max_clients; i++)
+        if (t->clients[i].fd >= 0 && t->clients[i].q_len > 0)
+            return 1;
+    return 0;
+}
+
+const tcp_stats *tcp_server_stats(const tcp_server *t) { return &t->st; }
+
+void tcp_server_close(tcp_server *t)
+{
+    if (t == NULL)
+        return;
+    for (int i = 0; i < t->max_clients; i++) {
+        client_close(t, &t->clients[i]);
+        free(t->clients[i].q);
+    }
+    close(t->listen_fd);
+    free(t->clients);
+    free(t->pfd_slot);
+    free(t);
+}

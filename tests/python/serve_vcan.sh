@@ -1,0 +1,80 @@
+#!/bin/sh
+# `omnisim serve --can vcan0` against can-utils and python-can. Runs where
+# vcan0 exists: inside the VM of tests/vcan/vm-run, from the source tree:
+#
+#   tests/vcan/vm-run -- sh tests/python/serve_vcan.sh build/omnisim
+set -u
+cli=${1:?usage: serve_vcan.sh OMNISIM}
+ini=scenarios/paper_fig5.ini
+tmp=$(mktemp -d)
+fails=0
+pass() { echo "PASS: $*"; }
+fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
+
+[ -d /sys/class/net/vcan0 ] || { echo "SKIP: no vcan0 here"; exit 77; }
+
+# candump in the background, started only once its socket is bound.
+receivers() { cat /proc/net/can/rcvlist_* 2>/dev/null | grep -v 'no entry' | grep -c vcan0; }
+dump() { # dump FILE COUNT FILTER
+    before=$(receivers)
+    timeout 20 candump -n "$2" -L "vcan0,$3" >"$1" 2>&1 &
+    dump_pid=$!
+    i=0
+    while [ $i -lt 100 ] && [ "$(receivers)" -le "$before" ]; do
+        sleep 0.05
+        i=$((i + 1))
+    done
+}
+started() { # started ERRFILE
+    i=0
+    while [ $i -lt 200 ] && ! grep -q "on SocketCAN" "$1" 2>/dev/null; do
+        sleep 0.05
+        i=$((i + 1))
+    done
+    grep -q "on SocketCAN" "$1"
+}
+
+# 1. lockstep: an RTR is answered, a Sync brings the telemetry burst.
+"$cli" serve "$ini" --can vcan0 --clock lockstep --timeout 0 2>"$tmp/lock.err" &
+srv=$!
+if started "$tmp/lock.err"; then
+    dump "$tmp/rtr" 2 1A1:7FF
+    cansend vcan0 1A1#R
+    if wait "$dump_pid" && grep -q ' 1A1#R' "$tmp/rtr" && grep -Eq ' 1A1#[0-9A-F]{12}$' "$tmp/rtr"; then
+        pass "RTR 1A1#R answered with Status: $(grep -E ' 1A1#[0-9A-F]{12}$' "$tmp/rtr")"
+    else
+        fail "RTR not answered: $(cat "$tmp/rtr")"
+    fi
+    dump "$tmp/sync" 9 000:000
+    cansend vcan0 121#D00700000000
+    cansend vcan0 080#
+    if wait "$dump_pid" && grep -Eq ' 141#[0-9A-F]{16}$' "$tmp/sync" &&
+        grep -Eq ' 1A1#0A0000000[0-9A-F]{3}$' "$tmp/sync"; then
+        pass "Sync brought the telemetry at t = 0.01 s"
+    else
+        fail "no telemetry after Sync: $(cat "$tmp/sync")"
+    fi
+    kill -TERM "$srv"
+    if wait "$srv" && grep -q "socketcan frames_in=3 rtr_in=1" "$tmp/lock.err"; then
+        pass "lockstep server stopped cleanly"
+    else
+        fail "lockstep server: $(cat "$tmp/lock.err")"
+    fi
+else
+    fail "serve --can vcan0 did not start: $(cat "$tmp/lock.err")"
+    kill "$srv" 2>/dev/null
+fi
+
+# 2. realtime with python-can: commands in, telemetry out, RTR answered.
+if /usr/bin/python3 tests/python/vcan_client.py "$cli" "$ini"; then
+    pass "python-can drives serve --can vcan0"
+else
+    fail "python-can on vcan0"
+fi
+
+rm -rf "$tmp"
+if [ "$fails" -ne 0 ]; then
+    echo "FAIL: $fails check(s) failed"
+    exit 1
+fi
+echo "PASS: serve on vcan0"

@@ -1,0 +1,798 @@
+/*
+ * `omnisim serve` end to end: the built CLI (OMNISIM_CLI) on loopback, driven
+ * by socketcand clients written here and by python-can (tests/python/), and
+ * the SocketCAN backend in a VM (tests/vcan/vm-run).
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "suites.h"
+#include "test_util.h"
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
+
+static void sleep_ms(int ms)
+{
+    struct timespec ts = {ms / 1000, (long)(ms % 1000) * 1000000L};
+    nanosleep(&ts, NULL);
+}
+
+/* ---- the server process --------------------------------------------------- */
+
+typedef struct {
+    pid_t pid;
+    int port;
+    char err_path[64];
+    char summary[16384];
+    int status;
+} server;
+
+/* Starts `omnisim serve paper_fig5.ini --tcp 127.0.0.1:0 EXTRA...` and waits for
+ * its "listening" line. */
+static void server_start(server *s, const char *const *extra)
+{
+    memset(s, 0, sizeof *s);
+    snprintf(s->err_path, sizeof s->err_path, "/tmp/omnisim-serve-XXXXXX");
+    int fd = mkstemp(s->err_path);
+    ck_assert_int_ge(fd, 0);
+    char ini[4096];
+    snprintf(ini, sizeof ini, "%s/scenarios/paper_fig5.ini", source_root());
+    const char *argv[40] = {cli_path(), "serve", ini, "--tcp", "127.0.0.1:0"};
+    int argc = 5;
+    for (int i = 0; extra != NULL && extra[i] != NULL && argc < 39; i++)
+        argv[argc++] = extra[i];
+    argv[argc] = NULL;
+    s->pid = fork();
+    ck_assert_int_ge(s->pid, 0);
+    if (s->pid == 0) {
+        dup2(fd, 2);
+        int null = open("/dev/null", O_RDWR);
+        dup2(null, 0);
+        dup2(null, 1);
+        execv(argv[0], (char *const *)argv);
+        _exit(127);
+    }
+    close(fd);
+    for (int i = 0; i < 1000 && s->port == 0; i++) {
+        FILE *f = fopen(s->err_path, "r");
+        if (f != NULL) {
+            char line[512];
+            while (fgets(line, sizeof line, f) != NULL) {
+                const char *p = strstr(line, "listening on tcp 127.0.0.1:");
+                if (p != NULL)
+                    s->port = atoi(p + strlen("listening on tcp 127.0.0.1:"));
+            }
+            fclose(f);
+        }
+        if (s->port == 0) {
+            int st;
+            if (waitpid(s->pid, &st, WNOHANG) == s->pid)
+                ck_abort_msg("serve exited at start");
+            sleep_ms(10);
+        }
+    }
+    ck_assert_msg(s->port > 0, "serve did not start listening");
+}
+
+/* Waits for the server to exit (after sig, if not 0), reads its summary. */
+static void server_stop(server *s, int sig)
+{
+    if (sig != 0)
+        kill(s->pid, sig);
+    int st = 0;
+    double end = now_s() + 20;
+    pid_t r = 0;
+    while ((r = waitpid(s->pid, &st, WNOHANG)) == 0 && now_s() < end)
+        sleep_ms(10);
+    if (r != s->pid) {
+        kill(s->pid, SIGKILL);
+        waitpid(s->pid, &st, 0);
+        ck_abort_msg("serve did not stop");
+    }
+    s->status = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    FILE *f = fopen(s->err_path, "r");
+    ck_assert_ptr_nonnull(f);
+    size_t n = fread(s->summary, 1, sizeof s->summary - 1, f);
+    s->summary[n] = '\0';
+    fclose(f);
+    unlink(s->err_path);
+}
+
+/* The value of "key=" in the summary line that starts with "omnisim serve: group". */
+static double summary_value(const server *s, const char *group, const char *key)
+{
+    char head[64], pat[64];
+    snprintf(head, sizeof head, "omnisim serve: %s ", group);
+    snprintf(pat, sizeof pat, " %s=", key);
+    const char *line = strstr(s->summary, head);
+    ck_assert_msg(line != NULL, "no '%s' line in:\n%s", group, s->summary);
+    const char *eol = strchr(line, '\n');
+    const char *p = strstr(line, pat);
+    ck_assert_msg(p != NULL && (eol == NULL || p < eol), "no %s in:\n%s", key, s->summary);
+    return atof(p + strlen(pat));
+}
+
+/* ---- a socketcand client --------------------------------------------------- */
+
+typedef struct {
+    int fd;
+    char buf[1 << 16];
+    size_t len;
+} client;
+
+static int small_rcvbuf = 0;
+
+static int client_connect(client *c, int port)
+{
+    memset(c, 0, sizeof *c);
+    c->fd = socket(AF_INET, SOCK_STREAM, 0);
+    ck_assert_int_ge(c->fd, 0);
+    if (small_rcvbuf) { /* a stuck client whose kernel buffer fills soon */
+        int sz = 4096;
+        setsockopt(c->fd, SOL_SOCKET, SO_RCVBUF, &sz, sizeof sz);
+    }
+    struct sockaddr_in a;
+    memset(&a, 0, sizeof a);
+    a.sin_family = AF_INET;
+    a.sin_port = htons((uint16_t)port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (connect(c->fd, (struct sockaddr *)&a, sizeof a) != 0)
+        return -1;
+    int one = 1;
+    setsockopt(c->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    return 0;
+}
+
+static void client_send(client *c, const char *text)
+{
+    size_t len = strlen(text), off = 0;
+    while (off < len) {
+        ssize_t w = send(c->fd, text + off, len - off, MSG_NOSIGNAL);
+        ck_assert_msg(w > 0, "send: %s", strerror(errno));
+        off += (size_t)w;
+    }
+}
+
+/* Reads what arrives within timeout; returns bytes read, 0 on timeout, -1 at EOF. */
+static ssize_t client_read(client *c, double timeout)
+{
+    struct pollfd p = {c->fd, POLLIN, 0};
+    if (poll(&p, 1, (int)(timeout * 1000)) <= 0)
+        return 0;
+    if (c->len >= sizeof c->buf - 1)
+        c->len = 0; /* a test that reads a lot only scans */
+    ssize_t r = recv(c->fd, c->buf + c->len, sizeof c->buf - 1 - c->len, 0);
+    if (r <= 0)
+        return -1;
+    c->len += (size_t)r;
+    c->buf[c->len] = '\0';
+    return r;
+}
+
+/* Reads until text appears (then drops everything up to and with it); 1 if it did. */
+static int client_expect(client *c, const char *text, double timeout)
+{
+    double end = now_s() + timeout;
+    for (;;) {
+        c->buf[c->len] = '\0';
+        char *p = strstr(c->buf, text);
+        if (p != NULL) {
+            size_t used = (size_t)(p - c->buf) + strlen(text);
+            memmove(c->buf, c->buf + used, c->len - used);
+            c->len -= used;
+            return 1;
+        }
+        if (c->len > sizeof c->buf / 2) { /* keep the tail only */
+            size_t keep = strlen(text);
+            memmove(c->buf, c->buf + c->len - keep, keep);
+            c->len = keep;
+        }
+        double left = end - now_s();
+        if (left <= 0 || client_read(c, left) < 0)
+            return 0;
+    }
+}
+
+/* Exactly one message in the next read (hi and ok travel alone). */
+static void client_expect_alone(client *c, const char *text)
+{
+    c->len = 0;
+    ck_assert_int_gt(client_read(c, 5.0), 0);
+    ck_assert_str_eq(c->buf, text);
+    c->len = 0;
+}
+
+static void client_handshake(client *c, int port)
+{
+    ck_assert_int_eq(client_connect(c, port), 0);
+    client_expect_alone(c, "< hi >");
+    client_send(c, "< open can0 >");
+    client_expect_alone(c, "< ok >");
+    client_send(c, "< rawmode >");
+    client_expect_alone(c, "< ok >");
+}
+
+static void client_close(client *c)
+{
+    if (c->fd >= 0)
+        close(c->fd);
+    c->fd = -1;
+}
+
+/* A Request for the node 1 Status (0x1A1) is answered with its frame. */
+static void assert_serves(int port)
+{
+    client c;
+    client_handshake(&c, port);
+    client_send(&c, "< send 1F1 1 A1 >< echo >");
+    ck_assert_msg(client_expect(&c, "< frame 1A1 ", 5.0), "no Status after a Request");
+    ck_assert(client_expect(&c, "< echo >", 5.0));
+    client_close(&c);
+}
+
+/* ---- tests --------------------------------------------------------------- */
+
+START_TEST(test_protocol_strings)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", NULL};
+    server_start(&s, extra);
+    client c;
+    ck_assert_int_eq(client_connect(&c, s.port), 0);
+    client_expect_alone(&c, "< hi >");
+    client_send(&c, "< send 121 6 D0 07 00 00 00 00 >");
+    ck_assert(client_expect(&c, "< error ", 5.0)); /* not open yet */
+    client_send(&c, "< open can1 >");
+    ck_assert(client_expect(&c, "< error could not open bus >", 5.0));
+    c.len = 0;
+    client_send(&c, "< open can0 >");
+    client_expect_alone(&c, "< ok >");
+    client_send(&c, "< rawmode >");
+    client_expect_alone(&c, "< ok >");
+    client_send(&c, "< echo >");
+    ck_assert(client_expect(&c, "< echo >", 5.0));
+    client_send(&c, "< bcmmode >");
+    ck_assert(client_expect(&c, "< error ", 5.0));
+
+    /* a second client sees the first one's frames (bus semantics), unpadded input */
+    client d;
+    client_handshake(&d, s.port);
+    sleep_ms(80); /* past the hold after rawmode */
+    client_send(&c, "< send 7 2 a b >");
+    ck_assert_msg(client_expect(&d, "< frame 007 0.000000 0A0B >", 5.0), "no relayed frame");
+    client_send(&d, "< send 1F1 1 71 >"); /* Request Pose */
+    ck_assert(client_expect(&d, "< frame 171 0.000000 000000000000 >", 5.0));
+    ck_assert(client_expect(&c, "< frame 1F1 0.000000 71 >", 5.0));
+    ck_assert(client_expect(&c, "< frame 171 0.000000 000000000000 >", 5.0));
+    client_send(&c, "< send 80 0 >"); /* one Sync: 10 ms, the telemetry burst */
+    ck_assert(client_expect(&d, "< frame 080 0.000000  >", 5.0));
+    ck_assert(client_expect(&d, "< frame 141 0.010000 ", 5.0));
+    ck_assert(client_expect(&d, "< frame 1A1 0.010000 0A0000000", 5.0));
+    client_send(&c, "< send 00000121 6 D0 07 00 00 00 00 >");
+    ck_assert(client_expect(&d, "< frame 00000121 0.010000 D00700000000 >", 5.0));
+    client_close(&c);
+    client_close(&d);
+    server_stop(&s, SIGINT);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert(strstr(s.summary, "stopped (SIGINT)") != NULL);
+    ck_assert_int_eq((int)summary_value(&s, "can", "extended"), 1);
+    ck_assert_int_eq((int)summary_value(&s, "can", "unknown_id"), 1);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "not_open"), 1);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "bad_bus"), 1);
+}
+END_TEST
+
+typedef struct {
+    char *bytes;
+    size_t len;
+} blob;
+
+/* Drives a lockstep server: VelocityCmd (2, 0, 0), then `syncs` Syncs, one at
+ * a time, and a Request every 50; returns every byte received. */
+static blob lockstep_session(int syncs, const char *log_path)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--timeout", "0", "--log", log_path, NULL};
+    server_start(&s, extra);
+    client c;
+    client_handshake(&c, s.port);
+    blob out = {malloc(1 << 22), 0};
+    ck_assert_ptr_nonnull(out.bytes);
+    sleep_ms(60);
+    client_send(&c, "< send 121 6 D0 07 00 00 00 00 >");
+    for (int k = 1; k <= syncs; k++) {
+        client_send(&c, k % 50 == 0 ? "< send 80 0 >< send 1F1 1 71 >" : "< send 80 0 >");
+        char want[64];
+        snprintf(want, sizeof want, "< frame 1A1 %d.%02d0000 ", k / 100, k % 100);
+        int need = k % 50 == 0 ? 2 : 1; /* the Request's Pose comes after the Status */
+        double end = now_s() + 10;
+        while (now_s() < end) {
+            c.buf[c.len] = '\0';
+            char *p = strstr(c.buf, want);
+            if (p != NULL && (need == 1 || strstr(p, "< frame 171 ") != NULL)) {
+                char *stop = need == 1 ? strchr(p, '>') : strchr(strstr(p, "< frame 171 "), '>');
+                if (stop != NULL) {
+                    size_t used = (size_t)(stop - c.buf) + 1;
+                    ck_assert(out.len + used < (1u << 22));
+                    memcpy(out.bytes + out.len, c.buf, used);
+                    out.len += used;
+                    memmove(c.buf, c.buf + used, c.len - used);
+                    c.len -= used;
+                    break;
+                }
+            }
+            ck_assert_int_ge(client_read(&c, 5.0), 0);
+        }
+        ck_assert_msg(now_s() < end, "no telemetry after Sync %d", k);
+    }
+    client_close(&c);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "dropped"), 0);
+    return out;
+}
+
+/* "(12.340000) can0 171#..." lines of a candump log: pose at each Pose frame. */
+static int read_poses(const char *log_path, double t[], double pose[][3], int max)
+{
+    FILE *f = fopen(log_path, "r");
+    ck_assert_ptr_nonnull(f);
+    char line[256];
+    int n = 0;
+    while (fgets(line, sizeof line, f) != NULL && n < max) {
+        double ts;
+        char hex[64];
+        if (sscanf(line, "(%lf) can0 171#%63s", &ts, hex) != 2 || strlen(hex) != 12)
+            continue;
+        int16_t v[3];
+        for (int i = 0; i < 3; i++) {
+            unsigned lo, hi;
+            sscanf(hex + 4 * i, "%2x%2x", &lo, &hi);
+            v[i] = (int16_t)(uint16_t)(lo | hi << 8);
+        }
+        t[n] = ts;
+        pose[n][0] = v[0] * 1e-3;
+        pose[n][1] = v[1] * 1e-3;
+        pose[n][2] = v[2] * 1e-4;
+        n++;
+    }
+    fclose(f);
+    return n;
+}
+
+START_TEST(test_lockstep_determinism)
+{
+    const int syncs = 300; /* 3 s */
+    char log1[] = "/tmp/omnisim-lock1-XXXXXX", log2[] = "/tmp/omnisim-lock2-XXXXXX";
+    close(mkstemp(log1));
+    close(mkstemp(log2));
+    blob a = lockstep_session(syncs, log1);
+    blob b = lockstep_session(syncs, log2);
+    ck_assert_uint_gt(a.len, (size_t)syncs * 7 * 20);
+    ck_assert_uint_eq(a.len, b.len);
+    ck_assert_msg(memcmp(a.bytes, b.bytes, a.len) == 0, "two lockstep runs differ");
+    free(a.bytes);
+    free(b.bytes);
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd, "cmp -s '%s' '%s'", log1, log2);
+    ck_assert_msg(system(cmd) == 0, "the two candump logs differ");
+
+    /* the same trajectory as `omnisim run` with [command] 0 = 2 0 0 */
+    char dir[] = "/tmp/omnisim-runref-XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    snprintf(cmd, sizeof cmd, "'%s' run '%s/scenarios/paper_fig5.ini' -o '%s' --no-plots >/dev/null",
+             cli_path(), source_root(), dir);
+    ck_assert_int_eq(system(cmd), 0);
+    char csv[4200];
+    snprintf(csv, sizeof csv, "%s/paper_fig5.csv", dir);
+    FILE *f = fopen(csv, "r");
+    ck_assert_ptr_nonnull(f);
+    static double t[400], pose[400][3];
+    int n = read_poses(log1, t, pose, 400);
+    ck_assert_int_eq(n, syncs + syncs / 50); /* periodic, plus the requested ones */
+    char line[4096];
+    ck_assert_ptr_nonnull(fgets(line, sizeof line, f)); /* header */
+    int k = 0, matched = 0;
+    while (fgets(line, sizeof line, f) != NULL && k < n) {
+        double rt, x, y, h;
+        if (sscanf(line, "%lf,%lf,%lf,%lf", &rt, &x, &y, &h) != 4)
+            continue;
+        while (k < n && t[k] < rt - 1e-9)
+            k++;
+        if (k < n && fabs(t[k] - rt) < 1e-9) {
+            ck_assert_msg(fabs(pose[k][0] - x) <= 0.00051 && fabs(pose[k][1] - y) <= 0.00051 &&
+                              fabs(pose[k][2] - h) <= 0.000051,
+                          "t=%g: serve pose (%g %g %g), run (%g %g %g)", rt, pose[k][0],
+                          pose[k][1], pose[k][2], x, y, h);
+            matched++;
+        }
+    }
+    fclose(f);
+    ck_assert_int_ge(matched, syncs - 1);
+    unlink(log1);
+    unlink(log2);
+    unlink(csv);
+    rmdir(dir);
+}
+END_TEST
+
+/* The summary's final state equals the CSV's last row (full precision). */
+START_TEST(test_lockstep_final_state)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--timeout", "0", "--duration", "1.5", NULL};
+    server_start(&s, extra);
+    client c;
+    client_handshake(&c, s.port);
+    client_send(&c, "< send 121 6 D0 07 00 00 00 00 >");
+    char burst[20 * 16 + 1] = "";
+    for (int i = 0; i < 16; i++)
+        strcat(burst, "< send 80 0 >");
+    for (int i = 0; i < 10; i++) { /* 160 Syncs; the server stops at 1.5 s by itself */
+        client_send(&c, burst);
+        client_expect(&c, "< frame 1A1 ", 5.0);
+    }
+    client_close(&c);
+    server_stop(&s, 0);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert(strstr(s.summary, "stopped (duration reached) at t=1.500000") != NULL);
+
+    char dir[] = "/tmp/omnisim-runref-XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "'%s' run '%s/scenarios/paper_fig5.ini' -o '%s' --no-plots --set sim.duration=1.5 "
+             ">/dev/null && tail -n 1 '%s/paper_fig5.csv' | cut -d, -f2-7 > '%s/last'; "
+             "rm -f '%s/paper_fig5.csv'",
+             cli_path(), source_root(), dir, dir, dir, dir);
+    ck_assert_int_eq(system(cmd), 0);
+    snprintf(cmd, sizeof cmd, "%s/last", dir);
+    FILE *f = fopen(cmd, "r");
+    ck_assert_ptr_nonnull(f);
+    double r[6];
+    ck_assert_int_eq(fscanf(f, "%lf,%lf,%lf,%lf,%lf,%lf", &r[0], &r[1], &r[2], &r[3], &r[4], &r[5]),
+                     6);
+    fclose(f);
+    unlink(cmd);
+    rmdir(dir);
+    const char *keys[6] = {"x", "y", "heading", "vx", "vy", "omega"};
+    for (int i = 0; i < 6; i++) {
+        double v = summary_value(&s, "final", keys[i]);
+        ck_assert_msg(fabs(v - r[i]) <= 1e-7 * (1 + fabs(r[i])), "%s: serve %.9g, run %.9g",
+                      keys[i], v, r[i]);
+    }
+}
+END_TEST
+
+START_TEST(test_watchdog)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--timeout", "0.2", NULL};
+    server_start(&s, extra);
+    client c;
+    client_handshake(&c, s.port);
+    client_send(&c, "< send 121 6 D0 07 00 00 00 00 >");
+    for (int k = 1; k <= 60; k++) {
+        client_send(&c, "< send 80 0 >");
+        ck_assert(client_expect(&c, "< frame 1A1 ", 5.0));
+    }
+    client_close(&c);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_int_eq((int)summary_value(&s, "can", "watchdog_trips"), 1);
+    /* after the trip at 0.2 s the PID brings the wheels back to rest */
+    ck_assert_double_lt(fabs(summary_value(&s, "final", "vx")), 0.3);
+}
+END_TEST
+
+static void random_bytes(char *buf, size_t n, unsigned *seed)
+{
+    for (size_t i = 0; i < n; i++) {
+        *seed = *seed * 1103515245u + 12345u;
+        buf[i] = (char)(*seed >> 16);
+    }
+}
+
+START_TEST(test_abuse)
+{
+    server s;
+    const char *extra[] = {"--clock", "realtime", NULL};
+    server_start(&s, extra);
+    unsigned seed = 42;
+    char junk[4096];
+
+    /* random bytes before the handshake: the client can still open */
+    client c;
+    ck_assert_int_eq(client_connect(&c, s.port), 0);
+    client_expect_alone(&c, "< hi >");
+    random_bytes(junk, sizeof junk - 1, &seed);
+    junk[sizeof junk - 1] = '\0';
+    for (size_t i = 0; i < sizeof junk - 1; i++)
+        if (junk[i] == '\0')
+            junk[i] = 'x';
+    client_send(&c, junk);
+    client_send(&c, "< open can0 >");
+    ck_assert(client_expect(&c, "< ok >", 5.0));
+    client_send(&c, "< rawmode >");
+    ck_assert(client_expect(&c, "< ok >", 5.0));
+    /* ... and after it */
+    client_send(&c, junk);
+    client_send(&c, "< send 1F1 1 A1 >");
+    ck_assert(client_expect(&c, "< frame 1A1 ", 5.0));
+    client_close(&c);
+    assert_serves(s.port);
+
+    /* one message split byte by byte */
+    client_handshake(&c, s.port);
+    const char *req = "< send 1F1 1 71 >";
+    for (const char *p = req; *p != '\0'; p++) {
+        char one[2] = {*p, '\0'};
+        client_send(&c, one);
+        sleep_ms(2);
+    }
+    ck_assert(client_expect(&c, "< frame 171 ", 5.0));
+
+    /* overlong, bad hex, wrong DLC, unknown and extended IDs */
+    char longmsg[3000] = "< send ";
+    memset(longmsg + 7, 'A', 2000);
+    strcpy(longmsg + 2007, " >");
+    client_send(&c, longmsg);
+    ck_assert(client_expect(&c, "< error message too long >", 5.0));
+    client_send(&c, "< send 12G 1 00 >");
+    ck_assert(client_expect(&c, "< error bad frame >", 5.0));
+    client_send(&c, "< send 121 6 ZZ 00 00 00 00 00 >");
+    ck_assert(client_expect(&c, "< error bad frame >", 5.0));
+    client_send(&c, "< send 121 9 00 00 00 00 00 00 00 00 00 >");
+    ck_assert(client_expect(&c, "< error bad frame >", 5.0));
+    client_send(&c, "< send 121 3 00 00 >"); /* DLC and bytes disagree */
+    ck_assert(client_expect(&c, "< error bad frame >", 5.0));
+    client_send(&c, "< send 121 2 00 00 >< send 111 6 0 0 0 0 0 0 >< send 131 0 >");
+    client_send(&c, "< send 555 1 00 >< send 7FF 0 >< send 1FFFFFFF 1 00 >< send 00000121 0 >");
+    client_send(&c, "< frobnicate >< >");
+    client_send(&c, "< send 1F1 1 A1 >");
+    ck_assert(client_expect(&c, "< frame 1A1 ", 5.0));
+    client_close(&c);
+    assert_serves(s.port);
+
+    /* clients that vanish mid-message, politely and with a reset */
+    for (int k = 0; k < 4; k++) {
+        client_handshake(&c, s.port);
+        client_send(&c, "< send 121 6 D0 0");
+        if (k % 2) {
+            struct linger lg = {1, 0};
+            setsockopt(c.fd, SOL_SOCKET, SO_LINGER, &lg, sizeof lg);
+        }
+        client_close(&c);
+    }
+    sleep_ms(50);
+    assert_serves(s.port);
+
+    /* 16 clients, half of them never read */
+    client many[16];
+    for (int i = 0; i < 16; i++) {
+        small_rcvbuf = i % 2;
+        client_handshake(&many[i], s.port);
+    }
+    small_rcvbuf = 0;
+    double end = now_s() + 1.5;
+    int got[16] = {0};
+    while (now_s() < end) {
+        for (int i = 0; i < 16; i += 2) {
+            ssize_t r;
+            while ((r = client_read(&many[i], 0.0)) > 0) {
+                for (char *p = many[i].buf; (p = strstr(p, "< frame 1A1 ")) != NULL; p++)
+                    got[i]++;
+                many[i].len = 0;
+            }
+        }
+        client_send(&many[1], "< send 121 6 D0 07 00 00 00 00 >");
+        sleep_ms(1);
+    }
+    for (int i = 0; i < 16; i += 2)
+        ck_assert_msg(got[i] >= 100, "reading client %d got %d Status frames in 1.5 s", i, got[i]);
+    for (int i = 0; i < 16; i += 2)
+        client_close(&many[i]);
+    assert_serves(s.port);
+
+    /* a flood of 100,000 frames from one client */
+    char rss_path[64];
+    snprintf(rss_path, sizeof rss_path, "/proc/%d/status", (int)s.pid);
+    client_handshake(&c, s.port);
+    static char flood[100 * 34 + 1];
+    flood[0] = '\0';
+    for (int i = 0; i < 100; i++)
+        strcat(flood, "< send 121 6 E8 03 00 00 00 00 >");
+    for (int k = 0; k < 1000; k++) {
+        client_send(&c, flood);
+        while (client_read(&c, 0.0) > 0)
+            c.len = 0;
+    }
+    client_send(&c, "< echo >"); /* answered once all the flood is parsed */
+    ck_assert(client_expect(&c, "< echo >", 30.0));
+    client_close(&c);
+    for (int i = 1; i < 16; i += 2) /* the stuck ones saw the flood, or what fit */
+        client_close(&many[i]);
+    assert_serves(s.port);
+
+    FILE *f = fopen(rss_path, "r");
+    ck_assert_ptr_nonnull(f);
+    char line[256];
+    long hwm_kb = -1;
+    while (fgets(line, sizeof line, f) != NULL)
+        if (strncmp(line, "VmHWM:", 6) == 0)
+            hwm_kb = atol(line + 6);
+    fclose(f);
+    ck_assert_msg(hwm_kb > 0 && hwm_kb < 600 * 1024, "serve peak memory %ld kB", hwm_kb);
+
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert(strstr(s.summary, "stopped (SIGTERM)") != NULL);
+    ck_assert_double_gt(summary_value(&s, "tcp", "garbage_bytes"), 1000);
+    ck_assert_double_ge(summary_value(&s, "tcp", "overlong"), 1);
+    ck_assert_double_ge(summary_value(&s, "tcp", "bad_frames"), 4);
+    ck_assert_double_ge(summary_value(&s, "tcp", "unknown_commands"), 2);
+    ck_assert_double_ge(summary_value(&s, "tcp", "closed_mid_message"), 4);
+    ck_assert_double_gt(summary_value(&s, "tcp", "dropped"), 0);
+    ck_assert_double_ge(summary_value(&s, "tcp", "accepted"), 25);
+    ck_assert_double_ge(summary_value(&s, "tcp", "frames_in"), 100000);
+    ck_assert_double_ge(summary_value(&s, "can", "wrong_length"), 3);
+    ck_assert_double_ge(summary_value(&s, "can", "unknown_id"), 2);
+    ck_assert_double_ge(summary_value(&s, "can", "extended"), 2);
+    ck_assert_double_ge(summary_value(&s, "can", "commands"), 100000);
+}
+END_TEST
+
+START_TEST(test_too_many_clients)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--max-clients", "4", NULL};
+    server_start(&s, extra);
+    client c[5];
+    for (int i = 0; i < 4; i++)
+        client_handshake(&c[i], s.port);
+    ck_assert_int_eq(client_connect(&c[4], s.port), 0);
+    ck_assert(client_expect(&c[4], "< error too many clients >", 5.0));
+    client_close(&c[4]);
+    client_close(&c[0]);
+    sleep_ms(50);
+    assert_serves(s.port);
+    for (int i = 1; i < 4; i++)
+        client_close(&c[i]);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "refused"), 1);
+}
+END_TEST
+
+static int run_status(const char *cmd)
+{
+    int rc = system(cmd);
+    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+START_TEST(test_usage)
+{
+    char cmd[9000];
+    const char *cli = cli_path(), *root = source_root();
+    const char *bad[] = {
+        "",                                        /* no transport */
+        "--tcp 1 --can vcan0",                     /* both */
+        "--tcp 127.0.0.1:0 --clock slow",
+        "--tcp 127.0.0.1:0 --node 16",
+        "--tcp 127.0.0.1:0 --speed 0",
+        "--tcp 127.0.0.1:0 --period -1",
+        "--tcp 127.0.0.1:0 --frobnicate 1",
+        "--tcp 127.0.0.1:99999",
+        "--tcp 127.0.0.1:0 --set robot.mass=-1",
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/paper_fig5.ini' %s 2>/dev/null",
+                 cli, root, bad[i]);
+        ck_assert_msg(run_status(cmd) == 2, "exit status of: serve %s", bad[i]);
+    }
+    snprintf(cmd, sizeof cmd, "'%s' serve --tcp 127.0.0.1:0 2>/dev/null", cli);
+    ck_assert_int_eq(run_status(cmd), 2);
+    snprintf(cmd, sizeof cmd, "'%s' serve --help >/dev/null", cli);
+    ck_assert_int_eq(run_status(cmd), 0);
+}
+END_TEST
+
+START_TEST(test_dbc_generated)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd, "'%s' serve --dbc | cmp -s - '%s/omnisim.dbc'", cli_path(),
+             source_root());
+    ck_assert_msg(run_status(cmd) == 0, "omnisim.dbc is not what `omnisim serve --dbc` writes");
+    snprintf(cmd, sizeof cmd, "'%s' serve --dbc --node 3 | grep -q '^BO_ 291 VelocityCmd: 6 '",
+             cli_path());
+    ck_assert_int_eq(run_status(cmd), 0);
+}
+END_TEST
+
+/* Runs a script, passes on 0, reports SKIP on 77. */
+static void run_script(const char *cmd, const char *what)
+{
+    int code = run_status(cmd);
+    if (code == 77) {
+        char reason[512];
+        snprintf(reason, sizeof reason, "%s (the reason is in its output above)", what);
+        skip_test(reason);
+        return;
+    }
+    ck_assert_msg(code == 0, "%s failed (exit %d)", what, code);
+}
+
+START_TEST(test_python_can_debian)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd, "timeout 120 /usr/bin/python3 '%s/tests/python/pycan_fig5.py' '%s' '%s'",
+             source_root(), cli_path(), source_root());
+    run_script(cmd, "python-can 4.1 (Debian) over socketcand");
+}
+END_TEST
+
+START_TEST(test_python_can_pypi)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
+             "timeout 120 \"$py\" '%s/tests/python/pycan_fig5.py' '%s' '%s'",
+             source_root(), source_root(), source_root(), cli_path(), source_root());
+    run_script(cmd, "current python-can (PyPI venv) over socketcand");
+}
+END_TEST
+
+START_TEST(test_vcan_vm)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && OMNISIM_CLI='%s' timeout 600 tests/vcan/vm-run --timeout 400 -- "
+             "sh tests/python/serve_vcan.sh '%s'",
+             source_root(), cli_path(), cli_path());
+    run_script(cmd, "SocketCAN backend on vcan0 in a VM");
+}
+END_TEST
+
+Suite *suite_serve(void)
+{
+    Suite *s = suite_create("serve");
+    TCase *tc = tcase_create("tcp");
+    tcase_add_test(tc, test_usage);
+    tcase_add_test(tc, test_dbc_generated);
+    tcase_add_test(tc, test_protocol_strings);
+    tcase_add_test(tc, test_lockstep_determinism);
+    tcase_add_test(tc, test_lockstep_final_state);
+    tcase_add_test(tc, test_watchdog);
+    tcase_add_test(tc, test_too_many_clients);
+    tcase_add_test(tc, test_abuse);
+    tcase_set_timeout(tc, 180);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("python_can");
+    tcase_add_test(tc, test_python_can_debian);
+    tcase_add_test(tc, test_python_can_pypi);
+    tcase_set_timeout(tc, 500);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("socketcan");
+    tcase_add_test(tc, test_vcan_vm);
+    tcase_set_timeout(tc, 700);
+    suite_add_tcase(s, tc);
+    return s;
+}
