@@ -1,11 +1,14 @@
-/* The run's CSV. Numbers are printed with "%.9g" in the C locale (the CLI
- * never switches LC_NUMERIC), so the decimal point is '.' whatever the user's locale. */
+/* The run's CSV. Numbers are printed as "%.9g" in the C locale would print them
+ * (format_g9, byte-identical and faster; the CLI never switches LC_NUMERIC), so the
+ * decimal point is '.' whatever the user's locale. */
 #include "output.h"
 
 #include <errno.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include "numfmt.h"
 
 int make_dirs(const char *dir)
 {
@@ -55,14 +58,24 @@ int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char 
 
 void csv_row(csv_writer *w, const omni_state *s, const omni_outputs *out)
 {
-    FILE *f = w->file;
-    fprintf(f, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (double)out->t, (double)s->pose[0], (double)s->pose[1],
-            (double)s->pose[2], (double)s->vel[0], (double)s->vel[1], (double)s->vel[2]);
-    for (int i = 0; i < w->wheels; i++)
-        fprintf(f, ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g", (double)s->wheel[i], (double)out->wheel_set[i],
-                (double)out->slip[i], (double)out->force[i], (double)out->normal[i], (double)out->current[i],
-                (double)out->voltage[i]);
-    fputc('\n', f);
+    double v[7 + 7 * OMNI_MAX_WHEELS];
+    size_t n = 0;
+    v[n++] = (double)out->t;
+    for (int j = 0; j < 3; j++)
+        v[n++] = (double)s->pose[j];
+    for (int j = 0; j < 3; j++)
+        v[n++] = (double)s->vel[j];
+    for (int i = 0; i < w->wheels; i++) {
+        v[n++] = (double)s->wheel[i];
+        v[n++] = (double)out->wheel_set[i];
+        v[n++] = (double)out->slip[i];
+        v[n++] = (double)out->force[i];
+        v[n++] = (double)out->normal[i];
+        v[n++] = (double)out->current[i];
+        v[n++] = (double)out->voltage[i];
+    }
+    char line[sizeof v / sizeof v[0] * FORMAT_G9_MAX + 1];
+    fwrite(line, 1, format_g9_row(line, v, n), w->file);
 }
 
 int csv_commit(csv_writer *w, char *err, size_t err_size)
