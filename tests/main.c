@@ -3,6 +3,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "suites.h"
 
@@ -39,8 +40,29 @@ int main(int argc, char **argv)
         fprintf(stderr, "run-tests: no suite matches\n");
         return 2;
     }
+    /* Skipped tests note their reason in a file (they run in child processes). */
+    char skip_log[] = "/tmp/omnisim-skips-XXXXXX";
+    int fd = mkstemp(skip_log);
+    if (fd >= 0) {
+        close(fd);
+        setenv("OMNISIM_SKIP_LOG", skip_log, 1);
+    }
     srunner_run_all(runner, CK_NORMAL);
     int failed = srunner_ntests_failed(runner);
     srunner_free(runner);
+    if (fd >= 0) {
+        FILE *f = fopen(skip_log, "r");
+        char line[1024];
+        int skipped = 0;
+        while (f != NULL && fgets(line, sizeof line, f) != NULL) {
+            if (skipped++ == 0)
+                printf("Skipped (counted as passed above, not run):\n");
+            printf("  - %s", line);
+        }
+        if (f != NULL)
+            fclose(f);
+        printf("%d skipped\n", skipped);
+        unlink(skip_log);
+    }
     return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
 }

@@ -14,7 +14,11 @@
     X(integrate)               \
     X(validation)              \
     X(scenario)                \
-    X(cli)
+    X(plot)                    \
+    X(cli)                     \
+    X(numfmt)                  \
+    X(can)                     \
+    X(serve)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)

@@ -19,6 +19,7 @@
 #include "csv_read.h"
 #include "plot.h"
 #include "suites.h"
+#include "test_util.h"
 
 #define ARC_RADIUS 1.5 /* m, the curve of the synthetic runs on the field */
 #define ARC_RATE 0.3   /* rad/s */
@@ -753,7 +754,7 @@ START_TEST(plot_command_end_to_end)
 {
     const char *cli = getenv("OMNISIM_CLI");
     if (cli == NULL || access(cli, X_OK) != 0) {
-        printf("plot: skipped the end-to-end run of 'omnisim plot': OMNISIM_CLI is not an executable\n");
+        skip_test("the end-to-end run of 'omnisim plot': OMNISIM_CLI is not an executable");
         return;
     }
     char csv[1024], file[1200];

@@ -1,6 +1,8 @@
 #include "test_util.h"
 
+#include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 void paper_params(omni_params *p)
 {
@@ -56,4 +58,19 @@ const char *cli_path(void)
 {
     const char *cli = getenv("OMNISIM_CLI");
     return cli != NULL ? cli : "build/omnisim";
+}
+
+void skip_test(const char *reason)
+{
+    const char *ci = getenv("CI");
+    if (ci != NULL && strcmp(ci, "true") == 0)
+        ck_abort_msg("skipped, which CI does not allow: %s", reason);
+    printf("SKIP: %s\n", reason);
+    fflush(stdout);
+    const char *log = getenv("OMNISIM_SKIP_LOG");
+    FILE *f = log != NULL ? fopen(log, "a") : NULL;
+    if (f != NULL) {
+        fprintf(f, "%s\n", reason);
+        fclose(f);
+    }
 }

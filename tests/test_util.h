@@ -29,6 +29,11 @@ int run_constant(const omni_model *m, double vx, double vy, double omega, double
 const char *source_root(void);
 const char *cli_path(void);
 
+/* Skips the rest of a test with a printed reason. The runner lists every skip
+ * at the end; with CI=true in the environment a skip fails the test instead
+ * (CI has every dependency installed, so a skip there is a defect). */
+void skip_test(const char *reason);
+
 #define ck_assert_near(x, y, tol)                                                                  \
     do {                                                                                           \
         double x_ = (double)(x), y_ = (double)(y), t_ = (double)(tol);                             \
