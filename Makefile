@@ -16,7 +16,7 @@ CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L
 CFLAGS_ALL := $(WARN) $(OPT) -g $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(SANITIZE) $(LDFLAGS)
 
-PKGS_CLI := inih osmesa libpng
+PKGS_CLI := inih libpng
 PKGS_TEST := check
 
 LIB_SRC := $(wildcard lib/*.c)
@@ -34,7 +34,7 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/%.o)
 
 LIBA := $(BUILD)/libomnisim.a
 CLI := $(BUILD)/omnisim
-CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -lm
+CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: dlopen'ed by cli/plot_field.c
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 

@@ -5,6 +5,7 @@
  * times the picture's size; averaging each SUPERSAMPLE x SUPERSAMPLE block is the anti-aliasing.
  * The same CSV gives the same bytes: nothing depends on the time, the locale or the display. */
 #include <GL/osmesa.h>
+#include <dlfcn.h>
 #include <errno.h>
 #include <math.h>
 #include <png.h>
@@ -39,6 +40,112 @@
 #define TEXT_RGB 0x202020u
 
 #define PI 3.14159265358979323846
+
+/* OSMesa is opened when a field view is drawn, not linked: it pulls in LLVM
+ * (50 MB, ~15 ms to load), which a run with --no-plots or a sweep should not
+ * pay, and a machine without it must still run simulations and write CSVs.
+ * These are the only OpenGL entry points the renderer uses. */
+typedef struct {
+    OSMesaContext (*CreateContextExt)(GLenum, GLint, GLint, GLint, OSMesaContext);
+    GLboolean (*MakeCurrent)(OSMesaContext, void *, GLenum, GLsizei, GLsizei);
+    void (*DestroyContext)(OSMesaContext);
+    void (*Begin)(GLenum);
+    void (*End)(void);
+    void (*Vertex2d)(GLdouble, GLdouble);
+    void (*Enable)(GLenum);
+    void (*Disable)(GLenum);
+    void (*MatrixMode)(GLenum);
+    void (*LoadIdentity)(void);
+    void (*Viewport)(GLint, GLint, GLsizei, GLsizei);
+    void (*Scissor)(GLint, GLint, GLsizei, GLsizei);
+    void (*Ortho)(GLdouble, GLdouble, GLdouble, GLdouble, GLdouble, GLdouble);
+    GLenum (*GetError)(void);
+    void (*Finish)(void);
+    void (*Color4ub)(GLubyte, GLubyte, GLubyte, GLubyte);
+    void (*ClearColor)(GLclampf, GLclampf, GLclampf, GLclampf);
+    void (*Clear)(GLbitfield);
+    void (*BlendFunc)(GLenum, GLenum);
+} gl_api;
+
+/* Filled once by load_osmesa(); the renderer runs in one thread. */
+static gl_api gl;
+static int gl_loaded;
+
+/* Looks a symbol up into a function pointer (ISO C has no cast from void *). */
+static int bind(void *library, const char *name, void *function_pointer, size_t size)
+{
+    void *symbol = dlsym(library, name);
+    if (symbol == NULL)
+        return 0;
+    memcpy(function_pointer, &symbol, size);
+    return 1;
+}
+
+#define BIND(field, name) ok = ok && bind(library, name, &gl.field, sizeof gl.field)
+
+static int load_osmesa(char *err, size_t err_size)
+{
+    static const char *const names[] = {"libOSMesa.so.8", "libOSMesa.so.6", "libOSMesa.so"};
+    if (gl_loaded)
+        return 1;
+    void *library = NULL;
+    const char *chosen = getenv("OMNISIM_OSMESA"); /* another build of it, or a test's missing one */
+    if (chosen != NULL && chosen[0] != '\0')
+        library = dlopen(chosen, RTLD_NOW | RTLD_LOCAL);
+    for (size_t k = 0; chosen == NULL && k < sizeof names / sizeof names[0] && library == NULL; k++)
+        library = dlopen(names[k], RTLD_NOW | RTLD_LOCAL);
+    if (library == NULL) {
+        plot_set_error(err, err_size, "OSMesa unavailable: %s (Debian package libosmesa6)", dlerror());
+        return 0;
+    }
+    int ok = 1;
+    BIND(CreateContextExt, "OSMesaCreateContextExt");
+    BIND(MakeCurrent, "OSMesaMakeCurrent");
+    BIND(DestroyContext, "OSMesaDestroyContext");
+    BIND(Begin, "glBegin");
+    BIND(End, "glEnd");
+    BIND(Vertex2d, "glVertex2d");
+    BIND(Enable, "glEnable");
+    BIND(Disable, "glDisable");
+    BIND(MatrixMode, "glMatrixMode");
+    BIND(LoadIdentity, "glLoadIdentity");
+    BIND(Viewport, "glViewport");
+    BIND(Scissor, "glScissor");
+    BIND(Ortho, "glOrtho");
+    BIND(GetError, "glGetError");
+    BIND(Finish, "glFinish");
+    BIND(Color4ub, "glColor4ub");
+    BIND(ClearColor, "glClearColor");
+    BIND(Clear, "glClear");
+    BIND(BlendFunc, "glBlendFunc");
+    if (!ok) {
+        plot_set_error(err, err_size, "OSMesa unavailable: its library lacks an OpenGL 1.x entry point");
+        dlclose(library);
+        return 0;
+    }
+    gl_loaded = 1; /* stays open for the life of the process, as OSMesa expects */
+    return 1;
+}
+
+#define OSMesaCreateContextExt gl.CreateContextExt
+#define OSMesaMakeCurrent gl.MakeCurrent
+#define OSMesaDestroyContext gl.DestroyContext
+#define glBegin gl.Begin
+#define glEnd gl.End
+#define glVertex2d gl.Vertex2d
+#define glEnable gl.Enable
+#define glDisable gl.Disable
+#define glMatrixMode gl.MatrixMode
+#define glLoadIdentity gl.LoadIdentity
+#define glViewport gl.Viewport
+#define glScissor gl.Scissor
+#define glOrtho gl.Ortho
+#define glGetError gl.GetError
+#define glFinish gl.Finish
+#define glColor4ub gl.Color4ub
+#define glClearColor gl.ClearColor
+#define glClear gl.Clear
+#define glBlendFunc gl.BlendFunc
 
 /* What a picture is drawn from. */
 typedef struct {
@@ -656,7 +763,12 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
         plot_set_error(err, err_size, "out of memory for a %dx%d picture", render_width, render_height);
         return PLOT_ERROR;
     }
-    OSMesaContext context = OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL);
+    OSMesaContext context = load_osmesa(err, err_size) ? OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL) : NULL;
+    if (context == NULL && !gl_loaded) {
+        free(path);
+        free(buffer);
+        return PLOT_UNAVAILABLE;
+    }
     if (context == NULL) {
         free(path);
         free(buffer);

@@ -265,6 +265,23 @@ START_TEST(check_prints_every_parameter_with_its_unit)
 }
 END_TEST
 
+START_TEST(missing_renderers_still_write_the_csv)
+{
+    /* No gnuplot on PATH and no OSMesa library: a notice each, the CSV, exit 0. */
+    char args[1024], path[512];
+    snprintf(args, sizeof args, "run scenarios/motor_step.ini -o '%s/out'", tmp);
+    ck_assert_int_eq(omnisim("PATH=/nonexistent OMNISIM_OSMESA=/nonexistent/libOSMesa.so", args), 0);
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "gnuplot") != NULL && strstr(err, "OSMesa unavailable") != NULL, "%s", err);
+    free(err);
+    snprintf(path, sizeof path, "%s/out", tmp);
+    ck_assert_int_eq(count_files(path), 1);
+    char *csv = tmp_file("out/motor_step.csv");
+    ck_assert_ptr_nonnull(csv);
+    free(csv);
+}
+END_TEST
+
 START_TEST(usage_and_version)
 {
     ck_assert_int_eq(omnisim("", "--version"), 0);
@@ -291,6 +308,7 @@ Suite *suite_cli(void)
     tcase_add_test(tc, bad_input_exits_2_and_writes_nothing);
     tcase_add_test(tc, diverged_run_exits_1_and_writes_nothing);
     tcase_add_test(tc, check_prints_every_parameter_with_its_unit);
+    tcase_add_test(tc, missing_renderers_still_write_the_csv);
     tcase_add_test(tc, usage_and_version);
     suite_add_tcase(s, tc);
     return s;

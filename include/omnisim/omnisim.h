@@ -7,5 +7,6 @@
 #include "scalar.h"
 #include "model.h"
 #include "params.h"
+#include "can.h"
 
 #endif
