@@ -8,12 +8,12 @@ DESTDIR ?=
 BUILD ?= build
 
 CC ?= cc
-OPT ?= -O2
+OPT ?= -O3
 WARN := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wsign-conversion \
         -Wdouble-promotion -Wfloat-equal -Wundef -Wcast-align -Wstrict-prototypes \
         -Wmissing-prototypes -Wpointer-arith -Wwrite-strings -Wvla
 CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L
-CFLAGS_ALL := $(WARN) $(OPT) -g $(SANITIZE) $(CFLAGS)
+CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -g $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(SANITIZE) $(LDFLAGS)
 
 PKGS_CLI := inih libpng
@@ -77,7 +77,7 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 test: test-unit test-sanitize
 
 test-unit: $(TEST_RUNNER) $(CLI)
-	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) $(TEST_RUNNER)
+	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
 
 test-sanitize:
 	$(MAKE) --no-print-directory BUILD=build-sanitize OPT=-O1 \
@@ -95,7 +95,7 @@ install: all
 	    $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/omnisim/scenarios
 	install -m 644 $(LIBA) $(DESTDIR)$(PREFIX)/lib/
 	install -m 644 include/omnisim/*.h $(DESTDIR)$(PREFIX)/include/omnisim/
-	install -m 644 $(BUILD)/omnisim.pc $(DESTDIR)$(PREFIX)/lib/pkgconfig/
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' omnisim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/omnisim.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
 	install -m 644 omnisim.dbc $(DESTDIR)$(PREFIX)/share/omnisim/
@@ -106,7 +106,7 @@ uninstall:
 	    $(DESTDIR)$(PREFIX)/bin/omnisim
 
 clean:
-	rm -rf build build-sanitize
+	rm -rf build build-*
 
 # `omnisim serve` benchmarks (latency, realtime jitter, TCP throughput): their own program.
 BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve

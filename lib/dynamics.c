@@ -48,8 +48,9 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
             normal[i] *= weight / total;
 }
 
-void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,
-              omni_real *dy, omni_eval *aux, omni_jacobian *jac)
+void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const omni_real *restrict u,
+              const omni_inputs *restrict in, omni_real *restrict dy, omni_eval *restrict aux,
+              omni_jacobian *restrict jac)
 {
     const omni_params *p = &m->p;
     const int n = m->n;

@@ -56,7 +56,8 @@ static int invert3(const omni_real a[3][3], omni_real inv[3][3])
     return 1;
 }
 
-int omni_w_factor(const omni_model *m, const omni_jacobian *jac, omni_real g, omni_w_factors *f)
+int omni_w_factor(const omni_model *restrict m, const omni_jacobian *restrict jac, omni_real g,
+                  omni_w_factors *restrict f)
 {
     const int n = m->n;
     omni_real schur[3][3];
@@ -86,7 +87,7 @@ int omni_w_factor(const omni_model *m, const omni_jacobian *jac, omni_real g, om
     return invert3((const omni_real(*)[3])schur, f->s_inv);
 }
 
-void omni_w_solve(const omni_model *m, const omni_w_factors *f, omni_real *z)
+void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z)
 {
     const int n = m->n, inductive = m->p.inductance > OMNI_R(0.0);
     omni_real tw[OMNI_MAX_WHEELS], ti[OMNI_MAX_WHEELS], rb[3] = {z[0], z[1], z[2]};
@@ -107,17 +108,11 @@ void omni_w_solve(const omni_model *m, const omni_w_factors *f, omni_real *z)
     }
 }
 
-/* The chord slope mu(s)/s of a friction curve at slip s (its slope at 0). */
-static omni_real chord_slope(omni_real mu, omni_real slope, omni_real s)
-{
-    return omni_fabs(s) > OMNI_R(1e-9) ? mu / s : slope;
-}
-
 /* One ROS2 step of size h: y becomes the second-order solution; returns the
  * scaled norm of its difference to the embedded first-order one (<= 1 is
  * within tolerance). */
-static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                          omni_real h)
+static omni_real ros2_try(const omni_model *restrict m, const omni_real *restrict y, omni_real *restrict y_out,
+                          const omni_real *restrict u, const omni_inputs *restrict in, omni_real h)
 {
     const omni_real gamma = OMNI_R(1.7071067811865475);
     const int size = Y_SIZE(m->n), d = omni_block_size(m), n = m->n;
@@ -135,9 +130,9 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
 
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
-    omni_real chord0[OMNI_MAX_WHEELS];
+    omni_real slip0[OMNI_MAX_WHEELS];
     for (int i = 0; i < m->n; i++)
-        chord0[i] = chord_slope(aux.mu[i], aux.dmu[i], aux.slip[i]);
+        slip0[i] = aux.slip[i];
     omni_rhs(m, y2, u, in, k2, &aux, NULL);
     for (int k = 0; k < size; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
@@ -161,21 +156,21 @@ static omni_real ros2_try(const omni_model *m, omni_real *y, const omni_real *u,
             norm = e;
     }
     for (int k = 0; k < size; k++)
-        y[k] += h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
+        y_out[k] = y[k] + h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
 
-    /* The linearisation holds while the friction curve's chord slope does not
-     * change much across the step: crossing the knee between grip and
-     * sliding it changes by orders of magnitude, and there the step must
-     * shrink (the error estimate alone, filtered, does not see it). */
+    /* The linearisation holds while the friction curve's chord slope mu(s)/s
+     * does not change much across the step: crossing the knee between grip
+     * and sliding it changes by orders of magnitude, and there the step must
+     * shrink (the error estimate, filtered, does not see it). The chord of
+     * every curve goes as 1 / (|s| + knee) to within a small factor, which
+     * needs no transcendental. */
     for (int i = 0; i < n; i++) {
         const omni_wheel_params *wp = &m->p.wheel[i];
-        omni_real s1 = -m->sin_a[i] * y[Y_VEL] + m->cos_a[i] * y[Y_VEL + 1] + wp->distance * y[Y_VEL + 2] -
-                       wp->radius * y[Y_WHEEL + i];
-        omni_real slope, mu = omni_friction(m, wp->mu_max, s1, &slope);
-        omni_real c1 = chord_slope(mu, slope, s1), c0 = chord0[i];
-        omni_real lo = c1 < c0 ? c1 : c0, hi = c1 < c0 ? c0 : c1;
-        omni_real change = (hi / (lo > OMNI_R(1e-30) ? lo : OMNI_R(1e-30)) - OMNI_R(1.0)) /
-                           (ROS2_CHORD_RATIO - OMNI_R(1.0));
+        omni_real s1 = -m->sin_a[i] * y_out[Y_VEL] + m->cos_a[i] * y_out[Y_VEL + 1] +
+                       wp->distance * y_out[Y_VEL + 2] - wp->radius * y_out[Y_WHEEL + i];
+        omni_real a0 = omni_fabs(slip0[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
+        omni_real ratio = a0 > a1 ? a0 / a1 : a1 / a0;
+        omni_real change = (ratio - OMNI_R(1.0)) / (ROS2_CHORD_RATIO - OMNI_R(1.0));
         if (aux.normal[i] > OMNI_R(0.0) && change > norm)
             norm = change;
     }
@@ -194,9 +189,7 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
         int last = done + h >= dt * (OMNI_R(1.0) - OMNI_R(1e-9));
         if (last)
             h = dt - done;
-        for (int k = 0; k < size; k++)
-            trial[k] = y[k];
-        omni_real err = ros2_try(m, trial, u, in, h);
+        omni_real err = ros2_try(m, y, trial, u, in, h);
         if (err <= OMNI_R(1.0) || h <= h_min) {
             for (int k = 0; k < size; k++)
                 y[k] = trial[k];

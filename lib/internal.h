@@ -51,8 +51,9 @@ typedef struct {
 
 /* dy = f(y) with the held voltages u and the inputs' forces; fills aux, and
  * the velocity block's Jacobian if jac is not NULL. */
-void omni_rhs(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,
-              omni_real *dy, omni_eval *aux, omni_jacobian *jac);
+void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const omni_real *restrict u,
+              const omni_inputs *restrict in, omni_real *restrict dy, omni_eval *restrict aux,
+              omni_jacobian *restrict jac);
 
 /* The Jacobian as a dense row-major matrix of omni_block_size squared (for tests). */
 void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense);
@@ -75,9 +76,10 @@ typedef struct {
 } omni_w_factors;
 
 /* Returns 0 if W is singular (then f is unusable). */
-int omni_w_factor(const omni_model *m, const omni_jacobian *jac, omni_real g, omni_w_factors *f);
+int omni_w_factor(const omni_model *restrict m, const omni_jacobian *restrict jac, omni_real g,
+                  omni_w_factors *restrict f);
 /* Solves W z = r in place; z is the velocity block (vx, vy, omega, w_1..n, I_1..n). */
-void omni_w_solve(const omni_model *m, const omni_w_factors *f, omni_real *z);
+void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z);
 
 omni_real omni_default_wheel_angle(int i, int n);
 int omni_check_table_ranges(const omni_params *p, omni_error *err);

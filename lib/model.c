@@ -144,6 +144,10 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->emf_per_wheel = p->ke * p->gear_ratio;
     m->torque_per_amp = p->gear_efficiency * p->gear_ratio * p->kt;
 
+    m->knee_slip = p->friction_model == OMNI_FRICTION_LINEAR ? p->friction_knee :
+                   p->friction_model == OMNI_FRICTION_TABLE  ? p->table_slip[1] :
+                                                               OMNI_R(1.0) / p->friction_k;
+
     m->table_peak = OMNI_R(1.0);
     if (p->friction_model == OMNI_FRICTION_TABLE) {
         rc = check_friction_table(p, &m->table_peak, err);

@@ -42,12 +42,12 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
-    for (int i = 0; i < OMNI_MAX_WHEELS && i < m->n; i++)
-        if (!omni_isfinite(in->setpoint[i]) || !omni_isfinite(in->voltage[i]))
-            return 0;
-    if (in->frame == OMNI_FRAME_LOCAL && !omni_isfinite(in->setpoint[2]))
-        return 0;
-    return omni_isfinite(in->force[0]) && omni_isfinite(in->force[1]) && omni_isfinite(in->torque);
+    /* One sum of x * 0 is NaN if any x is NaN or infinite. */
+    omni_real sum = in->force[0] * OMNI_R(0.0) + in->force[1] * OMNI_R(0.0) + in->torque * OMNI_R(0.0);
+    const int count = m->n > 3 ? m->n : 3;
+    for (int i = 0; i < count; i++)
+        sum += in->setpoint[i] * OMNI_R(0.0) + in->voltage[i] * OMNI_R(0.0);
+    return omni_isfinite(sum);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -174,9 +174,12 @@ static void pack(const omni_model *m, const omni_state *s, omni_real *y)
 static int sane(const omni_model *m, const omni_real *y)
 {
     const int n = m->n;
+    /* One sum catches any non-finite value (inf - inf and NaN propagate). */
+    omni_real sum = OMNI_R(0.0);
     for (int k = 0; k < Y_SIZE(n); k++)
-        if (!omni_isfinite(y[k]))
-            return 0;
+        sum += y[k] * OMNI_R(0.0);
+    if (!omni_isfinite(sum))
+        return 0;
     if (omni_fabs(y[Y_POSE]) > ABSURD_DISTANCE || omni_fabs(y[Y_POSE + 1]) > ABSURD_DISTANCE)
         return 0;
     if (omni_fabs(y[Y_VEL]) > ABSURD_SPEED || omni_fabs(y[Y_VEL + 1]) > ABSURD_SPEED ||

@@ -282,6 +282,60 @@ START_TEST(missing_renderers_still_write_the_csv)
 }
 END_TEST
 
+/* make install into a staging folder, then build the README's harness example
+ * against the staged library with pkg-config, and run it. */
+START_TEST(install_and_link_the_readme_harness)
+{
+    char build_dir[4096], cmd[16384], path[512];
+    snprintf(build_dir, sizeof build_dir, "%s", cli_path());
+    char *slash = strrchr(build_dir, '/');
+    ck_assert_ptr_nonnull(slash);
+    *slash = '\0';
+    snprintf(cmd, sizeof cmd, "make -s -C '%s' install BUILD='%s' PREFIX=/usr DESTDIR='%s/stage' > '%s/make.txt' 2>&1",
+             source_root(), build_dir, tmp, tmp);
+    ck_assert_msg(system(cmd) == 0, "make install failed: %s", tmp_file("make.txt"));
+    static const char *const installed[] = {"usr/lib/libomnisim.a", "usr/include/omnisim/omnisim.h",
+                                            "usr/include/omnisim/model.h", "usr/lib/pkgconfig/omnisim.pc",
+                                            "usr/bin/omnisim", "usr/share/omnisim/scenarios/paper_fig5.ini",
+                                            "usr/share/omnisim/omnisim.dbc"};
+    for (size_t k = 0; k < sizeof installed / sizeof installed[0]; k++) {
+        snprintf(path, sizeof path, "%s/stage/%s", tmp, installed[k]);
+        ck_assert_msg(access(path, R_OK) == 0, "not installed: %s", installed[k]);
+    }
+    /* The example as the README shows it, with a one-line proportional "firmware". */
+    char readme[4096];
+    snprintf(readme, sizeof readme, "%s/README.md", source_root());
+    char *text = slurp(readme, NULL);
+    ck_assert_ptr_nonnull(text);
+    char *start = strstr(text, "## Linking the library into a test harness");
+    ck_assert_ptr_nonnull(start);
+    start = strstr(start, "```c\n");
+    ck_assert_ptr_nonnull(start);
+    start += 5;
+    char *end = strstr(start, "```");
+    ck_assert_ptr_nonnull(end);
+    snprintf(path, sizeof path, "%s/harness.c", tmp);
+    FILE *f = fopen(path, "w");
+    fputs("#include <stdint.h>\n#include <omnisim/omnisim.h>\n"
+          "static uint16_t last;\n"
+          "static double my_firmware_step(uint16_t count, double current)\n"
+          "{ int16_t delta = (int16_t)(count - last); last = count; (void)current;\n"
+          "  return 0.1 * (100.0 - delta * 6.2831853 / (2000 * 1e-3)); }\n", f);
+    fwrite(start, 1, (size_t)(end - start), f);
+    fclose(f);
+    free(text);
+    const char *sanitize = getenv("OMNISIM_SANITIZE");
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && PKG_CONFIG_PATH='%s/stage/usr/lib/pkgconfig' PKG_CONFIG_SYSROOT_DIR='%s/stage' "
+             "cc -std=c99 -Wall -Wextra -Werror %s harness.c $(PKG_CONFIG_PATH='%s/stage/usr/lib/pkgconfig' "
+             "PKG_CONFIG_SYSROOT_DIR='%s/stage' pkg-config --cflags --libs omnisim) -lm -o harness > cc.txt 2>&1 "
+             "&& ./harness",
+             tmp, tmp, tmp, sanitize != NULL ? sanitize : "", tmp, tmp);
+    int rc = system(cmd);
+    ck_assert_msg(rc == 0, "the README's harness did not build or run: %s", tmp_file("cc.txt"));
+}
+END_TEST
+
 START_TEST(usage_and_version)
 {
     ck_assert_int_eq(omnisim("", "--version"), 0);
@@ -309,6 +363,7 @@ Suite *suite_cli(void)
     tcase_add_test(tc, diverged_run_exits_1_and_writes_nothing);
     tcase_add_test(tc, check_prints_every_parameter_with_its_unit);
     tcase_add_test(tc, missing_renderers_still_write_the_csv);
+    tcase_add_test(tc, install_and_link_the_readme_harness);
     tcase_add_test(tc, usage_and_version);
     suite_add_tcase(s, tc);
     return s;

@@ -187,6 +187,7 @@ typedef struct {
     omni_real inv_mass, inv_inertia;     /* 1/kg, 1/(kg m^2) */
     omni_real emf_per_wheel;             /* V s/rad, k_e G: back-EMF per wheel speed */
     omni_real torque_per_amp;            /* N m/A, eta G k_t: wheel torque per ampere */
+    omni_real knee_slip;                 /* m/s, where the friction curve bends: 1/k, knee, 1st table point */
 } omni_model;
 
 /* Checks *p and derives the model. Returns OMNI_OK, or OMNI_ERR_PARAM with
