@@ -10,6 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/stat.h>
+
 #include <ini.h>
 
 #define MAX_ENTRIES 16384
@@ -62,6 +64,9 @@ static int failf(loader *ld, const entry *e, const char *fmt, ...)
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     where(ld, e, place, sizeof place);
+    for (char *c = msg; *c != '\0'; c++) /* a binary file must not garble the terminal */
+        if ((unsigned char)*c < 0x20 || (unsigned char)*c >= 0x7f)
+            *c = '?';
     snprintf(ld->err, ld->err_size, "%s: %s", place, msg);
     ld->failed = 1;
     return -1;
@@ -632,9 +637,12 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
         snprintf(err, err_size, "%s: out of memory", path);
         return -1;
     }
+    struct stat st;
     ld.file = fopen(path, "r");
-    if (ld.file == NULL) {
-        snprintf(err, err_size, "%s: cannot open: %s", path, strerror(errno));
+    if (ld.file == NULL || fstat(fileno(ld.file), &st) != 0 || !S_ISREG(st.st_mode)) {
+        snprintf(err, err_size, "%s: cannot open: %s", path, ld.file == NULL ? strerror(errno) : "not a regular file");
+        if (ld.file != NULL)
+            fclose(ld.file);
         free(ld.entries);
         return -1;
     }

@@ -48,12 +48,12 @@ int main(int argc, char **argv)
         setenv("OMNISIM_SKIP_LOG", skip_log, 1);
     }
     srunner_run_all(runner, CK_NORMAL);
-    int failed = srunner_ntests_failed(runner);
+    int failed = srunner_ntests_failed(runner), run = srunner_ntests_run(runner);
     srunner_free(runner);
+    int skipped = 0;
     if (fd >= 0) {
         FILE *f = fopen(skip_log, "r");
         char line[1024];
-        int skipped = 0;
         while (f != NULL && fgets(line, sizeof line, f) != NULL) {
             if (skipped++ == 0)
                 printf("Skipped (counted as passed above, not run):\n");
@@ -61,8 +61,8 @@ int main(int argc, char **argv)
         }
         if (f != NULL)
             fclose(f);
-        printf("%d skipped\n", skipped);
         unlink(skip_log);
     }
+    printf("%d passed, %d failed, %d skipped\n", run - failed - skipped, failed, skipped);
     return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
 }

@@ -128,6 +128,18 @@ START_TEST(missing_file_is_an_error)
     char err[4096];
     ck_assert_int_ne(scenario_load(sc, "/nonexistent/x.ini", NULL, 0, err, sizeof err), 0);
     ck_assert_msg(strstr(err, "/nonexistent/x.ini: cannot open") != NULL, "%s", err);
+    ck_assert_int_ne(scenario_load(sc, dir, NULL, 0, err, sizeof err), 0); /* a folder */
+    ck_assert_msg(strstr(err, "not a regular file") != NULL, "%s", err);
+    /* Binary garbage: an error, and a printable one. */
+    char path[256];
+    snprintf(path, sizeof path, "%s/garbage.ini", dir);
+    FILE *f = fopen(path, "wb");
+    for (int k = 0; k < 3000; k++)
+        fputc((k * 7919 + 13) % 256, f);
+    fclose(f);
+    ck_assert_int_ne(scenario_load(sc, path, NULL, 0, err, sizeof err), 0);
+    for (const char *c = err; *c; c++)
+        ck_assert_msg((unsigned char)*c >= 0x20 && (unsigned char)*c < 0x7f, "unprintable byte in '%s'", err);
 }
 END_TEST
 
