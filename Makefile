@@ -5,14 +5,24 @@
 VERSION := 0.1.0
 PREFIX ?= /usr/local
 DESTDIR ?=
-BUILD ?= build
+# The model's number type (docs/numeric.md): double (the host default) or
+# float (-DOMNI_NUM_FLOAT, for an MCU with a single-precision FPU). Each type
+# builds in its own folder: build/ for double, build-float/ for float.
+NUM ?= double
+NUM_CPPFLAGS_double :=
+NUM_CPPFLAGS_float := -DOMNI_NUM_FLOAT
+ifeq ($(filter $(NUM),double float),)
+$(error NUM=$(NUM): the number types are double and float)
+endif
+NUM_CPPFLAGS := $(NUM_CPPFLAGS_$(NUM))
+BUILD ?= $(if $(filter double,$(NUM)),build,build-$(NUM))
 
 CC ?= cc
 OPT ?= -O3
 WARN := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wsign-conversion \
         -Wdouble-promotion -Wfloat-equal -Wundef -Wcast-align -Wstrict-prototypes \
         -Wmissing-prototypes -Wpointer-arith -Wwrite-strings -Wvla
-CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L
+CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L $(NUM_CPPFLAGS)
 CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -g $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(SANITIZE) $(LDFLAGS)
 
@@ -38,11 +48,11 @@ CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: dlopen'ed b
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 
-.PHONY: all test test-unit test-sanitize bench install uninstall clean deps
+.PHONY: all test test-unit test-sanitize test-float bench install uninstall clean deps
 
 all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
 
-$(BUILD)/%.o: %.c $(HEADERS)
+$(BUILD)/%.o: %.c $(HEADERS) Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS_ALL) -Icli $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -c $< -o $@
 
@@ -63,7 +73,7 @@ $(CLI): $(BUILD)/cli/main.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
 $(BUILD)/omnisim.pc: omnisim.pc.in Makefile
-	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' $< > $@
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' -e 's|@NUM_CFLAGS@|$(NUM_CPPFLAGS)|g' $< > $@
 
 $(TEST_RUNNER): $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
@@ -73,16 +83,20 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
-# The suite, then the same suite built with ASan and UBSan in its own folder.
-test: test-unit test-sanitize
+# The suite, then the same suite built with ASan and UBSan in its own folder,
+# then the suite against the float build (per-build tolerances: tests/test_util.h).
+test: test-unit test-sanitize test-float
 
 test-unit: $(TEST_RUNNER) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
 
 test-sanitize:
-	$(MAKE) --no-print-directory BUILD=build-sanitize OPT=-O1 \
+	$(MAKE) --no-print-directory BUILD=build-sanitize$(if $(filter double,$(NUM)),,-$(NUM)) OPT=-O1 \
 	    SANITIZE="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	    test-unit
+
+test-float:
+	$(MAKE) --no-print-directory NUM=float BUILD=build-float test-unit
 
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini
@@ -95,7 +109,8 @@ install: all
 	    $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/omnisim/scenarios
 	install -m 644 $(LIBA) $(DESTDIR)$(PREFIX)/lib/
 	install -m 644 include/omnisim/*.h $(DESTDIR)$(PREFIX)/include/omnisim/
-	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' omnisim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/omnisim.pc
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' -e 's|@NUM_CFLAGS@|$(NUM_CPPFLAGS)|g' \
+	    omnisim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/omnisim.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
 	install -m 644 omnisim.dbc $(DESTDIR)$(PREFIX)/share/omnisim/
