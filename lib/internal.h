@@ -84,4 +84,7 @@ void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f
 omni_real omni_default_wheel_angle(int i, int n);
 int omni_check_table_ranges(const omni_params *p, omni_error *err);
 
+/* Fills *err (if not NULL) and returns OMNI_ERR_PARAM. */
+int omni_param_fail(omni_error *err, const char *section, const char *key, int wheel, const char *message);
+
 #endif

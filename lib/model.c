@@ -3,17 +3,6 @@
 
 #include "internal.h"
 
-static int fail(omni_error *err, const char *section, const char *key, int wheel, const char *message)
-{
-    if (err != NULL) {
-        err->message = message;
-        err->section = section;
-        err->key = key;
-        err->wheel = wheel;
-    }
-    return OMNI_ERR_PARAM;
-}
-
 /* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale. */
 static int invert3(omni_real a[3][3], omni_real inv[3][3])
 {
@@ -58,22 +47,22 @@ static int pseudo_inverse(omni_real rows[][3], int n, omni_real pinv[3][OMNI_MAX
 static int check_friction_table(const omni_params *p, omni_real *peak, omni_error *err)
 {
     if (p->table_count < 2 || p->table_count > OMNI_MAX_TABLE)
-        return fail(err, "friction", "table", 0, "needs 2 to 16 slip:mu points");
+        return omni_param_fail(err, "friction", "table", 0, "needs 2 to 16 slip:mu points");
     if (omni_fabs(p->table_slip[0]) > OMNI_R(0.0) || omni_fabs(p->table_mu[0]) > OMNI_R(0.0))
-        return fail(err, "friction", "table", 0, "must start at 0:0 (the curve is odd)");
+        return omni_param_fail(err, "friction", "table", 0, "must start at 0:0 (the curve is odd)");
     *peak = OMNI_R(0.0);
     for (int k = 0; k < p->table_count; k++) {
         if (!omni_isfinite(p->table_slip[k]) || !omni_isfinite(p->table_mu[k]))
-            return fail(err, "friction", "table", 0, "has a value that is not a finite number");
+            return omni_param_fail(err, "friction", "table", 0, "has a value that is not a finite number");
         if (k > 0 && !(p->table_slip[k] > p->table_slip[k - 1]))
-            return fail(err, "friction", "table", 0, "slip values must increase");
+            return omni_param_fail(err, "friction", "table", 0, "slip values must increase");
         if (p->table_mu[k] < OMNI_R(0.0))
-            return fail(err, "friction", "table", 0, "mu values must be >= 0");
+            return omni_param_fail(err, "friction", "table", 0, "mu values must be >= 0");
         if (p->table_mu[k] > *peak)
             *peak = p->table_mu[k];
     }
     if (!(*peak > OMNI_R(0.0)))
-        return fail(err, "friction", "table", 0, "has no positive mu");
+        return omni_param_fail(err, "friction", "table", 0, "has no positive mu");
     return OMNI_OK;
 }
 
@@ -90,9 +79,9 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     omni_real ratio = p->period / p->dt;
     omni_real steps = omni_floor(ratio + OMNI_R(0.5));
     if (steps < OMNI_R(1.0) || omni_fabs(ratio - steps) > OMNI_R(1e-6) * ratio)
-        return fail(err, "controller", "period", 0, "must be a whole multiple of sim.dt");
+        return omni_param_fail(err, "controller", "period", 0, "must be a whole multiple of sim.dt");
     if (steps > OMNI_R(1e6))
-        return fail(err, "controller", "period", 0, "is more than a million steps");
+        return omni_param_fail(err, "controller", "period", 0, "is more than a million steps");
     m->steps_per_tick = (int)steps;
 
     omni_real kin[OMNI_MAX_WHEELS][3], pos[OMNI_MAX_WHEELS][3];
@@ -102,7 +91,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         m->cos_a[i] = omni_cos(w->angle);
         m->j_eff[i] = w->inertia + p->gear_ratio * p->gear_ratio * p->rotor_inertia;
         if (!(m->j_eff[i] > OMNI_R(0.0)))
-            return fail(err, "wheel", "inertia", i + 1, "and motor.rotor_inertia are both 0: no inertia");
+            return omni_param_fail(err, "wheel", "inertia", i + 1, "and motor.rotor_inertia are both 0: no inertia");
         kin[i][0] = -m->sin_a[i];
         kin[i][1] = m->cos_a[i];
         kin[i][2] = w->distance;
@@ -112,7 +101,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     }
 
     if (!pseudo_inverse(kin, n, m->fk))
-        return fail(err, "wheel", "angle_deg", 0,
+        return omni_param_fail(err, "wheel", "angle_deg", 0,
                     "the wheel directions leave the body uncontrollable (some motion moves no wheel)");
     for (int j = 0; j < 3; j++)
         for (int i = 0; i < n; i++)
@@ -121,7 +110,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     /* Static loads N = P b with P the minimum-norm inverse of the equilibrium rows. */
     omni_real pinv[3][OMNI_MAX_WHEELS];
     if (!pseudo_inverse(pos, n, pinv))
-        return fail(err, "wheel", "angle_deg", 0, "the wheels stand on one line: the robot would tip");
+        return omni_param_fail(err, "wheel", "angle_deg", 0, "the wheels stand on one line: the robot would tip");
     omni_real weight = p->mass * p->gravity;
     for (int i = 0; i < n; i++) {
         if (p->load_mode == OMNI_LOAD_GIVEN)
@@ -131,7 +120,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         m->load_transfer[0][i] = -pinv[1][i];
         m->load_transfer[1][i] = -pinv[2][i];
         if (p->load_mode != OMNI_LOAD_GIVEN && m->load_static[i] < -OMNI_R(1e-9) * weight)
-            return fail(err, "load", "cog_x", 0,
+            return omni_param_fail(err, "load", "cog_x", 0,
                         "puts the centre of gravity outside the wheels' support polygon");
         if (m->load_static[i] < OMNI_R(0.0))
             m->load_static[i] = OMNI_R(0.0);

@@ -198,7 +198,7 @@ omni_real omni_default_wheel_angle(int i, int n)
     return (omni_real)(deg * DEG);
 }
 
-static int fail(omni_error *err, const char *section, const char *key, int wheel, const char *message)
+int omni_param_fail(omni_error *err, const char *section, const char *key, int wheel, const char *message)
 {
     if (err != NULL) {
         err->message = message;
@@ -212,7 +212,7 @@ static int fail(omni_error *err, const char *section, const char *key, int wheel
 int omni_check_table_ranges(const omni_params *p, omni_error *err)
 {
     if (p->wheel_count < OMNI_MIN_WHEELS || p->wheel_count > OMNI_MAX_WHEELS)
-        return fail(err, "robot", "wheels", 0, "must be between 3 and 6");
+        return omni_param_fail(err, "robot", "wheels", 0, "must be between 3 and 6");
     for (size_t k = 0; k < omni_param_count; k++) {
         const omni_param_info *info = &omni_param_table[k];
         if (info->kind == OMNI_PARAM_TABLE)
@@ -225,13 +225,13 @@ int omni_check_table_ranges(const omni_params *p, omni_error *err)
                 while (info->names[count] != NULL)
                     count++;
                 if (v < 0 || v >= count)
-                    return fail(err, info->section, info->key, 0, "is not one of its names");
+                    return omni_param_fail(err, info->section, info->key, 0, "is not one of its names");
                 continue;
             }
             double v = stored_to_file(info, field);
             const char *why = omni_isfinite(v) ? omni_param_range_error(info, v) : "is not a finite number";
             if (why != NULL)
-                return fail(err, info->section, info->key, info->scope == OMNI_SCOPE_GLOBAL ? 0 : i + 1, why);
+                return omni_param_fail(err, info->section, info->key, info->scope == OMNI_SCOPE_GLOBAL ? 0 : i + 1, why);
         }
     }
     return OMNI_OK;
