@@ -3,7 +3,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "commands.h"
 #include "output.h"
@@ -27,33 +29,61 @@ static double wall_seconds(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Renders the pictures; a missing renderer is a notice, not a failure. */
-static int draw_pictures(const scenario *sc, const char *dir, const char *csv_path)
+/* The figure, in the calling process: 0, or -1 after printing why. */
+static int draw_figure(const scenario *sc, const char *dir, const char *csv_path)
 {
     char err[4600];
-    int rc;
-    if (sc->plots) {
-        rc = plot_figure(csv_path, dir, sc->name, err, sizeof err);
-        if (rc == PLOT_UNAVAILABLE)
-            fprintf(stderr, "omnisim: notice: %s; the CSV is written, the figure is not\n", err);
-        else if (rc != PLOT_OK)
-            return fprintf(stderr, "omnisim: %s\n", err), -1;
-    }
-    if (sc->field) {
-        plot_geometry geometry;
-        geometry.wheel_count = sc->params.wheel_count;
-        for (int i = 0; i < geometry.wheel_count; i++) {
-            geometry.angle_deg[i] = (double)sc->params.wheel[i].angle * 180.0 / 3.14159265358979323846;
-            geometry.distance[i] = (double)sc->params.wheel[i].distance;
-            geometry.radius[i] = (double)sc->params.wheel[i].radius;
-        }
-        rc = plot_field(csv_path, dir, sc->name, &geometry, err, sizeof err);
-        if (rc == PLOT_UNAVAILABLE)
-            fprintf(stderr, "omnisim: notice: %s; the CSV is written, the field view is not\n", err);
-        else if (rc != PLOT_OK)
-            return fprintf(stderr, "omnisim: %s\n", err), -1;
-    }
+    int rc = plot_figure(csv_path, dir, sc->name, err, sizeof err);
+    if (rc == PLOT_UNAVAILABLE)
+        fprintf(stderr, "omnisim: notice: %s; the CSV is written, the figure is not\n", err);
+    else if (rc != PLOT_OK)
+        return fprintf(stderr, "omnisim: %s\n", err), -1;
     return 0;
+}
+
+static int draw_field(const scenario *sc, const char *dir, const char *csv_path)
+{
+    char err[4600];
+    plot_geometry geometry;
+    geometry.wheel_count = sc->params.wheel_count;
+    for (int i = 0; i < geometry.wheel_count; i++) {
+        geometry.angle_deg[i] = (double)sc->params.wheel[i].angle * 180.0 / 3.14159265358979323846;
+        geometry.distance[i] = (double)sc->params.wheel[i].distance;
+        geometry.radius[i] = (double)sc->params.wheel[i].radius;
+    }
+    int rc = plot_field(csv_path, dir, sc->name, &geometry, err, sizeof err);
+    if (rc == PLOT_UNAVAILABLE)
+        fprintf(stderr, "omnisim: notice: %s; the CSV is written, the field view is not\n", err);
+    else if (rc != PLOT_OK)
+        return fprintf(stderr, "omnisim: %s\n", err), -1;
+    return 0;
+}
+
+/* Renders the pictures; a missing renderer is a notice, not a failure. The
+ * figure (gnuplot, a few tenths of a second) is drawn in a child process while
+ * this one renders the field view, so a run waits for the slower of the two. */
+static int draw_pictures(const scenario *sc, const char *dir, const char *csv_path)
+{
+    pid_t child = -1;
+    int failed = 0;
+    if (sc->plots && sc->field) {
+        fflush(NULL);
+        child = fork();
+        if (child == 0)
+            _exit(draw_figure(sc, dir, csv_path) == 0 ? 0 : 1);
+    }
+    if (sc->plots && child < 0) /* no field view, or no fork: in turn */
+        failed |= draw_figure(sc, dir, csv_path) != 0;
+    if (sc->field)
+        failed |= draw_field(sc, dir, csv_path) != 0;
+    if (child > 0) {
+        int status = 0;
+        pid_t got;
+        while ((got = waitpid(child, &status, 0)) < 0 && errno == EINTR)
+            ;
+        failed |= got != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0;
+    }
+    return failed ? -1 : 0;
 }
 
 static void remove_outputs(const char *dir, const char *name)
