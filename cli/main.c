@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "plot.h"
 #include "serve.h"
+#include "sweep.h"
 
 static const char usage[] =
     "usage:\n"
@@ -15,6 +16,9 @@ static const char usage[] =
     "                [--speed X] [--node N] [--duration S] [--log FILE]\n"
     "  omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]...\n"
     "  omnisim plot NAME.csv [-o DIR]\n"
+    "  omnisim sweep SCENARIO.ini --vary KEY=V1,V2,...|KEY=START:STOP:COUNT ... [--sample random|lhs --runs N]\n"
+    "                [-j JOBS] [--shard K/N] [-o DIR] [--keep-runs] [--objective METRIC] (docs/sweep.md)\n"
+    "  omnisim merge DIR... [-o DIR]\n"
     "  omnisim --help | --version\n"
     "\n"
     "run writes DIR/NAME.csv (and NAME.png, NAME.gp, NAME-field.png); DIR defaults to out.\n"
@@ -43,10 +47,10 @@ int main(int argc, char **argv)
         return cmd_plot(argc - 1, argv + 1);
     if (strcmp(cmd, "serve") == 0)
         return cmd_serve(argc - 1, argv + 1);
-    if (strcmp(cmd, "sweep") == 0 || strcmp(cmd, "merge") == 0) {
-        fprintf(stderr, "omnisim: '%s' is not part of this version yet\n", cmd);
-        return EXIT_BAD_INPUT;
-    }
+    if (strcmp(cmd, "sweep") == 0)
+        return cmd_sweep(argc - 1, argv + 1);
+    if (strcmp(cmd, "merge") == 0)
+        return cmd_merge(argc - 1, argv + 1);
     fprintf(stderr, "omnisim: unknown command '%s'\n%s", cmd, usage);
     return EXIT_BAD_INPUT;
 }

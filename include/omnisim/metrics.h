@@ -1,0 +1,148 @@
+/*
+ * omnisim metrics: figures of merit of one run, computed incrementally from
+ * its trajectory, so that the CLI's parameter sweeps, a firmware harness and
+ * the motor controller itself compute them the same way (docs/sweep.md).
+ *
+ * Memory: the accumulator is owned by the caller (about 2 kB); nothing here
+ * allocates, keeps static mutable data, does I/O or reads a clock.
+ * Complexity: O(axes + wheels) per step.
+ *
+ * Use, in the loop of model.h:
+ *     omni_metrics_acc acc;  omni_metrics_init(&acc, &m, duration);
+ *     for (;;) {
+ *         omni_control(&m, &s, &in);
+ *         omni_observe(&m, &s, &in, &out);
+ *         omni_metrics_step(&acc, &m, &s, &in, &out);   // once per step, t = 0 included
+ *         if (done) break;
+ *         if (omni_advance(&m, &s, &in) != OMNI_OK) break;
+ *     }
+ *     omni_metrics r;  omni_metrics_finish(&acc, &m, &s, &r);
+ *
+ * Axes: with a set-point in the local frame, axes 0, 1, 2 are vx (m/s), vy
+ * (m/s) and omega (rad/s), the response being the body velocity; in the
+ * wheels frame, axis i is wheel i's speed (rad/s, wheel side). A step on an
+ * axis is any change of the set-point the caller feeds (the raw command,
+ * before the model's acceleration limit); the set-point before t = 0 is 0
+ * (omni_reset puts the robot at rest). The segment of a step lasts until
+ * the next step on the same axis, or the end of the run.
+ *
+ * Definitions (a = set-point before the step, b = after, y = response,
+ * crossing times interpolated linearly between samples):
+ *   rise time      time from y first reaching a + 0.1 (b - a) to y first
+ *                  reaching a + 0.9 (b - a), within the step's segment (s);
+ *   settling time  from the step to the time y last entered the band
+ *                  |y - b| <= 0.02 |b - a| and stayed inside it to the end
+ *                  of the segment (s);
+ *   overshoot      largest excursion of y beyond b, away from a, within the
+ *                  segment, in percent of |b - a| (0 when none);
+ *   each of these is the worst (largest) over the axis's steps; it is NaN
+ *   when the axis has no step, or when for some step y never reached the
+ *   90 % level (rise time) or was outside the band at the segment's end
+ *   (settling time);
+ *   steady-state error  mean of (set-point - y) over the samples with
+ *                  t >= 0.9 duration (signed, axis unit; NaN if none);
+ *   peak slip      largest |s_i| over the run, per wheel (m/s);
+ *   path error     largest distance between the robot's position and the
+ *                  position of a reference pose that integrates the
+ *                  commanded body velocity exactly (held over each step, from
+ *                  the same start); in the wheels frame the commanded body
+ *                  velocity is the forward kinematics of the set speeds (m);
+ *   heading drift  final heading minus the reference pose's heading, i.e.
+ *                  the integral of the commanded omega (rad, signed);
+ *   energy         electrical energy taken from the supply, the integral of
+ *                  sum U_i I_i (J; regeneration counts negative);
+ *   peak current   largest |I_i| over the run and the wheels (A).
+ */
+#ifndef OMNISIM_METRICS_H
+#define OMNISIM_METRICS_H
+
+#include "model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Fractions that define the metrics (of the step size; of the duration). */
+#define OMNI_METRICS_RISE_LOW OMNI_R(0.1)
+#define OMNI_METRICS_RISE_HIGH OMNI_R(0.9)
+#define OMNI_METRICS_SETTLING_BAND OMNI_R(0.02)
+#define OMNI_METRICS_STEADY_WINDOW OMNI_R(0.1)
+
+/* The open segment of the latest step on one axis. */
+typedef struct {
+    int active;            /* a step has happened on this axis */
+    omni_real t_step;      /* s, time of the step */
+    omni_real from, to;    /* set-point before and after */
+    omni_real t_low;       /* s, y first reached the 10 % level (< 0: not yet) */
+    omni_real t_high;      /* s, y first reached the 90 % level (< 0: not yet) */
+    omni_real excursion;   /* largest (y - to) sign(to - from) seen, axis unit */
+    omni_real t_entered;   /* s, y last entered the settling band */
+    int inside;            /* y is inside the band at the latest sample */
+} omni_metrics_segment;
+
+/* The accumulator: fill with omni_metrics_init, feed with omni_metrics_step. */
+typedef struct {
+    int frame;          /* enum omni_frame of the first sample */
+    int axes;           /* 3 (local frame) or the wheel count (wheels frame) */
+    int samples;        /* steps fed so far */
+    omni_real window_start;             /* s, start of the steady-state window */
+    omni_real prev_t;                   /* s, time of the previous sample */
+    omni_real setpoint[OMNI_MAX_WHEELS]; /* latest set-point per axis */
+    omni_real prev_y[OMNI_MAX_WHEELS];   /* response at the previous sample */
+    omni_metrics_segment seg[OMNI_MAX_WHEELS];
+    /* worst over the finished segments; flags for NaN results */
+    omni_real rise[OMNI_MAX_WHEELS], settling[OMNI_MAX_WHEELS], overshoot[OMNI_MAX_WHEELS];
+    int steps[OMNI_MAX_WHEELS];          /* finished segments per axis */
+    int rise_missed[OMNI_MAX_WHEELS], settle_missed[OMNI_MAX_WHEELS];
+    omni_real error_sum[OMNI_MAX_WHEELS]; /* sum of (set-point - y) in the window */
+    int window_samples;
+    omni_real peak_slip[OMNI_MAX_WHEELS]; /* m/s */
+    omni_real peak_current;               /* A */
+    omni_real ref_pose[3];                /* reference pose: x, y (m), heading (rad) */
+    omni_real ref_body[3];                /* commanded body velocity held since the last sample */
+    omni_real path_error;                 /* m */
+} omni_metrics_acc;
+
+/* The results. Arrays run over axes (see above) and wheels; unused entries are 0. */
+typedef struct {
+    int frame;                                   /* enum omni_frame of the axes */
+    int axes;                                    /* 3 or the wheel count */
+    int wheels;                                  /* wheel count */
+    omni_real rise_time[OMNI_MAX_WHEELS];        /* s, or NaN */
+    omni_real settling_time[OMNI_MAX_WHEELS];    /* s, or NaN */
+    omni_real overshoot[OMNI_MAX_WHEELS];        /* %, or NaN */
+    omni_real steady_state_error[OMNI_MAX_WHEELS]; /* axis unit, or NaN */
+    omni_real peak_slip[OMNI_MAX_WHEELS];        /* m/s */
+    omni_real path_error;                        /* m */
+    omni_real heading_drift;                     /* rad */
+    omni_real energy;                            /* J */
+    omni_real peak_current;                      /* A */
+} omni_metrics;
+
+/* Starts an accumulator for a run of the given duration (s; it places the
+ * steady-state window, [0.9 duration, duration]). The frame of the axes is
+ * taken from the first sample's inputs. O(1); cannot fail. */
+#define omni_metrics_init OMNI_ABI(omni_metrics_init)
+void omni_metrics_init(omni_metrics_acc *acc, const omni_model *m, omni_real duration);
+
+/* Feeds the sample at the state's time: the state, the inputs in effect
+ * (in->setpoint is the set-point, in->frame its frame; it must not change
+ * during a run, samples in another frame are ignored) and the outputs that
+ * omni_observe computed for them. Call it once per step, from t = 0 on, and
+ * once more for the final state. O(axes + wheels); cannot fail. */
+#define omni_metrics_step OMNI_ABI(omni_metrics_step)
+void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_state *s,
+                       const omni_inputs *in, const omni_outputs *out);
+
+/* The metrics of what was fed, with s the last state fed (for the heading
+ * and the energy). Does not change the accumulator, so it may be called
+ * mid-run for the metrics so far. O(axes + wheels); cannot fail. */
+#define omni_metrics_finish OMNI_ABI(omni_metrics_finish)
+void omni_metrics_finish(const omni_metrics_acc *acc, const omni_model *m, const omni_state *s,
+                         omni_metrics *r);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,197 @@
+/* Metrics of a run from its trajectory (include/omnisim/metrics.h). */
+#include <omnisim/metrics.h>
+
+#include <string.h>
+
+#define METRICS_NAN ((omni_real)NAN)
+
+void omni_metrics_init(omni_metrics_acc *acc, const omni_model *m, omni_real duration)
+{
+    memset(acc, 0, sizeof *acc);
+    acc->frame = OMNI_FRAME_LOCAL;
+    acc->axes = 3;
+    /* Sample times are multiples of dt: half a step of slack keeps the sample at
+     * 0.9 duration inside the window whatever the rounding. */
+    acc->window_start = (OMNI_R(1.0) - OMNI_METRICS_STEADY_WINDOW) * duration - OMNI_R(0.5) * m->p.dt;
+}
+
+/* sin(x) / x, with its series near 0. */
+static omni_real sinc(omni_real x)
+{
+    if (omni_fabs(x) < OMNI_R(1e-3))
+        return OMNI_R(1.0) - x * x / OMNI_R(6.0);
+    return omni_sin(x) / x;
+}
+
+/* Advances the reference pose by dt under a body velocity held constant (exact). */
+static void reference_advance(omni_real pose[3], const omni_real body[3], omni_real dt)
+{
+    omni_real half = OMNI_R(0.5) * body[2] * dt;
+    omni_real mid = pose[2] + half;
+    omni_real scale = dt * sinc(half);
+    omni_real c = omni_cos(mid), sn = omni_sin(mid);
+    pose[0] += scale * (body[0] * c - body[1] * sn);
+    pose[1] += scale * (body[0] * sn + body[1] * c);
+    pose[2] += OMNI_R(2.0) * half;
+}
+
+/* Time at which a quantity going from p0 (t0) to p1 (t1) crosses 0. */
+static omni_real crossing(omni_real t0, omni_real p0, omni_real t1, omni_real p1)
+{
+    omni_real span = p1 - p0;
+    if (!(omni_fabs(span) > OMNI_R(0.0)))
+        return t1;
+    return t0 + (t1 - t0) * omni_clamp(-p0 / span, OMNI_R(0.0), OMNI_R(1.0));
+}
+
+/* Folds a segment into the worst-so-far values of its axis. */
+static void fold_segment(const omni_metrics_segment *g, omni_real *rise, omni_real *settling,
+                         omni_real *overshoot, int *steps, int *rise_missed, int *settle_missed)
+{
+    if (!g->active)
+        return;
+    omni_real size = omni_fabs(g->to - g->from);
+    if (g->t_high >= OMNI_R(0.0) && g->t_low >= OMNI_R(0.0)) {
+        omni_real r = g->t_high - g->t_low;
+        *rise = *steps == 0 || r > *rise ? r : *rise;
+    } else {
+        *rise_missed = 1;
+    }
+    if (g->inside) {
+        omni_real st = g->t_entered - g->t_step;
+        *settling = *steps == 0 || st > *settling ? st : *settling;
+    } else {
+        *settle_missed = 1;
+    }
+    omni_real os = g->excursion > OMNI_R(0.0) ? OMNI_R(100.0) * g->excursion / size : OMNI_R(0.0);
+    *overshoot = *steps == 0 || os > *overshoot ? os : *overshoot;
+    (*steps)++;
+}
+
+static void segment_start(omni_metrics_segment *g, omni_real t, omni_real from, omni_real to)
+{
+    g->active = 1;
+    g->t_step = t;
+    g->from = from;
+    g->to = to;
+    g->t_low = OMNI_R(-1.0);
+    g->t_high = OMNI_R(-1.0);
+    g->excursion = OMNI_R(0.0);
+    g->t_entered = t;
+    g->inside = 0;
+}
+
+/* One sample y at time t in the open segment; first: the sample at the step itself. */
+static void segment_sample(omni_metrics_segment *g, int first, omni_real t0, omni_real y0, omni_real t,
+                           omni_real y)
+{
+    omni_real delta = g->to - g->from;
+    omni_real dir = delta > OMNI_R(0.0) ? OMNI_R(1.0) : OMNI_R(-1.0);
+    omni_real low = g->from + OMNI_METRICS_RISE_LOW * delta;
+    omni_real high = g->from + OMNI_METRICS_RISE_HIGH * delta;
+    if (g->t_low < OMNI_R(0.0) && (y - low) * dir >= OMNI_R(0.0))
+        g->t_low = first ? t : crossing(t0, (y0 - low) * dir, t, (y - low) * dir);
+    if (g->t_high < OMNI_R(0.0) && (y - high) * dir >= OMNI_R(0.0))
+        g->t_high = first ? t : crossing(t0, (y0 - high) * dir, t, (y - high) * dir);
+    omni_real beyond = (y - g->to) * dir;
+    if (beyond > g->excursion)
+        g->excursion = beyond;
+    omni_real band = OMNI_METRICS_SETTLING_BAND * omni_fabs(delta);
+    int inside = omni_fabs(y - g->to) <= band;
+    if (inside && !g->inside) {
+        if (first) {
+            g->t_entered = t;
+        } else {
+            omni_real edge = y0 > g->to ? g->to + band : g->to - band;
+            g->t_entered = crossing(t0, y0 - edge, t, y - edge);
+        }
+    }
+    g->inside = inside;
+}
+
+void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_state *s,
+                       const omni_inputs *in, const omni_outputs *out)
+{
+    const int n = m->n;
+    const omni_real t = omni_time(m, s);
+    if (acc->samples == 0) {
+        acc->frame = in->frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
+        acc->axes = acc->frame == OMNI_FRAME_WHEELS ? n : 3;
+    } else if ((in->frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL) != acc->frame) {
+        return;
+    }
+
+    /* The reference pose catches up with t under the command held since the last sample. */
+    if (acc->samples > 0)
+        reference_advance(acc->ref_pose, acc->ref_body, t - acc->prev_t);
+    omni_real ex = s->pose[0] - acc->ref_pose[0], ey = s->pose[1] - acc->ref_pose[1];
+    omni_real dist = omni_sqrt(ex * ex + ey * ey);
+    if (dist > acc->path_error)
+        acc->path_error = dist;
+
+    /* Steps and their responses, per axis. */
+    const int in_window = t >= acc->window_start;
+    for (int j = 0; j < acc->axes; j++) {
+        omni_real y = acc->frame == OMNI_FRAME_WHEELS ? s->wheel[j] : s->vel[j];
+        omni_real sp = in->setpoint[j];
+        omni_metrics_segment *g = &acc->seg[j];
+        int first = 0;
+        if (sp < acc->setpoint[j] || sp > acc->setpoint[j]) {
+            fold_segment(g, &acc->rise[j], &acc->settling[j], &acc->overshoot[j], &acc->steps[j],
+                         &acc->rise_missed[j], &acc->settle_missed[j]);
+            segment_start(g, t, acc->setpoint[j], sp);
+            acc->setpoint[j] = sp;
+            first = 1;
+        }
+        if (g->active)
+            segment_sample(g, first, acc->prev_t, acc->prev_y[j], t, y);
+        if (in_window)
+            acc->error_sum[j] += sp - y;
+        acc->prev_y[j] = y;
+    }
+    if (in_window)
+        acc->window_samples++;
+
+    for (int i = 0; i < n; i++) {
+        omni_real slip = omni_fabs(out->slip[i]), current = omni_fabs(out->current[i]);
+        if (slip > acc->peak_slip[i])
+            acc->peak_slip[i] = slip;
+        if (current > acc->peak_current)
+            acc->peak_current = current;
+    }
+
+    /* The command held from t on, as a body velocity. */
+    if (acc->frame == OMNI_FRAME_WHEELS) {
+        omni_forward_kinematics(m, in->setpoint, acc->ref_body);
+    } else {
+        for (int k = 0; k < 3; k++)
+            acc->ref_body[k] = in->setpoint[k];
+    }
+    acc->prev_t = t;
+    acc->samples++;
+}
+
+void omni_metrics_finish(const omni_metrics_acc *acc, const omni_model *m, const omni_state *s,
+                         omni_metrics *r)
+{
+    memset(r, 0, sizeof *r);
+    r->frame = acc->frame;
+    r->axes = acc->axes;
+    r->wheels = m->n;
+    for (int j = 0; j < acc->axes; j++) {
+        omni_real rise = acc->rise[j], settling = acc->settling[j], overshoot = acc->overshoot[j];
+        int steps = acc->steps[j], rise_missed = acc->rise_missed[j], settle_missed = acc->settle_missed[j];
+        fold_segment(&acc->seg[j], &rise, &settling, &overshoot, &steps, &rise_missed, &settle_missed);
+        r->rise_time[j] = steps == 0 || rise_missed ? METRICS_NAN : rise;
+        r->settling_time[j] = steps == 0 || settle_missed ? METRICS_NAN : settling;
+        r->overshoot[j] = steps == 0 ? METRICS_NAN : overshoot;
+        r->steady_state_error[j] =
+            acc->window_samples > 0 ? acc->error_sum[j] / (omni_real)acc->window_samples : METRICS_NAN;
+    }
+    for (int i = 0; i < m->n; i++)
+        r->peak_slip[i] = acc->peak_slip[i];
+    r->path_error = acc->path_error;
+    r->heading_drift = acc->samples > 0 ? s->pose[2] - acc->ref_pose[2] : OMNI_R(0.0);
+    r->energy = s->energy.electrical;
+    r->peak_current = acc->peak_current;
+}
