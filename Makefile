@@ -33,9 +33,10 @@ LIB_SRC := $(wildcard lib/*.c)
 CLI_SRC := $(wildcard cli/*.c)
 CLI_MAIN := cli/main.c
 CLI_CORE := $(filter-out $(CLI_MAIN),$(CLI_SRC))
-TEST_SRC := $(wildcard tests/*.c)
+TEST_SRC := $(wildcard tests/*.c) $(wildcard tests/harness/*.c)
 BENCH_SRC := $(wildcard bench/*.c)
-HEADERS := $(wildcard include/omnisim/*.h) $(wildcard cli/*.h) $(wildcard lib/*.h) $(wildcard tests/*.h)
+HEADERS := $(wildcard include/omnisim/*.h) $(wildcard cli/*.h) $(wildcard lib/*.h) $(wildcard tests/*.h) \
+           $(wildcard tests/harness/*.h)
 
 LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
 CLI_CORE_OBJ := $(CLI_CORE:%.c=$(BUILD)/%.o)
@@ -48,7 +49,7 @@ CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: dlopen'ed b
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 
-.PHONY: all test test-unit test-sanitize test-float bench install uninstall clean deps
+.PHONY: all test test-unit test-sanitize test-float float-build bench install uninstall clean deps
 
 all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
 
@@ -58,6 +59,8 @@ $(BUILD)/%.o: %.c $(HEADERS) Makefile
 
 # Check's assertion macros mix integer and floating types freely.
 $(BUILD)/tests/%.o: EXTRA_WARN := -Wno-conversion -Wno-sign-conversion -Wno-double-promotion -Wno-float-equal
+# The test firmware is written as firmware: the strict flags, like lib/.
+$(BUILD)/tests/harness/%.o: EXTRA_WARN :=
 
 $(LIBA): $(LIB_OBJ)
 	@mkdir -p $(dir $@)
@@ -84,8 +87,9 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
 # The suite, then the same suite built with ASan and UBSan in its own folder,
-# then the suite against the float build (per-build tolerances: tests/test_util.h).
-test: test-unit test-sanitize test-float
+# then the suite against the float build (per-build tolerances: tests/test_util.h),
+# then the Cortex-M images under qemu against the host float build (test-mcu).
+test: test-unit test-sanitize test-float test-mcu
 
 test-unit: $(TEST_RUNNER) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
@@ -95,7 +99,11 @@ test-sanitize:
 	    SANITIZE="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	    test-unit
 
-test-float:
+# One build of build-float/ for both test-float and test-mcu (safe under -j).
+float-build:
+	$(MAKE) --no-print-directory NUM=float BUILD=build-float build-float/omnisim build-float/tests/run-tests
+
+test-float: float-build
 	$(MAKE) --no-print-directory NUM=float BUILD=build-float test-unit
 
 bench: $(BENCH) $(CLI)
@@ -123,6 +131,51 @@ uninstall:
 clean:
 	rm -rf build build-*
 
+# ---- Cortex-M images (docs/mcu.md) ------------------------------------------
+# `make mcu` cross-compiles the library for each target with its number type and
+# reports sizes, worst-case stack of a step and instructions per step;
+# `make test-mcu` runs the test firmware (mcu/fig5.c: paper_fig5's parameters)
+# under qemu-system-arm and compares its trajectory with the host build's.
+MCU_CC := arm-none-eabi-gcc
+MCU_TARGETS := m4f m0plus
+MCU_ARCH_m4f := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+MCU_ARCH_m0plus := -mcpu=cortex-m0plus -mthumb
+MCU_NUM_m4f := -DOMNI_NUM_FLOAT
+MCU_NUM_m0plus := -DOMNI_NUM_FLOAT
+MCU_LABEL_m4f := Cortex-M4F, float on the FPU (qemu mps2-an386)
+MCU_LABEL_m0plus := Cortex-M0+, float in software: the fixed-point build is not done (qemu microbit)
+MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
+MCU_QEMU_m0plus := -M microbit
+MCU_CFLAGS := $(WARN) -O2 -fno-math-errno -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
+MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
+
+define MCU_RULES
+build-mcu/$(1)/%.o: %.c $(HEADERS) $(wildcard mcu/*.h)
+	@mkdir -p $$(dir $$@)
+	$(MCU_CC) $(MCU_ARCH_$(1)) $(MCU_NUM_$(1)) -Iinclude $(MCU_CFLAGS) -c $$< -o $$@
+build-mcu/$(1)/libomnisim.a: $(LIB_SRC:%.c=build-mcu/$(1)/%.o)
+	rm -f $$@
+	arm-none-eabi-ar rcs $$@ $$^
+build-mcu/$(1)/fig5.elf: $(MCU_FW_SRC:%.c=build-mcu/$(1)/%.o) build-mcu/$(1)/libomnisim.a mcu/$(1).ld mcu/sections.ld
+	$(MCU_CC) $(MCU_ARCH_$(1)) -nostartfiles -nostdlib --specs=nano.specs -Wl,--gc-sections -Lmcu -T $(1).ld \
+	    $$(filter %.o %.a,$$^) -lm -lc -lgcc -o $$@
+endef
+$(foreach t,$(MCU_TARGETS),$(eval $(call MCU_RULES,$(t))))
+
+.PHONY: mcu test-mcu
+mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
+	@for t in $(MCU_TARGETS); do \
+	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)";; \
+	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)";; esac; \
+	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" omni_step_f $$qemu || exit 1; \
+	done
+
+test-mcu: mcu float-build
+	build-float/omnisim run scenarios/paper_fig5.ini -o build-mcu/host-float --no-plots > /dev/null
+	@for t in $(MCU_TARGETS); do \
+	    python3 scripts/mcu-compare.py $$t build-mcu/$$t/fig5.out build-mcu/host-float/paper_fig5.csv || exit 1; \
+	done
+
 # `omnisim serve` benchmarks (latency, realtime jitter, TCP throughput): their own program.
 BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve
 .PHONY: bench-serve
@@ -132,3 +185,9 @@ $(BENCH_SERVE): bench/serve/bench_serve.c
 bench-serve: $(BENCH_SERVE) $(CLI)
 	$(BENCH_SERVE) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-serve
+
+# `omnisim sweep` throughput: runs per second on one job and on two (bench/sweep.sh).
+.PHONY: bench-sweep
+bench-sweep: $(CLI)
+	bench/sweep.sh $(abspath $(CLI)) scenarios/paper_fig5.ini
+bench: bench-sweep

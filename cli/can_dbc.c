@@ -1,5 +1,6 @@
 /* The DBC description of the CAN profile, written from the library's message table. */
 #include <stdio.h>
+#include <stdlib.h>
 
 #include <omnisim/omnisim.h>
 #include <omnisim/can.h>
@@ -10,6 +11,19 @@ static void print_num(FILE *out, double v)
 {
     /* shortest of up to 10 significant digits that the DBC readers parse */
     fprintf(out, "%.10g", v);
+}
+
+/* A signal's scale as the decimal the table gives it: the float build stores
+ * 0.01 as 0.00999999978, and the file should say 0.01 whatever the build. */
+static double decimal_scale(omni_real scale)
+{
+#if defined(OMNI_NUM_FLOAT)
+    char text[32];
+    snprintf(text, sizeof text, "%.7g", (double)scale);
+    return strtod(text, NULL);
+#else
+    return scale;
+#endif
 }
 
 void can_dbc_write(FILE *out, unsigned node)
@@ -26,7 +40,7 @@ void can_dbc_write(FILE *out, unsigned node)
                 (unsigned)info->length, tx);
         for (int i = 0; i < info->signal_count; i++) {
             const omni_can_signal_info *sg = &info->signal[i];
-            double scale = (double)sg->scale;
+            double scale = decimal_scale(sg->scale);
             double lo = sg->is_signed ? -(double)(1ull << (sg->bits - 1u)) : 0.0;
             double hi = sg->is_signed ? (double)((1ull << (sg->bits - 1u)) - 1u)
                                       : (double)((1ull << sg->bits) - 1u);

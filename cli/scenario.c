@@ -33,8 +33,8 @@ typedef struct {
     FILE *file;
     int line;
     int overlong;
-    entry *entries;
-    size_t count;
+    entry *entries; /* grown as keys come: most files have a few dozen */
+    size_t count, capacity;
     char sections[256][SECTION_SIZE]; /* every [section] header, even without keys */
     int section_lines[256];
     size_t section_count;
@@ -140,6 +140,14 @@ static int add_entry(loader *ld, const char *section, const char *key, const cha
     }
     if (ld->count >= MAX_ENTRIES)
         return failf(ld, &probe, "too many keys (more than %d)", MAX_ENTRIES);
+    if (ld->count == ld->capacity) {
+        size_t capacity = ld->capacity ? 2 * ld->capacity : 64;
+        entry *grown = realloc(ld->entries, capacity * sizeof *grown);
+        if (grown == NULL)
+            return failf(ld, &probe, "out of memory");
+        ld->entries = grown;
+        ld->capacity = capacity;
+    }
     entry *e = &ld->entries[ld->count++];
     snprintf(e->section, sizeof e->section, "%s", section);
     snprintf(e->key, sizeof e->key, "%s", key);
@@ -632,11 +640,6 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
     snprintf(sc->can_bus, sizeof sc->can_bus, "can0");
     sc->can_timeout = 0.5;
 
-    ld.entries = calloc(MAX_ENTRIES, sizeof *ld.entries);
-    if (ld.entries == NULL) {
-        snprintf(err, err_size, "%s: out of memory", path);
-        return -1;
-    }
     struct stat st;
     ld.file = fopen(path, "r");
     if (ld.file == NULL || fstat(fileno(ld.file), &st) != 0 || !S_ISREG(st.st_mode)) {
@@ -704,6 +707,14 @@ void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
     in->torque = e > 0 ? (omni_real)sc->external[e - 1].value[2] : OMNI_R(0.0);
 }
 
+/* Significant digits of a parameter as `check` prints it: a float holds about
+ * 7, and more would print its binary rounding (60.43 as 60.4300003). */
+#if defined(OMNI_NUM_FLOAT)
+#define PARAM_DIGITS 7
+#else
+#define PARAM_DIGITS 9
+#endif
+
 static void print_value(FILE *out, const omni_param_info *info, const omni_params *p, int wheel)
 {
     const void *field = omni_param_field(info, (omni_params *)p, wheel);
@@ -711,13 +722,14 @@ static void print_value(FILE *out, const omni_param_info *info, const omni_param
         fprintf(out, "%s", info->names[*(const int *)field]);
     else if (info->kind == OMNI_PARAM_TABLE)
         for (int k = 0; k < p->table_count; k++)
-            fprintf(out, "%s%.9g:%.9g", k ? ", " : "", (double)p->table_slip[k], (double)p->table_mu[k]);
+            fprintf(out, "%s%.*g:%.*g", k ? ", " : "", PARAM_DIGITS, (double)p->table_slip[k], PARAM_DIGITS,
+                    (double)p->table_mu[k]);
     else if (info->kind == OMNI_PARAM_INT && info->max > 2147483647.0)
         fprintf(out, "%lu", (unsigned long)*(const uint32_t *)field);
     else if (info->kind == OMNI_PARAM_INT)
         fprintf(out, "%ld", (long)(info->size == sizeof(int32_t) ? *(const int32_t *)field : *(const int *)field));
     else
-        fprintf(out, "%.9g", (double)*(const omni_real *)field / info->scale);
+        fprintf(out, "%.*g", PARAM_DIGITS, (double)*(const omni_real *)field / info->scale);
     if (info->unit[0] != '\0' && info->kind != OMNI_PARAM_ENUM)
         fprintf(out, " %s", info->unit);
     fputc('\n', out);
@@ -745,7 +757,7 @@ void scenario_print(const scenario *sc, FILE *out)
                 continue;
             fprintf(out, "wheel.%d.%s = ", i + 1, info->key);
             if (derived && info->offset == offsetof(omni_wheel_params, normal))
-                fprintf(out, "%.9g N (at rest, from load.mode = %s)\n", (double)m->load_static[i],
+                fprintf(out, "%.*g N (at rest, from load.mode = %s)\n", PARAM_DIGITS, (double)m->load_static[i],
                         p->load_mode == OMNI_LOAD_COG ? "cog" : "dynamic");
             else
                 print_value(out, info, p, i);

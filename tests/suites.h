@@ -11,11 +11,15 @@
     X(friction)                \
     X(model)                   \
     X(control)                 \
+    X(harness)                 \
+    X(fixed)                   \
     X(integrate)               \
     X(validation)              \
+    X(metrics)                 \
     X(scenario)                \
     X(plot)                    \
     X(cli)                     \
+    X(sweep)                   \
     X(numfmt)                  \
     X(can)                     \
     X(serve)

@@ -26,6 +26,21 @@ static double rng_uniform(double lo, double hi)
     return lo + (hi - lo) * (double)(rng_next() >> 11) / 9007199254740992.0;
 }
 
+/* Per-build tolerance, as in test_util.h: (double, float). */
+#if defined(OMNI_NUM_FLOAT)
+#define TOL(double_tol, float_tol) (float_tol)
+#else
+#define TOL(double_tol, float_tol) (double_tol)
+#endif
+
+/* A signal scale as the decimal the table writes (a float holds 0.01 as 0.00999999978). */
+static double decimal_scale(omni_real scale)
+{
+    char text[32];
+    snprintf(text, sizeof text, "%.7g", (double)scale);
+    return TOL((double)scale, strtod(text, NULL));
+}
+
 static int16_t raw16(const omni_can_frame *f, int at)
 {
     return (int16_t)(uint16_t)(f->data[at] | (f->data[at + 1] << 8));
@@ -116,9 +131,10 @@ START_TEST(test_roundtrip_random)
         omni_can_frame f;
         omni_can_pack(msg, 3, in, &f);
         omni_can_unpack(msg, &f, out);
+        /* Float: a 32-bit signal's value holds 24 bits, so its resolution is the float's. */
         for (int i = 0; i < info->signal_count; i++)
             ck_assert_double_le(fabs((double)(out[i] - in[i])),
-                                0.5000001 * (double)info->signal[i].scale);
+                                0.5000001 * (double)info->signal[i].scale + TOL(0.0, 1.2e-7 * fabs((double)in[i])));
         omni_can_frame g;
         omni_can_pack(msg, 3, out, &g);
         ck_assert_mem_eq(&f, &g, sizeof f);
@@ -130,17 +146,17 @@ START_TEST(test_wrap)
 {
     const double pi = 3.14159265358979323846;
     ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(0.5)), 0.5, 1e-15);
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)pi), pi, 1e-15);
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)-pi), pi, 1e-15);
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)(3 * pi)), pi, 1e-12);
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(4.0)), 4.0 - 2 * pi, 1e-12);
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(-4.0)), 2 * pi - 4.0, 1e-12);
+    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)pi), pi, TOL(1e-15, 1e-6));
+    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)-pi), pi, TOL(1e-15, 1e-6));
+    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)(3 * pi)), pi, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(4.0)), 4.0 - 2 * pi, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(-4.0)), 2 * pi - 4.0, TOL(1e-12, 1e-6));
     for (int k = 0; k < 10000; k++) {
         double a = rng_uniform(-1000.0, 1000.0);
         double w = (double)omni_can_wrap_angle((omni_real)a);
         ck_assert(w > -pi && w <= pi);
         double turns = (a - w) / (2 * pi);
-        ck_assert_double_eq_tol(turns, floor(turns + 0.5), 1e-9);
+        ck_assert_double_eq_tol(turns, floor(turns + 0.5), TOL(1e-9, 1e-4));
     }
 }
 END_TEST
@@ -225,9 +241,9 @@ START_TEST(test_decode)
     const uint8_t vel[8] = {0xD0, 0x07, 0x0C, 0xFE, 0x64, 0x00, 0, 0}; /* 2000, -500, 100 */
     omni_can_frame f = frame(0x121, 6, 0, vel);
     ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_VELOCITY_CMD);
-    ck_assert_double_eq_tol((double)rx.value[0], 2.0, 1e-12);
-    ck_assert_double_eq_tol((double)rx.value[1], -0.5, 1e-12);
-    ck_assert_double_eq_tol((double)rx.value[2], 0.1, 1e-12);
+    ck_assert_double_eq_tol((double)rx.value[0], 2.0, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol((double)rx.value[1], -0.5, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol((double)rx.value[2], 0.1, TOL(1e-12, 1e-6));
     ck_assert_int_eq(rx.msg, OMNI_CAN_VELOCITY_CMD);
 
     f = frame(0x121, 5, 0, vel);
@@ -252,7 +268,7 @@ START_TEST(test_decode)
     ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_WHEEL_SPEED_CMD);
     ck_assert_double_eq_tol((double)rx.value[0], 100.0, 1e-9);
     ck_assert_double_eq_tol((double)rx.value[1], -100.0, 1e-9);
-    ck_assert_double_eq_tol((double)rx.value[3], 0.01, 1e-12);
+    ck_assert_double_eq_tol((double)rx.value[3], 0.01, TOL(1e-12, 1e-6));
 
     const uint8_t cmd[1] = {2};
     f = frame(0x131, 1, 0, cmd);
@@ -338,14 +354,14 @@ START_TEST(test_node)
     s.step = 100;
     ck_assert_int_eq(omni_can_node_receive(&n, &m, &s, &in, &f, &rx), OMNI_CAN_RX_VELOCITY_CMD);
     ck_assert_int_eq(in.frame, OMNI_FRAME_LOCAL);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, 1e-12);
-    ck_assert_double_eq_tol((double)in.setpoint[2], 0.25, 1e-12);
+    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol((double)in.setpoint[2], 0.25, TOL(1e-12, 1e-6));
     ck_assert_uint_eq(n.commands, 1);
 
     /* the watchdog: not yet, then once */
     s.step = 100 + n.timeout_steps - 1;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 0);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, 1e-12);
+    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, TOL(1e-12, 1e-6));
     s.step = 100 + n.timeout_steps;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 1);
     ck_assert_double_eq_tol((double)in.setpoint[0], 0.0, 1e-300);
@@ -359,8 +375,8 @@ START_TEST(test_node)
     omni_can_pack(OMNI_CAN_WHEEL_SPEED_CMD, 1, w, &f);
     ck_assert_int_eq(omni_can_node_receive(&n, &m, &s, &in, &f, &rx), OMNI_CAN_RX_WHEEL_SPEED_CMD);
     ck_assert_int_eq(in.frame, OMNI_FRAME_WHEELS);
-    ck_assert_double_eq_tol((double)in.setpoint[1], -10.0, 1e-12);
-    ck_assert_double_eq_tol((double)in.setpoint[3], 7.0, 1e-12);
+    ck_assert_double_eq_tol((double)in.setpoint[1], -10.0, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol((double)in.setpoint[3], 7.0, TOL(1e-12, 1e-6));
     s.pose[0] = OMNI_R(3);
     s.pose[2] = OMNI_R(1);
     omni_real c[1] = {OMNI_R(2)};
@@ -414,7 +430,7 @@ START_TEST(test_node)
     omni_can_node_receive(&n, &m, &s, &in, &f, &rx);
     s.step = 1000000;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 0);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, 1e-12);
+    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, TOL(1e-12, 1e-6));
 }
 END_TEST
 
@@ -434,12 +450,22 @@ static void dbc_agreement(const char *python)
         int msg = k % OMNI_CAN_MSG_COUNT;
         const omni_can_msg_info *info = &omni_can_msgs[msg];
         omni_real in[4] = {0, 0, 0, 0}, got[4] = {0, 0, 0, 0};
+        double exact[4] = {0, 0, 0, 0};
         for (int i = 0; i < info->signal_count; i++) {
             const omni_can_signal_info *sg = &info->signal[i];
             double hi = sg->is_signed ? ldexp(1.0, sg->bits - 1) - 1 : ldexp(1.0, sg->bits) - 1;
             double lo = sg->is_signed ? -ldexp(1.0, sg->bits - 1) : 0.0;
+#if defined(OMNI_NUM_FLOAT)
+            /* Float: whole counts within 2^20 (a float holds count * scale to far
+             * less than half a count there), written below as the decimals they
+             * stand for, count * 0.01 rather than its float 0.0099999998 * count. */
+            hi = fmin(hi, 1048576.0);
+            lo = fmax(lo, -1048576.0);
+#endif
             double raw = k % 7 == 0 ? (k % 2 ? hi : lo) : rng_uniform(lo, hi);
+            raw = TOL(raw, floor(raw + 0.5));
             in[i] = (omni_real)(raw * (double)sg->scale);
+            exact[i] = raw * decimal_scale(sg->scale);
         }
         omni_can_frame f;
         omni_can_pack(msg, 1, in, &f);
@@ -450,11 +476,22 @@ static void dbc_agreement(const char *python)
         for (unsigned i = 0; i < f.dlc; i++)
             fprintf(out, "%02X", f.data[i]);
         fputs(" |", out);
+#if defined(OMNI_NUM_FLOAT)
+        for (int i = 0; i < info->signal_count; i++)
+            fprintf(out, " %.17g", exact[i]);
+        fputs(" |", out);
+        for (int i = 0; i < info->signal_count; i++) {
+            double dec = decimal_scale(info->signal[i].scale);
+            fprintf(out, " %.17g", floor((double)got[i] / dec + 0.5) * dec);
+        }
+#else
+        (void)exact;
         for (int i = 0; i < info->signal_count; i++)
             fprintf(out, " %.17g", (double)in[i]);
         fputs(" |", out);
         for (int i = 0; i < info->signal_count; i++)
             fprintf(out, " %.17g", (double)got[i]);
+#endif
         fputc('\n', out);
     }
     ck_assert_int_eq(fclose(out), 0);

@@ -95,7 +95,12 @@ START_TEST(run_paper_fig5_writes_the_csv)
         rows += *p == '\n';
     ck_assert_int_eq(rows, 1 + 3001); /* header, t = 0 .. 3 s every 1 ms */
     ck_assert_msg(strstr(csv, "\n0,0,0,0,0,0,0,") != NULL, "row 0 is t = 0 at rest");
+#if defined(OMNI_NUM_FLOAT)
+    /* t = 3000 * dt in float: 3.00000024, the float nearest the product. */
+    ck_assert_msg(strstr(csv, "\n3.00000024,") != NULL, "last row at t = 3");
+#else
     ck_assert_msg(strstr(csv, "\n3,") != NULL, "last row at t = 3");
+#endif
     free(csv);
     snprintf(args, sizeof args, "%s/out", tmp);
     ck_assert_int_eq(count_files(args), 1); /* --no-plots: the CSV only, no temporary left */
@@ -155,8 +160,54 @@ END_TEST
 /* Golden outputs: every shipped scenario at a 10 ms sample interval against
  * tests/golden/NAME.csv. Tolerance |a - b| <= 1e-6 (1 + |b|): the model is
  * deterministic, so on one platform the files match exactly; the tolerance
- * absorbs a different libm's last bits. */
-static void compare_golden(const char *name)
+ * absorbs a different libm's last bits.
+ *
+ * The float build is compared with the same (double) files, column by column,
+ * within |a - b| <= tol + 1e-3 |b| (docs/numeric.md has the measured worst
+ * differences, a third or less of these): t 1e-6 s; pose 1 mm and 1 mrad;
+ * vx, vy 1e-3 m/s; set speeds 1e-3 rad/s; loads 1e-4 N. Wheel speeds (0.3
+ * rad/s), slips (0.02 m/s) and omega (0.02 rad/s) get room for the kick an
+ * encoder count landing on the other side of a tick gives the controller for
+ * one period (one count is 0.26 rad/s at the wheel). Force, current and
+ * voltage are not compared sample by sample in float: the same kick moves them
+ * by up to 4.5 N, 2.4 A and 0.7 V for one period, a quantisation event, not an
+ * arithmetic error. dynamic_braking is compared in float for its first 80 ms
+ * only: its straight run is unstable (the load transfer feeds a difference of
+ * wheels 1 and 2 back into their traction), and the symmetry breaks from
+ * rounding-level asymmetry within 0.1 s, at a time and to a side that depend
+ * on the last bits. */
+#if defined(OMNI_NUM_FLOAT)
+#define GOLDEN_REL 1e-3
+#else
+#define GOLDEN_REL 1e-6
+#endif
+static double golden_tolerance(const char *column)
+{
+#if defined(OMNI_NUM_FLOAT)
+    static const struct {
+        const char *name;
+        double tol; /* < 0: not compared */
+    } cols[] = {{"t", 1e-6},       {"x", 1e-3},     {"y", 1e-3},       {"heading", 1e-3},  {"vx", 1e-3},
+                {"vy", 1e-3},      {"omega", 2e-2}, {"w", 0.3},        {"w_set", 1e-3},    {"slip", 2e-2},
+                {"normal", 1e-4},  {"force", -1.0}, {"current", -1.0}, {"voltage", -1.0}};
+    char base[32];
+    size_t n = 0;
+    for (const char *c = column; *c != '\0' && *c != '\n' && *c != '\r' && n + 1 < sizeof base; c++)
+        if (*c < '0' || *c > '9')
+            base[n++] = *c;
+    base[n] = '\0';
+    for (size_t k = 0; k < sizeof cols / sizeof cols[0]; k++)
+        if (strcmp(base, cols[k].name) == 0)
+            return cols[k].tol;
+    ck_abort_msg("golden column %s has no float tolerance", column);
+    return 0.0;
+#else
+    (void)column;
+    return 1e-6;
+#endif
+}
+
+static void compare_golden(const char *name, double until)
 {
     char args[2048], path[4096], golden[4096];
     snprintf(args, sizeof args, "run scenarios/%s.ini -o '%s/g' --no-plots --set output.interval=0.01", name, tmp);
@@ -167,35 +218,56 @@ static void compare_golden(const char *name)
     ck_assert_msg(a != NULL && b != NULL, "missing %s or %s", path, golden);
     char la[8192], lb[8192];
     int line = 0;
-    double worst = 0.0;
+    double worst = 0.0, tol[7 + 7 * OMNI_MAX_WHEELS], last_a[7] = {0}, last_b[7] = {0};
     while (fgets(lb, sizeof lb, b) != NULL) {
         line++;
         ck_assert_msg(fgets(la, sizeof la, a) != NULL, "%s: ends before line %d", name, line);
         if (line == 1) {
             ck_assert_str_eq(la, lb);
+            int col = 0;
+            for (char *c = strtok(lb, ","); c != NULL && col < 7 + 7 * OMNI_MAX_WHEELS; c = strtok(NULL, ","))
+                tol[col++] = golden_tolerance(c);
             continue;
         }
         char *pa = la, *pb = lb;
+        if (strtod(lb, NULL) > until)
+            break;
         for (int col = 0; *pb && *pb != '\n'; col++) {
             char *ea, *eb;
             double va = strtod(pa, &ea), vb = strtod(pb, &eb);
-            double err = fabs(va - vb) / (1.0 + fabs(vb));
-            worst = fmax(worst, err);
-            ck_assert_msg(err <= 1e-6, "%s line %d column %d: %.12g, golden %.12g", name, line, col + 1, va, vb);
+            double err = fabs(va - vb) / (tol[col] + GOLDEN_REL * fabs(vb));
+            if (tol[col] >= 0.0)
+                worst = fmax(worst, err);
+            ck_assert_msg(tol[col] < 0.0 || err <= 1.0, "%s line %d column %d: %.12g, golden %.12g", name, line,
+                          col + 1, va, vb);
+            if (col < 7) {
+                last_a[col] = va;
+                last_b[col] = vb;
+            }
             pa = *ea == ',' ? ea + 1 : ea;
             pb = *eb == ',' ? eb + 1 : eb;
         }
     }
-    ck_assert_msg(fgets(la, sizeof la, a) == NULL, "%s: longer than its golden file", name);
+    ck_assert_msg(until < 1e9 || fgets(la, sizeof la, a) == NULL, "%s: longer than its golden file", name);
     fclose(a);
     fclose(b);
+    /* The issue's targets for the final state against the double build (golden):
+     * float within 1 mm on the position and 1e-3 relative on the body velocity
+     * (measured on paper_fig5: 0.053 mm and 2.5e-5). */
+    double dpos = hypot(last_a[1] - last_b[1], last_a[2] - last_b[2]);
+    double dvel = hypot(last_a[4] - last_b[4], last_a[5] - last_b[5]) / fmax(hypot(last_b[4], last_b[5]), 1e-3);
+    if (strcmp(name, "paper_fig5") == 0) {
+        ck_assert_msg(dpos <= TOL(1e-6, 1e-3), "%s: final position off by %.3g m", name, dpos);
+        ck_assert_msg(dvel <= TOL(1e-6, 1e-3), "%s: final velocity off by %.3g relative", name, dvel);
+    }
 }
 
 START_TEST(golden_outputs)
 {
     static const char *const names[] = {"paper_fig5", "equal_loads", "spin_in_place", "command_sequence",
                                         "four_wheels", "cog_offset", "dynamic_braking", "motor_step"};
-    compare_golden(names[_i]);
+    int unstable = strcmp(names[_i], "dynamic_braking") == 0;
+    compare_golden(names[_i], unstable ? TOL(1e30, 0.08) : 1e30);
 }
 END_TEST
 
@@ -291,8 +363,9 @@ START_TEST(install_and_link_the_readme_harness)
     char *slash = strrchr(build_dir, '/');
     ck_assert_ptr_nonnull(slash);
     *slash = '\0';
-    snprintf(cmd, sizeof cmd, "make -s -C '%s' install BUILD='%s' PREFIX=/usr DESTDIR='%s/stage' > '%s/make.txt' 2>&1",
-             source_root(), build_dir, tmp, tmp);
+    snprintf(cmd, sizeof cmd,
+             "make -s -C '%s' install NUM=%s BUILD='%s' PREFIX=/usr DESTDIR='%s/stage' > '%s/make.txt' 2>&1",
+             source_root(), OMNI_NUM_NAME, build_dir, tmp, tmp);
     ck_assert_msg(system(cmd) == 0, "make install failed: %s", tmp_file("make.txt"));
     static const char *const installed[] = {"usr/lib/libomnisim.a", "usr/include/omnisim/omnisim.h",
                                             "usr/include/omnisim/model.h", "usr/lib/pkgconfig/omnisim.pc",

@@ -18,8 +18,8 @@ START_TEST(first_tick_pid_output)
     in.setpoint[0] = 1.0; /* rad/s at the wheel: 12 rad/s at the motor */
     omni_control(&m, &s, &in);
     /* e = 12, u = kp e + ki T e = 1.2 + 0.12, inside the supply: integrator takes ki T e. */
-    ck_assert_near(s.voltage_cmd[0], 0.1 * 12 + 10.0 * 1e-3 * 12, 1e-12);
-    ck_assert_near(s.integral[0], 10.0 * 1e-3 * 12, 1e-12);
+    ck_assert_near(s.voltage_cmd[0], 0.1 * 12 + 10.0 * 1e-3 * 12, TOL(1e-12, 1e-6));
+    ck_assert_near(s.integral[0], 10.0 * 1e-3 * 12, TOL(1e-12, 1e-7));
     ck_assert_near(s.voltage_cmd[1], 0.0, 0.0);
 }
 END_TEST
@@ -62,7 +62,7 @@ START_TEST(encoder_measures_whole_counts)
     /* The measured speed is a whole number of counts per period. */
     double per_count = 2.0 * TEST_PI / (2000.0 * 1e-3);
     double n = s.motor_meas[0] / per_count;
-    ck_assert_near(n, round(n), 1e-9);
+    ck_assert_near(n, round(n), TOL(1e-9, 1e-4));
     ck_assert_near(s.motor_meas[0], 12.0 * s.wheel[0], per_count + 1.0);
 }
 END_TEST
@@ -115,8 +115,8 @@ START_TEST(ramp_keeps_direction)
     for (int k = 0; k < 100; k++) /* 0.1 s: 0.2 m/s on the largest component */
         omni_step(&m, &s, &in);
     omni_control(&m, &s, &in);
-    ck_assert_near(s.command[0], 2.0 * 0.101, 1e-9);
-    ck_assert_near(s.command[1], 0.5 * s.command[0], 1e-12);
+    ck_assert_near(s.command[0], 2.0 * 0.101, TOL(1e-9, 1e-6));
+    ck_assert_near(s.command[1], 0.5 * s.command[0], TOL(1e-12, 1e-7));
     for (int k = 0; k < 1000; k++)
         omni_step(&m, &s, &in);
     ck_assert_near(s.command[0], 1.0, 0.0);
@@ -138,7 +138,7 @@ START_TEST(open_loop_feeds_back_emf)
     in.frame = OMNI_FRAME_WHEELS;
     in.setpoint[2] = 20.0;
     omni_control(&m, &s, &in);
-    ck_assert_near(s.voltage_cmd[2], 0.0302 * 12 * 20.0, 1e-12);
+    ck_assert_near(s.voltage_cmd[2], 0.0302 * 12 * 20.0, TOL(1e-12, 1e-5));
 }
 END_TEST
 

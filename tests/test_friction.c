@@ -20,16 +20,18 @@ START_TEST(curves_are_odd_bounded_and_slopes_match)
             omni_real slope, slope_neg;
             double mu = omni_friction(&m, 0.3, s, &slope);
             double mu_neg = omni_friction(&m, 0.3, -s, &slope_neg);
-            ck_assert_near(mu, -mu_neg, 1e-15);
-            ck_assert_msg(fabs(mu) <= 0.3 + 1e-15, "curve %d: |mu(%g)| = %g > mu_max", curve, s, mu);
+            ck_assert_near(mu, -mu_neg, TOL(1e-15, 1e-7));
+            ck_assert_msg(fabs(mu) <= 0.3 + TOL(1e-15, 1e-7), "curve %d: |mu(%g)| = %g > mu_max", curve, s, mu);
             ck_assert_msg(mu * s >= 0.0, "curve %d: mu(%g) has the wrong sign", curve, s);
             ck_assert_near(slope, slope_neg, 1e-12);
-            /* The slope against a central difference, away from the table's and knee's kinks. */
-            double h = 1e-7, a = fabs(s);
-            int near_kink = fabs(a - 0.02) < 1e-5 || fabs(a - 0.1) < 1e-5 || a < 1e-5;
+            /* The slope against a central difference, away from the table's and knee's kinks.
+             * In float the difference needs a wider h: rounding 3e-8 / h against the
+             * truncation h^2 / 6 times the third derivative, both about 3e-4 at h = 1e-4. */
+            double h = TOL(1e-7, 1e-4), a = fabs(s), window = fmax(1e-5, 2.0 * h);
+            int near_kink = fabs(a - 0.02) < window || fabs(a - 0.1) < window || a < window;
             if (!near_kink) {
                 double fd = (omni_friction(&m, 0.3, s + h, NULL) - omni_friction(&m, 0.3, s - h, NULL)) / (2 * h);
-                ck_assert_msg(fabs(fd - slope) <= 1e-5 * (1.0 + fabs(fd)), "curve %d: slope at %g: %g vs %g", curve,
+                ck_assert_msg(fabs(fd - slope) <= TOL(1e-5, 2e-3) * (1.0 + fabs(fd)), "curve %d: slope at %g: %g vs %g", curve,
                               s, slope, fd);
             }
         }
@@ -42,11 +44,11 @@ START_TEST(atan_values)
     omni_model m;
     model_with(&m, OMNI_FRICTION_ATAN);
     /* mu = mu_max (2/pi) atan(k s), k = 100 s/m. */
-    ck_assert_near(omni_friction(&m, 0.25, 0.01, NULL), 0.25 * 2.0 / TEST_PI * atan(1.0), 1e-15);
+    ck_assert_near(omni_friction(&m, 0.25, 0.01, NULL), 0.25 * 2.0 / TEST_PI * atan(1.0), TOL(1e-15, 1e-7));
     ck_assert_near(omni_friction(&m, 0.25, 1e6, NULL), 0.25, 1e-7);
     omni_real slope;
     omni_friction(&m, 0.25, 0.0, &slope);
-    ck_assert_near(slope, 0.25 * 2.0 / TEST_PI * 100.0, 1e-12);
+    ck_assert_near(slope, 0.25 * 2.0 / TEST_PI * 100.0, TOL(1e-12, 1e-5));
 }
 END_TEST
 
@@ -54,9 +56,9 @@ START_TEST(linear_saturates_at_the_knee)
 {
     omni_model m;
     model_with(&m, OMNI_FRICTION_LINEAR);
-    ck_assert_near(omni_friction(&m, 0.25, 0.01, NULL), 0.125, 1e-15);
-    ck_assert_near(omni_friction(&m, 0.25, 0.02, NULL), 0.25, 1e-15);
-    ck_assert_near(omni_friction(&m, 0.25, 0.5, NULL), 0.25, 1e-15);
+    ck_assert_near(omni_friction(&m, 0.25, 0.01, NULL), 0.125, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_friction(&m, 0.25, 0.02, NULL), 0.25, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_friction(&m, 0.25, 0.5, NULL), 0.25, TOL(1e-15, 1e-7));
 }
 END_TEST
 
@@ -64,12 +66,12 @@ START_TEST(table_interpolates_and_scales)
 {
     omni_model m;
     model_with(&m, OMNI_FRICTION_TABLE); /* default table 0:0, 0.02:0.2, 0.1:0.25 */
-    ck_assert_near(omni_friction(&m, 0.25, 0.01, NULL), 0.1, 1e-15);
-    ck_assert_near(omni_friction(&m, 0.25, 0.06, NULL), 0.225, 1e-15);
-    ck_assert_near(omni_friction(&m, 0.25, 3.0, NULL), 0.25, 1e-15);
+    ck_assert_near(omni_friction(&m, 0.25, 0.01, NULL), 0.1, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_friction(&m, 0.25, 0.06, NULL), 0.225, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_friction(&m, 0.25, 3.0, NULL), 0.25, TOL(1e-15, 1e-7));
     /* A worn wheel with mu_max 0.125 has the same shape at half the height. */
-    ck_assert_near(omni_friction(&m, 0.125, 0.01, NULL), 0.05, 1e-15);
-    ck_assert_near(omni_friction(&m, 0.25, -0.06, NULL), -0.225, 1e-15);
+    ck_assert_near(omni_friction(&m, 0.125, 0.01, NULL), 0.05, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_friction(&m, 0.25, -0.06, NULL), -0.225, TOL(1e-15, 1e-7));
 }
 END_TEST
 

@@ -37,6 +37,12 @@ static double distance(const final_state *a, const final_state *b)
     return worst;
 }
 
+/* Step of the converged RK4 reference: 1e-5 s in double. In float a reference
+ * of 300 000 steps drowns in its own rounding (each pose increment of 2e-5 m is
+ * rounded to an ulp of 4.8e-7 m), so there it is 1e-4 s, still converged for
+ * k <= 1000 s/m to well below float accuracy. */
+#define REF_DT TOL(1e-5, 1e-4)
+
 START_TEST(rk4_is_fourth_order)
 {
     /* Ideal encoder (no quantisation), a soft curve (k = 20 s/m) so that the
@@ -45,6 +51,13 @@ START_TEST(rk4_is_fourth_order)
     final_state a = run_paper(OMNI_INTEGRATOR_RK4, 1e-3 / 2, 20.0, 0, 0.2);
     final_state b = run_paper(OMNI_INTEGRATOR_RK4, 1e-3 / 4, 20.0, 0, 0.2);
     double e1 = distance(&a, &ref), e2 = distance(&b, &ref);
+#if defined(OMNI_NUM_FLOAT)
+    /* In float, rounding (about 5e-6 here) is larger than RK4's truncation error
+     * at these steps, so the order cannot show: check that both runs agree with
+     * the reference to float accuracy instead (the double build checks the order). */
+    ck_assert_msg(e1 < 3e-5 && e2 < 3e-5, "float: errors %.3g, %.3g", e1, e2);
+    return;
+#endif
     double order = log2(e1 / e2);
     /* Measured 4.75 here: 4 plus the spread of the pre-asymptotic range; below
      * h/8 a floor of ~1e-7 from the controller's discrete decisions shows. */
@@ -56,14 +69,15 @@ START_TEST(default_matches_converged_rk4)
 {
     /* The benchmark's targets are 1 mm, 1e-3 rad and 1e-3 m/s. With an ideal
      * encoder the default integrator is well inside them (measured 3e-6 m). */
-    final_state ref = run_paper(OMNI_INTEGRATOR_RK4, 1e-5, 100.0, 0, 3.0);
+    final_state ref = run_paper(OMNI_INTEGRATOR_RK4, REF_DT, 100.0, 0, 3.0);
     final_state def = run_paper(OMNI_INTEGRATOR_DEFAULT, 1e-3, 100.0, 0, 3.0);
-    ck_assert_msg(distance(&def, &ref) < 1e-4, "ideal encoder: off by %g", distance(&def, &ref));
+    /* Float: both runs carry their rounding, measured 1.2e-4. */
+    ck_assert_msg(distance(&def, &ref) < TOL(1e-4, 5e-4), "ideal encoder: off by %g", distance(&def, &ref));
     /* With the quantising encoder of the scenario, a difference far below a
      * count still moves some counts to the neighbouring tick, and each such
      * flip kicks the controller by one count (3.1 rad/s at the motor): the
      * trajectories then separate by up to about 1 mm (measured 0.999 mm). */
-    ref = run_paper(OMNI_INTEGRATOR_RK4, 1e-5, 100.0, 2000, 3.0);
+    ref = run_paper(OMNI_INTEGRATOR_RK4, REF_DT, 100.0, 2000, 3.0);
     def = run_paper(OMNI_INTEGRATOR_DEFAULT, 1e-3, 100.0, 2000, 3.0);
     ck_assert_msg(distance(&def, &ref) < 2e-3, "2000-count encoder: off by %g", distance(&def, &ref));
 }
@@ -72,7 +86,7 @@ END_TEST
 START_TEST(default_is_stable_and_accurate_with_stiff_slip)
 {
     /* k = 1000 s/m: the slip mode's time constant is ~0.1 ms, a tenth of the step. */
-    final_state ref = run_paper(OMNI_INTEGRATOR_RK4, 1e-5, 1000.0, 2000, 3.0);
+    final_state ref = run_paper(OMNI_INTEGRATOR_RK4, REF_DT, 1000.0, 2000, 3.0);
     final_state def = run_paper(OMNI_INTEGRATOR_DEFAULT, 1e-3, 1000.0, 2000, 3.0);
     ck_assert_msg(distance(&def, &ref) < 2e-3, "off by %g", distance(&def, &ref));
 }
@@ -84,7 +98,7 @@ START_TEST(rk4_at_1ms_fails_where_the_default_does_not)
      * RK4 at 1 ms is unstable in the grip region; the friction curve's
      * saturation bounds the chatter, but the trajectory is wrong. With the
      * armature inductance on (L/R = 0.27 ms) it diverges outright. */
-    final_state ref = run_paper(OMNI_INTEGRATOR_RK4, 1e-5, 1000.0, 2000, 3.0);
+    final_state ref = run_paper(OMNI_INTEGRATOR_RK4, REF_DT, 1000.0, 2000, 3.0);
     final_state rk4 = run_paper(OMNI_INTEGRATOR_RK4, 1e-3, 1000.0, 2000, 3.0);
     ck_assert_msg(distance(&rk4, &ref) > 1e-2, "RK4 at 1 ms is off by only %g", distance(&rk4, &ref));
     omni_params p;

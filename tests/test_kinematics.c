@@ -11,9 +11,9 @@ START_TEST(forward_motion_idles_wheel_3)
     omni_real body[3] = {2.0, 0.0, 0.0}, w[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(&m, body, w);
     /* v_t = -sin(alpha) vx: wheel 1 (60 deg) turns backwards, wheel 2 (300 deg) forwards. */
-    ck_assert_near(w[0], -2.0 * sin(TEST_PI / 3.0) / 0.05, 1e-9);
-    ck_assert_near(w[1], 2.0 * sin(TEST_PI / 3.0) / 0.05, 1e-9);
-    ck_assert_near(w[2], 0.0, 1e-9);
+    ck_assert_near(w[0], -2.0 * sin(TEST_PI / 3.0) / 0.05, TOL(1e-9, 1e-4));
+    ck_assert_near(w[1], 2.0 * sin(TEST_PI / 3.0) / 0.05, TOL(1e-9, 1e-4));
+    ck_assert_near(w[2], 0.0, TOL(1e-9, 1e-5));
 }
 END_TEST
 
@@ -26,7 +26,7 @@ START_TEST(spin_drives_every_wheel_along_e_t)
     omni_real body[3] = {0.0, 0.0, 4.0}, w[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(&m, body, w);
     for (int i = 0; i < 3; i++)
-        ck_assert_near(w[i], 0.2 * 4.0 / 0.05, 1e-12);
+        ck_assert_near(w[i], 0.2 * 4.0 / 0.05, TOL(1e-12, 1e-5));
 }
 END_TEST
 
@@ -45,7 +45,7 @@ START_TEST(forward_inverts_inverse)
         omni_inverse_kinematics(&m, body, w);
         omni_forward_kinematics(&m, w, back);
         for (int k = 0; k < 3; k++)
-            ck_assert_near(back[k], body[k], 1e-12);
+            ck_assert_near(back[k], body[k], TOL(1e-12, 1e-6));
     }
 }
 END_TEST
@@ -68,7 +68,7 @@ START_TEST(four_wheels_least_squares)
         double dot = 0.0;
         for (int i = 0; i < 4; i++)
             dot += (w[i] - fit[i]) * col[i];
-        ck_assert_near(dot, 0.0, 1e-9);
+        ck_assert_near(dot, 0.0, TOL(1e-9, 1e-4));
     }
 }
 END_TEST

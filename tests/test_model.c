@@ -19,9 +19,9 @@ START_TEST(cog_loads_balance_weight_and_moment)
             mx += m.load_static[i] * p.wheel[i].distance * cos(p.wheel[i].angle);
             my += m.load_static[i] * p.wheel[i].distance * sin(p.wheel[i].angle);
         }
-        ck_assert_near(sum, w, 1e-9);
-        ck_assert_near(mx, w * 0.03, 1e-9);
-        ck_assert_near(my, w * -0.02, 1e-9);
+        ck_assert_near(sum, w, TOL(1e-9, 1e-4));
+        ck_assert_near(mx, w * 0.03, TOL(1e-9, 1e-5));
+        ck_assert_near(my, w * -0.02, TOL(1e-9, 1e-5));
     }
 }
 END_TEST
@@ -59,14 +59,14 @@ START_TEST(dynamic_loads_shift_backwards_when_accelerating)
     evaluate(&m, vel, slip, u, &in, y, dy, &aux, NULL);
     ck_assert_msg(aux.accel[0] > 1.0, "accel %g", aux.accel[0]);
     double sum = aux.normal[0] + aux.normal[1] + aux.normal[2];
-    ck_assert_near(sum, p.mass * p.gravity, 1e-9);
+    ck_assert_near(sum, p.mass * p.gravity, TOL(1e-9, 1e-4));
     ck_assert_msg(aux.normal[2] > m.load_static[2], "the rear wheel gains load: %g vs %g", aux.normal[2],
                   m.load_static[2]);
     /* Consistency: the moment of the loads equals m g p_cg - m h a. */
     double mx = 0;
     for (int i = 0; i < 3; i++)
         mx += aux.normal[i] * p.wheel[i].distance * cos(p.wheel[i].angle);
-    ck_assert_near(mx, -p.mass * p.cog_height * aux.accel[0], 1e-9);
+    ck_assert_near(mx, -p.mass * p.cog_height * aux.accel[0], TOL(1e-9, 1e-5));
 }
 END_TEST
 
@@ -90,8 +90,8 @@ START_TEST(lifted_wheel_keeps_total_load)
         ck_assert_msg(aux.normal[i] >= 0.0, "wheel %d pulls the floor", i + 1);
         sum += aux.normal[i];
     }
-    ck_assert_near(aux.normal[0] + aux.normal[1], sum, 1e-9); /* wheel 3 is in the air */
-    ck_assert_near(sum, p.mass * p.gravity, 1e-9);
+    ck_assert_near(aux.normal[0] + aux.normal[1], sum, TOL(1e-9, 1e-4)); /* wheel 3 is in the air */
+    ck_assert_near(sum, p.mass * p.gravity, TOL(1e-9, 1e-4));
 }
 END_TEST
 
@@ -110,21 +110,32 @@ START_TEST(jacobian_matches_finite_differences)
         omni_real y[Y_MAX], dy[Y_MAX], dy2[Y_MAX], jac[Z_MAX * Z_MAX];
         omni_jacobian structured;
         omni_eval aux;
-        /* Small slips: there the chord slope the integrator uses equals the tangent. */
-        double vel[3] = {1.2, 0.3, 0.7}, slip[3] = {1e-6, -2e-6, 3e-6}, u[3] = {5, -3, 2};
+        /* Small slips: there the chord slope the integrator uses equals the tangent.
+         * In float a one-sided difference cannot resolve these sums of large,
+         * cancelling terms: there the slips are a few cm/s (smaller slopes) and
+         * the difference is central, over a wider step. */
+        double vel[3] = {1.2, 0.3, 0.7}, slip[3] = {TOL(1e-6, 2e-2), TOL(-2e-6, -3e-2), TOL(3e-6, 4e-2)};
+        double u[3] = {5, -3, 2};
         evaluate(&m, vel, slip, u, &in, y, dy, &aux, &structured);
         omni_jacobian_dense(&m, &structured, jac);
         const int d = omni_block_size(&m);
         for (int c = 0; c < d; c++) {
-            omni_real yy[Y_MAX];
-            for (int k = 0; k < Y_MAX; k++)
+            omni_real yy[Y_MAX], base[Y_MAX];
+            for (int k = 0; k < Y_MAX; k++) {
                 yy[k] = y[k];
-            double h = 1e-7;
+                base[k] = dy[k];
+            }
+            double h = TOL(1e-7, 1e-3);
             yy[Y_VEL + c] += h;
             omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){5, -3, 2}, &in, dy2, &aux, NULL);
+#if defined(OMNI_NUM_FLOAT)
+            yy[Y_VEL + c] = y[Y_VEL + c] - (omni_real)h;
+            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){5, -3, 2}, &in, base, &aux, NULL);
+            h = 2.0 * h;
+#endif
             for (int r = 0; r < d; r++) {
-                double fd = (dy2[Y_VEL + r] - dy[Y_VEL + r]) / h;
-                ck_assert_msg(fabs(fd - jac[r * d + c]) <= 2e-3 * (1.0 + fabs(fd)),
+                double fd = (dy2[Y_VEL + r] - base[Y_VEL + r]) / h;
+                ck_assert_msg(fabs(fd - jac[r * d + c]) <= TOL(2e-3, 1e-2) * (1.0 + fabs(fd)),
                               "La %d: d f%d / d z%d = %g, finite difference %g", inductive, r, c, jac[r * d + c], fd);
             }
         }
@@ -160,7 +171,7 @@ START_TEST(structured_solve_matches_dense)
             double sum = z[a];
             for (int b = 0; b < d; b++)
                 sum -= g * dense[a * d + b] * z[b];
-            ck_assert_near(sum, r[a], 1e-9 * (1.0 + fabs(r[a])));
+            ck_assert_near(sum, r[a], TOL(1e-9, 5e-5) * (1.0 + fabs(r[a])));
         }
     }
 }

@@ -9,24 +9,24 @@ START_TEST(defaults_match_the_model_page)
     omni_params p;
     omni_default_params(&p, 3);
     ck_assert_int_eq(p.wheel_count, 3);
-    ck_assert_near(p.kt, 0.0302, 1e-12);
-    ck_assert_near(p.ke, 0.0302, 1e-12);
-    ck_assert_near(p.resistance, 0.299, 1e-12);
-    ck_assert_near(p.rotor_inertia, 1.42e-5, 1e-15);
+    ck_assert_near(p.kt, 0.0302, TOL(1e-12, 1e-6));
+    ck_assert_near(p.ke, 0.0302, TOL(1e-12, 1e-6));
+    ck_assert_near(p.resistance, 0.299, TOL(1e-12, 1e-6));
+    ck_assert_near(p.rotor_inertia, 1.42e-5, TOL(1e-15, 1e-11));
     ck_assert_near(p.gear_ratio, 12.0, 0.0);
-    ck_assert_near(p.gear_efficiency, 0.8, 1e-12);
+    ck_assert_near(p.gear_efficiency, 0.8, TOL(1e-12, 1e-6));
     ck_assert_near(p.supply, 24.0, 0.0);
     ck_assert_near(p.inductance, 0.0, 0.0);
     ck_assert_near(p.current_limit, 0.0, 0.0);
     ck_assert_int_eq(p.cpr, 2000);
-    ck_assert_near(p.period, 1e-3, 1e-15);
+    ck_assert_near(p.period, 1e-3, TOL(1e-15, 1e-10));
     ck_assert_near(p.friction_k, 100.0, 0.0);
-    ck_assert_near(p.gravity, 9.81, 1e-12);
+    ck_assert_near(p.gravity, 9.81, TOL(1e-12, 1e-6));
     for (int i = 0; i < 3; i++) {
-        ck_assert_near(p.wheel[i].distance, 0.20, 1e-12);
-        ck_assert_near(p.wheel[i].radius, 0.05, 1e-12);
-        ck_assert_near(p.wheel[i].mu_max, 0.25, 1e-12);
-        ck_assert_near(p.wheel[i].normal, p.mass * p.gravity / 3.0, 1e-9);
+        ck_assert_near(p.wheel[i].distance, 0.20, TOL(1e-12, 1e-6));
+        ck_assert_near(p.wheel[i].radius, 0.05, TOL(1e-12, 1e-6));
+        ck_assert_near(p.wheel[i].mu_max, 0.25, TOL(1e-12, 1e-6));
+        ck_assert_near(p.wheel[i].normal, p.mass * p.gravity / 3.0, TOL(1e-9, 1e-5));
     }
 }
 END_TEST
@@ -37,10 +37,10 @@ START_TEST(default_layouts)
     omni_params p;
     omni_default_params(&p, 3);
     for (int i = 0; i < 3; i++)
-        ck_assert_near(p.wheel[i].angle * 180.0 / TEST_PI, three[i], 1e-9);
+        ck_assert_near(p.wheel[i].angle * 180.0 / TEST_PI, three[i], TOL(1e-9, 1e-4));
     omni_default_params(&p, 4);
     for (int i = 0; i < 4; i++)
-        ck_assert_near(p.wheel[i].angle * 180.0 / TEST_PI, four[i], 1e-9);
+        ck_assert_near(p.wheel[i].angle * 180.0 / TEST_PI, four[i], TOL(1e-9, 1e-4));
 }
 END_TEST
 

@@ -59,12 +59,12 @@ START_TEST(resolves_sections_and_defaults)
     ck_assert_msg(rc == 0, "%s", err);
     ck_assert_str_eq(sc->name, "case");
     ck_assert_near(sc->duration, 2.0, 0.0);
-    ck_assert_near(sc->params.wheel[0].radius, 0.06, 1e-15);
-    ck_assert_near(sc->params.wheel[1].radius, 0.07, 1e-15);
+    ck_assert_near(sc->params.wheel[0].radius, 0.06, TOL(1e-15, 1e-7));
+    ck_assert_near(sc->params.wheel[1].radius, 0.07, TOL(1e-15, 1e-7));
     ck_assert_near(sc->params.wheel[1].normal, 40.0, 0.0);
-    ck_assert_near(sc->params.wheel[0].normal, 17.0 * 9.81 / 3.0, 1e-9);
-    ck_assert_near(sc->params.wheel[0].mu_max, 0.3, 1e-15);
-    ck_assert_near(sc->params.wheel[2].mu_max, 0.2, 1e-15);
+    ck_assert_near(sc->params.wheel[0].normal, 17.0 * 9.81 / 3.0, TOL(1e-9, 1e-5));
+    ck_assert_near(sc->params.wheel[0].mu_max, 0.3, TOL(1e-15, 1e-7));
+    ck_assert_near(sc->params.wheel[2].mu_max, 0.2, TOL(1e-15, 1e-7));
     ck_assert_uint_eq(sc->command_count, 2);
     ck_assert_near(sc->command[0].t, 0.0, 0.0); /* sorted */
     omni_inputs in;

@@ -415,9 +415,11 @@ START_TEST(test_lockstep_determinism)
         double rt, x, y, h;
         if (sscanf(line, "%lf,%lf,%lf,%lf", &rt, &x, &y, &h) != 4)
             continue;
-        while (k < n && t[k] < rt - 1e-9)
+        /* Float: the CSV's t is step * dt in float (3.00000024 at 3 s), the log's in microseconds. */
+        const double t_tol = TOL(1e-9, 1e-6);
+        while (k < n && t[k] < rt - t_tol)
             k++;
-        if (k < n && fabs(t[k] - rt) < 1e-9) {
+        if (k < n && fabs(t[k] - rt) < t_tol) {
             ck_assert_msg(fabs(pose[k][0] - x) <= 0.00051 && fabs(pose[k][1] - y) <= 0.00051 &&
                               fabs(pose[k][2] - h) <= 0.000051,
                           "t=%g: serve pose (%g %g %g), run (%g %g %g)", rt, pose[k][0],

@@ -9,6 +9,17 @@
 
 #define TEST_PI 3.14159265358979323846
 
+/* Per-build tolerance: TOL(double_tol, float_tol) is the first in the double
+ * build and the second in the float build (-DOMNI_NUM_FLOAT). A float carries
+ * 24 bits (relative rounding 6e-8), so a check exact to 1e-12 in double is
+ * stated as about 1e-7 relative to the size of the value in float; checks of
+ * whole runs get the float-vs-double differences measured in docs/numeric.md. */
+#if defined(OMNI_NUM_FLOAT)
+#define TOL(double_tol, float_tol) (float_tol)
+#else
+#define TOL(double_tol, float_tol) (double_tol)
+#endif
+
 /* The paper's robot (docs/MODEL.md validation case 4) on the default layout. */
 void paper_params(omni_params *p);
 

@@ -74,8 +74,9 @@ START_TEST(case3_friction_limited_acceleration)
     ck_assert_near(a, 1.416, 5e-4);
     ck_assert_near(r.out.accel[0], a, 1e-9 + 1e-6 * a);
     ck_assert_near(r.s.vel[0], a * 1.0, 0.01 * a); /* minus the few ms of spin-up */
-    ck_assert_near(r.s.vel[1], 0.0, 1e-12);
-    ck_assert_near(r.s.vel[2], 0.0, 1e-12);
+    /* Float: sin(300 deg) is not exactly -sin(60 deg) in float, so the robot drifts by rounding. */
+    ck_assert_near(r.s.vel[1], 0.0, TOL(1e-12, 1e-5));
+    ck_assert_near(r.s.vel[2], 0.0, TOL(1e-12, 1e-5));
 }
 END_TEST
 
@@ -138,13 +139,14 @@ START_TEST(case5_mirror_symmetry)
 {
     run_result a, b;
     run_loads(55.0, 55.0, 0, &a);
-    ck_assert_near(a.s.pose[2], 0.0, 1e-12);
-    ck_assert_near(a.s.pose[1], 0.0, 1e-12);
+    /* Float: the layout itself is mirror-symmetric only to float rounding (see case 3). */
+    ck_assert_near(a.s.pose[2], 0.0, TOL(1e-12, 1e-4));
+    ck_assert_near(a.s.pose[1], 0.0, TOL(1e-12, 1e-4));
     run_loads(60.43, 50.63, 0, &a);
     run_loads(50.63, 60.43, 0, &b);
-    ck_assert_near(a.s.pose[0], b.s.pose[0], 1e-9);
-    ck_assert_near(a.s.pose[1], -b.s.pose[1], 1e-9);
-    ck_assert_near(a.s.pose[2], -b.s.pose[2], 1e-9);
+    ck_assert_near(a.s.pose[0], b.s.pose[0], TOL(1e-9, 1e-4));
+    ck_assert_near(a.s.pose[1], -b.s.pose[1], TOL(1e-9, 1e-4));
+    ck_assert_near(a.s.pose[2], -b.s.pose[2], TOL(1e-9, 1e-4));
     run_loads(60.43, 50.63, 2000, &a);
     run_loads(50.63, 60.43, 2000, &b);
     ck_assert_near(a.s.pose[1], -b.s.pose[1], 1e-3);
@@ -164,7 +166,9 @@ END_TEST
 
 /* 8. Energy: electrical = copper + gear + bearing + slip + change of kinetic
  * energy (+ the inductor's), to integration accuracy: 1e-6 of the electrical
- * energy with RK4 at 0.1 ms, 1e-3 with the default integrator at 1 ms. */
+ * energy with RK4 at 0.1 ms, 1e-3 with the default integrator at 1 ms. In
+ * float the RK4 runs add 20 000 to 200 000 increments to sums of about 100 J
+ * (an ulp of 7.6e-6 J), so there the RK4 tolerance is 1e-4. */
 static void energy_case(int integrator, double dt, double inductance, double tol)
 {
     omni_params p;
@@ -199,8 +203,8 @@ static void energy_case(int integrator, double dt, double inductance, double tol
 
 START_TEST(case8_energy_balance)
 {
-    energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, 1e-6);
-    energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, 1e-6);
+    energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, TOL(1e-6, 1e-4));
+    energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, TOL(1e-6, 1e-4));
     energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 0.0, 1e-3);
     energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 8.2e-5, 1e-3);
 }

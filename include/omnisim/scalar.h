@@ -1,7 +1,9 @@
 /*
  * omnisim scalar type: one switch selects the arithmetic of the whole model.
  *
- * Build with -DOMNI_NUM_FLOAT for single precision; double is the default.
+ * Build with -DOMNI_NUM_FLOAT for single precision; double is the default
+ * (make NUM=float selects it; docs/numeric.md). OMNI_NUM_FIXED is reserved for
+ * the fixed-point build, which is not done: defining it is an error.
  * The model never writes a bare floating literal or libm call: literals go
  * through OMNI_R() and functions through the omni_* names below, so that a
  * different number type changes this header and nothing else.
@@ -15,7 +17,11 @@
 
 #include <math.h>
 
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FIXED)
+
+#error "OMNI_NUM_FIXED: the fixed-point build is not done yet (docs/numeric.md)"
+
+#elif defined(OMNI_NUM_FLOAT)
 
 typedef float omni_real;
 #define OMNI_R(x) ((float)(x))

@@ -1,0 +1,26 @@
+#!/bin/sh
+# Reports one Cortex-M image for `make mcu`: the library's text/data/bss (its
+# writable data must be zero), the worst-case stack of omni_step's call tree,
+# and the instructions per step counted under qemu (docs/mcu.md).
+# usage: mcu-report.sh DIR LABEL ROOT QEMU-MACHINE-ARGS...
+set -eu
+dir=$1 label=$2 root=$3
+shift 3
+echo "== $label"
+# shellcheck disable=SC2046
+arm-none-eabi-size -t $(ls "$dir"/lib/*.o) | tail -n 1 | {
+    read -r text data bss _
+    echo "  library: text $text B, data $data B, bss $bss B"
+    if [ "$data" != 0 ] || [ "$bss" != 0 ]; then
+        echo "  FAIL: the library has writable data" >&2
+        exit 1
+    fi
+}
+python3 scripts/stack-usage.py arm-none-eabi-objdump "$dir/fig5.elf" "$root" "$dir"/lib/*.ci | sed 's/^/  /'
+qemu-system-arm -nographic -monitor none -serial none -semihosting-config enable=on,target=native \
+    -icount shift=0 "$@" -kernel "$dir/fig5.elf" 2> "$dir/fig5.out"
+awk '/^STEPS/ { printf "  instructions per step (paper_fig5, qemu -icount): mean %d, largest %d over %d steps\n", $3, $4, $2 }
+     /^STACK/ { printf "  stack used by the whole test firmware, measured: %d B\n", $2 }
+     /^OPS/ { printf "  instructions per operation: omni_real * %.1f, / %.1f, atan %.1f, sin %.1f;", $2 / 10, $3 / 10, $4 / 10, $5 / 10
+              printf " fixed.h mul %.1f, div %.1f, atan2 %.1f, sincos %.1f\n", $6 / 10, $7 / 10, $8 / 10, $9 / 10 }' "$dir/fig5.out"
+grep -qx PASS "$dir/fig5.out"
