@@ -26,6 +26,7 @@
 #include "serve_io.h"
 
 #if defined(__linux__)
+#include <sched.h>
 #include <sys/prctl.h>
 #endif
 
@@ -66,6 +67,7 @@ typedef struct {
 
     /* realtime statistics */
     uint64_t ticks, overruns, resyncs;
+    int rt_priority; /* SCHED_FIFO granted */
     int64_t late_max_ns;
     uint32_t *hist; /* HIST_US + 1 bins, the last for >= 20 ms */
 } serve_ctx;
@@ -366,10 +368,10 @@ static void print_summary(serve_ctx *x, int64_t wall_ns)
     if (x->clock == CLOCK_REALTIME_SIM)
         fprintf(stderr,
                 "omnisim serve: realtime speed=%g ticks=%llu overruns=%llu resyncs=%llu "
-                "late_p50_us=%.0f late_p99_us=%.0f late_max_us=%.1f\n",
+                "late_p50_us=%.0f late_p99_us=%.0f late_max_us=%.1f priority=%s\n",
                 x->speed, (unsigned long long)x->ticks, (unsigned long long)x->overruns,
                 (unsigned long long)x->resyncs, percentile_us(x, 0.50), percentile_us(x, 0.99),
-                (double)x->late_max_ns / 1e3);
+                (double)x->late_max_ns / 1e3, x->rt_priority ? "fifo" : "normal");
     if (x->log.f != NULL)
         fprintf(stderr, "omnisim serve: log lines=%llu\n", (unsigned long long)x->log.lines);
     if (x->failed)
@@ -578,6 +580,13 @@ int cmd_serve(int argc, char **argv)
     if (clock == CLOCK_REALTIME_SIM)
         prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL); /* wake within 1 ns, not 50 us */
 #endif
+    /* A real-time priority where the system grants one (root, or an rtprio
+     * limit): the loop sleeps most of each tick, so it cannot starve others,
+     * and it is then woken ahead of ordinary work. Without it, ordinary priority. */
+    if (clock == CLOCK_REALTIME_SIM) {
+        struct sched_param priority = {.sched_priority = 10};
+        x->rt_priority = sched_setscheduler(0, SCHED_FIFO, &priority) == 0;
+    }
 
     if (x->tcp != NULL)
         fprintf(stderr, "omnisim serve: listening on tcp %s bus %s node %u clock %s\n",
