@@ -9,11 +9,9 @@ START_TEST(first_tick_pid_output)
     omni_params p;
     omni_model m;
     omni_default_params(&p, 3);
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.frame = OMNI_FRAME_WHEELS;
     in.setpoint[0] = 1.0; /* rad/s at the wheel: 12 rad/s at the motor */
     omni_control(&m, &s, &in);
@@ -29,11 +27,9 @@ START_TEST(saturated_pid_does_not_wind_up)
     omni_params p;
     omni_model m;
     omni_default_params(&p, 3);
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.frame = OMNI_FRAME_WHEELS;
     in.setpoint[0] = 1000.0;
     omni_control(&m, &s, &in);
@@ -50,11 +46,9 @@ START_TEST(encoder_measures_whole_counts)
     omni_default_params(&p, 3);
     p.wheel[0].normal = p.wheel[1].normal = p.wheel[2].normal = 0.0; /* in the air */
     p.controller_type = OMNI_CONTROLLER_NONE;
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.voltage[0] = 12.0;
     for (int k = 0; k < 200; k++)
         omni_step(&m, &s, &in);
@@ -74,11 +68,9 @@ START_TEST(encoder_counter_wraps)
     omni_default_params(&p, 3);
     p.wheel[0].normal = 0.0;
     p.controller_type = OMNI_CONTROLLER_NONE;
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.voltage[0] = 12.0;
     for (int k = 0; k < 100; k++)
         omni_step(&m, &s, &in);
@@ -105,11 +97,9 @@ START_TEST(ramp_keeps_direction)
     omni_model m;
     omni_default_params(&p, 3);
     p.accel_limit = 2.0;
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.setpoint[0] = 1.0;
     in.setpoint[1] = 0.5;
     for (int k = 0; k < 100; k++) /* 0.1 s: 0.2 m/s on the largest component */
@@ -130,11 +120,9 @@ START_TEST(open_loop_feeds_back_emf)
     omni_model m;
     omni_default_params(&p, 3);
     p.controller_type = OMNI_CONTROLLER_OPEN_LOOP;
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.frame = OMNI_FRAME_WHEELS;
     in.setpoint[2] = 20.0;
     omni_control(&m, &s, &in);
@@ -173,11 +161,9 @@ START_TEST(non_finite_input_is_refused)
     omni_params p;
     omni_model m;
     omni_default_params(&p, 3);
-    make_model(&m, &p);
     omni_state s, before;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.setpoint[1] = NAN;
     before = s;
     ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_ERR_INPUT);

@@ -13,15 +13,13 @@ static scenario *sc;
 
 static void setup(void)
 {
-    ck_assert_ptr_nonnull(mkdtemp(dir));
+    make_temp_dir(dir);
     sc = malloc(sizeof *sc);
 }
 
 static void teardown(void)
 {
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
-    ck_assert_int_eq(system(cmd), 0);
+    remove_temp_dir(dir);
     strcpy(dir, "/tmp/omnisim-scenario-XXXXXX");
     free(sc);
 }

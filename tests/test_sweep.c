@@ -16,14 +16,12 @@ static char tmp[] = "/tmp/omnisim-sweep-XXXXXX";
 
 static void setup(void)
 {
-    ck_assert_ptr_nonnull(mkdtemp(tmp));
+    make_temp_dir(tmp);
 }
 
 static void teardown(void)
 {
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
-    ck_assert_int_eq(system(cmd), 0);
+    remove_temp_dir(tmp);
     strcpy(tmp, "/tmp/omnisim-sweep-XXXXXX");
 }
 

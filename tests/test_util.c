@@ -3,6 +3,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 void paper_params(omni_params *p)
 {
@@ -19,6 +20,25 @@ void make_model(omni_model *m, const omni_params *p)
     omni_error e = {0};
     int rc = omni_model_init(m, p, &e);
     ck_assert_msg(rc == OMNI_OK, "model rejected: %s.%s (wheel %d) %s", e.section, e.key, e.wheel, e.message);
+}
+
+void start_at_rest(omni_model *m, const omni_params *p, omni_state *s, omni_inputs *in)
+{
+    make_model(m, p);
+    omni_reset(m, s);
+    omni_inputs_init(m, in);
+}
+
+void make_temp_dir(char *template_path)
+{
+    ck_assert_msg(mkdtemp(template_path) != NULL, "mkdtemp %s", template_path);
+}
+
+void remove_temp_dir(const char *path)
+{
+    char cmd[4200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", path);
+    ck_assert_int_eq(system(cmd), 0);
 }
 
 int run_constant(const omni_model *m, double vx, double vy, double omega, double duration, double reach,

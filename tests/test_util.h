@@ -26,6 +26,14 @@ void paper_params(omni_params *p);
 /* A model from params, failing the test if the parameters are rejected. */
 void make_model(omni_model *m, const omni_params *p);
 
+/* make_model, then the robot at rest at t = 0 with zero inputs. */
+void start_at_rest(omni_model *m, const omni_params *p, omni_state *s, omni_inputs *in);
+
+/* A fresh folder from a mkdtemp template (e.g. "/tmp/omnisim-x-XXXXXX", which it
+ * overwrites), and its removal with everything in it. */
+void make_temp_dir(char *template_path);
+void remove_temp_dir(const char *path);
+
 /* Runs for duration s at a constant set-point (local frame) from rest. */
 typedef struct {
     omni_state s;

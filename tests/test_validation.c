@@ -86,12 +86,10 @@ START_TEST(case4_paper_experiment)
     omni_params p;
     omni_model m;
     paper_params(&p);
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
     omni_outputs out;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.setpoint[0] = 2.0;
     double peak_accel = 0, t_reach = -1, max_slip_gap = 0, max_heading = 0;
     for (int k = 0; k <= 3000; k++) {
@@ -180,11 +178,9 @@ static void energy_case(int integrator, double dt, double inductance, double tol
     p.roller_damping = 1.5;
     for (int i = 0; i < 3; i++)
         p.wheel[i].damping = 2e-3;
-    make_model(&m, &p);
     omni_state s;
     omni_inputs in;
-    omni_reset(&m, &s);
-    omni_inputs_init(&m, &in);
+    start_at_rest(&m, &p, &s, &in);
     in.setpoint[0] = 2.0;
     in.setpoint[2] = 1.0;
     long steps = lround(2.0 / dt);
