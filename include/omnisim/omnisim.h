@@ -8,5 +8,6 @@
 #include "model.h"
 #include "params.h"
 #include "can.h"
+#include "metrics.h"
 
 #endif
