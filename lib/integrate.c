@@ -1,4 +1,4 @@
-/* The two integrators over the state vector y, and a small dense LU.
+/* The two integrators over the state vector y, and the structured solve of W.
  *
  * default: ROS2 (Verwer et al. 1999), a two-stage Rosenbrock W-method:
  *     W = I - gamma h J,  gamma = 1 + 1/sqrt(2)
@@ -16,9 +16,9 @@
  * knee between sliding and grip, the linearisation in W stops describing the
  * force and the substep shrinks. Elsewhere one substep per step is the rule
  * (1.01 on paper_fig5). The substep sequence depends only on the state, so
- * runs stay deterministic. Only the velocity
- * block (body velocity, wheel speeds, currents) carries a Jacobian; for the
- * other rows (pose, shaft angles, energies) W = I and the scheme is Heun's.
+ * runs stay deterministic. Only the velocity block (body velocity, wheel
+ * speeds, currents) carries a Jacobian; for the other rows (pose, shaft
+ * angles, energies) W = I and the scheme is Heun's.
  *
  * rk4: the classic explicit Runge-Kutta scheme, for reference runs at small
  * steps; it is unstable once h exceeds about 2.8 slip time constants. */
