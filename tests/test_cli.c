@@ -34,29 +34,12 @@ static int omnisim(const char *env, const char *args)
     return WEXITSTATUS(rc);
 }
 
-static char *slurp(const char *path, size_t *size)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = malloc((size_t)n + 1);
-    ck_assert_ptr_nonnull(buf);
-    ck_assert_uint_eq(fread(buf, 1, (size_t)n, f), (size_t)n);
-    buf[n] = '\0';
-    fclose(f);
-    if (size != NULL)
-        *size = (size_t)n;
-    return buf;
-}
 
 static char *tmp_file(const char *name)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/%s", tmp, name);
-    return slurp(path, NULL);
+    return read_whole_file(path, NULL);
 }
 
 static int count_files(const char *path)
@@ -116,7 +99,7 @@ START_TEST(runs_are_byte_identical)
     char pa[512], pb[512];
     snprintf(pa, sizeof pa, "%s/a/command_sequence.csv", tmp);
     snprintf(pb, sizeof pb, "%s/b/command_sequence.csv", tmp);
-    char *a = slurp(pa, &na), *b = slurp(pb, &nb);
+    char *a = read_whole_file(pa, &na), *b = read_whole_file(pb, &nb);
     ck_assert_uint_eq(na, nb);
     ck_assert_int_eq(memcmp(a, b, na), 0);
     free(a);
@@ -376,7 +359,7 @@ START_TEST(install_and_link_the_readme_harness)
     /* The example as the README shows it, with a one-line proportional "firmware". */
     char readme[4096];
     snprintf(readme, sizeof readme, "%s/README.md", source_root());
-    char *text = slurp(readme, NULL);
+    char *text = read_whole_file(readme, NULL);
     ck_assert_ptr_nonnull(text);
     char *start = strstr(text, "## Linking the library into a test harness");
     ck_assert_ptr_nonnull(start);

@@ -41,27 +41,12 @@ static int sh(const char *fmt, ...)
     return WEXITSTATUS(rc);
 }
 
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *buf = malloc((size_t)n + 1);
-    ck_assert_ptr_nonnull(buf);
-    ck_assert_uint_eq(fread(buf, 1, (size_t)n, f), (size_t)n);
-    buf[n] = '\0';
-    fclose(f);
-    return buf;
-}
 
 static char *tmp_file(const char *name)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/%s", tmp, name);
-    return slurp(path);
+    return read_whole_file(path, NULL);
 }
 
 static int count_lines(const char *text)

@@ -41,6 +41,24 @@ void remove_temp_dir(const char *path)
     ck_assert_int_eq(system(cmd), 0);
 }
 
+char *read_whole_file(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *buf = malloc((size_t)n + 1);
+    ck_assert_ptr_nonnull(buf);
+    ck_assert_uint_eq(fread(buf, 1, (size_t)n, f), (size_t)n);
+    buf[n] = '\0';
+    fclose(f);
+    if (size != NULL)
+        *size = (size_t)n;
+    return buf;
+}
+
 int run_constant(const omni_model *m, double vx, double vy, double omega, double duration, double reach,
                  run_result *r)
 {

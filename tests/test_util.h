@@ -34,6 +34,10 @@ void start_at_rest(omni_model *m, const omni_params *p, omni_state *s, omni_inpu
 void make_temp_dir(char *template_path);
 void remove_temp_dir(const char *path);
 
+/* A file's bytes, NUL-terminated, in malloc'ed memory (NULL if it cannot be
+ * opened); its length in *size if size is not NULL. */
+char *read_whole_file(const char *path, size_t *size);
+
 /* Runs for duration s at a constant set-point (local frame) from rest. */
 typedef struct {
     omni_state s;
