@@ -111,9 +111,9 @@ static double cli_seconds(const char *cli, const char *path, int reps)
     return best;
 }
 
-/* Prints the default integrator's error against RK4 at 1e-5 s; returns 1 if
+/* Prints an integrator's error at dt against RK4 at 1e-5 s; returns 1 if
  * within the targets over the whole run. */
-static int accuracy(const scenario *sc, double dt, const char *label)
+static int accuracy(const scenario *sc, int integrator, double dt, const char *label)
 {
     const double dt_ref = 1e-5;
     const long ratio = lround(dt / dt_ref), rows = lround(sc->duration / dt) + 1;
@@ -123,7 +123,7 @@ static int accuracy(const scenario *sc, double dt, const char *label)
         exit(1);
     if (simulate(sc, OMNI_INTEGRATOR_RK4, dt_ref, ratio, ref) < 0 ||
         simulate(sc, OMNI_INTEGRATOR_RK4, dt_ref / 2, 2 * ratio, fine) < 0 ||
-        simulate(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1, def) < 0) {
+        simulate(sc, integrator, dt, 1, def) < 0) {
         printf("accuracy: a run diverged\n");
         exit(1);
     }
@@ -143,7 +143,8 @@ static int accuracy(const scenario *sc, double dt, const char *label)
     }
     const sample *a = &def[rows - 1], *b = &ref[rows - 1];
     static const char *const names[] = {"vx", "vy", "omega"};
-    printf("default integrator at %g s against RK4 at %g s, %s\n", dt, dt_ref, label);
+    printf("%s at %g s against RK4 at %g s, %s\n",
+           integrator == OMNI_INTEGRATOR_RK4 ? "rk4 (for scale)" : "default integrator", dt, dt_ref, label);
     printf("  (the reference: halving its step moves the pose by %.2g)\n", conv);
     printf("  final: position %.3g m, heading %.3g rad, velocity vx %.3g, vy %.3g m/s, omega %.3g rad/s\n",
            hypot(a->pose[0] - b->pose[0], a->pose[1] - b->pose[1]), fabs(a->pose[2] - b->pose[2]),
@@ -189,8 +190,9 @@ int main(int argc, char **argv)
 
     /* Accuracy against converged RK4: as the scenario says, and with an ideal
      * encoder (cpr = 0), which separates integration error from the effect of
-     * counts that move to a neighbouring tick. */
-    int ok = 1;
+     * counts that move to a neighbouring tick. RK4 at the same step, for
+     * scale: it shows how much of the error any 1 ms integrator makes. */
+    int ok_as_is = 1, ok_ideal = 1;
     for (int pass = 0; pass < 2; pass++) {
         if (pass == 1 && sc->params.cpr == 0)
             break;
@@ -200,12 +202,17 @@ int main(int argc, char **argv)
         *variant = *sc;
         if (pass == 1)
             variant->params.cpr = 0;
-        printf("%s", pass == 0 ? "" : "\n");
-        ok &= accuracy(variant, dt, pass == 0 ? "as the scenario says" : "with an ideal encoder (encoder.cpr = 0)");
+        const char *label = pass == 0 ? "as the scenario says" : "with an ideal encoder (encoder.cpr = 0)";
+        int ok = accuracy(variant, OMNI_INTEGRATOR_DEFAULT, dt, label);
+        *(pass == 0 ? &ok_as_is : &ok_ideal) = ok;
+        printf("\n");
+        accuracy(variant, OMNI_INTEGRATOR_RK4, dt, label);
+        printf("\n");
         free(variant);
     }
-    printf("  target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, worst over the run, as the scenario says): %s\n",
-           ok ? "met" : "NOT met");
+    printf("accuracy target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, worst over the run): as the scenario says %s; "
+           "with an ideal encoder %s\n",
+           ok_as_is ? "met" : "NOT met", sc->params.cpr == 0 ? "(same)" : ok_ideal ? "met" : "NOT met");
     printf("\ntargets: model alone >= 5000x: %s; CLI with CSV >= 300x: %s\n",
            sps_default * dt >= 5000 ? "met" : "NOT met", wall > 0 && sc->duration / wall >= 300 ? "met" : "NOT met");
     free(sc);

@@ -56,17 +56,17 @@ int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char 
     return 0;
 }
 
-void csv_row(csv_writer *w, const omni_state *s, const omni_outputs *out)
+void csv_row(csv_writer *w, const omni_outputs *out)
 {
     double v[7 + 7 * OMNI_MAX_WHEELS];
     size_t n = 0;
     v[n++] = (double)out->t;
     for (int j = 0; j < 3; j++)
-        v[n++] = (double)s->pose[j];
+        v[n++] = (double)out->pose[j];
     for (int j = 0; j < 3; j++)
-        v[n++] = (double)s->vel[j];
+        v[n++] = (double)out->vel[j];
     for (int i = 0; i < w->wheels; i++) {
-        v[n++] = (double)s->wheel[i];
+        v[n++] = (double)out->wheel[i];
         v[n++] = (double)out->wheel_set[i];
         v[n++] = (double)out->slip[i];
         v[n++] = (double)out->force[i];

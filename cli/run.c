@@ -165,7 +165,7 @@ int cmd_run(int argc, char **argv)
     const uint64_t every = (uint64_t)(sc->output_interval / dt + 0.5);
     omni_state s;
     omni_inputs in;
-    omni_outputs out;
+    omni_outputs out = {0};
     double peak_slip[OMNI_MAX_WHEELS] = {0};
     omni_reset(m, &s);
     omni_inputs_init(m, &in);
@@ -173,15 +173,21 @@ int cmd_run(int argc, char **argv)
         double t = (double)k * dt;
         scenario_inputs_at(sc, t, &in);
         omni_control(m, &s, &in);
-        omni_observe(m, &s, &in, &out);
+        /* The row at t from the step's own first evaluation; the last row
+         * (no step follows) from omni_observe. */
+        int rc = OMNI_OK;
+        if (k == steps)
+            omni_observe(m, &s, &in, &out);
+        else
+            rc = omni_advance_observed(m, &s, &in, &out);
         for (int i = 0; i < m->n; i++)
             if (fabs((double)out.slip[i]) > peak_slip[i])
                 peak_slip[i] = fabs((double)out.slip[i]);
         if (k % every == 0 || k == steps)
-            csv_row(&csv, &s, &out);
+            csv_row(&csv, &out);
         if (k == steps)
             break;
-        if (omni_advance(m, &s, &in) != OMNI_OK) {
+        if (rc != OMNI_OK) {
             csv_discard(&csv);
             fprintf(stderr, "%s: the simulation diverged at t = %.6g s (state not finite or absurd); "
                             "no output written. Try a smaller sim.dt or check the parameters.\n", path, t);

@@ -628,7 +628,7 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
     ld.err = err;
     ld.err_size = err_size;
     err[0] = '\0';
-    memset(sc, 0, sizeof *sc);
+    memset(sc, 0, offsetof(scenario, command));
     snprintf(sc->path, sizeof sc->path, "%s", path);
     base_name(path, sc->name, sizeof sc->name);
     sc->command_frame = OMNI_FRAME_LOCAL;

@@ -24,10 +24,8 @@ typedef struct {
     double duration;       /* s, [sim] duration (required) */
 
     int command_frame;     /* OMNI_FRAME_LOCAL, OMNI_FRAME_WHEELS or SCENARIO_FRAME_VOLTAGE */
-    size_t command_count;  /* sorted by time */
-    scenario_event command[SCENARIO_MAX_EVENTS];
-    size_t external_count; /* sorted by time; value = fx, fy, tau */
-    scenario_event external[SCENARIO_MAX_EVENTS];
+    size_t command_count;  /* events in command[] */
+    size_t external_count; /* events in external[] */
 
     double output_interval; /* s, CSV row period (a multiple of sim.dt) */
     int plots;              /* [output] plots: write NAME.png and NAME.gp */
@@ -37,6 +35,11 @@ typedef struct {
     double can_period;      /* s, telemetry period */
     char can_bus[64];       /* bus name served over TCP */
     double can_timeout;     /* s, command watchdog; 0 = off */
+
+    /* Last, and only [0, count) ever written or read, so that loading does
+     * not clear half a megabyte (a sweep loads once per run). */
+    scenario_event command[SCENARIO_MAX_EVENTS];  /* sorted by time */
+    scenario_event external[SCENARIO_MAX_EVENTS]; /* sorted by time; value = fx, fy, tau */
 } scenario;
 
 /* Loads path, then applies each "section.key=value" of sets[] as if written in

@@ -519,7 +519,7 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
     const uint64_t every = (uint64_t)(sc->output_interval / dt + 0.5);
     omni_state s;
     omni_inputs in;
-    omni_outputs out;
+    omni_outputs out = {0};
     omni_metrics_acc acc;
     omni_reset(m, &s);
     omni_inputs_init(m, &in);
@@ -528,13 +528,17 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
         double t = (double)k * dt;
         scenario_inputs_at(sc, t, &in);
         omni_control(m, &s, &in);
-        omni_observe(m, &s, &in, &out);
-        omni_metrics_step(&acc, m, &s, &in, &out);
+        int rc = OMNI_OK;
+        if (k == steps)
+            omni_observe(m, &s, &in, &out);
+        else
+            rc = omni_advance_observed(m, &s, &in, &out); /* out: the signals at t */
+        omni_metrics_step(&acc, m, &in, &out);
         if (csv != NULL && (k % every == 0 || k == steps))
-            csv_row(csv, &s, &out);
+            csv_row(csv, &out);
         if (k == steps)
             break;
-        if (omni_advance(m, &s, &in) != OMNI_OK) {
+        if (rc != OMNI_OK) {
             if (csv != NULL)
                 csv_discard(csv);
             snprintf(err, sizeof err, "diverged at t = %.6g s", t);

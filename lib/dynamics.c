@@ -48,45 +48,44 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
             normal[i] *= weight / total;
 }
 
-void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const omni_real *restrict u,
-              const omni_inputs *restrict in, omni_real *restrict dy, omni_eval *restrict aux,
-              omni_jacobian *restrict jac)
+void omni_rhs_rotated(const omni_model *restrict m, const omni_real *restrict y, omni_real cos_h, omni_real sin_h,
+                      const omni_real *restrict u, const omni_inputs *restrict in, omni_real *restrict dy,
+                      omni_eval *restrict aux, omni_jacobian *restrict jac)
 {
     const omni_params *p = &m->p;
     const int n = m->n;
     const int inductive = p->inductance > OMNI_R(0.0);
     const int atan_curve = p->friction_model == OMNI_FRICTION_ATAN;
-    const omni_real vx = y[Y_VEL], vy = y[Y_VEL + 1], om = y[Y_VEL + 2];
-    const omni_real R = p->resistance, inv_R = OMNI_R(1.0) / R, c_roll = p->roller_damping;
-    const omni_real k = p->friction_k, atan_scale = OMNI_R(2.0) / OMNI_PI;
+    const omni_real v[3] = {y[Y_VEL], y[Y_VEL + 1], y[Y_VEL + 2]};
+    const omni_real R = p->resistance, c_roll = p->roller_damping, k = p->friction_k;
     unsigned flags = 0u;
 
     /* Slip and friction coefficient; the loads may depend on them. */
-    omni_real fx = in->force[0], fy = in->force[1], tz = in->torque, p_slip = OMNI_R(0.0);
+    omni_real Q[3] = {in->force[0], in->force[1], in->torque}, p_slip = OMNI_R(0.0);
     for (int i = 0; i < n; i++) {
-        const omni_wheel_params *w = &p->wheel[i];
-        const omni_real s = -m->sin_a[i] * vx + m->cos_a[i] * vy + w->distance * om - w->radius * y[Y_WHEEL + i];
+        const omni_wheel_derived *d = &m->wd[i];
+        const omni_real s = d->dir[0] * v[0] + d->dir[1] * v[1] + d->dir[2] * v[2] - p->wheel[i].radius * y[Y_WHEEL + i];
         omni_real mu, dmu;
         if (atan_curve) { /* the default curve, inline */
-            const omni_real ks = k * s, c = w->mu_max * atan_scale;
-            mu = c * omni_atan(ks);
-            dmu = c * k / (OMNI_R(1.0) + ks * ks);
+            const omni_real ks = k * s;
+            mu = d->fric_c * omni_atan(ks);
+            dmu = d->fric_c * k / (OMNI_R(1.0) + ks * ks);
         } else {
-            mu = omni_friction(m, w->mu_max, s, &dmu);
+            mu = omni_friction(m, p->wheel[i].mu_max, s, &dmu);
         }
         aux->slip[i] = s;
         aux->mu[i] = mu;
         aux->dmu[i] = dmu;
-        if (omni_fabs(mu) >= OMNI_R(0.9) * w->mu_max && w->mu_max > OMNI_R(0.0))
+        if (omni_fabs(mu) >= d->slipping_mu && d->slipping_mu > OMNI_R(0.0))
             flags |= OMNI_FLAG_SLIPPING;
-        const omni_real v_r = m->cos_a[i] * vx + m->sin_a[i] * vy, roller = -c_roll * v_r;
+        const omni_real v_r = d->roll[0] * v[0] + d->roll[1] * v[1], roller = -c_roll * v_r;
         aux->roller[i] = roller;
-        fx += roller * m->cos_a[i];
-        fy += roller * m->sin_a[i];
+        Q[0] += roller * d->roll[0];
+        Q[1] += roller * d->roll[1];
         p_slip -= roller * v_r;
     }
     if (p->load_mode == OMNI_LOAD_DYNAMIC)
-        dynamic_loads(m, aux->mu, fx, fy, aux->normal);
+        dynamic_loads(m, aux->mu, Q[0], Q[1], aux->normal);
     else
         for (int i = 0; i < n; i++)
             aux->normal[i] = m->load_static[i];
@@ -94,12 +93,12 @@ void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const o
     omni_real p_elec = OMNI_R(0.0), p_copper = OMNI_R(0.0), p_gear = OMNI_R(0.0), p_bearing = OMNI_R(0.0);
     const omni_real emf_k = m->emf_per_wheel;
     for (int i = 0; i < n; i++) {
-        const omni_wheel_params *w = &p->wheel[i];
+        const omni_wheel_derived *d = &m->wd[i];
         const omni_real F = -aux->mu[i] * aux->normal[i];
         aux->force[i] = F;
-        fx -= F * m->sin_a[i];
-        fy += F * m->cos_a[i];
-        tz += w->distance * F;
+        Q[0] += F * d->dir[0];
+        Q[1] += F * d->dir[1];
+        Q[2] += F * d->dir[2];
         p_slip -= F * aux->slip[i];
 
         /* The driver: supply limit, then current limit by lowering U. */
@@ -122,36 +121,33 @@ void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const o
                     du_dw = OMNI_R(0.0);
                 }
             }
-            I = inductive ? y[Y_CURRENT(n) + i] : (U - emf) * inv_R;
+            I = inductive ? y[Y_CURRENT(n) + i] : (U - emf) * m->inv_resistance;
         }
         aux->voltage[i] = U;
         aux->current[i] = I;
         aux->du_dw[i] = du_dw;
 
-        const omni_real tau_m = p->kt * I, w_m = p->gear_ratio * wheel;
-        dy[Y_WHEEL + i] = (m->torque_per_amp * I - w->radius * F - w->damping * wheel) * m->inv_j[i];
+        dy[Y_WHEEL + i] = d->dw_di * I - d->dw_df * F - d->dw_dw * wheel;
         if (inductive)
-            dy[Y_CURRENT(n) + i] = in->enabled ? (U - emf - R * I) / p->inductance : -R * I / p->inductance;
+            dy[Y_CURRENT(n) + i] = ((in->enabled ? U - emf : OMNI_R(0.0)) - R * I) * m->inv_inductance;
         else
             dy[Y_CURRENT(n) + i] = OMNI_R(0.0);
-        dy[Y_ANGLE(n) + i] = w_m;
+        dy[Y_ANGLE(n) + i] = p->gear_ratio * wheel;
 
         p_elec += U * I;
         p_copper += R * I * I;
-        p_gear += (OMNI_R(1.0) - p->gear_efficiency) * tau_m * w_m;
-        p_bearing += w->damping * wheel * wheel;
+        p_gear += m->gear_loss_per_amp_speed * I * wheel;
+        p_bearing += p->wheel[i].damping * wheel * wheel;
     }
 
-    const omni_real heading = y[Y_POSE + 2];
-    const omni_real ch = omni_cos(heading), sh = omni_sin(heading);
-    aux->accel[0] = fx * m->inv_mass;
-    aux->accel[1] = fy * m->inv_mass;
-    aux->accel[2] = tz * m->inv_inertia;
-    dy[Y_POSE] = vx * ch - vy * sh;
-    dy[Y_POSE + 1] = vx * sh + vy * ch;
-    dy[Y_POSE + 2] = om;
-    dy[Y_VEL] = aux->accel[0] + om * vy;
-    dy[Y_VEL + 1] = aux->accel[1] - om * vx;
+    aux->accel[0] = Q[0] * m->inv_mass;
+    aux->accel[1] = Q[1] * m->inv_mass;
+    aux->accel[2] = Q[2] * m->inv_inertia;
+    dy[Y_POSE] = v[0] * cos_h - v[1] * sin_h;
+    dy[Y_POSE + 1] = v[0] * sin_h + v[1] * cos_h;
+    dy[Y_POSE + 2] = v[2];
+    dy[Y_VEL] = aux->accel[0] + v[2] * v[1];
+    dy[Y_VEL + 1] = aux->accel[1] - v[2] * v[0];
     dy[Y_VEL + 2] = aux->accel[2];
 
     omni_real *e = &dy[Y_ENERGY(n)];
@@ -160,58 +156,65 @@ void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const o
     e[2] = p_gear;
     e[3] = p_bearing;
     e[4] = p_slip;
-    e[5] = in->force[0] * vx + in->force[1] * vy + in->torque * om;
+    e[5] = in->force[0] * v[0] + in->force[1] * v[1] + in->torque * v[2];
     aux->power = p_elec;
     aux->flags = flags;
 
-    if (jac == NULL)
-        return;
+    if (jac != NULL)
+        omni_jacobian_eval(m, y, in, aux, jac);
+}
+
+void omni_jacobian_eval(const omni_model *restrict m, const omni_real *restrict y, const omni_inputs *restrict in,
+                        const omni_eval *restrict aux, omni_jacobian *restrict jac)
+{
+    const omni_params *p = &m->p;
+    const int n = m->n;
+    const int inductive = p->inductance > OMNI_R(0.0);
+    const omni_real v[3] = {y[Y_VEL], y[Y_VEL + 1], y[Y_VEL + 2]};
+    const omni_real R = p->resistance, emf_k = m->emf_per_wheel;
 
     /* Jacobian of the velocity block z = (vx, vy, omega, w_1..n[, I_1..n]),
-     * loads frozen (a W-method keeps its order with an inexact Jacobian). */
-    const omni_real inv_m = m->inv_mass, G = p->gear_ratio;
-    const omni_real scale[3] = {inv_m, inv_m, m->inv_inertia};
+     * loads frozen (a W-method keeps its order with an inexact Jacobian): the
+     * rollers' constant part, the rotating frame's terms (dvx/dt += omega vy,
+     * dvy/dt -= omega vx), and each wheel's contribution per unit dF/ds. */
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++)
-            jac->body[a][b] = OMNI_R(0.0);
+            jac->body[a][b] = a < 2 && b < 2 ? m->jac_roller[a][b] : OMNI_R(0.0);
+    jac->body[0][1] += v[2];
+    jac->body[0][2] += v[1];
+    jac->body[1][0] -= v[2];
+    jac->body[1][2] -= v[0];
     for (int i = 0; i < n; i++) {
-        const omni_wheel_params *w = &p->wheel[i];
-        const omni_real e_t[3] = {-m->sin_a[i], m->cos_a[i], w->distance};
+        const omni_wheel_derived *d = &m->wd[i];
         const omni_real D = -aux->dmu[i] * aux->normal[i]; /* dF/ds <= 0 */
-        /* Body rows: d(Q_body)/dv = D e_t e_t^T - c g g^T; d/dw_i = -r D e_t. */
         for (int a = 0; a < 3; a++) {
             for (int b = 0; b < 3; b++)
-                jac->body[a][b] += D * e_t[a] * e_t[b] * scale[a];
-            jac->body_wheel[a][i] = -w->radius * D * e_t[a] * scale[a];
+                jac->body[a][b] += D * d->jb[a][b];
+            jac->body_wheel[a][i] = D * d->jbw[a];
+            jac->wheel_body[i][a] = D * d->jwb[a];
         }
-        /* Wheel row: J dw/dt = eta G kt I - r F - b w. */
-        const omni_real inv_j = m->inv_j[i];
-        for (int b = 0; b < 3; b++)
-            jac->wheel_body[i][b] = -w->radius * D * e_t[b] * inv_j;
-        const omni_real dtorque = p->gear_efficiency * G * p->kt;
-        const omni_real dU = in->enabled ? aux->du_dw[i] - p->ke * G : OMNI_R(0.0);
-        const omni_real ww = (w->radius * w->radius * D - w->damping) * inv_j;
+        /* The wheel's own entries; without inductance the current follows
+         * the voltage, I = (U - emf) / R, and folds into d(dw/dt)/dw. */
+        const omni_real dU = in->enabled ? aux->du_dw[i] - emf_k : OMNI_R(0.0);
+        const omni_real ww = D * d->jww - d->dw_dw;
         if (inductive) {
             jac->ww[i] = ww;
-            jac->wi[i] = dtorque * inv_j;
-            jac->iw[i] = dU / p->inductance;
-            jac->ii[i] = -R / p->inductance;
+            jac->wi[i] = d->dw_di;
+            jac->iw[i] = dU * m->inv_inductance;
+            jac->ii[i] = -R * m->inv_inductance;
         } else {
-            jac->ww[i] = ww + dtorque * dU / R * inv_j;
+            jac->ww[i] = ww + d->dw_di * dU * m->inv_resistance;
             jac->wi[i] = jac->iw[i] = jac->ii[i] = OMNI_R(0.0);
         }
     }
-    /* The rollers, and the rotating frame's terms: dvx/dt += omega vy, dvy/dt -= omega vx. */
-    for (int i = 0; i < n; i++) {
-        const omni_real g_r[2] = {m->cos_a[i], m->sin_a[i]};
-        for (int a = 0; a < 2; a++)
-            for (int b = 0; b < 2; b++)
-                jac->body[a][b] -= c_roll * g_r[a] * g_r[b] * inv_m;
-    }
-    jac->body[0][1] += om;
-    jac->body[0][2] += vy;
-    jac->body[1][0] -= om;
-    jac->body[1][2] -= vx;
+}
+
+void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const omni_real *restrict u,
+              const omni_inputs *restrict in, omni_real *restrict dy, omni_eval *restrict aux,
+              omni_jacobian *restrict jac)
+{
+    const omni_real heading = y[Y_POSE + 2];
+    omni_rhs_rotated(m, y, omni_cos(heading), omni_sin(heading), u, in, dy, aux, jac);
 }
 
 void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense)

@@ -108,36 +108,115 @@ void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f
     }
 }
 
-/* One ROS2 step of size h: y becomes the second-order solution; returns the
- * scaled norm of its difference to the embedded first-order one (<= 1 is
- * within tolerance). */
-static omni_real ros2_try(const omni_model *restrict m, const omni_real *restrict y, omni_real *restrict y_out,
-                          const omni_real *restrict u, const omni_inputs *restrict in, omni_real h)
+/* Heading's cosine and sine carried across stages: cos and sin of
+ * theta + delta from those of theta, by the angle sum with a series for the
+ * small angle a substep turns (truncation below 1e-17 for |delta| < 0.05),
+ * by libm otherwise. */
+typedef struct {
+    omni_real c, s;
+} heading_trig;
+
+static heading_trig trig_of(omni_real theta)
 {
-    const omni_real gamma = OMNI_R(1.7071067811865475);
+    heading_trig t = {omni_cos(theta), omni_sin(theta)};
+    return t;
+}
+
+static heading_trig trig_turned(heading_trig t, omni_real theta_new, omni_real delta)
+{
+    if (!(omni_fabs(delta) < OMNI_R(0.05)))
+        return trig_of(theta_new);
+    const omni_real d2 = delta * delta;
+    const omni_real sd =
+        delta * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 6.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 20.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 42.0))));
+    const omni_real cd =
+        OMNI_R(1.0) - d2 * OMNI_R(0.5) *
+                          (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 12.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 30.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 56.0))));
+    heading_trig r = {t.c * cd - t.s * sd, t.s * cd + t.c * sd};
+    return r;
+}
+
+/* Relative change of a wheel's stiffness gamma h dF/ds, in its diagonal
+ * entry of W, beyond which W is factored again. */
+#ifndef ROS2_W_DRIFT
+#define ROS2_W_DRIFT OMNI_R(0.02)
+#endif
+
+/* Whether the cached W still serves at g = gamma h with the signals aux at
+ * the substep's start: the same g and drive regime, and no wheel's entry of
+ * W, 1 - g dF/ds (r^2/J + |dir|^2 / mass), moved by more than ROS2_W_DRIFT of
+ * itself; nor the rotating frame's terms by more than that of 1. */
+static int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_real g, const omni_eval *aux,
+                          const omni_real *v, int enabled)
+{
+    if (!(omni_fabs(c->g - g) <= OMNI_R(1e-12) * g) || c->enabled != enabled)
+        return 0;
+    for (int a = 0; a < 3; a++)
+        if (g * omni_fabs(v[a] - c->vel[a]) > ROS2_W_DRIFT)
+            return 0;
+    for (int i = 0; i < m->n; i++) {
+        const omni_wheel_derived *d = &m->wd[i];
+        const omni_real sigma = d->w_weight;
+        const omni_real D = -aux->dmu[i] * aux->normal[i];
+        if (g * omni_fabs(D - c->stiffness[i]) * sigma > ROS2_W_DRIFT * (OMNI_R(1.0) + g * omni_fabs(c->stiffness[i]) * sigma))
+            return 0;
+        if (omni_fabs(aux->du_dw[i] - c->du_dw[i]) > OMNI_R(0.0))
+            return 0;
+    }
+    return 1;
+}
+
+static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const omni_real *y, const omni_inputs *in,
+                       const omni_eval *aux)
+{
+    omni_jacobian jac;
+    omni_jacobian_eval(m, y, in, aux, &jac);
+    c->invertible = omni_w_factor(m, &jac, g, &c->w);
+    c->g = g;
+    c->enabled = in->enabled;
+    for (int a = 0; a < 3; a++)
+        c->vel[a] = y[Y_VEL + a];
+    for (int i = 0; i < m->n; i++) {
+        c->stiffness[i] = -aux->dmu[i] * aux->normal[i];
+        c->du_dw[i] = aux->du_dw[i];
+    }
+}
+
+/* One ROS2 step of size h from y (whose heading's trig is t): y_out becomes
+ * the second-order solution; returns the scaled norm of its difference to
+ * the embedded first-order one (<= 1 is within tolerance). */
+static omni_real ros2_try(const omni_model *restrict m, const omni_real *restrict y, heading_trig t,
+                          omni_real *restrict y_out, const omni_real *restrict u, const omni_inputs *restrict in,
+                          omni_real h, omni_w_cache *restrict cache, omni_eval *restrict first)
+{
+    const omni_real gamma = OMNI_R(1.7071067811865475), g = gamma * h;
     const int size = Y_SIZE(m->n), d = omni_block_size(m), n = m->n;
     omni_real k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
-    omni_jacobian jac;
-    omni_w_factors w;
     omni_eval aux;
 
-    omni_rhs(m, y, u, in, k1, &aux, &jac);
+    omni_rhs_rotated(m, y, t.c, t.s, u, in, k1, &aux, NULL);
+    if (first != NULL)
+        *first = aux;
+    if (!w_still_serves(m, cache, g, &aux, &y[Y_VEL], in->enabled))
+        w_refactor(m, cache, g, y, in, &aux);
     /* W is I minus a small multiple of a Jacobian with a non-positive
      * dominant part; a singular W means h is absurd for the model. */
-    int invertible = omni_w_factor(m, &jac, gamma * h, &w);
+    const int invertible = cache->invertible;
+    const omni_w_factors *w = &cache->w;
     if (invertible)
-        omni_w_solve(m, &w, &k1[Y_VEL]);
+        omni_w_solve(m, w, &k1[Y_VEL]);
 
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
     omni_real slip0[OMNI_MAX_WHEELS];
-    for (int i = 0; i < m->n; i++)
+    for (int i = 0; i < n; i++)
         slip0[i] = aux.slip[i];
-    omni_rhs(m, y2, u, in, k2, &aux, NULL);
+    heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], h * k1[Y_POSE + 2]);
+    omni_rhs_rotated(m, y2, t2.c, t2.s, u, in, k2, &aux, NULL);
     for (int k = 0; k < size; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
     if (invertible)
-        omni_w_solve(m, &w, &k2[Y_VEL]);
+        omni_w_solve(m, w, &k2[Y_VEL]);
 
     /* Error: y_ros2 - (y_n + h k1) = h (k1 + k2) / 2 on the velocity block,
      * filtered through W^-1 (Shampine): the embedded first-order solution is
@@ -147,50 +226,60 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
     for (int k = 0; k < d; k++)
         err[k] = h * OMNI_R(0.5) * (k1[Y_VEL + k] + k2[Y_VEL + k]);
     if (invertible)
-        omni_w_solve(m, &w, err);
-    omni_real norm = OMNI_R(0.0);
-    for (int k = Y_VEL; k < Y_VEL + d; k++) {
-        omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
-        omni_real e = omni_fabs(err[k - Y_VEL]) / (tol + ROS2_RTOL * omni_fabs(y[k]));
-        if (e > norm)
-            norm = e;
-    }
+        omni_w_solve(m, w, err);
     for (int k = 0; k < size; k++)
         y_out[k] = y[k] + h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
+
+    /* The largest of the scaled errors |e| / (atol + rtol |y|), kept as a
+     * fraction so that only one division is needed. */
+    omni_real num = OMNI_R(0.0), den = OMNI_R(1.0);
+    for (int k = Y_VEL; k < Y_VEL + d; k++) {
+        omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
+        omni_real e = omni_fabs(err[k - Y_VEL]), scale = tol + ROS2_RTOL * omni_fabs(y[k]);
+        if (e * den > num * scale) {
+            num = e;
+            den = scale;
+        }
+    }
 
     /* The linearisation holds while the friction curve's chord slope mu(s)/s
      * does not change much across the step: crossing the knee between grip
      * and sliding it changes by orders of magnitude, and there the step must
      * shrink (the error estimate, filtered, does not see it). The chord of
      * every curve goes as 1 / (|s| + knee) to within a small factor, which
-     * needs no transcendental. */
+     * needs no transcendental: the criterion is (hi / lo - 1) / (ratio - 1). */
     for (int i = 0; i < n; i++) {
-        const omni_wheel_params *wp = &m->p.wheel[i];
-        omni_real s1 = -m->sin_a[i] * y_out[Y_VEL] + m->cos_a[i] * y_out[Y_VEL + 1] +
-                       wp->distance * y_out[Y_VEL + 2] - wp->radius * y_out[Y_WHEEL + i];
+        const omni_wheel_derived *wd = &m->wd[i];
+        omni_real s1 = wd->dir[0] * y_out[Y_VEL] + wd->dir[1] * y_out[Y_VEL + 1] + wd->dir[2] * y_out[Y_VEL + 2] -
+                       m->p.wheel[i].radius * y_out[Y_WHEEL + i];
         omni_real a0 = omni_fabs(slip0[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
-        omni_real ratio = a0 > a1 ? a0 / a1 : a1 / a0;
-        omni_real change = (ratio - OMNI_R(1.0)) / (ROS2_CHORD_RATIO - OMNI_R(1.0));
-        if (aux.normal[i] > OMNI_R(0.0) && change > norm)
-            norm = change;
+        omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
+        omni_real change = hi - lo, scale = lo * (ROS2_CHORD_RATIO - OMNI_R(1.0));
+        if (aux.normal[i] > OMNI_R(0.0) && change * den > num * scale) {
+            num = change;
+            den = scale;
+        }
     }
-    return invertible ? norm : OMNI_R(1e30);
+    return invertible ? num / den : OMNI_R(1e30);
 }
 
 int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real dt, omni_real *h_next)
+                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first)
 {
     const int size = Y_SIZE(m->n);
     const omni_real h_min = dt * ROS2_MIN_FRACTION;
     omni_real done = OMNI_R(0.0), h = *h_next > OMNI_R(0.0) && *h_next < dt ? *h_next : dt;
     omni_real trial[Y_MAX];
+    heading_trig t = trig_of(y[Y_POSE + 2]);
     int substeps = 0;
     while (done < dt) {
         int last = done + h >= dt * (OMNI_R(1.0) - OMNI_R(1e-9));
         if (last)
             h = dt - done;
-        omni_real err = ros2_try(m, y, trial, u, in, h);
+        omni_real err = ros2_try(m, y, t, trial, u, in, h, cache, substeps == 0 ? first : NULL);
         if (err <= OMNI_R(1.0) || h <= h_min) {
+            if (!last)
+                t = trig_turned(t, trial[Y_POSE + 2], trial[Y_POSE + 2] - y[Y_POSE + 2]);
             for (int k = 0; k < size; k++)
                 y[k] = trial[k];
             done = last ? dt : done + h;
@@ -213,7 +302,7 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
 }
 
 void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real h)
+                        omni_real h, omni_eval *first)
 {
     const int size = Y_SIZE(m->n);
     omni_real k[Y_MAX], acc[Y_MAX], tmp[Y_MAX];
@@ -222,6 +311,8 @@ void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, c
     static const omni_real stage_step[4] = {OMNI_R(0.5), OMNI_R(0.5), OMNI_R(1.0), OMNI_R(0.0)};
 
     omni_rhs(m, y, u, in, k, &aux, NULL);
+    if (first != NULL)
+        *first = aux;
     for (int s = 0;; s++) {
         for (int j = 0; j < size; j++) {
             acc[j] = (s == 0 ? OMNI_R(0.0) : acc[j]) + stage_weight[s] * k[j];

@@ -55,25 +55,31 @@ void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const o
               const omni_inputs *restrict in, omni_real *restrict dy, omni_eval *restrict aux,
               omni_jacobian *restrict jac);
 
+/* The velocity block's Jacobian at y from the signals rhs computed there. */
+void omni_jacobian_eval(const omni_model *restrict m, const omni_real *restrict y, const omni_inputs *restrict in,
+                        const omni_eval *restrict aux, omni_jacobian *restrict jac);
+
+/* The same with cos and sin of y's heading given (the integrator carries
+ * them from stage to stage instead of calling libm at each). */
+void omni_rhs_rotated(const omni_model *restrict m, const omni_real *restrict y, omni_real cos_h, omni_real sin_h,
+                      const omni_real *restrict u, const omni_inputs *restrict in, omni_real *restrict dy,
+                      omni_eval *restrict aux, omni_jacobian *restrict jac);
+
 /* The Jacobian as a dense row-major matrix of omni_block_size squared (for tests). */
 void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense);
 
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
- * substep to try first, updated; returns the substeps taken), or RK4 in one. */
+ * substep to try first, updated; returns the substeps taken), or RK4 in one.
+ * *first gets the signals of the evaluation at the step's start. */
 int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real dt, omni_real *h_next);
+                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first);
 void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real h);
+                        omni_real h, omni_eval *first);
 
-/* W = I - g J factored by its structure: the wheels' own blocks (1x1, or 2x2
- * with the armature current) are inverted and eliminated, leaving a 3x3 Schur
- * complement for the body. O(n) instead of the O(n^3) of a dense LU. */
-typedef struct {
-    omni_real s_inv[3][3];                   /* inverse Schur complement */
-    omni_real b[3][OMNI_MAX_WHEELS];         /* W's body rows, wheel columns */
-    omni_real c[OMNI_MAX_WHEELS][3];         /* W's wheel rows, body columns */
-    omni_real d_inv[OMNI_MAX_WHEELS][2][2];  /* inverse per-wheel blocks (w, I) */
-} omni_w_factors;
+/* W = I - g J factored by its structure (omni_w_factors, in model.h): the
+ * wheels' own blocks (1x1, or 2x2 with the armature current) are inverted and
+ * eliminated, leaving a 3x3 Schur complement for the body. O(n) instead of the
+ * O(n^3) of a dense LU. */
 
 /* Returns 0 if W is singular (then f is unusable). */
 int omni_w_factor(const omni_model *restrict m, const omni_jacobian *restrict jac, omni_real g,

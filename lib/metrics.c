@@ -109,11 +109,11 @@ static void segment_sample(omni_metrics_segment *g, int first, omni_real t0, omn
     g->inside = inside;
 }
 
-void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_state *s,
-                       const omni_inputs *in, const omni_outputs *out)
+void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_inputs *in,
+                       const omni_outputs *out)
 {
     const int n = m->n;
-    const omni_real t = omni_time(m, s);
+    const omni_real t = out->t;
     if (acc->samples == 0) {
         acc->frame = in->frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
         acc->axes = acc->frame == OMNI_FRAME_WHEELS ? n : 3;
@@ -124,7 +124,7 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_st
     /* The reference pose catches up with t under the command held since the last sample. */
     if (acc->samples > 0)
         reference_advance(acc->ref_pose, acc->ref_body, t - acc->prev_t);
-    omni_real ex = s->pose[0] - acc->ref_pose[0], ey = s->pose[1] - acc->ref_pose[1];
+    omni_real ex = out->pose[0] - acc->ref_pose[0], ey = out->pose[1] - acc->ref_pose[1];
     omni_real dist = omni_sqrt(ex * ex + ey * ey);
     if (dist > acc->path_error)
         acc->path_error = dist;
@@ -132,7 +132,7 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_st
     /* Steps and their responses, per axis. */
     const int in_window = t >= acc->window_start;
     for (int j = 0; j < acc->axes; j++) {
-        omni_real y = acc->frame == OMNI_FRAME_WHEELS ? s->wheel[j] : s->vel[j];
+        omni_real y = acc->frame == OMNI_FRAME_WHEELS ? out->wheel[j] : out->vel[j];
         omni_real sp = in->setpoint[j];
         omni_metrics_segment *g = &acc->seg[j];
         int first = 0;

@@ -66,6 +66,44 @@ static int check_friction_table(const omni_params *p, omni_real *peak, omni_erro
     return OMNI_OK;
 }
 
+/* The hot loop's per-wheel constants: what omni_rhs would otherwise
+ * recompute at every evaluation. */
+static void derive_wheels(omni_model *m)
+{
+    const omni_params *p = &m->p;
+    const omni_real scale[3] = {m->inv_mass, m->inv_mass, m->inv_inertia};
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++)
+            m->jac_roller[a][b] = OMNI_R(0.0);
+    for (int i = 0; i < m->n; i++) {
+        const omni_wheel_params *w = &p->wheel[i];
+        omni_wheel_derived *d = &m->wd[i];
+        d->dir[0] = -m->sin_a[i];
+        d->dir[1] = m->cos_a[i];
+        d->dir[2] = w->distance;
+        d->roll[0] = m->cos_a[i];
+        d->roll[1] = m->sin_a[i];
+        d->fric_c = w->mu_max * (OMNI_R(2.0) / OMNI_PI);
+        d->slipping_mu = OMNI_R(0.9) * w->mu_max;
+        d->dw_di = m->torque_per_amp * m->inv_j[i];
+        d->dw_df = w->radius * m->inv_j[i];
+        d->dw_dw = w->damping * m->inv_j[i];
+        /* Body rates Q/m: dQ/dv = D dir dir^T, dQ/dw = -r D dir (D = dF/ds);
+         * the wheel: J dw/dt = ... - r F, so d/dv = -r D dir^T / J, d/dw = r^2 D / J. */
+        for (int a = 0; a < 3; a++) {
+            for (int b = 0; b < 3; b++)
+                d->jb[a][b] = d->dir[a] * d->dir[b] * scale[a];
+            d->jbw[a] = -w->radius * d->dir[a] * scale[a];
+            d->jwb[a] = -w->radius * d->dir[a] * m->inv_j[i];
+        }
+        d->jww = w->radius * w->radius * m->inv_j[i];
+        d->w_weight = d->jww + d->jb[0][0] + d->jb[1][1] + d->jb[2][2];
+        for (int a = 0; a < 2; a++)
+            for (int b = 0; b < 2; b++)
+                m->jac_roller[a][b] -= p->roller_damping * d->roll[a] * d->roll[b] * m->inv_mass;
+    }
+}
+
 int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 {
     int rc = omni_check_table_ranges(p, err);
@@ -132,6 +170,13 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->inv_inertia = OMNI_R(1.0) / p->inertia;
     m->emf_per_wheel = p->ke * p->gear_ratio;
     m->torque_per_amp = p->gear_efficiency * p->gear_ratio * p->kt;
+    m->inv_resistance = OMNI_R(1.0) / p->resistance;
+    m->inv_inductance = p->inductance > OMNI_R(0.0) ? OMNI_R(1.0) / p->inductance : OMNI_R(0.0);
+    m->gear_loss_per_amp_speed = (OMNI_R(1.0) - p->gear_efficiency) * p->kt * p->gear_ratio;
+    m->counts_to_speed = p->cpr > 0 ? OMNI_R(2.0) * OMNI_PI / ((omni_real)p->cpr * p->period) : OMNI_R(0.0);
+    m->counts_per_rad = (omni_real)p->cpr / (OMNI_R(2.0) * OMNI_PI);
+    m->inv_kd_filter = OMNI_R(1.0) / (p->kd_filter + p->period);
+    derive_wheels(m);
 
     m->knee_slip = p->friction_model == OMNI_FRICTION_LINEAR ? p->friction_knee :
                    p->friction_model == OMNI_FRICTION_TABLE  ? p->table_slip[1] :

@@ -8,6 +8,8 @@
 #define ABSURD_SPIN OMNI_R(1e5)        /* rad/s, body or wheel */
 #define ABSURD_CURRENT OMNI_R(1e6)     /* A */
 #define ABSURD_DISTANCE OMNI_R(1e7)    /* m */
+#define ABSURD_HEADING OMNI_R(1e12)    /* rad, unwrapped */
+#define ABSURD_ENERGY OMNI_R(1e15)     /* J */
 
 /* splitmix32-style hash: the seed's encoder phases, no global state. */
 static uint32_t mix(uint32_t x)
@@ -38,16 +40,24 @@ void omni_inputs_init(const omni_model *m, omni_inputs *in)
     in->enabled = 1;
 }
 
+/* x is finite and below a bound: false for NaN too. Comparisons rather than
+ * a running sum, so the checks have no dependency chain. */
+static int bounded(omni_real x, omni_real bound)
+{
+    return omni_fabs(x) <= bound;
+}
+
+#define INPUT_BOUND OMNI_R(1e30) /* beyond it an input is taken as not finite */
+
 static int inputs_finite(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
-    /* One sum of x * 0 is NaN if any x is NaN or infinite. */
-    omni_real sum = in->force[0] * OMNI_R(0.0) + in->force[1] * OMNI_R(0.0) + in->torque * OMNI_R(0.0);
+    int ok = bounded(in->force[0], INPUT_BOUND) & bounded(in->force[1], INPUT_BOUND) & bounded(in->torque, INPUT_BOUND);
     const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++)
-        sum += in->setpoint[i] * OMNI_R(0.0) + in->voltage[i] * OMNI_R(0.0);
-    return omni_isfinite(sum);
+        ok &= bounded(in->setpoint[i], INPUT_BOUND) & bounded(in->voltage[i], INPUT_BOUND);
+    return ok;
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -106,7 +116,7 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
         omni_real meas;
         if (p->cpr > 0) {
             int32_t counts = (int32_t)(s->enc_count[i] - s->enc_prev[i]);
-            meas = (omni_real)counts * (OMNI_R(2.0) * OMNI_PI) / ((omni_real)p->cpr * Tc);
+            meas = (omni_real)counts * m->counts_to_speed;
             s->enc_prev[i] = s->enc_count[i];
         } else {
             meas = p->gear_ratio * s->wheel[i];
@@ -123,7 +133,7 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
         } else if (p->controller_type == OMNI_CONTROLLER_PID) {
             omni_real e = s->motor_set[i] - meas;
             if (p->kd > OMNI_R(0.0))
-                s->deriv[i] = (p->kd_filter * s->deriv[i] - p->kd * (meas - previous)) / (p->kd_filter + Tc);
+                s->deriv[i] = (p->kd_filter * s->deriv[i] - p->kd * (meas - previous)) * m->inv_kd_filter;
             omni_real step_i = p->ki * Tc * e;
             u = p->kp * e + s->integral[i] + step_i + s->deriv[i];
             if (u <= p->supply && u >= -p->supply) {
@@ -174,21 +184,15 @@ static void pack(const omni_model *m, const omni_state *s, omni_real *y)
 static int sane(const omni_model *m, const omni_real *y)
 {
     const int n = m->n;
-    /* One sum catches any non-finite value (inf - inf and NaN propagate). */
-    omni_real sum = OMNI_R(0.0);
-    for (int k = 0; k < Y_SIZE(n); k++)
-        sum += y[k] * OMNI_R(0.0);
-    if (!omni_isfinite(sum))
-        return 0;
-    if (omni_fabs(y[Y_POSE]) > ABSURD_DISTANCE || omni_fabs(y[Y_POSE + 1]) > ABSURD_DISTANCE)
-        return 0;
-    if (omni_fabs(y[Y_VEL]) > ABSURD_SPEED || omni_fabs(y[Y_VEL + 1]) > ABSURD_SPEED ||
-        omni_fabs(y[Y_VEL + 2]) > ABSURD_SPIN)
-        return 0;
+    int ok = bounded(y[Y_POSE], ABSURD_DISTANCE) & bounded(y[Y_POSE + 1], ABSURD_DISTANCE) &
+             bounded(y[Y_POSE + 2], ABSURD_HEADING) & bounded(y[Y_VEL], ABSURD_SPEED) &
+             bounded(y[Y_VEL + 1], ABSURD_SPEED) & bounded(y[Y_VEL + 2], ABSURD_SPIN);
     for (int i = 0; i < n; i++)
-        if (omni_fabs(y[Y_WHEEL + i]) > ABSURD_SPIN || omni_fabs(y[Y_CURRENT(n) + i]) > ABSURD_CURRENT)
-            return 0;
-    return 1;
+        ok &= bounded(y[Y_WHEEL + i], ABSURD_SPIN) & bounded(y[Y_CURRENT(n) + i], ABSURD_CURRENT) &
+              bounded(y[Y_ANGLE(n) + i], ABSURD_SPIN);
+    for (int k = Y_ENERGY(n); k < Y_SIZE(n); k++)
+        ok &= bounded(y[k], ABSURD_ENERGY);
+    return ok;
 }
 
 static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
@@ -198,15 +202,17 @@ static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
         s->pose[k] = y[Y_POSE + k];
         s->vel[k] = y[Y_VEL + k];
     }
-    const omni_real counts_per_rad = (omni_real)m->p.cpr / (OMNI_R(2.0) * OMNI_PI);
+    const omni_real counts_per_rad = m->counts_per_rad;
     for (int i = 0; i < n; i++) {
         s->wheel[i] = y[Y_WHEEL + i];
         s->current[i] = m->p.inductance > OMNI_R(0.0) ? y[Y_CURRENT(n) + i] : OMNI_R(0.0);
         if (m->p.cpr > 0) {
             omni_real phase = s->enc_phase[i] + y[Y_ANGLE(n) + i] * counts_per_rad;
-            omni_real whole = omni_floor(phase);
-            s->enc_count[i] += (uint32_t)(int64_t)whole;
-            s->enc_phase[i] = phase - whole;
+            /* floor(phase) by truncation: |phase| is a step's counts, small */
+            int64_t whole = (int64_t)phase;
+            whole -= (omni_real)whole > phase;
+            s->enc_count[i] += (uint32_t)whole;
+            s->enc_phase[i] = phase - (omni_real)whole;
         }
     }
     const omni_real *e = &y[Y_ENERGY(n)];
@@ -218,21 +224,57 @@ static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
     s->energy.external = e[5];
 }
 
-int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
+/* The outputs at s's time from the signals of an evaluation there. */
+static void fill_outputs(const omni_model *m, const omni_state *s, const omni_eval *aux, omni_outputs *out)
+{
+    out->t = omni_time(m, s);
+    for (int k = 0; k < 3; k++) {
+        out->pose[k] = s->pose[k];
+        out->vel[k] = s->vel[k];
+        out->accel[k] = aux->accel[k];
+    }
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
+        int used = i < m->n;
+        out->wheel[i] = used ? s->wheel[i] : OMNI_R(0.0);
+        out->slip[i] = used ? aux->slip[i] : OMNI_R(0.0);
+        out->mu[i] = used ? aux->mu[i] : OMNI_R(0.0);
+        out->force[i] = used ? aux->force[i] : OMNI_R(0.0);
+        out->roller_force[i] = used ? aux->roller[i] : OMNI_R(0.0);
+        out->normal[i] = used ? aux->normal[i] : OMNI_R(0.0);
+        out->current[i] = used ? aux->current[i] : OMNI_R(0.0);
+        out->voltage[i] = used ? aux->voltage[i] : OMNI_R(0.0);
+        out->torque[i] = used ? m->p.kt * aux->current[i] : OMNI_R(0.0);
+        out->wheel_set[i] = used ? s->motor_set[i] / m->p.gear_ratio : OMNI_R(0.0);
+        out->wheel_meas[i] = used ? s->motor_meas[i] / m->p.gear_ratio : OMNI_R(0.0);
+    }
+    out->power = aux->power;
+    out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
+}
+
+int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
 {
     omni_real y[Y_MAX];
+    omni_eval first;
     if (!inputs_finite(m, in))
         return OMNI_ERR_INPUT;
     pack(m, s, y);
     if (m->p.integrator == OMNI_INTEGRATOR_RK4)
-        omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt);
+        omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
     else
-        s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep);
+        s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep, &s->w_cache,
+                                                     out != NULL ? &first : NULL);
+    if (out != NULL)
+        fill_outputs(m, s, &first, out);
     if (!sane(m, y))
         return OMNI_ERR_DIVERGED;
     unpack(m, s, y);
     s->step++;
     return OMNI_OK;
+}
+
+int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    return omni_advance_observed(m, s, in, NULL);
 }
 
 int omni_step(const omni_model *m, omni_state *s, const omni_inputs *in)
@@ -262,22 +304,5 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
     omni_eval aux;
     pack(m, s, y);
     omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
-    out->t = omni_time(m, s);
-    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
-        int used = i < m->n;
-        out->slip[i] = used ? aux.slip[i] : OMNI_R(0.0);
-        out->mu[i] = used ? aux.mu[i] : OMNI_R(0.0);
-        out->force[i] = used ? aux.force[i] : OMNI_R(0.0);
-        out->roller_force[i] = used ? aux.roller[i] : OMNI_R(0.0);
-        out->normal[i] = used ? aux.normal[i] : OMNI_R(0.0);
-        out->current[i] = used ? aux.current[i] : OMNI_R(0.0);
-        out->voltage[i] = used ? aux.voltage[i] : OMNI_R(0.0);
-        out->torque[i] = used ? m->p.kt * aux.current[i] : OMNI_R(0.0);
-        out->wheel_set[i] = used ? s->motor_set[i] / m->p.gear_ratio : OMNI_R(0.0);
-        out->wheel_meas[i] = used ? s->motor_meas[i] / m->p.gear_ratio : OMNI_R(0.0);
-    }
-    for (int k = 0; k < 3; k++)
-        out->accel[k] = aux.accel[k];
-    out->power = aux.power;
-    out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux.flags;
+    fill_outputs(m, s, &aux, out);
 }

@@ -1,5 +1,8 @@
 /* The integrators: RK4's order, the default integrator against converged RK4,
- * stability at k = 1000, convergence under step halving. */
+ * stability at k = 1000, convergence under step halving, the reuse of W, and
+ * the observation taken from the step's first evaluation. */
+#include <string.h>
+
 #include "suites.h"
 #include "test_util.h"
 
@@ -123,6 +126,85 @@ START_TEST(halving_the_step_converges)
 }
 END_TEST
 
+/* The paper's run on the command of run_constant, with W factored afresh at
+ * every step when fresh_w (the cache emptied), or kept while it serves. */
+static final_state run_paper_w(int fresh_w, int cpr, long *factorisations)
+{
+    omni_params p;
+    omni_model m;
+    omni_state s;
+    omni_inputs in;
+    paper_params(&p);
+    p.cpr = cpr;
+    start_at_rest(&m, &p, &s, &in);
+    in.setpoint[0] = 2.0;
+    *factorisations = 0;
+    for (int k = 0; k < 3000; k++) {
+        if (fresh_w)
+            s.w_cache.g = 0.0;
+        omni_real g_before = s.w_cache.g;
+        omni_real s00 = s.w_cache.w.s_inv[0][0];
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+        if (!(fabs((double)(s.w_cache.g - g_before)) <= 0.0) || !(fabs((double)(s.w_cache.w.s_inv[0][0] - s00)) <= 0.0))
+            (*factorisations)++;
+    }
+    final_state f;
+    for (int j = 0; j < 3; j++) {
+        f.pose[j] = s.pose[j];
+        f.vel[j] = s.vel[j];
+    }
+    return f;
+}
+
+START_TEST(keeping_w_changes_the_run_by_far_less_than_its_error)
+{
+    /* A W-method is second order with any W; the default keeps W while each
+     * wheel's entry moves by less than 2 % and factors it again otherwise.
+     * With an ideal encoder (no count flips) the run must match the one with
+     * W factored at every step far inside the integrator's own error against
+     * converged RK4 (measured 1e-5 m), while factoring much less often. */
+    long kept, fresh;
+    final_state a = run_paper_w(0, 0, &kept), b = run_paper_w(1, 0, &fresh);
+    ck_assert_msg(distance(&a, &b) < TOL(5e-6, 1e-4), "keeping W moved the run by %g", distance(&a, &b));
+    ck_assert_int_eq(fresh, 3000);
+    ck_assert_msg(kept < fresh / 2, "W factored %ld times of 3000", kept);
+}
+END_TEST
+
+START_TEST(advance_observed_matches_observe_then_advance)
+{
+    /* The same outputs, bit for bit, as omni_observe before omni_advance, and
+     * the same states after, for both integrators and with the inductance on. */
+    for (int variant = 0; variant < 3; variant++) {
+        omni_params p;
+        omni_model m;
+        omni_state a, b;
+        omni_inputs in;
+        paper_params(&p);
+        p.integrator = variant == 1 ? OMNI_INTEGRATOR_RK4 : OMNI_INTEGRATOR_DEFAULT;
+        p.inductance = variant == 2 ? 8.2e-5 : 0.0;
+        start_at_rest(&m, &p, &a, &in);
+        b = a;
+        in.setpoint[0] = 1.5;
+        in.setpoint[2] = 2.0;
+        for (int k = 0; k < 600; k++) {
+            omni_outputs oa, ob;
+            memset(&oa, 0, sizeof oa);
+            memset(&ob, 0, sizeof ob);
+            ck_assert_int_eq(omni_control(&m, &a, &in), OMNI_OK);
+            ck_assert_int_eq(omni_control(&m, &b, &in), OMNI_OK);
+            omni_observe(&m, &a, &in, &oa);
+            ck_assert_int_eq(omni_advance(&m, &a, &in), OMNI_OK);
+            ck_assert_int_eq(omni_advance_observed(&m, &b, &in, &ob), OMNI_OK);
+            ck_assert_msg(memcmp(&oa, &ob, sizeof oa) == 0, "variant %d step %d: outputs differ", variant, k);
+            ck_assert_msg(memcmp(a.pose, b.pose, sizeof a.pose) == 0 && memcmp(a.vel, b.vel, sizeof a.vel) == 0 &&
+                              memcmp(a.wheel, b.wheel, sizeof a.wheel) == 0,
+                          "variant %d step %d: states differ", variant, k);
+        }
+    }
+}
+END_TEST
+
 Suite *suite_integrate(void)
 {
     Suite *s = suite_create("integrate");
@@ -133,6 +215,8 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, default_is_stable_and_accurate_with_stiff_slip);
     tcase_add_test(tc, rk4_at_1ms_fails_where_the_default_does_not);
     tcase_add_test(tc, halving_the_step_converges);
+    tcase_add_test(tc, keeping_w_changes_the_run_by_far_less_than_its_error);
+    tcase_add_test(tc, advance_observed_matches_observe_then_advance);
     suite_add_tcase(s, tc);
     return s;
 }

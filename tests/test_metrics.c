@@ -26,7 +26,12 @@ static void feed(const omni_model *m, omni_metrics_acc *acc, omni_state *s, long
         in.setpoint[j] = sp[j];
         s->pose[j] = pose[j];
     }
-    omni_metrics_step(acc, m, s, &in, &out);
+    out.t = omni_time(m, s);
+    for (int j = 0; j < 3; j++) {
+        out.pose[j] = s->pose[j];
+        out.vel[j] = s->vel[j];
+    }
+    omni_metrics_step(acc, m, &in, &out);
 }
 
 static void synthetic_model(omni_model *m, omni_state *s)
@@ -190,7 +195,7 @@ START_TEST(overshooting_pid_on_a_lifted_robot)
     for (long k = 0;; k++) {
         omni_control(&m, &s, &in);
         omni_observe(&m, &s, &in, &out);
-        omni_metrics_step(&acc, &m, &s, &in, &out);
+        omni_metrics_step(&acc, &m, &in, &out);
         w1[k] = s.wheel[0];
         for (int i = 0; i < 3; i++) {
             peak_current = fmax(peak_current, fabs(out.current[i]));
@@ -244,7 +249,7 @@ START_TEST(paper_fig5_metrics)
     for (long k = 0;; k++) {
         omni_control(&m, &s, &in);
         omni_observe(&m, &s, &in, &out);
-        omni_metrics_step(&acc, &m, &s, &in, &out);
+        omni_metrics_step(&acc, &m, &in, &out);
         if (k == 3000)
             break;
         ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_OK);

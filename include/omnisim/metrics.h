@@ -12,10 +12,15 @@
  *     for (;;) {
  *         omni_control(&m, &s, &in);
  *         omni_observe(&m, &s, &in, &out);
- *         omni_metrics_step(&acc, &m, &s, &in, &out);   // once per step, t = 0 included
+ *         omni_metrics_step(&acc, &m, &in, &out);   // once per step, t = 0 included
  *         if (done) break;
  *         if (omni_advance(&m, &s, &in) != OMNI_OK) break;
  *     }
+ * or, with the observation taken from the step itself (one evaluation less):
+ *         if (done) { omni_observe(&m, &s, &in, &out); omni_metrics_step(...); break; }
+ *         rc = omni_advance_observed(&m, &s, &in, &out);  // out: the signals at t
+ *         omni_metrics_step(&acc, &m, &in, &out);
+ *         if (rc != OMNI_OK) break;
  *     omni_metrics r;  omni_metrics_finish(&acc, &m, &s, &r);
  *
  * Axes: with a set-point in the local frame, axes 0, 1, 2 are vx (m/s), vy
@@ -125,14 +130,15 @@ typedef struct {
 #define omni_metrics_init OMNI_ABI(omni_metrics_init)
 void omni_metrics_init(omni_metrics_acc *acc, const omni_model *m, omni_real duration);
 
-/* Feeds the sample at the state's time: the state, the inputs in effect
- * (in->setpoint is the set-point, in->frame its frame; it must not change
- * during a run, samples in another frame are ignored) and the outputs that
- * omni_observe computed for them. Call it once per step, from t = 0 on, and
- * once more for the final state. O(axes + wheels); cannot fail. */
+/* Feeds the sample at time out->t: the inputs in effect (in->setpoint is
+ * the set-point, in->frame its frame; it must not change during a run,
+ * samples in another frame are ignored) and the outputs of omni_observe (or
+ * omni_advance_observed) for them, which carry the state at t. Call it once
+ * per step, from t = 0 on, and once more for the final state.
+ * O(axes + wheels); cannot fail. */
 #define omni_metrics_step OMNI_ABI(omni_metrics_step)
-void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_state *s,
-                       const omni_inputs *in, const omni_outputs *out);
+void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_inputs *in,
+                       const omni_outputs *out);
 
 /* The metrics of what was fed, with s the last state fed (for the heading
  * and the energy). Does not change the accumulator, so it may be called

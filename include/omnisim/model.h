@@ -24,6 +24,8 @@
  *         omni_observe(&m, &s, &in, &out);    // signals at t, just after the tick
  *         if (omni_advance(&m, &s, &in) != OMNI_OK) break;   // state t -> t + dt
  *     }
+ * (omni_advance_observed does the last two in one, for a caller that
+ * records every step.)
  */
 #ifndef OMNISIM_MODEL_H
 #define OMNISIM_MODEL_H
@@ -171,6 +173,21 @@ typedef struct {
 
 /* ---- the model: parameters plus what is derived from them ------------------ */
 
+/* Per-wheel constants of the right-hand side and its Jacobian (derived). */
+typedef struct {
+    omni_real dir[3];   /* slip direction: s = dir . (vx, vy, omega) - r w; the
+                           traction F acts on the body along it: (-sin a, cos a, L) */
+    omni_real roll[2];  /* roller axis e_r in L: (cos a, sin a) */
+    omni_real fric_c;   /* atan curve: mu = fric_c atan(k s), fric_c = 2 mu_max / pi */
+    omni_real slipping_mu; /* |mu| from which the wheel counts as slipping: 0.9 mu_max */
+    omni_real dw_di, dw_df, dw_dw; /* the wheel: dw/dt = dw_di I - dw_df F - dw_dw w */
+    omni_real jb[3][3]; /* d(body rates)/d(vx, vy, omega) per unit dF/ds */
+    omni_real jbw[3];   /* d(body rates)/d w per unit dF/ds */
+    omni_real jwb[3];   /* d(dw/dt)/d(vx, vy, omega) per unit dF/ds */
+    omni_real jww;      /* d(dw/dt)/d w per unit dF/ds: r^2 / J */
+    omni_real w_weight; /* jww + trace(jb): how strongly dF/ds enters W (integrate.c) */
+} omni_wheel_derived;
+
 typedef struct {
     omni_params p;
     int n;                               /* wheel count */
@@ -188,6 +205,14 @@ typedef struct {
     omni_real emf_per_wheel;             /* V s/rad, k_e G: back-EMF per wheel speed */
     omni_real torque_per_amp;            /* N m/A, eta G k_t: wheel torque per ampere */
     omni_real knee_slip;                 /* m/s, where the friction curve bends: 1/k, knee, 1st table point */
+    omni_real inv_resistance;            /* 1/ohm */
+    omni_real inv_inductance;            /* 1/H; 0 without inductance */
+    omni_real gear_loss_per_amp_speed;   /* W s/(A rad): (1 - eta) k_t G, gear loss per I w */
+    omni_real counts_to_speed;           /* rad/s per count per period: 2 pi / (cpr T_c) */
+    omni_real counts_per_rad;            /* encoder counts per motor radian: cpr / (2 pi) */
+    omni_real inv_kd_filter;             /* 1/s: 1 / (T_f + T_c) */
+    omni_real jac_roller[2][2];          /* d(vx, vy rates)/d(vx, vy) of the rollers, constant */
+    omni_wheel_derived wd[OMNI_MAX_WHEELS];
 } omni_model;
 
 /* Checks *p and derives the model. Returns OMNI_OK, or OMNI_ERR_PARAM with
@@ -205,6 +230,29 @@ typedef struct {
     omni_real slip;       /* J, sum -F s (slip) + roller losses */
     omni_real external;   /* J, work of the external force and torque */
 } omni_energy;
+
+/* The default integrator's iteration matrix W = I - gamma h J, factored by
+ * its structure (the wheels' own blocks and the body's 3x3 Schur complement),
+ * and what it was factored for. A W-method stays second order with any W, so
+ * W is kept from step to step and factored again only when the Jacobian has
+ * moved enough to matter (lib/integrate.c). It is part of the state so that
+ * a copied state continues exactly as the original would. */
+typedef struct {
+    omni_real s_inv[3][3];                   /* inverse Schur complement */
+    omni_real b[3][OMNI_MAX_WHEELS];         /* W's body rows, wheel columns */
+    omni_real c[OMNI_MAX_WHEELS][3];         /* W's wheel rows, body columns */
+    omni_real d_inv[OMNI_MAX_WHEELS][2][2];  /* inverse per-wheel blocks (w, I) */
+} omni_w_factors;
+
+typedef struct {
+    omni_w_factors w;
+    omni_real g;                          /* s, gamma h it was factored for; 0: none yet */
+    omni_real stiffness[OMNI_MAX_WHEELS]; /* N s/m, each wheel's dF/ds then */
+    omni_real du_dw[OMNI_MAX_WHEELS];     /* V s/rad, each driver's dU/dw then */
+    omni_real vel[3];                     /* the body velocity then */
+    int enabled;                          /* the drivers were enabled */
+    int invertible;                       /* W was invertible */
+} omni_w_cache;
 
 typedef struct {
     uint64_t step;        /* steps since reset: t = step * dt */
@@ -230,6 +278,7 @@ typedef struct {
 
     /* default integrator */
     omni_real substep;    /* s, the substep to try first in the next step */
+    omni_w_cache w_cache; /* W as last factored */
     uint64_t substeps;    /* substeps taken since reset (diagnostic) */
 } omni_state;
 
@@ -256,6 +305,9 @@ void omni_inputs_init(const omni_model *m, omni_inputs *in);
 
 typedef struct {
     omni_real t;                            /* s */
+    omni_real pose[3];                      /* the state at t, so that an output is a */
+    omni_real vel[3];                       /* whole record: as omni_state.pose, .vel */
+    omni_real wheel[OMNI_MAX_WHEELS];       /* and .wheel */
     omni_real slip[OMNI_MAX_WHEELS];        /* m/s, s_i = v_t,i - r_i w_i */
     omni_real mu[OMNI_MAX_WHEELS];          /* 1, friction coefficient in use */
     omni_real force[OMNI_MAX_WHEELS];       /* N, traction on the robot along e_t */
@@ -283,6 +335,14 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in);
  * the state keeps its last good value). */
 #define omni_advance OMNI_ABI(omni_advance)
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in);
+
+/* omni_advance that also fills *out with exactly what omni_observe would
+ * have given just before it (the signals at the step's start), taken from
+ * the integrator's first evaluation: a caller that records every step saves
+ * an evaluation of the model per step. *out is filled even when the step
+ * then diverges, but not when the inputs are rejected (OMNI_ERR_INPUT). */
+#define omni_advance_observed OMNI_ABI(omni_advance_observed)
+int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out);
 
 /* omni_control then omni_advance. */
 #define omni_step OMNI_ABI(omni_step)
