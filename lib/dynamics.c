@@ -48,9 +48,27 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
             normal[i] *= weight / total;
 }
 
+/* atan(x) from a0 = atan(x0) for x0 near x: a0 + atan(z) with
+ * z = (x - x0) / (1 + x x0), by its series to z^11 for |z| < 0.05
+ * (truncation below 1e-17); libm's atan otherwise. */
+static omni_real atan_near(omni_real x, omni_real x0, omni_real a0)
+{
+    const omni_real p = OMNI_R(1.0) + x * x0;
+    if (p > OMNI_R(0.5)) {
+        const omni_real z = (x - x0) / p;
+        if (omni_fabs(z) < OMNI_R(0.05)) {
+            const omni_real z2 = z * z;
+            const omni_real tail =
+                OMNI_R(1.0 / 5.0) - z2 * (OMNI_R(1.0 / 7.0) - z2 * (OMNI_R(1.0 / 9.0) - z2 * OMNI_R(1.0 / 11.0)));
+            return a0 + (z - z * z2 * (OMNI_R(1.0 / 3.0) - z2 * tail));
+        }
+    }
+    return omni_atan(x);
+}
+
 void omni_rhs_rotated(const omni_model *restrict m, const omni_real *restrict y, omni_real cos_h, omni_real sin_h,
                       const omni_real *restrict u, const omni_inputs *restrict in, omni_real *restrict dy,
-                      omni_eval *restrict aux, omni_jacobian *restrict jac)
+                      omni_eval *restrict aux, omni_jacobian *restrict jac, const omni_eval *restrict anchor)
 {
     const omni_params *p = &m->p;
     const int n = m->n;
@@ -68,7 +86,10 @@ void omni_rhs_rotated(const omni_model *restrict m, const omni_real *restrict y,
         omni_real mu, dmu;
         if (atan_curve) { /* the default curve, inline */
             const omni_real ks = k * s;
-            mu = d->fric_c * omni_atan(ks);
+            const omni_real angle = anchor != NULL ? atan_near(ks, k * anchor->slip[i], anchor->curve_angle[i])
+                                                   : omni_atan(ks);
+            aux->curve_angle[i] = angle;
+            mu = d->fric_c * angle;
             dmu = d->fric_c * k / (OMNI_R(1.0) + ks * ks);
         } else {
             mu = omni_friction(m, p->wheel[i].mu_max, s, &dmu);
@@ -214,7 +235,7 @@ void omni_rhs(const omni_model *restrict m, const omni_real *restrict y, const o
               omni_jacobian *restrict jac)
 {
     const omni_real heading = y[Y_POSE + 2];
-    omni_rhs_rotated(m, y, omni_cos(heading), omni_sin(heading), u, in, dy, aux, jac);
+    omni_rhs_rotated(m, y, omni_cos(heading), omni_sin(heading), u, in, dy, aux, jac, NULL);
 }
 
 void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense)

@@ -108,32 +108,35 @@ void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f
     }
 }
 
-/* Heading's cosine and sine carried across stages: cos and sin of
+/* Heading's cosine and sine carried across stages and steps: cos and sin of
  * theta + delta from those of theta, by the angle sum with a series for the
- * small angle a substep turns (truncation below 1e-17 for |delta| < 0.05),
- * by libm otherwise. */
-typedef struct {
-    omni_real c, s;
-} heading_trig;
-
-static heading_trig trig_of(omni_real theta)
+ * small angle a substep turns (|delta| < 0.005, 5 rad/s at 1 ms: truncation
+ * below 2e-20), by libm otherwise. Rounding adds an ulp or so per step:
+ * after a million steps the pair is off by about 1e-13, far below anything
+ * the model feels. */
+static omni_heading_trig trig_of(omni_real theta)
 {
-    heading_trig t = {omni_cos(theta), omni_sin(theta)};
+    omni_heading_trig t = {theta, omni_cos(theta), omni_sin(theta), 1};
     return t;
 }
 
-static heading_trig trig_turned(heading_trig t, omni_real theta_new, omni_real delta)
+static omni_heading_trig trig_turned(omni_heading_trig t, omni_real theta_new, omni_real delta)
 {
-    if (!(omni_fabs(delta) < OMNI_R(0.05)))
+    if (!(omni_fabs(delta) < OMNI_R(0.005)))
         return trig_of(theta_new);
     const omni_real d2 = delta * delta;
-    const omni_real sd =
-        delta * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 6.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 20.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 42.0))));
-    const omni_real cd =
-        OMNI_R(1.0) - d2 * OMNI_R(0.5) *
-                          (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 12.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 30.0) * (OMNI_R(1.0) - d2 * OMNI_R(1.0 / 56.0))));
-    heading_trig r = {t.c * cd - t.s * sd, t.s * cd + t.c * sd};
+    const omni_real sd = delta - delta * d2 * (OMNI_R(1.0 / 6.0) - d2 * OMNI_R(1.0 / 120.0));
+    const omni_real cd = OMNI_R(1.0) - d2 * (OMNI_R(0.5) - d2 * (OMNI_R(1.0 / 24.0) - d2 * OMNI_R(1.0 / 720.0)));
+    omni_heading_trig r = {theta_new, t.c * cd - t.s * sd, t.s * cd + t.c * sd, 1};
     return r;
+}
+
+omni_heading_trig omni_state_trig(const omni_state *s)
+{
+    const omni_heading_trig *t = &s->trig;
+    if (t->valid && omni_fabs(t->heading - s->pose[2]) <= OMNI_R(0.0))
+        return *t;
+    return trig_of(s->pose[2]);
 }
 
 /* Relative change of a wheel's stiffness gamma h dF/ds, in its diagonal
@@ -185,16 +188,16 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
 /* One ROS2 step of size h from y (whose heading's trig is t): y_out becomes
  * the second-order solution; returns the scaled norm of its difference to
  * the embedded first-order one (<= 1 is within tolerance). */
-static omni_real ros2_try(const omni_model *restrict m, const omni_real *restrict y, heading_trig t,
+static omni_real ros2_try(const omni_model *restrict m, const omni_real *restrict y, omni_heading_trig t,
                           omni_real *restrict y_out, const omni_real *restrict u, const omni_inputs *restrict in,
                           omni_real h, omni_w_cache *restrict cache, omni_eval *restrict first)
 {
     const omni_real gamma = OMNI_R(1.7071067811865475), g = gamma * h;
     const int size = Y_SIZE(m->n), d = omni_block_size(m), n = m->n;
     omni_real k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
-    omni_eval aux;
+    omni_eval aux, aux2;
 
-    omni_rhs_rotated(m, y, t.c, t.s, u, in, k1, &aux, NULL);
+    omni_rhs_rotated(m, y, t.c, t.s, u, in, k1, &aux, NULL, NULL);
     if (first != NULL)
         *first = aux;
     if (!w_still_serves(m, cache, g, &aux, &y[Y_VEL], in->enabled))
@@ -208,11 +211,8 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
 
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
-    omni_real slip0[OMNI_MAX_WHEELS];
-    for (int i = 0; i < n; i++)
-        slip0[i] = aux.slip[i];
-    heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], h * k1[Y_POSE + 2]);
-    omni_rhs_rotated(m, y2, t2.c, t2.s, u, in, k2, &aux, NULL);
+    omni_heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], h * k1[Y_POSE + 2]);
+    omni_rhs_rotated(m, y2, t2.c, t2.s, u, in, k2, &aux2, NULL, &aux);
     for (int k = 0; k < size; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
     if (invertible)
@@ -252,10 +252,10 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
         const omni_wheel_derived *wd = &m->wd[i];
         omni_real s1 = wd->dir[0] * y_out[Y_VEL] + wd->dir[1] * y_out[Y_VEL + 1] + wd->dir[2] * y_out[Y_VEL + 2] -
                        m->p.wheel[i].radius * y_out[Y_WHEEL + i];
-        omni_real a0 = omni_fabs(slip0[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
+        omni_real a0 = omni_fabs(aux.slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
         omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
         omni_real change = hi - lo, scale = lo * (ROS2_CHORD_RATIO - OMNI_R(1.0));
-        if (aux.normal[i] > OMNI_R(0.0) && change * den > num * scale) {
+        if (aux2.normal[i] > OMNI_R(0.0) && change * den > num * scale) {
             num = change;
             den = scale;
         }
@@ -264,13 +264,14 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
 }
 
 int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first)
+                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
+                        omni_heading_trig *trig)
 {
     const int size = Y_SIZE(m->n);
     const omni_real h_min = dt * ROS2_MIN_FRACTION;
     omni_real done = OMNI_R(0.0), h = *h_next > OMNI_R(0.0) && *h_next < dt ? *h_next : dt;
     omni_real trial[Y_MAX];
-    heading_trig t = trig_of(y[Y_POSE + 2]);
+    omni_heading_trig t = *trig;
     int substeps = 0;
     while (done < dt) {
         int last = done + h >= dt * (OMNI_R(1.0) - OMNI_R(1e-9));
@@ -278,8 +279,7 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
             h = dt - done;
         omni_real err = ros2_try(m, y, t, trial, u, in, h, cache, substeps == 0 ? first : NULL);
         if (err <= OMNI_R(1.0) || h <= h_min) {
-            if (!last)
-                t = trig_turned(t, trial[Y_POSE + 2], trial[Y_POSE + 2] - y[Y_POSE + 2]);
+            t = trig_turned(t, trial[Y_POSE + 2], trial[Y_POSE + 2] - y[Y_POSE + 2]);
             for (int k = 0; k < size; k++)
                 y[k] = trial[k];
             done = last ? dt : done + h;
@@ -298,6 +298,7 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
     }
     if (*h_next > dt)
         *h_next = dt;
+    *trig = t;
     return substeps;
 }
 

@@ -26,6 +26,7 @@ typedef struct {
     omni_real slip[OMNI_MAX_WHEELS];
     omni_real mu[OMNI_MAX_WHEELS];
     omni_real dmu[OMNI_MAX_WHEELS]; /* d mu / d s */
+    omni_real curve_angle[OMNI_MAX_WHEELS]; /* atan(k s) of the atan curve */
     omni_real force[OMNI_MAX_WHEELS];
     omni_real roller[OMNI_MAX_WHEELS];
     omni_real normal[OMNI_MAX_WHEELS];
@@ -60,19 +61,27 @@ void omni_jacobian_eval(const omni_model *restrict m, const omni_real *restrict 
                         const omni_eval *restrict aux, omni_jacobian *restrict jac);
 
 /* The same with cos and sin of y's heading given (the integrator carries
- * them from stage to stage instead of calling libm at each). */
+ * them from stage to stage instead of calling libm at each), and, if anchor
+ * is not NULL, the signals of a nearby evaluation, from which the atan
+ * curve's angles follow by the addition formula. */
 void omni_rhs_rotated(const omni_model *restrict m, const omni_real *restrict y, omni_real cos_h, omni_real sin_h,
                       const omni_real *restrict u, const omni_inputs *restrict in, omni_real *restrict dy,
-                      omni_eval *restrict aux, omni_jacobian *restrict jac);
+                      omni_eval *restrict aux, omni_jacobian *restrict jac, const omni_eval *restrict anchor);
 
 /* The Jacobian as a dense row-major matrix of omni_block_size squared (for tests). */
 void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_real *dense);
 
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
  * substep to try first, updated; returns the substeps taken), or RK4 in one.
- * *first gets the signals of the evaluation at the step's start. */
+ * *first gets the signals of the evaluation at the step's start; *trig
+ * holds cos and sin of y's heading, on return of the new y's. */
 int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first);
+                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
+                        omni_heading_trig *trig);
+
+/* cos and sin of s->pose[2]: the ones the last step carried while they
+ * belong to it, libm's otherwise. */
+omni_heading_trig omni_state_trig(const omni_state *s);
 void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
                         omni_real h, omni_eval *first);
 

@@ -175,6 +175,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->gear_loss_per_amp_speed = (OMNI_R(1.0) - p->gear_efficiency) * p->kt * p->gear_ratio;
     m->counts_to_speed = p->cpr > 0 ? OMNI_R(2.0) * OMNI_PI / ((omni_real)p->cpr * p->period) : OMNI_R(0.0);
     m->counts_per_rad = (omni_real)p->cpr / (OMNI_R(2.0) * OMNI_PI);
+    m->inv_gear_ratio = OMNI_R(1.0) / p->gear_ratio;
     m->inv_kd_filter = OMNI_R(1.0) / (p->kd_filter + p->period);
     derive_wheels(m);
 

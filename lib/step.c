@@ -227,25 +227,27 @@ static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
 /* The outputs at s's time from the signals of an evaluation there. */
 static void fill_outputs(const omni_model *m, const omni_state *s, const omni_eval *aux, omni_outputs *out)
 {
+    static const omni_outputs zero;
+    *out = zero; /* wheels beyond n read 0 */
     out->t = omni_time(m, s);
     for (int k = 0; k < 3; k++) {
         out->pose[k] = s->pose[k];
         out->vel[k] = s->vel[k];
         out->accel[k] = aux->accel[k];
     }
-    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
-        int used = i < m->n;
-        out->wheel[i] = used ? s->wheel[i] : OMNI_R(0.0);
-        out->slip[i] = used ? aux->slip[i] : OMNI_R(0.0);
-        out->mu[i] = used ? aux->mu[i] : OMNI_R(0.0);
-        out->force[i] = used ? aux->force[i] : OMNI_R(0.0);
-        out->roller_force[i] = used ? aux->roller[i] : OMNI_R(0.0);
-        out->normal[i] = used ? aux->normal[i] : OMNI_R(0.0);
-        out->current[i] = used ? aux->current[i] : OMNI_R(0.0);
-        out->voltage[i] = used ? aux->voltage[i] : OMNI_R(0.0);
-        out->torque[i] = used ? m->p.kt * aux->current[i] : OMNI_R(0.0);
-        out->wheel_set[i] = used ? s->motor_set[i] / m->p.gear_ratio : OMNI_R(0.0);
-        out->wheel_meas[i] = used ? s->motor_meas[i] / m->p.gear_ratio : OMNI_R(0.0);
+    const omni_real inv_gear = m->inv_gear_ratio;
+    for (int i = 0; i < m->n; i++) {
+        out->wheel[i] = s->wheel[i];
+        out->slip[i] = aux->slip[i];
+        out->mu[i] = aux->mu[i];
+        out->force[i] = aux->force[i];
+        out->roller_force[i] = aux->roller[i];
+        out->normal[i] = aux->normal[i];
+        out->current[i] = aux->current[i];
+        out->voltage[i] = aux->voltage[i];
+        out->torque[i] = m->p.kt * aux->current[i];
+        out->wheel_set[i] = s->motor_set[i] * inv_gear;
+        out->wheel_meas[i] = s->motor_meas[i] * inv_gear;
     }
     out->power = aux->power;
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
@@ -258,16 +260,20 @@ int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs 
     if (!inputs_finite(m, in))
         return OMNI_ERR_INPUT;
     pack(m, s, y);
-    if (m->p.integrator == OMNI_INTEGRATOR_RK4)
+    omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(1.0), OMNI_R(0.0), 0};
+    if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
         omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
-    else
+    } else {
+        trig = omni_state_trig(s);
         s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep, &s->w_cache,
-                                                     out != NULL ? &first : NULL);
+                                                     out != NULL ? &first : NULL, &trig);
+    }
     if (out != NULL)
         fill_outputs(m, s, &first, out);
     if (!sane(m, y))
         return OMNI_ERR_DIVERGED;
     unpack(m, s, y);
+    s->trig = trig;
     s->step++;
     return OMNI_OK;
 }
@@ -303,6 +309,11 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
     omni_real y[Y_MAX], dy[Y_MAX];
     omni_eval aux;
     pack(m, s, y);
-    omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
+    if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
+        omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
+    } else { /* the heading's trig as the next step will take it */
+        omni_heading_trig t = omni_state_trig(s);
+        omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
+    }
     fill_outputs(m, s, &aux, out);
 }

@@ -210,6 +210,7 @@ typedef struct {
     omni_real gear_loss_per_amp_speed;   /* W s/(A rad): (1 - eta) k_t G, gear loss per I w */
     omni_real counts_to_speed;           /* rad/s per count per period: 2 pi / (cpr T_c) */
     omni_real counts_per_rad;            /* encoder counts per motor radian: cpr / (2 pi) */
+    omni_real inv_gear_ratio;            /* 1 / G */
     omni_real inv_kd_filter;             /* 1/s: 1 / (T_f + T_c) */
     omni_real jac_roller[2][2];          /* d(vx, vy rates)/d(vx, vy) of the rollers, constant */
     omni_wheel_derived wd[OMNI_MAX_WHEELS];
@@ -254,6 +255,12 @@ typedef struct {
     int invertible;                       /* W was invertible */
 } omni_w_cache;
 
+/* cos and sin of a heading, and the heading they belong to. */
+typedef struct {
+    omni_real heading, c, s;
+    int valid;
+} omni_heading_trig;
+
 typedef struct {
     uint64_t step;        /* steps since reset: t = step * dt */
     omni_real pose[3];    /* x (m), y (m), heading (rad) in W; heading unwrapped */
@@ -279,6 +286,9 @@ typedef struct {
     /* default integrator */
     omni_real substep;    /* s, the substep to try first in the next step */
     omni_w_cache w_cache; /* W as last factored */
+    omni_heading_trig trig; /* cos, sin of pose[2] as the last step turned them: used
+                               while pose[2] is still that heading, so a step needs
+                               no libm call (a caller that sets pose[2] voids it) */
     uint64_t substeps;    /* substeps taken since reset (diagnostic) */
 } omni_state;
 
