@@ -160,6 +160,8 @@ static int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_real 
     for (int i = 0; i < m->n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
         const omni_real sigma = d->w_weight;
+        if (omni_fabs(sigma - c->weight[i]) > OMNI_R(0.0))
+            return 0;
         const omni_real D = -aux->dmu[i] * aux->normal[i];
         if (g * omni_fabs(D - c->stiffness[i]) * sigma > ROS2_W_DRIFT * (OMNI_R(1.0) + g * omni_fabs(c->stiffness[i]) * sigma))
             return 0;
@@ -181,27 +183,28 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
         c->vel[a] = y[Y_VEL + a];
     for (int i = 0; i < m->n; i++) {
         c->stiffness[i] = -aux->dmu[i] * aux->normal[i];
+        c->weight[i] = m->wd[i].w_weight;
         c->du_dw[i] = aux->du_dw[i];
     }
 }
 
-/* One ROS2 step of size h from y (whose heading's trig is t): y_out becomes
- * the second-order solution; returns the scaled norm of its difference to
- * the embedded first-order one (<= 1 is within tolerance). */
+/* One ROS2 step of size h from y (whose heading's trig is t): incr becomes
+ * the second-order solution's increment; returns the scaled norm of its
+ * difference to the embedded first-order one (<= 1 is within tolerance). */
 static omni_real ros2_try(const omni_model *restrict m, const omni_real *restrict y, omni_heading_trig t,
-                          omni_real *restrict y_out, const omni_real *restrict u, const omni_inputs *restrict in,
+                          omni_real *restrict incr, const omni_real *restrict u, const omni_inputs *restrict in,
                           omni_real h, omni_w_cache *restrict cache, omni_eval *restrict first)
 {
     const omni_real gamma = OMNI_R(1.7071067811865475), g = gamma * h;
     const int size = Y_SIZE(m->n), d = omni_block_size(m), n = m->n;
+    const int block_end = Y_VEL + d; /* the rows with a Jacobian: [Y_VEL, block_end) */
     omni_real k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
-    omni_eval aux, aux2;
+    omni_eval own, aux2;
+    omni_eval *aux = first != NULL ? first : &own; /* the caller's, when it wants them */
 
-    omni_rhs_rotated(m, y, t.c, t.s, u, in, k1, &aux, NULL, NULL);
-    if (first != NULL)
-        *first = aux;
-    if (!w_still_serves(m, cache, g, &aux, &y[Y_VEL], in->enabled))
-        w_refactor(m, cache, g, y, in, &aux);
+    omni_rhs_rotated(m, y, t.c, t.s, u, in, k1, aux, NULL, NULL);
+    if (!w_still_serves(m, cache, g, aux, &y[Y_VEL], in->enabled))
+        w_refactor(m, cache, g, y, in, aux);
     /* W is I minus a small multiple of a Jacobian with a non-positive
      * dominant part; a singular W means h is absurd for the model. */
     const int invertible = cache->invertible;
@@ -212,11 +215,20 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
     omni_heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], h * k1[Y_POSE + 2]);
-    omni_rhs_rotated(m, y2, t2.c, t2.s, u, in, k2, &aux2, NULL, &aux);
-    for (int k = 0; k < size; k++)
+    omni_rhs_rotated(m, y2, t2.c, t2.s, u, in, k2, &aux2, NULL, aux);
+    for (int k = Y_VEL; k < block_end; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
     if (invertible)
         omni_w_solve(m, w, &k2[Y_VEL]);
+
+    /* The increment h (3/2 k1 + 1/2 k2); where W = I (pose, shaft angles,
+     * energies, which were left as f(y2)) that is Heun's h/2 (k1 + f(y2)). */
+    for (int k = 0; k < Y_VEL; k++)
+        incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
+    for (int k = Y_VEL; k < block_end; k++)
+        incr[k] = h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
+    for (int k = block_end; k < size; k++)
+        incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
 
     /* Error: y_ros2 - (y_n + h k1) = h (k1 + k2) / 2 on the velocity block,
      * filtered through W^-1 (Shampine): the embedded first-order solution is
@@ -227,13 +239,11 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
         err[k] = h * OMNI_R(0.5) * (k1[Y_VEL + k] + k2[Y_VEL + k]);
     if (invertible)
         omni_w_solve(m, w, err);
-    for (int k = 0; k < size; k++)
-        y_out[k] = y[k] + h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
 
     /* The largest of the scaled errors |e| / (atol + rtol |y|), kept as a
      * fraction so that only one division is needed. */
     omni_real num = OMNI_R(0.0), den = OMNI_R(1.0);
-    for (int k = Y_VEL; k < Y_VEL + d; k++) {
+    for (int k = Y_VEL; k < block_end; k++) {
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
         omni_real e = omni_fabs(err[k - Y_VEL]), scale = tol + ROS2_RTOL * omni_fabs(y[k]);
         if (e * den > num * scale) {
@@ -250,9 +260,10 @@ static omni_real ros2_try(const omni_model *restrict m, const omni_real *restric
      * needs no transcendental: the criterion is (hi / lo - 1) / (ratio - 1). */
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *wd = &m->wd[i];
-        omni_real s1 = wd->dir[0] * y_out[Y_VEL] + wd->dir[1] * y_out[Y_VEL + 1] + wd->dir[2] * y_out[Y_VEL + 2] -
-                       m->p.wheel[i].radius * y_out[Y_WHEEL + i];
-        omni_real a0 = omni_fabs(aux.slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
+        const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
+        omni_real s1 = wd->dir[0] * (v[0] + dv[0]) + wd->dir[1] * (v[1] + dv[1]) + wd->dir[2] * (v[2] + dv[2]) -
+                       m->p.wheel[i].radius * (y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
+        omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
         omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
         omni_real change = hi - lo, scale = lo * (ROS2_CHORD_RATIO - OMNI_R(1.0));
         if (aux2.normal[i] > OMNI_R(0.0) && change * den > num * scale) {
@@ -270,18 +281,18 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
     const int size = Y_SIZE(m->n);
     const omni_real h_min = dt * ROS2_MIN_FRACTION;
     omni_real done = OMNI_R(0.0), h = *h_next > OMNI_R(0.0) && *h_next < dt ? *h_next : dt;
-    omni_real trial[Y_MAX];
+    omni_real incr[Y_MAX];
     omni_heading_trig t = *trig;
     int substeps = 0;
     while (done < dt) {
         int last = done + h >= dt * (OMNI_R(1.0) - OMNI_R(1e-9));
         if (last)
             h = dt - done;
-        omni_real err = ros2_try(m, y, t, trial, u, in, h, cache, substeps == 0 ? first : NULL);
+        omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL);
         if (err <= OMNI_R(1.0) || h <= h_min) {
-            t = trig_turned(t, trial[Y_POSE + 2], trial[Y_POSE + 2] - y[Y_POSE + 2]);
             for (int k = 0; k < size; k++)
-                y[k] = trial[k];
+                y[k] += incr[k];
+            t = trig_turned(t, y[Y_POSE + 2], incr[Y_POSE + 2]);
             done = last ? dt : done + h;
             substeps++;
         }

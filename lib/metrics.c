@@ -23,13 +23,20 @@ static omni_real sinc(omni_real x)
     return omni_sin(x) / x;
 }
 
-/* Advances the reference pose by dt under a body velocity held constant (exact). */
-static void reference_advance(omni_real pose[3], const omni_real body[3], omni_real dt)
+/* Advances the reference pose by dt under a body velocity held constant
+ * (exact). trig caches cos and sin of the last midpoint heading: while the
+ * command does not turn, every step has the same one. */
+static void reference_advance(omni_real pose[3], const omni_real body[3], omni_real dt, omni_real trig[3])
 {
     omni_real half = OMNI_R(0.5) * body[2] * dt;
     omni_real mid = pose[2] + half;
     omni_real scale = dt * sinc(half);
-    omni_real c = omni_cos(mid), sn = omni_sin(mid);
+    if (!(omni_fabs(trig[0] - mid) <= OMNI_R(0.0)) || !(trig[1] * trig[1] + trig[2] * trig[2] > OMNI_R(0.5))) {
+        trig[0] = mid;
+        trig[1] = omni_cos(mid);
+        trig[2] = omni_sin(mid);
+    }
+    omni_real c = trig[1], sn = trig[2];
     pose[0] += scale * (body[0] * c - body[1] * sn);
     pose[1] += scale * (body[0] * sn + body[1] * c);
     pose[2] += OMNI_R(2.0) * half;
@@ -123,11 +130,11 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
 
     /* The reference pose catches up with t under the command held since the last sample. */
     if (acc->samples > 0)
-        reference_advance(acc->ref_pose, acc->ref_body, t - acc->prev_t);
+        reference_advance(acc->ref_pose, acc->ref_body, t - acc->prev_t, acc->ref_trig);
     omni_real ex = out->pose[0] - acc->ref_pose[0], ey = out->pose[1] - acc->ref_pose[1];
-    omni_real dist = omni_sqrt(ex * ex + ey * ey);
-    if (dist > acc->path_error)
-        acc->path_error = dist;
+    omni_real dist2 = ex * ex + ey * ey; /* the root only when it is a new worst */
+    if (dist2 > acc->path_error * acc->path_error)
+        acc->path_error = omni_sqrt(dist2);
 
     /* Steps and their responses, per axis. */
     const int in_window = t >= acc->window_start;

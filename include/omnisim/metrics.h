@@ -105,6 +105,7 @@ typedef struct {
     omni_real peak_current;               /* A */
     omni_real ref_pose[3];                /* reference pose: x, y (m), heading (rad) */
     omni_real ref_body[3];                /* commanded body velocity held since the last sample */
+    omni_real ref_trig[3];                /* heading, cos, sin of the last reference turn's midpoint */
     omni_real path_error;                 /* m */
 } omni_metrics_acc;
 

@@ -249,6 +249,7 @@ typedef struct {
     omni_w_factors w;
     omni_real g;                          /* s, gamma h it was factored for; 0: none yet */
     omni_real stiffness[OMNI_MAX_WHEELS]; /* N s/m, each wheel's dF/ds then */
+    omni_real weight[OMNI_MAX_WHEELS];    /* the model's omni_wheel_derived.w_weight then */
     omni_real du_dw[OMNI_MAX_WHEELS];     /* V s/rad, each driver's dU/dw then */
     omni_real vel[3];                     /* the body velocity then */
     int enabled;                          /* the drivers were enabled */
@@ -285,7 +286,9 @@ typedef struct {
 
     /* default integrator */
     omni_real substep;    /* s, the substep to try first in the next step */
-    omni_w_cache w_cache; /* W as last factored */
+    omni_w_cache w_cache; /* W as last factored (a state belongs to the model it
+                             was reset for; a different model's W is noticed
+                             by its wheels' constants and factored again) */
     omni_heading_trig trig; /* cos, sin of pose[2] as the last step turned them: used
                                while pose[2] is still that heading, so a step needs
                                no libm call (a caller that sets pose[2] voids it) */
