@@ -15,6 +15,29 @@
 #define Y_MAX Y_SIZE(OMNI_MAX_WHEELS)
 #define Z_MAX (3 + 2 * OMNI_MAX_WHEELS) /* velocity block: vel, wheels, currents */
 
+/* What the hot loops branch on, gathered so that they can be instantiated
+ * with constants: the wheel count, the armature model, the friction curve. */
+typedef struct {
+    int n;          /* wheels */
+    int inductive;  /* the armature current is a state */
+    int atan_curve; /* the default atan friction curve */
+} omni_shape;
+
+static inline omni_shape omni_shape_of(const omni_model *m)
+{
+    omni_shape s = {m->n, m->p.inductance > OMNI_R(0.0), m->p.friction_model == OMNI_FRICTION_ATAN};
+    return s;
+}
+
+/* A kernel: always inlined where the compiler allows it, so that each
+ * instantiation gets its own code; left to the compiler when optimising for
+ * size. */
+#if defined(__GNUC__) && !defined(__OPTIMIZE_SIZE__)
+#define OMNI_KERNEL static inline __attribute__((always_inline))
+#else
+#define OMNI_KERNEL static inline
+#endif
+
 /* Size of the velocity block (the stiff part, with a Jacobian). */
 static inline int omni_block_size(const omni_model *m)
 {

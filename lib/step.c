@@ -47,17 +47,18 @@ static int bounded(omni_real x, omni_real bound)
     return omni_fabs(x) <= bound;
 }
 
-#define INPUT_BOUND OMNI_R(1e30) /* beyond it an input is taken as not finite */
 
 static int inputs_finite(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
-    int ok = bounded(in->force[0], INPUT_BOUND) & bounded(in->force[1], INPUT_BOUND) & bounded(in->torque, INPUT_BOUND);
+    /* One sum of x * 0 is NaN if any x is NaN or infinite (its chain costs
+     * no time: the branch on it is predicted). */
+    omni_real sum = in->force[0] * OMNI_R(0.0) + in->force[1] * OMNI_R(0.0) + in->torque * OMNI_R(0.0);
     const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++)
-        ok &= bounded(in->setpoint[i], INPUT_BOUND) & bounded(in->voltage[i], INPUT_BOUND);
-    return ok;
+        sum += in->setpoint[i] * OMNI_R(0.0) + in->voltage[i] * OMNI_R(0.0);
+    return omni_isfinite(sum);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
