@@ -127,16 +127,19 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
         printf("accuracy: a run diverged\n");
         exit(1);
     }
-    double worst_pos = 0, worst_head = 0, worst_vel = 0, conv = 0, worst_vel_t = 0;
-    int worst_vel_j = 0;
+    double worst_pos = 0, worst_head = 0, conv = 0;
+    double worst_vel[2] = {0, 0}, worst_vel_t[2] = {0, 0}; /* linear (vx or vy, m/s); omega (rad/s) */
+    int worst_lin_j = 0;
     for (long k = 0; k < rows; k++) {
         worst_pos = fmax(worst_pos, hypot(def[k].pose[0] - ref[k].pose[0], def[k].pose[1] - ref[k].pose[1]));
         worst_head = fmax(worst_head, fabs(def[k].pose[2] - ref[k].pose[2]));
         for (int j = 0; j < 3; j++) {
-            if (fabs(def[k].vel[j] - ref[k].vel[j]) > worst_vel) {
-                worst_vel = fabs(def[k].vel[j] - ref[k].vel[j]);
-                worst_vel_t = (double)k * dt;
-                worst_vel_j = j;
+            int kind = j == 2;
+            if (fabs(def[k].vel[j] - ref[k].vel[j]) > worst_vel[kind]) {
+                worst_vel[kind] = fabs(def[k].vel[j] - ref[k].vel[j]);
+                worst_vel_t[kind] = (double)k * dt;
+                if (!kind)
+                    worst_lin_j = j;
             }
             conv = fmax(conv, fabs(fine[k].pose[j] - ref[k].pose[j]));
         }
@@ -149,12 +152,13 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
     printf("  final: position %.3g m, heading %.3g rad, velocity vx %.3g, vy %.3g m/s, omega %.3g rad/s\n",
            hypot(a->pose[0] - b->pose[0], a->pose[1] - b->pose[1]), fabs(a->pose[2] - b->pose[2]),
            a->vel[0] - b->vel[0], a->vel[1] - b->vel[1], a->vel[2] - b->vel[2]);
-    printf("  worst over the run: position %.3g m, heading %.3g rad, velocity %.3g (%s at t = %.3f s)\n", worst_pos,
-           worst_head, worst_vel, names[worst_vel_j], worst_vel_t);
+    printf("  worst over the run: position %.3g m, heading %.3g rad, velocity %.3g m/s (%s at t = %.3f s), "
+           "omega %.3g rad/s (at t = %.3f s)\n",
+           worst_pos, worst_head, worst_vel[0], names[worst_lin_j], worst_vel_t[0], worst_vel[1], worst_vel_t[1]);
     free(ref);
     free(fine);
     free(def);
-    return worst_pos <= 1e-3 && worst_head <= 1e-3 && worst_vel <= 1e-3;
+    return worst_pos <= 1e-3 && worst_head <= 1e-3 && worst_vel[0] <= 1e-3 && worst_vel[1] <= 1e-3;
 }
 
 int main(int argc, char **argv)

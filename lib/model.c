@@ -81,6 +81,7 @@ static void derive_wheels(omni_model *m)
         d->dir[0] = -m->sin_a[i];
         d->dir[1] = m->cos_a[i];
         d->dir[2] = w->distance;
+        d->inv_radius = OMNI_R(1.0) / w->radius;
         d->roll[0] = m->cos_a[i];
         d->roll[1] = m->sin_a[i];
         d->fric_c = w->mu_max * (OMNI_R(2.0) / OMNI_PI);
@@ -200,8 +201,8 @@ omni_real omni_time(const omni_model *m, const omni_state *s)
 void omni_inverse_kinematics(const omni_model *m, const omni_real body[3], omni_real wheel[OMNI_MAX_WHEELS])
 {
     for (int i = 0; i < m->n; i++) {
-        omni_real vt = -m->sin_a[i] * body[0] + m->cos_a[i] * body[1] + m->p.wheel[i].distance * body[2];
-        wheel[i] = vt / m->p.wheel[i].radius;
+        const omni_wheel_derived *d = &m->wd[i];
+        wheel[i] = (d->dir[0] * body[0] + d->dir[1] * body[1] + d->dir[2] * body[2]) * d->inv_radius;
     }
 }
 

@@ -97,7 +97,8 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
     const omni_params *p = &m->p;
     if (!inputs_finite(m, in))
         return OMNI_ERR_INPUT;
-    if (s->step % (uint64_t)m->steps_per_tick != 0u)
+    /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
+    if (m->steps_per_tick > 1 && s->step % (uint64_t)m->steps_per_tick != 0u)
         return OMNI_OK;
 
     ramp_command(m, s, in);

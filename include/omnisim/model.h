@@ -178,6 +178,7 @@ typedef struct {
     omni_real dir[3];   /* slip direction: s = dir . (vx, vy, omega) - r w; the
                            traction F acts on the body along it: (-sin a, cos a, L) */
     omni_real roll[2];  /* roller axis e_r in L: (cos a, sin a) */
+    omni_real inv_radius; /* 1/m */
     omni_real fric_c;   /* atan curve: mu = fric_c atan(k s), fric_c = 2 mu_max / pi */
     omni_real slipping_mu; /* |mu| from which the wheel counts as slipping: 0.9 mu_max */
     omni_real dw_di, dw_df, dw_dw; /* the wheel: dw/dt = dw_di I - dw_df F - dw_dw w */
