@@ -74,9 +74,9 @@ static void convert_command(const omni_model *m, omni_state *s, int frame)
     s->command_frame = frame;
 }
 
-static void ramp_command(const omni_model *m, omni_state *s, const omni_inputs *in)
+OMNI_KERNEL void ramp_command(const omni_model *m, omni_state *s, const omni_inputs *in, const int n)
 {
-    const int count = in->frame == OMNI_FRAME_LOCAL ? 3 : m->n;
+    const int count = in->frame == OMNI_FRAME_LOCAL ? 3 : n;
     if (s->command_frame != in->frame)
         convert_command(m, s, in->frame);
     omni_real delta[OMNI_MAX_WHEELS], largest = OMNI_R(0.0);
@@ -92,26 +92,22 @@ static void ramp_command(const omni_model *m, omni_state *s, const omni_inputs *
         s->command[j] = limited ? s->command[j] + delta[j] * (allowed / largest) : in->setpoint[j];
 }
 
-int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
+/* The tick for n wheels (instantiated for three in omni_control). */
+OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inputs *in, const int n)
 {
     const omni_params *p = &m->p;
-    if (!inputs_finite(m, in))
-        return OMNI_ERR_INPUT;
-    /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
-    if (m->steps_per_tick > 1 && s->step % (uint64_t)m->steps_per_tick != 0u)
-        return OMNI_OK;
-
-    ramp_command(m, s, in);
+    ramp_command(m, s, in, n);
     omni_real wheel_set[OMNI_MAX_WHEELS];
-    if (in->frame == OMNI_FRAME_LOCAL)
-        omni_inverse_kinematics(m, s->command, wheel_set);
-    else
-        for (int i = 0; i < m->n; i++)
-            wheel_set[i] = s->command[i];
+    for (int i = 0; i < n; i++) {
+        const omni_wheel_derived *d = &m->wd[i];
+        const omni_real *c = s->command;
+        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL ? (d->dir[0] * c[0] + d->dir[1] * c[1] + d->dir[2] * c[2]) * d->inv_radius
+                                                     : c[i];
+    }
 
     const omni_real Tc = p->period;
     unsigned flags = in->enabled ? OMNI_FLAG_ENABLED : 0u;
-    for (int i = 0; i < m->n; i++) {
+    for (int i = 0; i < n; i++) {
         s->motor_set[i] = p->gear_ratio * wheel_set[i];
 
         /* 1. Measure. */
@@ -159,12 +155,26 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
     }
     s->flags = flags;
     s->ticked = 1;
+}
+
+int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    if (!inputs_finite(m, in))
+        return OMNI_ERR_INPUT;
+    /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
+    if (m->steps_per_tick > 1 && s->step % (uint64_t)m->steps_per_tick != 0u)
+        return OMNI_OK;
+    if (m->n == 3)
+        control_tick(m, s, in, 3);
+    else
+        control_tick(m, s, in, m->n);
     return OMNI_OK;
 }
 
-static void pack(const omni_model *m, const omni_state *s, omni_real *y)
+/* pack, sane, unpack and fill_outputs take the wheel count n as a parameter
+ * so that the step can be instantiated for three wheels (advance_kernel). */
+OMNI_KERNEL void pack(const omni_state *s, omni_real *y, const int n)
 {
-    const int n = m->n;
     for (int k = 0; k < 3; k++) {
         y[Y_POSE + k] = s->pose[k];
         y[Y_VEL + k] = s->vel[k];
@@ -183,9 +193,8 @@ static void pack(const omni_model *m, const omni_state *s, omni_real *y)
     e[5] = s->energy.external;
 }
 
-static int sane(const omni_model *m, const omni_real *y)
+OMNI_KERNEL int sane(const omni_real *y, const int n)
 {
-    const int n = m->n;
     int ok = bounded(y[Y_POSE], ABSURD_DISTANCE) & bounded(y[Y_POSE + 1], ABSURD_DISTANCE) &
              bounded(y[Y_POSE + 2], ABSURD_HEADING) & bounded(y[Y_VEL], ABSURD_SPEED) &
              bounded(y[Y_VEL + 1], ABSURD_SPEED) & bounded(y[Y_VEL + 2], ABSURD_SPIN);
@@ -197,9 +206,8 @@ static int sane(const omni_model *m, const omni_real *y)
     return ok;
 }
 
-static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
+OMNI_KERNEL void unpack(const omni_model *m, omni_state *s, const omni_real *y, const int n)
 {
-    const int n = m->n;
     for (int k = 0; k < 3; k++) {
         s->pose[k] = y[Y_POSE + k];
         s->vel[k] = y[Y_VEL + k];
@@ -227,7 +235,8 @@ static void unpack(const omni_model *m, omni_state *s, const omni_real *y)
 }
 
 /* The outputs at s's time from the signals of an evaluation there. */
-static void fill_outputs(const omni_model *m, const omni_state *s, const omni_eval *aux, omni_outputs *out)
+OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const omni_eval *aux, omni_outputs *out,
+                              const int n)
 {
     static const omni_outputs zero;
     *out = zero; /* wheels beyond n read 0 */
@@ -238,7 +247,7 @@ static void fill_outputs(const omni_model *m, const omni_state *s, const omni_ev
         out->accel[k] = aux->accel[k];
     }
     const omni_real inv_gear = m->inv_gear_ratio;
-    for (int i = 0; i < m->n; i++) {
+    for (int i = 0; i < n; i++) {
         out->wheel[i] = s->wheel[i];
         out->slip[i] = aux->slip[i];
         out->mu[i] = aux->mu[i];
@@ -255,13 +264,14 @@ static void fill_outputs(const omni_model *m, const omni_state *s, const omni_ev
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
 }
 
-int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
+OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out,
+                               const int n)
 {
     omni_real y[Y_MAX];
     omni_eval first;
     if (!inputs_finite(m, in))
         return OMNI_ERR_INPUT;
-    pack(m, s, y);
+    pack(s, y, n);
     omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(1.0), OMNI_R(0.0), 0};
     if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
         omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
@@ -271,13 +281,18 @@ int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs 
                                                      out != NULL ? &first : NULL, &trig);
     }
     if (out != NULL)
-        fill_outputs(m, s, &first, out);
-    if (!sane(m, y))
+        fill_outputs(m, s, &first, out, n);
+    if (!sane(y, n))
         return OMNI_ERR_DIVERGED;
-    unpack(m, s, y);
+    unpack(m, s, y, n);
     s->trig = trig;
     s->step++;
     return OMNI_OK;
+}
+
+int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
+{
+    return m->n == 3 ? advance_kernel(m, s, in, out, 3) : advance_kernel(m, s, in, out, m->n);
 }
 
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
@@ -310,12 +325,12 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
 {
     omni_real y[Y_MAX], dy[Y_MAX];
     omni_eval aux;
-    pack(m, s, y);
+    pack(s, y, m->n);
     if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
         omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
     } else { /* the heading's trig as the next step will take it */
         omni_heading_trig t = omni_state_trig(s);
         omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
     }
-    fill_outputs(m, s, &aux, out);
+    fill_outputs(m, s, &aux, out, m->n);
 }
