@@ -23,7 +23,9 @@ WARN := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wsign-co
         -Wdouble-promotion -Wfloat-equal -Wundef -Wcast-align -Wstrict-prototypes \
         -Wmissing-prototypes -Wpointer-arith -Wwrite-strings -Wvla
 CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L $(NUM_CPPFLAGS)
-CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -g $(SANITIZE) $(CFLAGS)
+# -ffp-contract=off: no fused multiply-adds, so that every build and every
+# instantiation of a kernel rounds the same way (bit-identical runs).
+CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(SANITIZE) $(LDFLAGS)
 
 PKGS_CLI := inih libpng
@@ -146,7 +148,7 @@ MCU_LABEL_m4f := Cortex-M4F, float on the FPU (qemu mps2-an386)
 MCU_LABEL_m0plus := Cortex-M0+, float in software: the fixed-point build is not done (qemu microbit)
 MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
-MCU_CFLAGS := $(WARN) -O2 -fno-math-errno -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
+MCU_CFLAGS := $(WARN) -O2 -fno-math-errno -ffp-contract=off -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 
 define MCU_RULES

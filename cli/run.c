@@ -172,7 +172,12 @@ int cmd_run(int argc, char **argv)
     for (uint64_t k = 0;; k++) {
         double t = (double)k * dt;
         scenario_inputs_at(sc, t, &in);
-        omni_control(m, &s, &in);
+        if (omni_control(m, &s, &in) != OMNI_OK) { /* the loader admits finite numbers only */
+            csv_discard(&csv);
+            fprintf(stderr, "%s: the schedule gave inputs the model rejects at t = %.6g s; no output written\n", path, t);
+            status = EXIT_SIM_FAILED;
+            goto done;
+        }
         /* The row at t from the step's own first evaluation; the last row
          * (no step follows) from omni_observe. */
         int rc = OMNI_OK;

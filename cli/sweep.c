@@ -527,7 +527,13 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
     for (uint64_t k = 0;; k++) {
         double t = (double)k * dt;
         scenario_inputs_at(sc, t, &in);
-        omni_control(m, &s, &in);
+        if (omni_control(m, &s, &in) != OMNI_OK) { /* the loader admits finite numbers only */
+            if (csv != NULL)
+                csv_discard(csv);
+            snprintf(err, sizeof err, "inputs rejected at t = %.6g s", t);
+            format_row(st, run, &ps, NULL, err, row, size);
+            return;
+        }
         int rc = OMNI_OK;
         if (k == steps)
             omni_observe(m, &s, &in, &out);

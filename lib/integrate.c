@@ -116,30 +116,36 @@ void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f
 /* Heading's cosine and sine carried across stages and steps: cos and sin of
  * theta + delta from those of theta, by the angle sum with a series for the
  * small angle a substep turns (|delta| < 0.005, 5 rad/s at 1 ms: truncation
- * below 2e-20), by libm otherwise. Rounding adds an ulp or so per step:
- * after a million steps the pair is off by about 1e-13, far below anything
- * the model feels. */
-static omni_heading_trig trig_of(omni_real theta)
+ * below 2e-20), by libm otherwise. Rounding adds an ulp or so per step to
+ * the angle (the length is held at 1): after a million steps the heading's
+ * pair is off by about 1e-13 in double, 1e-4 in float, both far below what
+ * the float build's own rounding does to the pose. */
+OMNI_KERNEL omni_heading_trig trig_of(omni_real theta)
 {
-    omni_heading_trig t = {theta, omni_cos(theta), omni_sin(theta), 1};
+    omni_heading_trig t = {theta, omni_cos(theta), omni_sin(theta)};
     return t;
 }
 
-static omni_heading_trig trig_turned(omni_heading_trig t, omni_real theta_new, omni_real delta)
+OMNI_KERNEL omni_heading_trig trig_turned(omni_heading_trig t, omni_real theta_new, omni_real delta)
 {
     if (!(omni_fabs(delta) < OMNI_R(0.005)))
         return trig_of(theta_new);
     const omni_real d2 = delta * delta;
     const omni_real sd = delta - delta * d2 * (OMNI_R(1.0 / 6.0) - d2 * OMNI_R(1.0 / 120.0));
     const omni_real cd = OMNI_R(1.0) - d2 * (OMNI_R(0.5) - d2 * (OMNI_R(1.0 / 24.0) - d2 * OMNI_R(1.0 / 720.0)));
-    omni_heading_trig r = {theta_new, t.c * cd - t.s * sd, t.s * cd + t.c * sd, 1};
+    omni_real c = t.c * cd - t.s * sd, sn = t.s * cd + t.c * sd;
+    /* Back to unit length (one Newton step): rounding in a steady turn has
+     * one sign and would otherwise shrink the pair, in float by 1e-2 over
+     * 1000 s. */
+    const omni_real f = OMNI_R(1.5) - OMNI_R(0.5) * (c * c + sn * sn);
+    omni_heading_trig r = {theta_new, c * f, sn * f};
     return r;
 }
 
 omni_heading_trig omni_state_trig(const omni_state *s)
 {
     const omni_heading_trig *t = &s->trig;
-    if (t->valid && omni_fabs(t->heading - s->pose[2]) <= OMNI_R(0.0))
+    if (omni_fabs(t->heading - s->pose[2]) <= OMNI_R(0.0) && t->c * t->c + t->s * t->s > OMNI_R(0.5))
         return *t;
     return trig_of(s->pose[2]);
 }
@@ -157,7 +163,7 @@ omni_heading_trig omni_state_trig(const omni_state *s)
 OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_real g, const omni_eval *aux,
                                const omni_real *v, int enabled, omni_shape shape)
 {
-    if (!(omni_fabs(c->g - g) <= OMNI_R(1e-12) * g) || c->enabled != enabled)
+    if (!(omni_fabs(c->g - g) <= OMNI_R(1e-12) * g) || c->enabled != enabled || c->model_key != m->jacobian_key)
         return 0;
     for (int a = 0; a < 3; a++)
         if (g * omni_fabs(v[a] - c->vel[a]) > ROS2_W_DRIFT)
@@ -165,8 +171,6 @@ OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_
     for (int i = 0; i < shape.n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
         const omni_real sigma = d->w_weight;
-        if (omni_fabs(sigma - c->weight[i]) > OMNI_R(0.0))
-            return 0;
         const omni_real D = -aux->dmu[i] * aux->normal[i];
         if (g * omni_fabs(D - c->stiffness[i]) * sigma > ROS2_W_DRIFT * (OMNI_R(1.0) + g * omni_fabs(c->stiffness[i]) * sigma))
             return 0;
@@ -182,13 +186,14 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
     omni_jacobian jac;
     omni_jacobian_eval(m, y, in, aux, &jac);
     c->invertible = omni_w_factor(m, &jac, g, &c->w);
+    c->factorizations++;
     c->g = g;
+    c->model_key = m->jacobian_key;
     c->enabled = in->enabled;
     for (int a = 0; a < 3; a++)
         c->vel[a] = y[Y_VEL + a];
     for (int i = 0; i < m->n; i++) {
         c->stiffness[i] = -aux->dmu[i] * aux->normal[i];
-        c->weight[i] = m->wd[i].w_weight;
         c->du_dw[i] = aux->du_dw[i];
     }
 }
@@ -219,7 +224,10 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
 
     for (int k = 0; k < size; k++)
         y2[k] = y[k] + h * k1[k];
-    omni_heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], h * k1[Y_POSE + 2]);
+    /* (turned by the difference of the stored headings, exact in floating
+     * point, so that the pair follows the heading as rounded, not the sum of
+     * the increments) */
+    omni_heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], y2[Y_POSE + 2] - y[Y_POSE + 2]);
     rhs_kernel(m, y2, t2.c, t2.s, u, in, k2, &aux2, aux, shape);
     for (int k = Y_VEL; k < block_end; k++)
         k2[k] -= OMNI_R(2.0) * k1[k];
@@ -295,9 +303,10 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
             h = dt - done;
         omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL, shape);
         if (err <= OMNI_R(1.0) || h <= h_min) {
+            const omni_real heading_before = y[Y_POSE + 2];
             for (int k = 0; k < size; k++)
                 y[k] += incr[k];
-            t = trig_turned(t, y[Y_POSE + 2], incr[Y_POSE + 2]);
+            t = trig_turned(t, y[Y_POSE + 2], y[Y_POSE + 2] - heading_before);
             done = last ? dt : done + h;
             substeps++;
         }

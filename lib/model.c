@@ -1,6 +1,8 @@
 /* Model set-up: the parameter check, derived constants, kinematics, friction curves. */
 #include <omnisim/model.h>
 
+#include <string.h>
+
 #include "internal.h"
 
 /* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale. */
@@ -105,6 +107,36 @@ static void derive_wheels(omni_model *m)
     }
 }
 
+/* FNV-1a over the bytes of n reals. */
+static uint32_t hash_reals(uint32_t h, const omni_real *x, size_t n)
+{
+    for (size_t k = 0; k < n; k++) {
+        unsigned char bytes[sizeof x[k]];
+        memcpy(bytes, &x[k], sizeof bytes);
+        for (size_t b = 0; b < sizeof bytes; b++)
+            h = (h ^ bytes[b]) * 16777619u;
+    }
+    return h;
+}
+
+/* A key of the constants the velocity block's Jacobian is made of, so that a
+ * state's cached W is factored again when it is moved to another model. */
+static uint32_t jacobian_key(const omni_model *m)
+{
+    const omni_params *p = &m->p;
+    const omni_real scalars[] = {(omni_real)m->n, p->inductance, p->resistance, m->inv_mass, m->inv_inertia,
+                                 m->emf_per_wheel, m->torque_per_amp, m->jac_roller[0][0], m->jac_roller[0][1],
+                                 m->jac_roller[1][0], m->jac_roller[1][1]};
+    uint32_t h = hash_reals(2166136261u, scalars, sizeof scalars / sizeof scalars[0]);
+    for (int i = 0; i < m->n; i++) {
+        const omni_wheel_derived *d = &m->wd[i];
+        const omni_real wheel[] = {d->dw_di, d->dw_dw, d->jww, d->jb[0][0], d->jb[1][1], d->jb[2][2],
+                                   d->jbw[0], d->jbw[1], d->jbw[2], d->jwb[0], d->jwb[1], d->jwb[2]};
+        h = hash_reals(h, wheel, sizeof wheel / sizeof wheel[0]);
+    }
+    return h;
+}
+
 int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 {
     int rc = omni_check_table_ranges(p, err);
@@ -179,6 +211,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->inv_gear_ratio = OMNI_R(1.0) / p->gear_ratio;
     m->inv_kd_filter = OMNI_R(1.0) / (p->kd_filter + p->period);
     derive_wheels(m);
+    m->jacobian_key = jacobian_key(m);
 
     m->knee_slip = p->friction_model == OMNI_FRICTION_LINEAR ? p->friction_knee :
                    p->friction_model == OMNI_FRICTION_TABLE  ? p->table_slip[1] :

@@ -272,7 +272,7 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
     if (!inputs_finite(m, in))
         return OMNI_ERR_INPUT;
     pack(s, y, n);
-    omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(1.0), OMNI_R(0.0), 0};
+    omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(0.0), OMNI_R(0.0)}; /* none (RK4 keeps none) */
     if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
         omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
     } else {

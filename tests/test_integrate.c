@@ -138,16 +138,12 @@ static final_state run_paper_w(int fresh_w, int cpr, long *factorisations)
     p.cpr = cpr;
     start_at_rest(&m, &p, &s, &in);
     in.setpoint[0] = 2.0;
-    *factorisations = 0;
     for (int k = 0; k < 3000; k++) {
         if (fresh_w)
             s.w_cache.g = 0.0;
-        omni_real g_before = s.w_cache.g;
-        omni_real s00 = s.w_cache.w.s_inv[0][0];
         ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
-        if (!(fabs((double)(s.w_cache.g - g_before)) <= 0.0) || !(fabs((double)(s.w_cache.w.s_inv[0][0] - s00)) <= 0.0))
-            (*factorisations)++;
     }
+    *factorisations = (long)s.w_cache.factorizations;
     final_state f;
     for (int j = 0; j < 3; j++) {
         f.pose[j] = s.pose[j];
@@ -166,8 +162,58 @@ START_TEST(keeping_w_changes_the_run_by_far_less_than_its_error)
     long kept, fresh;
     final_state a = run_paper_w(0, 0, &kept), b = run_paper_w(1, 0, &fresh);
     ck_assert_msg(distance(&a, &b) < TOL(5e-6, 1e-4), "keeping W moved the run by %g", distance(&a, &b));
-    ck_assert_int_eq(fresh, 3000);
+    ck_assert_msg(fresh >= 3000, "W factored only %ld times with the cache emptied at every step", fresh);
     ck_assert_msg(kept < fresh / 2, "W factored %ld times of 3000", kept);
+}
+END_TEST
+
+START_TEST(w_is_factored_again_for_another_model)
+{
+    /* A state moved to a model with other constants (here the armature
+     * resistance, which the Jacobian's wheel rows hold) must not keep the
+     * old model's W. */
+    omni_params p;
+    omni_model a, b;
+    omni_state s;
+    omni_inputs in;
+    paper_params(&p);
+    start_at_rest(&a, &p, &s, &in);
+    p.resistance *= 0.5;
+    make_model(&b, &p);
+    ck_assert_uint_ne(a.jacobian_key, b.jacobian_key);
+    in.setpoint[0] = 1.0;
+    for (int k = 0; k < 2000; k++)
+        ck_assert_int_eq(omni_step(&a, &s, &in), OMNI_OK);
+    /* steady by now (the set speed is reached after about 0.8 s): W is kept */
+    uint32_t before = s.w_cache.factorizations;
+    ck_assert_int_eq(omni_step(&a, &s, &in), OMNI_OK);
+    ck_assert_uint_eq(s.w_cache.factorizations, before);
+    ck_assert_int_eq(omni_step(&b, &s, &in), OMNI_OK);
+    ck_assert_uint_eq(s.w_cache.factorizations, before + 1);
+}
+END_TEST
+
+START_TEST(carried_heading_trig_keeps_unit_length_in_a_long_turn)
+{
+    /* The step turns the heading's cos and sin from step to step; in a
+     * steady turn their rounding has one sign and, uncorrected, shrank the
+     * pair (and with it every world-frame velocity) by 7.5e-3 in 300 s in
+     * float. 300 s at 0.3 rad/s, ideal encoder. */
+    omni_params p;
+    omni_model m;
+    omni_state s;
+    omni_inputs in;
+    paper_params(&p);
+    p.cpr = 0;
+    start_at_rest(&m, &p, &s, &in);
+    in.setpoint[0] = 1.0;
+    in.setpoint[2] = 0.3;
+    for (int k = 0; k < 300000; k++)
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    double c = (double)s.trig.c, sn = (double)s.trig.s, heading = (double)s.pose[2];
+    ck_assert_msg(fabs(c * c + sn * sn - 1.0) < TOL(1e-12, 1e-6), "|(cos, sin)|^2 - 1 = %g", c * c + sn * sn - 1.0);
+    ck_assert_near(c, cos(heading), TOL(1e-9, 1e-3));
+    ck_assert_near(sn, sin(heading), TOL(1e-9, 1e-3));
 }
 END_TEST
 
@@ -217,6 +263,8 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, halving_the_step_converges);
     tcase_add_test(tc, keeping_w_changes_the_run_by_far_less_than_its_error);
     tcase_add_test(tc, advance_observed_matches_observe_then_advance);
+    tcase_add_test(tc, w_is_factored_again_for_another_model);
+    tcase_add_test(tc, carried_heading_trig_keeps_unit_length_in_a_long_turn);
     suite_add_tcase(s, tc);
     return s;
 }

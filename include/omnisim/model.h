@@ -215,6 +215,7 @@ typedef struct {
     omni_real inv_kd_filter;             /* 1/s: 1 / (T_f + T_c) */
     omni_real jac_roller[2][2];          /* d(vx, vy rates)/d(vx, vy) of the rollers, constant */
     omni_wheel_derived wd[OMNI_MAX_WHEELS];
+    uint32_t jacobian_key;               /* hash of every constant the Jacobian uses */
 } omni_model;
 
 /* Checks *p and derives the model. Returns OMNI_OK, or OMNI_ERR_PARAM with
@@ -250,17 +251,18 @@ typedef struct {
     omni_w_factors w;
     omni_real g;                          /* s, gamma h it was factored for; 0: none yet */
     omni_real stiffness[OMNI_MAX_WHEELS]; /* N s/m, each wheel's dF/ds then */
-    omni_real weight[OMNI_MAX_WHEELS];    /* the model's omni_wheel_derived.w_weight then */
     omni_real du_dw[OMNI_MAX_WHEELS];     /* V s/rad, each driver's dU/dw then */
     omni_real vel[3];                     /* the body velocity then */
+    uint32_t model_key;                   /* omni_model.jacobian_key of the model then */
+    uint32_t factorizations;              /* times W was factored since reset (diagnostic) */
     int enabled;                          /* the drivers were enabled */
     int invertible;                       /* W was invertible */
-} omni_w_cache;
+} omni_w_cache; /* (no padding: whole states compare bytewise) */
 
-/* cos and sin of a heading, and the heading they belong to. */
+/* cos and sin of a heading, and the heading they belong to; all zero (as
+ * after omni_reset) for none. No padding, so whole states compare bytewise. */
 typedef struct {
     omni_real heading, c, s;
-    int valid;
 } omni_heading_trig;
 
 typedef struct {
@@ -287,9 +289,8 @@ typedef struct {
 
     /* default integrator */
     omni_real substep;    /* s, the substep to try first in the next step */
-    omni_w_cache w_cache; /* W as last factored (a state belongs to the model it
-                             was reset for; a different model's W is noticed
-                             by its wheels' constants and factored again) */
+    omni_w_cache w_cache; /* W as last factored (a state moved to a model with
+                             other constants factors W again: model_key) */
     omni_heading_trig trig; /* cos, sin of pose[2] as the last step turned them: used
                                while pose[2] is still that heading, so a step needs
                                no libm call (a caller that sets pose[2] voids it) */
