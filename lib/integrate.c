@@ -253,16 +253,13 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     if (invertible)
         w_solve_kernel(w, err, shape);
 
-    /* The largest of the scaled errors |e| / (atol + rtol |y|), kept as a
-     * fraction so that only one division is needed. */
-    omni_real num = OMNI_R(0.0), den = OMNI_R(1.0);
+    /* The largest of the scaled errors |e| / (atol + rtol |y|): independent
+     * quotients and a running maximum, no data-dependent branch. */
+    omni_real norm = OMNI_R(0.0);
     for (int k = Y_VEL; k < block_end; k++) {
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
-        omni_real e = omni_fabs(err[k - Y_VEL]), scale = tol + ROS2_RTOL * omni_fabs(y[k]);
-        if (e * den > num * scale) {
-            num = e;
-            den = scale;
-        }
+        omni_real r = omni_fabs(err[k - Y_VEL]) / (tol + ROS2_RTOL * omni_fabs(y[k]));
+        norm = r > norm ? r : norm;
     }
 
     /* The linearisation holds while the friction curve's chord slope mu(s)/s
@@ -278,13 +275,11 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
                        m->p.wheel[i].radius * (y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
         omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
         omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
-        omni_real change = hi - lo, scale = lo * (ROS2_CHORD_RATIO - OMNI_R(1.0));
-        if (aux2.normal[i] > OMNI_R(0.0) && change * den > num * scale) {
-            num = change;
-            den = scale;
-        }
+        omni_real change = (hi - lo) / (lo * (ROS2_CHORD_RATIO - OMNI_R(1.0)));
+        change = aux2.normal[i] > OMNI_R(0.0) ? change : OMNI_R(0.0);
+        norm = change > norm ? change : norm;
     }
-    return invertible ? num / den : OMNI_R(1e30);
+    return invertible ? norm : OMNI_R(1e30);
 }
 
 OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in, omni_real dt,
