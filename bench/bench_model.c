@@ -66,19 +66,34 @@ static long simulate(const scenario *sc, int integrator, double dt, long every, 
     }
 }
 
-/* Repeats a run for at least min_wall seconds; returns steps per second. */
-static double steps_per_second(const scenario *sc, int integrator, double dt, double min_wall)
+/* Steps per second of the fastest of the runs made in at least min_wall
+ * seconds (at least 20): on a shared machine the fastest run is the one
+ * least disturbed by others, and what the code itself costs. Also returns
+ * the median in *median (if not NULL), to show the spread. */
+static int compare_doubles(const void *a, const void *b)
 {
-    long total = 0;
-    double start = now(), elapsed;
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double steps_per_second(const scenario *sc, int integrator, double dt, double min_wall, double *median)
+{
+    enum { MAX_RUNS = 100000 };
+    static double rates[MAX_RUNS];
+    int runs = 0;
+    double start = now();
     do {
+        double t0 = now();
         long steps = simulate(sc, integrator, dt, 1, NULL);
+        double t1 = now();
         if (steps < 0)
             return 0.0;
-        total += steps;
-        elapsed = now() - start;
-    } while (elapsed < min_wall);
-    return (double)total / elapsed;
+        rates[runs++] = (double)steps / (t1 - t0);
+    } while (runs < MAX_RUNS && (runs < 20 || now() - start < min_wall));
+    qsort(rates, (size_t)runs, sizeof rates[0], compare_doubles);
+    if (median != NULL)
+        *median = rates[runs / 2];
+    return rates[runs - 1];
 }
 
 /* Wall time of one `omnisim run --no-plots`, the best of reps. */
@@ -176,13 +191,15 @@ int main(int argc, char **argv)
            OMNI_NUM_NAME);
 
     /* Speed, model alone. */
-    double sps_default = steps_per_second(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1.5);
-    double sps_rk4 = steps_per_second(sc, OMNI_INTEGRATOR_RK4, dt, 1.5);
-    printf("model alone (schedule + controller + integrator, one core):\n");
-    printf("  %-28s %12.0f steps/s  %8.0fx real time\n", "default (ROS2, substeps)", sps_default,
-           sps_default * dt);
-    printf("  %-28s %12.0f steps/s  %8.0fx real time\n", "rk4", sps_rk4, sps_rk4 * dt);
-    printf("  ratio default / rk4: %.2f\n\n", sps_default / sps_rk4);
+    double med_default, med_rk4;
+    double sps_default = steps_per_second(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1.5, &med_default);
+    double sps_rk4 = steps_per_second(sc, OMNI_INTEGRATOR_RK4, dt, 1.5, &med_rk4);
+    printf("model alone (schedule + controller + integrator, one core; fastest of the runs in 1.5 s, median):\n");
+    printf("  %-28s %12.0f steps/s  %8.0fx real time  (median %.0fx)\n", "default (ROS2, substeps)", sps_default,
+           sps_default * dt, med_default * dt);
+    printf("  %-28s %12.0f steps/s  %8.0fx real time  (median %.0fx)\n", "rk4", sps_rk4, sps_rk4 * dt,
+           med_rk4 * dt);
+    printf("  ratio default / rk4: %.2f (medians %.2f)\n\n", sps_default / sps_rk4, med_default / med_rk4);
 
     /* Speed through the CLI, CSV every step. */
     double wall = cli_seconds(cli, path, 5);
