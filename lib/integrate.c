@@ -222,7 +222,13 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     if (invertible)
         w_solve_kernel(w, &k1[Y_VEL], shape);
 
-    for (int k = 0; k < size; k++)
+    /* without inductance the current rows are 0 and stay so: skipped */
+    const int skip_from = shape.inductive ? size : block_end, skip_to = shape.inductive ? size : Y_ANGLE(n);
+    for (int k = 0; k < skip_from; k++)
+        y2[k] = y[k] + h * k1[k];
+    for (int k = skip_from; k < skip_to; k++)
+        y2[k] = y[k];
+    for (int k = skip_to; k < size; k++)
         y2[k] = y[k] + h * k1[k];
     /* (turned by the difference of the stored headings, exact in floating
      * point, so that the pair follows the heading as rounded, not the sum of
@@ -240,7 +246,11 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
         incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
     for (int k = Y_VEL; k < block_end; k++)
         incr[k] = h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
-    for (int k = block_end; k < size; k++)
+    for (int k = block_end; k < skip_from; k++)
+        incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
+    for (int k = skip_from; k < skip_to; k++)
+        incr[k] = OMNI_R(0.0);
+    for (int k = skip_to; k < size; k++)
         incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
 
     /* Error: y_ros2 - (y_n + h k1) = h (k1 + k2) / 2 on the velocity block,

@@ -79,6 +79,11 @@ OMNI_KERNEL void ramp_command(const omni_model *m, omni_state *s, const omni_inp
     const int count = in->frame == OMNI_FRAME_LOCAL ? 3 : n;
     if (s->command_frame != in->frame)
         convert_command(m, s, in->frame);
+    if (!(m->p.accel_limit > OMNI_R(0.0))) {
+        for (int j = 0; j < count; j++)
+            s->command[j] = in->setpoint[j];
+        return;
+    }
     omni_real delta[OMNI_MAX_WHEELS], largest = OMNI_R(0.0);
     for (int j = 0; j < count; j++) {
         delta[j] = in->setpoint[j] - s->command[j];
