@@ -222,13 +222,12 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     if (invertible)
         w_solve_kernel(w, &k1[Y_VEL], shape);
 
-    /* without inductance the current rows are 0 and stay so: skipped */
+    /* The second evaluation reads only the velocity block of y2 (and its
+     * heading, through the trig): the other rows are not formed. Without
+     * inductance the current rows are 0 and stay so: skipped below. */
     const int skip_from = shape.inductive ? size : block_end, skip_to = shape.inductive ? size : Y_ANGLE(n);
-    for (int k = 0; k < skip_from; k++)
-        y2[k] = y[k] + h * k1[k];
-    for (int k = skip_from; k < skip_to; k++)
-        y2[k] = y[k];
-    for (int k = skip_to; k < size; k++)
+    y2[Y_POSE + 2] = y[Y_POSE + 2] + h * k1[Y_POSE + 2];
+    for (int k = Y_VEL; k < block_end; k++)
         y2[k] = y[k] + h * k1[k];
     /* (turned by the difference of the stored headings, exact in floating
      * point, so that the pair follows the heading as rounded, not the sum of
