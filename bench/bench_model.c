@@ -49,8 +49,12 @@ static long simulate(const scenario *sc, int integrator, double dt, long every, 
     omni_reset(&m, &s);
     omni_inputs_init(&m, &in);
     long steps = lround(sc->duration / dt);
+    double next_event = -INFINITY;
     for (long k = 0;; k++) {
-        scenario_inputs_at(sc, (double)k * dt, &in);
+        if ((double)k * dt + 1e-9 >= next_event) { /* as omnisim run does */
+            scenario_inputs_at(sc, (double)k * dt, &in);
+            next_event = scenario_next_event(sc, (double)k * dt);
+        }
         omni_control(&m, &s, &in);
         if (samples != NULL && k % every == 0) {
             sample *o = &samples[k / every];

@@ -169,9 +169,13 @@ int cmd_run(int argc, char **argv)
     double peak_slip[OMNI_MAX_WHEELS] = {0};
     omni_reset(m, &s);
     omni_inputs_init(m, &in);
+    double next_event = -INFINITY;
     for (uint64_t k = 0;; k++) {
         double t = (double)k * dt;
-        scenario_inputs_at(sc, t, &in);
+        if (t + 1e-9 >= next_event) { /* the schedule changes only at its events */
+            scenario_inputs_at(sc, t, &in);
+            next_event = scenario_next_event(sc, t);
+        }
         if (omni_control(m, &s, &in) != OMNI_OK) { /* the loader admits finite numbers only */
             csv_discard(&csv);
             fprintf(stderr, "%s: the schedule gave inputs the model rejects at t = %.6g s; no output written\n", path, t);

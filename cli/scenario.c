@@ -691,6 +691,18 @@ static size_t latest_at(const scenario_event *list, size_t count, double t)
     return lo; /* number of events at or before t */
 }
 
+double scenario_next_event(const scenario *sc, double t)
+{
+    size_t c = latest_at(sc->command, sc->command_count, t);
+    size_t e = latest_at(sc->external, sc->external_count, t);
+    double next = INFINITY;
+    if (c < sc->command_count)
+        next = sc->command[c].t;
+    if (e < sc->external_count && sc->external[e].t < next)
+        next = sc->external[e].t;
+    return next;
+}
+
 void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
 {
     size_t c = latest_at(sc->command, sc->command_count, t);

@@ -52,6 +52,12 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
  * external force at or before t); in must have been set up by omni_inputs_init. */
 void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in);
 
+/* The time of the first command or external-force event after t (as
+ * scenario_inputs_at counts them: to a nanosecond), or INFINITY: the inputs
+ * at t' differ from those at t only if t' + 1e-9 >= that time, so a loop
+ * needs to call scenario_inputs_at only then. */
+double scenario_next_event(const scenario *sc, double t);
+
 /* Writes every resolved parameter with its unit, one "section.key = value unit" a line. */
 void scenario_print(const scenario *sc, FILE *stream);
 

@@ -524,9 +524,13 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
     omni_reset(m, &s);
     omni_inputs_init(m, &in);
     omni_metrics_init(&acc, m, (omni_real)sc->duration);
+    double next_event = -INFINITY;
     for (uint64_t k = 0;; k++) {
         double t = (double)k * dt;
-        scenario_inputs_at(sc, t, &in);
+        if (t + 1e-9 >= next_event) { /* the schedule changes only at its events */
+            scenario_inputs_at(sc, t, &in);
+            next_event = scenario_next_event(sc, t);
+        }
         if (omni_control(m, &s, &in) != OMNI_OK) { /* the loader admits finite numbers only */
             if (csv != NULL)
                 csv_discard(csv);

@@ -71,6 +71,10 @@ START_TEST(resolves_sections_and_defaults)
     ck_assert_near(in.setpoint[2], 1.0, 0.0);
     scenario_inputs_at(sc, 1.5, &in);
     ck_assert_near(in.setpoint[0], 1.0, 0.0);
+    /* the next event, as the run loops use it to skip unchanged schedules */
+    ck_assert_near(scenario_next_event(sc, 0.0), 1.5, 0.0);
+    ck_assert_near(scenario_next_event(sc, 1.499), 1.5, 0.0);
+    ck_assert_msg(isinf(scenario_next_event(sc, 1.5)), "no event after the last");
 }
 END_TEST
 
