@@ -92,9 +92,15 @@ OMNI_KERNEL void w_solve_kernel(const omni_w_factors *restrict f, omni_real *res
     const int n = shape.n, inductive = shape.inductive;
     omni_real tw[OMNI_MAX_WHEELS], ti[OMNI_MAX_WHEELS], rb[3] = {z[0], z[1], z[2]};
     for (int i = 0; i < n; i++) {
-        omni_real rw = z[3 + i], ri = inductive ? z[3 + n + i] : OMNI_R(0.0);
-        tw[i] = f->d_inv[i][0][0] * rw + f->d_inv[i][0][1] * ri;
-        ti[i] = f->d_inv[i][1][0] * rw + f->d_inv[i][1][1] * ri;
+        omni_real rw = z[3 + i];
+        if (inductive) {
+            omni_real ri = z[3 + n + i];
+            tw[i] = f->d_inv[i][0][0] * rw + f->d_inv[i][0][1] * ri;
+            ti[i] = f->d_inv[i][1][0] * rw + f->d_inv[i][1][1] * ri;
+        } else { /* a 1x1 block: (x * 0 cannot be folded away, so not written) */
+            tw[i] = f->d_inv[i][0][0] * rw;
+            ti[i] = OMNI_R(0.0);
+        }
         for (int a = 0; a < 3; a++)
             rb[a] -= f->b[a][i] * tw[i];
     }
