@@ -172,13 +172,11 @@ OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_
     if (!(omni_fabs(c->g - g) <= OMNI_R(1e-12) * g) || c->enabled != enabled || c->model_key != m->jacobian_key)
         return 0;
     for (int a = 0; a < 3; a++)
-        if (g * omni_fabs(v[a] - c->vel[a]) > ROS2_W_DRIFT)
+        if (omni_fabs(v[a] - c->vel[a]) > c->vel_drift)
             return 0;
     for (int i = 0; i < shape.n; i++) {
-        const omni_wheel_derived *d = &m->wd[i];
-        const omni_real sigma = d->w_weight;
         const omni_real D = -aux->dmu[i] * aux->normal[i];
-        if (g * omni_fabs(D - c->stiffness[i]) * sigma > ROS2_W_DRIFT * (OMNI_R(1.0) + g * omni_fabs(c->stiffness[i]) * sigma))
+        if (omni_fabs(D - c->stiffness[i]) > c->stiffness_drift[i])
             return 0;
         if (omni_fabs(aux->du_dw[i] - c->du_dw[i]) > OMNI_R(0.0))
             return 0;
@@ -198,8 +196,12 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
     c->enabled = in->enabled;
     for (int a = 0; a < 3; a++)
         c->vel[a] = y[Y_VEL + a];
+    c->vel_drift = ROS2_W_DRIFT / g;
     for (int i = 0; i < m->n; i++) {
-        c->stiffness[i] = -aux->dmu[i] * aux->normal[i];
+        /* the drift that moves the wheel's entry of W by ROS2_W_DRIFT of itself */
+        const omni_real D = -aux->dmu[i] * aux->normal[i], sigma = m->wd[i].w_weight;
+        c->stiffness[i] = D;
+        c->stiffness_drift[i] = ROS2_W_DRIFT * (OMNI_R(1.0) + g * omni_fabs(D) * sigma) / (g * sigma);
         c->du_dw[i] = aux->du_dw[i];
     }
 }

@@ -251,8 +251,10 @@ typedef struct {
     omni_w_factors w;
     omni_real g;                          /* s, gamma h it was factored for; 0: none yet */
     omni_real stiffness[OMNI_MAX_WHEELS]; /* N s/m, each wheel's dF/ds then */
+    omni_real stiffness_drift[OMNI_MAX_WHEELS]; /* N s/m, how far it may move with this W */
     omni_real du_dw[OMNI_MAX_WHEELS];     /* V s/rad, each driver's dU/dw then */
     omni_real vel[3];                     /* the body velocity then */
+    omni_real vel_drift;                  /* how far it may move with this W */
     uint32_t model_key;                   /* omni_model.jacobian_key of the model then */
     uint32_t factorizations;              /* times W was factored since reset (diagnostic) */
     int enabled;                          /* the drivers were enabled */
