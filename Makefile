@@ -169,7 +169,7 @@ mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
 	@for t in $(MCU_TARGETS); do \
 	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)";; \
 	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)";; esac; \
-	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" omni_step_f $$qemu || exit 1; \
+	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" omni_step_f2 $$qemu || exit 1; \
 	done
 
 test-mcu: mcu float-build

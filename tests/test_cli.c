@@ -387,6 +387,17 @@ START_TEST(install_and_link_the_readme_harness)
              tmp, tmp, tmp, sanitize != NULL ? sanitize : "", tmp, tmp);
     int rc = system(cmd);
     ck_assert_msg(rc == 0, "the README's harness did not build or run: %s", tmp_file("cc.txt"));
+
+    /* The same program with the other number type's header must not link
+     * against this library (the exported names carry the type). */
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && cc -std=c99 harness.c $(PKG_CONFIG_PATH='%s/stage/usr/lib/pkgconfig' "
+             "PKG_CONFIG_SYSROOT_DIR='%s/stage' pkg-config --cflags --libs omnisim) %s -lm -o other > other.txt 2>&1",
+             tmp, tmp, tmp, strcmp(OMNI_NUM_NAME, "float") == 0 ? "-UOMNI_NUM_FLOAT" : "-DOMNI_NUM_FLOAT");
+    ck_assert_msg(system(cmd) != 0, "a header of the other number type linked against the %s library", OMNI_NUM_NAME);
+    char *why = tmp_file("other.txt");
+    ck_assert_msg(strstr(why, "undefined reference") != NULL, "expected a link error, got: %s", why);
+    free(why);
 }
 END_TEST
 

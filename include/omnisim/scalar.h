@@ -8,14 +8,21 @@
  * through OMNI_R() and functions through the omni_* names below, so that a
  * different number type changes this header and nothing else.
  *
- * Public function names are remapped per number type (omni_step becomes
- * omni_step_d or omni_step_f), so a header and a library of different builds
- * fail to link instead of running wrongly.
+ * Public function names are remapped per number type and layout version
+ * (omni_step becomes omni_step_d2 or omni_step_f2), so a header and a library
+ * of different builds, or of versions whose structs differ, fail to link
+ * instead of running wrongly.
  */
 #ifndef OMNISIM_SCALAR_H
 #define OMNISIM_SCALAR_H
 
 #include <math.h>
+
+/* Bumped whenever a public struct's layout or a public function's
+ * parameters change: it is part of every exported name. */
+#define OMNI_ABI_VERSION 2
+#define OMNI_ABI_NAME(name, type, version) OMNI_ABI_NAME_(name, type, version)
+#define OMNI_ABI_NAME_(name, type, version) name##_##type##version
 
 #if defined(OMNI_NUM_FIXED)
 
@@ -26,7 +33,7 @@
 typedef float omni_real;
 #define OMNI_R(x) ((float)(x))
 #define OMNI_NUM_NAME "float"
-#define OMNI_ABI(name) name##_f
+#define OMNI_ABI(name) OMNI_ABI_NAME(name, f, OMNI_ABI_VERSION)
 #define omni_sqrt sqrtf
 #define omni_sin sinf
 #define omni_cos cosf
@@ -42,7 +49,7 @@ typedef float omni_real;
 typedef double omni_real;
 #define OMNI_R(x) ((double)(x))
 #define OMNI_NUM_NAME "double"
-#define OMNI_ABI(name) name##_d
+#define OMNI_ABI(name) OMNI_ABI_NAME(name, d, OMNI_ABI_VERSION)
 #define omni_sqrt sqrt
 #define omni_sin sin
 #define omni_cos cos
