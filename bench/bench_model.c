@@ -217,7 +217,7 @@ int main(int argc, char **argv)
      * encoder (cpr = 0), which separates integration error from the effect of
      * counts that move to a neighbouring tick. RK4 at the same step, for
      * scale: it shows how much of the error any 1 ms integrator makes. */
-    int ok_as_is = 1, ok_ideal = 1;
+    int ok_as_is = 1, ok_ideal = 1, rk4_as_is = 1;
     for (int pass = 0; pass < 2; pass++) {
         if (pass == 1 && sc->params.cpr == 0)
             break;
@@ -231,13 +231,19 @@ int main(int argc, char **argv)
         int ok = accuracy(variant, OMNI_INTEGRATOR_DEFAULT, dt, label);
         *(pass == 0 ? &ok_as_is : &ok_ideal) = ok;
         printf("\n");
-        accuracy(variant, OMNI_INTEGRATOR_RK4, dt, label);
+        int rk4_ok = accuracy(variant, OMNI_INTEGRATOR_RK4, dt, label);
+        if (pass == 0)
+            rk4_as_is = rk4_ok;
         printf("\n");
         free(variant);
     }
-    printf("accuracy target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, worst over the run): as the scenario says %s; "
-           "with an ideal encoder %s\n",
-           ok_as_is ? "met" : "NOT met", sc->params.cpr == 0 ? "(same)" : ok_ideal ? "met" : "NOT met");
+    printf("accuracy target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, worst over the run):\n"
+           "  integration error (ideal encoder): %s\n",
+           (sc->params.cpr == 0 ? ok_as_is : ok_ideal) ? "met" : "NOT met");
+    if (sc->params.cpr != 0)
+        printf("  with the scenario's %d-count encoder: %s (RK4 at the same step: %s; counts that move to the\n"
+               "  neighbouring tick kick the controller, whatever the integrator: docs/model.md)\n",
+               (int)sc->params.cpr, ok_as_is ? "met" : "NOT met", rk4_as_is ? "met" : "NOT met");
     printf("\ntargets: model alone >= 5000x: %s; CLI with CSV >= 300x: %s\n",
            sps_default * dt >= 5000 ? "met" : "NOT met", wall > 0 && sc->duration / wall >= 300 ? "met" : "NOT met");
     free(sc);
