@@ -272,11 +272,12 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
 
     /* The largest of the scaled errors |e| / (atol + rtol |y|): independent
      * quotients and a running maximum, no data-dependent branch. */
-    omni_real norm = OMNI_R(0.0);
+    omni_real norm = OMNI_R(0.0), poison = OMNI_R(0.0);
     for (int k = Y_VEL; k < block_end; k++) {
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
         omni_real r = omni_fabs(err[k - Y_VEL]) / (tol + ROS2_RTOL * omni_fabs(y[k]));
         norm = r > norm ? r : norm;
+        poison += r * OMNI_R(0.0); /* NaN if some r is */
     }
 
     /* The linearisation holds while the friction curve's chord slope mu(s)/s
@@ -295,7 +296,11 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
         omni_real change = (hi - lo) / (lo * (ROS2_CHORD_RATIO - OMNI_R(1.0)));
         change = aux2.normal[i] > OMNI_R(0.0) ? change : OMNI_R(0.0);
         norm = change > norm ? change : norm;
+        poison += change * OMNI_R(0.0);
     }
+    /* (a NaN anywhere: NaN; a singular W: 1e30, so the substep shrinks) */
+    if (!omni_isfinite(poison))
+        return poison;
     return invertible ? norm : OMNI_R(1e30);
 }
 
@@ -314,13 +319,19 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
         if (last)
             h = dt - done;
         omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL, shape);
-        if (err <= OMNI_R(1.0) || h <= h_min) {
+        const int broken = !(err <= OMNI_R(1e30)); /* NaN: reject and shrink, and at h_min give up */
+        if (broken)
+            err = OMNI_R(1e30);
+        /* (the last substep, dt - done, may exceed h_min by a rounding) */
+        if (err <= OMNI_R(1.0) || h <= h_min * (OMNI_R(1.0) + OMNI_R(1e-6))) {
             const omni_real heading_before = y[Y_POSE + 2];
             for (int k = 0; k < size; k++)
                 y[k] += incr[k];
             t = trig_turned(t, y[Y_POSE + 2], y[Y_POSE + 2] - heading_before);
             done = last ? dt : done + h;
             substeps++;
+            if (broken)
+                break; /* the caller's check of the state ends the run */
         }
         /* The usual controller for an order-1 estimate: h ~ err^-1/2. */
         omni_real factor = err > OMNI_R(1e-8) ? OMNI_R(0.9) / omni_sqrt(err) : OMNI_R(4.0);

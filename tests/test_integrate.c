@@ -217,6 +217,37 @@ START_TEST(carried_heading_trig_keeps_unit_length_in_a_long_turn)
 }
 END_TEST
 
+START_TEST(non_finite_state_ends_the_step_as_diverged)
+{
+    /* A NaN in the state makes every error estimate NaN: the default
+     * integrator must give up at its smallest substep (not loop), and both
+     * integrators report divergence and keep the state as it was. */
+    for (int integrator = 0; integrator < 2; integrator++) {
+        omni_params p;
+        omni_model m;
+        omni_state s;
+        omni_inputs in;
+        paper_params(&p);
+        p.integrator = integrator == 0 ? OMNI_INTEGRATOR_DEFAULT : OMNI_INTEGRATOR_RK4;
+        start_at_rest(&m, &p, &s, &in);
+        in.setpoint[0] = 1.0;
+        for (int k = 0; k < 100; k++)
+            ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+        s.wheel[1] = NAN;
+        omni_state before = s;
+        ck_assert_int_eq(omni_control(&m, &s, &in), OMNI_OK);
+        before = s;
+        ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_ERR_DIVERGED);
+        /* the physical state as it was (the integrator's W cache may have moved) */
+        int same = memcmp(before.pose, s.pose, sizeof s.pose) == 0 && memcmp(before.vel, s.vel, sizeof s.vel) == 0 &&
+                   memcmp(before.enc_count, s.enc_count, sizeof s.enc_count) == 0 &&
+                   memcmp(&before.energy, &s.energy, sizeof s.energy) == 0 && before.step == s.step &&
+                   s.wheel[0] == before.wheel[0] && isnan((double)s.wheel[1]) && s.wheel[2] == before.wheel[2];
+        ck_assert_msg(same, "integrator %d changed the state it rejected", integrator);
+    }
+}
+END_TEST
+
 START_TEST(advance_observed_matches_observe_then_advance)
 {
     /* The same outputs, bit for bit, as omni_observe before omni_advance, and
@@ -263,6 +294,7 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, halving_the_step_converges);
     tcase_add_test(tc, keeping_w_changes_the_run_by_far_less_than_its_error);
     tcase_add_test(tc, advance_observed_matches_observe_then_advance);
+    tcase_add_test(tc, non_finite_state_ends_the_step_as_diverged);
     tcase_add_test(tc, w_is_factored_again_for_another_model);
     tcase_add_test(tc, carried_heading_trig_keeps_unit_length_in_a_long_turn);
     suite_add_tcase(s, tc);

@@ -349,7 +349,8 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in);
 
 /* Advances the state by one dt with the held voltages and the inputs' forces.
  * Returns OMNI_ERR_DIVERGED if the new state is non-finite or absurd (then
- * the state keeps its last good value). */
+ * the state keeps its last good value; only the integrator's bookkeeping,
+ * w_cache and substep, may have moved). */
 #define omni_advance OMNI_ABI(omni_advance)
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in);
 

@@ -21,8 +21,10 @@
 /* Bumped whenever a public struct's layout or a public function's
  * parameters change: it is part of every exported name. */
 #define OMNI_ABI_VERSION 2
-#define OMNI_ABI_NAME(name, type, version) OMNI_ABI_NAME_(name, type, version)
-#define OMNI_ABI_NAME_(name, type, version) name##_##type##version
+/* (the type letter is pasted at once, so that no macro named d or f can
+ * change it; the version goes through one level, to be expanded first) */
+#define OMNI_ABI_CAT(name, version) OMNI_ABI_CAT_(name, version)
+#define OMNI_ABI_CAT_(name, version) name##version
 
 #if defined(OMNI_NUM_FIXED)
 
@@ -33,7 +35,7 @@
 typedef float omni_real;
 #define OMNI_R(x) ((float)(x))
 #define OMNI_NUM_NAME "float"
-#define OMNI_ABI(name) OMNI_ABI_NAME(name, f, OMNI_ABI_VERSION)
+#define OMNI_ABI(name) OMNI_ABI_CAT(name##_f, OMNI_ABI_VERSION)
 #define omni_sqrt sqrtf
 #define omni_sin sinf
 #define omni_cos cosf
@@ -49,7 +51,7 @@ typedef float omni_real;
 typedef double omni_real;
 #define OMNI_R(x) ((double)(x))
 #define OMNI_NUM_NAME "double"
-#define OMNI_ABI(name) OMNI_ABI_NAME(name, d, OMNI_ABI_VERSION)
+#define OMNI_ABI(name) OMNI_ABI_CAT(name##_d, OMNI_ABI_VERSION)
 #define omni_sqrt sqrt
 #define omni_sin sin
 #define omni_cos cos
