@@ -160,50 +160,36 @@ int cmd_run(int argc, char **argv)
         goto done;
     }
     double started = wall_seconds();
-    const double dt = (double)m->p.dt;
-    const uint64_t steps = (uint64_t)(sc->duration / dt + 0.5);
-    const uint64_t every = (uint64_t)(sc->output_interval / dt + 0.5);
-    omni_state s;
-    omni_inputs in;
+    const uint64_t every = (uint64_t)(sc->output_interval / (double)m->p.dt + 0.5);
     omni_outputs out = {0};
     double peak_slip[OMNI_MAX_WHEELS] = {0};
-    omni_reset(m, &s);
-    omni_inputs_init(m, &in);
-    double next_event = -INFINITY;
-    for (uint64_t k = 0;; k++) {
-        double t = (double)k * dt;
-        if (t + 1e-9 >= next_event) { /* the schedule changes only at its events */
-            scenario_inputs_at(sc, t, &in);
-            next_event = scenario_next_event(sc, t);
-        }
-        if (omni_control(m, &s, &in) != OMNI_OK) { /* the loader admits finite numbers only */
+    scenario_run run;
+    scenario_run_start(&run, sc, m);
+    for (;;) {
+        int rc = scenario_run_sample(&run, &out);
+        if (rc == OMNI_ERR_INPUT) {
             csv_discard(&csv);
-            fprintf(stderr, "%s: the schedule gave inputs the model rejects at t = %.6g s; no output written\n", path, t);
+            fprintf(stderr, "%s: the schedule gave inputs the model rejects at t = %.6g s; no output written\n", path,
+                    run.t);
             status = EXIT_SIM_FAILED;
             goto done;
         }
-        /* The row at t from the step's own first evaluation; the last row
-         * (no step follows) from omni_observe. */
-        int rc = OMNI_OK;
-        if (k == steps)
-            omni_observe(m, &s, &in, &out);
-        else
-            rc = omni_advance_observed(m, &s, &in, &out);
         for (int i = 0; i < m->n; i++)
             if (fabs((double)out.slip[i]) > peak_slip[i])
                 peak_slip[i] = fabs((double)out.slip[i]);
-        if (k % every == 0 || k == steps)
+        if (run.k % every == 0 || run.last)
             csv_row(&csv, &out);
-        if (k == steps)
+        if (run.last)
             break;
         if (rc != OMNI_OK) {
             csv_discard(&csv);
             fprintf(stderr, "%s: the simulation diverged at t = %.6g s (state not finite or absurd); "
-                            "no output written. Try a smaller sim.dt or check the parameters.\n", path, t);
+                            "no output written. Try a smaller sim.dt or check the parameters.\n", path, run.t);
             status = EXIT_SIM_FAILED;
             goto done;
         }
     }
+    const omni_state s = run.s;
     double sim_wall = wall_seconds() - started;
     if (csv_commit(&csv, err, sizeof err) != 0) {
         fprintf(stderr, "omnisim: %s\n", err);

@@ -703,6 +703,39 @@ double scenario_next_event(const scenario *sc, double t)
     return next;
 }
 
+void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m)
+{
+    r->sc = sc;
+    r->m = m;
+    omni_reset(m, &r->s);
+    omni_inputs_init(m, &r->in);
+    r->steps = (uint64_t)(sc->duration / (double)m->p.dt + 0.5);
+    r->k = 0;
+    r->t = 0.0;
+    r->last = 0;
+    r->next = 0;
+    r->next_event = -INFINITY;
+}
+
+int scenario_run_sample(scenario_run *r, omni_outputs *out)
+{
+    r->k = r->next++;
+    r->t = (double)r->k * (double)r->m->p.dt;
+    r->last = r->k >= r->steps;
+    if (r->t + 1e-9 >= r->next_event) { /* the schedule changes only at its events */
+        scenario_inputs_at(r->sc, r->t, &r->in);
+        r->next_event = scenario_next_event(r->sc, r->t);
+    }
+    if (omni_control(r->m, &r->s, &r->in) != OMNI_OK) /* the loader admits finite numbers only */
+        return OMNI_ERR_INPUT;
+    if (r->last) {
+        omni_observe(r->m, &r->s, &r->in, out);
+        return OMNI_OK;
+    }
+    /* the signals at t from the step's own first evaluation */
+    return omni_advance_observed(r->m, &r->s, &r->in, out);
+}
+
 void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
 {
     size_t c = latest_at(sc->command, sc->command_count, t);

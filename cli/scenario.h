@@ -58,6 +58,31 @@ void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in);
  * needs to call scenario_inputs_at only then. */
 double scenario_next_event(const scenario *sc, double t);
 
+/* A run of a scenario sample by sample, as omnisim run and sweep drive it:
+ * at each sample t = k dt the schedule's inputs, the controller tick and the
+ * step to the next sample, with the signals at t. */
+typedef struct {
+    const scenario *sc;
+    const omni_model *m;
+    omni_state s;        /* after a sample: the state at the next sample */
+    omni_inputs in;
+    uint64_t k;          /* index of the sample last produced */
+    uint64_t steps;      /* index of the last sample: duration / dt */
+    double t;            /* s, time of the sample last produced */
+    int last;            /* the sample last produced was the final one */
+    uint64_t next;       /* index of the sample to produce */
+    double next_event;   /* s, when the schedule next changes */
+} scenario_run;
+
+void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m);
+
+/* Produces the next sample into *out (the state at t is in it). Returns
+ * OMNI_OK; OMNI_ERR_INPUT if the model rejects the schedule's inputs (then
+ * out is not filled); OMNI_ERR_DIVERGED if the step from t failed (out holds
+ * the sample at t, r->s the last good state). After the final sample
+ * (r->last) no step is taken and r->s is the state at t. */
+int scenario_run_sample(scenario_run *r, omni_outputs *out);
+
 /* Writes every resolved parameter with its unit, one "section.key = value unit" a line. */
 void scenario_print(const scenario *sc, FILE *stream);
 

@@ -514,44 +514,30 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
         }
         csv = &writer;
     }
-    const double dt = (double)m->p.dt;
-    const uint64_t steps = (uint64_t)(sc->duration / dt + 0.5);
-    const uint64_t every = (uint64_t)(sc->output_interval / dt + 0.5);
-    omni_state s;
-    omni_inputs in;
+    const uint64_t every = (uint64_t)(sc->output_interval / (double)m->p.dt + 0.5);
     omni_outputs out = {0};
     omni_metrics_acc acc;
-    omni_reset(m, &s);
-    omni_inputs_init(m, &in);
     omni_metrics_init(&acc, m, (omni_real)sc->duration);
-    double next_event = -INFINITY;
-    for (uint64_t k = 0;; k++) {
-        double t = (double)k * dt;
-        if (t + 1e-9 >= next_event) { /* the schedule changes only at its events */
-            scenario_inputs_at(sc, t, &in);
-            next_event = scenario_next_event(sc, t);
-        }
-        if (omni_control(m, &s, &in) != OMNI_OK) { /* the loader admits finite numbers only */
+    scenario_run sr;
+    scenario_run_start(&sr, sc, m);
+    for (;;) {
+        int rc = scenario_run_sample(&sr, &out);
+        if (rc == OMNI_ERR_INPUT) {
             if (csv != NULL)
                 csv_discard(csv);
-            snprintf(err, sizeof err, "inputs rejected at t = %.6g s", t);
+            snprintf(err, sizeof err, "inputs rejected at t = %.6g s", sr.t);
             format_row(st, run, &ps, NULL, err, row, size);
             return;
         }
-        int rc = OMNI_OK;
-        if (k == steps)
-            omni_observe(m, &s, &in, &out);
-        else
-            rc = omni_advance_observed(m, &s, &in, &out); /* out: the signals at t */
-        omni_metrics_step(&acc, m, &in, &out);
-        if (csv != NULL && (k % every == 0 || k == steps))
+        omni_metrics_step(&acc, m, &sr.in, &out);
+        if (csv != NULL && (sr.k % every == 0 || sr.last))
             csv_row(csv, &out);
-        if (k == steps)
+        if (sr.last)
             break;
         if (rc != OMNI_OK) {
             if (csv != NULL)
                 csv_discard(csv);
-            snprintf(err, sizeof err, "diverged at t = %.6g s", t);
+            snprintf(err, sizeof err, "diverged at t = %.6g s", sr.t);
             format_row(st, run, &ps, NULL, err, row, size);
             return;
         }
@@ -561,7 +547,7 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
         return;
     }
     omni_metrics r;
-    omni_metrics_finish(&acc, m, &s, &r);
+    omni_metrics_finish(&acc, m, &sr.s, &r);
     format_row(st, run, &ps, &r, NULL, row, size);
 }
 
