@@ -158,9 +158,7 @@ omni_heading_trig omni_state_trig(const omni_state *s)
 
 /* Relative change of a wheel's stiffness gamma h dF/ds, in its diagonal
  * entry of W, beyond which W is factored again. */
-#ifndef ROS2_W_DRIFT
 #define ROS2_W_DRIFT OMNI_R(0.02)
-#endif
 
 /* Whether the cached W still serves at g = gamma h with the signals aux at
  * the substep's start: the same g and drive regime, and no wheel's entry of
