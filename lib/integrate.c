@@ -20,6 +20,11 @@
  * speeds, currents) carries a Jacobian; for the other rows (pose, shaft
  * angles, energies) W = I and the scheme is Heun's.
  *
+ * Since any W keeps the order, the factored W lives in the state and is
+ * factored again only when it has drifted from the Jacobian (w_still_serves);
+ * the step is a kernel over the model's shape, instantiated for the common
+ * three-wheel robot (omni_integrate_ros2).
+ *
  * rk4: the classic explicit Runge-Kutta scheme, for reference runs at small
  * steps; it is unstable once h exceeds about 2.8 slip time constants. */
 #include <omnisim/model.h>
