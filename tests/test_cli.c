@@ -29,17 +29,13 @@ static int omnisim(const char *env, const char *args)
     char cmd[8192];
     snprintf(cmd, sizeof cmd, "cd '%s' && %s '%s' %s > '%s/out.txt' 2> '%s/err.txt'", source_root(), env,
              cli_path(), args, tmp, tmp);
-    int rc = system(cmd);
-    ck_assert_msg(rc != -1 && WIFEXITED(rc), "could not run %s", cmd);
-    return WEXITSTATUS(rc);
+    return run_shell(cmd);
 }
 
 
 static char *tmp_file(const char *name)
 {
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", tmp, name);
-    return read_whole_file(path, NULL);
+    return read_file_in(tmp, name);
 }
 
 static int count_files(const char *path)

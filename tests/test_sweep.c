@@ -36,17 +36,13 @@ static int sh(const char *fmt, ...)
     va_end(ap);
     snprintf(cmd, sizeof cmd, "cd '%s' && OMNISIM='%s' TMP='%s' && export OMNISIM TMP && { %s ; } > '%s/out.txt' 2> '%s/err.txt'",
              source_root(), cli_path(), tmp, line, tmp, tmp);
-    int rc = system(cmd);
-    ck_assert_msg(rc != -1 && WIFEXITED(rc), "could not run %s", cmd);
-    return WEXITSTATUS(rc);
+    return run_shell(cmd);
 }
 
 
 static char *tmp_file(const char *name)
 {
-    char path[512];
-    snprintf(path, sizeof path, "%s/%s", tmp, name);
-    return read_whole_file(path, NULL);
+    return read_file_in(tmp, name);
 }
 
 static int count_lines(const char *text)

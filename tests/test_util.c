@@ -3,6 +3,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 void paper_params(omni_params *p)
@@ -111,4 +112,18 @@ void skip_test(const char *reason)
         fprintf(f, "%s\n", reason);
         fclose(f);
     }
+}
+
+char *read_file_in(const char *dir, const char *name)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    return read_whole_file(path, NULL);
+}
+
+int run_shell(const char *cmd)
+{
+    int rc = system(cmd);
+    ck_assert_msg(rc != -1 && WIFEXITED(rc), "could not run %s", cmd);
+    return WEXITSTATUS(rc);
 }

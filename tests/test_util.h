@@ -38,6 +38,13 @@ void remove_temp_dir(const char *path);
  * opened); its length in *size if size is not NULL. */
 char *read_whole_file(const char *path, size_t *size);
 
+/* A file NAME in folder DIR, read as read_whole_file does. */
+char *read_file_in(const char *dir, const char *name);
+
+/* Runs a shell command, failing the test if it could not run or was killed;
+ * returns its exit status. */
+int run_shell(const char *cmd);
+
 /* Runs for duration s at a constant set-point (local frame) from rest. */
 typedef struct {
     omni_state s;
