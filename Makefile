@@ -5,14 +5,16 @@
 VERSION := 0.1.0
 PREFIX ?= /usr/local
 DESTDIR ?=
-# The model's number type (docs/numeric.md): double (the host default) or
-# float (-DOMNI_NUM_FLOAT, for an MCU with a single-precision FPU). Each type
-# builds in its own folder: build/ for double, build-float/ for float.
+# The model's number type (docs/numeric.md): double (the host default),
+# float (-DOMNI_NUM_FLOAT, for an MCU with a single-precision FPU) or fixed
+# (-DOMNI_NUM_FIXED, Q31.32 integers, for an MCU without an FPU). Each type
+# builds in its own folder: build/ for double, build-float/, build-fixed/.
 NUM ?= double
 NUM_CPPFLAGS_double :=
 NUM_CPPFLAGS_float := -DOMNI_NUM_FLOAT
-ifeq ($(filter $(NUM),double float),)
-$(error NUM=$(NUM): the number types are double and float)
+NUM_CPPFLAGS_fixed := -DOMNI_NUM_FIXED
+ifeq ($(filter $(NUM),double float fixed),)
+$(error NUM=$(NUM): the number types are double, float and fixed)
 endif
 NUM_CPPFLAGS := $(NUM_CPPFLAGS_$(NUM))
 BUILD ?= $(if $(filter double,$(NUM)),build,build-$(NUM))

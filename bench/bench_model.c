@@ -37,7 +37,7 @@ static long simulate(const scenario *sc, int integrator, double dt, long every, 
 {
     omni_params p = sc->params;
     p.integrator = integrator;
-    p.dt = (omni_real)dt;
+    p.dt = omni_from_double(dt);
     omni_model m;
     omni_error err;
     if (omni_model_init(&m, &p, &err) != OMNI_OK) {
@@ -59,8 +59,8 @@ static long simulate(const scenario *sc, int integrator, double dt, long every, 
         if (samples != NULL && k % every == 0) {
             sample *o = &samples[k / every];
             for (int j = 0; j < 3; j++) {
-                o->pose[j] = (double)s.pose[j];
-                o->vel[j] = (double)s.vel[j];
+                o->pose[j] = omni_to_double(s.pose[j]);
+                o->vel[j] = omni_to_double(s.vel[j]);
             }
         }
         if (k == steps)

@@ -14,14 +14,19 @@ static void print_num(FILE *out, double v)
 }
 
 /* A signal's scale as the decimal the table gives it: the float build stores
- * 0.01 as 0.00999999978, and the file should say 0.01 whatever the build. */
+ * 0.01 as 0.00999999978 (fixed point 0.0100000000093), and the file should say 0.01
+ * whatever the build. */
 static double decimal_scale(omni_real scale)
 {
+    char text[48];
 #if defined(OMNI_NUM_FLOAT)
-    char text[32];
     snprintf(text, sizeof text, "%.7g", (double)scale);
     return strtod(text, NULL);
+#elif defined(OMNI_NUM_FIXED) /* resolution 2.3e-10: the decimal to 1e-9 */
+    snprintf(text, sizeof text, "%.9f", omni_to_double(scale));
+    return strtod(text, NULL);
 #else
+    (void)text;
     return scale;
 #endif
 }

@@ -60,19 +60,19 @@ void csv_row(csv_writer *w, const omni_outputs *out)
 {
     double v[7 + 7 * OMNI_MAX_WHEELS];
     size_t n = 0;
-    v[n++] = (double)out->t;
+    v[n++] = omni_to_double(out->t);
     for (int j = 0; j < 3; j++)
-        v[n++] = (double)out->pose[j];
+        v[n++] = omni_to_double(out->pose[j]);
     for (int j = 0; j < 3; j++)
-        v[n++] = (double)out->vel[j];
+        v[n++] = omni_to_double(out->vel[j]);
     for (int i = 0; i < w->wheels; i++) {
-        v[n++] = (double)out->wheel[i];
-        v[n++] = (double)out->wheel_set[i];
-        v[n++] = (double)out->slip[i];
-        v[n++] = (double)out->force[i];
-        v[n++] = (double)out->normal[i];
-        v[n++] = (double)out->current[i];
-        v[n++] = (double)out->voltage[i];
+        v[n++] = omni_to_double(out->wheel[i]);
+        v[n++] = omni_to_double(out->wheel_set[i]);
+        v[n++] = omni_to_double(out->slip[i]);
+        v[n++] = omni_to_double(out->force[i]);
+        v[n++] = omni_to_double(out->normal[i]);
+        v[n++] = omni_to_double(out->current[i]);
+        v[n++] = omni_to_double(out->voltage[i]);
     }
     char line[sizeof v / sizeof v[0] * FORMAT_G9_MAX + 1];
     fwrite(line, 1, format_g9_row(line, v, n), w->file);

@@ -47,9 +47,9 @@ static int draw_field(const scenario *sc, const char *dir, const char *csv_path)
     plot_geometry geometry;
     geometry.wheel_count = sc->params.wheel_count;
     for (int i = 0; i < geometry.wheel_count; i++) {
-        geometry.angle_deg[i] = (double)sc->params.wheel[i].angle * 180.0 / 3.14159265358979323846;
-        geometry.distance[i] = (double)sc->params.wheel[i].distance;
-        geometry.radius[i] = (double)sc->params.wheel[i].radius;
+        geometry.angle_deg[i] = omni_to_double(sc->params.wheel[i].angle) * 180.0 / 3.14159265358979323846;
+        geometry.distance[i] = omni_to_double(sc->params.wheel[i].distance);
+        geometry.radius[i] = omni_to_double(sc->params.wheel[i].radius);
     }
     int rc = plot_field(csv_path, dir, sc->name, &geometry, err, sizeof err);
     if (rc == PLOT_UNAVAILABLE)
@@ -160,7 +160,7 @@ int cmd_run(int argc, char **argv)
         goto done;
     }
     double started = wall_seconds();
-    const uint64_t every = (uint64_t)(sc->output_interval / (double)m->p.dt + 0.5);
+    const uint64_t every = (uint64_t)(sc->output_interval / omni_to_double(m->p.dt) + 0.5);
     omni_outputs out = {0};
     double peak_slip[OMNI_MAX_WHEELS] = {0};
     scenario_run run;
@@ -175,8 +175,8 @@ int cmd_run(int argc, char **argv)
             goto done;
         }
         for (int i = 0; i < m->n; i++)
-            if (fabs((double)out.slip[i]) > peak_slip[i])
-                peak_slip[i] = fabs((double)out.slip[i]);
+            if (fabs(omni_to_double(out.slip[i])) > peak_slip[i])
+                peak_slip[i] = fabs(omni_to_double(out.slip[i]));
         if (run.k % every == 0 || run.last)
             csv_row(&csv, &out);
         if (run.last)
@@ -205,10 +205,10 @@ int cmd_run(int argc, char **argv)
 
     printf("%s: %.6g s simulated in %.3f s wall (%.0fx real time; the model and CSV alone %.3f s)\n", sc->name,
            sc->duration, wall, sc->duration / (wall > 1e-9 ? wall : 1e-9), sim_wall);
-    printf("  final pose      x %.4f m  y %.4f m  heading %.4f rad\n", (double)s.pose[0], (double)s.pose[1],
-           (double)s.pose[2]);
-    printf("  final velocity  vx %.4f m/s  vy %.4f m/s  omega %.4f rad/s\n", (double)s.vel[0], (double)s.vel[1],
-           (double)s.vel[2]);
+    printf("  final pose      x %.4f m  y %.4f m  heading %.4f rad\n", omni_to_double(s.pose[0]), omni_to_double(s.pose[1]),
+           omni_to_double(s.pose[2]));
+    printf("  final velocity  vx %.4f m/s  vy %.4f m/s  omega %.4f rad/s\n", omni_to_double(s.vel[0]), omni_to_double(s.vel[1]),
+           omni_to_double(s.vel[2]));
     printf("  peak slip      ");
     for (int i = 0; i < m->n; i++)
         printf(" wheel %d %.4f m/s%s", i + 1, peak_slip[i], i + 1 < m->n ? "," : "\n");

@@ -244,8 +244,8 @@ static int parse_table(loader *ld, entry *e, omni_params *p)
             return failf(ld, e, "friction.table: '%s:%s' is not two numbers", tok, colon + 1);
         if (count == OMNI_MAX_TABLE)
             return failf(ld, e, "friction.table: more than %d points", OMNI_MAX_TABLE);
-        p->table_slip[count] = (omni_real)s;
-        p->table_mu[count] = (omni_real)mu;
+        p->table_slip[count] = omni_from_double(s);
+        p->table_mu[count] = omni_from_double(mu);
         count++;
     }
     p->table_count = count;
@@ -287,7 +287,7 @@ static int apply_param(loader *ld, entry *e, const omni_param_info *info, omni_p
             *(int *)field = (int)v;
         return 0;
     }
-    *(omni_real *)field = (omni_real)(v * info->scale);
+    *(omni_real *)field = omni_from_double(v * info->scale);
     return 0;
 }
 
@@ -522,7 +522,7 @@ static int resolve(loader *ld, scenario *sc)
         char name[SECTION_SIZE];
         snprintf(name, sizeof name, "wheel.%d", i);
         if (find(ld, name, "normal") == NULL)
-            p->wheel[i - 1].normal = p->mass * p->gravity / (omni_real)wheels;
+            p->wheel[i - 1].normal = OMNI_DIV(OMNI_MUL(p->mass, p->gravity), omni_from_int(wheels));
         if (p->friction_model == OMNI_FRICTION_TABLE && entry_of(ld, "friction", "mu_max", i) == NULL)
             p->wheel[i - 1].mu_max = peak;
     }
@@ -573,7 +573,7 @@ static int resolve(loader *ld, scenario *sc)
         return failf(ld, ctl, "controller.type = none needs [command] frame = voltage (terminal volts per wheel)");
     if (p->controller_type != OMNI_CONTROLLER_NONE && sc->command_frame == SCENARIO_FRAME_VOLTAGE)
         return failf(ld, frame, "[command] frame = voltage needs controller.type = none");
-    if (!whole_multiple(sc->output_interval, (double)p->dt))
+    if (!whole_multiple(sc->output_interval, omni_to_double(p->dt)))
         return failf(ld, find(ld, "output", "interval"), "output.interval must be a whole multiple of sim.dt");
     return 0;
 }
@@ -709,7 +709,7 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
     r->m = m;
     omni_reset(m, &r->s);
     omni_inputs_init(m, &r->in);
-    r->steps = (uint64_t)(sc->duration / (double)m->p.dt + 0.5);
+    r->steps = (uint64_t)(sc->duration / omni_to_double(m->p.dt) + 0.5);
     r->k = 0;
     r->t = 0.0;
     r->last = 0;
@@ -720,7 +720,7 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
 int scenario_run_sample(scenario_run *r, omni_outputs *out)
 {
     r->k = r->next++;
-    r->t = (double)r->k * (double)r->m->p.dt;
+    r->t = (double)r->k * omni_to_double(r->m->p.dt);
     r->last = r->k >= r->steps;
     if (r->t + 1e-9 >= r->next_event) { /* the schedule changes only at its events */
         scenario_inputs_at(r->sc, r->t, &r->in);
@@ -744,12 +744,12 @@ void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
     in->frame = sc->command_frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
         double v = c > 0 && i < (sc->command_frame == OMNI_FRAME_LOCAL ? 3 : n) ? sc->command[c - 1].value[i] : 0.0;
-        in->setpoint[i] = sc->command_frame == SCENARIO_FRAME_VOLTAGE ? OMNI_R(0.0) : (omni_real)v;
-        in->voltage[i] = sc->command_frame == SCENARIO_FRAME_VOLTAGE ? (omni_real)v : OMNI_R(0.0);
+        in->setpoint[i] = sc->command_frame == SCENARIO_FRAME_VOLTAGE ? OMNI_R(0.0) : omni_from_double(v);
+        in->voltage[i] = sc->command_frame == SCENARIO_FRAME_VOLTAGE ? omni_from_double(v) : OMNI_R(0.0);
     }
     for (int k = 0; k < 2; k++)
-        in->force[k] = e > 0 ? (omni_real)sc->external[e - 1].value[k] : OMNI_R(0.0);
-    in->torque = e > 0 ? (omni_real)sc->external[e - 1].value[2] : OMNI_R(0.0);
+        in->force[k] = e > 0 ? omni_from_double(sc->external[e - 1].value[k]) : OMNI_R(0.0);
+    in->torque = e > 0 ? omni_from_double(sc->external[e - 1].value[2]) : OMNI_R(0.0);
 }
 
 /* Significant digits of a parameter as `check` prints it: a float holds about
@@ -767,14 +767,14 @@ static void print_value(FILE *out, const omni_param_info *info, const omni_param
         fprintf(out, "%s", info->names[*(const int *)field]);
     else if (info->kind == OMNI_PARAM_TABLE)
         for (int k = 0; k < p->table_count; k++)
-            fprintf(out, "%s%.*g:%.*g", k ? ", " : "", PARAM_DIGITS, (double)p->table_slip[k], PARAM_DIGITS,
-                    (double)p->table_mu[k]);
+            fprintf(out, "%s%.*g:%.*g", k ? ", " : "", PARAM_DIGITS, omni_to_double(p->table_slip[k]), PARAM_DIGITS,
+                    omni_to_double(p->table_mu[k]));
     else if (info->kind == OMNI_PARAM_INT && info->max > 2147483647.0)
         fprintf(out, "%lu", (unsigned long)*(const uint32_t *)field);
     else if (info->kind == OMNI_PARAM_INT)
         fprintf(out, "%ld", (long)(info->size == sizeof(int32_t) ? *(const int32_t *)field : *(const int *)field));
     else
-        fprintf(out, "%.*g", PARAM_DIGITS, (double)*(const omni_real *)field / info->scale);
+        fprintf(out, "%.*g", PARAM_DIGITS, omni_to_double(*(const omni_real *)field) / info->scale);
     if (info->unit[0] != '\0' && info->kind != OMNI_PARAM_ENUM)
         fprintf(out, " %s", info->unit);
     fputc('\n', out);
@@ -802,7 +802,7 @@ void scenario_print(const scenario *sc, FILE *out)
                 continue;
             fprintf(out, "wheel.%d.%s = ", i + 1, info->key);
             if (derived && info->offset == offsetof(omni_wheel_params, normal))
-                fprintf(out, "%.*g N (at rest, from load.mode = %s)\n", PARAM_DIGITS, (double)m->load_static[i],
+                fprintf(out, "%.*g N (at rest, from load.mode = %s)\n", PARAM_DIGITS, omni_to_double(m->load_static[i]),
                         p->load_mode == OMNI_LOAD_COG ? "cog" : "dynamic");
             else
                 print_value(out, info, p, i);

@@ -74,7 +74,7 @@ typedef struct {
 
 static uint64_t stamp_us(const serve_ctx *x)
 {
-    return (uint64_t)((double)x->s.step * (double)x->m.p.dt * 1e6 + 0.5);
+    return (uint64_t)((double)x->s.step * omni_to_double(x->m.p.dt) * 1e6 + 0.5);
 }
 
 static void emit(serve_ctx *x, const omni_can_frame *f, int except)
@@ -110,7 +110,7 @@ static void run_steps(serve_ctx *x, uint64_t n)
             break;
         }
         if (x->sc->external_count > 0) {
-            scenario_inputs_at(x->sc, (double)omni_time(&x->m, &x->s), &x->ext);
+            scenario_inputs_at(x->sc, omni_to_double(omni_time(&x->m, &x->s)), &x->ext);
             x->in.force[0] = x->ext.force[0];
             x->in.force[1] = x->ext.force[1];
             x->in.torque = x->ext.torque;
@@ -193,7 +193,7 @@ static void flush_io(serve_ctx *x)
 
 static int64_t wall_of_step(const serve_ctx *x, uint64_t step)
 {
-    return (int64_t)((double)step * (double)x->m.p.dt / x->speed * 1e9);
+    return (int64_t)((double)step * omni_to_double(x->m.p.dt) / x->speed * 1e9);
 }
 
 static void record_lateness(serve_ctx *x, int64_t late)
@@ -223,7 +223,7 @@ static double percentile_us(const serve_ctx *x, double p)
 
 static void loop_realtime(serve_ctx *x)
 {
-    double dt = (double)x->m.p.dt;
+    double dt = omni_to_double(x->m.p.dt);
     uint64_t batch = (uint64_t)floor(MIN_TICK_WALL_S * x->speed / dt);
     if (batch < 1)
         batch = 1;
@@ -325,11 +325,11 @@ static void print_summary(serve_ctx *x, int64_t wall_ns)
                       : stop_signal == SIGINT  ? "SIGINT"
                                                : "stopped";
     fprintf(stderr, "omnisim serve: stopped (%s) at t=%.6f s (simulated) after %.3f s (wall)\n",
-            why, (double)omni_time(&x->m, &x->s), (double)wall_ns / 1e9);
+            why, omni_to_double(omni_time(&x->m, &x->s)), (double)wall_ns / 1e9);
     fprintf(stderr,
             "omnisim serve: final x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
-            (double)x->s.pose[0], (double)x->s.pose[1], (double)x->s.pose[2],
-            (double)x->s.vel[0], (double)x->s.vel[1], (double)x->s.vel[2]);
+            omni_to_double(x->s.pose[0]), omni_to_double(x->s.pose[1]), omni_to_double(x->s.pose[2]),
+            omni_to_double(x->s.vel[0]), omni_to_double(x->s.vel[1]), omni_to_double(x->s.vel[2]));
     const omni_can_node *n = &x->node;
     fprintf(stderr,
             "omnisim serve: can frames_in=%lu commands=%lu drive_controls=%lu requests=%lu "
@@ -520,7 +520,7 @@ int cmd_serve(int argc, char **argv)
     unsigned node = node_id >= 0 ? (unsigned)node_id : (unsigned)sc->can_node;
     double per = period > 0.0 ? period : sc->can_period;
     double tmo = timeout >= 0.0 ? timeout : sc->can_timeout;
-    if (omni_can_node_init(&x->node, &x->m, node, (omni_real)per, (omni_real)tmo) != OMNI_OK) {
+    if (omni_can_node_init(&x->node, &x->m, node, omni_from_double(per), omni_from_double(tmo)) != OMNI_OK) {
         fprintf(stderr, "omnisim serve: bad [can] settings (node %u, period %g s, timeout %g s)\n",
                 node, per, tmo);
         goto out;
@@ -529,7 +529,7 @@ int cmd_serve(int argc, char **argv)
     x->speed = speed;
     if (duration > 0.0) {
         x->has_end = 1;
-        x->end_step = (uint64_t)ceil(duration / (double)x->m.p.dt - 1e-9);
+        x->end_step = (uint64_t)ceil(duration / omni_to_double(x->m.p.dt) - 1e-9);
     }
     const char *bus_name = bus != NULL ? bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
 

@@ -413,17 +413,17 @@ static int metric_values(const omni_metrics *r, double *v)
 {
     int n = 0;
     for (int j = 0; j < r->axes; j++) {
-        v[n++] = (double)r->rise_time[j];
-        v[n++] = (double)r->settling_time[j];
-        v[n++] = (double)r->overshoot[j];
-        v[n++] = (double)r->steady_state_error[j];
+        v[n++] = omni_to_double(r->rise_time[j]);
+        v[n++] = omni_to_double(r->settling_time[j]);
+        v[n++] = omni_to_double(r->overshoot[j]);
+        v[n++] = omni_to_double(r->steady_state_error[j]);
     }
     for (int i = 0; i < r->wheels; i++)
-        v[n++] = (double)r->peak_slip[i];
-    v[n++] = (double)r->path_error;
-    v[n++] = (double)r->heading_drift;
-    v[n++] = (double)r->energy;
-    v[n++] = (double)r->peak_current;
+        v[n++] = omni_to_double(r->peak_slip[i]);
+    v[n++] = omni_to_double(r->path_error);
+    v[n++] = omni_to_double(r->heading_drift);
+    v[n++] = omni_to_double(r->energy);
+    v[n++] = omni_to_double(r->peak_current);
     return n;
 }
 
@@ -514,10 +514,10 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
         }
         csv = &writer;
     }
-    const uint64_t every = (uint64_t)(sc->output_interval / (double)m->p.dt + 0.5);
+    const uint64_t every = (uint64_t)(sc->output_interval / omni_to_double(m->p.dt) + 0.5);
     omni_outputs out = {0};
     omni_metrics_acc acc;
-    omni_metrics_init(&acc, m, (omni_real)sc->duration);
+    omni_metrics_init(&acc, m, omni_from_double(sc->duration));
     scenario_run sr;
     scenario_run_start(&sr, sc, m);
     for (;;) {

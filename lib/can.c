@@ -99,8 +99,8 @@ static int64_t int_limit_hi(const omni_can_signal_info *sg)
 static int64_t to_raw(const omni_can_signal_info *sg, omni_real value)
 {
     int64_t lo = int_limit_lo(sg), hi = int_limit_hi(sg);
-    omni_real lo_r = (omni_real)lo, hi_r = (omni_real)hi;
-    omni_real x = value / sg->scale;
+    omni_real lo_r = omni_from_int(lo), hi_r = omni_from_int(hi);
+    omni_real x = OMNI_DIV(value, sg->scale);
     if (!omni_isfinite(x))
         return x > OMNI_R(0) ? hi : (x < OMNI_R(0) ? lo : 0);
     x = x < OMNI_R(0) ? -omni_floor(OMNI_R(0.5) - x) : omni_floor(x + OMNI_R(0.5));
@@ -108,7 +108,7 @@ static int64_t to_raw(const omni_can_signal_info *sg, omni_real value)
         return lo;
     if (!(x < hi_r))
         return hi;
-    return (int64_t)x;
+    return (int64_t)omni_to_int(x);
 }
 
 static void put_raw(uint8_t *data, const omni_can_signal_info *sg, int64_t raw)
@@ -148,15 +148,15 @@ void omni_can_unpack(int msg, const omni_can_frame *f, omni_real value[])
         return;
     const omni_can_msg_info *info = &omni_can_msgs[msg];
     for (int i = 0; i < info->signal_count; i++)
-        value[i] = (omni_real)get_raw(f->data, &info->signal[i]) * info->signal[i].scale;
+        value[i] = OMNI_MUL(omni_from_int(get_raw(f->data, &info->signal[i])), info->signal[i].scale);
 }
 
 omni_real omni_can_wrap_angle(omni_real a)
 {
     if (!omni_isfinite(a))
         return a;
-    const omni_real two_pi = OMNI_R(2) * OMNI_PI;
-    omni_real w = a + two_pi * omni_floor((OMNI_PI - a) / two_pi);
+    const omni_real two_pi = OMNI_MUL(OMNI_R(2), OMNI_PI);
+    omni_real w = a + OMNI_MUL(two_pi, omni_floor(OMNI_DIV(OMNI_PI - a, two_pi)));
     /* guard the ends against rounding in the line above */
     if (w > OMNI_PI)
         w -= two_pi;
@@ -189,8 +189,8 @@ void omni_can_telemetry(const omni_model *m, const omni_state *s, const omni_out
         break;
     case OMNI_CAN_STATUS:
         v[0] = omni_time(m, s);
-        v[1] = (omni_real)(o->flags & 0xFFu);
-        v[2] = (omni_real)(rx_errors > 255u ? 255u : rx_errors);
+        v[1] = omni_from_int((o->flags & 0xFFu));
+        v[2] = omni_from_int((rx_errors > 255u ? 255u : rx_errors));
         break;
     default:
         memset(f, 0, sizeof *f);
@@ -281,13 +281,13 @@ int omni_can_node_init(omni_can_node *n, const omni_model *m, unsigned node, omn
     if (node > OMNI_CAN_NODE_MAX || !omni_isfinite(period) || !omni_isfinite(timeout) ||
         !(period > OMNI_R(0)) || timeout < OMNI_R(0) || !(dt > OMNI_R(0)))
         return OMNI_ERR_PARAM;
-    omni_real ps = omni_floor(period / dt + OMNI_R(0.5));
-    omni_real ts = timeout > OMNI_R(0) ? -omni_floor(-(timeout / dt) + OMNI_R(1e-9)) : OMNI_R(0);
+    omni_real ps = omni_floor(OMNI_DIV(period, dt) + OMNI_R(0.5));
+    omni_real ts = timeout > OMNI_R(0) ? -omni_floor(-(OMNI_DIV(timeout, dt)) + OMNI_R(1e-9)) : OMNI_R(0);
     if (ps > OMNI_R(1e15) || ts > OMNI_R(1e15))
         return OMNI_ERR_PARAM;
     n->node = node;
-    n->period_steps = ps < OMNI_R(1) ? 1u : (uint64_t)ps;
-    n->timeout_steps = timeout > OMNI_R(0) && ts < OMNI_R(1) ? 1u : (uint64_t)ts;
+    n->period_steps = ps < OMNI_R(1) ? 1u : (uint64_t)omni_to_int(ps);
+    n->timeout_steps = timeout > OMNI_R(0) && ts < OMNI_R(1) ? 1u : (uint64_t)omni_to_int(ts);
     return OMNI_OK;
 }
 

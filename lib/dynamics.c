@@ -34,24 +34,24 @@ void omni_jacobian_eval(const omni_model *restrict m, const omni_real *restrict 
     jac->body[1][2] -= v[0];
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
-        const omni_real D = -aux->dmu[i] * aux->normal[i]; /* dF/ds <= 0 */
+        const omni_real D = OMNI_MUL(-aux->dmu[i], aux->normal[i]); /* dF/ds <= 0 */
         for (int a = 0; a < 3; a++) {
             for (int b = 0; b < 3; b++)
-                jac->body[a][b] += D * d->jb[a][b];
-            jac->body_wheel[a][i] = D * d->jbw[a];
-            jac->wheel_body[i][a] = D * d->jwb[a];
+                jac->body[a][b] += OMNI_MUL(D, d->jb[a][b]);
+            jac->body_wheel[a][i] = OMNI_MUL(D, d->jbw[a]);
+            jac->wheel_body[i][a] = OMNI_MUL(D, d->jwb[a]);
         }
         /* The wheel's own entries; without inductance the current follows
          * the voltage, I = (U - emf) / R, and folds into d(dw/dt)/dw. */
         const omni_real dU = in->enabled ? aux->du_dw[i] - emf_k : OMNI_R(0.0);
-        const omni_real ww = D * d->jww - d->dw_dw;
+        const omni_real ww = OMNI_MUL(D, d->jww) - d->dw_dw;
         if (inductive) {
             jac->ww[i] = ww;
             jac->wi[i] = d->dw_di;
-            jac->iw[i] = dU * m->inv_inductance;
-            jac->ii[i] = -R * m->inv_inductance;
+            jac->iw[i] = OMNI_MUL(dU, m->inv_inductance);
+            jac->ii[i] = OMNI_MUL(-R, m->inv_inductance);
         } else {
-            jac->ww[i] = ww + d->dw_di * dU * m->inv_resistance;
+            jac->ww[i] = ww + OMNI_MUL(OMNI_MUL(d->dw_di, dU), m->inv_resistance);
             jac->wi[i] = jac->iw[i] = jac->ii[i] = OMNI_R(0.0);
         }
     }

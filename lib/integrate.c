@@ -42,22 +42,22 @@
 /* Inverts a 3x3 matrix by cofactors; returns 0 if it is singular. */
 static int invert3(const omni_real a[3][3], omni_real inv[3][3])
 {
-    omni_real c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-    omni_real c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-    omni_real c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    omni_real det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    omni_real c00 = OMNI_MUL(a[1][1], a[2][2]) - OMNI_MUL(a[1][2], a[2][1]);
+    omni_real c01 = OMNI_MUL(a[1][2], a[2][0]) - OMNI_MUL(a[1][0], a[2][2]);
+    omni_real c02 = OMNI_MUL(a[1][0], a[2][1]) - OMNI_MUL(a[1][1], a[2][0]);
+    omni_real det = OMNI_MUL(a[0][0], c00) + OMNI_MUL(a[0][1], c01) + OMNI_MUL(a[0][2], c02);
     if (!(omni_fabs(det) > OMNI_R(0.0)) || !omni_isfinite(det))
         return 0;
-    omni_real r = OMNI_R(1.0) / det;
-    inv[0][0] = c00 * r;
-    inv[1][0] = c01 * r;
-    inv[2][0] = c02 * r;
-    inv[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) * r;
-    inv[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) * r;
-    inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) * r;
-    inv[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) * r;
-    inv[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) * r;
-    inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) * r;
+    omni_real r = OMNI_DIV(OMNI_R(1.0), det);
+    inv[0][0] = OMNI_MUL(c00, r);
+    inv[1][0] = OMNI_MUL(c01, r);
+    inv[2][0] = OMNI_MUL(c02, r);
+    inv[0][1] = OMNI_MUL(OMNI_MUL(a[0][2], a[2][1]) - OMNI_MUL(a[0][1], a[2][2]), r);
+    inv[1][1] = OMNI_MUL(OMNI_MUL(a[0][0], a[2][2]) - OMNI_MUL(a[0][2], a[2][0]), r);
+    inv[2][1] = OMNI_MUL(OMNI_MUL(a[0][1], a[2][0]) - OMNI_MUL(a[0][0], a[2][1]), r);
+    inv[0][2] = OMNI_MUL(OMNI_MUL(a[0][1], a[1][2]) - OMNI_MUL(a[0][2], a[1][1]), r);
+    inv[1][2] = OMNI_MUL(OMNI_MUL(a[0][2], a[1][0]) - OMNI_MUL(a[0][0], a[1][2]), r);
+    inv[2][2] = OMNI_MUL(OMNI_MUL(a[0][0], a[1][1]) - OMNI_MUL(a[0][1], a[1][0]), r);
     return 1;
 }
 
@@ -68,26 +68,26 @@ int omni_w_factor(const omni_model *restrict m, const omni_jacobian *restrict ja
     omni_real schur[3][3];
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++)
-            schur[a][b] = (a == b ? OMNI_R(1.0) : OMNI_R(0.0)) - g * jac->body[a][b];
+            schur[a][b] = (a == b ? OMNI_R(1.0) : OMNI_R(0.0)) - OMNI_MUL(g, jac->body[a][b]);
     for (int i = 0; i < n; i++) {
         /* The wheel's own block of W: [1 - g ww, -g wi; -g iw, 1 - g ii] (1 - g ii = 1
          * without inductance, where wi = iw = ii = 0). */
-        omni_real d00 = OMNI_R(1.0) - g * jac->ww[i], d01 = -g * jac->wi[i];
-        omni_real d10 = -g * jac->iw[i], d11 = OMNI_R(1.0) - g * jac->ii[i];
-        omni_real det = d00 * d11 - d01 * d10;
+        omni_real d00 = OMNI_R(1.0) - OMNI_MUL(g, jac->ww[i]), d01 = OMNI_MUL(-g, jac->wi[i]);
+        omni_real d10 = OMNI_MUL(-g, jac->iw[i]), d11 = OMNI_R(1.0) - OMNI_MUL(g, jac->ii[i]);
+        omni_real det = OMNI_MUL(d00, d11) - OMNI_MUL(d01, d10);
         if (!(omni_fabs(det) > OMNI_R(0.0)))
             return 0;
-        f->d_inv[i][0][0] = d11 / det;
-        f->d_inv[i][0][1] = -d01 / det;
-        f->d_inv[i][1][0] = -d10 / det;
-        f->d_inv[i][1][1] = d00 / det;
+        f->d_inv[i][0][0] = OMNI_DIV(d11, det);
+        f->d_inv[i][0][1] = OMNI_DIV(-d01, det);
+        f->d_inv[i][1][0] = OMNI_DIV(-d10, det);
+        f->d_inv[i][1][1] = OMNI_DIV(d00, det);
         for (int a = 0; a < 3; a++) {
-            f->b[a][i] = -g * jac->body_wheel[a][i];
-            f->c[i][a] = -g * jac->wheel_body[i][a];
+            f->b[a][i] = OMNI_MUL(-g, jac->body_wheel[a][i]);
+            f->c[i][a] = OMNI_MUL(-g, jac->wheel_body[i][a]);
         }
         for (int a = 0; a < 3; a++)
             for (int b = 0; b < 3; b++)
-                schur[a][b] -= f->b[a][i] * f->d_inv[i][0][0] * f->c[i][b];
+                schur[a][b] -= OMNI_MUL(OMNI_MUL(f->b[a][i], f->d_inv[i][0][0]), f->c[i][b]);
     }
     return invert3((const omni_real(*)[3])schur, f->s_inv);
 }
@@ -100,22 +100,22 @@ OMNI_KERNEL void w_solve_kernel(const omni_w_factors *restrict f, omni_real *res
         omni_real rw = z[3 + i];
         if (inductive) {
             omni_real ri = z[3 + n + i];
-            tw[i] = f->d_inv[i][0][0] * rw + f->d_inv[i][0][1] * ri;
-            ti[i] = f->d_inv[i][1][0] * rw + f->d_inv[i][1][1] * ri;
+            tw[i] = OMNI_MUL(f->d_inv[i][0][0], rw) + OMNI_MUL(f->d_inv[i][0][1], ri);
+            ti[i] = OMNI_MUL(f->d_inv[i][1][0], rw) + OMNI_MUL(f->d_inv[i][1][1], ri);
         } else { /* a 1x1 block: (x * 0 cannot be folded away, so not written) */
-            tw[i] = f->d_inv[i][0][0] * rw;
+            tw[i] = OMNI_MUL(f->d_inv[i][0][0], rw);
             ti[i] = OMNI_R(0.0);
         }
         for (int a = 0; a < 3; a++)
-            rb[a] -= f->b[a][i] * tw[i];
+            rb[a] -= OMNI_MUL(f->b[a][i], tw[i]);
     }
     for (int a = 0; a < 3; a++)
-        z[a] = f->s_inv[a][0] * rb[0] + f->s_inv[a][1] * rb[1] + f->s_inv[a][2] * rb[2];
+        z[a] = OMNI_MUL(f->s_inv[a][0], rb[0]) + OMNI_MUL(f->s_inv[a][1], rb[1]) + OMNI_MUL(f->s_inv[a][2], rb[2]);
     for (int i = 0; i < n; i++) {
-        omni_real cy = f->c[i][0] * z[0] + f->c[i][1] * z[1] + f->c[i][2] * z[2];
-        z[3 + i] = tw[i] - f->d_inv[i][0][0] * cy;
+        omni_real cy = OMNI_MUL(f->c[i][0], z[0]) + OMNI_MUL(f->c[i][1], z[1]) + OMNI_MUL(f->c[i][2], z[2]);
+        z[3 + i] = tw[i] - OMNI_MUL(f->d_inv[i][0][0], cy);
         if (inductive)
-            z[3 + n + i] = ti[i] - f->d_inv[i][1][0] * cy;
+            z[3 + n + i] = ti[i] - OMNI_MUL(f->d_inv[i][1][0], cy);
     }
 }
 
@@ -141,22 +141,22 @@ OMNI_KERNEL omni_heading_trig trig_turned(omni_heading_trig t, omni_real theta_n
 {
     if (!(omni_fabs(delta) < OMNI_R(0.005)))
         return trig_of(theta_new);
-    const omni_real d2 = delta * delta;
-    const omni_real sd = delta - delta * d2 * (OMNI_R(1.0 / 6.0) - d2 * OMNI_R(1.0 / 120.0));
-    const omni_real cd = OMNI_R(1.0) - d2 * (OMNI_R(0.5) - d2 * (OMNI_R(1.0 / 24.0) - d2 * OMNI_R(1.0 / 720.0)));
-    omni_real c = t.c * cd - t.s * sd, sn = t.s * cd + t.c * sd;
+    const omni_real d2 = OMNI_MUL(delta, delta);
+    const omni_real sd = delta - OMNI_MUL(OMNI_MUL(delta, d2), OMNI_R(1.0 / 6.0) - OMNI_MUL(d2, OMNI_R(1.0 / 120.0)));
+    const omni_real cd = OMNI_R(1.0) - OMNI_MUL(d2, OMNI_R(0.5) - OMNI_MUL(d2, OMNI_R(1.0 / 24.0) - OMNI_MUL(d2, OMNI_R(1.0 / 720.0))));
+    omni_real c = OMNI_MUL(t.c, cd) - OMNI_MUL(t.s, sd), sn = OMNI_MUL(t.s, cd) + OMNI_MUL(t.c, sd);
     /* Back to unit length (one Newton step): rounding in a steady turn has
      * one sign and would otherwise shrink the pair, in float by 1e-2 over
      * 1000 s. */
-    const omni_real f = OMNI_R(1.5) - OMNI_R(0.5) * (c * c + sn * sn);
-    omni_heading_trig r = {theta_new, c * f, sn * f};
+    const omni_real f = OMNI_R(1.5) - OMNI_MUL(OMNI_R(0.5), OMNI_MUL(c, c) + OMNI_MUL(sn, sn));
+    omni_heading_trig r = {theta_new, OMNI_MUL(c, f), OMNI_MUL(sn, f)};
     return r;
 }
 
 omni_heading_trig omni_state_trig(const omni_state *s)
 {
     const omni_heading_trig *t = &s->trig;
-    if (omni_fabs(t->heading - s->pose[2]) <= OMNI_R(0.0) && t->c * t->c + t->s * t->s > OMNI_R(0.5))
+    if (omni_fabs(t->heading - s->pose[2]) <= OMNI_R(0.0) && OMNI_MUL(t->c, t->c) + OMNI_MUL(t->s, t->s) > OMNI_R(0.5))
         return *t;
     return trig_of(s->pose[2]);
 }
@@ -172,13 +172,13 @@ omni_heading_trig omni_state_trig(const omni_state *s)
 OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_real g, const omni_eval *aux,
                                const omni_real *v, int enabled, omni_shape shape)
 {
-    if (!(omni_fabs(c->g - g) <= OMNI_R(1e-12) * g) || c->enabled != enabled || c->model_key != m->jacobian_key)
+    if (!(omni_fabs(c->g - g) <= OMNI_MUL(OMNI_R(1e-12), g)) || c->enabled != enabled || c->model_key != m->jacobian_key)
         return 0;
     for (int a = 0; a < 3; a++)
         if (omni_fabs(v[a] - c->vel[a]) > c->vel_drift)
             return 0;
     for (int i = 0; i < shape.n; i++) {
-        const omni_real D = -aux->dmu[i] * aux->normal[i];
+        const omni_real D = OMNI_MUL(-aux->dmu[i], aux->normal[i]);
         if (omni_fabs(D - c->stiffness[i]) > c->stiffness_drift[i])
             return 0;
         if (omni_fabs(aux->du_dw[i] - c->du_dw[i]) > OMNI_R(0.0))
@@ -199,12 +199,12 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
     c->enabled = in->enabled;
     for (int a = 0; a < 3; a++)
         c->vel[a] = y[Y_VEL + a];
-    c->vel_drift = ROS2_W_DRIFT / g;
+    c->vel_drift = OMNI_DIV(ROS2_W_DRIFT, g);
     for (int i = 0; i < m->n; i++) {
         /* the drift that moves the wheel's entry of W by ROS2_W_DRIFT of itself */
-        const omni_real D = -aux->dmu[i] * aux->normal[i], sigma = m->wd[i].w_weight;
+        const omni_real D = OMNI_MUL(-aux->dmu[i], aux->normal[i]), sigma = m->wd[i].w_weight;
         c->stiffness[i] = D;
-        c->stiffness_drift[i] = ROS2_W_DRIFT * (OMNI_R(1.0) + g * omni_fabs(D) * sigma) / (g * sigma);
+        c->stiffness_drift[i] = OMNI_DIV(OMNI_MUL(ROS2_W_DRIFT, OMNI_R(1.0) + OMNI_MUL(OMNI_MUL(g, omni_fabs(D)), sigma)), OMNI_MUL(g, sigma));
         c->du_dw[i] = aux->du_dw[i];
     }
 }
@@ -216,7 +216,7 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
                                omni_real *restrict incr, const omni_real *restrict u, const omni_inputs *restrict in,
                                omni_real h, omni_w_cache *restrict cache, omni_eval *restrict first, omni_shape shape)
 {
-    const omni_real gamma = OMNI_R(1.7071067811865475), g = gamma * h;
+    const omni_real gamma = OMNI_R(1.7071067811865475), g = OMNI_MUL(gamma, h);
     const int n = shape.n, size = Y_SIZE(n), d = shape.inductive ? 3 + 2 * n : 3 + n;
     const int block_end = Y_VEL + d; /* the rows with a Jacobian: [Y_VEL, block_end) */
     omni_real k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
@@ -237,31 +237,31 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
      * heading, through the trig): the other rows are not formed. Without
      * inductance the current rows are 0 and stay so: skipped below. */
     const int skip_from = shape.inductive ? size : block_end, skip_to = shape.inductive ? size : Y_ANGLE(n);
-    y2[Y_POSE + 2] = y[Y_POSE + 2] + h * k1[Y_POSE + 2];
+    y2[Y_POSE + 2] = y[Y_POSE + 2] + OMNI_MUL(h, k1[Y_POSE + 2]);
     for (int k = Y_VEL; k < block_end; k++)
-        y2[k] = y[k] + h * k1[k];
+        y2[k] = y[k] + OMNI_MUL(h, k1[k]);
     /* (turned by the difference of the stored headings, exact in floating
      * point, so that the pair follows the heading as rounded, not the sum of
      * the increments) */
     omni_heading_trig t2 = trig_turned(t, y2[Y_POSE + 2], y2[Y_POSE + 2] - y[Y_POSE + 2]);
     rhs_kernel(m, y2, t2.c, t2.s, u, in, k2, &aux2, aux, shape);
     for (int k = Y_VEL; k < block_end; k++)
-        k2[k] -= OMNI_R(2.0) * k1[k];
+        k2[k] -= OMNI_MUL(OMNI_R(2.0), k1[k]);
     if (invertible)
         w_solve_kernel(w, &k2[Y_VEL], shape);
 
     /* The increment h (3/2 k1 + 1/2 k2); where W = I (pose, shaft angles,
      * energies, which were left as f(y2)) that is Heun's h/2 (k1 + f(y2)). */
     for (int k = 0; k < Y_VEL; k++)
-        incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
+        incr[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[k] + k2[k]);
     for (int k = Y_VEL; k < block_end; k++)
-        incr[k] = h * (OMNI_R(1.5) * k1[k] + OMNI_R(0.5) * k2[k]);
+        incr[k] = OMNI_MUL(h, OMNI_MUL(OMNI_R(1.5), k1[k]) + OMNI_MUL(OMNI_R(0.5), k2[k]));
     for (int k = block_end; k < skip_from; k++)
-        incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
+        incr[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[k] + k2[k]);
     for (int k = skip_from; k < skip_to; k++)
         incr[k] = OMNI_R(0.0);
     for (int k = skip_to; k < size; k++)
-        incr[k] = h * OMNI_R(0.5) * (k1[k] + k2[k]);
+        incr[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[k] + k2[k]);
 
     /* Error: y_ros2 - (y_n + h k1) = h (k1 + k2) / 2 on the velocity block,
      * filtered through W^-1 (Shampine): the embedded first-order solution is
@@ -269,7 +269,7 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
      * substeps where the solution itself is smooth. */
     omni_real err[Z_MAX];
     for (int k = 0; k < d; k++)
-        err[k] = h * OMNI_R(0.5) * (k1[Y_VEL + k] + k2[Y_VEL + k]);
+        err[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[Y_VEL + k] + k2[Y_VEL + k]);
     if (invertible)
         w_solve_kernel(w, err, shape);
 
@@ -278,9 +278,9 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     omni_real norm = OMNI_R(0.0), poison = OMNI_R(0.0);
     for (int k = Y_VEL; k < block_end; k++) {
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
-        omni_real r = omni_fabs(err[k - Y_VEL]) / (tol + ROS2_RTOL * omni_fabs(y[k]));
+        omni_real r = OMNI_DIV(omni_fabs(err[k - Y_VEL]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k])));
         norm = r > norm ? r : norm;
-        poison += r * OMNI_R(0.0); /* NaN if some r is */
+        poison += OMNI_MUL(r, OMNI_R(0.0)); /* NaN if some r is */
     }
 
     /* The linearisation holds while the friction curve's chord slope mu(s)/s
@@ -292,14 +292,14 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *wd = &m->wd[i];
         const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
-        omni_real s1 = wd->dir[0] * (v[0] + dv[0]) + wd->dir[1] * (v[1] + dv[1]) + wd->dir[2] * (v[2] + dv[2]) -
-                       m->p.wheel[i].radius * (y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
+        omni_real s1 = OMNI_MUL(wd->dir[0], v[0] + dv[0]) + OMNI_MUL(wd->dir[1], v[1] + dv[1]) + OMNI_MUL(wd->dir[2], v[2] + dv[2]) -
+                       OMNI_MUL(m->p.wheel[i].radius, y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
         omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
         omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
-        omni_real change = (hi - lo) / (lo * (ROS2_CHORD_RATIO - OMNI_R(1.0)));
+        omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
         change = aux2.normal[i] > OMNI_R(0.0) ? change : OMNI_R(0.0);
         norm = change > norm ? change : norm;
-        poison += change * OMNI_R(0.0);
+        poison += OMNI_MUL(change, OMNI_R(0.0));
     }
     /* (a NaN anywhere: NaN; a singular W: 1e30, so the substep shrinks) */
     if (!omni_isfinite(poison))
@@ -312,13 +312,13 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
                             omni_shape shape)
 {
     const int size = Y_SIZE(shape.n);
-    const omni_real h_min = dt * ROS2_MIN_FRACTION;
+    const omni_real h_min = OMNI_MUL(dt, ROS2_MIN_FRACTION);
     omni_real done = OMNI_R(0.0), h = *h_next > OMNI_R(0.0) && *h_next < dt ? *h_next : dt;
     omni_real incr[Y_MAX];
     omni_heading_trig t = *trig;
     int substeps = 0;
     while (done < dt) {
-        int last = done + h >= dt * (OMNI_R(1.0) - OMNI_R(1e-9));
+        int last = done + h >= OMNI_MUL(dt, OMNI_R(1.0) - OMNI_R(1e-9));
         if (last)
             h = dt - done;
         omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL, shape);
@@ -326,7 +326,7 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
         if (broken)
             err = OMNI_R(1e30);
         /* (the last substep, dt - done, may exceed h_min by a rounding) */
-        if (err <= OMNI_R(1.0) || h <= h_min * (OMNI_R(1.0) + OMNI_R(1e-6))) {
+        if (err <= OMNI_R(1.0) || h <= OMNI_MUL(h_min, OMNI_R(1.0) + OMNI_R(1e-6))) {
             const omni_real heading_before = y[Y_POSE + 2];
             for (int k = 0; k < size; k++)
                 y[k] += incr[k];
@@ -337,9 +337,9 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
                 break; /* the caller's check of the state ends the run */
         }
         /* The usual controller for an order-1 estimate: h ~ err^-1/2. */
-        omni_real factor = err > OMNI_R(1e-8) ? OMNI_R(0.9) / omni_sqrt(err) : OMNI_R(4.0);
+        omni_real factor = err > OMNI_R(1e-8) ? OMNI_DIV(OMNI_R(0.9), omni_sqrt(err)) : OMNI_R(4.0);
         factor = omni_clamp(factor, OMNI_R(0.2), OMNI_R(4.0));
-        omni_real proposal = h * factor;
+        omni_real proposal = OMNI_MUL(h, factor);
         if (!last || err > OMNI_R(1.0))
             h = proposal;
         else
@@ -382,13 +382,13 @@ void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, c
         *first = aux;
     for (int s = 0;; s++) {
         for (int j = 0; j < size; j++) {
-            acc[j] = (s == 0 ? OMNI_R(0.0) : acc[j]) + stage_weight[s] * k[j];
-            tmp[j] = y[j] + stage_step[s] * h * k[j];
+            acc[j] = (s == 0 ? OMNI_R(0.0) : acc[j]) + OMNI_MUL(stage_weight[s], k[j]);
+            tmp[j] = y[j] + OMNI_MUL(OMNI_MUL(stage_step[s], h), k[j]);
         }
         if (s == 3)
             break;
         omni_rhs(m, tmp, u, in, k, &aux, NULL);
     }
     for (int j = 0; j < size; j++)
-        y[j] += h / OMNI_R(6.0) * acc[j];
+        y[j] += OMNI_MUL(OMNI_DIV(h, OMNI_R(6.0)), acc[j]);
 }

@@ -3,7 +3,6 @@
 
 #include <string.h>
 
-#define METRICS_NAN ((omni_real)NAN)
 
 void omni_metrics_init(omni_metrics_acc *acc, const omni_model *m, omni_real duration)
 {
@@ -12,15 +11,15 @@ void omni_metrics_init(omni_metrics_acc *acc, const omni_model *m, omni_real dur
     acc->axes = 3;
     /* Sample times are multiples of dt: half a step of slack keeps the sample at
      * 0.9 duration inside the window whatever the rounding. */
-    acc->window_start = (OMNI_R(1.0) - OMNI_METRICS_STEADY_WINDOW) * duration - OMNI_R(0.5) * m->p.dt;
+    acc->window_start = OMNI_MUL(OMNI_R(1.0) - OMNI_METRICS_STEADY_WINDOW, duration) - OMNI_MUL(OMNI_R(0.5), m->p.dt);
 }
 
 /* sin(x) / x, with its series near 0. */
 static omni_real sinc(omni_real x)
 {
     if (omni_fabs(x) < OMNI_R(1e-3))
-        return OMNI_R(1.0) - x * x / OMNI_R(6.0);
-    return omni_sin(x) / x;
+        return OMNI_R(1.0) - OMNI_DIV(OMNI_MUL(x, x), OMNI_R(6.0));
+    return OMNI_DIV(omni_sin(x), x);
 }
 
 /* Advances the reference pose by dt under a body velocity held constant
@@ -28,18 +27,18 @@ static omni_real sinc(omni_real x)
  * command does not turn, every step has the same one. */
 static void reference_advance(omni_real pose[3], const omni_real body[3], omni_real dt, omni_real trig[3])
 {
-    omni_real half = OMNI_R(0.5) * body[2] * dt;
+    omni_real half = OMNI_MUL(OMNI_MUL(OMNI_R(0.5), body[2]), dt);
     omni_real mid = pose[2] + half;
-    omni_real scale = dt * sinc(half);
-    if (!(omni_fabs(trig[0] - mid) <= OMNI_R(0.0)) || !(trig[1] * trig[1] + trig[2] * trig[2] > OMNI_R(0.5))) {
+    omni_real scale = OMNI_MUL(dt, sinc(half));
+    if (!(omni_fabs(trig[0] - mid) <= OMNI_R(0.0)) || !(OMNI_MUL(trig[1], trig[1]) + OMNI_MUL(trig[2], trig[2]) > OMNI_R(0.5))) {
         trig[0] = mid;
         trig[1] = omni_cos(mid);
         trig[2] = omni_sin(mid);
     }
     omni_real c = trig[1], sn = trig[2];
-    pose[0] += scale * (body[0] * c - body[1] * sn);
-    pose[1] += scale * (body[0] * sn + body[1] * c);
-    pose[2] += OMNI_R(2.0) * half;
+    pose[0] += OMNI_MUL(scale, OMNI_MUL(body[0], c) - OMNI_MUL(body[1], sn));
+    pose[1] += OMNI_MUL(scale, OMNI_MUL(body[0], sn) + OMNI_MUL(body[1], c));
+    pose[2] += OMNI_MUL(OMNI_R(2.0), half);
 }
 
 /* Time at which a quantity going from p0 (t0) to p1 (t1) crosses 0. */
@@ -48,7 +47,7 @@ static omni_real crossing(omni_real t0, omni_real p0, omni_real t1, omni_real p1
     omni_real span = p1 - p0;
     if (!(omni_fabs(span) > OMNI_R(0.0)))
         return t1;
-    return t0 + (t1 - t0) * omni_clamp(-p0 / span, OMNI_R(0.0), OMNI_R(1.0));
+    return t0 + OMNI_MUL(t1 - t0, omni_clamp(OMNI_DIV(-p0, span), OMNI_R(0.0), OMNI_R(1.0)));
 }
 
 /* Folds a segment into the worst-so-far values of its axis. */
@@ -70,7 +69,7 @@ static void fold_segment(const omni_metrics_segment *g, omni_real *rise, omni_re
     } else {
         *settle_missed = 1;
     }
-    omni_real os = g->excursion > OMNI_R(0.0) ? OMNI_R(100.0) * g->excursion / size : OMNI_R(0.0);
+    omni_real os = g->excursion > OMNI_R(0.0) ? OMNI_DIV(OMNI_MUL(OMNI_R(100.0), g->excursion), size) : OMNI_R(0.0);
     *overshoot = *steps == 0 || os > *overshoot ? os : *overshoot;
     (*steps)++;
 }
@@ -94,16 +93,16 @@ static void segment_sample(omni_metrics_segment *g, int first, omni_real t0, omn
 {
     omni_real delta = g->to - g->from;
     omni_real dir = delta > OMNI_R(0.0) ? OMNI_R(1.0) : OMNI_R(-1.0);
-    omni_real low = g->from + OMNI_METRICS_RISE_LOW * delta;
-    omni_real high = g->from + OMNI_METRICS_RISE_HIGH * delta;
-    if (g->t_low < OMNI_R(0.0) && (y - low) * dir >= OMNI_R(0.0))
-        g->t_low = first ? t : crossing(t0, (y0 - low) * dir, t, (y - low) * dir);
-    if (g->t_high < OMNI_R(0.0) && (y - high) * dir >= OMNI_R(0.0))
-        g->t_high = first ? t : crossing(t0, (y0 - high) * dir, t, (y - high) * dir);
-    omni_real beyond = (y - g->to) * dir;
+    omni_real low = g->from + OMNI_MUL(OMNI_METRICS_RISE_LOW, delta);
+    omni_real high = g->from + OMNI_MUL(OMNI_METRICS_RISE_HIGH, delta);
+    if (g->t_low < OMNI_R(0.0) && OMNI_MUL(y - low, dir) >= OMNI_R(0.0))
+        g->t_low = first ? t : crossing(t0, OMNI_MUL(y0 - low, dir), t, OMNI_MUL(y - low, dir));
+    if (g->t_high < OMNI_R(0.0) && OMNI_MUL(y - high, dir) >= OMNI_R(0.0))
+        g->t_high = first ? t : crossing(t0, OMNI_MUL(y0 - high, dir), t, OMNI_MUL(y - high, dir));
+    omni_real beyond = OMNI_MUL(y - g->to, dir);
     if (beyond > g->excursion)
         g->excursion = beyond;
-    omni_real band = OMNI_METRICS_SETTLING_BAND * omni_fabs(delta);
+    omni_real band = OMNI_MUL(OMNI_METRICS_SETTLING_BAND, omni_fabs(delta));
     int inside = omni_fabs(y - g->to) <= band;
     if (inside && !g->inside) {
         if (first) {
@@ -132,8 +131,8 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
     if (acc->samples > 0)
         reference_advance(acc->ref_pose, acc->ref_body, t - acc->prev_t, acc->ref_trig);
     omni_real ex = out->pose[0] - acc->ref_pose[0], ey = out->pose[1] - acc->ref_pose[1];
-    omni_real dist2 = ex * ex + ey * ey; /* the root only when it is a new worst */
-    if (dist2 > acc->path_error * acc->path_error)
+    omni_real dist2 = OMNI_MUL(ex, ex) + OMNI_MUL(ey, ey); /* the root only when it is a new worst */
+    if (dist2 > OMNI_MUL(acc->path_error, acc->path_error))
         acc->path_error = omni_sqrt(dist2);
 
     /* Steps and their responses, per axis. */
@@ -189,11 +188,11 @@ void omni_metrics_finish(const omni_metrics_acc *acc, const omni_model *m, const
         omni_real rise = acc->rise[j], settling = acc->settling[j], overshoot = acc->overshoot[j];
         int steps = acc->steps[j], rise_missed = acc->rise_missed[j], settle_missed = acc->settle_missed[j];
         fold_segment(&acc->seg[j], &rise, &settling, &overshoot, &steps, &rise_missed, &settle_missed);
-        r->rise_time[j] = steps == 0 || rise_missed ? METRICS_NAN : rise;
-        r->settling_time[j] = steps == 0 || settle_missed ? METRICS_NAN : settling;
-        r->overshoot[j] = steps == 0 ? METRICS_NAN : overshoot;
+        r->rise_time[j] = steps == 0 || rise_missed ? OMNI_NAN : rise;
+        r->settling_time[j] = steps == 0 || settle_missed ? OMNI_NAN : settling;
+        r->overshoot[j] = steps == 0 ? OMNI_NAN : overshoot;
         r->steady_state_error[j] =
-            acc->window_samples > 0 ? acc->error_sum[j] / (omni_real)acc->window_samples : METRICS_NAN;
+            acc->window_samples > 0 ? OMNI_DIV(acc->error_sum[j], omni_from_int(acc->window_samples)) : OMNI_NAN;
     }
     for (int i = 0; i < m->n; i++)
         r->peak_slip[i] = acc->peak_slip[i];

@@ -8,41 +8,41 @@
 /* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale. */
 static int invert3(omni_real a[3][3], omni_real inv[3][3])
 {
-    omni_real c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-    omni_real c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-    omni_real c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    omni_real det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
+    omni_real c00 = OMNI_MUL(a[1][1], a[2][2]) - OMNI_MUL(a[1][2], a[2][1]);
+    omni_real c01 = OMNI_MUL(a[1][2], a[2][0]) - OMNI_MUL(a[1][0], a[2][2]);
+    omni_real c02 = OMNI_MUL(a[1][0], a[2][1]) - OMNI_MUL(a[1][1], a[2][0]);
+    omni_real det = OMNI_MUL(a[0][0], c00) + OMNI_MUL(a[0][1], c01) + OMNI_MUL(a[0][2], c02);
     omni_real scale = OMNI_R(0.0);
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++)
             scale = omni_fabs(a[i][j]) > scale ? omni_fabs(a[i][j]) : scale;
-    if (!(omni_fabs(det) > OMNI_R(1e-9) * scale * scale * scale))
+    if (!(omni_fabs(det) > OMNI_MUL(OMNI_MUL(OMNI_MUL(OMNI_R(1e-9), scale), scale), scale)))
         return 0;
-    inv[0][0] = c00 / det;
-    inv[1][0] = c01 / det;
-    inv[2][0] = c02 / det;
-    inv[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) / det;
-    inv[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / det;
-    inv[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) / det;
-    inv[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) / det;
-    inv[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / det;
-    inv[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / det;
+    inv[0][0] = OMNI_DIV(c00, det);
+    inv[1][0] = OMNI_DIV(c01, det);
+    inv[2][0] = OMNI_DIV(c02, det);
+    inv[0][1] = OMNI_DIV(OMNI_MUL(a[0][2], a[2][1]) - OMNI_MUL(a[0][1], a[2][2]), det);
+    inv[1][1] = OMNI_DIV(OMNI_MUL(a[0][0], a[2][2]) - OMNI_MUL(a[0][2], a[2][0]), det);
+    inv[2][1] = OMNI_DIV(OMNI_MUL(a[0][1], a[2][0]) - OMNI_MUL(a[0][0], a[2][1]), det);
+    inv[0][2] = OMNI_DIV(OMNI_MUL(a[0][1], a[1][2]) - OMNI_MUL(a[0][2], a[1][1]), det);
+    inv[1][2] = OMNI_DIV(OMNI_MUL(a[0][2], a[1][0]) - OMNI_MUL(a[0][0], a[1][2]), det);
+    inv[2][2] = OMNI_DIV(OMNI_MUL(a[0][0], a[1][1]) - OMNI_MUL(a[0][1], a[1][0]), det);
     return 1;
 }
 
 /* Pseudo-inverse rows of an n x 3 matrix given by its rows: pinv = (A^T A)^-1 A^T. */
 static int pseudo_inverse(omni_real rows[][3], int n, omni_real pinv[3][OMNI_MAX_WHEELS])
 {
-    omni_real ata[3][3] = {{0}}, inv[3][3];
+    omni_real ata[3][3] = {{OMNI_R(0)}}, inv[3][3];
     for (int i = 0; i < n; i++)
         for (int j = 0; j < 3; j++)
             for (int k = 0; k < 3; k++)
-                ata[j][k] += rows[i][j] * rows[i][k];
+                ata[j][k] += OMNI_MUL(rows[i][j], rows[i][k]);
     if (!invert3(ata, inv))
         return 0;
     for (int j = 0; j < 3; j++)
         for (int i = 0; i < n; i++)
-            pinv[j][i] = inv[j][0] * rows[i][0] + inv[j][1] * rows[i][1] + inv[j][2] * rows[i][2];
+            pinv[j][i] = OMNI_MUL(inv[j][0], rows[i][0]) + OMNI_MUL(inv[j][1], rows[i][1]) + OMNI_MUL(inv[j][2], rows[i][2]);
     return 1;
 }
 
@@ -83,27 +83,27 @@ static void derive_wheels(omni_model *m)
         d->dir[0] = -m->sin_a[i];
         d->dir[1] = m->cos_a[i];
         d->dir[2] = w->distance;
-        d->inv_radius = OMNI_R(1.0) / w->radius;
+        d->inv_radius = OMNI_DIV(OMNI_R(1.0), w->radius);
         d->roll[0] = m->cos_a[i];
         d->roll[1] = m->sin_a[i];
-        d->fric_c = w->mu_max * (OMNI_R(2.0) / OMNI_PI);
-        d->slipping_mu = OMNI_R(0.9) * w->mu_max;
-        d->dw_di = m->torque_per_amp * m->inv_j[i];
-        d->dw_df = w->radius * m->inv_j[i];
-        d->dw_dw = w->damping * m->inv_j[i];
+        d->fric_c = OMNI_MUL(w->mu_max, OMNI_DIV(OMNI_R(2.0), OMNI_PI));
+        d->slipping_mu = OMNI_MUL(OMNI_R(0.9), w->mu_max);
+        d->dw_di = OMNI_MUL(m->torque_per_amp, m->inv_j[i]);
+        d->dw_df = OMNI_MUL(w->radius, m->inv_j[i]);
+        d->dw_dw = OMNI_MUL(w->damping, m->inv_j[i]);
         /* Body rates Q/m: dQ/dv = D dir dir^T, dQ/dw = -r D dir (D = dF/ds);
          * the wheel: J dw/dt = ... - r F, so d/dv = -r D dir^T / J, d/dw = r^2 D / J. */
         for (int a = 0; a < 3; a++) {
             for (int b = 0; b < 3; b++)
-                d->jb[a][b] = d->dir[a] * d->dir[b] * scale[a];
-            d->jbw[a] = -w->radius * d->dir[a] * scale[a];
-            d->jwb[a] = -w->radius * d->dir[a] * m->inv_j[i];
+                d->jb[a][b] = OMNI_MUL(OMNI_MUL(d->dir[a], d->dir[b]), scale[a]);
+            d->jbw[a] = OMNI_MUL(OMNI_MUL(-w->radius, d->dir[a]), scale[a]);
+            d->jwb[a] = OMNI_MUL(OMNI_MUL(-w->radius, d->dir[a]), m->inv_j[i]);
         }
-        d->jww = w->radius * w->radius * m->inv_j[i];
+        d->jww = OMNI_MUL(OMNI_MUL(w->radius, w->radius), m->inv_j[i]);
         d->w_weight = d->jww + d->jb[0][0] + d->jb[1][1] + d->jb[2][2];
         for (int a = 0; a < 2; a++)
             for (int b = 0; b < 2; b++)
-                m->jac_roller[a][b] -= p->roller_damping * d->roll[a] * d->roll[b] * m->inv_mass;
+                m->jac_roller[a][b] -= OMNI_MUL(OMNI_MUL(OMNI_MUL(p->roller_damping, d->roll[a]), d->roll[b]), m->inv_mass);
     }
 }
 
@@ -124,7 +124,7 @@ static uint32_t hash_reals(uint32_t h, const omni_real *x, size_t n)
 static uint32_t jacobian_key(const omni_model *m)
 {
     const omni_params *p = &m->p;
-    const omni_real scalars[] = {(omni_real)m->n, p->inductance, p->resistance, m->inv_mass, m->inv_inertia,
+    const omni_real scalars[] = {omni_from_int(m->n), p->inductance, p->resistance, m->inv_mass, m->inv_inertia,
                                  m->emf_per_wheel, m->torque_per_amp, m->jac_roller[0][0], m->jac_roller[0][1],
                                  m->jac_roller[1][0], m->jac_roller[1][1]};
     uint32_t h = hash_reals(2166136261u, scalars, sizeof scalars / sizeof scalars[0]);
@@ -147,28 +147,28 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->n = p->wheel_count;
     const int n = m->n;
 
-    omni_real ratio = p->period / p->dt;
+    omni_real ratio = OMNI_DIV(p->period, p->dt);
     omni_real steps = omni_floor(ratio + OMNI_R(0.5));
-    if (steps < OMNI_R(1.0) || omni_fabs(ratio - steps) > OMNI_R(1e-6) * ratio)
+    if (steps < OMNI_R(1.0) || omni_fabs(ratio - steps) > OMNI_MUL(OMNI_R(1e-6), ratio))
         return omni_param_fail(err, "controller", "period", 0, "must be a whole multiple of sim.dt");
     if (steps > OMNI_R(1e6))
         return omni_param_fail(err, "controller", "period", 0, "is more than a million steps");
-    m->steps_per_tick = (int)steps;
+    m->steps_per_tick = (int)omni_to_int(steps);
 
     omni_real kin[OMNI_MAX_WHEELS][3], pos[OMNI_MAX_WHEELS][3];
     for (int i = 0; i < n; i++) {
         const omni_wheel_params *w = &p->wheel[i];
         m->sin_a[i] = omni_sin(w->angle);
         m->cos_a[i] = omni_cos(w->angle);
-        m->j_eff[i] = w->inertia + p->gear_ratio * p->gear_ratio * p->rotor_inertia;
+        m->j_eff[i] = w->inertia + OMNI_MUL(OMNI_MUL(p->gear_ratio, p->gear_ratio), p->rotor_inertia);
         if (!(m->j_eff[i] > OMNI_R(0.0)))
             return omni_param_fail(err, "wheel", "inertia", i + 1, "and motor.rotor_inertia are both 0: no inertia");
         kin[i][0] = -m->sin_a[i];
         kin[i][1] = m->cos_a[i];
         kin[i][2] = w->distance;
         pos[i][0] = OMNI_R(1.0);
-        pos[i][1] = w->distance * m->cos_a[i];
-        pos[i][2] = w->distance * m->sin_a[i];
+        pos[i][1] = OMNI_MUL(w->distance, m->cos_a[i]);
+        pos[i][2] = OMNI_MUL(w->distance, m->sin_a[i]);
     }
 
     if (!pseudo_inverse(kin, n, m->fk))
@@ -176,21 +176,21 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
                     "the wheel directions leave the body uncontrollable (some motion moves no wheel)");
     for (int j = 0; j < 3; j++)
         for (int i = 0; i < n; i++)
-            m->fk[j][i] *= p->wheel[i].radius;
+            m->fk[j][i] = OMNI_MUL(m->fk[j][i], p->wheel[i].radius);
 
     /* Static loads N = P b with P the minimum-norm inverse of the equilibrium rows. */
     omni_real pinv[3][OMNI_MAX_WHEELS];
     if (!pseudo_inverse(pos, n, pinv))
         return omni_param_fail(err, "wheel", "angle_deg", 0, "the wheels stand on one line: the robot would tip");
-    omni_real weight = p->mass * p->gravity;
+    omni_real weight = OMNI_MUL(p->mass, p->gravity);
     for (int i = 0; i < n; i++) {
         if (p->load_mode == OMNI_LOAD_GIVEN)
             m->load_static[i] = p->wheel[i].normal;
         else
-            m->load_static[i] = weight * (pinv[0][i] + pinv[1][i] * p->cog_x + pinv[2][i] * p->cog_y);
+            m->load_static[i] = OMNI_MUL(weight, pinv[0][i] + OMNI_MUL(pinv[1][i], p->cog_x) + OMNI_MUL(pinv[2][i], p->cog_y));
         m->load_transfer[0][i] = -pinv[1][i];
         m->load_transfer[1][i] = -pinv[2][i];
-        if (p->load_mode != OMNI_LOAD_GIVEN && m->load_static[i] < -OMNI_R(1e-9) * weight)
+        if (p->load_mode != OMNI_LOAD_GIVEN && m->load_static[i] < OMNI_MUL(-OMNI_R(1e-9), weight))
             return omni_param_fail(err, "load", "cog_x", 0,
                         "puts the centre of gravity outside the wheels' support polygon");
         if (m->load_static[i] < OMNI_R(0.0))
@@ -198,24 +198,24 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     }
 
     for (int i = 0; i < n; i++)
-        m->inv_j[i] = OMNI_R(1.0) / m->j_eff[i];
-    m->inv_mass = OMNI_R(1.0) / p->mass;
-    m->inv_inertia = OMNI_R(1.0) / p->inertia;
-    m->emf_per_wheel = p->ke * p->gear_ratio;
-    m->torque_per_amp = p->gear_efficiency * p->gear_ratio * p->kt;
-    m->inv_resistance = OMNI_R(1.0) / p->resistance;
-    m->inv_inductance = p->inductance > OMNI_R(0.0) ? OMNI_R(1.0) / p->inductance : OMNI_R(0.0);
-    m->gear_loss_per_amp_speed = (OMNI_R(1.0) - p->gear_efficiency) * p->kt * p->gear_ratio;
-    m->counts_to_speed = p->cpr > 0 ? OMNI_R(2.0) * OMNI_PI / ((omni_real)p->cpr * p->period) : OMNI_R(0.0);
-    m->counts_per_rad = (omni_real)p->cpr / (OMNI_R(2.0) * OMNI_PI);
-    m->inv_gear_ratio = OMNI_R(1.0) / p->gear_ratio;
-    m->inv_kd_filter = OMNI_R(1.0) / (p->kd_filter + p->period);
+        m->inv_j[i] = OMNI_DIV(OMNI_R(1.0), m->j_eff[i]);
+    m->inv_mass = OMNI_DIV(OMNI_R(1.0), p->mass);
+    m->inv_inertia = OMNI_DIV(OMNI_R(1.0), p->inertia);
+    m->emf_per_wheel = OMNI_MUL(p->ke, p->gear_ratio);
+    m->torque_per_amp = OMNI_MUL(OMNI_MUL(p->gear_efficiency, p->gear_ratio), p->kt);
+    m->inv_resistance = OMNI_DIV(OMNI_R(1.0), p->resistance);
+    m->inv_inductance = p->inductance > OMNI_R(0.0) ? OMNI_DIV(OMNI_R(1.0), p->inductance) : OMNI_R(0.0);
+    m->gear_loss_per_amp_speed = OMNI_MUL(OMNI_MUL(OMNI_R(1.0) - p->gear_efficiency, p->kt), p->gear_ratio);
+    m->counts_to_speed = p->cpr > 0 ? OMNI_DIV(OMNI_MUL(OMNI_R(2.0), OMNI_PI), OMNI_MUL(omni_from_int(p->cpr), p->period)) : OMNI_R(0.0);
+    m->counts_per_rad = OMNI_DIV(omni_from_int(p->cpr), OMNI_MUL(OMNI_R(2.0), OMNI_PI));
+    m->inv_gear_ratio = OMNI_DIV(OMNI_R(1.0), p->gear_ratio);
+    m->inv_kd_filter = OMNI_DIV(OMNI_R(1.0), p->kd_filter + p->period);
     derive_wheels(m);
     m->jacobian_key = jacobian_key(m);
 
     m->knee_slip = p->friction_model == OMNI_FRICTION_LINEAR ? p->friction_knee :
                    p->friction_model == OMNI_FRICTION_TABLE  ? p->table_slip[1] :
-                                                               OMNI_R(1.0) / p->friction_k;
+                                                               OMNI_DIV(OMNI_R(1.0), p->friction_k);
 
     m->table_peak = OMNI_R(1.0);
     if (p->friction_model == OMNI_FRICTION_TABLE) {
@@ -228,14 +228,14 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 
 omni_real omni_time(const omni_model *m, const omni_state *s)
 {
-    return (omni_real)s->step * m->p.dt;
+    return OMNI_MUL(omni_from_int(s->step), m->p.dt);
 }
 
 void omni_inverse_kinematics(const omni_model *m, const omni_real body[3], omni_real wheel[OMNI_MAX_WHEELS])
 {
     for (int i = 0; i < m->n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
-        wheel[i] = (d->dir[0] * body[0] + d->dir[1] * body[1] + d->dir[2] * body[2]) * d->inv_radius;
+        wheel[i] = OMNI_MUL(OMNI_MUL(d->dir[0], body[0]) + OMNI_MUL(d->dir[1], body[1]) + OMNI_MUL(d->dir[2], body[2]), d->inv_radius);
     }
 }
 
@@ -244,7 +244,7 @@ void omni_forward_kinematics(const omni_model *m, const omni_real wheel[OMNI_MAX
     for (int j = 0; j < 3; j++) {
         omni_real sum = OMNI_R(0.0);
         for (int i = 0; i < m->n; i++)
-            sum += m->fk[j][i] * wheel[i];
+            sum += OMNI_MUL(m->fk[j][i], wheel[i]);
         body[j] = sum;
     }
 }
@@ -254,16 +254,16 @@ omni_real omni_friction(const omni_model *m, omni_real mu_max, omni_real s, omni
     const omni_params *p = &m->p;
     omni_real mu, dmu;
     if (p->friction_model == OMNI_FRICTION_LINEAR) {
-        omni_real x = s / p->friction_knee;
+        omni_real x = OMNI_DIV(s, p->friction_knee);
         if (x > OMNI_R(1.0) || x < OMNI_R(-1.0)) {
             mu = x > OMNI_R(0.0) ? mu_max : -mu_max;
             dmu = OMNI_R(0.0);
         } else {
-            mu = mu_max * x;
-            dmu = mu_max / p->friction_knee;
+            mu = OMNI_MUL(mu_max, x);
+            dmu = OMNI_DIV(mu_max, p->friction_knee);
         }
     } else if (p->friction_model == OMNI_FRICTION_TABLE) {
-        omni_real a = omni_fabs(s), scale = mu_max / m->table_peak;
+        omni_real a = omni_fabs(s), scale = OMNI_DIV(mu_max, m->table_peak);
         int last = p->table_count - 1, k = 1;
         while (k < last && a > p->table_slip[k])
             k++;
@@ -272,16 +272,16 @@ omni_real omni_friction(const omni_model *m, omni_real mu_max, omni_real s, omni
             dmu = OMNI_R(0.0);
         } else {
             omni_real ds = p->table_slip[k] - p->table_slip[k - 1];
-            dmu = (p->table_mu[k] - p->table_mu[k - 1]) / ds;
-            mu = p->table_mu[k - 1] + dmu * (a - p->table_slip[k - 1]);
+            dmu = OMNI_DIV(p->table_mu[k] - p->table_mu[k - 1], ds);
+            mu = p->table_mu[k - 1] + OMNI_MUL(dmu, a - p->table_slip[k - 1]);
         }
-        mu *= s < OMNI_R(0.0) ? -scale : scale;
-        dmu *= scale;
+        mu = OMNI_MUL(mu, s < OMNI_R(0.0) ? -scale : scale);
+        dmu = OMNI_MUL(dmu, scale);
     } else {
-        omni_real ks = p->friction_k * s;
-        omni_real c = mu_max * (OMNI_R(2.0) / OMNI_PI);
-        mu = c * omni_atan(ks);
-        dmu = c * p->friction_k / (OMNI_R(1.0) + ks * ks);
+        omni_real ks = OMNI_MUL(p->friction_k, s);
+        omni_real c = OMNI_MUL(mu_max, OMNI_DIV(OMNI_R(2.0), OMNI_PI));
+        mu = OMNI_MUL(c, omni_atan(ks));
+        dmu = OMNI_DIV(OMNI_MUL(c, p->friction_k), OMNI_R(1.0) + OMNI_MUL(ks, ks));
     }
     if (slope != NULL)
         *slope = dmu;

@@ -140,7 +140,7 @@ static const void *field_of(const omni_param_info *info, const omni_params *p, i
 static double stored_to_file(const omni_param_info *info, const void *field)
 {
     if (info->kind == OMNI_PARAM_REAL)
-        return (double)*(const omni_real *)field / info->scale;
+        return omni_to_double(*(const omni_real *)field) / info->scale;
     if (info->size == sizeof(uint32_t) && info->max > 2147483647.0)
         return (double)*(const uint32_t *)field;
     if (info->size == sizeof(int32_t))
@@ -151,7 +151,7 @@ static double stored_to_file(const omni_param_info *info, const void *field)
 static void set_from_file(const omni_param_info *info, void *field, double value)
 {
     if (info->kind == OMNI_PARAM_REAL)
-        *(omni_real *)field = (omni_real)(value * info->scale);
+        *(omni_real *)field = omni_from_double(value * info->scale);
     else if (info->kind == OMNI_PARAM_INT && info->max > 2147483647.0)
         *(uint32_t *)field = (uint32_t)value;
     else if (info->kind == OMNI_PARAM_INT && info->size == sizeof(int32_t))
@@ -185,7 +185,7 @@ void omni_default_params(omni_params *p, int wheel_count)
     p->table_mu[2] = OMNI_R(0.25);
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
         p->wheel[i].angle = omni_default_wheel_angle(i, wheel_count);
-        p->wheel[i].normal = p->mass * p->gravity / (omni_real)wheel_count;
+        p->wheel[i].normal = OMNI_DIV(OMNI_MUL(p->mass, p->gravity), omni_from_int(wheel_count));
     }
 }
 
@@ -195,7 +195,7 @@ omni_real omni_default_wheel_angle(int i, int n)
     double deg = 180.0 / n - 360.0 / n * i;
     while (deg < 0.0)
         deg += 360.0;
-    return (omni_real)(deg * DEG);
+    return omni_from_double(deg * DEG);
 }
 
 int omni_param_fail(omni_error *err, const char *section, const char *key, int wheel, const char *message)
@@ -229,7 +229,7 @@ int omni_check_table_ranges(const omni_params *p, omni_error *err)
                 continue;
             }
             double v = stored_to_file(info, field);
-            const char *why = omni_isfinite(v) ? omni_param_range_error(info, v) : "is not a finite number";
+            const char *why = isfinite(v) ? omni_param_range_error(info, v) : "is not a finite number";
             if (why != NULL)
                 return omni_param_fail(err, info->section, info->key, info->scope == OMNI_SCOPE_GLOBAL ? 0 : i + 1, why);
         }

@@ -27,7 +27,7 @@ void omni_reset(const omni_model *m, omni_state *s)
     s->command_frame = OMNI_FRAME_LOCAL;
     for (int i = 0; i < m->n; i++) {
         if (m->p.seed != 0u)
-            s->enc_phase[i] = (omni_real)(mix(m->p.seed * 8u + (uint32_t)i) >> 8) * OMNI_R(5.9604644775390625e-8);
+            s->enc_phase[i] = OMNI_MUL(omni_from_int((mix(m->p.seed * 8u + (uint32_t)i) >> 8)), OMNI_R(5.9604644775390625e-8));
     }
 }
 
@@ -54,17 +54,17 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
         return 0;
     /* One sum of x * 0 is NaN if any x is NaN or infinite (its chain costs
      * no time: the branch on it is predicted). */
-    omni_real sum = in->force[0] * OMNI_R(0.0) + in->force[1] * OMNI_R(0.0) + in->torque * OMNI_R(0.0);
+    omni_real sum = OMNI_MUL(in->force[0], OMNI_R(0.0)) + OMNI_MUL(in->force[1], OMNI_R(0.0)) + OMNI_MUL(in->torque, OMNI_R(0.0));
     const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++)
-        sum += in->setpoint[i] * OMNI_R(0.0) + in->voltage[i] * OMNI_R(0.0);
+        sum += OMNI_MUL(in->setpoint[i], OMNI_R(0.0)) + OMNI_MUL(in->voltage[i], OMNI_R(0.0));
     return omni_isfinite(sum);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
 static void convert_command(const omni_model *m, omni_state *s, int frame)
 {
-    omni_real out[OMNI_MAX_WHEELS] = {0};
+    omni_real out[OMNI_MAX_WHEELS] = {OMNI_R(0)};
     if (frame == OMNI_FRAME_WHEELS)
         omni_inverse_kinematics(m, s->command, out);
     else
@@ -91,10 +91,10 @@ OMNI_KERNEL void ramp_command(const omni_model *m, omni_state *s, const omni_inp
             largest = omni_fabs(delta[j]);
     }
     /* Every component arrives together, so a ramped move keeps its direction. */
-    omni_real allowed = m->p.accel_limit * m->p.period;
+    omni_real allowed = OMNI_MUL(m->p.accel_limit, m->p.period);
     int limited = m->p.accel_limit > OMNI_R(0.0) && largest > allowed;
     for (int j = 0; j < count; j++)
-        s->command[j] = limited ? s->command[j] + delta[j] * (allowed / largest) : in->setpoint[j];
+        s->command[j] = limited ? s->command[j] + OMNI_MUL(delta[j], OMNI_DIV(allowed, largest)) : in->setpoint[j];
 }
 
 /* The tick for n wheels (instantiated for three in omni_control). */
@@ -106,23 +106,23 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
         const omni_real *c = s->command;
-        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL ? (d->dir[0] * c[0] + d->dir[1] * c[1] + d->dir[2] * c[2]) * d->inv_radius
+        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL ? OMNI_MUL(OMNI_MUL(d->dir[0], c[0]) + OMNI_MUL(d->dir[1], c[1]) + OMNI_MUL(d->dir[2], c[2]), d->inv_radius)
                                                      : c[i];
     }
 
     const omni_real Tc = p->period;
     unsigned flags = in->enabled ? OMNI_FLAG_ENABLED : 0u;
     for (int i = 0; i < n; i++) {
-        s->motor_set[i] = p->gear_ratio * wheel_set[i];
+        s->motor_set[i] = OMNI_MUL(p->gear_ratio, wheel_set[i]);
 
         /* 1. Measure. */
         omni_real meas;
         if (p->cpr > 0) {
             int32_t counts = (int32_t)(s->enc_count[i] - s->enc_prev[i]);
-            meas = (omni_real)counts * m->counts_to_speed;
+            meas = OMNI_MUL(omni_from_int(counts), m->counts_to_speed);
             s->enc_prev[i] = s->enc_count[i];
         } else {
-            meas = p->gear_ratio * s->wheel[i];
+            meas = OMNI_MUL(p->gear_ratio, s->wheel[i]);
         }
         omni_real previous = s->ticked ? s->motor_meas[i] : meas;
         s->motor_meas[i] = meas;
@@ -136,9 +136,9 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
         } else if (p->controller_type == OMNI_CONTROLLER_PID) {
             omni_real e = s->motor_set[i] - meas;
             if (p->kd > OMNI_R(0.0))
-                s->deriv[i] = (p->kd_filter * s->deriv[i] - p->kd * (meas - previous)) * m->inv_kd_filter;
-            omni_real step_i = p->ki * Tc * e;
-            u = p->kp * e + s->integral[i] + step_i + s->deriv[i];
+                s->deriv[i] = OMNI_MUL(OMNI_MUL(p->kd_filter, s->deriv[i]) - OMNI_MUL(p->kd, meas - previous), m->inv_kd_filter);
+            omni_real step_i = OMNI_MUL(OMNI_MUL(p->ki, Tc), e);
+            u = OMNI_MUL(p->kp, e) + s->integral[i] + step_i + s->deriv[i];
             if (u <= p->supply && u >= -p->supply) {
                 s->integral[i] += step_i;
             } else {
@@ -146,7 +146,7 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
                 flags |= OMNI_FLAG_SATURATED;
             }
         } else if (p->controller_type == OMNI_CONTROLLER_OPEN_LOOP) {
-            u = p->ke * s->motor_set[i];
+            u = OMNI_MUL(p->ke, s->motor_set[i]);
             if (u > p->supply || u < -p->supply) {
                 u = omni_clamp(u, -p->supply, p->supply);
                 flags |= OMNI_FLAG_SATURATED;
@@ -222,12 +222,12 @@ OMNI_KERNEL void unpack(const omni_model *m, omni_state *s, const omni_real *y, 
         s->wheel[i] = y[Y_WHEEL + i];
         s->current[i] = m->p.inductance > OMNI_R(0.0) ? y[Y_CURRENT(n) + i] : OMNI_R(0.0);
         if (m->p.cpr > 0) {
-            omni_real phase = s->enc_phase[i] + y[Y_ANGLE(n) + i] * counts_per_rad;
+            omni_real phase = s->enc_phase[i] + OMNI_MUL(y[Y_ANGLE(n) + i], counts_per_rad);
             /* floor(phase) by truncation: |phase| is a step's counts, small */
-            int64_t whole = (int64_t)phase;
-            whole -= (omni_real)whole > phase;
+            int64_t whole = (int64_t)omni_to_int(phase);
+            whole -= omni_from_int(whole) > phase;
             s->enc_count[i] += (uint32_t)whole;
-            s->enc_phase[i] = phase - (omni_real)whole;
+            s->enc_phase[i] = phase - omni_from_int(whole);
         }
     }
     const omni_real *e = &y[Y_ENERGY(n)];
@@ -261,9 +261,9 @@ OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const om
         out->normal[i] = aux->normal[i];
         out->current[i] = aux->current[i];
         out->voltage[i] = aux->voltage[i];
-        out->torque[i] = m->p.kt * aux->current[i];
-        out->wheel_set[i] = s->motor_set[i] * inv_gear;
-        out->wheel_meas[i] = s->motor_meas[i] * inv_gear;
+        out->torque[i] = OMNI_MUL(m->p.kt, aux->current[i]);
+        out->wheel_set[i] = OMNI_MUL(s->motor_set[i], inv_gear);
+        out->wheel_meas[i] = OMNI_MUL(s->motor_meas[i], inv_gear);
     }
     out->power = aux->power;
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;

@@ -37,7 +37,7 @@ static double rng_uniform(double lo, double hi)
 static double decimal_scale(omni_real scale)
 {
     char text[32];
-    snprintf(text, sizeof text, "%.7g", (double)scale);
+    snprintf(text, sizeof text, "%.7g", omni_to_double(scale));
     return TOL((double)scale, strtod(text, NULL));
 }
 
@@ -99,7 +99,7 @@ START_TEST(test_pack_scaling)
     ck_assert_int_eq(raw16(&f, 6), 0);
 
     /* saturation, infinities and NaN */
-    omni_real s[4] = {OMNI_R(1e6), OMNI_R(-1e6), (omni_real)INFINITY, (omni_real)NAN};
+    omni_real s[4] = {OMNI_R(1e6), OMNI_R(-1e6), omni_from_double(INFINITY), omni_from_double(NAN)};
     omni_can_pack(OMNI_CAN_WHEEL_SPEED, 1, s, &f);
     ck_assert_int_eq(raw16(&f, 0), 32767);
     ck_assert_int_eq(raw16(&f, 2), -32768);
@@ -126,7 +126,7 @@ START_TEST(test_roundtrip_random)
             const omni_can_signal_info *sg = &info->signal[i];
             double hi = sg->is_signed ? ldexp(1.0, sg->bits - 1) - 1 : ldexp(1.0, sg->bits) - 1;
             double lo = sg->is_signed ? -ldexp(1.0, sg->bits - 1) : 0.0;
-            in[i] = (omni_real)(rng_uniform(lo, hi) * (double)sg->scale);
+            in[i] = omni_from_double((rng_uniform(lo, hi) * omni_to_double(sg->scale)));
         }
         omni_can_frame f;
         omni_can_pack(msg, 3, in, &f);
@@ -153,7 +153,7 @@ START_TEST(test_wrap)
     ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(-4.0)), 2 * pi - 4.0, TOL(1e-12, 1e-6));
     for (int k = 0; k < 10000; k++) {
         double a = rng_uniform(-1000.0, 1000.0);
-        double w = (double)omni_can_wrap_angle((omni_real)a);
+        double w = omni_to_double(omni_can_wrap_angle(omni_from_double(a)));
         ck_assert(w > -pi && w <= pi);
         double turns = (a - w) / (2 * pi);
         ck_assert_double_eq_tol(turns, floor(turns + 0.5), TOL(1e-9, 1e-4));
@@ -183,7 +183,7 @@ START_TEST(test_telemetry)
     s.vel[0] = OMNI_R(2.0);
     s.vel[2] = OMNI_R(-0.25);
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
-        o.wheel_meas[i] = (omni_real)(10 * (i + 1));
+        o.wheel_meas[i] = omni_from_int(10 * (i + 1));
         o.current[i] = OMNI_R(1.5);
         o.voltage[i] = OMNI_R(-24);
         o.slip[i] = OMNI_R(0.002);
@@ -339,7 +339,7 @@ START_TEST(test_node)
     omni_inputs in;
     omni_inputs_init(&m, &in);
     omni_can_node n;
-    double dt = (double)m.p.dt;
+    double dt = omni_to_double(m.p.dt);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 16, OMNI_R(0.01), OMNI_R(0.5)), OMNI_ERR_PARAM);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 1, OMNI_R(0), OMNI_R(0.5)), OMNI_ERR_PARAM);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 1, OMNI_R(0.01), OMNI_R(-1)), OMNI_ERR_PARAM);
@@ -464,7 +464,7 @@ static void dbc_agreement(const char *python)
 #endif
             double raw = k % 7 == 0 ? (k % 2 ? hi : lo) : rng_uniform(lo, hi);
             raw = TOL(raw, floor(raw + 0.5));
-            in[i] = (omni_real)(raw * (double)sg->scale);
+            in[i] = omni_from_double((raw * omni_to_double(sg->scale)));
             exact[i] = raw * decimal_scale(sg->scale);
         }
         omni_can_frame f;
@@ -487,10 +487,10 @@ static void dbc_agreement(const char *python)
 #else
         (void)exact;
         for (int i = 0; i < info->signal_count; i++)
-            fprintf(out, " %.17g", (double)in[i]);
+            fprintf(out, " %.17g", omni_to_double(in[i]));
         fputs(" |", out);
         for (int i = 0; i < info->signal_count; i++)
-            fprintf(out, " %.17g", (double)got[i]);
+            fprintf(out, " %.17g", omni_to_double(got[i]));
 #endif
         fputc('\n', out);
     }

@@ -33,13 +33,13 @@ static uint16_t board_encoder(void *ctx, int channel)
 static int32_t board_current(void *ctx, int channel)
 {
     const board *b = ctx;
-    return (int32_t)lround((double)b->out.current[channel] * 1000.0);
+    return (int32_t)lround(omni_to_double(b->out.current[channel]) * 1000.0);
 }
 
 static void board_pwm(void *ctx, int channel, int16_t duty)
 {
     board *b = ctx;
-    b->in->voltage[channel] = (omni_real)((double)duty * (double)b->m->p.supply / FW_DUTY_MAX);
+    b->in->voltage[channel] = omni_from_double(((double)duty * omni_to_double(b->m->p.supply) / FW_DUTY_MAX));
 }
 
 /* Motor-side rad/s to counts/s of the board's encoder. */
@@ -109,7 +109,7 @@ START_TEST(step_response_within_spec)
     int late = 0;
     for (int t = 0; t < 300; t++) {
         run(&b, &fw, 1, NULL, NULL);
-        double w = (double)(p.gear_ratio * s.wheel[0]), time = (t + 1) * 1e-3;
+        double w = omni_to_double((p.gear_ratio * s.wheel[0])), time = (t + 1) * 1e-3;
         if (t10 < 0 && w >= 0.1 * target)
             t10 = time;
         if (t90 < 0 && w >= 0.9 * target)
@@ -138,12 +138,12 @@ static void watch_current(const omni_model *m, const omni_state *s, const omni_o
 {
     limit_watch *w = arg;
     (void)s;
-    w->t += (double)m->p.dt;
+    w->t += omni_to_double(m->p.dt);
     if (w->t < 0.010) /* the first ticks, before the foldback has built up */
         return;
     for (int i = 0; i < m->n; i++) {
-        w->worst = fmax(w->worst, fabs((double)out->current[i]));
-        w->max_slip = fmax(w->max_slip, fabs((double)out->slip[i]));
+        w->worst = fmax(w->worst, fabs(omni_to_double(out->current[i])));
+        w->max_slip = fmax(w->max_slip, fabs(omni_to_double(out->slip[i])));
     }
     w->samples++;
 }
@@ -174,7 +174,7 @@ START_TEST(current_limit_respected_while_slipping)
     omni_real body[3] = {2.0, 0.0, 0.0}, wheel[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(&m, body, wheel);
     for (int i = 0; i < 3; i++)
-        fw_set_speed(&fw, i, counts_per_s(&m, (double)(wheel[i] * p.gear_ratio)));
+        fw_set_speed(&fw, i, counts_per_s(&m, omni_to_double((wheel[i] * p.gear_ratio))));
     limit_watch w = {8.0, 0, 0, 0, 0};
     run(&b, &fw, 1000, watch_current, &w);
     ck_assert_msg(w.max_slip > 0.3, "the wheels should slip (largest slip %g m/s)", w.max_slip);
@@ -249,13 +249,13 @@ START_TEST(lifted_wheel_stays_under_control)
     omni_real body[3] = {0.0, 0.0, 2.0}, wheel[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(&m, body, wheel);
     for (int i = 0; i < 3; i++)
-        fw_set_speed(&fw, i, counts_per_s(&m, (double)(wheel[i] * p.gear_ratio)));
+        fw_set_speed(&fw, i, counts_per_s(&m, omni_to_double((wheel[i] * p.gear_ratio))));
     run(&b, &fw, 500, NULL, NULL);
-    double set = (double)wheel[2], mean = 0.0;
+    double set = omni_to_double(wheel[2]), mean = 0.0;
     for (int t = 0; t < 200; t++) {
         run(&b, &fw, 1, NULL, NULL);
         ck_assert_near(s.wheel[2], set, 0.02 * fabs(set) + 0.3);
-        mean += (double)b.out.current[2] / 200.0;
+        mean += omni_to_double(b.out.current[2]) / 200.0;
         ck_assert_msg(fabs((double)b.out.current[2]) < 1.0, "lifted wheel draws %g A", (double)b.out.current[2]);
         ck_assert_msg(abs(fw.ch[2].duty) < FW_DUTY_MAX, "lifted wheel's output saturated");
         ck_assert_near(b.out.force[2], 0.0, 0.0); /* no traction in the air */

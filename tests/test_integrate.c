@@ -210,7 +210,7 @@ START_TEST(carried_heading_trig_keeps_unit_length_in_a_long_turn)
     in.setpoint[2] = 0.3;
     for (int k = 0; k < 300000; k++)
         ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
-    double c = (double)s.trig.c, sn = (double)s.trig.s, heading = (double)s.pose[2];
+    double c = omni_to_double(s.trig.c), sn = omni_to_double(s.trig.s), heading = omni_to_double(s.pose[2]);
     ck_assert_msg(fabs(c * c + sn * sn - 1.0) < TOL(1e-12, 1e-6), "|(cos, sin)|^2 - 1 = %g", c * c + sn * sn - 1.0);
     ck_assert_near(c, cos(heading), TOL(1e-9, 1e-3));
     ck_assert_near(sn, sin(heading), TOL(1e-9, 1e-3));

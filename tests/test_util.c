@@ -78,7 +78,7 @@ int run_constant(const omni_model *m, double vx, double vy, double omega, double
         if (r->out.accel[0] > r->peak_accel_x)
             r->peak_accel_x = r->out.accel[0];
         if (r->t_reach < 0.0 && r->s.vel[0] >= reach)
-            r->t_reach = (double)r->out.t;
+            r->t_reach = omni_to_double(r->out.t);
         if (k == steps)
             return OMNI_OK;
         int rc = omni_advance(m, &r->s, &in);

@@ -1,12 +1,14 @@
 /*
  * omnisim scalar type: one switch selects the arithmetic of the whole model.
  *
- * Build with -DOMNI_NUM_FLOAT for single precision; double is the default
- * (make NUM=float selects it; docs/numeric.md). OMNI_NUM_FIXED is reserved for
- * the fixed-point build, which is not done: defining it is an error.
- * The model never writes a bare floating literal or libm call: literals go
- * through OMNI_R() and functions through the omni_* names below, so that a
- * different number type changes this header and nothing else.
+ * Build with -DOMNI_NUM_FLOAT for single precision or -DOMNI_NUM_FIXED for
+ * Q31.32 fixed point; double is the default (make NUM=float|fixed selects
+ * them; docs/numeric.md).
+ * The model never writes a bare floating literal, product, quotient, int/real
+ * conversion or libm call: literals go through OMNI_R(), products and
+ * quotients through OMNI_MUL() and OMNI_DIV(), conversions through
+ * omni_from_int() and friends, functions through the omni_* names below, so
+ * that a different number type changes this header and nothing else.
  *
  * Public function names are remapped per number type and layout version
  * (omni_step becomes omni_step_d2 or omni_step_f2), so a header and a library
@@ -17,6 +19,7 @@
 #define OMNISIM_SCALAR_H
 
 #include <math.h>
+#include <stdint.h>
 
 /* Bumped whenever a public struct's layout or a public function's
  * parameters change: it is part of every exported name. */
@@ -28,7 +31,31 @@
 
 #if defined(OMNI_NUM_FIXED)
 
-#error "OMNI_NUM_FIXED: the fixed-point build is not done yet (docs/numeric.md)"
+/* Q31.32 in an int64_t (include/omnisim/q32.h). Sums, differences, negation
+ * and comparisons are the integer ones; products, quotients and conversions
+ * go through the macros below, which in the floating builds are the plain
+ * operators (and give bit-identical results). */
+#include <omnisim/q32.h>
+typedef int64_t omni_real;
+#define OMNI_R(x) OMNI_Q32_CONST(x)
+#define OMNI_NUM_NAME "fixed"
+#define OMNI_ABI(name) OMNI_ABI_CAT(name##_x, OMNI_ABI_VERSION)
+#define OMNI_MUL(a, b) omni_q32_mul((a), (b))
+#define OMNI_DIV(a, b) omni_q32_div((a), (b))
+#define omni_from_int(n) omni_q32_from_int((int64_t)(n))
+#define omni_to_int(x) omni_q32_to_int(x)
+#define omni_from_double(d) omni_q32_from_double(d)
+#define omni_to_double(x) omni_q32_to_double(x)
+#define omni_sqrt omni_q32_sqrt
+#define omni_sin omni_q32_sin
+#define omni_cos omni_q32_cos
+#define omni_atan omni_q32_atan
+#define omni_atan2 omni_q32_atan2
+#define omni_fabs omni_q32_fabs
+#define omni_floor omni_q32_floor
+#define omni_isfinite(x) omni_q32_isfinite(x)
+#define OMNI_NAN ((omni_real)OMNI_Q32_NAN)
+#define OMNI_EPS ((omni_real)1)
 
 #elif defined(OMNI_NUM_FLOAT)
 
@@ -45,6 +72,7 @@ typedef float omni_real;
 #define omni_floor floorf
 #define omni_exp expf
 #define OMNI_EPS OMNI_R(1.1920929e-7)
+#define OMNI_FLOATING_OPS
 
 #else
 
@@ -61,19 +89,29 @@ typedef double omni_real;
 #define omni_floor floor
 #define omni_exp exp
 #define OMNI_EPS OMNI_R(2.220446049250313e-16)
+#define OMNI_FLOATING_OPS
 
 #endif
 
-#define OMNI_PI OMNI_R(3.14159265358979323846)
+#ifdef OMNI_FLOATING_OPS
+#undef OMNI_FLOATING_OPS
+#define OMNI_MUL(a, b) ((a) * (b))
+#define OMNI_DIV(a, b) ((a) / (b))
+#define omni_from_int(n) ((omni_real)(n))
+#define omni_to_int(x) ((int64_t)(x))
+#define omni_from_double(d) ((omni_real)(d))
+#define omni_to_double(x) ((double)(x))
+#define omni_isfinite(x) isfinite(x) /* C99's type-generic isfinite */
+#define OMNI_NAN ((omni_real)NAN)
+#endif
 
-/* True for finite values (C99's type-generic isfinite for the float types). */
-#define omni_isfinite(x) isfinite(x)
+#define OMNI_PI OMNI_R(3.14159265358979323846)
 
 static inline omni_real omni_clamp(omni_real x, omni_real lo, omni_real hi)
 {
     return x < lo ? lo : (x > hi ? hi : x);
 }
 
-static inline omni_real omni_sq(omni_real x) { return x * x; }
+static inline omni_real omni_sq(omni_real x) { return OMNI_MUL(x, x); }
 
 #endif

@@ -1,0 +1,223 @@
+/*
+ * Q31.32 arithmetic: the number type of the fixed-point build (make NUM=fixed,
+ * docs/numeric.md). Integer only, header only, no state; usable in every build.
+ *
+ * A value is an int64_t x standing for x / 2^32: range +-2^31, resolution
+ * 2.3e-10. One format for every quantity of the model: its widest range (the
+ * Jacobian's wheel rows, 1.8e5 at k = 1000) and its finest resolution (the
+ * grip region's slips, the rotor inertia 1.4e-5) both fit.
+ *
+ * Saturation stands in for float's infinities: a product, quotient or
+ * conversion whose magnitude reaches 2^28 (OMNI_Q32_INF, 2.7e8) returns
+ * +-OMNI_Q32_INF, and omni_q32_isfinite() is false from there on, so a
+ * saturated value propagates to the state and the step reports
+ * OMNI_ERR_DIVERGED like a float overflow would. Keeping |x| <= 2^60 leaves
+ * 3 bits of headroom, so sums of up to 7 saturated terms cannot wrap (signed
+ * overflow would be undefined behaviour; the sanitizer build checks that it
+ * never happens). Division by zero returns +-OMNI_Q32_INF (0/0: +INF).
+ *
+ * Products and quotients are formed exactly from 32-bit halves (no 128-bit
+ * type needed, so the Cortex-M0+ build computes bit for bit what the host
+ * does) and rounded to nearest, ties away from zero.
+ */
+#ifndef OMNISIM_Q32_H
+#define OMNISIM_Q32_H
+
+#include <math.h>
+#include <stdint.h>
+
+#include <omnisim/fixed.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define OMNI_Q32_FRAC 32
+#define OMNI_Q32_ONE ((int64_t)1 << 32)
+#define OMNI_Q32_INF ((int64_t)1 << 60)  /* saturation: +-2^28 */
+#define OMNI_Q32_NAN (-((int64_t)1 << 62)) /* "not a number": below -INF */
+#define OMNI_Q32_PI INT64_C(13493037705)   /* pi */
+#define OMNI_Q32_TWO_PI INT64_C(26986075409)
+#define OMNI_Q32_INV_TWO_PI INT64_C(683565276) /* 1 / (2 pi) */
+
+/* A decimal constant (a constant expression when x is one). */
+#define OMNI_Q32_CONST(x) ((int64_t)((x) * 4294967296.0 + ((x) < 0 ? -0.5 : 0.5)))
+
+static inline int omni_q32_isfinite(int64_t x)
+{
+    return x > -OMNI_Q32_INF && x < OMNI_Q32_INF;
+}
+
+static inline uint64_t omni_q32_magnitude(int64_t x)
+{
+    return x < 0 ? 0u - (uint64_t)x : (uint64_t)x;
+}
+
+/* A magnitude with a sign, saturated at OMNI_Q32_INF. */
+static inline int64_t omni_q32_signed(uint64_t magnitude, int negative)
+{
+    int64_t v = magnitude >= (uint64_t)OMNI_Q32_INF ? OMNI_Q32_INF : (int64_t)magnitude;
+    return negative ? -v : v;
+}
+
+static inline int64_t omni_q32_mul(int64_t a, int64_t b)
+{
+    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
+    const uint64_t a1 = ua >> 32, a0 = ua & 0xFFFFFFFFu, b1 = ub >> 32, b0 = ub & 0xFFFFFFFFu;
+    const uint64_t p11 = a1 * b1, p10 = a1 * b0, p01 = a0 * b1, p00 = a0 * b0;
+    const int negative = (a < 0) != (b < 0);
+    /* (ua ub + 2^31) >> 32 = p11 2^32 + p10 + p01 + ((p00 + 2^31) >> 32) */
+    if (p11 >= ((uint64_t)1 << 28) || p10 >= (uint64_t)OMNI_Q32_INF || p01 >= (uint64_t)OMNI_Q32_INF)
+        return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
+    return omni_q32_signed((p11 << 32) + p10 + p01 + ((p00 + 0x80000000u) >> 32), negative);
+}
+
+static inline int64_t omni_q32_div(int64_t a, int64_t b)
+{
+    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
+    const int negative = (a < 0) != (b < 0);
+    if (ub == 0)
+        return omni_q32_signed((uint64_t)OMNI_Q32_INF, a < 0);
+    const uint64_t whole = ua / ub;
+    if (whole >= ((uint64_t)1 << 28))
+        return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
+    uint64_t r = ua % ub, frac;
+    if (ub <= ((uint64_t)1 << 32)) { /* r << 32 fits: one division */
+        frac = (r << 32) / ub;
+        r = (r << 32) % ub;
+    } else { /* long division, a bit at a time (r < ub <= 2^63: 2 r fits) */
+        frac = 0;
+        for (int i = 0; i < 32; i++) {
+            r <<= 1;
+            frac <<= 1;
+            if (r >= ub) {
+                r -= ub;
+                frac |= 1u;
+            }
+        }
+    }
+    frac += r >= ub - r; /* round to nearest, ties away from zero: 2 r >= ub */
+    return omni_q32_signed((whole << 32) + frac, negative);
+}
+
+static inline int64_t omni_q32_from_int(int64_t n)
+{
+    const int64_t limit = (int64_t)1 << 28;
+    return n >= limit ? OMNI_Q32_INF : (n <= -limit ? -OMNI_Q32_INF : n * OMNI_Q32_ONE);
+}
+
+/* Truncation toward zero, as C's conversion of a float to an integer. */
+static inline int64_t omni_q32_to_int(int64_t x)
+{
+    return x < 0 ? -(int64_t)(omni_q32_magnitude(x) >> 32) : x >> 32;
+}
+
+/* Two's complement (as every target of this library): clearing the fraction
+ * bits rounds toward minus infinity. */
+static inline int64_t omni_q32_floor(int64_t x)
+{
+    return (int64_t)((uint64_t)x & ~(uint64_t)0xFFFFFFFFu);
+}
+
+static inline int64_t omni_q32_fabs(int64_t x)
+{
+    return x < 0 ? -x : x;
+}
+
+/* sqrt, rounded to nearest: the integer root of x 2^32, digit by digit
+ * (48 steps of 2 bits over 96 bits). A negative x gives OMNI_Q32_NAN. */
+static inline int64_t omni_q32_sqrt(int64_t x)
+{
+    if (x < 0)
+        return OMNI_Q32_NAN;
+    const uint64_t n = (uint64_t)x;
+    uint64_t root = 0, rem = 0;
+    for (int pair = 47; pair >= 0; pair--) {
+        const uint64_t bits = pair >= 16 ? (n >> (2 * pair - 32)) & 3u : 0u;
+        rem = (rem << 2) | bits;
+        const uint64_t trial = (root << 2) | 1u;
+        root <<= 1;
+        if (rem >= trial) {
+            rem -= trial;
+            root |= 1u;
+        }
+    }
+    return (int64_t)(root + (rem > root));
+}
+
+/* atan2(y, x) by omni_q_atan2 (CORDIC, fixed.h): both scaled by one shift
+ * into 30 bits, the angle returned in Q3.28 and widened (error below 2e-9). */
+static inline int64_t omni_q32_atan2(int64_t y, int64_t x)
+{
+    const uint64_t uy = omni_q32_magnitude(y), ux = omni_q32_magnitude(x);
+    uint64_t big = uy > ux ? uy : ux;
+    int shift = 0;
+    while ((big >> shift) >= ((uint64_t)1 << 30))
+        shift++;
+    const int64_t sy = (int64_t)(uy >> shift), sx = (int64_t)(ux >> shift);
+    return (int64_t)omni_q_atan2((omni_q)(y < 0 ? -sy : sy), (omni_q)(x < 0 ? -sx : sx)) * 16;
+}
+
+static inline int64_t omni_q32_atan(int64_t x)
+{
+    return omni_q32_atan2(x, OMNI_Q32_ONE);
+}
+
+/* sin and cos: the angle reduced by whole turns to [-pi, pi], rounded to
+ * Q3.28 for omni_q_sincos (CORDIC), the Q1.30 results widened. */
+static inline void omni_q32_sincos(int64_t angle, int64_t *sine, int64_t *cosine)
+{
+    if (!omni_q32_isfinite(angle)) {
+        *sine = *cosine = OMNI_Q32_NAN;
+        return;
+    }
+    const int64_t turns = omni_q32_to_int(omni_q32_mul(angle, OMNI_Q32_INV_TWO_PI) +
+                                          (angle < 0 ? -OMNI_Q32_ONE / 2 : OMNI_Q32_ONE / 2));
+    const int64_t reduced = angle - turns * OMNI_Q32_TWO_PI; /* |turns| < 2^26: no overflow */
+    const uint64_t mag = (omni_q32_magnitude(reduced) + 8u) >> 4;
+    omni_q s, c;
+    omni_q_sincos((omni_q)(reduced < 0 ? -(int64_t)mag : (int64_t)mag), &s, &c);
+    *sine = (int64_t)s * 4;
+    *cosine = (int64_t)c * 4;
+}
+
+static inline int64_t omni_q32_sin(int64_t angle)
+{
+    int64_t s, c;
+    omni_q32_sincos(angle, &s, &c);
+    return s;
+}
+
+static inline int64_t omni_q32_cos(int64_t angle)
+{
+    int64_t s, c;
+    omni_q32_sincos(angle, &s, &c);
+    return c;
+}
+
+/* Conversions for the boundary (file values, printing): floating point. */
+static inline int64_t omni_q32_from_double(double d)
+{
+    if (isnan(d))
+        return OMNI_Q32_NAN;
+    if (d >= 268435456.0)
+        return OMNI_Q32_INF;
+    if (d <= -268435456.0)
+        return -OMNI_Q32_INF;
+    return (int64_t)(d * 4294967296.0 + (d < 0 ? -0.5 : 0.5));
+}
+
+static inline double omni_q32_to_double(int64_t x)
+{
+    if (x <= OMNI_Q32_NAN)
+        return (double)NAN;
+    if (!omni_q32_isfinite(x))
+        return x > 0 ? (double)INFINITY : -(double)INFINITY;
+    return (double)x / 4294967296.0;
+}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
