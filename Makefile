@@ -53,7 +53,8 @@ CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: dlopen'ed b
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 
-.PHONY: all test test-unit test-sanitize test-float float-build bench install uninstall clean deps
+.PHONY: all test test-unit test-sanitize test-float float-build test-fixed fixed-build bench install uninstall \
+        clean deps
 
 all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
 
@@ -61,8 +62,13 @@ $(BUILD)/%.o: %.c $(HEADERS) Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS_ALL) -Icli $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -c $< -o $@
 
-# Check's assertion macros mix integer and floating types freely.
-$(BUILD)/tests/%.o: EXTRA_WARN := -Wno-conversion -Wno-sign-conversion -Wno-double-promotion -Wno-float-equal
+# Check's assertion macros mix integer and floating types freely. In the
+# fixed build -Wconversion stays on: an omni_real is an integer there, and a
+# test that passed it to a double without omni_to_double() would be wrong.
+TEST_CONVERSION_double := -Wno-conversion
+TEST_CONVERSION_float := -Wno-conversion
+TEST_CONVERSION_fixed :=
+$(BUILD)/tests/%.o: EXTRA_WARN := $(TEST_CONVERSION_$(NUM)) -Wno-sign-conversion -Wno-double-promotion -Wno-float-equal
 # The test firmware is written as firmware: the strict flags, like lib/.
 $(BUILD)/tests/harness/%.o: EXTRA_WARN :=
 
@@ -91,9 +97,10 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
 # The suite, then the same suite built with ASan and UBSan in its own folder,
-# then the suite against the float build (per-build tolerances: tests/test_util.h),
-# then the Cortex-M images under qemu against the host float build (test-mcu).
-test: test-unit test-sanitize test-float test-mcu
+# then the suite against the float and the fixed-point builds (per-build
+# tolerances: tests/test_util.h), then the Cortex-M images under qemu against
+# the host builds of their number types (test-mcu).
+test: test-unit test-sanitize test-float test-fixed test-mcu
 
 test-unit: $(TEST_RUNNER) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
@@ -109,6 +116,12 @@ float-build:
 
 test-float: float-build
 	$(MAKE) --no-print-directory NUM=float BUILD=build-float test-unit
+
+fixed-build:
+	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed build-fixed/omnisim build-fixed/tests/run-tests
+
+test-fixed: fixed-build
+	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed test-unit
 
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini

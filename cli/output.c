@@ -56,11 +56,11 @@ int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char 
     return 0;
 }
 
-void csv_row(csv_writer *w, const omni_outputs *out)
+void csv_row(csv_writer *w, double t, const omni_outputs *out)
 {
     double v[7 + 7 * OMNI_MAX_WHEELS];
     size_t n = 0;
-    v[n++] = omni_to_double(out->t);
+    v[n++] = t;
     for (int j = 0; j < 3; j++)
         v[n++] = omni_to_double(out->pose[j]);
     for (int j = 0; j < 3; j++)

@@ -22,7 +22,8 @@ int make_dirs(const char *dir);
 int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size);
 
 /* One row: the state at t and the signals just after the controller tick at t. */
-void csv_row(csv_writer *w, const omni_outputs *out);
+/* One row: t is the nominal time, the step count times the scenario's dt. */
+void csv_row(csv_writer *w, double t, const omni_outputs *out);
 
 /* Flushes, closes and renames into place; on error removes the temporary file. */
 int csv_commit(csv_writer *w, char *err, size_t err_size);

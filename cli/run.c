@@ -160,7 +160,7 @@ int cmd_run(int argc, char **argv)
         goto done;
     }
     double started = wall_seconds();
-    const uint64_t every = (uint64_t)(sc->output_interval / omni_to_double(m->p.dt) + 0.5);
+    const uint64_t every = (uint64_t)(sc->output_interval / scenario_step_seconds(&m->p) + 0.5);
     omni_outputs out = {0};
     double peak_slip[OMNI_MAX_WHEELS] = {0};
     scenario_run run;
@@ -178,7 +178,7 @@ int cmd_run(int argc, char **argv)
             if (fabs(omni_to_double(out.slip[i])) > peak_slip[i])
                 peak_slip[i] = fabs(omni_to_double(out.slip[i]));
         if (run.k % every == 0 || run.last)
-            csv_row(&csv, &out);
+            csv_row(&csv, run.t, &out);
         if (run.last)
             break;
         if (rc != OMNI_OK) {

@@ -573,7 +573,7 @@ static int resolve(loader *ld, scenario *sc)
         return failf(ld, ctl, "controller.type = none needs [command] frame = voltage (terminal volts per wheel)");
     if (p->controller_type != OMNI_CONTROLLER_NONE && sc->command_frame == SCENARIO_FRAME_VOLTAGE)
         return failf(ld, frame, "[command] frame = voltage needs controller.type = none");
-    if (!whole_multiple(sc->output_interval, omni_to_double(p->dt)))
+    if (!whole_multiple(sc->output_interval, scenario_step_seconds(p)))
         return failf(ld, find(ld, "output", "interval"), "output.interval must be a whole multiple of sim.dt");
     return 0;
 }
@@ -703,13 +703,29 @@ double scenario_next_event(const scenario *sc, double t)
     return next;
 }
 
+double scenario_step_seconds(const omni_params *p)
+{
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
+    char text[48]; /* 7 significant digits of a float; 9 decimals of 2^-32 s */
+#if defined(OMNI_NUM_FLOAT)
+    snprintf(text, sizeof text, "%.7g", omni_to_double(p->dt));
+#else
+    snprintf(text, sizeof text, "%.9f", omni_to_double(p->dt));
+#endif
+    return strtod(text, NULL);
+#else
+    return p->dt;
+#endif
+}
+
 void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m)
 {
     r->sc = sc;
     r->m = m;
     omni_reset(m, &r->s);
     omni_inputs_init(m, &r->in);
-    r->steps = (uint64_t)(sc->duration / omni_to_double(m->p.dt) + 0.5);
+    r->dt = scenario_step_seconds(&m->p);
+    r->steps = (uint64_t)(sc->duration / r->dt + 0.5);
     r->k = 0;
     r->t = 0.0;
     r->last = 0;
@@ -720,7 +736,7 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
 int scenario_run_sample(scenario_run *r, omni_outputs *out)
 {
     r->k = r->next++;
-    r->t = (double)r->k * omni_to_double(r->m->p.dt);
+    r->t = (double)r->k * r->dt;
     r->last = r->k >= r->steps;
     if (r->t + 1e-9 >= r->next_event) { /* the schedule changes only at its events */
         scenario_inputs_at(r->sc, r->t, &r->in);

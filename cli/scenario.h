@@ -69,12 +69,20 @@ typedef struct {
     uint64_t k;          /* index of the sample last produced */
     uint64_t steps;      /* index of the last sample: duration / dt */
     double t;            /* s, time of the sample last produced */
+    double dt;           /* s, scenario_step_seconds() */
     int last;            /* the sample last produced was the final one */
     uint64_t next;       /* index of the sample to produce */
     double next_event;   /* s, when the schedule next changes */
 } scenario_run;
 
 void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m);
+
+/* The simulation step in seconds as the scenario file gave it. The float and
+ * fixed-point models hold dt rounded to their resolution (0.001 becomes
+ * 0.00100000005 or 0.00099999993), and counting steps or printing times with
+ * that would end a 3 s run at 2.99999979 s or a step late: the CLI counts and
+ * prints with the decimal, which the rounded value recovers. */
+double scenario_step_seconds(const omni_params *p);
 
 /* Produces the next sample into *out (the state at t is in it). Returns
  * OMNI_OK; OMNI_ERR_INPUT if the model rejects the schedule's inputs (then

@@ -68,13 +68,14 @@ typedef struct {
     /* realtime statistics */
     uint64_t ticks, overruns, resyncs;
     int rt_priority; /* SCHED_FIFO granted */
+    double dt;       /* s, scenario_step_seconds() */
     int64_t late_max_ns;
     uint32_t *hist; /* HIST_US + 1 bins, the last for >= 20 ms */
 } serve_ctx;
 
 static uint64_t stamp_us(const serve_ctx *x)
 {
-    return (uint64_t)((double)x->s.step * omni_to_double(x->m.p.dt) * 1e6 + 0.5);
+    return (uint64_t)((double)x->s.step * x->dt * 1e6 + 0.5);
 }
 
 static void emit(serve_ctx *x, const omni_can_frame *f, int except)
@@ -110,7 +111,7 @@ static void run_steps(serve_ctx *x, uint64_t n)
             break;
         }
         if (x->sc->external_count > 0) {
-            scenario_inputs_at(x->sc, omni_to_double(omni_time(&x->m, &x->s)), &x->ext);
+            scenario_inputs_at(x->sc, (double)x->s.step * x->dt, &x->ext);
             x->in.force[0] = x->ext.force[0];
             x->in.force[1] = x->ext.force[1];
             x->in.torque = x->ext.torque;
@@ -193,7 +194,7 @@ static void flush_io(serve_ctx *x)
 
 static int64_t wall_of_step(const serve_ctx *x, uint64_t step)
 {
-    return (int64_t)((double)step * omni_to_double(x->m.p.dt) / x->speed * 1e9);
+    return (int64_t)((double)step * x->dt / x->speed * 1e9);
 }
 
 static void record_lateness(serve_ctx *x, int64_t late)
@@ -223,7 +224,7 @@ static double percentile_us(const serve_ctx *x, double p)
 
 static void loop_realtime(serve_ctx *x)
 {
-    double dt = omni_to_double(x->m.p.dt);
+    double dt = x->dt;
     uint64_t batch = (uint64_t)floor(MIN_TICK_WALL_S * x->speed / dt);
     if (batch < 1)
         batch = 1;
@@ -325,7 +326,7 @@ static void print_summary(serve_ctx *x, int64_t wall_ns)
                       : stop_signal == SIGINT  ? "SIGINT"
                                                : "stopped";
     fprintf(stderr, "omnisim serve: stopped (%s) at t=%.6f s (simulated) after %.3f s (wall)\n",
-            why, omni_to_double(omni_time(&x->m, &x->s)), (double)wall_ns / 1e9);
+            why, (double)x->s.step * x->dt, (double)wall_ns / 1e9);
     fprintf(stderr,
             "omnisim serve: final x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
             omni_to_double(x->s.pose[0]), omni_to_double(x->s.pose[1]), omni_to_double(x->s.pose[2]),
@@ -511,6 +512,7 @@ int cmd_serve(int argc, char **argv)
                 e.key != NULL ? e.key : "?", e.message != NULL ? e.message : "bad parameter");
         goto out;
     }
+    x->dt = scenario_step_seconds(&x->m.p);
     omni_reset(&x->m, &x->s);
     omni_inputs_init(&x->m, &x->in);
     omni_inputs_init(&x->m, &x->ext);
@@ -529,7 +531,7 @@ int cmd_serve(int argc, char **argv)
     x->speed = speed;
     if (duration > 0.0) {
         x->has_end = 1;
-        x->end_step = (uint64_t)ceil(duration / omni_to_double(x->m.p.dt) - 1e-9);
+        x->end_step = (uint64_t)ceil(duration / x->dt - 1e-9);
     }
     const char *bus_name = bus != NULL ? bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
 

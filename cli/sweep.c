@@ -514,7 +514,7 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
         }
         csv = &writer;
     }
-    const uint64_t every = (uint64_t)(sc->output_interval / omni_to_double(m->p.dt) + 0.5);
+    const uint64_t every = (uint64_t)(sc->output_interval / scenario_step_seconds(&m->p) + 0.5);
     omni_outputs out = {0};
     omni_metrics_acc acc;
     omni_metrics_init(&acc, m, omni_from_double(sc->duration));
@@ -531,7 +531,7 @@ static void run_point(const study *st, worker_ctx *w, long run, char *row, size_
         }
         omni_metrics_step(&acc, m, &sr.in, &out);
         if (csv != NULL && (sr.k % every == 0 || sr.last))
-            csv_row(csv, &out);
+            csv_row(csv, sr.t, &out);
         if (sr.last)
             break;
         if (rc != OMNI_OK) {

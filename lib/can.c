@@ -98,17 +98,11 @@ static int64_t int_limit_hi(const omni_can_signal_info *sg)
 /* Physical value to a saturated raw integer. */
 static int64_t to_raw(const omni_can_signal_info *sg, omni_real value)
 {
-    int64_t lo = int_limit_lo(sg), hi = int_limit_hi(sg);
-    omni_real lo_r = omni_from_int(lo), hi_r = omni_from_int(hi);
-    omni_real x = OMNI_DIV(value, sg->scale);
-    if (!omni_isfinite(x))
-        return x > OMNI_R(0) ? hi : (x < OMNI_R(0) ? lo : 0);
-    x = x < OMNI_R(0) ? -omni_floor(OMNI_R(0.5) - x) : omni_floor(x + OMNI_R(0.5));
-    if (!(x > lo_r))
-        return lo;
-    if (!(x < hi_r))
-        return hi;
-    return (int64_t)omni_to_int(x);
+    const int64_t lo = int_limit_lo(sg), hi = int_limit_hi(sg);
+    if (omni_isnan(value))
+        return 0;
+    const int64_t raw = omni_round_ratio(value, sg->scale); /* infinities: saturated */
+    return raw < lo ? lo : (raw > hi ? hi : raw);
 }
 
 static void put_raw(uint8_t *data, const omni_can_signal_info *sg, int64_t raw)
@@ -148,7 +142,7 @@ void omni_can_unpack(int msg, const omni_can_frame *f, omni_real value[])
         return;
     const omni_can_msg_info *info = &omni_can_msgs[msg];
     for (int i = 0; i < info->signal_count; i++)
-        value[i] = OMNI_MUL(omni_from_int(get_raw(f->data, &info->signal[i])), info->signal[i].scale);
+        value[i] = omni_mul_int(info->signal[i].scale, get_raw(f->data, &info->signal[i]));
 }
 
 omni_real omni_can_wrap_angle(omni_real a)

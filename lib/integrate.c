@@ -280,7 +280,7 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
         omni_real r = OMNI_DIV(omni_fabs(err[k - Y_VEL]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k])));
         norm = r > norm ? r : norm;
-        poison += OMNI_MUL(r, OMNI_R(0.0)); /* NaN if some r is */
+        poison = omni_poison(poison, r);
     }
 
     /* The linearisation holds while the friction curve's chord slope mu(s)/s
@@ -299,11 +299,11 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
         omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
         change = aux2.normal[i] > OMNI_R(0.0) ? change : OMNI_R(0.0);
         norm = change > norm ? change : norm;
-        poison += OMNI_MUL(change, OMNI_R(0.0));
+        poison = omni_poison(poison, change);
     }
     /* (a NaN anywhere: NaN; a singular W: 1e30, so the substep shrinks) */
-    if (!omni_isfinite(poison))
-        return poison;
+    if (omni_poisoned(poison))
+        return OMNI_NAN;
     return invertible ? norm : OMNI_R(1e30);
 }
 

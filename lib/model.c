@@ -149,7 +149,10 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 
     omni_real ratio = OMNI_DIV(p->period, p->dt);
     omni_real steps = omni_floor(ratio + OMNI_R(0.5));
-    if (steps < OMNI_R(1.0) || omni_fabs(ratio - steps) > OMNI_MUL(OMNI_R(1e-6), ratio))
+    /* (in fixed point dt and period are rounded to 2^-32 s: the ratio is off
+     * by up to ratio 2^-32 / dt, 2.3e-6 relative at dt = 0.1 ms) */
+    const omni_real slack = OMNI_MUL(OMNI_R(1e-6), ratio) + OMNI_DIV(OMNI_MUL(ratio, OMNI_EPS + OMNI_EPS), p->dt);
+    if (steps < OMNI_R(1.0) || omni_fabs(ratio - steps) > slack)
         return omni_param_fail(err, "controller", "period", 0, "must be a whole multiple of sim.dt");
     if (steps > OMNI_R(1e6))
         return omni_param_fail(err, "controller", "period", 0, "is more than a million steps");

@@ -52,13 +52,13 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
-    /* One sum of x * 0 is NaN if any x is NaN or infinite (its chain costs
-     * no time: the branch on it is predicted). */
-    omni_real sum = OMNI_MUL(in->force[0], OMNI_R(0.0)) + OMNI_MUL(in->force[1], OMNI_R(0.0)) + OMNI_MUL(in->torque, OMNI_R(0.0));
+    /* One poison accumulator, not a branch per value (the branch on it is
+     * predicted). */
+    omni_real bad = omni_poison(omni_poison(omni_poison(OMNI_R(0.0), in->force[0]), in->force[1]), in->torque);
     const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++)
-        sum += OMNI_MUL(in->setpoint[i], OMNI_R(0.0)) + OMNI_MUL(in->voltage[i], OMNI_R(0.0));
-    return omni_isfinite(sum);
+        bad = omni_poison(omni_poison(bad, in->setpoint[i]), in->voltage[i]);
+    return !omni_poisoned(bad);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */

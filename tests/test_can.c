@@ -26,8 +26,8 @@ static double rng_uniform(double lo, double hi)
     return lo + (hi - lo) * (double)(rng_next() >> 11) / 9007199254740992.0;
 }
 
-/* Per-build tolerance, as in test_util.h: (double, float). */
-#if defined(OMNI_NUM_FLOAT)
+/* Per-build tolerance, as in test_util.h: (double, float and fixed point). */
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
 #define TOL(double_tol, float_tol) (float_tol)
 #else
 #define TOL(double_tol, float_tol) (double_tol)
@@ -38,7 +38,7 @@ static double decimal_scale(omni_real scale)
 {
     char text[32];
     snprintf(text, sizeof text, "%.7g", omni_to_double(scale));
-    return TOL((double)scale, strtod(text, NULL));
+    return TOL(omni_to_double(scale), strtod(text, NULL));
 }
 
 static int16_t raw16(const omni_can_frame *f, int at)
@@ -133,8 +133,8 @@ START_TEST(test_roundtrip_random)
         omni_can_unpack(msg, &f, out);
         /* Float: a 32-bit signal's value holds 24 bits, so its resolution is the float's. */
         for (int i = 0; i < info->signal_count; i++)
-            ck_assert_double_le(fabs((double)(out[i] - in[i])),
-                                0.5000001 * (double)info->signal[i].scale + TOL(0.0, 1.2e-7 * fabs((double)in[i])));
+            ck_assert_double_le(fabs(omni_to_double(out[i] - in[i])),
+                                0.5000001 * omni_to_double(info->signal[i].scale) + TOL(0.0, 1.2e-7 * fabs(omni_to_double(in[i]))));
         omni_can_frame g;
         omni_can_pack(msg, 3, out, &g);
         ck_assert_mem_eq(&f, &g, sizeof f);
@@ -145,12 +145,12 @@ END_TEST
 START_TEST(test_wrap)
 {
     const double pi = 3.14159265358979323846;
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(0.5)), 0.5, 1e-15);
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)pi), pi, TOL(1e-15, 1e-6));
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)-pi), pi, TOL(1e-15, 1e-6));
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle((omni_real)(3 * pi)), pi, TOL(1e-12, 1e-6));
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(4.0)), 4.0 - 2 * pi, TOL(1e-12, 1e-6));
-    ck_assert_double_eq_tol((double)omni_can_wrap_angle(OMNI_R(-4.0)), 2 * pi - 4.0, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(omni_can_wrap_angle(OMNI_R(0.5))), 0.5, 1e-15);
+    ck_assert_double_eq_tol(omni_to_double(omni_can_wrap_angle(omni_from_double(pi))), pi, TOL(1e-15, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(omni_can_wrap_angle(omni_from_double(-pi))), pi, TOL(1e-15, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(omni_can_wrap_angle(omni_from_double(3 * pi))), pi, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(omni_can_wrap_angle(OMNI_R(4.0))), 4.0 - 2 * pi, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(omni_can_wrap_angle(OMNI_R(-4.0))), 2 * pi - 4.0, TOL(1e-12, 1e-6));
     for (int k = 0; k < 10000; k++) {
         double a = rng_uniform(-1000.0, 1000.0);
         double w = omni_to_double(omni_can_wrap_angle(omni_from_double(a)));
@@ -179,7 +179,7 @@ START_TEST(test_telemetry)
     memset(&o, 0, sizeof o);
     s.pose[0] = OMNI_R(1.2345);
     s.pose[1] = OMNI_R(-40.0);               /* saturates */
-    s.pose[2] = OMNI_R(2.0) * OMNI_PI + OMNI_R(0.5); /* wraps */
+    s.pose[2] = OMNI_MUL(OMNI_R(2.0), OMNI_PI) + OMNI_R(0.5); /* wraps */
     s.vel[0] = OMNI_R(2.0);
     s.vel[2] = OMNI_R(-0.25);
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
@@ -217,7 +217,7 @@ START_TEST(test_telemetry)
     ck_assert_uint_eq(f.dlc, 6);
     uint32_t ms = (uint32_t)f.data[0] | (uint32_t)f.data[1] << 8 | (uint32_t)f.data[2] << 16 |
                   (uint32_t)f.data[3] << 24;
-    ck_assert_uint_eq(ms, (uint32_t)floor(12345.0 * (double)m.p.dt * 1000.0 + 0.5));
+    ck_assert_uint_eq(ms, (uint32_t)floor(12345.0 * omni_to_double(m.p.dt) * 1000.0 + 0.5));
     ck_assert_uint_eq(f.data[4], OMNI_FLAG_ENABLED | OMNI_FLAG_SLIPPING);
     ck_assert_uint_eq(f.data[5], 255); /* RxErrors saturates */
 }
@@ -241,9 +241,9 @@ START_TEST(test_decode)
     const uint8_t vel[8] = {0xD0, 0x07, 0x0C, 0xFE, 0x64, 0x00, 0, 0}; /* 2000, -500, 100 */
     omni_can_frame f = frame(0x121, 6, 0, vel);
     ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_VELOCITY_CMD);
-    ck_assert_double_eq_tol((double)rx.value[0], 2.0, TOL(1e-12, 1e-6));
-    ck_assert_double_eq_tol((double)rx.value[1], -0.5, TOL(1e-12, 1e-6));
-    ck_assert_double_eq_tol((double)rx.value[2], 0.1, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(rx.value[0]), 2.0, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(rx.value[1]), -0.5, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(rx.value[2]), 0.1, TOL(1e-12, 1e-6));
     ck_assert_int_eq(rx.msg, OMNI_CAN_VELOCITY_CMD);
 
     f = frame(0x121, 5, 0, vel);
@@ -266,9 +266,9 @@ START_TEST(test_decode)
     const uint8_t wheels[8] = {0x10, 0x27, 0xF0, 0xD8, 0, 0, 1, 0}; /* 10000, -10000, 0, 1 */
     f = frame(0x111, 8, 0, wheels);
     ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_WHEEL_SPEED_CMD);
-    ck_assert_double_eq_tol((double)rx.value[0], 100.0, 1e-9);
-    ck_assert_double_eq_tol((double)rx.value[1], -100.0, 1e-9);
-    ck_assert_double_eq_tol((double)rx.value[3], 0.01, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(rx.value[0]), 100.0, 1e-9);
+    ck_assert_double_eq_tol(omni_to_double(rx.value[1]), -100.0, 1e-9);
+    ck_assert_double_eq_tol(omni_to_double(rx.value[3]), 0.01, TOL(1e-12, 1e-6));
 
     const uint8_t cmd[1] = {2};
     f = frame(0x131, 1, 0, cmd);
@@ -325,7 +325,7 @@ START_TEST(test_decode_fuzz)
         int kind = omni_can_decode(&f, (unsigned)(r >> 50) & 15u, &rx);
         ck_assert(kind >= OMNI_CAN_RX_ERR_VALUE && kind <= OMNI_CAN_RX_SYNC);
         for (int i = 0; i < 4; i++)
-            ck_assert(isfinite((double)rx.value[i]));
+            ck_assert(isfinite(omni_to_double(rx.value[i])));
     }
 }
 END_TEST
@@ -354,18 +354,18 @@ START_TEST(test_node)
     s.step = 100;
     ck_assert_int_eq(omni_can_node_receive(&n, &m, &s, &in, &f, &rx), OMNI_CAN_RX_VELOCITY_CMD);
     ck_assert_int_eq(in.frame, OMNI_FRAME_LOCAL);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, TOL(1e-12, 1e-6));
-    ck_assert_double_eq_tol((double)in.setpoint[2], 0.25, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[0]), 1.5, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[2]), 0.25, TOL(1e-12, 1e-6));
     ck_assert_uint_eq(n.commands, 1);
 
     /* the watchdog: not yet, then once */
     s.step = 100 + n.timeout_steps - 1;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 0);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[0]), 1.5, TOL(1e-12, 1e-6));
     s.step = 100 + n.timeout_steps;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 1);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 0.0, 1e-300);
-    ck_assert_double_eq_tol((double)in.setpoint[2], 0.0, 1e-300);
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[0]), 0.0, 1e-300);
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[2]), 0.0, 1e-300);
     s.step += 1000;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 0);
     ck_assert_uint_eq(n.watchdog_trips, 1);
@@ -375,20 +375,20 @@ START_TEST(test_node)
     omni_can_pack(OMNI_CAN_WHEEL_SPEED_CMD, 1, w, &f);
     ck_assert_int_eq(omni_can_node_receive(&n, &m, &s, &in, &f, &rx), OMNI_CAN_RX_WHEEL_SPEED_CMD);
     ck_assert_int_eq(in.frame, OMNI_FRAME_WHEELS);
-    ck_assert_double_eq_tol((double)in.setpoint[1], -10.0, TOL(1e-12, 1e-6));
-    ck_assert_double_eq_tol((double)in.setpoint[3], 7.0, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[1]), -10.0, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[3]), 7.0, TOL(1e-12, 1e-6));
     s.pose[0] = OMNI_R(3);
     s.pose[2] = OMNI_R(1);
     omni_real c[1] = {OMNI_R(2)};
     omni_can_pack(OMNI_CAN_DRIVE_CONTROL, 1, c, &f);
     omni_can_node_receive(&n, &m, &s, &in, &f, &rx);
-    ck_assert_double_eq_tol((double)s.pose[0], 0.0, 1e-300);
-    ck_assert_double_eq_tol((double)s.pose[2], 0.0, 1e-300);
+    ck_assert_double_eq_tol(omni_to_double(s.pose[0]), 0.0, 1e-300);
+    ck_assert_double_eq_tol(omni_to_double(s.pose[2]), 0.0, 1e-300);
     c[0] = OMNI_R(0);
     omni_can_pack(OMNI_CAN_DRIVE_CONTROL, 1, c, &f);
     omni_can_node_receive(&n, &m, &s, &in, &f, &rx);
     ck_assert_int_eq(in.enabled, 0);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 0.0, 1e-300);
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[0]), 0.0, 1e-300);
     c[0] = OMNI_R(1);
     omni_can_pack(OMNI_CAN_DRIVE_CONTROL, 1, c, &f);
     omni_can_node_receive(&n, &m, &s, &in, &f, &rx);
@@ -409,7 +409,7 @@ START_TEST(test_node)
     ck_assert_uint_eq(n.err_length, 1);
     ck_assert_uint_eq(n.err_extended, 1);
     ck_assert_uint_eq(n.foreign, 1);
-    ck_assert_double_eq_tol((double)in.setpoint[1], 0.0, 1e-300); /* as disable left it */
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[1]), 0.0, 1e-300); /* as disable left it */
 
     /* telemetry every period, not at t = 0 */
     s.step = 0;
@@ -430,7 +430,7 @@ START_TEST(test_node)
     omni_can_node_receive(&n, &m, &s, &in, &f, &rx);
     s.step = 1000000;
     ck_assert_int_eq(omni_can_node_update(&n, &m, &s, &in), 0);
-    ck_assert_double_eq_tol((double)in.setpoint[0], 1.5, TOL(1e-12, 1e-6));
+    ck_assert_double_eq_tol(omni_to_double(in.setpoint[0]), 1.5, TOL(1e-12, 1e-6));
 }
 END_TEST
 
@@ -455,10 +455,12 @@ static void dbc_agreement(const char *python)
             const omni_can_signal_info *sg = &info->signal[i];
             double hi = sg->is_signed ? ldexp(1.0, sg->bits - 1) - 1 : ldexp(1.0, sg->bits) - 1;
             double lo = sg->is_signed ? -ldexp(1.0, sg->bits - 1) : 0.0;
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
             /* Float: whole counts within 2^20 (a float holds count * scale to far
              * less than half a count there), written below as the decimals they
-             * stand for, count * 0.01 rather than its float 0.0099999998 * count. */
+             * stand for, count * 0.01 rather than its float 0.0099999998 * count.
+             * Fixed point likewise: its scales are off by up to 1.2e-10, and
+             * 2^32 counts of 0.001 would be off by half a second. */
             hi = fmin(hi, 1048576.0);
             lo = fmax(lo, -1048576.0);
 #endif
@@ -476,13 +478,13 @@ static void dbc_agreement(const char *python)
         for (unsigned i = 0; i < f.dlc; i++)
             fprintf(out, "%02X", f.data[i]);
         fputs(" |", out);
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
         for (int i = 0; i < info->signal_count; i++)
             fprintf(out, " %.17g", exact[i]);
         fputs(" |", out);
         for (int i = 0; i < info->signal_count; i++) {
             double dec = decimal_scale(info->signal[i].scale);
-            fprintf(out, " %.17g", floor((double)got[i] / dec + 0.5) * dec);
+            fprintf(out, " %.17g", floor(omni_to_double(got[i]) / dec + 0.5) * dec);
         }
 #else
         (void)exact;

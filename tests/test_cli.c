@@ -72,12 +72,9 @@ START_TEST(run_paper_fig5_writes_the_csv)
         rows += *p == '\n';
     ck_assert_int_eq(rows, 1 + 3001); /* header, t = 0 .. 3 s every 1 ms */
     ck_assert_msg(strstr(csv, "\n0,0,0,0,0,0,0,") != NULL, "row 0 is t = 0 at rest");
-#if defined(OMNI_NUM_FLOAT)
-    /* t = 3000 * dt in float: 3.00000024, the float nearest the product. */
-    ck_assert_msg(strstr(csv, "\n3.00000024,") != NULL, "last row at t = 3");
-#else
+    /* (t is the step count times the scenario's dt in every build, not the
+     * float's 3.00000024 or the fixed point's 2.99999979) */
     ck_assert_msg(strstr(csv, "\n3,") != NULL, "last row at t = 3");
-#endif
     free(csv);
     snprintf(args, sizeof args, "%s/out", tmp);
     ck_assert_int_eq(count_files(args), 1); /* --no-plots: the CSV only, no temporary left */
@@ -153,14 +150,14 @@ END_TEST
  * wheels 1 and 2 back into their traction), and the symmetry breaks from
  * rounding-level asymmetry within 0.1 s, at a time and to a side that depend
  * on the last bits. */
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
 #define GOLDEN_REL 1e-3
 #else
 #define GOLDEN_REL 1e-6
 #endif
 static double golden_tolerance(const char *column)
 {
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
     static const struct {
         const char *name;
         double tol; /* < 0: not compared */
@@ -234,8 +231,9 @@ static void compare_golden(const char *name, double until)
     double dpos = hypot(last_a[1] - last_b[1], last_a[2] - last_b[2]);
     double dvel = hypot(last_a[4] - last_b[4], last_a[5] - last_b[5]) / fmax(hypot(last_b[4], last_b[5]), 1e-3);
     if (strcmp(name, "paper_fig5") == 0) {
-        ck_assert_msg(dpos <= TOL(1e-6, 1e-3), "%s: final position off by %.3g m", name, dpos);
-        ck_assert_msg(dvel <= TOL(1e-6, 1e-3), "%s: final velocity off by %.3g relative", name, dvel);
+        /* fixed point: the 1 cm and 1 % (measured 0.015 mm, 2.3e-5) */
+        ck_assert_msg(dpos <= TOL3(1e-6, 1e-3, 1e-2), "%s: final position off by %.3g m", name, dpos);
+        ck_assert_msg(dvel <= TOL3(1e-6, 1e-3, 1e-2), "%s: final velocity off by %.3g relative", name, dvel);
     }
 }
 
@@ -389,7 +387,9 @@ START_TEST(install_and_link_the_readme_harness)
     snprintf(cmd, sizeof cmd,
              "cd '%s' && cc -std=c99 harness.c $(PKG_CONFIG_PATH='%s/stage/usr/lib/pkgconfig' "
              "PKG_CONFIG_SYSROOT_DIR='%s/stage' pkg-config --cflags --libs omnisim) %s -lm -o other > other.txt 2>&1",
-             tmp, tmp, tmp, strcmp(OMNI_NUM_NAME, "float") == 0 ? "-UOMNI_NUM_FLOAT" : "-DOMNI_NUM_FLOAT");
+             tmp, tmp, tmp, strcmp(OMNI_NUM_NAME, "double") == 0 ? "-DOMNI_NUM_FLOAT"
+             : strcmp(OMNI_NUM_NAME, "float") == 0  ? "-UOMNI_NUM_FLOAT"
+                                                    : "-UOMNI_NUM_FIXED");
     ck_assert_msg(system(cmd) != 0, "a header of the other number type linked against the %s library", OMNI_NUM_NAME);
     char *why = tmp_file("other.txt");
     ck_assert_msg(strstr(why, "undefined reference") != NULL, "expected a link error, got: %s", why);

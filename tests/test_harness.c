@@ -93,7 +93,7 @@ START_TEST(step_response_within_spec)
     omni_params p;
     omni_default_params(&p, 3);
     for (int i = 0; i < 3; i++)
-        p.wheel[i].normal = 0.0;
+        p.wheel[i].normal = OMNI_R(0.0);
     p.controller_type = OMNI_CONTROLLER_NONE;
     omni_model m;
     omni_state s;
@@ -109,7 +109,7 @@ START_TEST(step_response_within_spec)
     int late = 0;
     for (int t = 0; t < 300; t++) {
         run(&b, &fw, 1, NULL, NULL);
-        double w = omni_to_double((p.gear_ratio * s.wheel[0])), time = (t + 1) * 1e-3;
+        double w = omni_to_double(OMNI_MUL(p.gear_ratio, s.wheel[0])), time = (t + 1) * 1e-3;
         if (t10 < 0 && w >= 0.1 * target)
             t10 = time;
         if (t90 < 0 && w >= 0.9 * target)
@@ -160,7 +160,7 @@ START_TEST(current_limit_respected_while_slipping)
     omni_params p;
     paper_params(&p);
     p.controller_type = OMNI_CONTROLLER_NONE;
-    p.dt = 1e-4;
+    p.dt = OMNI_R(1e-4);
     omni_model m;
     omni_state s;
     omni_inputs in;
@@ -171,16 +171,16 @@ START_TEST(current_limit_respected_while_slipping)
     fw_state fw;
     fw_hal hal = hal_of(&b);
     fw_init(&fw, &hal, &cfg, 3);
-    omni_real body[3] = {2.0, 0.0, 0.0}, wheel[OMNI_MAX_WHEELS];
+    omni_real body[3] = {OMNI_R(2.0), OMNI_R(0.0), OMNI_R(0.0)}, wheel[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(&m, body, wheel);
     for (int i = 0; i < 3; i++)
-        fw_set_speed(&fw, i, counts_per_s(&m, omni_to_double((wheel[i] * p.gear_ratio))));
+        fw_set_speed(&fw, i, counts_per_s(&m, omni_to_double(OMNI_MUL(wheel[i], p.gear_ratio))));
     limit_watch w = {8.0, 0, 0, 0, 0};
     run(&b, &fw, 1000, watch_current, &w);
     ck_assert_msg(w.max_slip > 0.3, "the wheels should slip (largest slip %g m/s)", w.max_slip);
     ck_assert_msg(fw.limit_events > 20, "the limit acted in %u ticks only", fw.limit_events);
     ck_assert_msg(w.worst <= 1.1 * w.limit, "current reached %.2f A (limit %.1f A)", w.worst, w.limit);
-    ck_assert_msg(s.vel[0] > 1.0, "the robot still accelerates (vx %g m/s after 1 s)", (double)s.vel[0]);
+    ck_assert_msg(s.vel[0] > 1.0, "the robot still accelerates (vx %g m/s after 1 s)", omni_to_double(s.vel[0]));
 }
 END_TEST
 
@@ -191,7 +191,7 @@ START_TEST(encoder_wrap_around_is_handled)
     omni_params p;
     omni_default_params(&p, 3);
     for (int i = 0; i < 3; i++)
-        p.wheel[i].normal = 0.0;
+        p.wheel[i].normal = OMNI_R(0.0);
     p.controller_type = OMNI_CONTROLLER_NONE;
     omni_model m;
     omni_state s[2];
@@ -221,7 +221,7 @@ START_TEST(encoder_wrap_around_is_handled)
     }
     ck_assert_msg(omni_encoder_count(&s[1], 0) < first, "counter 1 should have wrapped past 2^32");
     ck_assert_msg(omni_encoder_count(&s[0], 1) > 0x80000000u, "counter 2 should have wrapped below 0");
-    ck_assert_near(p.gear_ratio * s[1].wheel[0], 400.0, 0.02 * 400.0);
+    ck_assert_near(omni_to_double(OMNI_MUL(p.gear_ratio, s[1].wheel[0])), 400.0, 0.02 * 400.0);
 }
 END_TEST
 
@@ -235,8 +235,8 @@ START_TEST(lifted_wheel_stays_under_control)
 {
     omni_params p;
     paper_params(&p);
-    p.wheel[2].normal = 0.0;
-    p.wheel[0].normal = p.wheel[1].normal = 0.5 * p.mass * p.gravity;
+    p.wheel[2].normal = OMNI_R(0.0);
+    p.wheel[0].normal = p.wheel[1].normal = omni_from_double(0.5 * omni_to_double(p.mass) * omni_to_double(p.gravity));
     p.controller_type = OMNI_CONTROLLER_NONE;
     omni_model m;
     omni_state s;
@@ -246,19 +246,19 @@ START_TEST(lifted_wheel_stays_under_control)
     fw_state fw;
     fw_hal hal = hal_of(&b);
     fw_init(&fw, &hal, &default_config, 3);
-    omni_real body[3] = {0.0, 0.0, 2.0}, wheel[OMNI_MAX_WHEELS];
+    omni_real body[3] = {OMNI_R(0.0), OMNI_R(0.0), OMNI_R(2.0)}, wheel[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(&m, body, wheel);
     for (int i = 0; i < 3; i++)
-        fw_set_speed(&fw, i, counts_per_s(&m, omni_to_double((wheel[i] * p.gear_ratio))));
+        fw_set_speed(&fw, i, counts_per_s(&m, omni_to_double(OMNI_MUL(wheel[i], p.gear_ratio))));
     run(&b, &fw, 500, NULL, NULL);
     double set = omni_to_double(wheel[2]), mean = 0.0;
     for (int t = 0; t < 200; t++) {
         run(&b, &fw, 1, NULL, NULL);
-        ck_assert_near(s.wheel[2], set, 0.02 * fabs(set) + 0.3);
+        ck_assert_near(omni_to_double(s.wheel[2]), set, 0.02 * fabs(set) + 0.3);
         mean += omni_to_double(b.out.current[2]) / 200.0;
-        ck_assert_msg(fabs((double)b.out.current[2]) < 1.0, "lifted wheel draws %g A", (double)b.out.current[2]);
+        ck_assert_msg(fabs(omni_to_double(b.out.current[2])) < 1.0, "lifted wheel draws %g A", omni_to_double(b.out.current[2]));
         ck_assert_msg(abs(fw.ch[2].duty) < FW_DUTY_MAX, "lifted wheel's output saturated");
-        ck_assert_near(b.out.force[2], 0.0, 0.0); /* no traction in the air */
+        ck_assert_near(omni_to_double(b.out.force[2]), 0.0, 0.0); /* no traction in the air */
     }
     ck_assert_msg(fabs(mean) < 0.1, "lifted wheel's mean current %g A", mean);
     ck_assert_msg(abs(fw.ch[2].integral_q8) < (FW_DUTY_MAX << 8) / 2, "integrator wound up");

@@ -16,16 +16,16 @@ static final_state run_paper(int integrator, double dt, double k, int cpr, doubl
     omni_model m;
     paper_params(&p);
     p.integrator = integrator;
-    p.dt = dt;
-    p.friction_k = k;
+    p.dt = omni_from_double(dt);
+    p.friction_k = omni_from_double(k);
     p.cpr = cpr;
     make_model(&m, &p);
     run_result r;
     ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, duration, 10.0, &r), OMNI_OK);
     final_state f;
     for (int j = 0; j < 3; j++) {
-        f.pose[j] = r.s.pose[j];
-        f.vel[j] = r.s.vel[j];
+        f.pose[j] = omni_to_double(r.s.pose[j]);
+        f.vel[j] = omni_to_double(r.s.vel[j]);
     }
     return f;
 }
@@ -54,11 +54,13 @@ START_TEST(rk4_is_fourth_order)
     final_state a = run_paper(OMNI_INTEGRATOR_RK4, 1e-3 / 2, 20.0, 0, 0.2);
     final_state b = run_paper(OMNI_INTEGRATOR_RK4, 1e-3 / 4, 20.0, 0, 0.2);
     double e1 = distance(&a, &ref), e2 = distance(&b, &ref);
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
     /* In float, rounding (about 5e-6 here) is larger than RK4's truncation error
      * at these steps, so the order cannot show: check that both runs agree with
-     * the reference to float accuracy instead (the double build checks the order). */
-    ck_assert_msg(e1 < 3e-5 && e2 < 3e-5, "float: errors %.3g, %.3g", e1, e2);
+     * the reference to float accuracy instead (the double build checks the order).
+     * In fixed point likewise: 12 800 reference steps of 2.3e-10 rounding each,
+     * and dt / 64 itself rounded by 2e-6 relative. */
+    ck_assert_msg(e1 < 3e-5 && e2 < 3e-5, "float/fixed: errors %.3g, %.3g", e1, e2);
     return;
 #endif
     double order = log2(e1 / e2);
@@ -108,10 +110,13 @@ START_TEST(rk4_at_1ms_fails_where_the_default_does_not)
     omni_model m;
     paper_params(&p);
     p.integrator = OMNI_INTEGRATOR_RK4;
-    p.inductance = 8.2e-5;
+    p.inductance = OMNI_R(8.2e-5);
     make_model(&m, &p);
     run_result r;
-    ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, 1.0, 10.0, &r), OMNI_ERR_DIVERGED);
+    /* (in fixed point the instability grows from a smaller seed: rounding to
+     * nearest of exact products leaves the wheels symmetric for longer; it
+     * diverges at 1.5 s there, at 9 ms in double) */
+    ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, TOL3(1.0, 1.0, 3.0), 10.0, &r), OMNI_ERR_DIVERGED);
     p.integrator = OMNI_INTEGRATOR_DEFAULT;
     make_model(&m, &p);
     ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, 1.0, 10.0, &r), OMNI_OK);
@@ -137,17 +142,17 @@ static final_state run_paper_w(int fresh_w, int cpr, long *factorisations)
     paper_params(&p);
     p.cpr = cpr;
     start_at_rest(&m, &p, &s, &in);
-    in.setpoint[0] = 2.0;
+    in.setpoint[0] = OMNI_R(2.0);
     for (int k = 0; k < 3000; k++) {
         if (fresh_w)
-            s.w_cache.g = 0.0;
+            s.w_cache.g = OMNI_R(0.0);
         ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
     }
     *factorisations = (long)s.w_cache.factorizations;
     final_state f;
     for (int j = 0; j < 3; j++) {
-        f.pose[j] = s.pose[j];
-        f.vel[j] = s.vel[j];
+        f.pose[j] = omni_to_double(s.pose[j]);
+        f.vel[j] = omni_to_double(s.vel[j]);
     }
     return f;
 }
@@ -178,10 +183,10 @@ START_TEST(w_is_factored_again_for_another_model)
     omni_inputs in;
     paper_params(&p);
     start_at_rest(&a, &p, &s, &in);
-    p.resistance *= 0.5;
+    p.resistance = OMNI_MUL(p.resistance, OMNI_R(0.5));
     make_model(&b, &p);
     ck_assert_uint_ne(a.jacobian_key, b.jacobian_key);
-    in.setpoint[0] = 1.0;
+    in.setpoint[0] = OMNI_R(1.0);
     for (int k = 0; k < 2000; k++)
         ck_assert_int_eq(omni_step(&a, &s, &in), OMNI_OK);
     /* steady by now (the set speed is reached after about 0.8 s): W is kept */
@@ -206,8 +211,8 @@ START_TEST(carried_heading_trig_keeps_unit_length_in_a_long_turn)
     paper_params(&p);
     p.cpr = 0;
     start_at_rest(&m, &p, &s, &in);
-    in.setpoint[0] = 1.0;
-    in.setpoint[2] = 0.3;
+    in.setpoint[0] = OMNI_R(1.0);
+    in.setpoint[2] = OMNI_R(0.3);
     for (int k = 0; k < 300000; k++)
         ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
     double c = omni_to_double(s.trig.c), sn = omni_to_double(s.trig.s), heading = omni_to_double(s.pose[2]);
@@ -230,10 +235,10 @@ START_TEST(non_finite_state_ends_the_step_as_diverged)
         paper_params(&p);
         p.integrator = integrator == 0 ? OMNI_INTEGRATOR_DEFAULT : OMNI_INTEGRATOR_RK4;
         start_at_rest(&m, &p, &s, &in);
-        in.setpoint[0] = 1.0;
+        in.setpoint[0] = OMNI_R(1.0);
         for (int k = 0; k < 100; k++)
             ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
-        s.wheel[1] = NAN;
+        s.wheel[1] = omni_from_double(NAN);
         omni_state before = s;
         ck_assert_int_eq(omni_control(&m, &s, &in), OMNI_OK);
         before = s;
@@ -242,7 +247,7 @@ START_TEST(non_finite_state_ends_the_step_as_diverged)
         int same = memcmp(before.pose, s.pose, sizeof s.pose) == 0 && memcmp(before.vel, s.vel, sizeof s.vel) == 0 &&
                    memcmp(before.enc_count, s.enc_count, sizeof s.enc_count) == 0 &&
                    memcmp(&before.energy, &s.energy, sizeof s.energy) == 0 && before.step == s.step &&
-                   s.wheel[0] == before.wheel[0] && isnan((double)s.wheel[1]) && s.wheel[2] == before.wheel[2];
+                   s.wheel[0] == before.wheel[0] && isnan(omni_to_double(s.wheel[1])) && s.wheel[2] == before.wheel[2];
         ck_assert_msg(same, "integrator %d changed the state it rejected", integrator);
     }
 }
@@ -259,11 +264,11 @@ START_TEST(advance_observed_matches_observe_then_advance)
         omni_inputs in;
         paper_params(&p);
         p.integrator = variant == 1 ? OMNI_INTEGRATOR_RK4 : OMNI_INTEGRATOR_DEFAULT;
-        p.inductance = variant == 2 ? 8.2e-5 : 0.0;
+        p.inductance = omni_from_double(variant == 2 ? 8.2e-5 : 0.0);
         start_at_rest(&m, &p, &a, &in);
         b = a;
-        in.setpoint[0] = 1.5;
-        in.setpoint[2] = 2.0;
+        in.setpoint[0] = OMNI_R(1.5);
+        in.setpoint[2] = OMNI_R(2.0);
         for (int k = 0; k < 600; k++) {
             omni_outputs oa, ob;
             memset(&oa, 0, sizeof oa);

@@ -21,10 +21,10 @@ static void feed(const omni_model *m, omni_metrics_acc *acc, omni_state *s, long
     omni_inputs_init(m, &in);
     memset(&out, 0, sizeof out);
     s->step = (uint64_t)k;
-    s->vel[0] = vx;
+    s->vel[0] = omni_from_double(vx);
     for (int j = 0; j < 3; j++) {
-        in.setpoint[j] = sp[j];
-        s->pose[j] = pose[j];
+        in.setpoint[j] = omni_from_double(sp[j]);
+        s->pose[j] = omni_from_double(pose[j]);
     }
     out.t = omni_time(m, s);
     for (int j = 0; j < 3; j++) {
@@ -38,7 +38,7 @@ static void synthetic_model(omni_model *m, omni_state *s)
 {
     omni_params p;
     paper_params(&p);
-    p.dt = DT;
+    p.dt = omni_from_double(DT);
     make_model(m, &p);
     omni_reset(m, s);
 }
@@ -55,7 +55,7 @@ START_TEST(first_order_rise_and_settling)
     omni_metrics r;
     synthetic_model(&m, &s);
     const double duration = 1.0, zero[3] = {0, 0, 0};
-    omni_metrics_init(&acc, &m, duration);
+    omni_metrics_init(&acc, &m, omni_from_double(duration));
     double y_at_half = 1.0 - exp(-0.5 / TAU), window_sum = 0.0;
     int window_n = 0;
     for (long k = 0; k <= 1000; k++) {
@@ -71,14 +71,14 @@ START_TEST(first_order_rise_and_settling)
     }
     omni_metrics_finish(&acc, &m, &s, &r);
     ck_assert_int_eq(r.axes, 3);
-    ck_assert_near(r.rise_time[0], TAU * log(9.0), 2e-5);
-    ck_assert_near(r.settling_time[0], TAU * log(50.0), 2e-5);
-    ck_assert_near(r.overshoot[0], 0.0, 1e-12);
-    ck_assert_near(r.steady_state_error[0], window_sum / window_n, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(r.rise_time[0]), TAU * log(9.0), 2e-5);
+    ck_assert_near(omni_to_double(r.settling_time[0]), TAU * log(50.0), 2e-5);
+    ck_assert_near(omni_to_double(r.overshoot[0]), 0.0, 1e-12);
+    ck_assert_near(omni_to_double(r.steady_state_error[0]), window_sum / window_n, TOL(1e-12, 1e-6));
     ck_assert_int_eq(window_n, 101);
     /* vy and omega were never stepped */
-    ck_assert(isnan(r.rise_time[1]) && isnan(r.settling_time[2]) && isnan(r.overshoot[1]));
-    ck_assert_near(r.steady_state_error[1], 0.0, 1e-15);
+    ck_assert(isnan(omni_to_double(r.rise_time[1])) && isnan(omni_to_double(r.settling_time[2])) && isnan(omni_to_double(r.overshoot[1])));
+    ck_assert_near(omni_to_double(r.steady_state_error[1]), 0.0, 1e-15);
 }
 END_TEST
 
@@ -91,12 +91,12 @@ START_TEST(first_order_that_never_reaches_the_band)
     omni_metrics r;
     synthetic_model(&m, &s);
     const double zero[3] = {0, 0, 0}, sp[3] = {2.0, 0, 0};
-    omni_metrics_init(&acc, &m, 0.3);
+    omni_metrics_init(&acc, &m, OMNI_R(0.3));
     for (long k = 0; k <= 300; k++)
         feed(&m, &acc, &s, k, 2.0 * (1.0 - exp(-(double)k * DT / TAU)), sp, zero);
     omni_metrics_finish(&acc, &m, &s, &r);
-    ck_assert_near(r.rise_time[0], TAU * log(9.0), 2e-5);
-    ck_assert(isnan(r.settling_time[0]));
+    ck_assert_near(omni_to_double(r.rise_time[0]), TAU * log(9.0), 2e-5);
+    ck_assert(isnan(omni_to_double(r.settling_time[0])));
 }
 END_TEST
 
@@ -112,12 +112,12 @@ START_TEST(second_order_overshoot)
     omni_metrics r;
     synthetic_model(&m, &s);
     const double zero[3] = {0, 0, 0}, sp[3] = {size, 0, 0};
-    omni_metrics_init(&acc, &m, 2.0);
+    omni_metrics_init(&acc, &m, OMNI_R(2.0));
 #define STEP2(t) (size * (1.0 - exp(-zeta * wn * (t)) * (cos(wd * (t)) + zeta / sqrt(1.0 - zeta * zeta) * sin(wd * (t)))))
     for (long k = 0; k <= 2000; k++)
         feed(&m, &acc, &s, k, STEP2((double)k * DT), sp, zero);
     omni_metrics_finish(&acc, &m, &s, &r);
-    ck_assert_near(r.overshoot[0], 100.0 * exp(-zeta * TEST_PI / sqrt(1.0 - zeta * zeta)), 0.01);
+    ck_assert_near(omni_to_double(r.overshoot[0]), 100.0 * exp(-zeta * TEST_PI / sqrt(1.0 - zeta * zeta)), 0.01);
     double last_out = 0.0, t10 = -1, t90 = -1;
     for (double t = 0.0; t <= 2.0; t += 1e-6) {
         double y = STEP2(t);
@@ -128,8 +128,8 @@ START_TEST(second_order_overshoot)
         if (t90 < 0 && y >= 0.9 * size)
             t90 = t;
     }
-    ck_assert_near(r.settling_time[0], last_out, 1e-4);
-    ck_assert_near(r.rise_time[0], t90 - t10, 1e-4);
+    ck_assert_near(omni_to_double(r.settling_time[0]), last_out, 1e-4);
+    ck_assert_near(omni_to_double(r.rise_time[0]), t90 - t10, 1e-4);
 #undef STEP2
 }
 END_TEST
@@ -145,22 +145,22 @@ START_TEST(path_error_and_heading_drift_against_the_command)
     omni_metrics r;
     synthetic_model(&m, &s);
     const double zero[3] = {0, 0, 0}, sp[3] = {1.0, 0, 1.0};
-    omni_metrics_init(&acc, &m, 1.0);
+    omni_metrics_init(&acc, &m, OMNI_R(1.0));
     for (long k = 0; k <= 1000; k++)
         feed(&m, &acc, &s, k, 0.0, sp, zero);
     omni_metrics_finish(&acc, &m, &s, &r);
-    ck_assert_near(r.path_error, 2.0 * sin(0.5), TOL(1e-12, 1e-6));
-    ck_assert_near(r.heading_drift, -1.0, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(r.path_error), 2.0 * sin(0.5), TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(r.heading_drift), -1.0, TOL(1e-12, 1e-6));
 
     /* A robot that follows the circle exactly has no path error. */
-    omni_metrics_init(&acc, &m, 1.0);
+    omni_metrics_init(&acc, &m, OMNI_R(1.0));
     for (long k = 0; k <= 1000; k++) {
         double t = (double)k * DT, pose[3] = {sin(t), 1.0 - cos(t), t};
         feed(&m, &acc, &s, k, 1.0, sp, pose);
     }
     omni_metrics_finish(&acc, &m, &s, &r);
-    ck_assert_near(r.path_error, 0.0, TOL(1e-12, 1e-6));
-    ck_assert_near(r.heading_drift, 0.0, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(r.path_error), 0.0, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(r.heading_drift), 0.0, TOL(1e-12, 1e-6));
 }
 END_TEST
 
@@ -172,9 +172,9 @@ START_TEST(overshooting_pid_on_a_lifted_robot)
     omni_params p;
     paper_params(&p);
     for (int i = 0; i < 3; i++)
-        p.wheel[i].normal = 0.0;
-    p.kp = 0.02;
-    p.ki = 20.0;
+        p.wheel[i].normal = OMNI_R(0.0);
+    p.kp = OMNI_R(0.02);
+    p.ki = OMNI_R(20.0);
     omni_model m;
     make_model(&m, &p);
     const long steps = 1500;
@@ -188,18 +188,18 @@ START_TEST(overshooting_pid_on_a_lifted_robot)
     omni_reset(&m, &s);
     omni_inputs_init(&m, &in);
     in.frame = OMNI_FRAME_WHEELS;
-    in.setpoint[0] = 40.0;
-    in.setpoint[1] = -20.0;
-    omni_metrics_init(&acc, &m, (double)steps * p.dt);
+    in.setpoint[0] = OMNI_R(40.0);
+    in.setpoint[1] = OMNI_R(-20.0);
+    omni_metrics_init(&acc, &m, omni_from_double((double)steps * omni_to_double(p.dt)));
     double peak_current = 0.0, peak_slip[3] = {0, 0, 0};
     for (long k = 0;; k++) {
         omni_control(&m, &s, &in);
         omni_observe(&m, &s, &in, &out);
         omni_metrics_step(&acc, &m, &in, &out);
-        w1[k] = s.wheel[0];
+        w1[k] = omni_to_double(s.wheel[0]);
         for (int i = 0; i < 3; i++) {
-            peak_current = fmax(peak_current, fabs(out.current[i]));
-            peak_slip[i] = fmax(peak_slip[i], fabs(out.slip[i]));
+            peak_current = fmax(peak_current, fabs(omni_to_double(out.current[i])));
+            peak_slip[i] = fmax(peak_slip[i], fabs(omni_to_double(out.slip[i])));
         }
         if (k == steps)
             break;
@@ -212,19 +212,19 @@ START_TEST(overshooting_pid_on_a_lifted_robot)
     for (long k = 0; k <= steps; k++)
         peak = fmax(peak, w1[k]);
     ck_assert_msg(peak > 40.0 * 1.05, "the loop overshoots (peak %g rad/s)", peak);
-    ck_assert_near(r.overshoot[0], 100.0 * (peak - 40.0) / 40.0, TOL(1e-9, 1e-4));
+    ck_assert_near(omni_to_double(r.overshoot[0]), 100.0 * (peak - 40.0) / 40.0, TOL(1e-9, 1e-4));
     /* settled: inside the 2 % band from the settling time on, outside just before */
-    long settle_k = (long)ceil(r.settling_time[0] / p.dt - 1e-9);
+    long settle_k = (long)ceil(omni_to_double(OMNI_DIV(r.settling_time[0], p.dt)) - 1e-9);
     for (long k = settle_k; k <= steps; k++)
-        ck_assert_msg(fabs(w1[k] - 40.0) <= 0.8, "outside the band at t = %g", (double)k * p.dt);
-    ck_assert_msg(fabs(w1[settle_k - 1] - 40.0) > 0.8, "settling time %g is late", r.settling_time[0]);
+        ck_assert_msg(fabs(w1[k] - 40.0) <= 0.8, "outside the band at t = %g", (double)k * omni_to_double(p.dt));
+    ck_assert_msg(fabs(w1[settle_k - 1] - 40.0) > 0.8, "settling time %g is late", omni_to_double(r.settling_time[0]));
     ck_assert(r.rise_time[0] > 0.0 && r.rise_time[0] < r.settling_time[0]);
-    ck_assert(isnan(r.rise_time[2])); /* wheel 3 not commanded */
-    ck_assert_near(r.energy, s.energy.electrical, 0.0);
+    ck_assert(isnan(omni_to_double(r.rise_time[2]))); /* wheel 3 not commanded */
+    ck_assert_near(omni_to_double(r.energy), omni_to_double(s.energy.electrical), 0.0);
     ck_assert(r.energy > 0.0);
-    ck_assert_near(r.peak_current, peak_current, 0.0);
+    ck_assert_near(omni_to_double(r.peak_current), peak_current, 0.0);
     for (int i = 0; i < 3; i++)
-        ck_assert_near(r.peak_slip[i], peak_slip[i], 0.0);
+        ck_assert_near(omni_to_double(r.peak_slip[i]), peak_slip[i], 0.0);
     free(w1);
 }
 END_TEST
@@ -244,8 +244,8 @@ START_TEST(paper_fig5_metrics)
     omni_metrics r;
     omni_reset(&m, &s);
     omni_inputs_init(&m, &in);
-    in.setpoint[0] = 2.0;
-    omni_metrics_init(&acc, &m, 3.0);
+    in.setpoint[0] = OMNI_R(2.0);
+    omni_metrics_init(&acc, &m, OMNI_R(3.0));
     for (long k = 0;; k++) {
         omni_control(&m, &s, &in);
         omni_observe(&m, &s, &in, &out);
@@ -257,8 +257,8 @@ START_TEST(paper_fig5_metrics)
     omni_metrics_finish(&acc, &m, &s, &r);
     ck_assert(r.rise_time[0] > 0.8 * 1.41 && r.rise_time[0] < 1.41);
     ck_assert(r.settling_time[0] > 1.3 && r.settling_time[0] < 2.0);
-    ck_assert(fabs(r.steady_state_error[0]) < 0.02);
-    ck_assert_near(r.heading_drift, s.pose[2], TOL(1e-12, 1e-6)); /* commanded omega 0 */
+    ck_assert(fabs(omni_to_double(r.steady_state_error[0])) < 0.02);
+    ck_assert_near(omni_to_double(r.heading_drift), omni_to_double(s.pose[2]), TOL(1e-12, 1e-6)); /* commanded omega 0 */
     ck_assert(r.path_error > 1.0);
     ck_assert(r.peak_slip[0] > 1.0 && r.peak_slip[1] > 1.0 && r.peak_slip[2] < 0.1);
 }

@@ -10,14 +10,14 @@ START_TEST(cog_loads_balance_weight_and_moment)
         omni_model m;
         omni_default_params(&p, n);
         p.load_mode = OMNI_LOAD_COG;
-        p.cog_x = 0.03;
-        p.cog_y = -0.02;
+        p.cog_x = OMNI_R(0.03);
+        p.cog_y = OMNI_R(-0.02);
         make_model(&m, &p);
-        double sum = 0, mx = 0, my = 0, w = p.mass * p.gravity;
+        double sum = 0, mx = 0, my = 0, w = omni_to_double(OMNI_MUL(p.mass, p.gravity));
         for (int i = 0; i < n; i++) {
-            sum += m.load_static[i];
-            mx += m.load_static[i] * p.wheel[i].distance * cos(p.wheel[i].angle);
-            my += m.load_static[i] * p.wheel[i].distance * sin(p.wheel[i].angle);
+            sum += omni_to_double(m.load_static[i]);
+            mx += omni_to_double(OMNI_MUL(m.load_static[i], p.wheel[i].distance)) * cos(omni_to_double(p.wheel[i].angle));
+            my += omni_to_double(OMNI_MUL(m.load_static[i], p.wheel[i].distance)) * sin(omni_to_double(p.wheel[i].angle));
         }
         ck_assert_near(sum, w, TOL(1e-9, 1e-4));
         ck_assert_near(mx, w * 0.03, TOL(1e-9, 1e-5));
@@ -31,14 +31,14 @@ static void evaluate(const omni_model *m, const double vel[3], const double slip
                      const omni_inputs *in, omni_real *y, omni_real *dy, omni_eval *aux, omni_jacobian *jac)
 {
     for (int k = 0; k < Y_MAX; k++)
-        y[k] = 0.0;
-    omni_real body[3] = {vel[0], vel[1], vel[2]}, w[OMNI_MAX_WHEELS];
+        y[k] = OMNI_R(0.0);
+    omni_real body[3] = {omni_from_double(vel[0]), omni_from_double(vel[1]), omni_from_double(vel[2])}, w[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(m, body, w);
     for (int k = 0; k < 3; k++)
-        y[Y_VEL + k] = vel[k];
+        y[Y_VEL + k] = omni_from_double(vel[k]);
     for (int i = 0; i < m->n; i++)
-        y[Y_WHEEL + i] = w[i] - slip[i] / m->p.wheel[i].radius;
-    omni_real volts[OMNI_MAX_WHEELS] = {u[0], u[1], u[2]};
+        y[Y_WHEEL + i] = omni_from_double(omni_to_double(w[i]) - slip[i] / omni_to_double(m->p.wheel[i].radius));
+    omni_real volts[OMNI_MAX_WHEELS] = {omni_from_double(u[0]), omni_from_double(u[1]), omni_from_double(u[2])};
     omni_rhs(m, y, volts, in, dy, aux, jac);
 }
 
@@ -48,7 +48,7 @@ START_TEST(dynamic_loads_shift_backwards_when_accelerating)
     omni_model m;
     paper_params(&p);
     p.load_mode = OMNI_LOAD_DYNAMIC;
-    p.cog_height = 0.3;
+    p.cog_height = OMNI_R(0.3);
     make_model(&m, &p);
     omni_inputs in;
     omni_inputs_init(&m, &in);
@@ -57,16 +57,16 @@ START_TEST(dynamic_loads_shift_backwards_when_accelerating)
     /* Wheels 1 and 2 spinning forward hard: the robot accelerates along +x. */
     double vel[3] = {0.5, 0, 0}, slip[3] = {1.0, -1.0, 0.0}, u[3] = {0, 0, 0};
     evaluate(&m, vel, slip, u, &in, y, dy, &aux, NULL);
-    ck_assert_msg(aux.accel[0] > 1.0, "accel %g", aux.accel[0]);
-    double sum = aux.normal[0] + aux.normal[1] + aux.normal[2];
-    ck_assert_near(sum, p.mass * p.gravity, TOL(1e-9, 1e-4));
-    ck_assert_msg(aux.normal[2] > m.load_static[2], "the rear wheel gains load: %g vs %g", aux.normal[2],
-                  m.load_static[2]);
+    ck_assert_msg(aux.accel[0] > OMNI_R(1.0), "accel %g", omni_to_double(aux.accel[0]));
+    double sum = omni_to_double(aux.normal[0] + aux.normal[1] + aux.normal[2]);
+    ck_assert_near(sum, omni_to_double(OMNI_MUL(p.mass, p.gravity)), TOL(1e-9, 1e-4));
+    ck_assert_msg(aux.normal[2] > m.load_static[2], "the rear wheel gains load: %g vs %g",
+                  omni_to_double(aux.normal[2]), omni_to_double(m.load_static[2]));
     /* Consistency: the moment of the loads equals m g p_cg - m h a. */
     double mx = 0;
     for (int i = 0; i < 3; i++)
-        mx += aux.normal[i] * p.wheel[i].distance * cos(p.wheel[i].angle);
-    ck_assert_near(mx, -p.mass * p.cog_height * aux.accel[0], TOL(1e-9, 1e-5));
+        mx += omni_to_double(OMNI_MUL(aux.normal[i], p.wheel[i].distance)) * cos(omni_to_double(p.wheel[i].angle));
+    ck_assert_near(mx, -omni_to_double(p.mass) * omni_to_double(p.cog_height) * omni_to_double(aux.accel[0]), TOL(1e-9, 1e-5));
 }
 END_TEST
 
@@ -76,11 +76,11 @@ START_TEST(lifted_wheel_keeps_total_load)
     omni_model m;
     paper_params(&p);
     p.load_mode = OMNI_LOAD_DYNAMIC;
-    p.cog_height = 3.0; /* absurdly high: braking lifts the rear wheel */
+    p.cog_height = OMNI_R(3.0); /* absurdly high: braking lifts the rear wheel */
     make_model(&m, &p);
     omni_inputs in;
     omni_inputs_init(&m, &in);
-    in.force[0] = -300.0; /* a hard push backwards */
+    in.force[0] = OMNI_R(-300.0); /* a hard push backwards */
     omni_real y[Y_MAX], dy[Y_MAX];
     omni_eval aux;
     double vel[3] = {1.0, 0, 0}, slip[3] = {0, 0, 0}, u[3] = {0, 0, 0};
@@ -88,10 +88,10 @@ START_TEST(lifted_wheel_keeps_total_load)
     double sum = 0;
     for (int i = 0; i < 3; i++) {
         ck_assert_msg(aux.normal[i] >= 0.0, "wheel %d pulls the floor", i + 1);
-        sum += aux.normal[i];
+        sum += omni_to_double(aux.normal[i]);
     }
-    ck_assert_near(aux.normal[0] + aux.normal[1], sum, TOL(1e-9, 1e-4)); /* wheel 3 is in the air */
-    ck_assert_near(sum, p.mass * p.gravity, TOL(1e-9, 1e-4));
+    ck_assert_near(omni_to_double(aux.normal[0] + aux.normal[1]), sum, TOL(1e-9, 1e-4)); /* wheel 3 is in the air */
+    ck_assert_near(sum, omni_to_double(OMNI_MUL(p.mass, p.gravity)), TOL(1e-9, 1e-4));
 }
 END_TEST
 
@@ -101,9 +101,9 @@ START_TEST(jacobian_matches_finite_differences)
         omni_params p;
         omni_model m;
         paper_params(&p);
-        p.inductance = inductive ? 8.2e-5 : 0.0;
-        p.roller_damping = 2.0;
-        p.wheel[0].damping = 0.01;
+        p.inductance = omni_from_double(inductive ? 8.2e-5 : 0.0);
+        p.roller_damping = OMNI_R(2.0);
+        p.wheel[0].damping = OMNI_R(0.01);
         make_model(&m, &p);
         omni_inputs in;
         omni_inputs_init(&m, &in);
@@ -126,17 +126,18 @@ START_TEST(jacobian_matches_finite_differences)
                 base[k] = dy[k];
             }
             double h = TOL(1e-7, 1e-3);
-            yy[Y_VEL + c] += h;
-            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){5, -3, 2}, &in, dy2, &aux, NULL);
-#if defined(OMNI_NUM_FLOAT)
-            yy[Y_VEL + c] = y[Y_VEL + c] - (omni_real)h;
-            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){5, -3, 2}, &in, base, &aux, NULL);
+            yy[Y_VEL + c] += omni_from_double(h);
+            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){OMNI_R(5), OMNI_R(-3), OMNI_R(2)}, &in, dy2, &aux, NULL);
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
+            yy[Y_VEL + c] = y[Y_VEL + c] - omni_from_double(h);
+            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){OMNI_R(5), OMNI_R(-3), OMNI_R(2)}, &in, base, &aux, NULL);
             h = 2.0 * h;
 #endif
             for (int r = 0; r < d; r++) {
-                double fd = (dy2[Y_VEL + r] - base[Y_VEL + r]) / h;
-                ck_assert_msg(fabs(fd - jac[r * d + c]) <= TOL(2e-3, 1e-2) * (1.0 + fabs(fd)),
-                              "La %d: d f%d / d z%d = %g, finite difference %g", inductive, r, c, jac[r * d + c], fd);
+                double fd = omni_to_double(dy2[Y_VEL + r] - base[Y_VEL + r]) / h;
+                ck_assert_msg(fabs(fd - omni_to_double(jac[r * d + c])) <= TOL(2e-3, 1e-2) * (1.0 + fabs(fd)),
+                              "La %d: d f%d / d z%d = %g, finite difference %g", inductive, r, c,
+                              omni_to_double(jac[r * d + c]), fd);
             }
         }
     }
@@ -149,7 +150,7 @@ START_TEST(structured_solve_matches_dense)
         omni_params p;
         omni_model m;
         paper_params(&p);
-        p.inductance = inductive ? 8.2e-5 : 0.0;
+        p.inductance = omni_from_double(inductive ? 8.2e-5 : 0.0);
         make_model(&m, &p);
         omni_inputs in;
         omni_inputs_init(&m, &in);
@@ -162,16 +163,16 @@ START_TEST(structured_solve_matches_dense)
         const int d = omni_block_size(&m);
         const double g = 1.7e-3;
         omni_w_factors f;
-        ck_assert_int_eq(omni_w_factor(&m, &jac, g, &f), 1);
+        ck_assert_int_eq(omni_w_factor(&m, &jac, omni_from_double(g), &f), 1);
         omni_real z[Z_MAX], r[Z_MAX];
         for (int k = 0; k < d; k++)
-            z[k] = r[k] = sin(1.0 + k);
+            z[k] = r[k] = omni_from_double(sin(1.0 + k));
         omni_w_solve(&m, &f, z);
         for (int a = 0; a < d; a++) { /* (I - g J) z == r */
-            double sum = z[a];
+            double sum = omni_to_double(z[a]);
             for (int b = 0; b < d; b++)
-                sum -= g * dense[a * d + b] * z[b];
-            ck_assert_near(sum, r[a], TOL(1e-9, 5e-5) * (1.0 + fabs(r[a])));
+                sum -= g * omni_to_double(dense[a * d + b]) * omni_to_double(z[b]);
+            ck_assert_near(sum, omni_to_double(r[a]), TOL(1e-9, 5e-5) * (1.0 + fabs(omni_to_double(r[a]))));
         }
     }
 }

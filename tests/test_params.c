@@ -9,24 +9,24 @@ START_TEST(defaults_match_the_model_page)
     omni_params p;
     omni_default_params(&p, 3);
     ck_assert_int_eq(p.wheel_count, 3);
-    ck_assert_near(p.kt, 0.0302, TOL(1e-12, 1e-6));
-    ck_assert_near(p.ke, 0.0302, TOL(1e-12, 1e-6));
-    ck_assert_near(p.resistance, 0.299, TOL(1e-12, 1e-6));
-    ck_assert_near(p.rotor_inertia, 1.42e-5, TOL(1e-15, 1e-11));
-    ck_assert_near(p.gear_ratio, 12.0, 0.0);
-    ck_assert_near(p.gear_efficiency, 0.8, TOL(1e-12, 1e-6));
-    ck_assert_near(p.supply, 24.0, 0.0);
-    ck_assert_near(p.inductance, 0.0, 0.0);
-    ck_assert_near(p.current_limit, 0.0, 0.0);
+    ck_assert_near(omni_to_double(p.kt), 0.0302, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(p.ke), 0.0302, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(p.resistance), 0.299, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(p.rotor_inertia), 1.42e-5, TOL3(1e-15, 1e-11, 1.2e-10)); /* fixed: half a count */
+    ck_assert_near(omni_to_double(p.gear_ratio), 12.0, 0.0);
+    ck_assert_near(omni_to_double(p.gear_efficiency), 0.8, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(p.supply), 24.0, 0.0);
+    ck_assert_near(omni_to_double(p.inductance), 0.0, 0.0);
+    ck_assert_near(omni_to_double(p.current_limit), 0.0, 0.0);
     ck_assert_int_eq(p.cpr, 2000);
-    ck_assert_near(p.period, 1e-3, TOL(1e-15, 1e-10));
-    ck_assert_near(p.friction_k, 100.0, 0.0);
-    ck_assert_near(p.gravity, 9.81, TOL(1e-12, 1e-6));
+    ck_assert_near(omni_to_double(p.period), 1e-3, TOL(1e-15, 1e-10));
+    ck_assert_near(omni_to_double(p.friction_k), 100.0, 0.0);
+    ck_assert_near(omni_to_double(p.gravity), 9.81, TOL(1e-12, 1e-6));
     for (int i = 0; i < 3; i++) {
-        ck_assert_near(p.wheel[i].distance, 0.20, TOL(1e-12, 1e-6));
-        ck_assert_near(p.wheel[i].radius, 0.05, TOL(1e-12, 1e-6));
-        ck_assert_near(p.wheel[i].mu_max, 0.25, TOL(1e-12, 1e-6));
-        ck_assert_near(p.wheel[i].normal, p.mass * p.gravity / 3.0, TOL(1e-9, 1e-5));
+        ck_assert_near(omni_to_double(p.wheel[i].distance), 0.20, TOL(1e-12, 1e-6));
+        ck_assert_near(omni_to_double(p.wheel[i].radius), 0.05, TOL(1e-12, 1e-6));
+        ck_assert_near(omni_to_double(p.wheel[i].mu_max), 0.25, TOL(1e-12, 1e-6));
+        ck_assert_near(omni_to_double(p.wheel[i].normal), omni_to_double(p.mass) * omni_to_double(p.gravity) / 3.0, TOL(1e-9, 1e-5));
     }
 }
 END_TEST
@@ -37,10 +37,10 @@ START_TEST(default_layouts)
     omni_params p;
     omni_default_params(&p, 3);
     for (int i = 0; i < 3; i++)
-        ck_assert_near(p.wheel[i].angle * 180.0 / TEST_PI, three[i], TOL(1e-9, 1e-4));
+        ck_assert_near(omni_to_double(p.wheel[i].angle) * 180.0 / TEST_PI, three[i], TOL(1e-9, 1e-4));
     omni_default_params(&p, 4);
     for (int i = 0; i < 4; i++)
-        ck_assert_near(p.wheel[i].angle * 180.0 / TEST_PI, four[i], TOL(1e-9, 1e-4));
+        ck_assert_near(omni_to_double(p.wheel[i].angle) * 180.0 / TEST_PI, four[i], TOL(1e-9, 1e-4));
 }
 END_TEST
 
@@ -58,11 +58,11 @@ START_TEST(bad_parameters_are_named)
 {
     omni_params p;
     omni_default_params(&p, 3);
-    p.mass = -1.0;
+    p.mass = OMNI_R(-1.0);
     expect_rejected(&p, "mass", 0);
 
     omni_default_params(&p, 3);
-    p.wheel[1].radius = 0.0;
+    p.wheel[1].radius = OMNI_R(0.0);
     expect_rejected(&p, "radius", 2);
 
     omni_default_params(&p, 3);
@@ -70,15 +70,15 @@ START_TEST(bad_parameters_are_named)
     expect_rejected(&p, "wheels", 0);
 
     omni_default_params(&p, 3);
-    p.dt = NAN;
+    p.dt = omni_from_double(NAN);
     expect_rejected(&p, "dt", 0);
 
     omni_default_params(&p, 3);
-    p.period = 0.0015; /* not a multiple of dt = 1 ms */
+    p.period = OMNI_R(0.0015); /* not a multiple of dt = 1 ms */
     expect_rejected(&p, "period", 0);
 
     omni_default_params(&p, 3);
-    p.gear_efficiency = 1.5;
+    p.gear_efficiency = OMNI_R(1.5);
     expect_rejected(&p, "efficiency", 0);
 
     omni_default_params(&p, 3);
@@ -93,13 +93,13 @@ START_TEST(uncontrollable_layouts_are_rejected)
     omni_default_params(&p, 3);
     /* All three wheels roll along the same line: no wheel sees sideways motion. */
     for (int i = 0; i < 3; i++)
-        p.wheel[i].angle = 0.0;
+        p.wheel[i].angle = OMNI_R(0.0);
     expect_rejected(&p, "angle_deg", 0);
     /* Two opposite wheels and one beside them: rank 2. */
     omni_default_params(&p, 3);
-    p.wheel[0].angle = 0.0;
-    p.wheel[1].angle = TEST_PI;
-    p.wheel[2].angle = 0.0;
+    p.wheel[0].angle = OMNI_R(0.0);
+    p.wheel[1].angle = omni_from_double(TEST_PI);
+    p.wheel[2].angle = OMNI_R(0.0);
     expect_rejected(&p, "angle_deg", 0);
 }
 END_TEST
@@ -110,8 +110,8 @@ START_TEST(table_curve_is_checked)
     omni_default_params(&p, 3);
     p.friction_model = OMNI_FRICTION_TABLE;
     p.table_count = 3;
-    p.table_slip[1] = 0.05;
-    p.table_slip[2] = 0.01; /* not increasing */
+    p.table_slip[1] = OMNI_R(0.05);
+    p.table_slip[2] = OMNI_R(0.01); /* not increasing */
     expect_rejected(&p, "table", 0);
 }
 END_TEST
@@ -121,7 +121,7 @@ START_TEST(cog_outside_the_wheels_is_rejected)
     omni_params p;
     omni_default_params(&p, 3);
     p.load_mode = OMNI_LOAD_COG;
-    p.cog_x = -0.5; /* behind the rear wheel, at x = -0.2 m */
+    p.cog_x = OMNI_R(-0.5); /* behind the rear wheel, at x = -0.2 m */
     expect_rejected(&p, "cog_x", 0);
 }
 END_TEST

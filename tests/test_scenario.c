@@ -57,20 +57,20 @@ START_TEST(resolves_sections_and_defaults)
     ck_assert_msg(rc == 0, "%s", err);
     ck_assert_str_eq(sc->name, "case");
     ck_assert_near(sc->duration, 2.0, 0.0);
-    ck_assert_near(sc->params.wheel[0].radius, 0.06, TOL(1e-15, 1e-7));
-    ck_assert_near(sc->params.wheel[1].radius, 0.07, TOL(1e-15, 1e-7));
-    ck_assert_near(sc->params.wheel[1].normal, 40.0, 0.0);
-    ck_assert_near(sc->params.wheel[0].normal, 17.0 * 9.81 / 3.0, TOL(1e-9, 1e-5));
-    ck_assert_near(sc->params.wheel[0].mu_max, 0.3, TOL(1e-15, 1e-7));
-    ck_assert_near(sc->params.wheel[2].mu_max, 0.2, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_to_double(sc->params.wheel[0].radius), 0.06, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_to_double(sc->params.wheel[1].radius), 0.07, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_to_double(sc->params.wheel[1].normal), 40.0, 0.0);
+    ck_assert_near(omni_to_double(sc->params.wheel[0].normal), 17.0 * 9.81 / 3.0, TOL(1e-9, 1e-5));
+    ck_assert_near(omni_to_double(sc->params.wheel[0].mu_max), 0.3, TOL(1e-15, 1e-7));
+    ck_assert_near(omni_to_double(sc->params.wheel[2].mu_max), 0.2, TOL(1e-15, 1e-7));
     ck_assert_uint_eq(sc->command_count, 2);
     ck_assert_near(sc->command[0].t, 0.0, 0.0); /* sorted */
     omni_inputs in;
     omni_inputs_init(NULL, &in);
     scenario_inputs_at(sc, 1.499, &in);
-    ck_assert_near(in.setpoint[2], 1.0, 0.0);
+    ck_assert_near(omni_to_double(in.setpoint[2]), 1.0, 0.0);
     scenario_inputs_at(sc, 1.5, &in);
-    ck_assert_near(in.setpoint[0], 1.0, 0.0);
+    ck_assert_near(omni_to_double(in.setpoint[0]), 1.0, 0.0);
     /* the next event, as the run loops use it to skip unchanged schedules */
     ck_assert_near(scenario_next_event(sc, 0.0), 1.5, 0.0);
     ck_assert_near(scenario_next_event(sc, 1.499), 1.5, 0.0);
@@ -84,8 +84,8 @@ START_TEST(set_overrides_as_if_in_the_file)
     const char *sets[] = {"wheel.2.normal=48", "robot.mass = 20", "command.0.5=0 1 0"};
     int rc = load_text("[sim]\nduration = 1\n[robot]\nmass = 17\n", sets, 3, err, sizeof err);
     ck_assert_msg(rc == 0, "%s", err);
-    ck_assert_near(sc->params.wheel[1].normal, 48.0, 0.0);
-    ck_assert_near(sc->params.mass, 20.0, 0.0);
+    ck_assert_near(omni_to_double(sc->params.wheel[1].normal), 48.0, 0.0);
+    ck_assert_near(omni_to_double(sc->params.mass), 20.0, 0.0);
     ck_assert_uint_eq(sc->command_count, 1);
     const char *bad[] = {"wheel.2.normal=abc"};
     ck_assert_int_ne(load_text("[sim]\nduration = 1\n", bad, 1, err, sizeof err), 0);

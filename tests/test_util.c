@@ -9,11 +9,11 @@
 void paper_params(omni_params *p)
 {
     omni_default_params(p, 3);
-    p->mass = 17.0;
-    p->inertia = 0.227;
-    p->wheel[0].normal = 60.43;
-    p->wheel[1].normal = 50.63;
-    p->wheel[2].normal = 55.53;
+    p->mass = OMNI_R(17.0);
+    p->inertia = OMNI_R(0.227);
+    p->wheel[0].normal = OMNI_R(60.43);
+    p->wheel[1].normal = OMNI_R(50.63);
+    p->wheel[2].normal = OMNI_R(55.53);
 }
 
 void make_model(omni_model *m, const omni_params *p)
@@ -66,18 +66,18 @@ int run_constant(const omni_model *m, double vx, double vy, double omega, double
     omni_inputs in;
     omni_reset(m, &r->s);
     omni_inputs_init(m, &in);
-    in.setpoint[0] = vx;
-    in.setpoint[1] = vy;
-    in.setpoint[2] = omega;
+    in.setpoint[0] = omni_from_double(vx);
+    in.setpoint[1] = omni_from_double(vy);
+    in.setpoint[2] = omni_from_double(omega);
     r->peak_accel_x = 0.0;
     r->t_reach = -1.0;
-    long steps = lround(duration / m->p.dt);
+    long steps = lround(duration / omni_to_double(m->p.dt));
     for (long k = 0;; k++) {
         omni_control(m, &r->s, &in);
         omni_observe(m, &r->s, &in, &r->out);
-        if (r->out.accel[0] > r->peak_accel_x)
-            r->peak_accel_x = r->out.accel[0];
-        if (r->t_reach < 0.0 && r->s.vel[0] >= reach)
+        if (omni_to_double(r->out.accel[0]) > r->peak_accel_x)
+            r->peak_accel_x = omni_to_double(r->out.accel[0]);
+        if (r->t_reach < 0.0 && omni_to_double(r->s.vel[0]) >= reach)
             r->t_reach = omni_to_double(r->out.t);
         if (k == steps)
             return OMNI_OK;

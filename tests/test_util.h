@@ -10,14 +10,23 @@
 #define TEST_PI 3.14159265358979323846
 
 /* Per-build tolerance: TOL(double_tol, float_tol) is the first in the double
- * build and the second in the float build (-DOMNI_NUM_FLOAT). A float carries
+ * build and the second in the float and fixed-point builds. A float carries
  * 24 bits (relative rounding 6e-8), so a check exact to 1e-12 in double is
  * stated as about 1e-7 relative to the size of the value in float; checks of
  * whole runs get the float-vs-double differences measured in docs/numeric.md. */
-#if defined(OMNI_NUM_FLOAT)
+#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
 #define TOL(double_tol, float_tol) (float_tol)
 #else
 #define TOL(double_tol, float_tol) (double_tol)
+#endif
+
+/* Where the fixed-point build (Q31.32, -DOMNI_NUM_FIXED: an absolute
+ * resolution of 2.3e-10 rather than a relative one) needs its own value;
+ * elsewhere TOL gives it the float build's. */
+#if defined(OMNI_NUM_FIXED)
+#define TOL3(double_tol, float_tol, fixed_tol) (fixed_tol)
+#else
+#define TOL3(double_tol, float_tol, fixed_tol) TOL(double_tol, float_tol)
 #endif
 
 /* The paper's robot (docs/MODEL.md validation case 4) on the default layout. */
@@ -66,7 +75,7 @@ void skip_test(const char *reason);
 
 #define ck_assert_near(x, y, tol)                                                                  \
     do {                                                                                           \
-        double x_ = (double)(x), y_ = (double)(y), t_ = (double)(tol);                             \
+        double x_ = (x), y_ = (y), t_ = (tol);                             \
         ck_assert_msg(fabs(x_ - y_) <= t_, "%s = %.12g, expected %s = %.12g within %.3g (off by %.3g)", \
                       #x, x_, #y, y_, t_, fabs(x_ - y_));                                          \
     } while (0)

@@ -11,25 +11,27 @@ START_TEST(case1_free_wheel_step_response)
     omni_model m;
     omni_default_params(&p, 3);
     for (int i = 0; i < 3; i++)
-        p.wheel[i].normal = 0.0;
+        p.wheel[i].normal = OMNI_R(0.0);
     p.controller_type = OMNI_CONTROLLER_NONE;
-    p.dt = 1e-4;
+    p.dt = OMNI_R(1e-4);
     make_model(&m, &p);
-    double w0 = 24.0 / p.ke;
-    double J = p.wheel[0].inertia + p.gear_ratio * p.gear_ratio * p.rotor_inertia;
-    double tau = J * p.resistance / (p.gear_efficiency * p.gear_ratio * p.gear_ratio * p.kt * p.ke);
+    double w0 = 24.0 / omni_to_double(p.ke);
+    double G = omni_to_double(p.gear_ratio);
+    double J = omni_to_double(p.wheel[0].inertia) + G * G * omni_to_double(p.rotor_inertia);
+    double tau = J * omni_to_double(p.resistance) /
+                 (omni_to_double(p.gear_efficiency) * G * G * omni_to_double(p.kt) * omni_to_double(p.ke));
     ck_assert_near(w0, 794.7, 0.05);
     omni_state s;
     omni_inputs in;
     omni_reset(&m, &s);
     omni_inputs_init(&m, &in);
     for (int i = 0; i < 3; i++)
-        in.voltage[i] = 24.0;
+        in.voltage[i] = OMNI_R(24.0);
     for (int k = 0; k <= 500; k++) {
         double t = k * 1e-4;
         double expect = w0 * (1.0 - exp(-t / tau));
-        ck_assert_near(p.gear_ratio * s.wheel[0], expect, 2e-3 * w0);
-        ck_assert_near(s.wheel[1], s.wheel[0], 0.0);
+        ck_assert_near(omni_to_double(OMNI_MUL(p.gear_ratio, s.wheel[0])), expect, 2e-3 * w0);
+        ck_assert_near(omni_to_double(s.wheel[1]), omni_to_double(s.wheel[0]), 0.0);
         omni_step(&m, &s, &in);
     }
 }
@@ -42,8 +44,8 @@ START_TEST(case2_no_slip_limit)
     omni_model m;
     paper_params(&p);
     for (int i = 0; i < 3; i++)
-        p.wheel[i].mu_max = 5.0;
-    p.friction_k = 1000.0;
+        p.wheel[i].mu_max = OMNI_R(5.0);
+    p.friction_k = OMNI_R(1000.0);
     p.cpr = 0;
     make_model(&m, &p);
     run_result r;
@@ -52,9 +54,9 @@ START_TEST(case2_no_slip_limit)
     omni_real odo[3];
     omni_forward_kinematics(&m, r.s.wheel, odo);
     for (int k = 0; k < 3; k++)
-        ck_assert_near(r.s.vel[k], odo[k], 1e-6);
+        ck_assert_near(omni_to_double(r.s.vel[k]), omni_to_double(odo[k]), 1e-6);
     for (int i = 0; i < 3; i++)
-        ck_assert_near(r.out.slip[i], 0.0, 1e-6);
+        ck_assert_near(omni_to_double(r.out.slip[i]), 0.0, 1e-6);
 }
 END_TEST
 
@@ -65,18 +67,18 @@ START_TEST(case3_friction_limited_acceleration)
     omni_model m;
     omni_default_params(&p, 3);
     p.friction_model = OMNI_FRICTION_LINEAR; /* reaches mu_max exactly once slipping */
-    p.friction_knee = 0.01;
+    p.friction_knee = OMNI_R(0.01);
     p.cpr = 0; /* a quantising encoder breaks the mirror symmetry slightly (case 5) */
     make_model(&m, &p);
     run_result r;
     ck_assert_int_eq(run_constant(&m, 3.0, 0.0, 0.0, 1.0, 10.0, &r), OMNI_OK);
-    double a = p.wheel[0].mu_max * p.gravity / sqrt(3.0);
+    double a = omni_to_double(OMNI_MUL(p.wheel[0].mu_max, p.gravity)) / sqrt(3.0);
     ck_assert_near(a, 1.416, 5e-4);
-    ck_assert_near(r.out.accel[0], a, 1e-9 + 1e-6 * a);
-    ck_assert_near(r.s.vel[0], a * 1.0, 0.01 * a); /* minus the few ms of spin-up */
+    ck_assert_near(omni_to_double(r.out.accel[0]), a, 1e-9 + 1e-6 * a);
+    ck_assert_near(omni_to_double(r.s.vel[0]), a * 1.0, 0.01 * a); /* minus the few ms of spin-up */
     /* Float: sin(300 deg) is not exactly -sin(60 deg) in float, so the robot drifts by rounding. */
-    ck_assert_near(r.s.vel[1], 0.0, TOL(1e-12, 1e-5));
-    ck_assert_near(r.s.vel[2], 0.0, TOL(1e-12, 1e-5));
+    ck_assert_near(omni_to_double(r.s.vel[1]), 0.0, TOL(1e-12, 1e-5));
+    ck_assert_near(omni_to_double(r.s.vel[2]), 0.0, TOL(1e-12, 1e-5));
 }
 END_TEST
 
@@ -90,31 +92,31 @@ START_TEST(case4_paper_experiment)
     omni_inputs in;
     omni_outputs out;
     start_at_rest(&m, &p, &s, &in);
-    in.setpoint[0] = 2.0;
+    in.setpoint[0] = OMNI_R(2.0);
     double peak_accel = 0, t_reach = -1, max_slip_gap = 0, max_heading = 0;
     for (int k = 0; k <= 3000; k++) {
         omni_control(&m, &s, &in);
         omni_observe(&m, &s, &in, &out);
         double t = k * 1e-3;
         if (t > 0.05 && t < 0.8) { /* sliding, |s| > 0.6 m/s: |F| = mu N (atan: within 1 %) */
-            ck_assert_near(fabs(out.force[0]), 15.11, 0.01 * 15.11);
-            ck_assert_near(fabs(out.force[1]), 12.66, 0.01 * 12.66);
-            max_slip_gap = fmax(max_slip_gap, fabs(fabs(out.slip[0]) - fabs(out.slip[1])));
+            ck_assert_near(fabs(omni_to_double(out.force[0])), 15.11, 0.01 * 15.11);
+            ck_assert_near(fabs(omni_to_double(out.force[1])), 12.66, 0.01 * 12.66);
+            max_slip_gap = fmax(max_slip_gap, fabs(fabs(omni_to_double(out.slip[0])) - fabs(omni_to_double(out.slip[1]))));
         }
-        peak_accel = fmax(peak_accel, out.accel[0]);
-        if (t_reach < 0 && s.vel[0] >= 2.0 * 0.99)
+        peak_accel = fmax(peak_accel, omni_to_double(out.accel[0]));
+        if (t_reach < 0 && omni_to_double(s.vel[0]) >= 2.0 * 0.99)
             t_reach = t;
-        max_heading = fmax(max_heading, fabs(s.pose[2]));
+        max_heading = fmax(max_heading, fabs(omni_to_double(s.pose[2])));
         if (k < 3000)
             ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_OK);
     }
     ck_assert_msg(peak_accel <= 1.416 + 1e-3, "a_x peaked at %g", peak_accel);
     ck_assert_msg(t_reach >= 1.41 * 0.99, "reached 2 m/s at %g s", t_reach);
     ck_assert_msg(max_slip_gap > 0.05, "slips of wheels 1 and 2 should differ (by %g)", max_slip_gap);
-    ck_assert_msg(max_heading > 0.1 && fabs(s.pose[1]) > 0.1, "the robot should curve");
-    ck_assert_near(s.vel[0], 2.0, 0.02);
-    ck_assert_near(s.vel[1], 0.0, 0.02);
-    ck_assert_near(s.vel[2], 0.0, 0.02);
+    ck_assert_msg(max_heading > 0.1 && fabs(omni_to_double(s.pose[1])) > 0.1, "the robot should curve");
+    ck_assert_near(omni_to_double(s.vel[0]), 2.0, 0.02);
+    ck_assert_near(omni_to_double(s.vel[1]), 0.0, 0.02);
+    ck_assert_near(omni_to_double(s.vel[2]), 0.0, 0.02);
 }
 END_TEST
 
@@ -123,8 +125,8 @@ static void run_loads(double n1, double n2, int cpr, run_result *r)
     omni_params p;
     omni_model m;
     paper_params(&p);
-    p.wheel[0].normal = n1;
-    p.wheel[1].normal = n2;
+    p.wheel[0].normal = omni_from_double(n1);
+    p.wheel[1].normal = omni_from_double(n2);
     p.cpr = cpr;
     make_model(&m, &p);
     ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, 3.0, 10.0, r), OMNI_OK);
@@ -138,17 +140,17 @@ START_TEST(case5_mirror_symmetry)
     run_result a, b;
     run_loads(55.0, 55.0, 0, &a);
     /* Float: the layout itself is mirror-symmetric only to float rounding (see case 3). */
-    ck_assert_near(a.s.pose[2], 0.0, TOL(1e-12, 1e-4));
-    ck_assert_near(a.s.pose[1], 0.0, TOL(1e-12, 1e-4));
+    ck_assert_near(omni_to_double(a.s.pose[2]), 0.0, TOL(1e-12, 1e-4));
+    ck_assert_near(omni_to_double(a.s.pose[1]), 0.0, TOL(1e-12, 1e-4));
     run_loads(60.43, 50.63, 0, &a);
     run_loads(50.63, 60.43, 0, &b);
-    ck_assert_near(a.s.pose[0], b.s.pose[0], TOL(1e-9, 1e-4));
-    ck_assert_near(a.s.pose[1], -b.s.pose[1], TOL(1e-9, 1e-4));
-    ck_assert_near(a.s.pose[2], -b.s.pose[2], TOL(1e-9, 1e-4));
+    ck_assert_near(omni_to_double(a.s.pose[0]), omni_to_double(b.s.pose[0]), TOL(1e-9, 1e-4));
+    ck_assert_near(omni_to_double(a.s.pose[1]), omni_to_double(-b.s.pose[1]), TOL(1e-9, 1e-4));
+    ck_assert_near(omni_to_double(a.s.pose[2]), omni_to_double(-b.s.pose[2]), TOL(1e-9, 1e-4));
     run_loads(60.43, 50.63, 2000, &a);
     run_loads(50.63, 60.43, 2000, &b);
-    ck_assert_near(a.s.pose[1], -b.s.pose[1], 1e-3);
-    ck_assert_near(a.s.pose[2], -b.s.pose[2], 1e-3);
+    ck_assert_near(omni_to_double(a.s.pose[1]), omni_to_double(-b.s.pose[1]), 1e-3);
+    ck_assert_near(omni_to_double(a.s.pose[2]), omni_to_double(-b.s.pose[2]), 1e-3);
 }
 END_TEST
 
@@ -173,28 +175,33 @@ static void energy_case(int integrator, double dt, double inductance, double tol
     omni_model m;
     paper_params(&p);
     p.integrator = integrator;
-    p.dt = dt;
-    p.inductance = inductance;
-    p.roller_damping = 1.5;
+    p.dt = omni_from_double(dt);
+    p.inductance = omni_from_double(inductance);
+    p.roller_damping = OMNI_R(1.5);
     for (int i = 0; i < 3; i++)
-        p.wheel[i].damping = 2e-3;
+        p.wheel[i].damping = OMNI_R(2e-3);
     omni_state s;
     omni_inputs in;
     start_at_rest(&m, &p, &s, &in);
-    in.setpoint[0] = 2.0;
-    in.setpoint[2] = 1.0;
+    in.setpoint[0] = OMNI_R(2.0);
+    in.setpoint[2] = OMNI_R(1.0);
     long steps = lround(2.0 / dt);
     for (long k = 0; k < steps; k++)
         ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
-    double ke = 0.5 * p.mass * (s.vel[0] * s.vel[0] + s.vel[1] * s.vel[1]) + 0.5 * p.inertia * s.vel[2] * s.vel[2];
+    double vx = omni_to_double(s.vel[0]), vy = omni_to_double(s.vel[1]), wz = omni_to_double(s.vel[2]);
+    double ke = 0.5 * omni_to_double(p.mass) * (vx * vx + vy * vy) + 0.5 * omni_to_double(p.inertia) * wz * wz;
     for (int i = 0; i < 3; i++)
-        ke += 0.5 * m.j_eff[i] * s.wheel[i] * s.wheel[i] + 0.5 * p.inductance * s.current[i] * s.current[i];
+        {
+        double w = omni_to_double(s.wheel[i]), c = omni_to_double(s.current[i]);
+        ke += 0.5 * omni_to_double(m.j_eff[i]) * w * w + 0.5 * omni_to_double(p.inductance) * c * c;
+    }
     const omni_energy *e = &s.energy;
-    double losses = e->copper + e->gear + e->bearing + e->slip;
+    double losses = omni_to_double(e->copper + e->gear + e->bearing + e->slip);
     ck_assert_msg(e->bearing > 0 && e->slip > 0 && e->copper > 0, "every loss should be exercised");
-    ck_assert_msg(fabs(e->electrical - losses - ke) <= tol * e->electrical,
-                  "integrator %d: in %.9g J, losses %.9g J, kinetic %.9g J: imbalance %.3g J", integrator,
-                  e->electrical, losses, ke, e->electrical - losses - ke);
+    const double electrical = omni_to_double(e->electrical);
+    ck_assert_msg(fabs(electrical - losses - ke) <= tol * electrical,
+                  "integrator %d: in %.9g J, losses %.9g J, kinetic %.9g J: imbalance %.3g J", integrator, electrical,
+                  losses, ke, electrical - losses - ke);
 }
 
 START_TEST(case8_energy_balance)

@@ -40,8 +40,14 @@ extern "C" {
 #define OMNI_Q32_TWO_PI INT64_C(26986075409)
 #define OMNI_Q32_INV_TWO_PI INT64_C(683565276) /* 1 / (2 pi) */
 
-/* A decimal constant (a constant expression when x is one). */
-#define OMNI_Q32_CONST(x) ((int64_t)((x) * 4294967296.0 + ((x) < 0 ? -0.5 : 0.5)))
+#define OMNI_Q32_MAX (OMNI_Q32_INF - 1) /* the largest finite value */
+
+/* A decimal constant (a constant expression when x is one); beyond the range
+ * the largest finite value, so that a bound such as 1e30 stays a bound. */
+#define OMNI_Q32_CONST(x)                                                                                  \
+    ((x) >= 268435456.0 ? OMNI_Q32_MAX                                                                     \
+                        : ((x) <= -268435456.0 ? -OMNI_Q32_MAX                                             \
+                                               : (int64_t)((x) * 4294967296.0 + ((x) < 0 ? -0.5 : 0.5))))
 
 static inline int omni_q32_isfinite(int64_t x)
 {
@@ -98,6 +104,37 @@ static inline int64_t omni_q32_div(int64_t a, int64_t b)
     }
     frac += r >= ub - r; /* round to nearest, ties away from zero: 2 r >= ub */
     return omni_q32_signed((whole << 32) + frac, negative);
+}
+
+/* NaN, and sums with it (it lies 4 INF below zero: sums with a few other
+ * values stay below -2 INF). */
+static inline int omni_q32_isnan(int64_t x)
+{
+    return x <= OMNI_Q32_NAN / 2;
+}
+
+/* n x, saturated: for integers beyond the range of a value (a 32-bit CAN
+ * signal's count times its scale). */
+static inline int64_t omni_q32_mul_int(int64_t x, int64_t n)
+{
+    const uint64_t ux = omni_q32_magnitude(x), un = omni_q32_magnitude(n);
+    const int negative = (x < 0) != (n < 0);
+    if (un != 0 && ux >= (uint64_t)OMNI_Q32_INF / un)
+        return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
+    return omni_q32_signed(ux * un, negative);
+}
+
+/* The integer nearest a / b (ties away from zero), beyond the range of a
+ * value: the quotient of two Q31.32 values is the ratio of their integers. */
+static inline int64_t omni_q32_round_ratio(int64_t a, int64_t b)
+{
+    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
+    const int negative = (a < 0) != (b < 0);
+    if (ub == 0)
+        return ua == 0 ? 0 : (a < 0 ? -INT64_MAX : INT64_MAX);
+    const uint64_t r = ua % ub, q = ua / ub + (r >= ub - r);
+    const int64_t v = q > (uint64_t)INT64_MAX ? INT64_MAX : (int64_t)q;
+    return negative ? -v : v;
 }
 
 static inline int64_t omni_q32_from_int(int64_t n)
@@ -209,7 +246,7 @@ static inline int64_t omni_q32_from_double(double d)
 
 static inline double omni_q32_to_double(int64_t x)
 {
-    if (x <= OMNI_Q32_NAN)
+    if (omni_q32_isnan(x))
         return (double)NAN;
     if (!omni_q32_isfinite(x))
         return x > 0 ? (double)INFINITY : -(double)INFINITY;

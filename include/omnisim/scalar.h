@@ -56,6 +56,11 @@ typedef int64_t omni_real;
 #define omni_isfinite(x) omni_q32_isfinite(x)
 #define OMNI_NAN ((omni_real)OMNI_Q32_NAN)
 #define OMNI_EPS ((omni_real)1)
+#define omni_isnan(x) omni_q32_isnan(x)
+#define omni_mul_int(x, n) omni_q32_mul_int((x), (int64_t)(n))
+#define omni_round_ratio(a, b) omni_q32_round_ratio((a), (b))
+#define omni_poison(acc, x) ((acc) | (omni_real)!omni_q32_isfinite(x))
+#define omni_poisoned(acc) ((acc) != 0)
 
 #elif defined(OMNI_NUM_FLOAT)
 
@@ -103,7 +108,16 @@ typedef double omni_real;
 #define omni_to_double(x) ((double)(x))
 #define omni_isfinite(x) isfinite(x) /* C99's type-generic isfinite */
 #define OMNI_NAN ((omni_real)NAN)
+#define omni_isnan(x) isnan(x)
+#define omni_mul_int(x, n) ((omni_real)(n) * (x))
+#define omni_round_ratio(a, b) omni_float_round_ratio((a), (b))
+#define omni_poison(acc, x) ((acc) + (x) * OMNI_R(0.0))
+#define omni_poisoned(acc) (!isfinite(acc))
 #endif
+
+/* Branch-free "is any of these not finite": acc = omni_poison(acc, x) over
+ * the values from acc = 0, then omni_poisoned(acc). (In floating point a sum
+ * of x * 0, NaN if some x is NaN or infinite; in fixed point a flag.) */
 
 #define OMNI_PI OMNI_R(3.14159265358979323846)
 
@@ -113,5 +127,19 @@ static inline omni_real omni_clamp(omni_real x, omni_real lo, omni_real hi)
 }
 
 static inline omni_real omni_sq(omni_real x) { return OMNI_MUL(x, x); }
+
+#if !defined(OMNI_NUM_FIXED)
+/* The integer nearest a / b (ties away from zero), saturated at +-2^62
+ * (infinities too); a NaN quotient gives 0. */
+static inline int64_t omni_float_round_ratio(omni_real a, omni_real b)
+{
+    const omni_real limit = OMNI_R(4611686018427387904.0); /* 2^62 */
+    omni_real x = a / b;
+    if (!(x > -limit && x < limit))
+        return x > OMNI_R(0) ? (int64_t)1 << 62 : (x < OMNI_R(0) ? -((int64_t)1 << 62) : 0);
+    x = x < OMNI_R(0) ? -omni_floor(OMNI_R(0.5) - x) : omni_floor(x + OMNI_R(0.5));
+    return (int64_t)x;
+}
+#endif
 
 #endif
