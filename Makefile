@@ -157,10 +157,10 @@ MCU_CC := arm-none-eabi-gcc
 MCU_TARGETS := m4f m0plus
 MCU_ARCH_m4f := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
 MCU_ARCH_m0plus := -mcpu=cortex-m0plus -mthumb
-MCU_NUM_m4f := -DOMNI_NUM_FLOAT
-MCU_NUM_m0plus := -DOMNI_NUM_FLOAT
+MCU_NUM_m4f := float
+MCU_NUM_m0plus := fixed
 MCU_LABEL_m4f := Cortex-M4F, float on the FPU (qemu mps2-an386)
-MCU_LABEL_m0plus := Cortex-M0+, float in software: the fixed-point build is not done (qemu microbit)
+MCU_LABEL_m0plus := Cortex-M0+, fixed point Q31.32, integer only (qemu microbit)
 MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
 MCU_CFLAGS := $(WARN) -O2 -fno-math-errno -ffp-contract=off -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
@@ -169,7 +169,7 @@ MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 define MCU_RULES
 build-mcu/$(1)/%.o: %.c $(HEADERS) $(wildcard mcu/*.h)
 	@mkdir -p $$(dir $$@)
-	$(MCU_CC) $(MCU_ARCH_$(1)) $(MCU_NUM_$(1)) -Iinclude $(MCU_CFLAGS) -c $$< -o $$@
+	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) -c $$< -o $$@
 build-mcu/$(1)/libomnisim.a: $(LIB_SRC:%.c=build-mcu/$(1)/%.o)
 	rm -f $$@
 	arm-none-eabi-ar rcs $$@ $$^
@@ -182,16 +182,18 @@ $(foreach t,$(MCU_TARGETS),$(eval $(call MCU_RULES,$(t))))
 .PHONY: mcu test-mcu
 mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
 	@for t in $(MCU_TARGETS); do \
-	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)";; \
-	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)";; esac; \
-	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" omni_step_f2 $$qemu || exit 1; \
+	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)"; num=$(MCU_NUM_m4f); step=omni_step_f2;; \
+	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)"; num=$(MCU_NUM_m0plus); \
+	                        step=omni_step_x2;; esac; \
+	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" $$step $$num $$qemu || exit 1; \
 	done
 
-test-mcu: mcu float-build
+# Each image against the host build of its number type.
+test-mcu: mcu float-build fixed-build
 	build-float/omnisim run scenarios/paper_fig5.ini -o build-mcu/host-float --no-plots > /dev/null
-	@for t in $(MCU_TARGETS); do \
-	    python3 scripts/mcu-compare.py $$t build-mcu/$$t/fig5.out build-mcu/host-float/paper_fig5.csv || exit 1; \
-	done
+	build-fixed/omnisim run scenarios/paper_fig5.ini -o build-mcu/host-fixed --no-plots > /dev/null
+	python3 scripts/mcu-compare.py m4f float build-mcu/m4f/fig5.out build-mcu/host-float/paper_fig5.csv
+	python3 scripts/mcu-compare.py m0plus fixed build-mcu/m0plus/fig5.out build-mcu/host-fixed/paper_fig5.csv
 
 # `omnisim serve` benchmarks (latency, realtime jitter, TCP throughput): their own program.
 BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve

@@ -776,21 +776,43 @@ void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
 #define PARAM_DIGITS 9
 #endif
 
+/* A real parameter in the file's unit. In fixed point, as the shortest
+ * decimal that reads back to the same stored value (0.0302, not its Q31.32
+ * neighbour 0.0301999999). */
+static void print_real(FILE *out, omni_real v, double scale)
+{
+#if defined(OMNI_NUM_FIXED)
+    char text[40];
+    const double x = fabs(omni_to_double(v) / scale);
+    for (int digits = x >= 1.0 ? 1 + (int)floor(log10(x)) : 1; digits <= 12; digits++) { /* 300, not 3e+02 */
+        snprintf(text, sizeof text, "%.*g", digits, omni_to_double(v) / scale);
+        if (omni_from_double(strtod(text, NULL) * scale) == v)
+            break;
+    }
+    fputs(text, out);
+#else
+    fprintf(out, "%.*g", PARAM_DIGITS, omni_to_double(v) / scale);
+#endif
+}
+
 static void print_value(FILE *out, const omni_param_info *info, const omni_params *p, int wheel)
 {
     const void *field = omni_param_field(info, (omni_params *)p, wheel);
     if (info->kind == OMNI_PARAM_ENUM)
         fprintf(out, "%s", info->names[*(const int *)field]);
     else if (info->kind == OMNI_PARAM_TABLE)
-        for (int k = 0; k < p->table_count; k++)
-            fprintf(out, "%s%.*g:%.*g", k ? ", " : "", PARAM_DIGITS, omni_to_double(p->table_slip[k]), PARAM_DIGITS,
-                    omni_to_double(p->table_mu[k]));
+        for (int k = 0; k < p->table_count; k++) {
+            fputs(k ? ", " : "", out);
+            print_real(out, p->table_slip[k], 1.0);
+            fputc(':', out);
+            print_real(out, p->table_mu[k], 1.0);
+        }
     else if (info->kind == OMNI_PARAM_INT && info->max > 2147483647.0)
         fprintf(out, "%lu", (unsigned long)*(const uint32_t *)field);
     else if (info->kind == OMNI_PARAM_INT)
         fprintf(out, "%ld", (long)(info->size == sizeof(int32_t) ? *(const int32_t *)field : *(const int *)field));
     else
-        fprintf(out, "%.*g", PARAM_DIGITS, omni_to_double(*(const omni_real *)field) / info->scale);
+        print_real(out, *(const omni_real *)field, info->scale);
     if (info->unit[0] != '\0' && info->kind != OMNI_PARAM_ENUM)
         fprintf(out, " %s", info->unit);
     fputc('\n', out);

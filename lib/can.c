@@ -101,7 +101,7 @@ static int64_t to_raw(const omni_can_signal_info *sg, omni_real value)
     const int64_t lo = int_limit_lo(sg), hi = int_limit_hi(sg);
     if (omni_isnan(value))
         return 0;
-    const int64_t raw = omni_round_ratio(value, sg->scale); /* infinities: saturated */
+    const int64_t raw = omni_counts(value, sg->scale); /* infinities: saturated */
     return raw < lo ? lo : (raw > hi ? hi : raw);
 }
 
@@ -142,7 +142,7 @@ void omni_can_unpack(int msg, const omni_can_frame *f, omni_real value[])
         return;
     const omni_can_msg_info *info = &omni_can_msgs[msg];
     for (int i = 0; i < info->signal_count; i++)
-        value[i] = omni_mul_int(info->signal[i].scale, get_raw(f->data, &info->signal[i]));
+        value[i] = omni_of_counts(get_raw(f->data, &info->signal[i]), info->signal[i].scale);
 }
 
 omni_real omni_can_wrap_angle(omni_real a)

@@ -107,8 +107,8 @@ static void measure_ops(uint32_t per_tick_milli, char *at)
     uint32_t overflows = 0u;
     omni_q s, c;
     TIME_OPS(rr = ra, empty);
-    TIME_OPS(rr = ra * rb, t[0]);
-    TIME_OPS(rr = ra / rb, t[1]);
+    TIME_OPS(rr = OMNI_MUL(ra, rb), t[0]);
+    TIME_OPS(rr = OMNI_DIV(ra, rb), t[1]);
     TIME_OPS(rr = omni_atan(ra), t[2]);
     TIME_OPS(rr = omni_sin(ra), t[3]);
     TIME_OPS(qr = omni_q_mul(qa, 24, qb, 24, 24, &overflows), t[4]);

@@ -1,13 +1,16 @@
 #!/usr/bin/env python3
-"""Compares a test firmware's trajectory (mcu/fig5.c's T lines, IEEE bits in hex)
-with the host CLI's CSV of the same scenario and number type.
+"""Compares a test firmware's trajectory (mcu/fig5.c's T lines, the values'
+bits in hex) with the host CLI's CSV of the same scenario and number type.
 
-usage: mcu-compare.py LABEL FIRMWARE_OUTPUT HOST_CSV
+usage: mcu-compare.py LABEL NUM FIRMWARE_OUTPUT HOST_CSV    (NUM: float or fixed)
 
-Tolerances (docs/mcu.md): pose 1e-4 m and rad, vx and vy 1e-4 m/s, omega 1e-3 rad/s:
-the host and the target run the same float arithmetic, but their libm's sinf,
-cosf and atanf may differ in the last bit, and an encoder count that lands on the
-other side of a tick kicks the controller; measured differences are far smaller.
+Tolerances (docs/mcu.md). float: pose 1e-4 m and rad, vx and vy 1e-4 m/s, omega
+1e-3 rad/s: the host and the target run the same float arithmetic, but their
+libm's sinf, cosf and atanf may differ in the last bit, and an encoder count
+that lands on the other side of a tick kicks the controller; measured
+differences are far smaller. fixed: integer arithmetic, the same on both, so
+the runs are bit for bit the same; the tolerance is the CSV's 9 significant
+digits, 1e-8 relative.
 Prints the trajectory and the largest differences; exits 1 on a mismatch.
 """
 import csv
@@ -18,20 +21,22 @@ NAMES = ["x", "y", "heading", "vx", "vy", "omega"]
 TOL = [1e-4, 1e-4, 1e-4, 1e-4, 1e-4, 1e-3]
 
 
-def value(hexbits):
+def value(hexbits, num):
+    if num == "fixed":  # Q31.32 in an int64_t
+        return struct.unpack(">q", bytes.fromhex(hexbits))[0] / 2.0**32
     if len(hexbits) == 8:
         return struct.unpack(">f", bytes.fromhex(hexbits))[0]
     return struct.unpack(">d", bytes.fromhex(hexbits))[0]
 
 
 def main():
-    label, fw_path, csv_path = sys.argv[1:4]
+    label, num, fw_path, csv_path = sys.argv[1:5]
     fw = {}
     lines = open(fw_path).read().splitlines()
     for line in lines:
         f = line.split()
         if f and f[0] == "T":
-            fw[int(f[1])] = [value(h) for h in f[2:8]]
+            fw[int(f[1])] = [value(h, num) for h in f[2:8]]
     if "PASS" not in lines:
         print("FAIL %s: the firmware did not finish (%s)" % (label, lines[-1] if lines else "no output"))
         return 1
@@ -49,8 +54,15 @@ def main():
     for k in sorted(fw):
         print("  %4.1f %s" % (k / 1000.0, " ".join("%11.7f" % v for v in fw[k])))
         for j in range(6):
-            worst[j] = max(worst[j], abs(fw[k][j] - host[k][j]))
-    print("  largest difference from the host: " + ", ".join("%s %.3g" % (n, w) for n, w in zip(NAMES, worst)))
+            diff = abs(fw[k][j] - host[k][j])
+            if num == "fixed":  # relative to the printed digits
+                diff /= 1e-8 * max(abs(host[k][j]), 1e-3) / TOL[j]
+            worst[j] = max(worst[j], diff)
+    if num == "fixed":
+        print("  largest difference from the host, in units of 1e-8 relative: " +
+              ", ".join("%s %.3g" % (n, w / t) for n, w, t in zip(NAMES, worst, TOL)))
+    else:
+        print("  largest difference from the host: " + ", ".join("%s %.3g" % (n, w) for n, w in zip(NAMES, worst)))
     for line in lines:
         if line.startswith("STEPS"):
             f = line.split()

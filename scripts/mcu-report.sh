@@ -2,10 +2,13 @@
 # Reports one Cortex-M image for `make mcu`: the library's text/data/bss (its
 # writable data must be zero), the worst-case stack of omni_step's call tree,
 # and the instructions per step counted under qemu (docs/mcu.md).
-# usage: mcu-report.sh DIR LABEL ROOT QEMU-MACHINE-ARGS...
+# usage: mcu-report.sh DIR LABEL ROOT NUM QEMU-MACHINE-ARGS...
+# (NUM fixed: the step's call tree must be integer only)
 set -eu
-dir=$1 label=$2 root=$3
-shift 3
+dir=$1 label=$2 root=$3 num=$4
+shift 4
+only=
+[ "$num" = fixed ] && only=--integer-only
 echo "== $label"
 # shellcheck disable=SC2046
 arm-none-eabi-size -t $(ls "$dir"/lib/*.o) | tail -n 1 | {
@@ -16,7 +19,9 @@ arm-none-eabi-size -t $(ls "$dir"/lib/*.o) | tail -n 1 | {
         exit 1
     fi
 }
-python3 scripts/stack-usage.py arm-none-eabi-objdump "$dir/fig5.elf" "$root" "$dir"/lib/*.ci | sed 's/^/  /'
+python3 scripts/stack-usage.py $only arm-none-eabi-objdump "$dir/fig5.elf" "$root" "$dir"/lib/*.ci > "$dir/stack.txt" ||
+    { sed 's/^/  /' "$dir/stack.txt"; exit 1; }
+sed 's/^/  /' "$dir/stack.txt"
 qemu-system-arm -nographic -monitor none -serial none -semihosting-config enable=on,target=native \
     -icount shift=0 "$@" -kernel "$dir/fig5.elf" 2> "$dir/fig5.out"
 awk '/^STEPS/ { printf "  instructions per step (paper_fig5, qemu -icount): mean %d, largest %d over %d steps\n", $3, $4, $2 }

@@ -1,7 +1,11 @@
 #!/usr/bin/env python3
 """Worst-case stack use of a function's call tree.
 
-usage: stack-usage.py OBJDUMP ELF ROOT FILE.ci...
+usage: stack-usage.py [--integer-only] OBJDUMP ELF ROOT FILE.ci...
+
+With --integer-only it also fails if ROOT's call tree reaches a floating-point
+routine (libgcc's soft-float helpers, libm): the fixed-point build's step
+must be integer arithmetic only.
 
 The library's own frames come from GCC's -fcallgraph-info=su (.ci files: each
 function's frame and its calls). Functions outside them (libm's sinf, atanf,
@@ -85,9 +89,17 @@ def expand(regs):
     return out
 
 
+FLOATING = re.compile(r"^(__aeabi_(f|d|[fdilu]+2[fd]|[fd]2)|__(add|sub|mul|div|neg|cmp|eq|ne|lt|le|gt|ge|un)[sd]f[23]"
+                      r"|__(fix|float)|(sin|cos|tan|atan|atan2|sqrt|exp|log|pow|floor|fabs)f?$)")
+
+
 def main():
-    objdump, elf, root = sys.argv[1:4]
-    frames, calls, dynamic = parse_ci(sys.argv[4:])
+    args = sys.argv[1:]
+    integer_only = args[:1] == ["--integer-only"]
+    if integer_only:
+        args = args[1:]
+    objdump, elf, root = args[:3]
+    frames, calls, dynamic = parse_ci(args[3:])
     elf_frames, elf_calls, indirect = parse_elf(objdump, elf)
 
     def base(name):  # "lib/step.c:pack.isra.0" -> "pack.isra.0"
@@ -103,6 +115,8 @@ def main():
             return elf_frames[b], elf_calls[b], "disassembly"
         if b.startswith("__builtin_") or b in ("memcpy", "memset") and b not in elf_frames:
             return 0, set(), "inlined"
+        if b.startswith("__aeabi_") and b not in elf_frames:
+            return 0, set(), "not linked"  # a libcall GCC planned, then expanded inline (a division by 2^32)
         raise SystemExit("stack-usage: no frame size for %s" % name)
 
     memo = {}
@@ -127,6 +141,13 @@ def main():
     extern = [n for n, _, how in path if how == "disassembly"]
     if extern:
         print("  (frames of %s read from the image's disassembly)" % ", ".join(extern))
+    if integer_only:
+        reached = sorted({base(n) for n in memo})
+        floating = [n for n in reached if FLOATING.match(n)]
+        if floating:
+            print("FAIL: %s reaches floating-point code: %s" % (root, ", ".join(floating)))
+            return 1
+        print("  integer only: none of the %d functions %s reaches is floating point" % (len(reached), root))
     return 0
 
 

@@ -32,12 +32,18 @@ static double rng_uniform(double lo, double hi)
 #else
 #define TOL(double_tol, float_tol) (double_tol)
 #endif
+#if defined(OMNI_NUM_FIXED)
+#define TOL3(double_tol, float_tol, fixed_tol) (fixed_tol)
+#else
+#define TOL3(double_tol, float_tol, fixed_tol) TOL(double_tol, float_tol)
+#endif
 
-/* A signal scale as the decimal the table writes (a float holds 0.01 as 0.00999999978). */
+/* A signal scale as the decimal the table writes (a float holds 0.01 as
+ * 0.00999999978, fixed point as 0.0100000000093: to 1e-9 it is 0.01). */
 static double decimal_scale(omni_real scale)
 {
     char text[32];
-    snprintf(text, sizeof text, "%.7g", omni_to_double(scale));
+    snprintf(text, sizeof text, TOL3("%.7g", "%.7g", "%.9f"), omni_to_double(scale));
     return TOL(omni_to_double(scale), strtod(text, NULL));
 }
 

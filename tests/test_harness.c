@@ -180,7 +180,7 @@ START_TEST(current_limit_respected_while_slipping)
     ck_assert_msg(w.max_slip > 0.3, "the wheels should slip (largest slip %g m/s)", w.max_slip);
     ck_assert_msg(fw.limit_events > 20, "the limit acted in %u ticks only", fw.limit_events);
     ck_assert_msg(w.worst <= 1.1 * w.limit, "current reached %.2f A (limit %.1f A)", w.worst, w.limit);
-    ck_assert_msg(s.vel[0] > 1.0, "the robot still accelerates (vx %g m/s after 1 s)", omni_to_double(s.vel[0]));
+    ck_assert_msg(s.vel[0] > OMNI_R(1.0), "the robot still accelerates (vx %g m/s after 1 s)", omni_to_double(s.vel[0]));
 }
 END_TEST
 

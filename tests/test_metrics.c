@@ -218,10 +218,10 @@ START_TEST(overshooting_pid_on_a_lifted_robot)
     for (long k = settle_k; k <= steps; k++)
         ck_assert_msg(fabs(w1[k] - 40.0) <= 0.8, "outside the band at t = %g", (double)k * omni_to_double(p.dt));
     ck_assert_msg(fabs(w1[settle_k - 1] - 40.0) > 0.8, "settling time %g is late", omni_to_double(r.settling_time[0]));
-    ck_assert(r.rise_time[0] > 0.0 && r.rise_time[0] < r.settling_time[0]);
+    ck_assert(r.rise_time[0] > OMNI_R(0.0) && r.rise_time[0] < r.settling_time[0]);
     ck_assert(isnan(omni_to_double(r.rise_time[2]))); /* wheel 3 not commanded */
     ck_assert_near(omni_to_double(r.energy), omni_to_double(s.energy.electrical), 0.0);
-    ck_assert(r.energy > 0.0);
+    ck_assert(r.energy > OMNI_R(0.0));
     ck_assert_near(omni_to_double(r.peak_current), peak_current, 0.0);
     for (int i = 0; i < 3; i++)
         ck_assert_near(omni_to_double(r.peak_slip[i]), peak_slip[i], 0.0);
@@ -255,12 +255,12 @@ START_TEST(paper_fig5_metrics)
         ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_OK);
     }
     omni_metrics_finish(&acc, &m, &s, &r);
-    ck_assert(r.rise_time[0] > 0.8 * 1.41 && r.rise_time[0] < 1.41);
-    ck_assert(r.settling_time[0] > 1.3 && r.settling_time[0] < 2.0);
+    ck_assert(r.rise_time[0] > OMNI_R(0.8 * 1.41) && r.rise_time[0] < OMNI_R(1.41));
+    ck_assert(r.settling_time[0] > OMNI_R(1.3) && r.settling_time[0] < OMNI_R(2.0));
     ck_assert(fabs(omni_to_double(r.steady_state_error[0])) < 0.02);
     ck_assert_near(omni_to_double(r.heading_drift), omni_to_double(s.pose[2]), TOL(1e-12, 1e-6)); /* commanded omega 0 */
-    ck_assert(r.path_error > 1.0);
-    ck_assert(r.peak_slip[0] > 1.0 && r.peak_slip[1] > 1.0 && r.peak_slip[2] < 0.1);
+    ck_assert(r.path_error > OMNI_R(1.0));
+    ck_assert(r.peak_slip[0] > OMNI_R(1.0) && r.peak_slip[1] > OMNI_R(1.0) && r.peak_slip[2] < OMNI_R(0.1));
 }
 END_TEST
 

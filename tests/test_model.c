@@ -87,7 +87,7 @@ START_TEST(lifted_wheel_keeps_total_load)
     evaluate(&m, vel, slip, u, &in, y, dy, &aux, NULL);
     double sum = 0;
     for (int i = 0; i < 3; i++) {
-        ck_assert_msg(aux.normal[i] >= 0.0, "wheel %d pulls the floor", i + 1);
+        ck_assert_msg(aux.normal[i] >= OMNI_R(0.0), "wheel %d pulls the floor", i + 1);
         sum += omni_to_double(aux.normal[i]);
     }
     ck_assert_near(omni_to_double(aux.normal[0] + aux.normal[1]), sum, TOL(1e-9, 1e-4)); /* wheel 3 is in the air */

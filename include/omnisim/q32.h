@@ -2,19 +2,22 @@
  * Q31.32 arithmetic: the number type of the fixed-point build (make NUM=fixed,
  * docs/numeric.md). Integer only, header only, no state; usable in every build.
  *
- * A value is an int64_t x standing for x / 2^32: range +-2^31, resolution
- * 2.3e-10. One format for every quantity of the model: its widest range (the
+ * A value is an int64_t x standing for x / 2^32: resolution 2.3e-10,
+ * finite range +-2^27 (1.3e8). One format for every quantity of the model: its widest range (the
  * Jacobian's wheel rows, 1.8e5 at k = 1000) and its finest resolution (the
  * grip region's slips, the rotor inertia 1.4e-5) both fit.
  *
- * Saturation stands in for float's infinities: a product, quotient or
- * conversion whose magnitude reaches 2^28 (OMNI_Q32_INF, 2.7e8) returns
- * +-OMNI_Q32_INF, and omni_q32_isfinite() is false from there on, so a
- * saturated value propagates to the state and the step reports
- * OMNI_ERR_DIVERGED like a float overflow would. Keeping |x| <= 2^60 leaves
- * 3 bits of headroom, so sums of up to 7 saturated terms cannot wrap (signed
- * overflow would be undefined behaviour; the sanitizer build checks that it
- * never happens). Division by zero returns +-OMNI_Q32_INF (0/0: +INF).
+ * Saturation stands in for float's infinities. A value is finite below
+ * 2^27 (1.3e8) in magnitude. A product, quotient or conversion whose result
+ * reaches that, or that has a non-finite operand, returns +-OMNI_Q32_INF
+ * (2^28): infinities are sticky through products, and through sums with
+ * finite values (INF plus anything finite stays beyond the limit), so a
+ * run that blows up reaches the state as non-finite values and the step
+ * reports OMNI_ERR_DIVERGED, as a float overflow would, instead of being
+ * held at the limit. |x| <= 2^60 leaves 3 bits of headroom: sums of up to 7
+ * infinite terms cannot wrap (signed overflow would be undefined behaviour;
+ * the sanitizer build checks that it never happens). Division by zero
+ * returns +-OMNI_Q32_INF (0/0: +INF), a finite value over an infinite one 0.
  *
  * Products and quotients are formed exactly from 32-bit halves (no 128-bit
  * type needed, so the Cortex-M0+ build computes bit for bit what the host
@@ -32,26 +35,35 @@
 extern "C" {
 #endif
 
+/* The longer routines are kept out of line: on a Cortex-M0+ each product
+ * is some 40 instructions, and the model has some 600 of them. */
+#if defined(__GNUC__)
+#define OMNI_Q32_OUTLINE static __attribute__((noinline, unused))
+#else
+#define OMNI_Q32_OUTLINE static inline
+#endif
+
 #define OMNI_Q32_FRAC 32
 #define OMNI_Q32_ONE ((int64_t)1 << 32)
-#define OMNI_Q32_INF ((int64_t)1 << 60)  /* saturation: +-2^28 */
-#define OMNI_Q32_NAN (-((int64_t)1 << 62)) /* "not a number": below -INF */
+#define OMNI_Q32_LIMIT ((int64_t)1 << 59) /* finite below: 2^27 */
+#define OMNI_Q32_INF ((int64_t)1 << 60)   /* saturation: +-2^28 */
+#define OMNI_Q32_NAN (-((int64_t)1 << 61)) /* "not a number": -2 INF */
 #define OMNI_Q32_PI INT64_C(13493037705)   /* pi */
 #define OMNI_Q32_TWO_PI INT64_C(26986075409)
 #define OMNI_Q32_INV_TWO_PI INT64_C(683565276) /* 1 / (2 pi) */
 
-#define OMNI_Q32_MAX (OMNI_Q32_INF - 1) /* the largest finite value */
+#define OMNI_Q32_MAX (OMNI_Q32_LIMIT - 1) /* the largest finite value */
 
 /* A decimal constant (a constant expression when x is one); beyond the range
  * the largest finite value, so that a bound such as 1e30 stays a bound. */
 #define OMNI_Q32_CONST(x)                                                                                  \
-    ((x) >= 268435456.0 ? OMNI_Q32_MAX                                                                     \
-                        : ((x) <= -268435456.0 ? -OMNI_Q32_MAX                                             \
+    ((x) >= 134217728.0 ? OMNI_Q32_MAX                                                                     \
+                        : ((x) <= -134217728.0 ? -OMNI_Q32_MAX                                             \
                                                : (int64_t)((x) * 4294967296.0 + ((x) < 0 ? -0.5 : 0.5))))
 
 static inline int omni_q32_isfinite(int64_t x)
 {
-    return x > -OMNI_Q32_INF && x < OMNI_Q32_INF;
+    return x > -OMNI_Q32_LIMIT && x < OMNI_Q32_LIMIT;
 }
 
 static inline uint64_t omni_q32_magnitude(int64_t x)
@@ -59,33 +71,37 @@ static inline uint64_t omni_q32_magnitude(int64_t x)
     return x < 0 ? 0u - (uint64_t)x : (uint64_t)x;
 }
 
-/* A magnitude with a sign, saturated at OMNI_Q32_INF. */
+/* A magnitude with a sign; from the limit on, infinite. */
 static inline int64_t omni_q32_signed(uint64_t magnitude, int negative)
 {
-    int64_t v = magnitude >= (uint64_t)OMNI_Q32_INF ? OMNI_Q32_INF : (int64_t)magnitude;
+    int64_t v = magnitude >= (uint64_t)OMNI_Q32_LIMIT ? OMNI_Q32_INF : (int64_t)magnitude;
     return negative ? -v : v;
 }
 
-static inline int64_t omni_q32_mul(int64_t a, int64_t b)
+OMNI_Q32_OUTLINE int64_t omni_q32_mul(int64_t a, int64_t b)
 {
     const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
     const uint64_t a1 = ua >> 32, a0 = ua & 0xFFFFFFFFu, b1 = ub >> 32, b0 = ub & 0xFFFFFFFFu;
     const uint64_t p11 = a1 * b1, p10 = a1 * b0, p01 = a0 * b1, p00 = a0 * b0;
     const int negative = (a < 0) != (b < 0);
+    if (!omni_q32_isfinite(a) || !omni_q32_isfinite(b))
+        return negative ? -OMNI_Q32_INF : OMNI_Q32_INF;
     /* (ua ub + 2^31) >> 32 = p11 2^32 + p10 + p01 + ((p00 + 2^31) >> 32) */
-    if (p11 >= ((uint64_t)1 << 28) || p10 >= (uint64_t)OMNI_Q32_INF || p01 >= (uint64_t)OMNI_Q32_INF)
+    if (p11 >= ((uint64_t)1 << 27) || p10 >= (uint64_t)OMNI_Q32_LIMIT || p01 >= (uint64_t)OMNI_Q32_LIMIT)
         return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
     return omni_q32_signed((p11 << 32) + p10 + p01 + ((p00 + 0x80000000u) >> 32), negative);
 }
 
-static inline int64_t omni_q32_div(int64_t a, int64_t b)
+OMNI_Q32_OUTLINE int64_t omni_q32_div(int64_t a, int64_t b)
 {
     const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
     const int negative = (a < 0) != (b < 0);
-    if (ub == 0)
-        return omni_q32_signed((uint64_t)OMNI_Q32_INF, a < 0);
+    if (ub == 0 || !omni_q32_isfinite(a))
+        return (ub == 0 ? a < 0 : negative) ? -OMNI_Q32_INF : OMNI_Q32_INF;
+    if (!omni_q32_isfinite(b))
+        return 0;
     const uint64_t whole = ua / ub;
-    if (whole >= ((uint64_t)1 << 28))
+    if (whole >= ((uint64_t)1 << 27))
         return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
     uint64_t r = ua % ub, frac;
     if (ub <= ((uint64_t)1 << 32)) { /* r << 32 fits: one division */
@@ -106,11 +122,11 @@ static inline int64_t omni_q32_div(int64_t a, int64_t b)
     return omni_q32_signed((whole << 32) + frac, negative);
 }
 
-/* NaN, and sums with it (it lies 4 INF below zero: sums with a few other
- * values stay below -2 INF). */
+/* NaN, and sums with it (it lies 2 INF below zero; -INF and sums of a few
+ * finite values with it stay above -1.5 INF). */
 static inline int omni_q32_isnan(int64_t x)
 {
-    return x <= OMNI_Q32_NAN / 2;
+    return x <= OMNI_Q32_NAN + OMNI_Q32_INF / 2;
 }
 
 /* n x, saturated: for integers beyond the range of a value (a 32-bit CAN
@@ -119,7 +135,7 @@ static inline int64_t omni_q32_mul_int(int64_t x, int64_t n)
 {
     const uint64_t ux = omni_q32_magnitude(x), un = omni_q32_magnitude(n);
     const int negative = (x < 0) != (n < 0);
-    if (un != 0 && ux >= (uint64_t)OMNI_Q32_INF / un)
+    if (!omni_q32_isfinite(x) || (un != 0 && ux >= (uint64_t)OMNI_Q32_LIMIT / un))
         return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
     return omni_q32_signed(ux * un, negative);
 }
@@ -137,9 +153,50 @@ static inline int64_t omni_q32_round_ratio(int64_t a, int64_t b)
     return negative ? -v : v;
 }
 
+/* 1 / scale when that is a whole number (the CAN table's 0.001, 0.01, 1),
+ * else 0. */
+static inline int64_t omni_q32_per_unit(int64_t scale)
+{
+    if (scale <= 0 || scale > OMNI_Q32_ONE)
+        return 0;
+    const int64_t n = omni_q32_round_ratio(OMNI_Q32_ONE, scale);
+    if (n >= ((int64_t)1 << 27))
+        return 0;
+    return omni_q32_div(OMNI_Q32_ONE, n * OMNI_Q32_ONE) == scale ? n : 0;
+}
+
+/* A value in counts of scale, to the nearest count (ties away from zero):
+ * with a whole 1 / scale exactly, value * (1 / scale) from 32-bit halves,
+ * so that 2^32 counts of 1 ms come out to the count. Infinities saturate;
+ * the caller handles NaN. */
+OMNI_Q32_OUTLINE int64_t omni_q32_counts(int64_t value, int64_t scale)
+{
+    const int64_t per_unit = omni_q32_per_unit(scale);
+    if (per_unit == 0 || !omni_q32_isfinite(value))
+        return omni_q32_round_ratio(value, scale);
+    const uint64_t u = omni_q32_magnitude(value), n = (uint64_t)per_unit;
+    const uint64_t counts = (u >> 32) * n + (((u & 0xFFFFFFFFu) * n + 0x80000000u) >> 32);
+    return value < 0 ? -(int64_t)counts : (int64_t)counts;
+}
+
+/* The value of a count of scale, rounded: count / (1 / scale) exactly when
+ * that is whole, so that 2000 counts of 0.001 are 2 and not 1.99999986. */
+OMNI_Q32_OUTLINE int64_t omni_q32_of_counts(int64_t count, int64_t scale)
+{
+    const int64_t per_unit = omni_q32_per_unit(scale);
+    if (per_unit == 0)
+        return omni_q32_mul_int(scale, count);
+    const uint64_t c = omni_q32_magnitude(count), n = (uint64_t)per_unit;
+    const uint64_t whole = c / n, rest = c % n;
+    if (whole >= ((uint64_t)1 << 27))
+        return count < 0 ? -OMNI_Q32_INF : OMNI_Q32_INF;
+    const uint64_t frac = ((rest << 32) + n / 2) / n; /* rest < n <= 2^32 */
+    return omni_q32_signed((whole << 32) + frac, count < 0);
+}
+
 static inline int64_t omni_q32_from_int(int64_t n)
 {
-    const int64_t limit = (int64_t)1 << 28;
+    const int64_t limit = (int64_t)1 << 27;
     return n >= limit ? OMNI_Q32_INF : (n <= -limit ? -OMNI_Q32_INF : n * OMNI_Q32_ONE);
 }
 
@@ -163,10 +220,12 @@ static inline int64_t omni_q32_fabs(int64_t x)
 
 /* sqrt, rounded to nearest: the integer root of x 2^32, digit by digit
  * (48 steps of 2 bits over 96 bits). A negative x gives OMNI_Q32_NAN. */
-static inline int64_t omni_q32_sqrt(int64_t x)
+OMNI_Q32_OUTLINE int64_t omni_q32_sqrt(int64_t x)
 {
     if (x < 0)
         return OMNI_Q32_NAN;
+    if (!omni_q32_isfinite(x))
+        return x;
     const uint64_t n = (uint64_t)x;
     uint64_t root = 0, rem = 0;
     for (int pair = 47; pair >= 0; pair--) {
@@ -184,7 +243,7 @@ static inline int64_t omni_q32_sqrt(int64_t x)
 
 /* atan2(y, x) by omni_q_atan2 (CORDIC, fixed.h): both scaled by one shift
  * into 30 bits, the angle returned in Q3.28 and widened (error below 2e-9). */
-static inline int64_t omni_q32_atan2(int64_t y, int64_t x)
+OMNI_Q32_OUTLINE int64_t omni_q32_atan2(int64_t y, int64_t x)
 {
     const uint64_t uy = omni_q32_magnitude(y), ux = omni_q32_magnitude(x);
     uint64_t big = uy > ux ? uy : ux;
@@ -202,7 +261,7 @@ static inline int64_t omni_q32_atan(int64_t x)
 
 /* sin and cos: the angle reduced by whole turns to [-pi, pi], rounded to
  * Q3.28 for omni_q_sincos (CORDIC), the Q1.30 results widened. */
-static inline void omni_q32_sincos(int64_t angle, int64_t *sine, int64_t *cosine)
+OMNI_Q32_OUTLINE void omni_q32_sincos(int64_t angle, int64_t *sine, int64_t *cosine)
 {
     if (!omni_q32_isfinite(angle)) {
         *sine = *cosine = OMNI_Q32_NAN;
@@ -237,9 +296,9 @@ static inline int64_t omni_q32_from_double(double d)
 {
     if (isnan(d))
         return OMNI_Q32_NAN;
-    if (d >= 268435456.0)
+    if (d >= 134217728.0)
         return OMNI_Q32_INF;
-    if (d <= -268435456.0)
+    if (d <= -134217728.0)
         return -OMNI_Q32_INF;
     return (int64_t)(d * 4294967296.0 + (d < 0 ? -0.5 : 0.5));
 }
