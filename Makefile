@@ -53,8 +53,8 @@ CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: dlopen'ed b
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 
-.PHONY: all test test-unit test-sanitize test-float float-build test-fixed fixed-build bench install uninstall \
-        clean deps
+.PHONY: all test test-unit test-sanitize test-float float-build test-fixed fixed-build test-sanitize-fixed bench \
+        install uninstall clean deps
 
 all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
 
@@ -98,9 +98,10 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 
 # The suite, then the same suite built with ASan and UBSan in its own folder,
 # then the suite against the float and the fixed-point builds (per-build
-# tolerances: tests/test_util.h), then the Cortex-M images under qemu against
-# the host builds of their number types (test-mcu).
-test: test-unit test-sanitize test-float test-fixed test-mcu
+# tolerances: tests/test_util.h), the fixed-point one under the sanitizers
+# too, then the Cortex-M images under qemu against the host builds of their
+# number types (test-mcu).
+test: test-unit test-sanitize test-float test-fixed test-sanitize-fixed test-mcu
 
 test-unit: $(TEST_RUNNER) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
@@ -116,6 +117,11 @@ float-build:
 
 test-float: float-build
 	$(MAKE) --no-print-directory NUM=float BUILD=build-float test-unit
+
+# The fixed-point build under UBSan too: its integer arithmetic must never
+# overflow (q32.h keeps 3 bits of headroom; a wrap would be undefined).
+test-sanitize-fixed:
+	$(MAKE) --no-print-directory NUM=fixed test-sanitize
 
 fixed-build:
 	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed build-fixed/omnisim build-fixed/tests/run-tests

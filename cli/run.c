@@ -205,10 +205,10 @@ int cmd_run(int argc, char **argv)
 
     printf("%s: %.6g s simulated in %.3f s wall (%.0fx real time; the model and CSV alone %.3f s)\n", sc->name,
            sc->duration, wall, sc->duration / (wall > 1e-9 ? wall : 1e-9), sim_wall);
-    printf("  final pose      x %.4f m  y %.4f m  heading %.4f rad\n", omni_to_double(s.pose[0]), omni_to_double(s.pose[1]),
-           omni_to_double(s.pose[2]));
-    printf("  final velocity  vx %.4f m/s  vy %.4f m/s  omega %.4f rad/s\n", omni_to_double(s.vel[0]), omni_to_double(s.vel[1]),
-           omni_to_double(s.vel[2]));
+    printf("  final pose      x %.4f m  y %.4f m  heading %.4f rad\n", omni_to_double(s.pose[0]),
+           omni_to_double(s.pose[1]), omni_to_double(s.pose[2]));
+    printf("  final velocity  vx %.4f m/s  vy %.4f m/s  omega %.4f rad/s\n", omni_to_double(s.vel[0]),
+           omni_to_double(s.vel[1]), omni_to_double(s.vel[2]));
     printf("  peak slip      ");
     for (int i = 0; i < m->n; i++)
         printf(" wheel %d %.4f m/s%s", i + 1, peak_slip[i], i + 1 < m->n ? "," : "\n");

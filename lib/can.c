@@ -183,8 +183,8 @@ void omni_can_telemetry(const omni_model *m, const omni_state *s, const omni_out
         break;
     case OMNI_CAN_STATUS:
         v[0] = omni_time(m, s);
-        v[1] = omni_from_int((o->flags & 0xFFu));
-        v[2] = omni_from_int((rx_errors > 255u ? 255u : rx_errors));
+        v[1] = omni_from_int(o->flags & 0xFFu);
+        v[2] = omni_from_int(rx_errors > 255u ? 255u : rx_errors);
         break;
     default:
         memset(f, 0, sizeof *f);

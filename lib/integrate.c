@@ -143,7 +143,8 @@ OMNI_KERNEL omni_heading_trig trig_turned(omni_heading_trig t, omni_real theta_n
         return trig_of(theta_new);
     const omni_real d2 = OMNI_MUL(delta, delta);
     const omni_real sd = delta - OMNI_MUL(OMNI_MUL(delta, d2), OMNI_R(1.0 / 6.0) - OMNI_MUL(d2, OMNI_R(1.0 / 120.0)));
-    const omni_real cd = OMNI_R(1.0) - OMNI_MUL(d2, OMNI_R(0.5) - OMNI_MUL(d2, OMNI_R(1.0 / 24.0) - OMNI_MUL(d2, OMNI_R(1.0 / 720.0))));
+    const omni_real cd =
+        OMNI_R(1.0) - OMNI_MUL(d2, OMNI_R(0.5) - OMNI_MUL(d2, OMNI_R(1.0 / 24.0) - OMNI_MUL(d2, OMNI_R(1.0 / 720.0))));
     omni_real c = OMNI_MUL(t.c, cd) - OMNI_MUL(t.s, sd), sn = OMNI_MUL(t.s, cd) + OMNI_MUL(t.c, sd);
     /* Back to unit length (one Newton step): rounding in a steady turn has
      * one sign and would otherwise shrink the pair, in float by 1e-2 over
@@ -172,7 +173,8 @@ omni_heading_trig omni_state_trig(const omni_state *s)
 OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_real g, const omni_eval *aux,
                                const omni_real *v, int enabled, omni_shape shape)
 {
-    if (!(omni_fabs(c->g - g) <= OMNI_MUL(OMNI_R(1e-12), g)) || c->enabled != enabled || c->model_key != m->jacobian_key)
+    if (!(omni_fabs(c->g - g) <= OMNI_MUL(OMNI_R(1e-12), g)) || c->enabled != enabled ||
+        c->model_key != m->jacobian_key)
         return 0;
     for (int a = 0; a < 3; a++)
         if (omni_fabs(v[a] - c->vel[a]) > c->vel_drift)
@@ -204,7 +206,8 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
         /* the drift that moves the wheel's entry of W by ROS2_W_DRIFT of itself */
         const omni_real D = OMNI_MUL(-aux->dmu[i], aux->normal[i]), sigma = m->wd[i].w_weight;
         c->stiffness[i] = D;
-        c->stiffness_drift[i] = OMNI_DIV(OMNI_MUL(ROS2_W_DRIFT, OMNI_R(1.0) + OMNI_MUL(OMNI_MUL(g, omni_fabs(D)), sigma)), OMNI_MUL(g, sigma));
+        c->stiffness_drift[i] = OMNI_DIV(
+            OMNI_MUL(ROS2_W_DRIFT, OMNI_R(1.0) + OMNI_MUL(OMNI_MUL(g, omni_fabs(D)), sigma)), OMNI_MUL(g, sigma));
         c->du_dw[i] = aux->du_dw[i];
     }
 }
@@ -292,7 +295,8 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *wd = &m->wd[i];
         const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
-        omni_real s1 = OMNI_MUL(wd->dir[0], v[0] + dv[0]) + OMNI_MUL(wd->dir[1], v[1] + dv[1]) + OMNI_MUL(wd->dir[2], v[2] + dv[2]) -
+        omni_real s1 = OMNI_MUL(wd->dir[0], v[0] + dv[0]) + OMNI_MUL(wd->dir[1], v[1] + dv[1]) +
+                       OMNI_MUL(wd->dir[2], v[2] + dv[2]) -
                        OMNI_MUL(m->p.wheel[i].radius, y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
         omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
         omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;

@@ -30,7 +30,8 @@ static void reference_advance(omni_real pose[3], const omni_real body[3], omni_r
     omni_real half = OMNI_MUL(OMNI_MUL(OMNI_R(0.5), body[2]), dt);
     omni_real mid = pose[2] + half;
     omni_real scale = OMNI_MUL(dt, sinc(half));
-    if (!(omni_fabs(trig[0] - mid) <= OMNI_R(0.0)) || !(OMNI_MUL(trig[1], trig[1]) + OMNI_MUL(trig[2], trig[2]) > OMNI_R(0.5))) {
+    if (!(omni_fabs(trig[0] - mid) <= OMNI_R(0.0)) ||
+        !(OMNI_MUL(trig[1], trig[1]) + OMNI_MUL(trig[2], trig[2]) > OMNI_R(0.5))) {
         trig[0] = mid;
         trig[1] = omni_cos(mid);
         trig[2] = omni_sin(mid);

@@ -42,7 +42,8 @@ static int pseudo_inverse(omni_real rows[][3], int n, omni_real pinv[3][OMNI_MAX
         return 0;
     for (int j = 0; j < 3; j++)
         for (int i = 0; i < n; i++)
-            pinv[j][i] = OMNI_MUL(inv[j][0], rows[i][0]) + OMNI_MUL(inv[j][1], rows[i][1]) + OMNI_MUL(inv[j][2], rows[i][2]);
+            pinv[j][i] =
+                OMNI_MUL(inv[j][0], rows[i][0]) + OMNI_MUL(inv[j][1], rows[i][1]) + OMNI_MUL(inv[j][2], rows[i][2]);
     return 1;
 }
 
@@ -103,7 +104,8 @@ static void derive_wheels(omni_model *m)
         d->w_weight = d->jww + d->jb[0][0] + d->jb[1][1] + d->jb[2][2];
         for (int a = 0; a < 2; a++)
             for (int b = 0; b < 2; b++)
-                m->jac_roller[a][b] -= OMNI_MUL(OMNI_MUL(OMNI_MUL(p->roller_damping, d->roll[a]), d->roll[b]), m->inv_mass);
+                m->jac_roller[a][b] -=
+                    OMNI_MUL(OMNI_MUL(OMNI_MUL(p->roller_damping, d->roll[a]), d->roll[b]), m->inv_mass);
     }
 }
 
@@ -190,7 +192,8 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         if (p->load_mode == OMNI_LOAD_GIVEN)
             m->load_static[i] = p->wheel[i].normal;
         else
-            m->load_static[i] = OMNI_MUL(weight, pinv[0][i] + OMNI_MUL(pinv[1][i], p->cog_x) + OMNI_MUL(pinv[2][i], p->cog_y));
+            m->load_static[i] =
+                OMNI_MUL(weight, pinv[0][i] + OMNI_MUL(pinv[1][i], p->cog_x) + OMNI_MUL(pinv[2][i], p->cog_y));
         m->load_transfer[0][i] = -pinv[1][i];
         m->load_transfer[1][i] = -pinv[2][i];
         if (p->load_mode != OMNI_LOAD_GIVEN && m->load_static[i] < OMNI_MUL(-OMNI_R(1e-9), weight))
@@ -209,7 +212,8 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->inv_resistance = OMNI_DIV(OMNI_R(1.0), p->resistance);
     m->inv_inductance = p->inductance > OMNI_R(0.0) ? OMNI_DIV(OMNI_R(1.0), p->inductance) : OMNI_R(0.0);
     m->gear_loss_per_amp_speed = OMNI_MUL(OMNI_MUL(OMNI_R(1.0) - p->gear_efficiency, p->kt), p->gear_ratio);
-    m->counts_to_speed = p->cpr > 0 ? OMNI_DIV(OMNI_MUL(OMNI_R(2.0), OMNI_PI), OMNI_MUL(omni_from_int(p->cpr), p->period)) : OMNI_R(0.0);
+    m->counts_to_speed =
+        p->cpr > 0 ? OMNI_DIV(OMNI_MUL(OMNI_R(2.0), OMNI_PI), OMNI_MUL(omni_from_int(p->cpr), p->period)) : OMNI_R(0.0);
     m->counts_per_rad = OMNI_DIV(omni_from_int(p->cpr), OMNI_MUL(OMNI_R(2.0), OMNI_PI));
     m->inv_gear_ratio = OMNI_DIV(OMNI_R(1.0), p->gear_ratio);
     m->inv_kd_filter = OMNI_DIV(OMNI_R(1.0), p->kd_filter + p->period);
@@ -238,7 +242,8 @@ void omni_inverse_kinematics(const omni_model *m, const omni_real body[3], omni_
 {
     for (int i = 0; i < m->n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
-        wheel[i] = OMNI_MUL(OMNI_MUL(d->dir[0], body[0]) + OMNI_MUL(d->dir[1], body[1]) + OMNI_MUL(d->dir[2], body[2]), d->inv_radius);
+        wheel[i] = OMNI_MUL(OMNI_MUL(d->dir[0], body[0]) + OMNI_MUL(d->dir[1], body[1]) + OMNI_MUL(d->dir[2], body[2]),
+                            d->inv_radius);
     }
 }
 

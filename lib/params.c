@@ -231,7 +231,8 @@ int omni_check_table_ranges(const omni_params *p, omni_error *err)
             double v = stored_to_file(info, field);
             const char *why = isfinite(v) ? omni_param_range_error(info, v) : "is not a finite number";
             if (why != NULL)
-                return omni_param_fail(err, info->section, info->key, info->scope == OMNI_SCOPE_GLOBAL ? 0 : i + 1, why);
+                return omni_param_fail(err, info->section, info->key, info->scope == OMNI_SCOPE_GLOBAL ? 0 : i + 1,
+                                       why);
         }
     }
     return OMNI_OK;

@@ -40,7 +40,8 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
     omni_real weight = OMNI_MUL(p->mass, p->gravity), total = OMNI_R(0.0);
     int clamped = 0;
     for (int i = 0; i < n; i++) {
-        normal[i] = m->load_static[i] + OMNI_MUL(mh, OMNI_MUL(m->load_transfer[0][i], ax) + OMNI_MUL(m->load_transfer[1][i], ay));
+        normal[i] = m->load_static[i] +
+                    OMNI_MUL(mh, OMNI_MUL(m->load_transfer[0][i], ax) + OMNI_MUL(m->load_transfer[1][i], ay));
         if (normal[i] < OMNI_R(0.0)) {
             normal[i] = OMNI_R(0.0);
             clamped = 1;
@@ -63,7 +64,8 @@ static omni_real atan_near(omni_real x, omni_real x0, omni_real a0)
         if (omni_fabs(z) < OMNI_R(0.05)) {
             const omni_real z2 = OMNI_MUL(z, z);
             const omni_real tail =
-                OMNI_R(1.0 / 5.0) - OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
+                OMNI_R(1.0 / 5.0) -
+                OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
             return a0 + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
         }
     }
@@ -84,7 +86,8 @@ OMNI_KERNEL void rhs_kernel(const omni_model *restrict m, const omni_real *restr
     omni_real Q[3] = {in->force[0], in->force[1], in->torque}, p_slip = OMNI_R(0.0);
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
-        const omni_real s = OMNI_MUL(d->dir[0], v[0]) + OMNI_MUL(d->dir[1], v[1]) + OMNI_MUL(d->dir[2], v[2]) - OMNI_MUL(p->wheel[i].radius, y[Y_WHEEL + i]);
+        const omni_real s = OMNI_MUL(d->dir[0], v[0]) + OMNI_MUL(d->dir[1], v[1]) + OMNI_MUL(d->dir[2], v[2]) -
+                            OMNI_MUL(p->wheel[i].radius, y[Y_WHEEL + i]);
         omni_real mu, dmu;
         if (atan_curve) { /* the default curve, inline */
             const omni_real ks = OMNI_MUL(k, s);

@@ -27,7 +27,8 @@ void omni_reset(const omni_model *m, omni_state *s)
     s->command_frame = OMNI_FRAME_LOCAL;
     for (int i = 0; i < m->n; i++) {
         if (m->p.seed != 0u)
-            s->enc_phase[i] = OMNI_MUL(omni_from_int((mix(m->p.seed * 8u + (uint32_t)i) >> 8)), OMNI_R(5.9604644775390625e-8));
+            s->enc_phase[i] =
+                OMNI_MUL(omni_from_int(mix(m->p.seed * 8u + (uint32_t)i) >> 8), OMNI_R(5.9604644775390625e-8));
     }
 }
 
@@ -106,8 +107,10 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
     for (int i = 0; i < n; i++) {
         const omni_wheel_derived *d = &m->wd[i];
         const omni_real *c = s->command;
-        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL ? OMNI_MUL(OMNI_MUL(d->dir[0], c[0]) + OMNI_MUL(d->dir[1], c[1]) + OMNI_MUL(d->dir[2], c[2]), d->inv_radius)
-                                                     : c[i];
+        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL
+                           ? OMNI_MUL(OMNI_MUL(d->dir[0], c[0]) + OMNI_MUL(d->dir[1], c[1]) + OMNI_MUL(d->dir[2], c[2]),
+                                      d->inv_radius)
+                           : c[i];
     }
 
     const omni_real Tc = p->period;
@@ -136,7 +139,8 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
         } else if (p->controller_type == OMNI_CONTROLLER_PID) {
             omni_real e = s->motor_set[i] - meas;
             if (p->kd > OMNI_R(0.0))
-                s->deriv[i] = OMNI_MUL(OMNI_MUL(p->kd_filter, s->deriv[i]) - OMNI_MUL(p->kd, meas - previous), m->inv_kd_filter);
+                s->deriv[i] =
+                    OMNI_MUL(OMNI_MUL(p->kd_filter, s->deriv[i]) - OMNI_MUL(p->kd, meas - previous), m->inv_kd_filter);
             omni_real step_i = OMNI_MUL(OMNI_MUL(p->ki, Tc), e);
             u = OMNI_MUL(p->kp, e) + s->integral[i] + step_i + s->deriv[i];
             if (u <= p->supply && u >= -p->supply) {

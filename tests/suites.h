@@ -13,6 +13,7 @@
     X(control)                 \
     X(harness)                 \
     X(fixed)                   \
+    X(q32)                     \
     X(integrate)               \
     X(validation)              \
     X(metrics)                 \

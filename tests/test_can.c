@@ -140,7 +140,8 @@ START_TEST(test_roundtrip_random)
         /* Float: a 32-bit signal's value holds 24 bits, so its resolution is the float's. */
         for (int i = 0; i < info->signal_count; i++)
             ck_assert_double_le(fabs(omni_to_double(out[i] - in[i])),
-                                0.5000001 * omni_to_double(info->signal[i].scale) + TOL(0.0, 1.2e-7 * fabs(omni_to_double(in[i]))));
+                                0.5000001 * omni_to_double(info->signal[i].scale) +
+                                    TOL(0.0, 1.2e-7 * fabs(omni_to_double(in[i]))));
         omni_can_frame g;
         omni_can_pack(msg, 3, out, &g);
         ck_assert_mem_eq(&f, &g, sizeof f);

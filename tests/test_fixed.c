@@ -17,7 +17,8 @@ static int32_t random_q(void)
 
 START_TEST(products_round_to_nearest)
 {
-    static const int formats[][3] = {{16, 16, 16}, {24, 24, 24}, {24, 20, 24}, {12, 12, 30}, {30, 30, 30}, {28, 24, 20}};
+    static const int formats[][3] = {{16, 16, 16}, {24, 24, 24}, {24, 20, 24},
+                                     {12, 12, 30}, {30, 30, 30}, {28, 24, 20}};
     for (size_t f = 0; f < sizeof formats / sizeof formats[0]; f++) {
         int fa = formats[f][0], fb = formats[f][1], fc = formats[f][2];
         for (int k = 0; k < 20000; k++) {
@@ -59,8 +60,8 @@ START_TEST(quotients_round_to_nearest)
             }
             ck_assert_int_eq(overflows, 0);
             /* Within half a count (the long double quotient is itself rounded). */
-            ck_assert_msg(fabsl((long double)c - q) <= 0.5L + 1e-15L * fabsl(q), "%d / %d (Q%d/Q%d -> Q%d) = %d, expected %.3Lf",
-                          a, b, fa, fb, fc, c, q);
+            ck_assert_msg(fabsl((long double)c - q) <= 0.5L + 1e-15L * fabsl(q),
+                          "%d / %d (Q%d/Q%d -> Q%d) = %d, expected %.3Lf", a, b, fa, fb, fc, c, q);
         }
     }
 }

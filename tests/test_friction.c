@@ -46,7 +46,8 @@ START_TEST(atan_values)
     omni_model m;
     model_with(&m, OMNI_FRICTION_ATAN);
     /* mu = mu_max (2/pi) atan(k s), k = 100 s/m. */
-    ck_assert_near(omni_to_double(omni_friction(&m, OMNI_R(0.25), OMNI_R(0.01), NULL)), 0.25 * 2.0 / TEST_PI * atan(1.0), TOL(1e-15, 1e-7));
+    ck_assert_near(omni_to_double(omni_friction(&m, OMNI_R(0.25), OMNI_R(0.01), NULL)),
+                   0.25 * 2.0 / TEST_PI * atan(1.0), TOL(1e-15, 1e-7));
     ck_assert_near(omni_to_double(omni_friction(&m, OMNI_R(0.25), OMNI_R(1e6), NULL)), 0.25, 1e-7);
     omni_real slope;
     omni_friction(&m, OMNI_R(0.25), OMNI_R(0.0), &slope);

@@ -180,7 +180,8 @@ START_TEST(current_limit_respected_while_slipping)
     ck_assert_msg(w.max_slip > 0.3, "the wheels should slip (largest slip %g m/s)", w.max_slip);
     ck_assert_msg(fw.limit_events > 20, "the limit acted in %u ticks only", fw.limit_events);
     ck_assert_msg(w.worst <= 1.1 * w.limit, "current reached %.2f A (limit %.1f A)", w.worst, w.limit);
-    ck_assert_msg(s.vel[0] > OMNI_R(1.0), "the robot still accelerates (vx %g m/s after 1 s)", omni_to_double(s.vel[0]));
+    ck_assert_msg(s.vel[0] > OMNI_R(1.0), "the robot still accelerates (vx %g m/s after 1 s)",
+                  omni_to_double(s.vel[0]));
 }
 END_TEST
 
@@ -256,7 +257,8 @@ START_TEST(lifted_wheel_stays_under_control)
         run(&b, &fw, 1, NULL, NULL);
         ck_assert_near(omni_to_double(s.wheel[2]), set, 0.02 * fabs(set) + 0.3);
         mean += omni_to_double(b.out.current[2]) / 200.0;
-        ck_assert_msg(fabs(omni_to_double(b.out.current[2])) < 1.0, "lifted wheel draws %g A", omni_to_double(b.out.current[2]));
+        ck_assert_msg(fabs(omni_to_double(b.out.current[2])) < 1.0, "lifted wheel draws %g A",
+                      omni_to_double(b.out.current[2]));
         ck_assert_msg(abs(fw.ch[2].duty) < FW_DUTY_MAX, "lifted wheel's output saturated");
         ck_assert_near(omni_to_double(b.out.force[2]), 0.0, 0.0); /* no traction in the air */
     }

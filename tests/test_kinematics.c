@@ -58,7 +58,8 @@ START_TEST(four_wheels_least_squares)
     make_model(&m, &p);
     /* Inconsistent wheel speeds: odometry is the least-squares body velocity,
      * whose residual is orthogonal to every consistent motion. */
-    omni_real w[OMNI_MAX_WHEELS] = {OMNI_R(10.0), OMNI_R(-3.0), OMNI_R(4.0), OMNI_R(1.0)}, body[3], fit[OMNI_MAX_WHEELS];
+    omni_real w[OMNI_MAX_WHEELS] = {OMNI_R(10.0), OMNI_R(-3.0), OMNI_R(4.0), OMNI_R(1.0)}, body[3],
+              fit[OMNI_MAX_WHEELS];
     omni_forward_kinematics(&m, w, body);
     omni_inverse_kinematics(&m, body, fit);
     for (int k = 0; k < 3; k++) {
@@ -67,7 +68,7 @@ START_TEST(four_wheels_least_squares)
         omni_inverse_kinematics(&m, unit, col);
         double dot = 0.0;
         for (int i = 0; i < 4; i++)
-            dot += omni_to_double(OMNI_MUL((w[i] - fit[i]), col[i]));
+            dot += omni_to_double(OMNI_MUL(w[i] - fit[i], col[i]));
         ck_assert_near(dot, 0.0, TOL(1e-9, 1e-4));
     }
 }

@@ -77,7 +77,8 @@ START_TEST(first_order_rise_and_settling)
     ck_assert_near(omni_to_double(r.steady_state_error[0]), window_sum / window_n, TOL(1e-12, 1e-6));
     ck_assert_int_eq(window_n, 101);
     /* vy and omega were never stepped */
-    ck_assert(isnan(omni_to_double(r.rise_time[1])) && isnan(omni_to_double(r.settling_time[2])) && isnan(omni_to_double(r.overshoot[1])));
+    ck_assert(isnan(omni_to_double(r.rise_time[1])) && isnan(omni_to_double(r.settling_time[2])) &&
+              isnan(omni_to_double(r.overshoot[1])));
     ck_assert_near(omni_to_double(r.steady_state_error[1]), 0.0, 1e-15);
 }
 END_TEST
@@ -113,7 +114,8 @@ START_TEST(second_order_overshoot)
     synthetic_model(&m, &s);
     const double zero[3] = {0, 0, 0}, sp[3] = {size, 0, 0};
     omni_metrics_init(&acc, &m, OMNI_R(2.0));
-#define STEP2(t) (size * (1.0 - exp(-zeta * wn * (t)) * (cos(wd * (t)) + zeta / sqrt(1.0 - zeta * zeta) * sin(wd * (t)))))
+#define STEP2(t)                                                                                                       \
+    (size * (1.0 - exp(-zeta * wn * (t)) * (cos(wd * (t)) + zeta / sqrt(1.0 - zeta * zeta) * sin(wd * (t)))))
     for (long k = 0; k <= 2000; k++)
         feed(&m, &acc, &s, k, STEP2((double)k * DT), sp, zero);
     omni_metrics_finish(&acc, &m, &s, &r);
@@ -258,7 +260,8 @@ START_TEST(paper_fig5_metrics)
     ck_assert(r.rise_time[0] > OMNI_R(0.8 * 1.41) && r.rise_time[0] < OMNI_R(1.41));
     ck_assert(r.settling_time[0] > OMNI_R(1.3) && r.settling_time[0] < OMNI_R(2.0));
     ck_assert(fabs(omni_to_double(r.steady_state_error[0])) < 0.02);
-    ck_assert_near(omni_to_double(r.heading_drift), omni_to_double(s.pose[2]), TOL(1e-12, 1e-6)); /* commanded omega 0 */
+    ck_assert_near(omni_to_double(r.heading_drift), omni_to_double(s.pose[2]),
+                   TOL(1e-12, 1e-6)); /* commanded omega 0 */
     ck_assert(r.path_error > OMNI_R(1.0));
     ck_assert(r.peak_slip[0] > OMNI_R(1.0) && r.peak_slip[1] > OMNI_R(1.0) && r.peak_slip[2] < OMNI_R(0.1));
 }

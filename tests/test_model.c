@@ -16,8 +16,10 @@ START_TEST(cog_loads_balance_weight_and_moment)
         double sum = 0, mx = 0, my = 0, w = omni_to_double(OMNI_MUL(p.mass, p.gravity));
         for (int i = 0; i < n; i++) {
             sum += omni_to_double(m.load_static[i]);
-            mx += omni_to_double(OMNI_MUL(m.load_static[i], p.wheel[i].distance)) * cos(omni_to_double(p.wheel[i].angle));
-            my += omni_to_double(OMNI_MUL(m.load_static[i], p.wheel[i].distance)) * sin(omni_to_double(p.wheel[i].angle));
+            mx +=
+                omni_to_double(OMNI_MUL(m.load_static[i], p.wheel[i].distance)) * cos(omni_to_double(p.wheel[i].angle));
+            my +=
+                omni_to_double(OMNI_MUL(m.load_static[i], p.wheel[i].distance)) * sin(omni_to_double(p.wheel[i].angle));
         }
         ck_assert_near(sum, w, TOL(1e-9, 1e-4));
         ck_assert_near(mx, w * 0.03, TOL(1e-9, 1e-5));
@@ -32,7 +34,8 @@ static void evaluate(const omni_model *m, const double vel[3], const double slip
 {
     for (int k = 0; k < Y_MAX; k++)
         y[k] = OMNI_R(0.0);
-    omni_real body[3] = {omni_from_double(vel[0]), omni_from_double(vel[1]), omni_from_double(vel[2])}, w[OMNI_MAX_WHEELS];
+    omni_real body[3] = {omni_from_double(vel[0]), omni_from_double(vel[1]), omni_from_double(vel[2])},
+              w[OMNI_MAX_WHEELS];
     omni_inverse_kinematics(m, body, w);
     for (int k = 0; k < 3; k++)
         y[Y_VEL + k] = omni_from_double(vel[k]);
@@ -66,7 +69,8 @@ START_TEST(dynamic_loads_shift_backwards_when_accelerating)
     double mx = 0;
     for (int i = 0; i < 3; i++)
         mx += omni_to_double(OMNI_MUL(aux.normal[i], p.wheel[i].distance)) * cos(omni_to_double(p.wheel[i].angle));
-    ck_assert_near(mx, -omni_to_double(p.mass) * omni_to_double(p.cog_height) * omni_to_double(aux.accel[0]), TOL(1e-9, 1e-5));
+    ck_assert_near(mx, -omni_to_double(p.mass) * omni_to_double(p.cog_height) * omni_to_double(aux.accel[0]),
+                   TOL(1e-9, 1e-5));
 }
 END_TEST
 

@@ -26,7 +26,8 @@ START_TEST(defaults_match_the_model_page)
         ck_assert_near(omni_to_double(p.wheel[i].distance), 0.20, TOL(1e-12, 1e-6));
         ck_assert_near(omni_to_double(p.wheel[i].radius), 0.05, TOL(1e-12, 1e-6));
         ck_assert_near(omni_to_double(p.wheel[i].mu_max), 0.25, TOL(1e-12, 1e-6));
-        ck_assert_near(omni_to_double(p.wheel[i].normal), omni_to_double(p.mass) * omni_to_double(p.gravity) / 3.0, TOL(1e-9, 1e-5));
+        ck_assert_near(omni_to_double(p.wheel[i].normal), omni_to_double(p.mass) * omni_to_double(p.gravity) / 3.0,
+                       TOL(1e-9, 1e-5));
     }
 }
 END_TEST

@@ -109,8 +109,9 @@ START_TEST(bad_input_names_file_and_line)
     expect_error("[sim]\nduration = 1\n[wheel.2]\nradius = 0\n", 4, "must be > 0");
     expect_error("[sim]\nduration = 1\n[robot]\nwheels = 7\n", 4, "3 to 6 wheels");
     expect_error("[sim]\nduration = 1\n[wheel.4]\nradius = 0.05\n", 3, "wheels 1 to 3");
-    expect_error("[sim]\nduration = 1\n[wheel.1]\nangle_deg = 0\n[wheel.2]\nangle_deg = 0\n[wheel.3]\nangle_deg = 180\n",
-                 0, "uncontrollable");
+    expect_error(
+        "[sim]\nduration = 1\n[wheel.1]\nangle_deg = 0\n[wheel.2]\nangle_deg = 0\n[wheel.3]\nangle_deg = 180\n", 0,
+        "uncontrollable");
     expect_error("[sim]\nduration = 1\n[command]\n0 = 1 0\n", 4, "expected 3 values");
     expect_error("[sim]\nduration = 1\n[command]\n0 = 1 x 0\n", 4, "finite numbers");
     expect_error("[sim]\nduration = 1\n[command]\nsoon = 1 0 0\n", 4, "not a time");

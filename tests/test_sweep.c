@@ -34,7 +34,8 @@ static int sh(const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(line, sizeof line, fmt, ap);
     va_end(ap);
-    snprintf(cmd, sizeof cmd, "cd '%s' && OMNISIM='%s' TMP='%s' && export OMNISIM TMP && { %s ; } > '%s/out.txt' 2> '%s/err.txt'",
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && OMNISIM='%s' TMP='%s' && export OMNISIM TMP && { %s ; } > '%s/out.txt' 2> '%s/err.txt'",
              source_root(), cli_path(), tmp, line, tmp, tmp);
     return run_shell(cmd);
 }
@@ -103,9 +104,9 @@ START_TEST(grid_expansion)
                                 "steady_state_error_vx,rise_time_vy,",
                           87) == 0,
                   "%s", line);
-    ck_assert_msg(strstr(line, ",peak_slip1,peak_slip2,peak_slip3,path_error,heading_drift,energy,peak_current,error") !=
-                      NULL,
-                  "%s", line);
+    ck_assert_msg(
+        strstr(line, ",peak_slip1,peak_slip2,peak_slip3,path_error,heading_drift,energy,peak_current,error") != NULL,
+        "%s", line);
     static const char *const rows[] = {"0,0.1,0.2,", "1,0.1,0.25,", "2,0.1,0.3,",
                                        "3,0.2,0.2,", "4,0.2,0.25,", "5,0.2,0.3,"};
     for (int k = 0; k < 6; k++) {
@@ -232,7 +233,8 @@ START_TEST(resume_skips_finished_runs)
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2,0.3 -o $TMP/fresh"), 0);
     assert_same_file("res/paper_fig5-sweep.csv", "fresh/paper_fig5-sweep.csv");
     /* another scenario setting invalidates the journal */
-    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --set controller.ki=5 --vary controller.kp=0.1,0.2,0.3 -o $TMP/res"), 0);
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --set controller.ki=5 --vary controller.kp=0.1,0.2,0.3 -o $TMP/res"),
+                     0);
     out = tmp_file("out.txt");
     ck_assert_msg(strstr(out, "ran 3 in") && strstr(out, "0 from the journal"), "%s", out);
     free(out);

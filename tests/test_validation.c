@@ -101,7 +101,8 @@ START_TEST(case4_paper_experiment)
         if (t > 0.05 && t < 0.8) { /* sliding, |s| > 0.6 m/s: |F| = mu N (atan: within 1 %) */
             ck_assert_near(fabs(omni_to_double(out.force[0])), 15.11, 0.01 * 15.11);
             ck_assert_near(fabs(omni_to_double(out.force[1])), 12.66, 0.01 * 12.66);
-            max_slip_gap = fmax(max_slip_gap, fabs(fabs(omni_to_double(out.slip[0])) - fabs(omni_to_double(out.slip[1]))));
+            max_slip_gap =
+                fmax(max_slip_gap, fabs(fabs(omni_to_double(out.slip[0])) - fabs(omni_to_double(out.slip[1]))));
         }
         peak_accel = fmax(peak_accel, omni_to_double(out.accel[0]));
         if (t_reach < 0 && omni_to_double(s.vel[0]) >= 2.0 * 0.99)

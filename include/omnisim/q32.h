@@ -172,7 +172,9 @@ static inline int64_t omni_q32_per_unit(int64_t scale)
 OMNI_Q32_OUTLINE int64_t omni_q32_counts(int64_t value, int64_t scale)
 {
     const int64_t per_unit = omni_q32_per_unit(scale);
-    if (per_unit == 0 || !omni_q32_isfinite(value))
+    if (!omni_q32_isfinite(value))
+        return value < 0 ? -INT64_MAX : INT64_MAX;
+    if (per_unit == 0)
         return omni_q32_round_ratio(value, scale);
     const uint64_t u = omni_q32_magnitude(value), n = (uint64_t)per_unit;
     const uint64_t counts = (u >> 32) * n + (((u & 0xFFFFFFFFu) * n + 0x80000000u) >> 32);
@@ -242,7 +244,8 @@ OMNI_Q32_OUTLINE int64_t omni_q32_sqrt(int64_t x)
 }
 
 /* atan2(y, x) by omni_q_atan2 (CORDIC, fixed.h): both scaled by one shift
- * into 30 bits, the angle returned in Q3.28 and widened (error below 2e-9). */
+ * into 30 bits, the angle returned in Q3.28 and widened (error below 5e-9 rad,
+ * tests/test_q32.c). */
 OMNI_Q32_OUTLINE int64_t omni_q32_atan2(int64_t y, int64_t x)
 {
     const uint64_t uy = omni_q32_magnitude(y), ux = omni_q32_magnitude(x);
@@ -260,7 +263,8 @@ static inline int64_t omni_q32_atan(int64_t x)
 }
 
 /* sin and cos: the angle reduced by whole turns to [-pi, pi], rounded to
- * Q3.28 for omni_q_sincos (CORDIC), the Q1.30 results widened. */
+ * Q3.28 for omni_q_sincos (CORDIC), the Q1.30 results widened (error below
+ * 5e-9). A non-finite angle gives NaN. */
 OMNI_Q32_OUTLINE void omni_q32_sincos(int64_t angle, int64_t *sine, int64_t *cosine)
 {
     if (!omni_q32_isfinite(angle)) {
