@@ -78,11 +78,30 @@ static inline int64_t omni_q32_signed(uint64_t magnitude, int negative)
     return negative ? -v : v;
 }
 
+/* The 64-bit product of two 32-bit numbers. A Cortex-M0+ (Thumb-1) has only
+ * a 32 x 32 -> 32-bit multiply, and a 64-bit product would be libgcc's
+ * general 64 x 64 one: from four 16 x 16-bit products it is some 20
+ * instructions. The same exact product either way. */
+static inline uint64_t omni_q32_mul32(uint32_t a, uint32_t b)
+{
+#if defined(__ARM_ARCH_ISA_THUMB) && __ARM_ARCH_ISA_THUMB == 1
+    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
+    const uint32_t ll = al * bl, lh = al * bh, hl = ah * bl, hh = ah * bh;
+    const uint32_t mid = lh + hl, mid_carry = mid < lh;
+    const uint32_t lo = ll + (mid << 16), lo_carry = lo < ll;
+    const uint32_t hi = hh + (mid >> 16) + (mid_carry << 16) + lo_carry;
+    return ((uint64_t)hi << 32) | lo;
+#else
+    return (uint64_t)a * b;
+#endif
+}
+
 OMNI_Q32_OUTLINE int64_t omni_q32_mul(int64_t a, int64_t b)
 {
     const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
-    const uint64_t a1 = ua >> 32, a0 = ua & 0xFFFFFFFFu, b1 = ub >> 32, b0 = ub & 0xFFFFFFFFu;
-    const uint64_t p11 = a1 * b1, p10 = a1 * b0, p01 = a0 * b1, p00 = a0 * b0;
+    const uint32_t a1 = (uint32_t)(ua >> 32), a0 = (uint32_t)ua, b1 = (uint32_t)(ub >> 32), b0 = (uint32_t)ub;
+    const uint64_t p11 = omni_q32_mul32(a1, b1), p10 = omni_q32_mul32(a1, b0), p01 = omni_q32_mul32(a0, b1),
+                   p00 = omni_q32_mul32(a0, b0);
     const int negative = (a < 0) != (b < 0);
     if (!omni_q32_isfinite(a) || !omni_q32_isfinite(b))
         return negative ? -OMNI_Q32_INF : OMNI_Q32_INF;
