@@ -167,15 +167,20 @@ MCU_NUM_m4f := float
 MCU_NUM_m0plus := fixed
 MCU_LABEL_m4f := Cortex-M4F, float on the FPU (qemu mps2-an386)
 MCU_LABEL_m0plus := Cortex-M0+, fixed point Q31.32, integer only (qemu microbit)
+# -Os on the M0+: one copy of the step's kernels (lib/internal.h), 50 KB of
+# library instead of 80, and no slower (159 000 instructions a step against
+# 164 000 at -O2).
+MCU_OPT_m4f := -O2
+MCU_OPT_m0plus := -Os
 MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
-MCU_CFLAGS := $(WARN) -O2 -fno-math-errno -ffp-contract=off -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
+MCU_CFLAGS := $(WARN) -fno-math-errno -ffp-contract=off -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 
 define MCU_RULES
 build-mcu/$(1)/%.o: %.c $(HEADERS) $(wildcard mcu/*.h)
 	@mkdir -p $$(dir $$@)
-	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) -c $$< -o $$@
+	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -c $$< -o $$@
 build-mcu/$(1)/libomnisim.a: $(LIB_SRC:%.c=build-mcu/$(1)/%.o)
 	rm -f $$@
 	arm-none-eabi-ar rcs $$@ $$^
