@@ -193,9 +193,9 @@ $(foreach t,$(MCU_TARGETS),$(eval $(call MCU_RULES,$(t))))
 .PHONY: mcu test-mcu
 mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
 	@for t in $(MCU_TARGETS); do \
-	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)"; num=$(MCU_NUM_m4f); step=omni_step_f2;; \
+	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)"; num=$(MCU_NUM_m4f); step=omni_step_f3;; \
 	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)"; num=$(MCU_NUM_m0plus); \
-	                        step=omni_step_x2;; esac; \
+	                        step=omni_step_x3;; esac; \
 	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" $$step $$num $$qemu || exit 1; \
 	done
 

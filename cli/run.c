@@ -183,8 +183,14 @@ int cmd_run(int argc, char **argv)
             break;
         if (rc != OMNI_OK) {
             csv_discard(&csv);
-            fprintf(stderr, "%s: the simulation diverged at t = %.6g s (state not finite or absurd); "
-                            "no output written. Try a smaller sim.dt or check the parameters.\n", path, run.t);
+            char why[96] = "";
+            if (run.s.nonfinite_substeps > 0)
+                snprintf(why, sizeof why, "; %llu substeps rejected for non-finite values",
+                         (unsigned long long)run.s.nonfinite_substeps);
+            fprintf(stderr,
+                    "%s: the simulation diverged at t = %.6g s (state not finite or absurd%s); no output "
+                    "written. Try a smaller sim.dt or check the parameters.\n",
+                    path, run.t, why);
             status = EXIT_SIM_FAILED;
             goto done;
         }

@@ -313,7 +313,7 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
 
 OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in, omni_real dt,
                             omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig,
-                            omni_shape shape)
+                            uint64_t *nonfinite, omni_shape shape)
 {
     const int size = Y_SIZE(shape.n);
     const omni_real h_min = OMNI_MUL(dt, ROS2_MIN_FRACTION);
@@ -327,8 +327,10 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
             h = dt - done;
         omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL, shape);
         const int broken = !(err <= OMNI_R(1e30)); /* NaN: reject and shrink, and at h_min give up */
-        if (broken)
+        if (broken) {
             err = OMNI_R(1e30);
+            (*nonfinite)++;
+        }
         /* (the last substep, dt - done, may exceed h_min by a rounding) */
         if (err <= OMNI_R(1.0) || h <= OMNI_MUL(h_min, OMNI_R(1.0) + OMNI_R(1e-6))) {
             const omni_real heading_before = y[Y_POSE + 2];
@@ -359,7 +361,7 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
 
 int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
                         omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
-                        omni_heading_trig *trig)
+                        omni_heading_trig *trig, uint64_t *nonfinite)
 {
     /* The paper's robot and most others get their own instantiation, with
      * the shape as constants: three wheels, quasi-static armature, the atan
@@ -367,9 +369,9 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
     const omni_shape shape = omni_shape_of(m);
     if (shape.n == 3 && !shape.inductive && shape.atan_curve) {
         const omni_shape common = {3, 0, 1};
-        return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, common);
+        return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, common);
     }
-    return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, shape);
+    return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, shape);
 }
 
 void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,

@@ -97,10 +97,11 @@ void omni_jacobian_dense(const omni_model *m, const omni_jacobian *jac, omni_rea
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
  * substep to try first, updated; returns the substeps taken), or RK4 in one.
  * *first gets the signals of the evaluation at the step's start; *trig
- * holds cos and sin of y's heading, on return of the new y's. */
+ * holds cos and sin of y's heading, on return of the new y's; *nonfinite
+ * counts the substeps rejected for a non-finite error estimate. */
 int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
                         omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
-                        omni_heading_trig *trig);
+                        omni_heading_trig *trig, uint64_t *nonfinite);
 
 /* cos and sin of s->pose[2]: the ones the last step carried while they
  * belong to it, libm's otherwise. */

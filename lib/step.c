@@ -287,7 +287,7 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
     } else {
         trig = omni_state_trig(s);
         s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep, &s->w_cache,
-                                                     out != NULL ? &first : NULL, &trig);
+                                                     out != NULL ? &first : NULL, &trig, &s->nonfinite_substeps);
     }
     if (out != NULL)
         fill_outputs(m, s, &first, out, n);

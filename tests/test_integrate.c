@@ -249,6 +249,11 @@ START_TEST(non_finite_state_ends_the_step_as_diverged)
                    memcmp(&before.energy, &s.energy, sizeof s.energy) == 0 && before.step == s.step &&
                    s.wheel[0] == before.wheel[0] && isnan(omni_to_double(s.wheel[1])) && s.wheel[2] == before.wheel[2];
         ck_assert_msg(same, "integrator %d changed the state it rejected", integrator);
+        /* the default integrator counts the substeps it rejected for it (none before) */
+        ck_assert_msg(integrator == 0 ? s.nonfinite_substeps > 0 : s.nonfinite_substeps == 0,
+                      "integrator %d: %llu substeps counted non-finite", integrator,
+                      (unsigned long long)s.nonfinite_substeps);
+        ck_assert(before.nonfinite_substeps == 0);
     }
 }
 END_TEST

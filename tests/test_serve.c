@@ -415,8 +415,8 @@ START_TEST(test_lockstep_determinism)
         double rt, x, y, h;
         if (sscanf(line, "%lf,%lf,%lf,%lf", &rt, &x, &y, &h) != 4)
             continue;
-        /* Float: the CSV's t is step * dt in float (3.00000024 at 3 s), the log's in microseconds. */
-        const double t_tol = TOL(1e-9, 1e-6);
+        /* (both are step counts times the scenario's decimal dt, in every build) */
+        const double t_tol = 1e-9;
         while (k < n && t[k] < rt - t_tol)
             k++;
         if (k < n && fabs(t[k] - rt) < t_tol) {

@@ -1,7 +1,8 @@
 /*
- * Fixed-point arithmetic for the fixed-point build (docs/numeric.md): integer
- * only, header only, no state. Usable in every build; the model does not use
- * it yet.
+ * Fixed-point arithmetic in int32 Q formats (docs/numeric.md): integer only,
+ * header only, no state, usable in every build. The fixed-point build's
+ * number type is Q31.32 (q32.h), which takes its atan and sin/cos from the
+ * CORDIC routines here; the int32 formats are for a 32-bit hot path.
  *
  * A value is an int32_t (omni_q) with a number of fraction bits that the
  * caller states in every call (Q7.24 has 24): x = q / 2^frac.

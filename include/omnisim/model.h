@@ -297,6 +297,10 @@ typedef struct {
                                while pose[2] is still that heading, so a step needs
                                no libm call (a caller that sets pose[2] voids it) */
     uint64_t substeps;    /* substeps taken since reset (diagnostic) */
+    uint64_t nonfinite_substeps; /* substeps rejected because a value was not finite:
+                                    NaN or infinity, in fixed point a saturated value
+                                    (an overflow); a run that keeps meeting them ends
+                                    with OMNI_ERR_DIVERGED */
 } omni_state;
 
 /* Puts the robot at rest at the origin, heading 0, t = 0. */
