@@ -326,7 +326,9 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
         if (last)
             h = dt - done;
         omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL, shape);
-        const int broken = !(err <= OMNI_R(1e30)); /* NaN: reject and shrink, and at h_min give up */
+        /* NaN: reject and shrink, and at h_min give up (the first test is for
+         * fixed point, whose NaN is a negative number) */
+        const int broken = !(err >= OMNI_R(0.0) && err <= OMNI_R(1e30));
         if (broken) {
             err = OMNI_R(1e30);
             (*nonfinite)++;
