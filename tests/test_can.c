@@ -10,33 +10,17 @@
 #include <omnisim/can.h>
 
 #include "suites.h"
+#include "test_util.h"
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
 
-static uint64_t rng_next(void)
-{
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 7;
-    rng_state ^= rng_state << 17;
-    return rng_state;
-}
+static uint64_t rng_next(void) { return xorshift64(&rng_state); }
 
 static double rng_uniform(double lo, double hi)
 {
     return lo + (hi - lo) * (double)(rng_next() >> 11) / 9007199254740992.0;
 }
 
-/* Per-build tolerance, as in test_util.h: (double, float and fixed point). */
-#if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
-#define TOL(double_tol, float_tol) (float_tol)
-#else
-#define TOL(double_tol, float_tol) (double_tol)
-#endif
-#if defined(OMNI_NUM_FIXED)
-#define TOL3(double_tol, float_tol, fixed_tol) (fixed_tol)
-#else
-#define TOL3(double_tol, float_tol, fixed_tol) TOL(double_tol, float_tol)
-#endif
 
 /* A signal scale as the decimal the table writes (a float holds 0.01 as
  * 0.00999999978, fixed point as 0.0100000000093: to 1e-9 it is 0.01). */

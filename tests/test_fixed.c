@@ -9,9 +9,7 @@ static double val(omni_q q, int frac) { return ldexp((double)q, -frac); }
 static uint64_t rng = 0x2545F4914F6CDD1Dull;
 static int32_t random_q(void)
 {
-    rng ^= rng << 13;
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
+    xorshift64(&rng);
     return (int32_t)(uint32_t)(rng >> 17) >> (int)(rng % 24u); /* spread over magnitudes */
 }
 

@@ -10,13 +10,7 @@
 __extension__ typedef __int128 wide; /* the exact reference (GCC and Clang) */
 
 static uint64_t rng = 0x9E3779B97F4A7C15ull;
-static uint64_t next(void)
-{
-    rng ^= rng << 13;
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return rng;
-}
+static uint64_t next(void) { return xorshift64(&rng); }
 
 /* A finite value of random sign spread over magnitudes 2^-32 .. 2^max_bits. */
 static int64_t random_value(int max_bits)

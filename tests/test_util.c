@@ -121,6 +121,14 @@ char *read_file_in(const char *dir, const char *name)
     return read_whole_file(path, NULL);
 }
 
+uint64_t xorshift64(uint64_t *state)
+{
+    *state ^= *state << 13;
+    *state ^= *state >> 7;
+    *state ^= *state << 17;
+    return *state;
+}
+
 int run_shell(const char *cmd)
 {
     int rc = system(cmd);

@@ -54,6 +54,10 @@ char *read_file_in(const char *dir, const char *name);
  * returns its exit status. */
 int run_shell(const char *cmd);
 
+/* xorshift64: the next of a reproducible sequence of random bits, from the
+ * caller's nonzero state. */
+uint64_t xorshift64(uint64_t *state);
+
 /* Runs for duration s at a constant set-point (local frame) from rest. */
 typedef struct {
     omni_state s;
