@@ -103,8 +103,12 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 # number types (test-mcu).
 test: test-unit test-sanitize test-float test-fixed test-sanitize-fixed test-mcu
 
+# Under the sanitizers OSMesa renders on one thread (LP_NUM_THREADS=0):
+# LeakSanitizer stops every thread at exit to scan, and with llvmpipe's
+# rasterizer threads its tracer has crashed (signal 11) in a loaded run.
 test-unit: $(TEST_RUNNER) $(CLI)
-	OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
+	$(if $(SANITIZE),LP_NUM_THREADS=0) OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) \
+	    OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
 
 test-sanitize:
 	$(MAKE) --no-print-directory BUILD=build-sanitize$(if $(filter double,$(NUM)),,-$(NUM)) OPT=-O1 \
