@@ -712,7 +712,8 @@ double scenario_step_seconds(const omni_params *p)
 #else
     snprintf(text, sizeof text, "%.9f", omni_to_double(p->dt));
 #endif
-    return strtod(text, NULL);
+    const double decimal = strtod(text, NULL);
+    return decimal > 0.0 ? decimal : omni_to_double(p->dt); /* (a dt of a few counts) */
 #else
     return p->dt;
 #endif

@@ -276,7 +276,11 @@ int omni_can_node_init(omni_can_node *n, const omni_model *m, unsigned node, omn
         !(period > OMNI_R(0)) || timeout < OMNI_R(0) || !(dt > OMNI_R(0)))
         return OMNI_ERR_PARAM;
     omni_real ps = omni_floor(OMNI_DIV(period, dt) + OMNI_R(0.5));
-    omni_real ts = timeout > OMNI_R(0) ? -omni_floor(-(OMNI_DIV(timeout, dt)) + OMNI_R(1e-9)) : OMNI_R(0);
+    /* whole steps, up: a quotient within 1e-6 relative of a whole number is
+     * that number (fixed point holds dt = 0.001 as 0.00099999993, and 0.5 / dt
+     * is 500.00003) */
+    const omni_real q = OMNI_DIV(timeout, dt);
+    omni_real ts = timeout > OMNI_R(0) ? -omni_floor(-q + OMNI_R(1e-9) + OMNI_MUL(OMNI_R(1e-6), q)) : OMNI_R(0);
     if (ps > OMNI_R(1e15) || ts > OMNI_R(1e15))
         return OMNI_ERR_PARAM;
     n->node = node;

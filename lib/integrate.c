@@ -279,6 +279,10 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     /* The largest of the scaled errors |e| / (atol + rtol |y|): independent
      * quotients and a running maximum, no data-dependent branch. */
     omni_real norm = OMNI_R(0.0), poison = OMNI_R(0.0);
+    if (OMNI_SATURATING) /* a stage that saturated, even where k1 and k2 cancel */
+        for (int k = 0; k < size; k++)
+            if (k < skip_from || k >= skip_to)
+                poison = omni_poison(omni_poison(poison, k1[k]), k2[k]);
     for (int k = Y_VEL; k < block_end; k++) {
         omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
         omni_real r = OMNI_DIV(omni_fabs(err[k - Y_VEL]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k])));
@@ -376,9 +380,10 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
     return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, shape);
 }
 
-void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real h, omni_eval *first)
+int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
+                       omni_real h, omni_eval *first)
 {
+    omni_real bad = OMNI_R(0.0);
     const int size = Y_SIZE(m->n);
     omni_real k[Y_MAX], acc[Y_MAX], tmp[Y_MAX];
     omni_eval aux;
@@ -393,10 +398,14 @@ void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, c
             acc[j] = (s == 0 ? OMNI_R(0.0) : acc[j]) + OMNI_MUL(stage_weight[s], k[j]);
             tmp[j] = y[j] + OMNI_MUL(OMNI_MUL(stage_step[s], h), k[j]);
         }
+        if (OMNI_SATURATING) /* a saturated stage, even where the stages' sum cancels it */
+            for (int j = 0; j < size; j++)
+                bad = omni_poison(bad, k[j]);
         if (s == 3)
             break;
         omni_rhs(m, tmp, u, in, k, &aux, NULL);
     }
     for (int j = 0; j < size; j++)
         y[j] += OMNI_MUL(OMNI_DIV(h, OMNI_R(6.0)), acc[j]);
+    return omni_poisoned(bad);
 }

@@ -106,8 +106,10 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
 /* cos and sin of s->pose[2]: the ones the last step carried while they
  * belong to it, libm's otherwise. */
 omni_heading_trig omni_state_trig(const omni_state *s);
-void omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                        omni_real h, omni_eval *first);
+/* One classic RK4 step; nonzero if a stage was not finite where the state
+ * may not show it (fixed point: saturated terms of opposite sign cancel). */
+int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
+                       omni_real h, omni_eval *first);
 
 /* W = I - g J factored by its structure (omni_w_factors, in model.h): the
  * wheels' own blocks (1x1, or 2x2 with the armature current) are inverted and

@@ -215,6 +215,8 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->counts_to_speed =
         p->cpr > 0 ? OMNI_DIV(OMNI_MUL(OMNI_R(2.0), OMNI_PI), OMNI_MUL(omni_from_int(p->cpr), p->period)) : OMNI_R(0.0);
     m->counts_per_rad = OMNI_DIV(omni_from_int(p->cpr), OMNI_MUL(OMNI_R(2.0), OMNI_PI));
+    if (p->cpr > 0 && !(omni_isfinite(m->counts_per_rad) && m->counts_to_speed > OMNI_R(0.0)))
+        return omni_param_fail(err, "encoder", "cpr", 0, "is beyond the range of this build's numbers");
     m->inv_gear_ratio = OMNI_DIV(OMNI_R(1.0), p->gear_ratio);
     m->inv_kd_filter = OMNI_DIV(OMNI_R(1.0), p->kd_filter + p->period);
     derive_wheels(m);
@@ -235,7 +237,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 
 omni_real omni_time(const omni_model *m, const omni_state *s)
 {
-    return OMNI_MUL(omni_from_int(s->step), m->p.dt);
+    return omni_mul_int(m->p.dt, s->step); /* (fixed point: not through a real step count, which ends at 2^27) */
 }
 
 void omni_inverse_kinematics(const omni_model *m, const omni_real body[3], omni_real wheel[OMNI_MAX_WHEELS])

@@ -282,8 +282,9 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
         return OMNI_ERR_INPUT;
     pack(s, y, n);
     omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(0.0), OMNI_R(0.0)}; /* none (RK4 keeps none) */
+    int broken = 0;
     if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
-        omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
+        broken = omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
     } else {
         trig = omni_state_trig(s);
         s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep, &s->w_cache,
@@ -291,7 +292,7 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
     }
     if (out != NULL)
         fill_outputs(m, s, &first, out, n);
-    if (!sane(y, n))
+    if (broken || !sane(y, n))
         return OMNI_ERR_DIVERGED;
     unpack(m, s, y, n);
     s->trig = trig;

@@ -330,13 +330,13 @@ START_TEST(test_node)
     omni_inputs in;
     omni_inputs_init(&m, &in);
     omni_can_node n;
-    double dt = omni_to_double(m.p.dt);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 16, OMNI_R(0.01), OMNI_R(0.5)), OMNI_ERR_PARAM);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 1, OMNI_R(0), OMNI_R(0.5)), OMNI_ERR_PARAM);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 1, OMNI_R(0.01), OMNI_R(-1)), OMNI_ERR_PARAM);
     ck_assert_int_eq(omni_can_node_init(&n, &m, 1, OMNI_R(0.01), OMNI_R(0.5)), OMNI_OK);
-    ck_assert_uint_eq(n.period_steps, (uint64_t)floor(0.01 / dt + 0.5));
-    ck_assert_uint_eq(n.timeout_steps, (uint64_t)ceil(0.5 / dt - 1e-9));
+    /* the default dt, 1 ms: 10 and 500 steps (in fixed point 0.5 / dt is 500.00003) */
+    ck_assert_uint_eq(n.period_steps, 10u);
+    ck_assert_uint_eq(n.timeout_steps, 500u);
 
     omni_real v[3] = {OMNI_R(1.5), OMNI_R(0), OMNI_R(0.25)};
     omni_can_frame f;

@@ -3,6 +3,31 @@
 #include "suites.h"
 #include "test_util.h"
 
+START_TEST(time_and_encoder_within_the_number_range)
+{
+    /* The time is step dt however many steps (fixed point: not through a
+     * real step count, whose range ends at 2^27 steps, 37 h at 1 kHz). */
+    omni_params p;
+    omni_model m;
+    omni_state s;
+    omni_default_params(&p, 3);
+    make_model(&m, &p);
+    omni_reset(&m, &s);
+    s.step = (uint64_t)1 << 30;
+    ck_assert_near(omni_to_double(omni_time(&m, &s)), 1073741.824, TOL3(1e-6, 0.1, 0.1));
+    /* An encoder resolution whose derived constants do not fit the build's
+     * numbers is refused, not run with an infinite counts-per-radian. */
+    p.cpr = 200000000u;
+    omni_error err;
+#if defined(OMNI_NUM_FIXED)
+    ck_assert_int_eq(omni_model_init(&m, &p, &err), OMNI_ERR_PARAM);
+    ck_assert_str_eq(err.key, "cpr");
+#else
+    ck_assert_int_eq(omni_model_init(&m, &p, &err), OMNI_OK);
+#endif
+}
+END_TEST
+
 START_TEST(cog_loads_balance_weight_and_moment)
 {
     for (int n = 3; n <= 4; n++) {
@@ -187,6 +212,7 @@ Suite *suite_model(void)
     Suite *s = suite_create("model");
     TCase *tc = tcase_create("loads");
     tcase_add_test(tc, cog_loads_balance_weight_and_moment);
+    tcase_add_test(tc, time_and_encoder_within_the_number_range);
     tcase_add_test(tc, dynamic_loads_shift_backwards_when_accelerating);
     tcase_add_test(tc, lifted_wheel_keeps_total_load);
     suite_add_tcase(s, tc);

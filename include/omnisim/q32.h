@@ -14,10 +14,14 @@
  * finite values (INF plus anything finite stays beyond the limit), so a
  * run that blows up reaches the state as non-finite values and the step
  * reports OMNI_ERR_DIVERGED, as a float overflow would, instead of being
- * held at the limit. |x| <= 2^60 leaves 3 bits of headroom: sums of up to 7
- * infinite terms cannot wrap (signed overflow would be undefined behaviour;
- * the sanitizer build checks that it never happens). Division by zero
- * returns +-OMNI_Q32_INF (0/0: +INF), a finite value over an infinite one 0.
+ * held at the limit. Unlike float's, +INF and -INF cancel in a sum: the
+ * integrators check their stages for that (OMNI_SATURATING, scalar.h).
+ * |x| <= 2^60 leaves 3 bits of headroom: sums of up to 7 infinite terms
+ * (OMNI_Q32_NAN counts as two) cannot wrap (signed overflow would be
+ * undefined behaviour; the sanitizer build checks that it never happens).
+ * Division by zero returns +-OMNI_Q32_INF (0/0: +INF), a finite value over
+ * an infinite one 0. OMNI_Q32_NAN is a marker for results, not an
+ * arithmetic NaN: a product with it is +-INF.
  *
  * Products and quotients are formed exactly from 32-bit halves (no 128-bit
  * type needed, so the Cortex-M0+ build computes bit for bit what the host
@@ -154,7 +158,7 @@ static inline int64_t omni_q32_mul_int(int64_t x, int64_t n)
 {
     const uint64_t ux = omni_q32_magnitude(x), un = omni_q32_magnitude(n);
     const int negative = (x < 0) != (n < 0);
-    if (!omni_q32_isfinite(x) || (un != 0 && ux >= (uint64_t)OMNI_Q32_LIMIT / un))
+    if (!omni_q32_isfinite(x) || (ux != 0 && un > (uint64_t)(OMNI_Q32_LIMIT - 1) / ux))
         return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
     return omni_q32_signed(ux * un, negative);
 }

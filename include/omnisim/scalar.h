@@ -57,9 +57,14 @@ typedef int64_t omni_real;
 #define OMNI_NAN ((omni_real)OMNI_Q32_NAN)
 #define OMNI_EPS ((omni_real)1)
 #define omni_isnan(x) omni_q32_isnan(x)
+#define omni_mul_int(x, n) omni_q32_mul_int((x), (int64_t)(n))
 #define omni_counts(value, scale) omni_q32_counts((value), (scale))
 #define omni_of_counts(count, scale) omni_q32_of_counts((count), (scale))
 #define omni_poison(acc, x) ((acc) | (omni_real)!omni_q32_isfinite(x))
+/* Saturated values of opposite sign cancel in a sum (INF - INF is 0 where
+ * float's is NaN): where that can hide a blow-up, the code checks the terms
+ * too, under if (OMNI_SATURATING), which the floating builds compile away. */
+#define OMNI_SATURATING 1
 #define omni_poisoned(acc) ((acc) != 0)
 
 #elif defined(OMNI_NUM_FLOAT)
@@ -109,10 +114,12 @@ typedef double omni_real;
 #define omni_isfinite(x) isfinite(x) /* C99's type-generic isfinite */
 #define OMNI_NAN ((omni_real)NAN)
 #define omni_isnan(x) isnan(x)
+#define omni_mul_int(x, n) ((omni_real)(n) * (x))
 #define omni_counts(value, scale) omni_float_round_ratio((value), (scale))
 #define omni_of_counts(count, scale) ((omni_real)(count) * (scale))
 #define omni_poison(acc, x) ((acc) + (x) * OMNI_R(0.0))
 #define omni_poisoned(acc) (!isfinite(acc))
+#define OMNI_SATURATING 0
 #endif
 
 /* Branch-free "is any of these not finite": acc = omni_poison(acc, x) over
