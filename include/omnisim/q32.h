@@ -43,8 +43,10 @@ extern "C" {
  * is some 40 instructions, and the model has some 600 of them. */
 #if defined(__GNUC__)
 #define OMNI_Q32_OUTLINE static __attribute__((noinline, unused))
+#define OMNI_Q32_INLINE static inline __attribute__((always_inline))
 #else
 #define OMNI_Q32_OUTLINE static inline
+#define OMNI_Q32_INLINE static inline
 #endif
 
 #define OMNI_Q32_FRAC 32
@@ -86,7 +88,7 @@ static inline int64_t omni_q32_signed(uint64_t magnitude, int negative)
  * a 32 x 32 -> 32-bit multiply, and a 64-bit product would be libgcc's
  * general 64 x 64 one: from four 16 x 16-bit products it is some 20
  * instructions. The same exact product either way. */
-static inline uint64_t omni_q32_mul32(uint32_t a, uint32_t b)
+OMNI_Q32_INLINE uint64_t omni_q32_mul32(uint32_t a, uint32_t b) /* (a call at -Os otherwise) */
 {
 #if defined(__ARM_ARCH_ISA_THUMB) && __ARM_ARCH_ISA_THUMB == 1
     const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;

@@ -21,7 +21,11 @@ line = srv.stderr.readline()
 if "on SocketCAN vcan0" not in line:
     print("FAIL: serve did not start:", line)
     sys.exit(1)
-bus = can.Bus(interface="socketcan", channel="vcan0")
+# Only Twist and Pose: the kernel filters the other telemetry (1800 of the
+# 2100 frames), so that a slow client (python under an emulated CPU) does not
+# overflow its socket's queue.
+bus = can.Bus(interface="socketcan", channel="vcan0",
+              can_filters=[{"can_id": 0x181, "can_mask": 0x7FF}, {"can_id": 0x171, "can_mask": 0x7FF}])
 vx = None
 twists = 0
 rtr_answered = False
