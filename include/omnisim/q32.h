@@ -104,17 +104,28 @@ OMNI_Q32_INLINE uint64_t omni_q32_mul32(uint32_t a, uint32_t b) /* (a call at -O
 
 OMNI_Q32_OUTLINE int64_t omni_q32_mul(int64_t a, int64_t b)
 {
-    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
-    const uint32_t a1 = (uint32_t)(ua >> 32), a0 = (uint32_t)ua, b1 = (uint32_t)(ub >> 32), b0 = (uint32_t)ub;
-    const uint64_t p11 = omni_q32_mul32(a1, b1), p10 = omni_q32_mul32(a1, b0), p01 = omni_q32_mul32(a0, b1),
-                   p00 = omni_q32_mul32(a0, b0);
     const int negative = (a < 0) != (b < 0);
     if (!omni_q32_isfinite(a) || !omni_q32_isfinite(b))
         return negative ? -OMNI_Q32_INF : OMNI_Q32_INF;
-    /* (ua ub + 2^31) >> 32 = p11 2^32 + p10 + p01 + ((p00 + 2^31) >> 32) */
-    if (p11 >= ((uint64_t)1 << 27) || p10 >= (uint64_t)OMNI_Q32_LIMIT || p01 >= (uint64_t)OMNI_Q32_LIMIT)
-        return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
-    return omni_q32_signed((p11 << 32) + p10 + p01 + ((p00 + 0x80000000u) >> 32), negative);
+    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
+    const uint32_t a1 = (uint32_t)(ua >> 32), a0 = (uint32_t)ua, b1 = (uint32_t)(ub >> 32), b0 = (uint32_t)ub;
+    /* (ua ub + 2^31) >> 32 = p11 2^32 + p10 + p01 + ((p00 + 2^31) >> 32); the
+     * partial products of whole parts are skipped when those are 0 (values
+     * below 1: the M0+ pays some 20 instructions for each) */
+    uint64_t high = 0;
+    if (a1 != 0) {
+        const uint64_t p11 = omni_q32_mul32(a1, b1), p10 = omni_q32_mul32(a1, b0);
+        if (p11 >= ((uint64_t)1 << 27) || p10 >= (uint64_t)OMNI_Q32_LIMIT)
+            return negative ? -OMNI_Q32_INF : OMNI_Q32_INF;
+        high = (p11 << 32) + p10;
+    }
+    if (b1 != 0) {
+        const uint64_t p01 = omni_q32_mul32(a0, b1);
+        if (p01 >= (uint64_t)OMNI_Q32_LIMIT)
+            return negative ? -OMNI_Q32_INF : OMNI_Q32_INF;
+        high += p01;
+    }
+    return omni_q32_signed(high + ((omni_q32_mul32(a0, b0) + 0x80000000u) >> 32), negative);
 }
 
 OMNI_Q32_OUTLINE int64_t omni_q32_div(int64_t a, int64_t b)
