@@ -113,10 +113,8 @@ START_TEST(rk4_at_1ms_fails_where_the_default_does_not)
     p.inductance = OMNI_R(8.2e-5);
     make_model(&m, &p);
     run_result r;
-    /* (in fixed point the instability grows from a smaller seed: rounding to
-     * nearest of exact products leaves the wheels symmetric for longer; it
-     * diverges at 1.5 s there, at 9 ms in double) */
-    ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, TOL3(1.0, 1.0, 3.0), 10.0, &r), OMNI_ERR_DIVERGED);
+    /* (9 ms in double, 4 ms in fixed point, where a stage saturates) */
+    ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, 1.0, 10.0, &r), OMNI_ERR_DIVERGED);
     p.integrator = OMNI_INTEGRATOR_DEFAULT;
     make_model(&m, &p);
     ck_assert_int_eq(run_constant(&m, 2.0, 0.0, 0.0, 1.0, 10.0, &r), OMNI_OK);
