@@ -27,6 +27,7 @@ typedef struct {
     int fd;
     int state;
     int dead;                 /* close at the end of this round */
+    int hung_up;              /* the peer is gone: drop output, but read what it sent before */
     int blocked;              /* the last send() would have blocked */
     int64_t hold_until;       /* ns; 0 = not held */
     int in_msg, overlong;
@@ -191,7 +192,7 @@ size_t tcp_server_pollfds(tcp_server *t, struct pollfd *fds, int64_t now_ns)
 
 static void client_flush(tcp_client *c, int64_t now)
 {
-    if (c->fd < 0 || c->dead || held(c, now))
+    if (c->fd < 0 || c->dead || c->hung_up || held(c, now))
         return;
     while (c->q_len > 0) {
         ssize_t w = send(c->fd, c->q + c->q_off, c->q_len, MSG_NOSIGNAL | MSG_DONTWAIT);
@@ -202,10 +203,16 @@ static void client_flush(tcp_client *c, int64_t now)
         }
         if (w < 0 && errno == EINTR)
             continue;
-        if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+        if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
             c->blocked = 1;
-        else
+        } else if (w < 0 && (errno == EPIPE || errno == ECONNRESET)) {
+            /* Frames it sent before it closed are still to be read: a node that
+             * leaves the bus has had its last frames delivered. recv() ends it. */
+            c->hung_up = 1;
+            c->q_off = c->q_len = 0;
+        } else {
             c->dead = 1;
+        }
         break;
     }
     if (c->q_len == 0)
@@ -215,6 +222,8 @@ static void client_flush(tcp_client *c, int64_t now)
 /* Queues len bytes whole, or drops them (returns 0). */
 static int client_push(tcp_server *t, tcp_client *c, const char *data, size_t len, int64_t now)
 {
+    if (c->hung_up)
+        return 0;
     if (c->q == NULL) {
         c->q = malloc(t->queue_bytes);
         if (c->q == NULL)
@@ -538,7 +547,7 @@ void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, 
     int64_t now = serve_now_ns();
     for (int i = 0; i < t->max_clients; i++) {
         tcp_client *c = &t->clients[i];
-        if (c->fd < 0 || c->dead || c->state != C_RAW || i == except)
+        if (c->fd < 0 || c->dead || c->hung_up || c->state != C_RAW || i == except)
             continue;
         if (client_push(t, c, text, len, now))
             t->st.frames_queued++;

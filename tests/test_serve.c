@@ -452,6 +452,13 @@ START_TEST(test_lockstep_final_state)
         client_send(&c, burst);
         client_expect(&c, "< frame 1A1 ", 5.0);
     }
+    /* Read on until the server closes: closing with telemetry unread would
+     * reset the connection and drop Syncs the server has not read yet. */
+    double end = now_s() + 60, left;
+    ssize_t got = 0;
+    while ((left = end - now_s()) > 0 && (got = client_read(&c, left)) > 0)
+        c.len = 0;
+    ck_assert_msg(got < 0, "the server did not close the connection at t = 1.5 s");
     client_close(&c);
     server_stop(&s, 0);
     ck_assert_int_eq(s.status, 0);
@@ -481,6 +488,44 @@ START_TEST(test_lockstep_final_state)
         ck_assert_msg(fabs(v - r[i]) <= 1e-7 * (1 + fabs(r[i])), "%s: serve %.9g, run %.9g",
                       keys[i], v, r[i]);
     }
+}
+END_TEST
+
+/* A client that sends its last Syncs and closes at once, its own receive
+ * buffer full (so its kernel resets the connection), while the server has
+ * telemetry queued for it: the server still acts on every frame that arrived
+ * before the reset. SIGSTOP makes the server see data and reset together. */
+START_TEST(test_frames_before_reset_are_read)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--timeout", "0", "--duration", "5",
+                           "--queue", "4096", NULL};
+    server_start(&s, extra);
+    client c;
+    small_rcvbuf = 1; /* never read: the kernel's buffers and the server's queue fill */
+    client_handshake(&c, s.port);
+    small_rcvbuf = 0;
+    sleep_ms(100); /* past the hold after < rawmode > */
+    client_send(&c, "< send 121 6 D0 07 00 00 00 00 >");
+    char burst[20 * 13 + 1] = "";
+    for (int i = 0; i < 20; i++)
+        strcat(burst, "< send 80 0 >");
+    for (int i = 0; i < 24; i++) { /* to t = 4.8 s */
+        client_send(&c, burst);
+        sleep_ms(10);
+    }
+    sleep_ms(300);
+    ck_assert_int_eq(kill(s.pid, SIGSTOP), 0);
+    client_send(&c, burst); /* to t = 5.0 s, where the server stops */
+    client_close(&c);
+    sleep_ms(200);
+    ck_assert_int_eq(kill(s.pid, SIGCONT), 0);
+    server_stop(&s, 0);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_msg(summary_value(&s, "tcp", "dropped") > 0, "the queue never filled:\n%s",
+                  s.summary);
+    ck_assert_msg(strstr(s.summary, "stopped (duration reached) at t=5.000000") != NULL, "%s",
+                  s.summary);
 }
 END_TEST
 
@@ -782,6 +827,7 @@ Suite *suite_serve(void)
     tcase_add_test(tc, test_protocol_strings);
     tcase_add_test(tc, test_lockstep_determinism);
     tcase_add_test(tc, test_lockstep_final_state);
+    tcase_add_test(tc, test_frames_before_reset_are_read);
     tcase_add_test(tc, test_watchdog);
     tcase_add_test(tc, test_too_many_clients);
     tcase_add_test(tc, test_abuse);

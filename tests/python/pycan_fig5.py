@@ -94,12 +94,16 @@ def main():
         next_send = 0.0
         deadline = time.monotonic() + 30
         try:
-            while time.monotonic() < deadline and srv.poll() is None:
+            while time.monotonic() < deadline:
                 now = time.monotonic()
-                if now >= next_send:
+                # After the server stops, read on what it sent before (a slow client).
+                running = srv.poll() is None
+                if running and now >= next_send:
                     bus.send(can.Message(arbitration_id=VEL_CMD, data=cmd, is_extended_id=False))
                     next_send = now + 0.02
-                msg = bus.recv(timeout=0.02)
+                msg = bus.recv(timeout=0.02 if running else 0.5)
+                if msg is None and not running:
+                    break
                 if msg is None:
                     continue
                 fid = msg.arbitration_id & 0x7FF  # python-can 4.1 marks every frame extended

@@ -7,12 +7,15 @@ clock), checks the Twist frames follow, and that an RTR frame for Pose is
 answered. Exit 0 pass, 1 fail.
 """
 import re
+import socket
 import struct
 import subprocess
 import sys
 import time
 
 import can
+
+SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33)  # Linux; root may exceed rmem_max
 
 cli, ini = sys.argv[1], sys.argv[2]
 srv = subprocess.Popen([cli, "serve", ini, "--can", "vcan0", "--duration", "3"],
@@ -26,15 +29,23 @@ if "on SocketCAN vcan0" not in line:
 # overflow its socket's queue.
 bus = can.Bus(interface="socketcan", channel="vcan0",
               can_filters=[{"can_id": 0x181, "can_mask": 0x7FF}, {"can_id": 0x171, "can_mask": 0x7FF}])
+# Room for all 600 of them (the default queue holds about 200), so that a
+# client slower than the bus reads them late but in full.
+try:
+    bus.socket.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, 4 << 20)
+except OSError:
+    bus.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
 vx = None
 twists = 0
 rtr_answered = False
 rtr_sent = None
 next_send = 0.0
 end = time.monotonic() + 60
-while time.monotonic() < end and srv.poll() is None:
+while time.monotonic() < end:
     now = time.monotonic()
-    if now >= next_send:
+    # After the server stops, a slow client still has frames queued: read them.
+    running = srv.poll() is None
+    if running and now >= next_send:
         bus.send(can.Message(arbitration_id=0x121, data=struct.pack("<hhh", 2000, 0, 0),
                              is_extended_id=False))
         next_send = now + 0.02
@@ -42,7 +53,9 @@ while time.monotonic() < end and srv.poll() is None:
             bus.send(can.Message(arbitration_id=0x171, is_remote_frame=True, dlc=6,
                                  is_extended_id=False))
             rtr_sent = now
-    msg = bus.recv(timeout=0.02)
+    msg = bus.recv(timeout=0.02 if running else 0.5)
+    if msg is None and not running:
+        break
     if msg is None or msg.is_remote_frame:
         continue
     if msg.arbitration_id == 0x181 and len(msg.data) == 6:
