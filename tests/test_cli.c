@@ -62,7 +62,7 @@ START_TEST(run_paper_fig5_writes_the_csv)
     snprintf(args, sizeof args, "run scenarios/paper_fig5.ini -o '%s/out' --no-plots", tmp);
     ck_assert_int_eq(omnisim("", args), 0);
     char *out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "final pose") && strstr(out, "peak slip") && strstr(out, "wall"), "%s", out);
+    ck_assert_msg(strstr(out, "final pose") && strstr(out, "peak slip") && strstr(out, "wall"), MSG_TEXT, out);
     free(out);
     char *csv = tmp_file("out/paper_fig5.csv");
     ck_assert_ptr_nonnull(csv);
@@ -272,7 +272,7 @@ START_TEST(bad_input_exits_2_and_writes_nothing)
     expect_bad("[sim]\nduration = 1\n", "--frobnicate", "unknown option");
     ck_assert_int_eq(omnisim("", "run /nonexistent/none.ini"), 2);
     char *err = tmp_file("err.txt");
-    ck_assert_msg(strstr(err, "/nonexistent/none.ini: cannot open") != NULL, "%s", err);
+    ck_assert_msg(strstr(err, "/nonexistent/none.ini: cannot open") != NULL, MSG_TEXT, err);
     free(err);
 }
 END_TEST
@@ -285,7 +285,7 @@ START_TEST(diverged_run_exits_1_and_writes_nothing)
              "run scenarios/paper_fig5.ini -o '%s/out' --set sim.integrator=rk4 --set motor.inductance=8.2e-5", tmp);
     ck_assert_int_eq(omnisim("", args), 1);
     char *err = tmp_file("err.txt");
-    ck_assert_msg(strstr(err, "diverged at t =") != NULL, "%s", err);
+    ck_assert_msg(strstr(err, "diverged at t =") != NULL, MSG_TEXT, err);
     free(err);
     snprintf(path, sizeof path, "%s/out", tmp);
     ck_assert_int_eq(count_files(path), 0);
@@ -319,7 +319,7 @@ START_TEST(missing_renderers_still_write_the_csv)
     snprintf(args, sizeof args, "run scenarios/motor_step.ini -o '%s/out'", tmp);
     ck_assert_int_eq(omnisim("PATH=/nonexistent OMNISIM_OSMESA=/nonexistent/libOSMesa.so", args), 0);
     char *err = tmp_file("err.txt");
-    ck_assert_msg(strstr(err, "gnuplot") != NULL && strstr(err, "OSMesa unavailable") != NULL, "%s", err);
+    ck_assert_msg(strstr(err, "gnuplot") != NULL && strstr(err, "OSMesa unavailable") != NULL, MSG_TEXT, err);
     free(err);
     snprintf(path, sizeof path, "%s/out", tmp);
     ck_assert_int_eq(count_files(path), 1);
@@ -338,10 +338,15 @@ START_TEST(install_and_link_the_readme_harness)
     char *slash = strrchr(build_dir, '/');
     ck_assert_ptr_nonnull(slash);
     *slash = '\0';
+    /* The build's own flags, in case make finds something to rebuild. */
+    const char *sanitize = getenv("OMNISIM_SANITIZE");
+    if (sanitize == NULL)
+        sanitize = "";
     snprintf(cmd, sizeof cmd,
-             "make -s -C '%s' install NUM=%s BUILD='%s' PREFIX=/usr DESTDIR='%s/stage' > '%s/make.txt' 2>&1",
-             source_root(), OMNI_NUM_NAME, build_dir, tmp, tmp);
-    ck_assert_msg(system(cmd) == 0, "make install failed: %s", tmp_file("make.txt"));
+             "make -s -C '%s' install NUM=%s BUILD='%s' SANITIZE='%s' PREFIX=/usr DESTDIR='%s/stage' "
+             "> '%s/make.txt' 2>&1",
+             source_root(), OMNI_NUM_NAME, build_dir, sanitize, tmp, tmp);
+    ck_assert_msg(system(cmd) == 0, "make install failed: " MSG_TEXT, tmp_file("make.txt"));
     static const char *const installed[] = {"usr/lib/libomnisim.a", "usr/include/omnisim/omnisim.h",
                                             "usr/include/omnisim/model.h", "usr/lib/pkgconfig/omnisim.pc",
                                             "usr/bin/omnisim", "usr/share/omnisim/scenarios/paper_fig5.ini",
@@ -372,15 +377,14 @@ START_TEST(install_and_link_the_readme_harness)
     fwrite(start, 1, (size_t)(end - start), f);
     fclose(f);
     free(text);
-    const char *sanitize = getenv("OMNISIM_SANITIZE");
     snprintf(cmd, sizeof cmd,
              "cd '%s' && PKG_CONFIG_PATH='%s/stage/usr/lib/pkgconfig' PKG_CONFIG_SYSROOT_DIR='%s/stage' "
              "cc -std=c99 -Wall -Wextra -Werror %s harness.c $(PKG_CONFIG_PATH='%s/stage/usr/lib/pkgconfig' "
              "PKG_CONFIG_SYSROOT_DIR='%s/stage' pkg-config --cflags --libs omnisim) -lm -o harness > cc.txt 2>&1 "
              "&& ./harness",
-             tmp, tmp, tmp, sanitize != NULL ? sanitize : "", tmp, tmp);
+             tmp, tmp, tmp, sanitize, tmp, tmp);
     int rc = system(cmd);
-    ck_assert_msg(rc == 0, "the README's harness did not build or run: %s", tmp_file("cc.txt"));
+    ck_assert_msg(rc == 0, "the README's harness did not build or run: " MSG_TEXT, tmp_file("cc.txt"));
 
     /* The same program with the other number type's header must not link
      * against this library (the exported names carry the type). */
@@ -392,7 +396,7 @@ START_TEST(install_and_link_the_readme_harness)
                                                     : "-UOMNI_NUM_FIXED");
     ck_assert_msg(system(cmd) != 0, "a header of the other number type linked against the %s library", OMNI_NUM_NAME);
     char *why = tmp_file("other.txt");
-    ck_assert_msg(strstr(why, "undefined reference") != NULL, "expected a link error, got: %s", why);
+    ck_assert_msg(strstr(why, "undefined reference") != NULL, "expected a link error, got: " MSG_TEXT, why);
     free(why);
 }
 END_TEST
@@ -401,7 +405,7 @@ START_TEST(usage_and_version)
 {
     ck_assert_int_eq(omnisim("", "--version"), 0);
     char *out = tmp_file("out.txt");
-    ck_assert_msg(strncmp(out, "omnisim ", 8) == 0, "%s", out);
+    ck_assert_msg(strncmp(out, "omnisim ", 8) == 0, MSG_TEXT, out);
     free(out);
     ck_assert_int_eq(omnisim("", "--help"), 0);
     ck_assert_int_eq(omnisim("", "fly"), 2);

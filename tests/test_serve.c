@@ -123,10 +123,10 @@ static double summary_value(const server *s, const char *group, const char *key)
     snprintf(head, sizeof head, "omnisim serve: %s ", group);
     snprintf(pat, sizeof pat, " %s=", key);
     const char *line = strstr(s->summary, head);
-    ck_assert_msg(line != NULL, "no '%s' line in:\n%s", group, s->summary);
+    ck_assert_msg(line != NULL, "no '%s' line in:\n" MSG_TEXT, group, s->summary);
     const char *eol = strchr(line, '\n');
     const char *p = strstr(line, pat);
-    ck_assert_msg(p != NULL && (eol == NULL || p < eol), "no %s in:\n%s", key, s->summary);
+    ck_assert_msg(p != NULL && (eol == NULL || p < eol), "no %s in:\n" MSG_TEXT, key, s->summary);
     return atof(p + strlen(pat));
 }
 
@@ -522,10 +522,10 @@ START_TEST(test_frames_before_reset_are_read)
     ck_assert_int_eq(kill(s.pid, SIGCONT), 0);
     server_stop(&s, 0);
     ck_assert_int_eq(s.status, 0);
-    ck_assert_msg(summary_value(&s, "tcp", "dropped") > 0, "the queue never filled:\n%s",
+    ck_assert_msg(summary_value(&s, "tcp", "dropped") > 0, "the queue never filled:\n" MSG_TEXT,
                   s.summary);
-    ck_assert_msg(strstr(s.summary, "stopped (duration reached) at t=5.000000") != NULL, "%s",
-                  s.summary);
+    ck_assert_msg(strstr(s.summary, "stopped (duration reached) at t=5.000000") != NULL,
+                  MSG_TEXT, s.summary);
 }
 END_TEST
 

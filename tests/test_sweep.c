@@ -193,7 +193,7 @@ START_TEST(shards_merged_equal_the_whole)
                      0);
     ck_assert_int_eq(sh("$OMNISIM merge $TMP/a"), 2); /* shard 2 is elsewhere */
     char *err = tmp_file("err.txt");
-    ck_assert_msg(strstr(err, "shards 2 of 3 missing") != NULL, "%s", err);
+    ck_assert_msg(strstr(err, "shards 2 of 3 missing") != NULL, MSG_TEXT, err);
     free(err);
     ck_assert_int_eq(sh("$OMNISIM merge $TMP/a $TMP/b -o $TMP/merged"), 0);
     assert_same_file("whole/paper_fig5-sweep.csv", "merged/paper_fig5-sweep.csv");
@@ -217,18 +217,18 @@ START_TEST(resume_skips_finished_runs)
 {
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2 -o $TMP/res"), 0);
     char *out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "ran 2 in") && strstr(out, "0 from the journal"), "%s", out);
+    ck_assert_msg(strstr(out, "ran 2 in") && strstr(out, "0 from the journal"), MSG_TEXT, out);
     free(out);
     /* the same arguments again: nothing runs */
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2 -o $TMP/res"), 0);
     out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "ran 0 in") && strstr(out, "2 from the journal"), "%s", out);
+    ck_assert_msg(strstr(out, "ran 0 in") && strstr(out, "2 from the journal"), MSG_TEXT, out);
     free(out);
     /* one more value, and a journal line cut short by a crash: only the new point runs */
     ck_assert_int_eq(sh("printf '2\\tdeadbeef\\t2,0.3,1' >> $TMP/res/paper_fig5-sweep.journal"), 0);
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2,0.3 -o $TMP/res"), 0);
     out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "ran 1 in") && strstr(out, "2 from the journal"), "%s", out);
+    ck_assert_msg(strstr(out, "ran 1 in") && strstr(out, "2 from the journal"), MSG_TEXT, out);
     free(out);
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2,0.3 -o $TMP/fresh"), 0);
     assert_same_file("res/paper_fig5-sweep.csv", "fresh/paper_fig5-sweep.csv");
@@ -236,7 +236,7 @@ START_TEST(resume_skips_finished_runs)
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --set controller.ki=5 --vary controller.kp=0.1,0.2,0.3 -o $TMP/res"),
                      0);
     out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "ran 3 in") && strstr(out, "0 from the journal"), "%s", out);
+    ck_assert_msg(strstr(out, "ran 3 in") && strstr(out, "0 from the journal"), MSG_TEXT, out);
     free(out);
 }
 END_TEST
@@ -294,7 +294,7 @@ START_TEST(a_diverged_run_is_a_row_with_its_error)
     ck_assert_msg(line[strlen(line) - 1] == ',', "the run after it is fine: %s", line);
     free(csv);
     char *out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "1 failed"), "%s", out);
+    ck_assert_msg(strstr(out, "1 failed"), MSG_TEXT, out);
     free(out);
     /* --keep-runs: the CSVs of the runs that finished */
     char path[512];
@@ -309,7 +309,7 @@ START_TEST(objective_prints_the_best_and_plots_a_heat_map)
 {
     ck_assert_int_eq(sh("$OMNISIM sweep " SHORT STUDY "--objective energy --best 3 -o $TMP/obj"), 0);
     char *out = tmp_file("out.txt");
-    ck_assert_msg(strstr(out, "best by energy"), "%s", out);
+    ck_assert_msg(strstr(out, "best by energy"), MSG_TEXT, out);
     int listed = 0;
     for (const char *p = out; (p = strstr(p, "    run ")) != NULL; p++)
         listed++;

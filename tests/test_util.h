@@ -29,6 +29,11 @@
 #define TOL3(double_tol, float_tol, fixed_tol) TOL(double_tol, float_tol)
 #endif
 
+/* "%s" for a whole file or log in a failure message, cut to 3000 bytes: Check
+ * refuses a message longer than its limit (4 KiB in Debian's build) and then
+ * reports only an "early exit", without the message. */
+#define MSG_TEXT "%.3000s"
+
 /* The paper's robot (docs/MODEL.md validation case 4) on the default layout. */
 void paper_params(omni_params *p);
 
