@@ -5,7 +5,10 @@
 
 #include "internal.h"
 
-/* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale. */
+/* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale.
+ * Unlike the step's invert3 (integrate.c) it divides every cofactor by det:
+ * here det can be large (1/r^2 terms), and a Q31.32 reciprocal of it would
+ * keep few significant bits. */
 static int invert3(omni_real a[3][3], omni_real inv[3][3])
 {
     omni_real c00 = OMNI_MUL(a[1][1], a[2][2]) - OMNI_MUL(a[1][2], a[2][1]);
