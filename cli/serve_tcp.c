@@ -547,7 +547,7 @@ void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, 
     int64_t now = serve_now_ns();
     for (int i = 0; i < t->max_clients; i++) {
         tcp_client *c = &t->clients[i];
-        if (c->fd < 0 || c->dead || c->hung_up || c->state != C_RAW || i == except)
+        if (c->fd < 0 || c->dead || c->state != C_RAW || i == except)
             continue;
         if (client_push(t, c, text, len, now))
             t->st.frames_queued++;
