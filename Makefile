@@ -2,7 +2,10 @@
 # `make test` runs the whole test suite (plain, then under ASan/UBSan),
 # `make bench` the benchmarks, `make install` installs (PREFIX, DESTDIR).
 
-VERSION := 0.1.0
+# One version, in include/omnisim/omnisim.h; the ABI version (part of every
+# exported name: omni_step_d3) in include/omnisim/scalar.h.
+VERSION := $(shell sed -n 's/^\#define OMNISIM_VERSION "\(.*\)"/\1/p' include/omnisim/omnisim.h)
+ABI_VERSION := $(shell sed -n 's/^\#define OMNI_ABI_VERSION \([0-9]*\)/\1/p' include/omnisim/scalar.h)
 PREFIX ?= /usr/local
 DESTDIR ?=
 # The model's number type (docs/numeric.md): double (the host default),
@@ -24,7 +27,10 @@ OPT ?= -O3
 WARN := -std=c99 -Wall -Wextra -Werror -pedantic -Wshadow -Wconversion -Wsign-conversion \
         -Wdouble-promotion -Wfloat-equal -Wundef -Wcast-align -Wstrict-prototypes \
         -Wmissing-prototypes -Wpointer-arith -Wwrite-strings -Wvla
-CPPFLAGS_ALL := -Iinclude -D_POSIX_C_SOURCE=200809L $(NUM_CPPFLAGS)
+CPPFLAGS_ALL := -D_POSIX_C_SOURCE=200809L $(NUM_CPPFLAGS)
+# Include paths per folder: lib/ sees only the public headers (and its own),
+# so that the library cannot include a CLI header.
+INCLUDES := -Iinclude
 # -ffp-contract=off: no fused multiply-adds, so that every build and every
 # instantiation of a kernel rounds the same way (bit-identical runs).
 CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(SANITIZE) $(CFLAGS)
@@ -34,13 +40,11 @@ PKGS_CLI := inih libpng
 PKGS_TEST := check
 
 LIB_SRC := $(wildcard lib/*.c)
-CLI_SRC := $(wildcard cli/*.c)
+CLI_SRC := $(sort $(shell find cli -name '*.c'))
 CLI_MAIN := cli/main.c
 CLI_CORE := $(filter-out $(CLI_MAIN),$(CLI_SRC))
 TEST_SRC := $(wildcard tests/*.c) $(wildcard tests/harness/*.c)
 BENCH_SRC := $(wildcard bench/*.c)
-HEADERS := $(wildcard include/omnisim/*.h) $(wildcard cli/*.h) $(wildcard lib/*.h) $(wildcard tests/*.h) \
-           $(wildcard tests/harness/*.h)
 
 LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
 CLI_CORE_OBJ := $(CLI_CORE:%.c=$(BUILD)/%.o)
@@ -58,9 +62,15 @@ BENCH := $(BUILD)/bench/omnisim-bench
 
 all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
 
-$(BUILD)/%.o: %.c $(HEADERS) Makefile
+# Header dependencies from the compiler (-MMD -MP): a change to a header
+# rebuilds what includes it, and nothing else.
+$(BUILD)/%.o: %.c Makefile
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) -Icli $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -c $< -o $@
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -MMD -MP -c $< -o $@
+
+$(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o: INCLUDES := -Iinclude -Icli
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 
 # Check's assertion macros mix integer and floating types freely. In the
 # fixed build -Wconversion stays on: an omni_real is an integer there, and a
@@ -85,7 +95,7 @@ $(BUILD)/libomnisim-cli.a: $(CLI_CORE_OBJ)
 $(CLI): $(BUILD)/cli/main.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
-$(BUILD)/omnisim.pc: omnisim.pc.in Makefile
+$(BUILD)/omnisim.pc: omnisim.pc.in Makefile include/omnisim/omnisim.h
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' -e 's|@NUM_CFLAGS@|$(NUM_CPPFLAGS)|g' $< > $@
 
 $(TEST_RUNNER): $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
@@ -182,9 +192,9 @@ MCU_CFLAGS := $(WARN) -fno-math-errno -ffp-contract=off -ffunction-sections -fda
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 
 define MCU_RULES
-build-mcu/$(1)/%.o: %.c $(HEADERS) $(wildcard mcu/*.h)
+build-mcu/$(1)/%.o: %.c Makefile
 	@mkdir -p $$(dir $$@)
-	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -c $$< -o $$@
+	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -MMD -MP -c $$< -o $$@
 build-mcu/$(1)/libomnisim.a: $(LIB_SRC:%.c=build-mcu/$(1)/%.o)
 	rm -f $$@
 	arm-none-eabi-ar rcs $$@ $$^
@@ -193,13 +203,14 @@ build-mcu/$(1)/fig5.elf: $(MCU_FW_SRC:%.c=build-mcu/$(1)/%.o) build-mcu/$(1)/lib
 	    $$(filter %.o %.a,$$^) -lm -lc -lgcc -o $$@
 endef
 $(foreach t,$(MCU_TARGETS),$(eval $(call MCU_RULES,$(t))))
+-include $(shell find build-mcu -name '*.d' 2>/dev/null)
 
 .PHONY: mcu test-mcu
 mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
 	@for t in $(MCU_TARGETS); do \
-	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)"; num=$(MCU_NUM_m4f); step=omni_step_f3;; \
+	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)"; num=$(MCU_NUM_m4f); step=omni_step_f$(ABI_VERSION);; \
 	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)"; num=$(MCU_NUM_m0plus); \
-	                        step=omni_step_x3;; esac; \
+	                        step=omni_step_x$(ABI_VERSION);; esac; \
 	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" $$step $$num $$qemu || exit 1; \
 	done
 
@@ -215,7 +226,7 @@ BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve
 .PHONY: bench-serve
 $(BENCH_SERVE): bench/serve/bench_serve.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) $(CPPFLAGS) $(CFLAGS_ALL) $< $(LDFLAGS_ALL) -lm -o $@
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $< $(LDFLAGS_ALL) -lm -o $@
 bench-serve: $(BENCH_SERVE) $(CLI)
 	$(BENCH_SERVE) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-serve
