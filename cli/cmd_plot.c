@@ -13,34 +13,6 @@ static const char plot_usage[] =
     "Draws DIR/NAME.png and DIR/NAME.gp (the paper's Fig. 5, by gnuplot) and DIR/NAME-field.png\n"
     "(the top view, by OSMesa) from the CSV of a run. DIR defaults to the CSV's folder.\n";
 
-/* mkdir -p: every missing folder on the way. */
-static int make_folders(const char *path)
-{
-    char partial[PLOT_PATH_MAX];
-    size_t length = strlen(path);
-    if (length == 0 || length >= sizeof partial) {
-        errno = ENAMETOOLONG;
-        return -1;
-    }
-    memcpy(partial, path, length + 1);
-    for (size_t i = 1; i <= length; i++) {
-        if (partial[i] != '/' && partial[i] != '\0')
-            continue;
-        char kept = partial[i];
-        partial[i] = '\0';
-        struct stat info;
-        if (stat(partial, &info) != 0) {
-            if (mkdir(partial, 0777) != 0 && errno != EEXIST)
-                return -1;
-        } else if (!S_ISDIR(info.st_mode)) {
-            errno = ENOTDIR;
-            return -1;
-        }
-        partial[i] = kept;
-    }
-    return 0;
-}
-
 /* How one picture went: 0 drawn or renderer unavailable (a notice), 1 failed, 2 bad CSV.
  * dir/files are the files drawn, for the message. */
 static int report(int result, const char *err, const char *dir, const char *files)
@@ -119,7 +91,7 @@ int cmd_plot(int argc, char **argv)
         return 2;
     }
     csv_free(&table);
-    if (make_folders(out_dir) != 0) {
+    if (make_dirs(out_dir) != 0) {
         fprintf(stderr, "omnisim plot: %s: %s\n", out_dir, strerror(errno));
         return 1;
     }

@@ -1,6 +1,6 @@
 /* Reading an omnisim CSV back: a header of names, then rows of numbers. */
 #include "csv_read.h"
-#include "plot_io.h"
+#include "util/message.h"
 
 #include <errno.h>
 #include <math.h>
@@ -97,24 +97,24 @@ static int read_header(csv_table *table, char *line, char **fields, const char *
     size_t count = split_fields(line, fields, count_fields(line));
     table->names = calloc(count, sizeof *table->names);
     if (table->names == NULL) {
-        plot_set_error(err, err_size, "%s: out of memory", path);
+        set_error(err, err_size, "%s: out of memory", path);
         return -1;
     }
     table->column_count = count;
     for (size_t i = 0; i < count; i++) {
         if (fields[i][0] == '\0') {
-            plot_set_error(err, err_size, "%s:1: column %zu has an empty name", path, i + 1);
+            set_error(err, err_size, "%s:1: column %zu has an empty name", path, i + 1);
             return -1;
         }
         for (size_t j = 0; j < i; j++)
             if (strcmp(table->names[j], fields[i]) == 0) {
-                plot_set_error(err, err_size, "%s:1: column '%s' appears twice", path, fields[i]);
+                set_error(err, err_size, "%s:1: column '%s' appears twice", path, fields[i]);
                 return -1;
             }
         size_t size = strlen(fields[i]) + 1;
         table->names[i] = malloc(size);
         if (table->names[i] == NULL) {
-            plot_set_error(err, err_size, "%s: out of memory", path);
+            set_error(err, err_size, "%s: out of memory", path);
             return -1;
         }
         memcpy(table->names[i], fields[i], size);
@@ -155,23 +155,23 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
         size_t count = split_fields(line, fields, table->column_count);
         if (count != table->column_count) {
             if (count > table->column_count)
-                plot_set_error(err, err_size, "%s:%ld: more than the header's %zu fields", path,
+                set_error(err, err_size, "%s:%ld: more than the header's %zu fields", path,
                           line_number, table->column_count);
             else
-                plot_set_error(err, err_size, "%s:%ld: %zu fields, the header has %zu", path,
+                set_error(err, err_size, "%s:%ld: %zu fields, the header has %zu", path,
                           line_number, count, table->column_count);
             result = -1;
             break;
         }
         if (grow_rows(table, &row_capacity) != 0) {
-            plot_set_error(err, err_size, "%s:%ld: out of memory", path, line_number);
+            set_error(err, err_size, "%s:%ld: out of memory", path, line_number);
             result = -1;
             break;
         }
         double *row = table->values + table->row_count * table->column_count;
         for (size_t i = 0; i < count && result == 0; i++)
             if (parse_number(fields[i], &row[i]) != 0) {
-                plot_set_error(err, err_size, "%s:%ld: column '%s': '%s' is not a finite number", path,
+                set_error(err, err_size, "%s:%ld: column '%s': '%s' is not a finite number", path,
                           line_number, table->names[i], fields[i]);
                 result = -1;
             }
@@ -181,7 +181,7 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
             size_t tc = (size_t)time_column;
             double previous = row[tc - table->column_count];
             if (row[tc] < previous) {
-                plot_set_error(err, err_size, "%s:%ld: time goes backwards (%.9g after %.9g)", path,
+                set_error(err, err_size, "%s:%ld: time goes backwards (%.9g after %.9g)", path,
                           line_number, row[tc], previous);
                 result = -1;
                 break;
@@ -190,11 +190,11 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
         table->row_count++;
     }
     if (result == 0 && ferror(file)) {
-        plot_set_error(err, err_size, "%s:%ld: read error", path, line_number);
+        set_error(err, err_size, "%s:%ld: read error", path, line_number);
         result = -1;
     }
     if (result == 0 && table->row_count == 0) {
-        plot_set_error(err, err_size, "%s:%ld: no data rows after the header", path, line_number);
+        set_error(err, err_size, "%s:%ld: no data rows after the header", path, line_number);
         result = -1;
     }
     free(line);
@@ -210,7 +210,7 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
 
     FILE *file = fopen(path, "r");
     if (file == NULL) {
-        plot_set_error(err, err_size, "%s: %s", path, strerror(errno));
+        set_error(err, err_size, "%s: %s", path, strerror(errno));
         return -1;
     }
     char *line = NULL;
@@ -218,7 +218,7 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
     char **fields = NULL;
     int result = -1;
     if (getline(&line, &line_size, file) < 0) {
-        plot_set_error(err, err_size, "%s:1: empty file, expected a header row", path);
+        set_error(err, err_size, "%s:1: empty file, expected a header row", path);
         goto done;
     }
     chomp(line);
@@ -226,13 +226,13 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
     if (strncmp(line, "\xef\xbb\xbf", 3) == 0)
         memmove(line, line + 3, strlen(line + 3) + 1);
     if (line_is_empty(line)) {
-        plot_set_error(err, err_size, "%s:1: empty header row", path);
+        set_error(err, err_size, "%s:1: empty header row", path);
         goto done;
     }
     /* One more than the header needs, so that a longer row is seen as such. */
     fields = malloc((count_fields(line) + 1) * sizeof *fields);
     if (fields == NULL) {
-        plot_set_error(err, err_size, "%s: out of memory", path);
+        set_error(err, err_size, "%s: out of memory", path);
         goto done;
     }
     if (read_header(table, line, fields, path, err, err_size) != 0)
@@ -265,7 +265,7 @@ static int find_column(const csv_table *table, const char *name, size_t *index, 
 {
     long found = csv_column(table, name);
     if (found < 0) {
-        plot_set_error(err, err_size, "%s:1: no column '%s' in the header", file, name);
+        set_error(err, err_size, "%s:1: no column '%s' in the header", file, name);
         return -1;
     }
     *index = (size_t)found;
@@ -296,7 +296,7 @@ int csv_layout_find(const csv_table *table, const char *file, csv_layout *layout
         wheels++;
     }
     if (wheels < 3 || wheels > CSV_MAX_WHEELS) {
-        plot_set_error(err, err_size, "%s:1: %d wheel columns (w1, w2, ...), expected 3 to %d", file,
+        set_error(err, err_size, "%s:1: %d wheel columns (w1, w2, ...), expected 3 to %d", file,
                   wheels, CSV_MAX_WHEELS);
         return -1;
     }

@@ -7,6 +7,8 @@
 
 #include <omnisim/omnisim.h>
 
+#include "util/files.h"
+
 typedef struct {
     FILE *file;
     char final_path[4200];
@@ -14,9 +16,6 @@ typedef struct {
     int wheels;
     char buffer[1 << 16]; /* stdio buffer: rows are many and small */
 } csv_writer;
-
-/* Creates dir (and its parents) if missing. Returns 0, or -1 with errno set. */
-int make_dirs(const char *dir);
 
 /* Opens dir/NAME.csv for writing under a temporary name and writes the header. */
 int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size);

@@ -95,7 +95,7 @@ static int load_osmesa(char *err, size_t err_size)
     for (size_t k = 0; chosen == NULL && k < sizeof names / sizeof names[0] && library == NULL; k++)
         library = dlopen(names[k], RTLD_NOW | RTLD_LOCAL);
     if (library == NULL) {
-        plot_set_error(err, err_size, "OSMesa unavailable: %s (Debian package libosmesa6)", dlerror());
+        set_error(err, err_size, "OSMesa unavailable: %s (Debian package libosmesa6)", dlerror());
         return 0;
     }
     int ok = 1;
@@ -119,7 +119,7 @@ static int load_osmesa(char *err, size_t err_size)
     BIND(Clear, "glClear");
     BIND(BlendFunc, "glBlendFunc");
     if (!ok) {
-        plot_set_error(err, err_size, "OSMesa unavailable: its library lacks an OpenGL 1.x entry point");
+        set_error(err, err_size, "OSMesa unavailable: its library lacks an OpenGL 1.x entry point");
         dlclose(library);
         return 0;
     }
@@ -760,7 +760,7 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
     if (path == NULL || buffer == NULL) {
         free(path);
         free(buffer);
-        plot_set_error(err, err_size, "out of memory for a %dx%d picture", render_width, render_height);
+        set_error(err, err_size, "out of memory for a %dx%d picture", render_width, render_height);
         return PLOT_ERROR;
     }
     OSMesaContext context = load_osmesa(err, err_size) ? OSMesaCreateContextExt(OSMESA_RGBA, 0, 0, 0, NULL) : NULL;
@@ -772,12 +772,12 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
     if (context == NULL) {
         free(path);
         free(buffer);
-        plot_set_error(err, err_size, "OSMesa unavailable: no off-screen OpenGL context");
+        set_error(err, err_size, "OSMesa unavailable: no off-screen OpenGL context");
         return PLOT_UNAVAILABLE;
     }
     int result = PLOT_OK;
     if (!OSMesaMakeCurrent(context, buffer, GL_UNSIGNED_BYTE, render_width, render_height)) {
-        plot_set_error(err, err_size, "OSMesa cannot render a %dx%d picture", render_width, render_height);
+        set_error(err, err_size, "OSMesa cannot render a %dx%d picture", render_width, render_height);
         result = PLOT_ERROR;
         goto done;
     }
@@ -796,7 +796,7 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
     glFinish();
     GLenum gl_error = glGetError();
     if (gl_error != GL_NO_ERROR) {
-        plot_set_error(err, err_size, "OpenGL error 0x%x while drawing", (unsigned)gl_error);
+        set_error(err, err_size, "OpenGL error 0x%x while drawing", (unsigned)gl_error);
         result = PLOT_ERROR;
         goto done;
     }
@@ -878,7 +878,7 @@ static int write_png(FILE *file, const unsigned char *rgb, int width, int height
 static int check_geometry(const plot_geometry *geometry, int wheel_count, char *err, size_t err_size)
 {
     if (geometry->wheel_count != wheel_count) {
-        plot_set_error(err, err_size, "the robot's geometry has %d wheels, the CSV %d",
+        set_error(err, err_size, "the robot's geometry has %d wheels, the CSV %d",
                        geometry->wheel_count, wheel_count);
         return -1;
     }
@@ -886,7 +886,7 @@ static int check_geometry(const plot_geometry *geometry, int wheel_count, char *
         if (!(geometry->distance[i] > 0.0 && geometry->distance[i] < 100.0 &&
               geometry->radius[i] > 0.0 && geometry->radius[i] < 100.0 &&
               isfinite(geometry->angle_deg[i]))) {
-            plot_set_error(err, err_size, "wheel %d: distance and radius must be positive", i + 1);
+            set_error(err, err_size, "wheel %d: distance and radius must be positive", i + 1);
             return -1;
         }
     return 0;
@@ -928,11 +928,11 @@ int plot_field(const char *csv_path, const char *out_dir, const char *name,
     snprintf(file_name, sizeof file_name, "%s-field.png", name);
     size_t pixels = (size_t)scene.view.width * (size_t)scene.view.height;
     unsigned char *rgb = NULL;
-    if (plot_path_join(png_path, sizeof png_path, out_dir, file_name) != 0) {
-        plot_set_error(err, err_size, "%s: output path too long", out_dir);
+    if (path_join(png_path, sizeof png_path, out_dir, file_name) != 0) {
+        set_error(err, err_size, "%s: output path too long", out_dir);
         result = PLOT_ERROR;
     } else if ((rgb = malloc(pixels * 3)) == NULL) {
-        plot_set_error(err, err_size, "out of memory");
+        set_error(err, err_size, "out of memory");
         result = PLOT_ERROR;
     } else {
         result = render(&scene, rgb, err, err_size);
@@ -943,10 +943,10 @@ int plot_field(const char *csv_path, const char *out_dir, const char *name,
         return result;
     }
 
-    int fd = plot_temp_create(png_path, temp_path, sizeof temp_path);
+    int fd = temp_create(png_path, temp_path, sizeof temp_path);
     FILE *file = fd < 0 ? NULL : fdopen(fd, "wb");
     if (file == NULL) {
-        plot_set_error(err, err_size, "%s: %s", png_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", png_path, strerror(errno));
         if (fd >= 0) {
             close(fd);
             unlink(temp_path);
@@ -960,16 +960,16 @@ int plot_field(const char *csv_path, const char *out_dir, const char *name,
     if (written != 0) {
         fclose(file);
         unlink(temp_path);
-        plot_set_error(err, err_size, "%s: %s", png_path, failure.message);
+        set_error(err, err_size, "%s: %s", png_path, failure.message);
         return PLOT_ERROR;
     }
     if (ferror(file) | fclose(file)) {
         unlink(temp_path);
-        plot_set_error(err, err_size, "%s: write error", png_path);
+        set_error(err, err_size, "%s: write error", png_path);
         return PLOT_ERROR;
     }
     if (rename(temp_path, png_path) != 0) {
-        plot_set_error(err, err_size, "%s: %s", png_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", png_path, strerror(errno));
         unlink(temp_path);
         return PLOT_ERROR;
     }

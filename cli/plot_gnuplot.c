@@ -233,36 +233,36 @@ int plot_figure(const char *csv_path, const char *out_dir, const char *name, cha
 
     char gnuplot[PLOT_PATH_MAX];
     if (find_gnuplot(gnuplot, sizeof gnuplot) != 0) {
-        plot_set_error(err, err_size, "gnuplot not found on PATH: %s.png and %s.gp not drawn "
+        set_error(err, err_size, "gnuplot not found on PATH: %s.png and %s.gp not drawn "
                        "(install gnuplot, then run 'omnisim plot %s')", name, name, csv_path);
         return PLOT_UNAVAILABLE;
     }
 
     char data_path[PLOT_PATH_MAX], script_path[PLOT_PATH_MAX], png_path[PLOT_PATH_MAX];
     char file_name[PLOT_PATH_MAX];
-    if (plot_relative_path(out_dir, csv_path, data_path, sizeof data_path) != 0) {
-        plot_set_error(err, err_size, "%s: cannot locate it from %s: %s", csv_path, out_dir,
+    if (path_relative(out_dir, csv_path, data_path, sizeof data_path) != 0) {
+        set_error(err, err_size, "%s: cannot locate it from %s: %s", csv_path, out_dir,
                        strerror(errno));
         return PLOT_ERROR;
     }
     snprintf(file_name, sizeof file_name, "%s.gp", name);
-    int joined = plot_path_join(script_path, sizeof script_path, out_dir, file_name);
+    int joined = path_join(script_path, sizeof script_path, out_dir, file_name);
     snprintf(file_name, sizeof file_name, "%s.png", name);
-    joined |= plot_path_join(png_path, sizeof png_path, out_dir, file_name);
+    joined |= path_join(png_path, sizeof png_path, out_dir, file_name);
     if (joined != 0) {
-        plot_set_error(err, err_size, "%s: output path too long", out_dir);
+        set_error(err, err_size, "%s: output path too long", out_dir);
         return PLOT_ERROR;
     }
 
     char script_temp[PLOT_PATH_MAX], png_temp[PLOT_PATH_MAX];
-    int script_fd = plot_temp_create(script_path, script_temp, sizeof script_temp);
+    int script_fd = temp_create(script_path, script_temp, sizeof script_temp);
     if (script_fd < 0) {
-        plot_set_error(err, err_size, "%s: %s", script_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", script_path, strerror(errno));
         return PLOT_ERROR;
     }
-    int png_fd = plot_temp_create(png_path, png_temp, sizeof png_temp);
+    int png_fd = temp_create(png_path, png_temp, sizeof png_temp);
     if (png_fd < 0) {
-        plot_set_error(err, err_size, "%s: %s", png_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", png_path, strerror(errno));
         close(script_fd);
         unlink(script_temp);
         return PLOT_ERROR;
@@ -273,12 +273,12 @@ int plot_figure(const char *csv_path, const char *out_dir, const char *name, cha
     FILE *script = fdopen(script_fd, "w");
     if (script == NULL) {
         close(script_fd);
-        plot_set_error(err, err_size, "%s: %s", script_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", script_path, strerror(errno));
         goto fail;
     }
     write_script(script, name, data_path, wheel_count);
     if (ferror(script) | fclose(script)) {
-        plot_set_error(err, err_size, "%s: write error", script_path);
+        set_error(err, err_size, "%s: write error", script_path);
         goto fail;
     }
 
@@ -293,28 +293,28 @@ int plot_figure(const char *csv_path, const char *out_dir, const char *name, cha
         char line[512];
         last_line(messages, line, sizeof line);
         if (strstr(messages, "unknown or ambiguous terminal") != NULL) {
-            plot_set_error(err, err_size, "%s has no pngcairo terminal: %s.png and %s.gp not drawn",
+            set_error(err, err_size, "%s has no pngcairo terminal: %s.png and %s.gp not drawn",
                            gnuplot, name, name);
             result = PLOT_UNAVAILABLE;
         } else if (status < 0) {
-            plot_set_error(err, err_size, "%s: could not run %s", png_path, gnuplot);
+            set_error(err, err_size, "%s: could not run %s", png_path, gnuplot);
         } else {
-            plot_set_error(err, err_size, "%s: gnuplot failed (exit status %d): %s", png_path,
+            set_error(err, err_size, "%s: gnuplot failed (exit status %d): %s", png_path,
                            status, line[0] != '\0' ? line : "no message");
         }
         goto fail;
     }
     struct stat info;
     if (stat(png_temp, &info) != 0 || info.st_size == 0) {
-        plot_set_error(err, err_size, "%s: gnuplot wrote no picture", png_path);
+        set_error(err, err_size, "%s: gnuplot wrote no picture", png_path);
         goto fail;
     }
     if (rename(png_temp, png_path) != 0) {
-        plot_set_error(err, err_size, "%s: %s", png_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", png_path, strerror(errno));
         goto fail;
     }
     if (rename(script_temp, script_path) != 0) {
-        plot_set_error(err, err_size, "%s: %s", script_path, strerror(errno));
+        set_error(err, err_size, "%s: %s", script_path, strerror(errno));
         unlink(png_path);
         goto fail;
     }

@@ -1,0 +1,209 @@
+/* Paths, folders and the atomic write (files.h). */
+#define _XOPEN_SOURCE 700 /* realpath */
+
+#include "util/files.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "util/message.h"
+
+int make_dirs(const char *dir)
+{
+    char partial[CLI_PATH_MAX];
+    size_t length = strlen(dir);
+    if (length == 0 || length >= sizeof partial) {
+        errno = length == 0 ? ENOENT : ENAMETOOLONG;
+        return -1;
+    }
+    memcpy(partial, dir, length + 1);
+    for (size_t i = 1; i <= length; i++) {
+        if (partial[i] != '/' && partial[i] != '\0')
+            continue;
+        char kept = partial[i];
+        partial[i] = '\0';
+        struct stat info;
+        if (stat(partial, &info) != 0) {
+            if (mkdir(partial, 0777) != 0 && errno != EEXIST)
+                return -1;
+        } else if (!S_ISDIR(info.st_mode)) {
+            errno = ENOTDIR;
+            return -1;
+        }
+        partial[i] = kept;
+    }
+    return 0;
+}
+
+int path_join(char *out, size_t out_size, const char *dir, const char *file)
+{
+    size_t dir_length = strlen(dir);
+    int needs_slash = dir_length > 0 && dir[dir_length - 1] != '/';
+    int written = snprintf(out, out_size, "%s%s%s", dir, needs_slash ? "/" : "", file);
+    return written < 0 || (size_t)written >= out_size ? -1 : 0;
+}
+
+const char *path_base(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    return slash == NULL ? path : slash + 1;
+}
+
+int path_stem(const char *path, char *out, size_t out_size)
+{
+    const char *base = path_base(path);
+    const char *dot = strrchr(base, '.');
+    size_t length = dot == NULL || dot == base ? strlen(base) : (size_t)(dot - base);
+    if (length >= out_size)
+        return -1;
+    memcpy(out, base, length);
+    out[length] = '\0';
+    return 0;
+}
+
+/* Splits an absolute, canonical path into its components in place. */
+static size_t path_components(char *path, char **parts, size_t capacity)
+{
+    size_t count = 0;
+    char *cursor = path;
+    while (*cursor != '\0' && count < capacity) {
+        while (*cursor == '/')
+            *cursor++ = '\0';
+        if (*cursor == '\0')
+            break;
+        parts[count++] = cursor;
+        while (*cursor != '\0' && *cursor != '/')
+            cursor++;
+    }
+    return count;
+}
+
+int path_relative(const char *dir, const char *file, char *out, size_t out_size)
+{
+    /* Canonical forms, so that "out", "./out/" and a symlink to it all compare equal. */
+    char file_dir[CLI_PATH_MAX];
+    const char *slash = strrchr(file, '/');
+    const char *base = slash == NULL ? file : slash + 1;
+    if (slash == NULL)
+        snprintf(file_dir, sizeof file_dir, ".");
+    else if (slash == file)
+        snprintf(file_dir, sizeof file_dir, "/");
+    else if ((size_t)(slash - file) >= sizeof file_dir)
+        return -1;
+    else
+        snprintf(file_dir, sizeof file_dir, "%.*s", (int)(slash - file), file);
+
+    char from[PATH_MAX], to[PATH_MAX];
+    if (realpath(dir, from) == NULL || realpath(file_dir, to) == NULL)
+        return -1;
+
+    enum { max_parts = 512 };
+    char *from_parts[max_parts], *to_parts[max_parts];
+    size_t from_count = path_components(from, from_parts, max_parts);
+    size_t to_count = path_components(to, to_parts, max_parts);
+    size_t common = 0;
+    while (common < from_count && common < to_count &&
+           strcmp(from_parts[common], to_parts[common]) == 0)
+        common++;
+
+    size_t used = 0;
+    out[0] = '\0';
+    for (size_t i = common; i < from_count; i++) {
+        int written = snprintf(out + used, out_size - used, "../");
+        if (written < 0 || (size_t)written >= out_size - used)
+            return -1;
+        used += (size_t)written;
+    }
+    for (size_t i = common; i < to_count; i++) {
+        int written = snprintf(out + used, out_size - used, "%s/", to_parts[i]);
+        if (written < 0 || (size_t)written >= out_size - used)
+            return -1;
+        used += (size_t)written;
+    }
+    int written = snprintf(out + used, out_size - used, "%s", base);
+    return written < 0 || (size_t)written >= out_size - used ? -1 : 0;
+}
+
+int temp_create(const char *final_path, char *temp_path, size_t temp_size)
+{
+    const char *base = path_base(final_path);
+    int dir_length = (int)(base - final_path);
+    for (int attempt = 0; attempt < 100; attempt++) {
+        int written = snprintf(temp_path, temp_size, "%.*s.%s.tmp-%ld-%d", dir_length, final_path,
+                               base, (long)getpid(), attempt);
+        if (written < 0 || (size_t)written >= temp_size) {
+            errno = ENAMETOOLONG;
+            return -1;
+        }
+        int fd = open(temp_path, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        if (fd >= 0 || errno != EEXIST)
+            return fd;
+    }
+    errno = EEXIST;
+    return -1;
+}
+
+int atomic_open(atomic_file *a, const char *final_path, char *err, size_t err_size)
+{
+    a->file = NULL;
+    a->temp_path[0] = '\0';
+    if (snprintf(a->final_path, sizeof a->final_path, "%s", final_path) >= (int)sizeof a->final_path) {
+        set_error(err, err_size, "%.200s...: path too long", final_path);
+        return -1;
+    }
+    int fd = temp_create(final_path, a->temp_path, sizeof a->temp_path);
+    if (fd >= 0 && (a->file = fdopen(fd, "w")) == NULL)
+        close(fd);
+    if (a->file == NULL) {
+        set_error(err, err_size, "%s: cannot create: %s", final_path, strerror(errno));
+        if (fd >= 0)
+            unlink(a->temp_path);
+        a->temp_path[0] = '\0';
+        return -1;
+    }
+    return 0;
+}
+
+int temp_commit(const char *temp_path, const char *final_path, char *err, size_t err_size)
+{
+    if (rename(temp_path, final_path) != 0) {
+        set_error(err, err_size, "%s: cannot rename into place: %s", final_path, strerror(errno));
+        unlink(temp_path);
+        return -1;
+    }
+    return 0;
+}
+
+int atomic_commit(atomic_file *a, char *err, size_t err_size)
+{
+    int failed = a->file == NULL || ferror(a->file);
+    int saved = errno;
+    if (a->file != NULL && fclose(a->file) != 0) {
+        failed = 1;
+        saved = errno;
+    }
+    a->file = NULL;
+    if (failed) {
+        set_error(err, err_size, "%s: write error: %s", a->final_path, strerror(saved));
+        atomic_discard(a);
+        return -1;
+    }
+    int rc = temp_commit(a->temp_path, a->final_path, err, err_size);
+    a->temp_path[0] = '\0';
+    return rc;
+}
+
+void atomic_discard(atomic_file *a)
+{
+    if (a->file != NULL)
+        fclose(a->file);
+    a->file = NULL;
+    if (a->temp_path[0] != '\0')
+        unlink(a->temp_path);
+    a->temp_path[0] = '\0';
+}

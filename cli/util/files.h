@@ -1,0 +1,58 @@
+/* Paths, folders and the atomic write: every output of the CLI is written
+ * under a hidden temporary name beside its final path (".BASE.tmp-PID-K") and
+ * renamed into place only when complete, so that a failure never leaves a
+ * half-written file under the real name. */
+#ifndef OMNISIM_CLI_UTIL_FILES_H
+#define OMNISIM_CLI_UTIL_FILES_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#define CLI_PATH_MAX 4096
+
+/* mkdir -p: dir and every missing folder on the way. Returns 0, or -1 with
+ * errno set (ENOTDIR when a part exists and is not a folder). */
+int make_dirs(const char *dir);
+
+/* dir + "/" + file into out (no doubled slash); -1 when it does not fit. */
+int path_join(char *out, size_t out_size, const char *dir, const char *file);
+
+/* The part of path after its last '/'. */
+const char *path_base(const char *path);
+
+/* The base name without its last extension ("scenarios/paper_fig5.ini" ->
+ * "paper_fig5"); -1 when it does not fit. */
+int path_stem(const char *path, char *out, size_t out_size);
+
+/* The path of file relative to folder dir (both must exist), e.g. "run.csv"
+ * or "../data/run.csv"; -1 when it cannot be worked out or does not fit. */
+int path_relative(const char *dir, const char *file, char *out, size_t out_size);
+
+/* Creates a new, empty temporary file beside final_path, with the permissions
+ * a plain new file would get. Returns an open descriptor and its name in
+ * temp_path, or -1 with errno set. For outputs that a child process writes. */
+int temp_create(const char *final_path, char *temp_path, size_t temp_size);
+
+/* An output file being written under its temporary name. */
+typedef struct {
+    FILE *file;
+    char final_path[CLI_PATH_MAX];
+    char temp_path[CLI_PATH_MAX + 64];
+} atomic_file;
+
+/* Opens the temporary file of final_path for writing. Returns 0, or -1 with
+ * "PATH: cannot create: REASON" in err. */
+int atomic_open(atomic_file *a, const char *final_path, char *err, size_t err_size);
+
+/* Flushes and closes, checking every write, then renames into place. On any
+ * error removes the temporary file and returns -1 with the reason in err. */
+int atomic_commit(atomic_file *a, char *err, size_t err_size);
+
+/* Closes and removes the temporary file (safe after a failed commit). */
+void atomic_discard(atomic_file *a);
+
+/* Renames temp_path to final_path, or removes it. Returns 0, or -1 with
+ * "FINAL: cannot rename into place: REASON" in err. */
+int temp_commit(const char *temp_path, const char *final_path, char *err, size_t err_size);
+
+#endif
