@@ -3,8 +3,7 @@
 #ifndef OMNISIM_CLI_COMMANDS_H
 #define OMNISIM_CLI_COMMANDS_H
 
-#define EXIT_SIM_FAILED 1
-#define EXIT_BAD_INPUT 2
+#include "util/status.h"
 
 int cmd_run(int argc, char **argv);
 int cmd_check(int argc, char **argv);
