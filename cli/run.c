@@ -4,29 +4,85 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 
 #include "commands.h"
 #include "output.h"
 #include "plot.h"
 #include "scenario.h"
+#include "util/clock.h"
+#include "util/message.h"
+#include "util/options.h"
+#include "util/status.h"
 
 #define MAX_SETS 256
 
-static int usage_error(const char *fmt, const char *arg)
-{
-    fprintf(stderr, "omnisim: ");
-    fprintf(stderr, fmt, arg);
-    fprintf(stderr, "\nusage: omnisim run SCENARIO.ini [-o DIR] [--set SECTION.KEY=VALUE]... [--no-plots]\n");
-    return EXIT_BAD_INPUT;
-}
+static const char run_usage[] =
+    "usage: omnisim run SCENARIO.ini [-o DIR] [--set SECTION.KEY=VALUE]... [--no-plots]\n"
+    "Runs the scenario and writes DIR/NAME.csv, the figure DIR/NAME.png (and its gnuplot\n"
+    "script NAME.gp) and the field view DIR/NAME-field.png; DIR defaults to out.\n"
+    "  -o, --output DIR        the output folder (created if missing)\n"
+    "  --set SECTION.KEY=VALUE overrides a scenario key, as if written in the file\n"
+    "  --no-plots              the CSV only\n";
 
-static double wall_seconds(void)
+static const char check_usage[] =
+    "usage: omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]...\n"
+    "Validates the scenario and prints every resolved parameter with its unit.\n";
+
+enum { OPT_OUTPUT = 1, OPT_SET, OPT_NO_PLOTS };
+
+static const cli_option run_options[] = {
+    {"--output", "-o", OPT_OUTPUT, 1},
+    {"--set", NULL, OPT_SET, 1},
+    {"--no-plots", NULL, OPT_NO_PLOTS, 0},
+    {NULL, NULL, 0, 0},
+};
+
+static const cli_option check_options[] = {
+    {"--set", NULL, OPT_SET, 1},
+    {NULL, NULL, 0, 0},
+};
+
+typedef struct {
+    const char *path, *dir;
+    const char *sets[MAX_SETS];
+    size_t set_count;
+    int no_plots;
+} run_options_t;
+
+/* run's and check's arguments (check takes --set only). Returns -1 when they
+ * are good, else the exit status. */
+static int parse_run_options(run_options_t *o, int argc, char **argv, int is_check)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+    option_reader r;
+    option_reader_init(&r, argc, argv, argv[0], is_check ? check_usage : run_usage);
+    o->path = NULL;
+    o->dir = "out";
+    o->set_count = 0;
+    o->no_plots = 0;
+    const char *val;
+    int id;
+    while ((id = option_next(&r, is_check ? check_options : run_options, &val)) != OPTION_END) {
+        if (id == OPTION_HELP)
+            return EXIT_DONE;
+        if (id == OPTION_ERROR)
+            return EXIT_BAD_INPUT;
+        if (id == OPT_OUTPUT)
+            o->dir = val;
+        else if (id == OPT_NO_PLOTS)
+            o->no_plots = 1;
+        else if (id == OPT_SET && o->set_count == MAX_SETS)
+            return option_usage_error(&r, "more than %d --set options", MAX_SETS);
+        else if (id == OPT_SET)
+            o->sets[o->set_count++] = val;
+        else if (o->path != NULL)
+            return option_usage_error(&r, "more than one scenario ('%s')", val);
+        else
+            o->path = val;
+    }
+    if (o->path == NULL)
+        return option_usage_error(&r, "%s needs a scenario file", argv[0]);
+    return -1;
 }
 
 /* The figure, in the calling process: 0, or -1 after printing why. */
@@ -96,93 +152,30 @@ static void remove_outputs(const char *dir, const char *name)
     }
 }
 
-int cmd_run(int argc, char **argv)
+/* The run itself, its CSV written as it goes; the peak slip of each wheel
+ * into peak_slip. Returns 0, or the exit status after printing why. */
+static int simulate_to_csv(const scenario *sc, const omni_model *m, csv_writer *csv,
+                           double peak_slip[], omni_state *final)
 {
-    const char *path = NULL, *dir = "out";
-    const char *sets[MAX_SETS];
-    size_t set_count = 0;
-    int no_plots = 0;
-    for (int k = 1; k < argc; k++) {
-        const char *a = argv[k];
-        if (strcmp(a, "-o") == 0 || strcmp(a, "--set") == 0) {
-            if (k + 1 >= argc)
-                return usage_error("%s needs a value", a);
-            if (a[1] == 'o')
-                dir = argv[++k];
-            else if (set_count == MAX_SETS)
-                return usage_error("more than 256 %s options", a);
-            else
-                sets[set_count++] = argv[++k];
-        } else if (strncmp(a, "--set=", 6) == 0 && set_count < MAX_SETS) {
-            sets[set_count++] = a + 6;
-        } else if (strcmp(a, "--no-plots") == 0) {
-            no_plots = 1;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return usage_error("unknown option '%s'", a);
-        } else if (path == NULL) {
-            path = a;
-        } else {
-            return usage_error("more than one scenario ('%s')", a);
-        }
-    }
-    if (path == NULL)
-        return usage_error("%s", "run needs a scenario file");
-
-    scenario *sc = malloc(sizeof *sc);
-    omni_model *m = malloc(sizeof *m);
-    if (sc == NULL || m == NULL)
-        return free(sc), free(m), fprintf(stderr, "omnisim: out of memory\n"), EXIT_SIM_FAILED;
-    char err[8192];
-    int status = 0;
-    if (scenario_load(sc, path, sets, set_count, err, sizeof err) != 0) {
-        fprintf(stderr, "%s\n", err);
-        status = EXIT_BAD_INPUT;
-        goto done;
-    }
-    if (no_plots)
-        sc->plots = sc->field = 0;
-    omni_error perr;
-    if (omni_model_init(m, &sc->params, &perr) != OMNI_OK) { /* scenario_load checked it already */
-        fprintf(stderr, "%s: %s.%s %s\n", path, perr.section, perr.key, perr.message);
-        status = EXIT_BAD_INPUT;
-        goto done;
-    }
-    if (make_dirs(dir) != 0) {
-        fprintf(stderr, "omnisim: %s: cannot create the output folder: %s\n", dir, strerror(errno));
-        status = EXIT_BAD_INPUT;
-        goto done;
-    }
-
-    csv_writer csv;
-    if (csv_open(&csv, dir, sc->name, m->n, err, sizeof err) != 0) {
-        fprintf(stderr, "omnisim: %s\n", err);
-        status = EXIT_BAD_INPUT;
-        goto done;
-    }
-    double started = wall_seconds();
     const uint64_t every = (uint64_t)(sc->output_interval / scenario_step_seconds(&m->p) + 0.5);
     omni_outputs out = {0};
-    double peak_slip[OMNI_MAX_WHEELS] = {0};
     scenario_run run;
     scenario_run_start(&run, sc, m);
     for (;;) {
         int rc = scenario_run_sample(&run, &out);
         if (rc == OMNI_ERR_INPUT) {
-            csv_discard(&csv);
-            fprintf(stderr, "%s: the schedule gave inputs the model rejects at t = %.6g s; no output written\n", path,
-                    run.t);
-            status = EXIT_SIM_FAILED;
-            goto done;
+            fprintf(stderr, "%s: the schedule gave inputs the model rejects at t = %.6g s; no output written\n",
+                    sc->path, run.t);
+            return EXIT_SIM_FAILED;
         }
         for (int i = 0; i < m->n; i++)
             if (fabs(omni_to_double(out.slip[i])) > peak_slip[i])
                 peak_slip[i] = fabs(omni_to_double(out.slip[i]));
         if (run.k % every == 0 || run.last)
-            csv_row(&csv, run.t, &out);
+            csv_row(csv, run.t, &out);
         if (run.last)
             break;
         if (rc != OMNI_OK) {
-            csv_discard(&csv);
             char why[96] = "";
             if (run.s.nonfinite_substeps > 0)
                 snprintf(why, sizeof why, "; %llu substeps rejected for non-finite values",
@@ -190,36 +183,75 @@ int cmd_run(int argc, char **argv)
             fprintf(stderr,
                     "%s: the simulation diverged at t = %.6g s (state not finite or absurd%s); no output "
                     "written. Try a smaller sim.dt or check the parameters.\n",
-                    path, run.t, why);
-            status = EXIT_SIM_FAILED;
-            goto done;
+                    sc->path, run.t, why);
+            return EXIT_SIM_FAILED;
         }
     }
-    const omni_state s = run.s;
-    double sim_wall = wall_seconds() - started;
-    if (csv_commit(&csv, err, sizeof err) != 0) {
-        fprintf(stderr, "omnisim: %s\n", err);
-        status = EXIT_SIM_FAILED;
-        goto done;
-    }
-    if (draw_pictures(sc, dir, csv.final_path) != 0) {
-        remove_outputs(dir, sc->name);
-        status = EXIT_SIM_FAILED;
-        goto done;
-    }
-    double wall = wall_seconds() - started;
+    *final = run.s;
+    return 0;
+}
 
+static void print_run_summary(const scenario *sc, const omni_state *s, int wheels,
+                              const double peak_slip[], double wall, double sim_wall,
+                              const char *csv_path)
+{
     printf("%s: %.6g s simulated in %.3f s wall (%.0fx real time; the model and CSV alone %.3f s)\n", sc->name,
            sc->duration, wall, sc->duration / (wall > 1e-9 ? wall : 1e-9), sim_wall);
-    printf("  final pose      x %.4f m  y %.4f m  heading %.4f rad\n", omni_to_double(s.pose[0]),
-           omni_to_double(s.pose[1]), omni_to_double(s.pose[2]));
-    printf("  final velocity  vx %.4f m/s  vy %.4f m/s  omega %.4f rad/s\n", omni_to_double(s.vel[0]),
-           omni_to_double(s.vel[1]), omni_to_double(s.vel[2]));
+    printf("  final pose      x %.4f m  y %.4f m  heading %.4f rad\n", omni_to_double(s->pose[0]),
+           omni_to_double(s->pose[1]), omni_to_double(s->pose[2]));
+    printf("  final velocity  vx %.4f m/s  vy %.4f m/s  omega %.4f rad/s\n", omni_to_double(s->vel[0]),
+           omni_to_double(s->vel[1]), omni_to_double(s->vel[2]));
     printf("  peak slip      ");
-    for (int i = 0; i < m->n; i++)
-        printf(" wheel %d %.4f m/s%s", i + 1, peak_slip[i], i + 1 < m->n ? "," : "\n");
-    printf("  wrote %s\n", csv.final_path);
-done:
+    for (int i = 0; i < wheels; i++)
+        printf(" wheel %d %.4f m/s%s", i + 1, peak_slip[i], i + 1 < wheels ? "," : "\n");
+    printf("  wrote %s\n", csv_path);
+}
+
+/* Loads, runs, writes the CSV and draws the pictures. Returns the exit status. */
+static int run_scenario(const run_options_t *o, scenario *sc, omni_model *m)
+{
+    char err[8192];
+    if (scenario_load(sc, o->path, o->sets, o->set_count, err, sizeof err) != 0)
+        return fprintf(stderr, "%s\n", err), EXIT_BAD_INPUT;
+    if (o->no_plots)
+        sc->plots = sc->field = 0;
+    omni_error perr;
+    if (omni_model_init(m, &sc->params, &perr) != OMNI_OK) /* scenario_load checked it already */
+        return fprintf(stderr, "%s: %s.%s %s\n", o->path, perr.section, perr.key, perr.message), EXIT_BAD_INPUT;
+    if (make_dirs(o->dir) != 0)
+        return fail(EXIT_SIM_FAILED, "%s: cannot create the output folder: %s", o->dir, strerror(errno));
+    csv_writer csv;
+    if (csv_open(&csv, o->dir, sc->name, m->n, err, sizeof err) != 0)
+        return fail(EXIT_SIM_FAILED, "%s", err);
+    double started = monotonic_seconds();
+    double peak_slip[OMNI_MAX_WHEELS] = {0};
+    omni_state final;
+    int status = simulate_to_csv(sc, m, &csv, peak_slip, &final);
+    if (status != 0) {
+        csv_discard(&csv);
+        return status;
+    }
+    double sim_wall = monotonic_seconds() - started;
+    if (csv_commit(&csv, err, sizeof err) != 0)
+        return fail(EXIT_SIM_FAILED, "%s", err);
+    if (draw_pictures(sc, o->dir, csv.final_path) != 0) {
+        remove_outputs(o->dir, sc->name);
+        return EXIT_SIM_FAILED;
+    }
+    print_run_summary(sc, &final, m->n, peak_slip, monotonic_seconds() - started, sim_wall,
+                      csv.final_path);
+    return EXIT_DONE;
+}
+
+int cmd_run(int argc, char **argv)
+{
+    run_options_t o;
+    int status = parse_run_options(&o, argc, argv, 0);
+    if (status >= 0)
+        return status;
+    scenario *sc = malloc(sizeof *sc);
+    omni_model *m = malloc(sizeof *m);
+    status = sc == NULL || m == NULL ? fail(EXIT_SIM_FAILED, "out of memory") : run_scenario(&o, sc, m);
     free(sc);
     free(m);
     return status;
@@ -227,26 +259,16 @@ done:
 
 int cmd_check(int argc, char **argv)
 {
-    const char *sets[MAX_SETS];
-    size_t set_count = 0;
-    const char *path = NULL;
-    for (int k = 1; k < argc; k++) {
-        if (strcmp(argv[k], "--set") == 0 && k + 1 < argc && set_count < MAX_SETS)
-            sets[set_count++] = argv[++k];
-        else if (argv[k][0] == '-' || path != NULL)
-            return fprintf(stderr, "usage: omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]...\n"),
-                   EXIT_BAD_INPUT;
-        else
-            path = argv[k];
-    }
-    if (path == NULL)
-        return fprintf(stderr, "usage: omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]...\n"), EXIT_BAD_INPUT;
+    run_options_t o;
+    int status = parse_run_options(&o, argc, argv, 1);
+    if (status >= 0)
+        return status;
     scenario *sc = malloc(sizeof *sc);
     if (sc == NULL)
-        return EXIT_SIM_FAILED;
+        return fail(EXIT_SIM_FAILED, "out of memory");
     char err[8192];
-    int status = 0;
-    if (scenario_load(sc, path, sets, set_count, err, sizeof err) != 0) {
+    status = EXIT_DONE;
+    if (scenario_load(sc, o.path, o.sets, o.set_count, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         status = EXIT_BAD_INPUT;
     } else {

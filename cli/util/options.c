@@ -31,6 +31,14 @@ int option_usage_error(const option_reader *r, const char *format, ...)
     return EXIT_BAD_INPUT;
 }
 
+const char *option_name(const cli_option *options, int id)
+{
+    for (const cli_option *o = options; o->name != NULL; o++)
+        if (o->id == id)
+            return o->name;
+    return "?";
+}
+
 /* The option whose name or alias is arg (up to length), or NULL. */
 static const cli_option *find(const cli_option *options, const char *arg, size_t length)
 {

@@ -33,6 +33,9 @@ void option_reader_init(option_reader *r, int argc, char **argv, const char *com
  * request for help, or an error (unknown option, missing value). */
 int option_next(option_reader *r, const cli_option *options, const char **value);
 
+/* The name of the option with this id ("?" if none). */
+const char *option_name(const cli_option *options, int id);
+
 /* Prints "omnisim: MESSAGE" and the usage on stderr; returns EXIT_BAD_INPUT. */
 int option_usage_error(const option_reader *r, const char *format, ...)
 #if defined(__GNUC__)

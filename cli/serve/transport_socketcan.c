@@ -11,12 +11,13 @@
 #include <linux/can/raw.h>
 #include <net/if.h>
 
-#include "serve_io.h"
+#include "serve/transport.h"
 
 #define READS_PER_POLL 256
 
 struct socketcan {
     int fd;
+    char iface[IF_NAMESIZE];
     socketcan_stats st;
 };
 
@@ -56,6 +57,7 @@ socketcan *socketcan_open(const char *iface, char *err, size_t err_size)
         return NULL;
     }
     c->fd = fd;
+    snprintf(c->iface, sizeof c->iface, "%s", iface);
     return c;
 }
 
@@ -127,4 +129,76 @@ void socketcan_close(socketcan *c)
         return;
     close(c->fd);
     free(c);
+}
+
+/* ---- as a serve transport ------------------------------------------------- */
+
+static size_t can_max_fds(const void *impl)
+{
+    (void)impl;
+    return 1;
+}
+
+static size_t can_pollfds(void *impl, struct pollfd *fds, int64_t now_ns, int64_t *wake_ns)
+{
+    (void)now_ns;
+    fds[0].fd = socketcan_fd(impl);
+    fds[0].events = POLLIN;
+    fds[0].revents = 0;
+    *wake_ns = -1;
+    return 1;
+}
+
+static void can_handle(void *impl, const struct pollfd *fds, size_t n, int64_t now_ns,
+                       serve_rx_fn fn, void *ctx)
+{
+    (void)now_ns;
+    if (n > 0)
+        socketcan_handle(impl, fds[0].revents, fn, ctx);
+}
+
+static void can_send(void *impl, const omni_can_frame *f, uint64_t stamp_us, int except)
+{
+    (void)stamp_us;
+    (void)except;
+    socketcan_send(impl, f);
+}
+
+static void can_describe(const void *impl, char *buf, size_t size)
+{
+    snprintf(buf, size, "on SocketCAN %s", ((const socketcan *)impl)->iface);
+}
+
+static void can_print_stats(const void *impl, FILE *out)
+{
+    const socketcan_stats *c = socketcan_get_stats(impl);
+    fprintf(out,
+            "omnisim serve: socketcan frames_in=%llu rtr_in=%llu frames_out=%llu "
+            "dropped=%llu read_errors=%llu ignored=%llu\n",
+            (unsigned long long)c->frames_in, (unsigned long long)c->rtr_in,
+            (unsigned long long)c->frames_out, (unsigned long long)c->dropped,
+            (unsigned long long)c->read_errors, (unsigned long long)c->ignored);
+}
+
+static void can_close(void *impl) { socketcan_close(impl); }
+
+static const serve_transport_ops socketcan_ops = {
+    .name = "socketcan",
+    .max_fds = can_max_fds,
+    .pollfds = can_pollfds,
+    .handle = can_handle,
+    .send = can_send,
+    .relay = NULL, /* the kernel delivers every frame to every socket on the bus */
+    .flush = NULL,
+    .pending = NULL,
+    .describe = can_describe,
+    .print_stats = can_print_stats,
+    .close = can_close,
+};
+
+int serve_transport_socketcan(serve_transport *t, const char *iface, char *err, size_t err_size)
+{
+    t->impl = socketcan_open(iface, err, err_size);
+    t->ops = t->impl != NULL ? &socketcan_ops : NULL;
+    return t->impl != NULL ? 0 : -1;
 }

@@ -12,7 +12,9 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
-#include "serve_io.h"
+#include "serve/transport.h"
+#include "util/clock.h"
+#include "util/parse.h"
 
 #define MSG_MAX 160          /* longest message body kept; a valid one is < 50 */
 #define RX_CHUNK 16384       /* one recv() */
@@ -57,11 +59,12 @@ static int set_nonblocking(int fd)
     return fl < 0 ? -1 : fcntl(fd, F_SETFL, fl | O_NONBLOCK);
 }
 
-tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
-                            size_t queue_bytes, char *err, size_t err_size)
+/* "[HOST:]PORT" into host and port (HOST default 127.0.0.1; "[::1]:PORT"). */
+static int parse_listen_spec(const char *spec, char *host, size_t host_size, const char **port,
+                             char *err, size_t err_size)
 {
-    char host[256] = "127.0.0.1";
-    const char *port = spec;
+    snprintf(host, host_size, "127.0.0.1");
+    *port = spec;
     const char *colon = strrchr(spec, ':');
     if (colon != NULL) {
         size_t len = (size_t)(colon - spec);
@@ -70,25 +73,26 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
             h++;
             len -= 2;
         }
-        if (len == 0 || len >= sizeof host) {
+        if (len == 0 || len >= host_size) {
             snprintf(err, err_size, "--tcp %s: bad host", spec);
-            return NULL;
+            return -1;
         }
         memcpy(host, h, len);
         host[len] = '\0';
-        port = colon + 1;
+        *port = colon + 1;
     }
-    char *end = NULL;
-    long pn = strtol(port, &end, 10);
-    if (*port == '\0' || *end != '\0' || pn < 0 || pn > 65535) {
+    long pn;
+    if (**port == '\0' || parse_long(*port, 0, 65535, &pn) != 0) {
         snprintf(err, err_size, "--tcp %s: bad port", spec);
-        return NULL;
+        return -1;
     }
-    if (max_clients < 1 || queue_bytes < 256) {
-        snprintf(err, err_size, "bad client limits");
-        return NULL;
-    }
+    return 0;
+}
 
+/* A non-blocking listening socket on host:port, or -1 with a message in err. */
+static int listen_on(const char *spec, const char *host, const char *port, char *err,
+                     size_t err_size)
+{
     struct addrinfo hints, *res = NULL;
     memset(&hints, 0, sizeof hints);
     hints.ai_family = AF_UNSPEC;
@@ -97,7 +101,7 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
     int gai = getaddrinfo(host, port, &hints, &res);
     if (gai != 0) {
         snprintf(err, err_size, "--tcp %s: %s", spec, gai_strerror(gai));
-        return NULL;
+        return -1;
     }
     int fd = -1;
     int saved = 0;
@@ -117,11 +121,38 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
         fd = -1;
     }
     freeaddrinfo(res);
-    if (fd < 0) {
+    if (fd < 0)
         snprintf(err, err_size, "--tcp %s: %s", spec, strerror(saved));
+    return fd;
+}
+
+/* "HOST:PORT" (or "[HOST]:PORT") that fd is bound to. */
+static void bound_address(int fd, char *out, size_t out_size)
+{
+    struct sockaddr_storage sa;
+    socklen_t sl = sizeof sa;
+    char hbuf[128] = "?", pbuf[16] = "?";
+    memset(&sa, 0, sizeof sa);
+    if (getsockname(fd, (struct sockaddr *)&sa, &sl) == 0)
+        getnameinfo((struct sockaddr *)&sa, sl, hbuf, sizeof hbuf, pbuf, sizeof pbuf,
+                    NI_NUMERICHOST | NI_NUMERICSERV);
+    snprintf(out, out_size, sa.ss_family == AF_INET6 ? "[%s]:%s" : "%s:%s", hbuf, pbuf);
+}
+
+tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
+                            size_t queue_bytes, char *err, size_t err_size)
+{
+    char host[256];
+    const char *port;
+    if (parse_listen_spec(spec, host, sizeof host, &port, err, err_size) != 0)
+        return NULL;
+    if (max_clients < 1 || queue_bytes < 256) {
+        snprintf(err, err_size, "bad client limits");
         return NULL;
     }
-
+    int fd = listen_on(spec, host, port, err, err_size);
+    if (fd < 0)
+        return NULL;
     tcp_server *t = calloc(1, sizeof *t);
     if (t != NULL) {
         t->clients = calloc((size_t)max_clients, sizeof *t->clients);
@@ -143,17 +174,7 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
     t->max_clients = max_clients;
     t->queue_bytes = queue_bytes;
     snprintf(t->bus, sizeof t->bus, "%s", bus);
-
-    struct sockaddr_storage sa;
-    socklen_t sl = sizeof sa;
-    char hbuf[128] = "?", pbuf[16] = "?";
-    if (getsockname(fd, (struct sockaddr *)&sa, &sl) == 0)
-        getnameinfo((struct sockaddr *)&sa, sl, hbuf, sizeof hbuf, pbuf, sizeof pbuf,
-                    NI_NUMERICHOST | NI_NUMERICSERV);
-    if (sa.ss_family == AF_INET6)
-        snprintf(t->address, sizeof t->address, "[%s]:%s", hbuf, pbuf);
-    else
-        snprintf(t->address, sizeof t->address, "%s:%s", hbuf, pbuf);
+    bound_address(fd, t->address, sizeof t->address);
     return t;
 }
 
@@ -544,7 +565,7 @@ void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, 
     }
     text[len++] = ' ';
     text[len++] = '>';
-    int64_t now = serve_now_ns();
+    int64_t now = monotonic_ns();
     for (int i = 0; i < t->max_clients; i++) {
         tcp_client *c = &t->clients[i];
         if (c->fd < 0 || c->dead || c->state != C_RAW || i == except)
@@ -600,4 +621,78 @@ void tcp_server_close(tcp_server *t)
     free(t->clients);
     free(t->pfd_slot);
     free(t);
+}
+
+/* ---- as a serve transport ------------------------------------------------- */
+
+static size_t tcp_max_fds(const void *impl) { return tcp_server_max_fds(impl); }
+
+static size_t tcp_pollfds(void *impl, struct pollfd *fds, int64_t now_ns, int64_t *wake_ns)
+{
+    size_t n = tcp_server_pollfds(impl, fds, now_ns);
+    *wake_ns = tcp_server_next_wake(impl);
+    return n;
+}
+
+static void tcp_handle(void *impl, const struct pollfd *fds, size_t n, int64_t now_ns,
+                       serve_rx_fn fn, void *ctx)
+{
+    tcp_server_handle(impl, fds, n, now_ns, fn, ctx);
+    tcp_server_flush(impl, now_ns); /* replies and relayed frames go out at once */
+}
+
+static void tcp_send(void *impl, const omni_can_frame *f, uint64_t stamp_us, int except)
+{
+    tcp_server_send(impl, f, stamp_us, except);
+}
+
+static void tcp_flush(void *impl, int64_t now_ns) { tcp_server_flush(impl, now_ns); }
+
+static int tcp_pending(const void *impl) { return tcp_server_pending(impl); }
+
+static void tcp_describe(const void *impl, char *buf, size_t size)
+{
+    const tcp_server *t = impl;
+    snprintf(buf, size, "listening on tcp %s bus %s", t->address, t->bus);
+}
+
+static void tcp_print_stats(const void *impl, FILE *out)
+{
+    const tcp_stats *t = tcp_server_stats(impl);
+    fprintf(out,
+            "omnisim serve: tcp accepted=%llu refused=%llu max_concurrent=%llu "
+            "frames_in=%llu garbage_bytes=%llu overlong=%llu unknown_commands=%llu "
+            "bad_frames=%llu not_open=%llu bad_bus=%llu closed_mid_message=%llu "
+            "queued=%llu dropped=%llu\n",
+            (unsigned long long)t->accepted, (unsigned long long)t->refused,
+            (unsigned long long)t->max_concurrent, (unsigned long long)t->frames_in,
+            (unsigned long long)t->garbage_bytes, (unsigned long long)t->overlong,
+            (unsigned long long)t->unknown_commands, (unsigned long long)t->bad_frames,
+            (unsigned long long)t->not_open, (unsigned long long)t->bad_bus,
+            (unsigned long long)t->closed_mid_message,
+            (unsigned long long)t->frames_queued, (unsigned long long)t->dropped);
+}
+
+static void tcp_close(void *impl) { tcp_server_close(impl); }
+
+static const serve_transport_ops tcp_ops = {
+    .name = "tcp",
+    .max_fds = tcp_max_fds,
+    .pollfds = tcp_pollfds,
+    .handle = tcp_handle,
+    .send = tcp_send,
+    .relay = tcp_send, /* to every client but the sender: they are the other nodes */
+    .flush = tcp_flush,
+    .pending = tcp_pending,
+    .describe = tcp_describe,
+    .print_stats = tcp_print_stats,
+    .close = tcp_close,
+};
+
+int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus, int max_clients,
+                        size_t queue_bytes, char *err, size_t err_size)
+{
+    t->impl = tcp_server_open(spec, bus, max_clients, queue_bytes, err, err_size);
+    t->ops = t->impl != NULL ? &tcp_ops : NULL;
+    return t->impl != NULL ? 0 : -1;
 }

@@ -5,7 +5,7 @@
 #include <omnisim/omnisim.h>
 #include <omnisim/can.h>
 
-#include "serve_io.h"
+#include "serve/can_dbc.h"
 
 static void print_num(FILE *out, double v)
 {

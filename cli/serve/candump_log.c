@@ -1,16 +1,8 @@
-/* Recording frames in candump's log format, and the monotonic clock. */
+/* Recording frames in candump's log format (candump_log.h). */
 #include <errno.h>
 #include <string.h>
-#include <time.h>
 
-#include "serve_io.h"
-
-int64_t serve_now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000 + (int64_t)ts.tv_nsec;
-}
+#include "serve/candump_log.h"
 
 int candump_log_open(candump_log *log, const char *path, const char *iface, char *err,
                      size_t err_size)

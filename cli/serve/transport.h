@@ -1,6 +1,9 @@
-/* The transports and recorders behind `omnisim serve` (internal to the CLI). */
-#ifndef OMNISIM_CLI_SERVE_IO_H
-#define OMNISIM_CLI_SERVE_IO_H
+/* The transports of `omnisim serve`: how CAN frames reach the simulated node
+ * and leave it. One interface (poll descriptors, read frames, send, flush),
+ * two implementations behind it: TCP (socketcand's rawmode, many clients on
+ * one simulated bus) and a SocketCAN interface (vcan or a real adapter). */
+#ifndef OMNISIM_CLI_SERVE_TRANSPORT_H
+#define OMNISIM_CLI_SERVE_TRANSPORT_H
 
 #include <poll.h>
 #include <stddef.h>
@@ -12,31 +15,52 @@
 /* A frame arrived from a transport. source: the TCP client's slot, -1 otherwise. */
 typedef void (*serve_rx_fn)(void *ctx, const omni_can_frame *f, int source);
 
-/* Wall-clock time, CLOCK_MONOTONIC, ns. */
-int64_t serve_now_ns(void);
-
-/* ---- DBC ---------------------------------------------------------------- */
-
-/* Writes the DBC file of the profile for node (the shipped omnisim.dbc is node 1). */
-void can_dbc_write(FILE *out, unsigned node);
-
-/* ---- candump log -------------------------------------------------------- */
+/* ---- the interface ------------------------------------------------------- */
 
 typedef struct {
-    FILE *f;
-    char iface[64];
-    uint64_t lines;
-} candump_log;
+    const char *name; /* "tcp", "socketcan" */
+    /* How many pollfds pollfds() may add. */
+    size_t (*max_fds)(const void *impl);
+    /* Adds the descriptors to wait on; *wake_ns: the earliest time the
+     * transport wants to be called again without I/O, or -1. */
+    size_t (*pollfds)(void *impl, struct pollfd *fds, int64_t now_ns, int64_t *wake_ns);
+    /* Handles what poll() reported for those descriptors: frames go to fn. */
+    void (*handle)(void *impl, const struct pollfd *fds, size_t n, int64_t now_ns,
+                   serve_rx_fn fn, void *ctx);
+    /* Sends a frame of the node's to the bus (every peer but source, -1: all). */
+    void (*send)(void *impl, const omni_can_frame *f, uint64_t stamp_us, int except);
+    /* A frame from peer source, passed on to the other peers as a bus would
+     * (NULL where the bus itself does it, as SocketCAN's). */
+    void (*relay)(void *impl, const omni_can_frame *f, uint64_t stamp_us, int source);
+    /* Writes what is queued, as far as the peers take it (NULL: nothing queues). */
+    void (*flush)(void *impl, int64_t now_ns);
+    /* 1 while something is still queued (NULL: never). */
+    int (*pending)(const void *impl);
+    /* "tcp 127.0.0.1:29536 bus can0", for the start-up line. */
+    void (*describe)(const void *impl, char *buf, size_t size);
+    /* The counters, one "omnisim serve: NAME key=value ..." line. */
+    void (*print_stats)(const void *impl, FILE *out);
+    void (*close)(void *impl);
+} serve_transport_ops;
 
-/* Opens path for writing (truncates). Returns 0, or -1 with a message in err. */
-int candump_log_open(candump_log *log, const char *path, const char *iface, char *err,
-                     size_t err_size);
-/* One line: "(SECONDS.MICROSECONDS) IFACE ID#DATA", stamp in microseconds. */
-void candump_log_frame(candump_log *log, const omni_can_frame *f, uint64_t stamp_us);
-/* Formats "ID#DATA" (candump's compact form) into buf (at least 32 bytes). */
-void candump_format(char *buf, size_t size, const omni_can_frame *f);
-/* Flushes and closes; returns 0, or -1 if a write failed. */
-int candump_log_close(candump_log *log);
+typedef struct {
+    const serve_transport_ops *ops;
+    void *impl;
+} serve_transport;
+
+/* The TCP transport on "[HOST:]PORT" (see tcp_server_open). */
+int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus, int max_clients,
+                        size_t queue_bytes, char *err, size_t err_size);
+/* The SocketCAN transport on iface (see socketcan_open). */
+int serve_transport_socketcan(serve_transport *t, const char *iface, char *err, size_t err_size);
+/* Closes the transport (safe on one that never opened). */
+static inline void serve_transport_close(serve_transport *t)
+{
+    if (t->ops != NULL)
+        t->ops->close(t->impl);
+    t->ops = NULL;
+    t->impl = NULL;
+}
 
 /* ---- TCP: socketcand rawmode -------------------------------------------- */
 

@@ -1,0 +1,321 @@
+/*
+ * `omnisim serve`: the simulation as a node on a CAN bus, over TCP (the
+ * socketcand rawmode subset) or a SocketCAN interface, in soft real time,
+ * as fast as possible, or in lockstep with Sync frames (docs/serve.md).
+ * This file reads the options and puts the session together: the plant
+ * (serve/plant.h), the profile (serve/profile.h), the transport
+ * (serve/transport.h) and the clock (serve/session.c).
+ */
+#include "serve/serve.h"
+
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <omnisim/omnisim.h>
+
+#include "scenario.h"
+#include "serve/can_dbc.h"
+#include "serve/session.h"
+#include "util/clock.h"
+#include "util/options.h"
+#include "util/parse.h"
+#include "util/status.h"
+
+#if defined(__linux__)
+#include <sched.h>
+#include <sys/prctl.h>
+#endif
+
+#define MAX_SETS 256
+
+static const char serve_usage[] =
+    "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE)\n"
+    "           [--clock realtime|fast|lockstep] [--speed X] [--node N] [--period S]\n"
+    "           [--timeout S] [--bus NAME] [--duration S] [--log FILE]\n"
+    "           [--set SECTION.KEY=VALUE]... [--max-clients N] [--queue BYTES]\n"
+    "       omnisim serve --dbc [--node N]\n"
+    "Serves the simulated robot as a CAN node (docs/serve.md). Set-points come from\n"
+    "CAN; runs until SIGINT/SIGTERM or --duration S of simulated time.\n";
+
+typedef struct {
+    const char *scenario_path, *tcp_spec, *iface, *log_path, *bus;
+    const char *sets[MAX_SETS];
+    size_t set_count;
+    long node_id, max_clients, queue_bytes;
+    double speed, period, timeout, duration;
+    int clock, want_dbc;
+} serve_options;
+
+enum {
+    OPT_DBC = 1, OPT_TCP, OPT_CAN, OPT_CLOCK, OPT_SPEED, OPT_NODE, OPT_PERIOD, OPT_TIMEOUT,
+    OPT_DURATION, OPT_BUS, OPT_LOG, OPT_SET, OPT_MAX_CLIENTS, OPT_QUEUE
+};
+
+static const cli_option serve_option_table[] = {
+    {"--dbc", NULL, OPT_DBC, 0},
+    {"--tcp", NULL, OPT_TCP, 1},
+    {"--can", NULL, OPT_CAN, 1},
+    {"--clock", NULL, OPT_CLOCK, 1},
+    {"--speed", NULL, OPT_SPEED, 1},
+    {"--node", NULL, OPT_NODE, 1},
+    {"--period", NULL, OPT_PERIOD, 1},
+    {"--timeout", NULL, OPT_TIMEOUT, 1},
+    {"--duration", NULL, OPT_DURATION, 1},
+    {"--bus", NULL, OPT_BUS, 1},
+    {"--log", NULL, OPT_LOG, 1},
+    {"--set", NULL, OPT_SET, 1},
+    {"--max-clients", NULL, OPT_MAX_CLIENTS, 1},
+    {"--queue", NULL, OPT_QUEUE, 1},
+    {NULL, NULL, 0, 0},
+};
+
+/* One option's value into o; 0, or -1 when it is out of its range. */
+static int take_option(serve_options *o, int id, const char *val)
+{
+    switch (id) {
+    case OPT_DBC: o->want_dbc = 1; return 0;
+    case OPT_TCP: o->tcp_spec = val; return 0;
+    case OPT_CAN: o->iface = val; return 0;
+    case OPT_LOG: o->log_path = val; return 0;
+    case OPT_CLOCK:
+        for (int c = 0; c < 3; c++)
+            if (strcmp(val, serve_clock_names[c]) == 0) {
+                o->clock = c;
+                return 0;
+            }
+        return -1;
+    case OPT_SPEED: return parse_real(val, &o->speed) != 0 || !(o->speed > 0.0) || o->speed > 1e6 ? -1 : 0;
+    case OPT_NODE: return parse_long(val, 0, (long)OMNI_CAN_NODE_MAX, &o->node_id);
+    case OPT_PERIOD: return parse_real(val, &o->period) != 0 || !(o->period > 0.0) ? -1 : 0;
+    case OPT_TIMEOUT: return parse_real(val, &o->timeout) != 0 || o->timeout < 0.0 ? -1 : 0;
+    case OPT_DURATION: return parse_real(val, &o->duration) != 0 || !(o->duration > 0.0) ? -1 : 0;
+    case OPT_BUS:
+        o->bus = val;
+        return *val == '\0' || strlen(val) >= 64 || strpbrk(val, " <>\t\r\n") != NULL ? -1 : 0;
+    case OPT_MAX_CLIENTS: return parse_long(val, 1, 1024, &o->max_clients);
+    case OPT_QUEUE: return parse_long(val, 1024, 64L << 20, &o->queue_bytes);
+    default: return -1;
+    }
+}
+
+/* Returns -1 when the options are good, else the exit status. */
+static int parse_options(serve_options *o, int argc, char **argv)
+{
+    *o = (serve_options){.node_id = -1, .max_clients = 32, .queue_bytes = 65536, .speed = 1.0,
+                         .period = -1.0, .timeout = -1.0, .duration = -1.0,
+                         .clock = SERVE_CLOCK_REALTIME};
+    option_reader r;
+    option_reader_init(&r, argc, argv, "serve", serve_usage);
+    const char *val;
+    int id;
+    while ((id = option_next(&r, serve_option_table, &val)) != OPTION_END) {
+        if (id == OPTION_HELP)
+            return EXIT_DONE;
+        if (id == OPTION_ERROR)
+            return EXIT_BAD_INPUT;
+        if (id == OPTION_POSITIONAL) {
+            if (o->scenario_path != NULL)
+                return option_usage_error(&r, "serve: one scenario only (%s)", val);
+            o->scenario_path = val;
+        } else if (id == OPT_SET) {
+            if (o->set_count == MAX_SETS)
+                return option_usage_error(&r, "serve: more than %d --set options", MAX_SETS);
+            o->sets[o->set_count++] = val;
+        } else if (take_option(o, id, val) != 0) {
+            return option_usage_error(&r, "serve: %s %s: bad value",
+                                      option_name(serve_option_table, id), val);
+        }
+    }
+    if (!o->want_dbc && (o->scenario_path == NULL || (o->tcp_spec == NULL) == (o->iface == NULL)))
+        return option_usage_error(&r, "serve: a scenario and exactly one of --tcp or --can are needed");
+    return -1;
+}
+
+static volatile sig_atomic_t stop_signal = 0;
+
+static void on_signal(int sig) { stop_signal = sig; }
+
+/* SIGINT/SIGTERM are blocked except inside ppoll(), so none is lost between
+ * the check of stop_signal and the wait; *run_mask is the mask for ppoll. */
+static void catch_signals(sigset_t *blocked, sigset_t *run_mask)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    signal(SIGPIPE, SIG_IGN);
+    sigemptyset(blocked);
+    sigaddset(blocked, SIGINT);
+    sigaddset(blocked, SIGTERM);
+    sigprocmask(SIG_BLOCK, blocked, run_mask);
+    sigdelset(run_mask, SIGINT);
+    sigdelset(run_mask, SIGTERM);
+}
+
+/* The realtime clock wakes within 1 ns, not 50 us, and takes a real-time
+ * priority where the system grants one (root, or an rtprio limit): the loop
+ * sleeps most of each tick, so it cannot starve others, and it is then woken
+ * ahead of ordinary work. Without it, ordinary priority. */
+static int realtime_scheduling(void)
+{
+#if defined(__linux__) && defined(PR_SET_TIMERSLACK)
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+#endif
+#if defined(__linux__)
+    struct sched_param priority = {.sched_priority = 10};
+    return sched_setscheduler(0, SCHED_FIFO, &priority) == 0;
+#else
+    return 0;
+#endif
+}
+
+/* The scenario, the model and its initial state. Returns 0 or the exit status. */
+static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
+{
+    char err[1024];
+    if (scenario_load(sc, o->scenario_path, o->sets, o->set_count, err, sizeof err) != 0) {
+        fprintf(stderr, "%s\n", err);
+        return EXIT_BAD_INPUT;
+    }
+    omni_error e;
+    if (omni_model_init(&p->m, &sc->params, &e) != OMNI_OK) {
+        fprintf(stderr, "%s: [%s] %s: %s\n", o->scenario_path, e.section != NULL ? e.section : "?",
+                e.key != NULL ? e.key : "?", e.message != NULL ? e.message : "bad parameter");
+        return EXIT_BAD_INPUT;
+    }
+    p->sc = sc;
+    p->dt = scenario_step_seconds(&p->m.p);
+    omni_reset(&p->m, &p->s);
+    omni_inputs_init(&p->m, &p->in);
+    omni_inputs_init(&p->m, &p->ext);
+    if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
+        fprintf(stderr, "omnisim serve: warning: controller.type = none: CAN set-points have "
+                        "no effect (terminal voltages stay 0)\n");
+    return 0;
+}
+
+/* The profile, the transport and the log around the plant. Returns 0 or the exit status. */
+static int open_bus(serve_session *x, const serve_options *o)
+{
+    const scenario *sc = x->plant.sc;
+    char err[1024];
+    unsigned node = o->node_id >= 0 ? (unsigned)o->node_id : (unsigned)sc->can_node;
+    double period = o->period > 0.0 ? o->period : sc->can_period;
+    double timeout = o->timeout >= 0.0 ? o->timeout : sc->can_timeout;
+    if (serve_profile_omnisim(&x->profile, &x->plant, node, period, timeout, err, sizeof err) != 0)
+        return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
+    const char *bus = o->bus != NULL ? o->bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
+    int rc = o->tcp_spec != NULL
+                 ? serve_transport_tcp(&x->transport, o->tcp_spec, bus, (int)o->max_clients,
+                                       (size_t)o->queue_bytes, err, sizeof err)
+                 : serve_transport_socketcan(&x->transport, o->iface, err, sizeof err);
+    if (rc != 0)
+        return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
+    x->fds = calloc(x->transport.ops->max_fds(x->transport.impl), sizeof *x->fds);
+    if (x->fds == NULL)
+        return fputs("omnisim serve: out of memory\n", stderr), EXIT_BAD_INPUT;
+    if (o->log_path != NULL && candump_log_open(&x->log, o->log_path, o->iface != NULL ? o->iface : bus,
+                                                err, sizeof err) != 0)
+        return fprintf(stderr, "omnisim serve: --log %s\n", err), EXIT_BAD_INPUT;
+    return 0;
+}
+
+static void print_summary(const serve_session *x, int64_t wall_ns)
+{
+    const serve_plant *p = &x->plant;
+    const char *why = x->failed ? "the simulation failed"
+                      : x->done ? "duration reached"
+                      : stop_signal == SIGTERM ? "SIGTERM"
+                      : stop_signal == SIGINT  ? "SIGINT"
+                                               : "stopped";
+    fprintf(stderr, "omnisim serve: stopped (%s) at t=%.6f s (simulated) after %.3f s (wall)\n",
+            why, (double)p->s.step * p->dt, (double)wall_ns / 1e9);
+    fprintf(stderr,
+            "omnisim serve: final x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
+            omni_to_double(p->s.pose[0]), omni_to_double(p->s.pose[1]), omni_to_double(p->s.pose[2]),
+            omni_to_double(p->s.vel[0]), omni_to_double(p->s.vel[1]), omni_to_double(p->s.vel[2]));
+    x->profile.ops->print_stats(x->profile.impl, stderr);
+    x->transport.ops->print_stats(x->transport.impl, stderr);
+    if (x->clock == SERVE_CLOCK_REALTIME)
+        fprintf(stderr,
+                "omnisim serve: realtime speed=%g ticks=%llu overruns=%llu resyncs=%llu "
+                "late_p50_us=%.0f late_p99_us=%.0f late_max_us=%.1f priority=%s\n",
+                x->speed, (unsigned long long)x->ticks, (unsigned long long)x->overruns,
+                (unsigned long long)x->resyncs, serve_session_late_percentile_us(x, 0.50),
+                serve_session_late_percentile_us(x, 0.99), (double)x->late_max_ns / 1e3,
+                x->rt_priority ? "fifo" : "normal");
+    if (x->log.f != NULL)
+        fprintf(stderr, "omnisim serve: log lines=%llu\n", (unsigned long long)x->log.lines);
+    if (x->failed)
+        fprintf(stderr, "omnisim serve: the simulation failed: %s\n",
+                x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
+}
+
+/* Runs the opened session to its end; returns the exit status. */
+static int serve_until_stopped(serve_session *x, const serve_options *o)
+{
+    sigset_t blocked;
+    catch_signals(&blocked, &x->run_mask);
+    if (x->clock == SERVE_CLOCK_REALTIME)
+        x->rt_priority = realtime_scheduling();
+    char where[256];
+    x->transport.ops->describe(x->transport.impl, where, sizeof where);
+    fprintf(stderr, "omnisim serve: %s node %u clock %s\n", where,
+            x->profile.ops->node(x->profile.impl), serve_clock_names[x->clock]);
+    fflush(stderr);
+
+    int64_t start = monotonic_ns();
+    serve_session_run(x);
+    print_summary(x, monotonic_ns() - start);
+    int status = x->failed ? EXIT_SIM_FAILED : EXIT_DONE;
+    if (candump_log_close(&x->log) != 0) {
+        fprintf(stderr, "omnisim serve: --log %s: write failed\n", o->log_path);
+        status = EXIT_SIM_FAILED;
+    }
+    sigprocmask(SIG_UNBLOCK, &blocked, NULL);
+    return status;
+}
+
+int cmd_serve(int argc, char **argv)
+{
+    serve_options o;
+    int status = parse_options(&o, argc, argv);
+    if (status >= 0)
+        return status;
+    if (o.want_dbc) {
+        can_dbc_write(stdout, o.node_id < 0 ? 1u : (unsigned)o.node_id);
+        return fflush(stdout) == 0 ? EXIT_DONE : EXIT_BAD_INPUT;
+    }
+    serve_session *x = calloc(1, sizeof *x);
+    scenario *sc = calloc(1, sizeof *sc);
+    if (x == NULL || sc == NULL) {
+        free(x);
+        free(sc);
+        fputs("omnisim serve: out of memory\n", stderr);
+        return EXIT_BAD_INPUT;
+    }
+    x->clock = o.clock;
+    x->speed = o.speed;
+    x->stop_signal = &stop_signal;
+    status = open_plant(&x->plant, sc, &o);
+    if (status == 0 && o.duration > 0.0) {
+        x->has_end = 1;
+        x->end_step = (uint64_t)ceil(o.duration / x->plant.dt - 1e-9);
+    }
+    if (status == 0)
+        status = open_bus(x, &o);
+    if (status == 0)
+        status = serve_until_stopped(x, &o);
+    candump_log_close(&x->log);
+    serve_transport_close(&x->transport);
+    serve_profile_close(&x->profile);
+    free(x->fds);
+    free(x);
+    free(sc);
+    return status;
+}

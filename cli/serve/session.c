@@ -1,0 +1,216 @@
+/* The clocks and the event loop of `omnisim serve` (session.h). */
+#define _GNU_SOURCE /* ppoll */
+#include "serve/session.h"
+
+#include <errno.h>
+#include <math.h>
+#include <time.h>
+
+#include "util/clock.h"
+
+const char *const serve_clock_names[3] = {"realtime", "fast", "lockstep"};
+
+#define RESYNC_NS 200000000    /* realtime: more than 200 ms behind re-anchors the clock */
+#define MIN_TICK_WALL_S 0.0005 /* realtime: a tick is at least 0.5 ms of wall time */
+#define DRAIN_NS 200000000     /* at the end, up to 200 ms to send what is queued */
+
+static int stopped(const serve_session *x)
+{
+    return *x->stop_signal != 0;
+}
+
+static int running(const serve_session *x)
+{
+    return !stopped(x) && x->failed == 0 && !x->done;
+}
+
+/* The profile's frames: to the log and the bus. */
+static void emit(void *ctx, const omni_can_frame *f)
+{
+    serve_session *x = ctx;
+    uint64_t us = serve_plant_stamp_us(&x->plant);
+    candump_log_frame(&x->log, f, us);
+    x->transport.ops->send(x->transport.impl, f, us, -1);
+}
+
+static void run_steps(serve_session *x, uint64_t n)
+{
+    serve_plant *p = &x->plant;
+    for (uint64_t i = 0; i < n && x->failed == 0 && !x->done; i++) {
+        if (x->has_end && p->s.step >= x->end_step) {
+            x->done = 1;
+            break;
+        }
+        if (p->sc->external_count > 0) {
+            scenario_inputs_at(p->sc, (double)p->s.step * p->dt, &p->ext);
+            p->in.force[0] = p->ext.force[0];
+            p->in.force[1] = p->ext.force[1];
+            p->in.torque = p->ext.torque;
+        }
+        x->profile.ops->before_step(x->profile.impl, p);
+        int rc = omni_control(&p->m, &p->s, &p->in);
+        if (rc == OMNI_OK)
+            rc = omni_advance(&p->m, &p->s, &p->in);
+        if (rc != OMNI_OK) {
+            x->failed = rc;
+            break;
+        }
+        x->profile.ops->after_step(x->profile.impl, p, emit, x);
+    }
+    if (x->has_end && p->s.step >= x->end_step)
+        x->done = 1;
+}
+
+/* A frame from the bus: logged, relayed to the other peers, given to the profile. */
+static void on_frame(void *ctx, const omni_can_frame *f, int source)
+{
+    serve_session *x = ctx;
+    uint64_t us = serve_plant_stamp_us(&x->plant);
+    candump_log_frame(&x->log, f, us);
+    if (x->transport.ops->relay != NULL)
+        x->transport.ops->relay(x->transport.impl, f, us, source);
+    uint64_t steps = x->profile.ops->receive(x->profile.impl, &x->plant, f, emit, x);
+    if (steps > 0 && x->clock == SERVE_CLOCK_LOCKSTEP)
+        run_steps(x, steps);
+}
+
+static struct timespec timespec_of(int64_t ns)
+{
+    struct timespec ts = {(time_t)(ns / 1000000000), (long)(ns % 1000000000)};
+    return ts;
+}
+
+/* Waits for I/O up to timeout_ns (< 0: no limit) and handles it. */
+static void poll_io(serve_session *x, int64_t timeout_ns)
+{
+    const serve_transport_ops *t = x->transport.ops;
+    int64_t now = monotonic_ns(), wake = -1;
+    size_t n = t->pollfds(x->transport.impl, x->fds, now, &wake);
+    if (wake >= 0) {
+        int64_t until = wake > now ? wake - now : 0;
+        if (timeout_ns < 0 || until < timeout_ns)
+            timeout_ns = until;
+    }
+    struct timespec ts = timespec_of(timeout_ns >= 0 ? timeout_ns : 0);
+    if (ppoll(x->fds, (nfds_t)n, timeout_ns >= 0 ? &ts : NULL, &x->run_mask) <= 0)
+        return;
+    t->handle(x->transport.impl, x->fds, n, monotonic_ns(), on_frame, x);
+}
+
+static void flush_io(serve_session *x)
+{
+    if (x->transport.ops->flush != NULL)
+        x->transport.ops->flush(x->transport.impl, monotonic_ns());
+}
+
+static int64_t wall_of_step(const serve_session *x, uint64_t step)
+{
+    return (int64_t)((double)step * x->plant.dt / x->speed * 1e9);
+}
+
+static void record_lateness(serve_session *x, int64_t late)
+{
+    if (late < 0)
+        late = 0;
+    if (late > x->late_max_ns)
+        x->late_max_ns = late;
+    int64_t us = late / 1000;
+    x->late_hist[us < SERVE_LATE_BINS_US ? us : SERVE_LATE_BINS_US]++;
+    x->ticks++;
+}
+
+double serve_session_late_percentile_us(const serve_session *x, double p)
+{
+    if (x->ticks == 0)
+        return 0.0;
+    uint64_t want = (uint64_t)ceil(p * (double)x->ticks);
+    uint64_t acc = 0;
+    for (int i = 0; i <= SERVE_LATE_BINS_US; i++) {
+        acc += x->late_hist[i];
+        if (acc >= want)
+            return i < SERVE_LATE_BINS_US ? (double)i : (double)x->late_max_ns / 1e3;
+    }
+    return (double)x->late_max_ns / 1e3;
+}
+
+/* Absolute deadlines on CLOCK_MONOTONIC; a batch of steps per tick of at
+ * least MIN_TICK_WALL_S; far behind, the clock is re-anchored. */
+static void loop_realtime(serve_session *x)
+{
+    uint64_t batch = (uint64_t)floor(MIN_TICK_WALL_S * x->speed / x->plant.dt);
+    if (batch < 1)
+        batch = 1;
+    int64_t tick_ns = wall_of_step(x, batch);
+    int64_t t0 = monotonic_ns() - wall_of_step(x, x->plant.s.step);
+    while (running(x)) {
+        int64_t deadline = t0 + wall_of_step(x, x->plant.s.step + batch);
+        int64_t now = monotonic_ns();
+        while (now < deadline && !stopped(x)) {
+            poll_io(x, deadline - now);
+            now = monotonic_ns();
+        }
+        if (stopped(x))
+            break;
+        int64_t late = now - deadline;
+        record_lateness(x, late);
+        if (late > tick_ns)
+            x->overruns++;
+        if (late > RESYNC_NS) {
+            x->resyncs++;
+            t0 += late;
+        }
+        run_steps(x, batch);
+        flush_io(x);
+    }
+}
+
+static void loop_fast(serve_session *x)
+{
+    const omni_model *m = &x->plant.m;
+    uint64_t batch = m->steps_per_tick > 0 ? (uint64_t)m->steps_per_tick : 1u;
+    while (running(x)) {
+        poll_io(x, 0);
+        run_steps(x, batch);
+        flush_io(x);
+    }
+}
+
+static void loop_lockstep(serve_session *x)
+{
+    while (running(x))
+        poll_io(x, -1);
+}
+
+/* Gives clients a short while to take what is still queued for them. */
+static void drain(serve_session *x)
+{
+    const serve_transport_ops *t = x->transport.ops;
+    if (t->pending == NULL)
+        return;
+    int64_t end = monotonic_ns() + DRAIN_NS;
+    for (;;) {
+        int64_t now = monotonic_ns();
+        t->flush(x->transport.impl, now);
+        if (!t->pending(x->transport.impl) || now >= end)
+            break;
+        int64_t wake;
+        size_t n = t->pollfds(x->transport.impl, x->fds, now, &wake);
+        for (size_t i = 0; i < n; i++)
+            x->fds[i].events &= (short)~POLLIN;
+        struct timespec ts = timespec_of(end - now);
+        if (ppoll(x->fds, (nfds_t)n, &ts, &x->run_mask) < 0 && errno != EINTR)
+            break;
+        t->handle(x->transport.impl, x->fds, n, monotonic_ns(), on_frame, x);
+    }
+}
+
+void serve_session_run(serve_session *x)
+{
+    if (x->clock == SERVE_CLOCK_REALTIME)
+        loop_realtime(x);
+    else if (x->clock == SERVE_CLOCK_FAST)
+        loop_fast(x);
+    else
+        loop_lockstep(x);
+    drain(x);
+}

@@ -1,0 +1,54 @@
+/* One `omnisim serve` run: a plant, a profile and a transport, driven by one
+ * of three clocks in one ppoll() loop on one thread.
+ *
+ * Per model step: the profile's before_step (watchdog), omni_control(),
+ * omni_advance(), the profile's after_step (telemetry when due). Frames that
+ * arrive are applied at once to the inputs, so the next controller tick uses
+ * them; in lockstep a Sync frame runs the steps it asks for. */
+#ifndef OMNISIM_CLI_SERVE_SESSION_H
+#define OMNISIM_CLI_SERVE_SESSION_H
+
+#include <poll.h>
+#include <signal.h>
+#include <stdint.h>
+
+#include "serve/candump_log.h"
+#include "serve/plant.h"
+#include "serve/profile.h"
+#include "serve/transport.h"
+
+enum { SERVE_CLOCK_REALTIME = 0, SERVE_CLOCK_FAST = 1, SERVE_CLOCK_LOCKSTEP = 2 };
+extern const char *const serve_clock_names[3];
+
+#define SERVE_LATE_BINS_US 20000 /* lateness histogram: 1 us bins up to 20 ms */
+
+typedef struct {
+    serve_plant plant;
+    serve_profile profile;
+    serve_transport transport;
+    candump_log log;
+    int clock;
+    double speed;
+    uint64_t end_step;
+    int has_end;
+    int failed;  /* omni_* error code that stopped the run, 0 if none */
+    int done;    /* --duration reached */
+    struct pollfd *fds;
+    sigset_t run_mask; /* the mask during ppoll: SIGINT/SIGTERM deliverable */
+    volatile sig_atomic_t *stop_signal;
+
+    /* realtime statistics */
+    uint64_t ticks, overruns, resyncs;
+    int rt_priority; /* SCHED_FIFO granted */
+    int64_t late_max_ns;
+    uint32_t late_hist[SERVE_LATE_BINS_US + 1]; /* the last bin for >= 20 ms */
+} serve_session;
+
+/* Runs the session's clock until the duration, a signal or a failure, then
+ * gives clients a short while to take what is still queued. */
+void serve_session_run(serve_session *x);
+
+/* The p-quantile of the realtime tick lateness, us. */
+double serve_session_late_percentile_us(const serve_session *x, double p);
+
+#endif
