@@ -5,55 +5,65 @@
 
 #define SIG16(name, unit, start, scale) {name, unit, start, 16, 1, OMNI_R(scale)}
 
+/* Indexed by enum omni_can_msg: each entry names its message, so the table
+ * cannot drift from the enum; signals past signal_count are left zero. */
 const omni_can_msg_info omni_can_msgs[OMNI_CAN_MSG_COUNT] = {
-    {"WheelSpeedCmd", 0x110, 1, 1, 8, 4,
-     {SIG16("Wheel1", "rad/s", 0, 0.01), SIG16("Wheel2", "rad/s", 16, 0.01),
-      SIG16("Wheel3", "rad/s", 32, 0.01), SIG16("Wheel4", "rad/s", 48, 0.01)},
-     "Wheel speed set-points (wheel side); unused wheels ignored"},
-    {"VelocityCmd", 0x120, 1, 1, 6, 3,
-     {SIG16("Vx", "m/s", 0, 0.001), SIG16("Vy", "m/s", 16, 0.001),
-      SIG16("Omega", "rad/s", 32, 0.001), {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "Body velocity set-point in the robot frame (x forward, y left)"},
-    {"DriveControl", 0x130, 1, 1, 1, 1,
-     {{"Command", "", 0, 8, 0, OMNI_R(1)}, {0, 0, 0, 0, 0, OMNI_R(0)},
-      {0, 0, 0, 0, 0, OMNI_R(0)}, {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "0 disable (coast), 1 enable, 2 reset pose"},
-    {"Request", 0x1F0, 1, 1, 1, 1,
-     {{"Message", "", 0, 8, 0, OMNI_R(1)}, {0, 0, 0, 0, 0, OMNI_R(0)},
-      {0, 0, 0, 0, 0, OMNI_R(0)}, {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "Send the telemetry message whose ID has this low byte now"},
-    {"Sync", 0x080, 0, 1, 0, 0,
-     {{0, 0, 0, 0, 0, OMNI_R(0)}, {0, 0, 0, 0, 0, OMNI_R(0)},
-      {0, 0, 0, 0, 0, OMNI_R(0)}, {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "Lockstep clock: each one advances the simulation by one telemetry period"},
-    {"WheelSpeed", 0x140, 1, 0, 8, 4,
-     {SIG16("Wheel1", "rad/s", 0, 0.01), SIG16("Wheel2", "rad/s", 16, 0.01),
-      SIG16("Wheel3", "rad/s", 32, 0.01), SIG16("Wheel4", "rad/s", 48, 0.01)},
-     "Wheel speeds as the encoders measure them (wheel side)"},
-    {"MotorCurrent", 0x150, 1, 0, 8, 4,
-     {SIG16("Motor1", "A", 0, 0.001), SIG16("Motor2", "A", 16, 0.001),
-      SIG16("Motor3", "A", 32, 0.001), SIG16("Motor4", "A", 48, 0.001)},
-     "Armature currents"},
-    {"MotorVoltage", 0x160, 1, 0, 8, 4,
-     {SIG16("Motor1", "V", 0, 0.001), SIG16("Motor2", "V", 16, 0.001),
-      SIG16("Motor3", "V", 32, 0.001), SIG16("Motor4", "V", 48, 0.001)},
-     "Terminal voltages after the driver limits"},
-    {"Pose", 0x170, 1, 0, 6, 3,
-     {SIG16("X", "m", 0, 0.001), SIG16("Y", "m", 16, 0.001), SIG16("Heading", "rad", 32, 0.0001),
-      {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "Pose in the world frame; heading wrapped to (-pi, pi]"},
-    {"Twist", 0x180, 1, 0, 6, 3,
-     {SIG16("Vx", "m/s", 0, 0.001), SIG16("Vy", "m/s", 16, 0.001),
-      SIG16("Omega", "rad/s", 32, 0.001), {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "Body velocity in the robot frame"},
-    {"WheelSlip", 0x190, 1, 0, 8, 4,
-     {SIG16("Wheel1", "m/s", 0, 0.001), SIG16("Wheel2", "m/s", 16, 0.001),
-      SIG16("Wheel3", "m/s", 32, 0.001), SIG16("Wheel4", "m/s", 48, 0.001)},
-     "Slip velocity of each wheel: ground speed minus rim speed"},
-    {"Status", 0x1A0, 1, 0, 6, 3,
-     {{"SimTime", "s", 0, 32, 0, OMNI_R(0.001)}, {"Flags", "", 32, 8, 0, OMNI_R(1)},
-      {"RxErrors", "", 40, 8, 0, OMNI_R(1)}, {0, 0, 0, 0, 0, OMNI_R(0)}},
-     "Flags: bit0 enabled, bit1 voltage saturated, bit2 slipping, bit3 current limited"},
+    [OMNI_CAN_WHEEL_SPEED_CMD] = {
+        .name = "WheelSpeedCmd", .base = 0x110, .per_node = 1, .to_sim = 1, .length = 8, .signal_count = 4,
+        .signal = {SIG16("Wheel1", "rad/s", 0, 0.01), SIG16("Wheel2", "rad/s", 16, 0.01),
+                   SIG16("Wheel3", "rad/s", 32, 0.01), SIG16("Wheel4", "rad/s", 48, 0.01)},
+        .comment = "Wheel speed set-points (wheel side); unused wheels ignored"},
+    [OMNI_CAN_VELOCITY_CMD] = {
+        .name = "VelocityCmd", .base = 0x120, .per_node = 1, .to_sim = 1, .length = 6, .signal_count = 3,
+        .signal = {SIG16("Vx", "m/s", 0, 0.001), SIG16("Vy", "m/s", 16, 0.001),
+                   SIG16("Omega", "rad/s", 32, 0.001)},
+        .comment = "Body velocity set-point in the robot frame (x forward, y left)"},
+    [OMNI_CAN_DRIVE_CONTROL] = {
+        .name = "DriveControl", .base = 0x130, .per_node = 1, .to_sim = 1, .length = 1, .signal_count = 1,
+        .signal = {{"Command", "", 0, 8, 0, OMNI_R(1)}},
+        .comment = "0 disable (coast), 1 enable, 2 reset pose"},
+    [OMNI_CAN_REQUEST] = {
+        .name = "Request", .base = 0x1F0, .per_node = 1, .to_sim = 1, .length = 1, .signal_count = 1,
+        .signal = {{"Message", "", 0, 8, 0, OMNI_R(1)}},
+        .comment = "Send the telemetry message whose ID has this low byte now"},
+    [OMNI_CAN_SYNC] = {
+        .name = "Sync", .base = 0x080, .per_node = 0, .to_sim = 1, .length = 0, .signal_count = 0,
+        .comment = "Lockstep clock: each one advances the simulation by one telemetry period"},
+    [OMNI_CAN_WHEEL_SPEED] = {
+        .name = "WheelSpeed", .base = 0x140, .per_node = 1, .to_sim = 0, .length = 8, .signal_count = 4,
+        .signal = {SIG16("Wheel1", "rad/s", 0, 0.01), SIG16("Wheel2", "rad/s", 16, 0.01),
+                   SIG16("Wheel3", "rad/s", 32, 0.01), SIG16("Wheel4", "rad/s", 48, 0.01)},
+        .comment = "Wheel speeds as the encoders measure them (wheel side)"},
+    [OMNI_CAN_MOTOR_CURRENT] = {
+        .name = "MotorCurrent", .base = 0x150, .per_node = 1, .to_sim = 0, .length = 8, .signal_count = 4,
+        .signal = {SIG16("Motor1", "A", 0, 0.001), SIG16("Motor2", "A", 16, 0.001),
+                   SIG16("Motor3", "A", 32, 0.001), SIG16("Motor4", "A", 48, 0.001)},
+        .comment = "Armature currents"},
+    [OMNI_CAN_MOTOR_VOLTAGE] = {
+        .name = "MotorVoltage", .base = 0x160, .per_node = 1, .to_sim = 0, .length = 8, .signal_count = 4,
+        .signal = {SIG16("Motor1", "V", 0, 0.001), SIG16("Motor2", "V", 16, 0.001),
+                   SIG16("Motor3", "V", 32, 0.001), SIG16("Motor4", "V", 48, 0.001)},
+        .comment = "Terminal voltages after the driver limits"},
+    [OMNI_CAN_POSE] = {
+        .name = "Pose", .base = 0x170, .per_node = 1, .to_sim = 0, .length = 6, .signal_count = 3,
+        .signal = {SIG16("X", "m", 0, 0.001), SIG16("Y", "m", 16, 0.001),
+                   SIG16("Heading", "rad", 32, 0.0001)},
+        .comment = "Pose in the world frame; heading wrapped to (-pi, pi]"},
+    [OMNI_CAN_TWIST] = {
+        .name = "Twist", .base = 0x180, .per_node = 1, .to_sim = 0, .length = 6, .signal_count = 3,
+        .signal = {SIG16("Vx", "m/s", 0, 0.001), SIG16("Vy", "m/s", 16, 0.001),
+                   SIG16("Omega", "rad/s", 32, 0.001)},
+        .comment = "Body velocity in the robot frame"},
+    [OMNI_CAN_WHEEL_SLIP] = {
+        .name = "WheelSlip", .base = 0x190, .per_node = 1, .to_sim = 0, .length = 8, .signal_count = 4,
+        .signal = {SIG16("Wheel1", "m/s", 0, 0.001), SIG16("Wheel2", "m/s", 16, 0.001),
+                   SIG16("Wheel3", "m/s", 32, 0.001), SIG16("Wheel4", "m/s", 48, 0.001)},
+        .comment = "Slip velocity of each wheel: ground speed minus rim speed"},
+    [OMNI_CAN_STATUS] = {
+        .name = "Status", .base = 0x1A0, .per_node = 1, .to_sim = 0, .length = 6, .signal_count = 3,
+        .signal = {{"SimTime", "s", 0, 32, 0, OMNI_R(0.001)}, {"Flags", "", 32, 8, 0, OMNI_R(1)},
+                   {"RxErrors", "", 40, 8, 0, OMNI_R(1)}},
+        .comment = "Flags: bit0 enabled, bit1 voltage saturated, bit2 slipping, bit3 current limited"},
 };
 
 static int valid_msg(int msg) { return msg >= 0 && msg < OMNI_CAN_MSG_COUNT; }

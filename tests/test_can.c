@@ -62,6 +62,15 @@ START_TEST(test_ids)
     ck_assert_str_eq(omni_can_msgs[OMNI_CAN_VELOCITY_CMD].name, "VelocityCmd");
     ck_assert_str_eq(omni_can_msgs[OMNI_CAN_STATUS].signal[2].name, "RxErrors");
     ck_assert_int_eq(omni_can_msgs[OMNI_CAN_STATUS].length, 6);
+    /* every entry of the table filled in, its signals within its length, and
+     * the direction the enum's order promises (received first, then telemetry) */
+    for (int msg = 0; msg < OMNI_CAN_MSG_COUNT; msg++) {
+        const omni_can_msg_info *mi = &omni_can_msgs[msg];
+        ck_assert_msg(mi->name != NULL && mi->comment != NULL, "message %d has no table entry", msg);
+        ck_assert_int_eq(mi->to_sim, msg < OMNI_CAN_TELEMETRY_FIRST);
+        for (int k = 0; k < mi->signal_count; k++)
+            ck_assert_int_le(mi->signal[k].start + mi->signal[k].bits, 8 * mi->length);
+    }
 }
 END_TEST
 
