@@ -18,7 +18,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "scenario.h"
+#include "scenario/scenario.h"
 
 static double now(void)
 {

@@ -9,7 +9,7 @@
 #include "commands.h"
 #include "output.h"
 #include "plot.h"
-#include "scenario.h"
+#include "scenario/scenario.h"
 #include "util/clock.h"
 #include "util/message.h"
 #include "util/options.h"

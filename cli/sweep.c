@@ -37,7 +37,7 @@
 #include "commands.h"
 #include "numfmt.h"
 #include "output.h"
-#include "scenario.h"
+#include "scenario/scenario.h"
 
 #define SWEEP_MAX_SETS 256     /* --set options */
 #define SWEEP_MAX_KEYS 16      /* --vary options */

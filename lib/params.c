@@ -237,3 +237,56 @@ int omni_check_table_ranges(const omni_params *p, omni_error *err)
     }
     return OMNI_OK;
 }
+
+static int same(const char *a, const char *b)
+{
+    while (*a != '\0' && *a == *b) {
+        a++;
+        b++;
+    }
+    return *a == *b;
+}
+
+const omni_param_info *omni_param_find(const char *section, const char *key)
+{
+    for (size_t k = 0; k < omni_param_count; k++) {
+        const omni_param_info *info = &omni_param_table[k];
+        if (same(info->key, key) && same(info->section, section))
+            return info;
+    }
+    return NULL;
+}
+
+double omni_param_get(const omni_param_info *info, const omni_params *p, int wheel)
+{
+    if (info->kind == OMNI_PARAM_TABLE)
+        return NAN;
+    const void *field = field_of(info, p, wheel);
+    if (info->kind == OMNI_PARAM_ENUM)
+        return (double)*(const int *)field;
+    return stored_to_file(info, field);
+}
+
+const char *omni_param_set(const omni_param_info *info, omni_params *p, int wheel, double value)
+{
+    if (info->kind == OMNI_PARAM_TABLE)
+        return "is a table, not a number";
+    if (!isfinite(value))
+        return "is not a finite number";
+    if (info->kind == OMNI_PARAM_ENUM) {
+        int count = 0;
+        while (info->names[count] != NULL)
+            count++;
+        if (floor(value) < value || value < 0.0 || value >= (double)count)
+            return "is not one of its names";
+        *(int *)omni_param_field(info, p, wheel) = (int)value;
+        return NULL;
+    }
+    const char *why = omni_param_range_error(info, value);
+    if (why != NULL)
+        return why;
+    if (info->kind == OMNI_PARAM_INT && (floor(value) < value || floor(value) > value))
+        return "must be a whole number";
+    set_from_file(info, omni_param_field(info, p, wheel), value);
+    return NULL;
+}

@@ -145,6 +145,42 @@ START_TEST(every_table_entry_is_consistent)
 }
 END_TEST
 
+START_TEST(get_and_set_by_key)
+{
+    omni_params p;
+    omni_default_params(&p, 3);
+    const omni_param_info *mass = omni_param_find("robot", "mass");
+    ck_assert_ptr_nonnull(mass);
+    ck_assert_ptr_null(omni_param_find("robot", "mas"));
+    ck_assert_ptr_null(omni_param_find("wheel", "mass"));
+    ck_assert_double_eq_tol(omni_param_get(mass, &p, 0), 17.0, 1e-6);
+    ck_assert_ptr_null(omni_param_set(mass, &p, 0, 20.5));
+    ck_assert_double_eq_tol(omni_to_double(p.mass), 20.5, 1e-6);
+    /* refused values leave the parameters as they were */
+    ck_assert_ptr_nonnull(omni_param_set(mass, &p, 0, -1.0));
+    ck_assert_ptr_nonnull(omni_param_set(mass, &p, 0, NAN));
+    ck_assert_double_eq_tol(omni_to_double(p.mass), 20.5, 1e-6);
+    /* a wheel key, in the file's unit (degrees), for one wheel */
+    const omni_param_info *angle = omni_param_find("wheel", "angle_deg");
+    ck_assert_ptr_nonnull(angle);
+    ck_assert_ptr_null(omni_param_set(angle, &p, 1, 290.0));
+    ck_assert_double_eq_tol(omni_param_get(angle, &p, 1), 290.0, 1e-5);
+    ck_assert_double_eq_tol(omni_param_get(angle, &p, 0), 60.0, 1e-5);
+    /* integers must be whole, enums one of their names */
+    const omni_param_info *cpr = omni_param_find("encoder", "cpr");
+    ck_assert_ptr_nonnull(cpr);
+    ck_assert_ptr_nonnull(omni_param_set(cpr, &p, 0, 1000.5));
+    ck_assert_ptr_null(omni_param_set(cpr, &p, 0, 1024.0));
+    ck_assert_double_eq(omni_param_get(cpr, &p, 0), 1024.0);
+    const omni_param_info *model = omni_param_find("friction", "model");
+    ck_assert_ptr_nonnull(model);
+    ck_assert_ptr_nonnull(omni_param_set(model, &p, 0, 7.0));
+    ck_assert_ptr_null(omni_param_set(model, &p, 0, (double)OMNI_FRICTION_LINEAR));
+    ck_assert_int_eq(p.friction_model, OMNI_FRICTION_LINEAR);
+    ck_assert(isnan(omni_param_get(omni_param_find("friction", "table"), &p, 0)));
+}
+END_TEST
+
 Suite *suite_params(void)
 {
     Suite *s = suite_create("params");
@@ -152,6 +188,7 @@ Suite *suite_params(void)
     tcase_add_test(tc, defaults_match_the_model_page);
     tcase_add_test(tc, default_layouts);
     tcase_add_test(tc, every_table_entry_is_consistent);
+    tcase_add_test(tc, get_and_set_by_key);
     suite_add_tcase(s, tc);
     tc = tcase_create("check");
     tcase_add_test(tc, bad_parameters_are_named);

@@ -4,7 +4,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "scenario.h"
+#include "scenario/scenario.h"
 #include "suites.h"
 #include "test_util.h"
 

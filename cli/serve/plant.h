@@ -5,7 +5,7 @@
 
 #include <omnisim/omnisim.h>
 
-#include "scenario.h"
+#include "scenario/scenario.h"
 
 typedef struct {
     const scenario *sc;

@@ -16,7 +16,7 @@
 
 #include <omnisim/omnisim.h>
 
-#include "scenario.h"
+#include "scenario/scenario.h"
 #include "serve/can_dbc.h"
 #include "serve/session.h"
 #include "util/clock.h"

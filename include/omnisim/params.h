@@ -62,6 +62,22 @@ void *omni_param_field(const omni_param_info *info, omni_params *p, int wheel);
 #define omni_param_range_error OMNI_ABI(omni_param_range_error)
 const char *omni_param_range_error(const omni_param_info *info, double value);
 
+/* The entry of section.key: "robot", "mass"; wheel keys under "wheel" (for
+ * [wheel] and [wheel.N] alike). NULL when there is none. */
+#define omni_param_find OMNI_ABI(omni_param_find)
+const omni_param_info *omni_param_find(const char *section, const char *key);
+
+/* A parameter's value in the file's unit (degrees for angles; an enum's
+ * index; NAN for the table kind). wheel: 0-based, for wheel scopes. */
+#define omni_param_get OMNI_ABI(omni_param_get)
+double omni_param_get(const omni_param_info *info, const omni_params *p, int wheel);
+
+/* Sets a parameter from a value in the file's unit, range-checked (and, for
+ * integer and enum kinds, checked to be whole and in range). Returns NULL, or
+ * why not (then *p is unchanged). Not for the table kind. */
+#define omni_param_set OMNI_ABI(omni_param_set)
+const char *omni_param_set(const omni_param_info *info, omni_params *p, int wheel, double value);
+
 #ifdef __cplusplus
 }
 #endif
