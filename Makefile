@@ -7,6 +7,7 @@
 VERSION := $(shell sed -n 's/^\#define OMNISIM_VERSION "\(.*\)"/\1/p' include/omnisim/omnisim.h)
 ABI_VERSION := $(shell sed -n 's/^\#define OMNI_ABI_VERSION \([0-9]*\)/\1/p' include/omnisim/scalar.h)
 PREFIX ?= /usr/local
+LIBDIR ?= $(PREFIX)/lib
 DESTDIR ?=
 # The model's number type (docs/numeric.md): double (the host default),
 # float (-DOMNI_NUM_FLOAT, for an MCU with a single-precision FPU) or fixed
@@ -60,7 +61,7 @@ BENCH := $(BUILD)/bench/omnisim-bench
 .PHONY: all test test-unit test-sanitize test-float float-build test-fixed fixed-build test-sanitize-fixed bench \
         install uninstall clean deps
 
-all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc
+all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc $(BUILD)/omnisim.1
 
 # Header dependencies from the compiler (-MMD -MP): a change to a header
 # rebuilds what includes it, and nothing else.
@@ -95,8 +96,15 @@ $(BUILD)/libomnisim-cli.a: $(CLI_CORE_OBJ)
 $(CLI): $(BUILD)/cli/main.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
+SUBSTITUTE = sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' -e 's|@VERSION@|$(VERSION)|g' \
+                 -e 's|@NUM_CFLAGS@|$(NUM_CPPFLAGS)|g'
 $(BUILD)/omnisim.pc: omnisim.pc.in Makefile include/omnisim/omnisim.h
-	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' -e 's|@NUM_CFLAGS@|$(NUM_CPPFLAGS)|g' $< > $@
+	@mkdir -p $(dir $@)
+	$(SUBSTITUTE) $< > $@
+
+$(BUILD)/omnisim.1: man/omnisim.1 Makefile include/omnisim/omnisim.h
+	@mkdir -p $(dir $@)
+	$(SUBSTITUTE) $< > $@
 
 $(TEST_RUNNER): $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
@@ -110,8 +118,8 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 # then the suite against the float and the fixed-point builds (per-build
 # tolerances: tests/test_util.h), the fixed-point one under the sanitizers
 # too, then the Cortex-M images under qemu against the host builds of their
-# number types (test-mcu).
-test: test-unit test-sanitize test-float test-fixed test-sanitize-fixed test-mcu
+# number types (test-mcu), then the Debian packages (test-deb).
+test: test-unit test-sanitize test-float test-fixed test-sanitize-fixed test-mcu test-deb
 
 # Under the sanitizers OSMesa renders on one thread (LP_NUM_THREADS=0):
 # LeakSanitizer stops every thread at exit to scan, and with llvmpipe's
@@ -150,23 +158,47 @@ deps:
 	scripts/install-deps.sh
 
 install: all
-	install -d $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/include/omnisim \
-	    $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/omnisim/scenarios
-	install -m 644 $(LIBA) $(DESTDIR)$(PREFIX)/lib/
+	install -d $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(PREFIX)/include/omnisim \
+	    $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/omnisim/scenarios \
+	    $(DESTDIR)$(PREFIX)/share/man/man1 $(DESTDIR)$(PREFIX)/share/bash-completion/completions
+	install -m 644 $(LIBA) $(DESTDIR)$(LIBDIR)/
 	install -m 644 include/omnisim/*.h $(DESTDIR)$(PREFIX)/include/omnisim/
-	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' -e 's|@NUM_CFLAGS@|$(NUM_CPPFLAGS)|g' \
-	    omnisim.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/omnisim.pc
+	$(SUBSTITUTE) omnisim.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/omnisim.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
 	install -m 644 omnisim.dbc $(DESTDIR)$(PREFIX)/share/omnisim/
+	$(SUBSTITUTE) man/omnisim.1 > $(DESTDIR)$(PREFIX)/share/man/man1/omnisim.1
+	install -m 644 completion/omnisim $(DESTDIR)$(PREFIX)/share/bash-completion/completions/
 
 uninstall:
 	rm -rf $(DESTDIR)$(PREFIX)/include/omnisim $(DESTDIR)$(PREFIX)/share/omnisim
-	rm -f $(DESTDIR)$(PREFIX)/lib/libomnisim.a $(DESTDIR)$(PREFIX)/lib/pkgconfig/omnisim.pc \
-	    $(DESTDIR)$(PREFIX)/bin/omnisim
+	rm -f $(DESTDIR)$(LIBDIR)/libomnisim.a $(DESTDIR)$(LIBDIR)/pkgconfig/omnisim.pc \
+	    $(DESTDIR)$(PREFIX)/bin/omnisim $(DESTDIR)$(PREFIX)/share/man/man1/omnisim.1 \
+	    $(DESTDIR)$(PREFIX)/share/bash-completion/completions/omnisim
 
 clean:
 	rm -rf build build-*
+
+# ---- Debian package (debian/) ----------------------------------------------
+# `make deb` builds omnisim and libomnisim-dev with Debian's own tools, without
+# root, from a copy of the tree in build-deb/ (the changelog is written there
+# from the version), and runs lintian on them; `make test-deb` installs them
+# into a scratch root and uses them (tests/package/deb-test.sh).
+DEB_DIR := build-deb/omnisim-$(VERSION)
+.PHONY: deb test-deb
+deb:
+	rm -rf build-deb
+	mkdir -p $(DEB_DIR)
+	tar -cf - --exclude='./build' --exclude='./build-*' --exclude='./out' --exclude='./.git' . | \
+	    tar -C $(DEB_DIR) -xf -
+	scripts/deb-changelog.sh $(VERSION) CHANGELOG.md > $(DEB_DIR)/debian/changelog
+	cd $(DEB_DIR) && dpkg-buildpackage -us -uc -b --no-sign > ../dpkg-buildpackage.log 2>&1 || \
+	    { tail -40 ../dpkg-buildpackage.log; exit 1; }
+	lintian --fail-on error build-deb/*.changes
+	@ls build-deb/*.deb
+
+test-deb: deb
+	tests/package/deb-test.sh build-deb $(VERSION)
 
 # ---- Cortex-M images (docs/mcu.md) ------------------------------------------
 # `make mcu` cross-compiles the library for each target with its number type and

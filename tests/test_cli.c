@@ -350,7 +350,8 @@ START_TEST(install_and_link_the_readme_harness)
     static const char *const installed[] = {"usr/lib/libomnisim.a", "usr/include/omnisim/omnisim.h",
                                             "usr/include/omnisim/model.h", "usr/lib/pkgconfig/omnisim.pc",
                                             "usr/bin/omnisim", "usr/share/omnisim/scenarios/paper_fig5.ini",
-                                            "usr/share/omnisim/omnisim.dbc"};
+                                            "usr/share/omnisim/omnisim.dbc", "usr/share/man/man1/omnisim.1",
+                                            "usr/share/bash-completion/completions/omnisim"};
     for (size_t k = 0; k < sizeof installed / sizeof installed[0]; k++) {
         snprintf(path, sizeof path, "%s/stage/%s", tmp, installed[k]);
         ck_assert_msg(access(path, R_OK) == 0, "not installed: %s", installed[k]);
@@ -414,6 +415,77 @@ START_TEST(usage_and_version)
 }
 END_TEST
 
+/* The man page renders without a warning from man, names every option that
+ * each subcommand's --help lists, and carries the program's version. */
+START_TEST(man_page_renders_and_names_every_option)
+{
+    char build_dir[4096], cmd[16384];
+    snprintf(build_dir, sizeof build_dir, "%s", cli_path());
+    *strrchr(build_dir, '/') = '\0';
+    snprintf(cmd, sizeof cmd,
+             "LC_ALL=C.UTF-8 MANWIDTH=80 man --warnings -E UTF-8 -l -Tutf8 -Z '%s/omnisim.1' "
+             "2> '%s/warnings.txt' > /dev/null",
+             build_dir, tmp);
+    ck_assert_msg(run_shell(cmd) == 0, "man could not render omnisim.1");
+    char *warnings = tmp_file("warnings.txt");
+    ck_assert_msg(warnings[0] == '\0', "man warns: " MSG_TEXT, warnings);
+    free(warnings);
+    char page_path[4200];
+    snprintf(page_path, sizeof page_path, "%s/omnisim.1", build_dir);
+    char *page = read_whole_file(page_path, NULL);
+    ck_assert_ptr_nonnull(page);
+    ck_assert_msg(strstr(page, "\"omnisim " OMNISIM_VERSION "\"") != NULL, "the man page is not of version %s",
+                  OMNISIM_VERSION);
+    static const char *const commands[] = {"run", "check", "plot", "serve", "sweep", "merge"};
+    for (size_t c = 0; c < sizeof commands / sizeof commands[0]; c++) {
+        char args[64];
+        snprintf(args, sizeof args, "%s --help", commands[c]);
+        ck_assert_int_eq(omnisim("", args), 0);
+        char *help = tmp_file("out.txt");
+        for (char *p = strstr(help, "--"); p != NULL; p = strstr(p + 2, "--")) {
+            char option[64], roff[160];
+            size_t n = 2;
+            while (n < sizeof option - 1 && (p[n] == '-' || (p[n] >= 'a' && p[n] <= 'z')))
+                n++;
+            if (n == 2)
+                continue;
+            memcpy(option, p, n);
+            option[n] = '\0';
+            /* as roff writes it: every '-' as \- */
+            size_t used = 0;
+            for (size_t k = 0; k < n; k++) {
+                if (option[k] == '-')
+                    roff[used++] = '\\';
+                roff[used++] = option[k];
+            }
+            roff[used] = '\0';
+            ck_assert_msg(strstr(page, roff) != NULL, "omnisim %s --help lists %s, the man page does not",
+                          commands[c], option);
+        }
+        free(help);
+    }
+    free(page);
+}
+END_TEST
+
+/* The bash completion, run by bash-completion (tests/package/completion-test.sh). */
+START_TEST(bash_completion_offers_commands_options_and_keys)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd, "'%s/tests/package/completion-test.sh' '%s' '%s' > '%s/out.txt' 2>&1",
+             source_root(), cli_path(), source_root(), tmp);
+    int rc = run_shell(cmd);
+    char *out = tmp_file("out.txt");
+    if (rc == 77) {
+        skip_test(out);
+        free(out);
+        return;
+    }
+    ck_assert_msg(rc == 0, "completion: " MSG_TEXT, out);
+    free(out);
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -430,6 +502,8 @@ Suite *suite_cli(void)
     tcase_add_test(tc, missing_renderers_still_write_the_csv);
     tcase_add_test(tc, install_and_link_the_readme_harness);
     tcase_add_test(tc, usage_and_version);
+    tcase_add_test(tc, man_page_renders_and_names_every_option);
+    tcase_add_test(tc, bash_completion_offers_commands_options_and_keys);
     suite_add_tcase(s, tc);
     return s;
 }
