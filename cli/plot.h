@@ -8,7 +8,7 @@
 
 #include <stddef.h>
 
-#include "csv_read.h"
+#include "csv/csv_read.h"
 
 /* Results of plot_figure and plot_field. */
 #define PLOT_OK 0

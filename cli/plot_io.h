@@ -4,7 +4,7 @@
 
 #include <stddef.h>
 
-#include "csv_read.h"
+#include "csv/csv_read.h"
 #include "util/files.h"
 #include "util/message.h"
 

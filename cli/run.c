@@ -8,7 +8,7 @@
 #include <unistd.h>
 
 #include "commands.h"
-#include "output.h"
+#include "csv/csv_write.h"
 #include "plot.h"
 #include "scenario.h"
 

@@ -35,8 +35,8 @@
 #include <omnisim/metrics.h>
 
 #include "commands.h"
-#include "numfmt.h"
-#include "output.h"
+#include "csv/numfmt.h"
+#include "csv/csv_write.h"
 #include "scenario.h"
 
 #define SWEEP_MAX_SETS 256     /* --set options */

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "numfmt.h"
+#include "csv/numfmt.h"
 #include "suites.h"
 
 /* xorshift64*, fixed seed per test: the same values on every run. */

@@ -16,7 +16,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "csv_read.h"
+#include "csv/csv_read.h"
 #include "plot.h"
 #include "suites.h"
 #include "test_util.h"

@@ -19,7 +19,7 @@
  * (it never calls fesetround) and the x87 default of full 64-bit precision
  * (as on Linux x86-64).
  */
-#include "numfmt.h"
+#include "csv/numfmt.h"
 
 #include <float.h>
 #include <stdint.h>

@@ -4,9 +4,9 @@
 
 #include <stddef.h>
 
+#include "csv/columns.h"
+
 #define CSV_MAX_WHEELS 6
-#define CSV_BODY_COLUMNS 7  /* t, x, y, heading, vx, vy, omega */
-#define CSV_WHEEL_COLUMNS 7 /* w, w_set, slip, force, normal, current, voltage */
 
 /* A whole file: the header's names and every value, row after row. */
 typedef struct {
@@ -16,14 +16,19 @@ typedef struct {
     double *values;   /* row_count * column_count, row-major */
 } csv_table;
 
-/* Where the columns the plots need sit in a table. */
+/* Where each omnisim column (csv/columns.h) sits in a table: the members are
+ * t, x, y, heading, vx, vy, omega, and the arrays w, w_set, slip, force,
+ * normal, current, voltage, indexed by wheel (0 is wheel 1). */
+#define CSV_LAYOUT_BODY_(name, field, index, unit) size_t name;
+#define CSV_LAYOUT_WHEEL_(name, header, field, unit) size_t name[CSV_MAX_WHEELS];
 typedef struct {
     int wheel_count; /* 3..CSV_MAX_WHEELS, inferred from the header */
-    size_t t, x, y, heading, vx, vy, omega;
-    size_t w[CSV_MAX_WHEELS], w_set[CSV_MAX_WHEELS], slip[CSV_MAX_WHEELS];
-    size_t force[CSV_MAX_WHEELS], normal[CSV_MAX_WHEELS];
-    size_t current[CSV_MAX_WHEELS], voltage[CSV_MAX_WHEELS];
+    size_t t;
+    CSV_BODY_COLUMNS(CSV_LAYOUT_BODY_)
+    CSV_WHEEL_COLUMNS(CSV_LAYOUT_WHEEL_)
 } csv_layout;
+#undef CSV_LAYOUT_BODY_
+#undef CSV_LAYOUT_WHEEL_
 
 /* Reads a comma-separated file with one header row and at least one data row of
  * finite numbers ('.' as decimal point), every row as wide as the header, time
@@ -41,9 +46,8 @@ long csv_column(const csv_table *table, const char *name);
 /* The value at (row, column); both must be in range. */
 double csv_value(const csv_table *table, size_t row, size_t column);
 
-/* Finds the omnisim columns: t, x, y, heading, vx, vy, omega and, for wheels 1..n,
- * w{i}, w{i}_set, slip{i}, force{i}, normal{i}, current{i}, voltage{i}, n being the
- * number of consecutive w{i} columns. Returns 0, or -1 with "FILE:1: message" in err
+/* Finds the omnisim columns (csv/columns.h): t and the body's, then each wheel's
+ * for wheels 1..n, n being the number of consecutive w{i} columns. Returns 0, or -1 with "FILE:1: message" in err
  * (file is only used in the message). */
 int csv_layout_find(const csv_table *table, const char *file, csv_layout *layout, char *err,
                     size_t err_size);

@@ -1,18 +1,18 @@
-/* Output files of a run: the CSV (INTERFACES.md columns), written under a
- * temporary name and renamed into place only when complete. */
-#ifndef OMNISIM_CLI_OUTPUT_H
-#define OMNISIM_CLI_OUTPUT_H
+/* The run's CSV (csv/columns.h, INTERFACES.md "CSV"), written under a
+ * temporary name beside NAME.csv and renamed into place only when complete
+ * (util/files.h, atomic_file). */
+#ifndef OMNISIM_CLI_CSV_WRITE_H
+#define OMNISIM_CLI_CSV_WRITE_H
 
-#include <stdio.h>
+#include <stddef.h>
 
 #include <omnisim/omnisim.h>
 
 #include "util/files.h"
 
 typedef struct {
-    FILE *file;
-    char final_path[4200];
-    char temp_path[4300];
+    atomic_file out;
+    char final_path[CLI_PATH_MAX]; /* dir/NAME.csv, for the caller's messages */
     int wheels;
     char buffer[1 << 16]; /* stdio buffer: rows are many and small */
 } csv_writer;
@@ -20,8 +20,8 @@ typedef struct {
 /* Opens dir/NAME.csv for writing under a temporary name and writes the header. */
 int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size);
 
-/* One row: the state at t and the signals just after the controller tick at t. */
-/* One row: t is the nominal time, the step count times the scenario's dt. */
+/* One row: the state at t and the signals just after the controller tick at t;
+ * t is the nominal time, the step count times the scenario's dt. */
 void csv_row(csv_writer *w, double t, const omni_outputs *out);
 
 /* Flushes, closes and renames into place; on error removes the temporary file. */

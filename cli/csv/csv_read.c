@@ -1,12 +1,13 @@
 /* Reading an omnisim CSV back: a header of names, then rows of numbers. */
-#include "csv_read.h"
-#include "util/message.h"
+#include "csv/csv_read.h"
 
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "util/message.h"
 
 static int is_blank(char c)
 {
@@ -272,50 +273,69 @@ static int find_column(const csv_table *table, const char *name, size_t *index, 
     return 0;
 }
 
+/* The header of each wheel column, as a printf format of the wheel number. */
+#define CSV_WHEEL_HEADER_(name, header, field, unit) header,
+static const char *const wheel_headers[] = {CSV_WHEEL_COLUMNS(CSV_WHEEL_HEADER_)};
+#undef CSV_WHEEL_HEADER_
+
+/* The body's columns: where each name's index goes. */
+static int find_body(const csv_table *table, const char *file, csv_layout *layout, char *err,
+                     size_t err_size)
+{
+#define CSV_BODY_ENTRY_(name, field, index, unit) {#name, &layout->name},
+    const struct {
+        const char *name;
+        size_t *index;
+    } body[] = {{CSV_TIME_NAME, &layout->t}, CSV_BODY_COLUMNS(CSV_BODY_ENTRY_)};
+#undef CSV_BODY_ENTRY_
+    for (size_t i = 0; i < sizeof body / sizeof body[0]; i++)
+        if (find_column(table, body[i].name, body[i].index, file, err, err_size) != 0)
+            return -1;
+    return 0;
+}
+
+/* Wheel i's columns (0 is wheel 1). */
+static int find_wheel(const csv_table *table, const char *file, int i, csv_layout *layout,
+                      char *err, size_t err_size)
+{
+#define CSV_WHEEL_ENTRY_(name, header, field, unit) &layout->name[i],
+    size_t *const index[] = {CSV_WHEEL_COLUMNS(CSV_WHEEL_ENTRY_)};
+#undef CSV_WHEEL_ENTRY_
+    char name[32];
+    for (size_t k = 0; k < sizeof index / sizeof index[0]; k++) {
+        snprintf(name, sizeof name, wheel_headers[k], i + 1);
+        if (find_column(table, name, index[k], file, err, err_size) != 0)
+            return -1;
+    }
+    return 0;
+}
+
 int csv_layout_find(const csv_table *table, const char *file, csv_layout *layout, char *err,
                     size_t err_size)
 {
     memset(layout, 0, sizeof *layout);
-    struct {
-        const char *name;
-        size_t *index;
-    } body[CSV_BODY_COLUMNS] = {
-        {"t", &layout->t},   {"x", &layout->x},   {"y", &layout->y},         {"heading", &layout->heading},
-        {"vx", &layout->vx}, {"vy", &layout->vy}, {"omega", &layout->omega},
-    };
-    for (size_t i = 0; i < CSV_BODY_COLUMNS; i++)
-        if (find_column(table, body[i].name, body[i].index, file, err, err_size) != 0)
-            return -1;
+    if (find_body(table, file, layout, err, err_size) != 0)
+        return -1;
 
+    /* The wheel count: how many wheels have their first column (w1, w2, ...). */
     int wheels = 0;
-    char name[32];
+    char name[32], second[32];
     for (;;) {
-        snprintf(name, sizeof name, "w%d", wheels + 1);
+        snprintf(name, sizeof name, wheel_headers[0], wheels + 1);
         if (csv_column(table, name) < 0)
             break;
         wheels++;
     }
     if (wheels < 3 || wheels > CSV_MAX_WHEELS) {
-        set_error(err, err_size, "%s:1: %d wheel columns (w1, w2, ...), expected 3 to %d", file,
-                  wheels, CSV_MAX_WHEELS);
+        snprintf(name, sizeof name, wheel_headers[0], 1);
+        snprintf(second, sizeof second, wheel_headers[0], 2);
+        set_error(err, err_size, "%s:1: %d wheel columns (%s, %s, ...), expected 3 to %d", file,
+                  wheels, name, second, CSV_MAX_WHEELS);
         return -1;
     }
     layout->wheel_count = wheels;
-    for (int i = 0; i < wheels; i++) {
-        struct {
-            const char *stem;
-            size_t *index;
-        } wheel[CSV_WHEEL_COLUMNS] = {
-            {"w%d", &layout->w[i]},         {"w%d_set", &layout->w_set[i]},
-            {"slip%d", &layout->slip[i]},   {"force%d", &layout->force[i]},
-            {"normal%d", &layout->normal[i]}, {"current%d", &layout->current[i]},
-            {"voltage%d", &layout->voltage[i]},
-        };
-        for (size_t k = 0; k < CSV_WHEEL_COLUMNS; k++) {
-            snprintf(name, sizeof name, wheel[k].stem, i + 1);
-            if (find_column(table, name, wheel[k].index, file, err, err_size) != 0)
-                return -1;
-        }
-    }
+    for (int i = 0; i < wheels; i++)
+        if (find_wheel(table, file, i, layout, err, err_size) != 0)
+            return -1;
     return 0;
 }
