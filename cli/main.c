@@ -5,7 +5,7 @@
 #include <omnisim/omnisim.h>
 
 #include "commands.h"
-#include "plot.h"
+#include "plot/plot.h"
 #include "serve.h"
 #include "sweep.h"
 

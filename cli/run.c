@@ -9,7 +9,7 @@
 
 #include "commands.h"
 #include "csv/csv_write.h"
-#include "plot.h"
+#include "plot/plot.h"
 #include "scenario.h"
 
 #define MAX_SETS 256
@@ -33,7 +33,7 @@ static double wall_seconds(void)
 static int draw_figure(const scenario *sc, const char *dir, const char *csv_path)
 {
     char err[4600];
-    int rc = plot_figure(csv_path, dir, sc->name, err, sizeof err);
+    int rc = plot_figure_file(csv_path, dir, sc->name, err, sizeof err);
     if (rc == PLOT_UNAVAILABLE)
         fprintf(stderr, "omnisim: notice: %s; the CSV is written, the figure is not\n", err);
     else if (rc != PLOT_OK)
@@ -51,7 +51,7 @@ static int draw_field(const scenario *sc, const char *dir, const char *csv_path)
         geometry.distance[i] = omni_to_double(sc->params.wheel[i].distance);
         geometry.radius[i] = omni_to_double(sc->params.wheel[i].radius);
     }
-    int rc = plot_field(csv_path, dir, sc->name, &geometry, err, sizeof err);
+    int rc = plot_field_file(csv_path, dir, sc->name, &geometry, err, sizeof err);
     if (rc == PLOT_UNAVAILABLE)
         fprintf(stderr, "omnisim: notice: %s; the CSV is written, the field view is not\n", err);
     else if (rc != PLOT_OK)

@@ -17,7 +17,8 @@
 #include <unistd.h>
 
 #include "csv/csv_read.h"
-#include "plot.h"
+#include "csv/csv_write.h"
+#include "plot/plot.h"
 #include "suites.h"
 #include "test_util.h"
 
@@ -277,6 +278,64 @@ START_TEST(csv_reads_columns_and_rows)
 }
 END_TEST
 
+/* The writer's header and rows and the reader's layout come from one table of columns. */
+START_TEST(csv_writer_and_reader_agree)
+{
+    char err[1024] = "", csv_path[1200];
+    csv_writer *writer = malloc(sizeof *writer);
+    ck_assert_ptr_nonnull(writer);
+    ck_assert_msg(csv_open(writer, temp_dir, "agree", 4, err, sizeof err) == 0, "%s", err);
+    omni_outputs out;
+    memset(&out, 0, sizeof out);
+    out.pose[0] = omni_from_double(1.0);
+    out.pose[2] = omni_from_double(0.5);
+    out.vel[2] = omni_from_double(-2.0);
+    for (int i = 0; i < 4; i++) {
+        out.wheel[i] = omni_from_double(10.0 + i);
+        out.wheel_set[i] = omni_from_double(20.0 + i);
+        out.slip[i] = omni_from_double(0.25 * i);
+        out.force[i] = omni_from_double(3.0 + i);
+        out.normal[i] = omni_from_double(40.0 + i);
+        out.current[i] = omni_from_double(1.5 + i);
+        out.voltage[i] = omni_from_double(6.0 + i);
+    }
+    csv_row(writer, 0.0, &out);
+    csv_row(writer, 0.25, &out);
+    ck_assert_msg(csv_commit(writer, err, sizeof err) == 0, "%s", err);
+    free(writer);
+
+    path_in(csv_path, sizeof csv_path, "agree.csv");
+    size_t size;
+    char *text = read_all(csv_path, &size);
+    const char *header = "t,x,y,heading,vx,vy,omega,w1,w1_set,slip1,force1,normal1,current1,voltage1,"
+                         "w2,w2_set,slip2,force2,normal2,current2,voltage2,";
+    ck_assert_msg(strncmp(text, header, strlen(header)) == 0, "%.120s", text);
+    free(text);
+    csv_table table;
+    csv_layout layout;
+    ck_assert_msg(csv_read(csv_path, &table, err, sizeof err) == 0, "%s", err);
+    ck_assert_msg(csv_layout_find(&table, csv_path, &layout, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(layout.wheel_count, 4);
+    ck_assert_uint_eq(table.column_count, 7 + 7 * 4);
+    ck_assert_uint_eq(table.row_count, 2);
+    ck_assert(csv_value(&table, 1, layout.t) == 0.25);
+    ck_assert(csv_value(&table, 1, layout.x) == 1.0);
+    ck_assert(csv_value(&table, 1, layout.heading) == 0.5);
+    ck_assert(csv_value(&table, 1, layout.omega) == -2.0);
+    for (int i = 0; i < 4; i++) {
+        ck_assert(csv_value(&table, 1, layout.w[i]) == 10.0 + i);
+        ck_assert(csv_value(&table, 1, layout.w_set[i]) == 20.0 + i);
+        ck_assert(csv_value(&table, 1, layout.slip[i]) == 0.25 * i);
+        ck_assert(csv_value(&table, 1, layout.force[i]) == 3.0 + i);
+        ck_assert(csv_value(&table, 1, layout.normal[i]) == 40.0 + i);
+        ck_assert(csv_value(&table, 1, layout.current[i]) == 1.5 + i);
+        ck_assert(csv_value(&table, 1, layout.voltage[i]) == 6.0 + i);
+    }
+    csv_free(&table);
+    ck_assert_uint_eq(count_entries(temp_dir), 1); /* no temporary left */
+}
+END_TEST
+
 START_TEST(csv_infers_wheel_count)
 {
     char csv[1024], err[1024] = "";
@@ -368,7 +427,7 @@ START_TEST(figure_is_a_png_of_the_expected_size)
     path_in(png, sizeof png, "run.png");
     path_in(gp, sizeof gp, "run.gp");
     write_run_csv(csv, 3, 2001, 0.005, ROUTE_ARC);
-    ck_assert_msg(plot_figure(csv, temp_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_figure_file(csv, temp_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
     picture figure = read_png(png);
     ck_assert_uint_eq(figure.width, PLOT_FIGURE_WIDTH);
     ck_assert_uint_eq(figure.height, PLOT_FIGURE_HEIGHT);
@@ -391,7 +450,7 @@ START_TEST(figure_script_draws_it_again)
     path_in(csv, sizeof csv, "again.csv");
     path_in(png, sizeof png, "again.png");
     write_run_csv(csv, 4, 501, 0.02, ROUTE_LONG);
-    ck_assert_msg(plot_figure(csv, temp_dir, "again", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_figure_file(csv, temp_dir, "again", err, sizeof err) == PLOT_OK, "%s", err);
     ck_assert_int_eq(unlink(png), 0);
     char arg0[] = "gnuplot", arg1[] = "again.gp";
     char *argv[] = {arg0, arg1, NULL};
@@ -413,7 +472,7 @@ START_TEST(figure_reads_a_csv_elsewhere_relatively)
     snprintf(csv, sizeof csv, "%s/it's.csv", data); /* a quote, to be escaped in the script */
     snprintf(gp, sizeof gp, "%s/it's.gp", out);
     write_run_csv(csv, 3, 201, 0.05, ROUTE_ARC);
-    ck_assert_msg(plot_figure(csv, out, "it's", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_figure_file(csv, out, "it's", err, sizeof err) == PLOT_OK, "%s", err);
     size_t size;
     char *script = read_all(gp, &size);
     ck_assert_msg(strstr(script, "datafile = '../data/it''s.csv'") != NULL, "%s", script);
@@ -437,7 +496,7 @@ START_TEST(figure_without_gnuplot_is_unavailable)
     path_in(csv, sizeof csv, "run.csv");
     write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
     ck_assert_int_eq(setenv("PATH", "", 1), 0);
-    ck_assert_int_eq(plot_figure(csv, temp_dir, "run", err, sizeof err), PLOT_UNAVAILABLE);
+    ck_assert_int_eq(plot_figure_file(csv, temp_dir, "run", err, sizeof err), PLOT_UNAVAILABLE);
     ck_assert_msg(strstr(err, "gnuplot not found") != NULL, "got '%s'", err);
     ck_assert_uint_eq(count_entries(temp_dir), 1); /* only the CSV */
 }
@@ -449,7 +508,7 @@ START_TEST(figure_gnuplot_failure_leaves_nothing)
     path_in(csv, sizeof csv, "run.csv");
     write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
     install_fake_gnuplot("out of ink");
-    ck_assert_int_eq(plot_figure(csv, temp_dir, "run", err, sizeof err), PLOT_ERROR);
+    ck_assert_int_eq(plot_figure_file(csv, temp_dir, "run", err, sizeof err), PLOT_ERROR);
     ck_assert_msg(strstr(err, "out of ink") != NULL, "got '%s'", err);
     ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and bin/ */
 }
@@ -461,7 +520,7 @@ START_TEST(figure_gnuplot_without_pngcairo_is_unavailable)
     path_in(csv, sizeof csv, "run.csv");
     write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
     install_fake_gnuplot("line 12: unknown or ambiguous terminal type");
-    ck_assert_int_eq(plot_figure(csv, temp_dir, "run", err, sizeof err), PLOT_UNAVAILABLE);
+    ck_assert_int_eq(plot_figure_file(csv, temp_dir, "run", err, sizeof err), PLOT_UNAVAILABLE);
     ck_assert_msg(strstr(err, "pngcairo") != NULL, "got '%s'", err);
     ck_assert_uint_eq(count_entries(temp_dir), 2);
 }
@@ -472,10 +531,10 @@ START_TEST(figure_bad_csv_names_the_line)
     char csv[1024], err[1024] = "", expected[1200];
     path_in(csv, sizeof csv, "bad.csv");
     write_text(csv, "t,x,y,heading,vx,vy,omega\n0,0,0,0,0,0,0\n");
-    ck_assert_int_eq(plot_figure(csv, temp_dir, "bad", err, sizeof err), PLOT_BAD_CSV);
+    ck_assert_int_eq(plot_figure_file(csv, temp_dir, "bad", err, sizeof err), PLOT_BAD_CSV);
     snprintf(expected, sizeof expected, "%s:1: ", csv);
     ck_assert_msg(strncmp(err, expected, strlen(expected)) == 0, "got '%s'", err);
-    ck_assert_int_eq(plot_field(csv, temp_dir, "bad", NULL, err, sizeof err), PLOT_BAD_CSV);
+    ck_assert_int_eq(plot_field_file(csv, temp_dir, "bad", NULL, err, sizeof err), PLOT_BAD_CSV);
     ck_assert_uint_eq(count_entries(temp_dir), 1);
 }
 END_TEST
@@ -492,7 +551,7 @@ static picture draw_field(const char *name, int wheels, size_t rows, double dt, 
     snprintf(file, sizeof file, "%s-field.png", name);
     path_in(png, sizeof png, file);
     write_run_csv(csv, wheels, rows, dt, kind);
-    ck_assert_msg(plot_field(csv, temp_dir, name, NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_field_file(csv, temp_dir, name, NULL, err, sizeof err) == PLOT_OK, "%s", err);
     csv_table table;
     csv_layout layout;
     ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), 0);
@@ -515,16 +574,42 @@ START_TEST(field_is_a_png_of_the_expected_size)
 }
 END_TEST
 
+/* One load of the CSV draws both pictures, the same bytes as from the path. */
+START_TEST(pictures_from_one_load)
+{
+    char csv_path[1024], png[1024], err[1024] = "";
+    path_in(csv_path, sizeof csv_path, "once.csv");
+    write_run_csv(csv_path, 3, 501, 0.01, ROUTE_ARC);
+    plot_csv csv;
+    ck_assert_msg(plot_csv_load(&csv, csv_path, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_int_eq(csv.layout.wheel_count, 3);
+    ck_assert_msg(plot_field(&csv, temp_dir, "once", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_figure(&csv, temp_dir, "once", err, sizeof err) == PLOT_OK, "%s", err);
+    plot_csv_free(&csv);
+    path_in(png, sizeof png, "once-field.png");
+    size_t first_size, second_size;
+    char *first = read_all(png, &first_size);
+    ck_assert_msg(plot_field_file(csv_path, temp_dir, "once", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    char *second = read_all(png, &second_size);
+    ck_assert_uint_eq(first_size, second_size);
+    ck_assert_msg(memcmp(first, second, first_size) == 0, "the two field views differ");
+    free(first);
+    free(second);
+    path_in(png, sizeof png, "once.png");
+    ck_assert(file_exists(png));
+}
+END_TEST
+
 START_TEST(field_is_deterministic)
 {
     char csv[1024], png[1024], err[1024] = "";
     path_in(csv, sizeof csv, "same.csv");
     path_in(png, sizeof png, "same-field.png");
     write_run_csv(csv, 3, 2001, 0.005, ROUTE_ARC);
-    ck_assert_msg(plot_field(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_field_file(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
     size_t first_size, second_size;
     char *first = read_all(png, &first_size);
-    ck_assert_msg(plot_field(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_field_file(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
     char *second = read_all(png, &second_size);
     ck_assert_uint_eq(first_size, second_size);
     ck_assert_msg(memcmp(first, second, first_size) == 0, "two renders differ");
@@ -666,13 +751,13 @@ START_TEST(field_takes_the_robot_geometry)
     write_run_csv(csv, 4, 101, 0.1, ROUTE_ARC);
     plot_geometry geometry;
     plot_geometry_default(&geometry, 3);
-    ck_assert_int_eq(plot_field(csv, temp_dir, "four", &geometry, err, sizeof err), PLOT_ERROR);
+    ck_assert_int_eq(plot_field_file(csv, temp_dir, "four", &geometry, err, sizeof err), PLOT_ERROR);
     ck_assert_msg(strstr(err, "3 wheels, the CSV 4") != NULL, "got '%s'", err);
     ck_assert_uint_eq(count_entries(temp_dir), 1);
 
     plot_geometry_default(&geometry, 4);
     geometry.distance[0] = 0.3; /* a wider robot frames a wider view */
-    ck_assert_msg(plot_field(csv, temp_dir, "four", &geometry, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_field_file(csv, temp_dir, "four", &geometry, err, sizeof err) == PLOT_OK, "%s", err);
     ck_assert_uint_eq(count_entries(temp_dir), 2);
 }
 END_TEST
@@ -684,7 +769,7 @@ START_TEST(field_of_a_10_s_run_is_quick)
     write_run_csv(csv, 3, 10001, 0.001, ROUTE_ARC);
     struct timespec start, end;
     clock_gettime(CLOCK_MONOTONIC, &start);
-    ck_assert_msg(plot_field(csv, temp_dir, "ten", NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_field_file(csv, temp_dir, "ten", NULL, err, sizeof err) == PLOT_OK, "%s", err);
     clock_gettime(CLOCK_MONOTONIC, &end);
     double seconds = (double)(end.tv_sec - start.tv_sec) + 1e-9 * (double)(end.tv_nsec - start.tv_nsec);
     printf("plot: field view of a 10,001-row CSV in %.3f s\n", seconds);
@@ -784,10 +869,10 @@ Suite *suite_plot(void)
     Suite *suite = suite_create("plot");
     struct {
         const char *name;
-        const TTest *tests[8];
+        const TTest *tests[10];
     } groups[] = {
-        {"csv", {csv_reads_columns_and_rows, csv_infers_wheel_count, csv_errors_name_file_and_line,
-                 default_geometry_follows_the_model, NULL}},
+        {"csv", {csv_reads_columns_and_rows, csv_writer_and_reader_agree, csv_infers_wheel_count,
+                 csv_errors_name_file_and_line, default_geometry_follows_the_model, NULL}},
         {"figure", {figure_is_a_png_of_the_expected_size, figure_script_draws_it_again,
                     figure_reads_a_csv_elsewhere_relatively, figure_without_gnuplot_is_unavailable,
                     figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,
@@ -795,7 +880,7 @@ Suite *suite_plot(void)
         {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic,
                    field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,
                    field_lines_on_a_robocup_field, field_takes_the_robot_geometry,
-                   field_of_a_10_s_run_is_quick, NULL}},
+                   field_of_a_10_s_run_is_quick, pictures_from_one_load, NULL}},
         {"command", {plot_command_draws_all_pictures, plot_command_rejects_bad_usage,
                      plot_command_end_to_end, NULL}},
     };

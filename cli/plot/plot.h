@@ -3,20 +3,22 @@
  *   NAME-field.png       a top view of the floor with the robot's path, by OSMesa, written with libpng.
  * Every output is written to a hidden temporary name in the output folder and renamed at the
  * end, so a failure leaves no half-written file behind. */
-#ifndef OMNISIM_CLI_PLOT_H
-#define OMNISIM_CLI_PLOT_H
+#ifndef OMNISIM_CLI_PLOT_PLOT_H
+#define OMNISIM_CLI_PLOT_PLOT_H
 
 #include <stddef.h>
 
 #include "csv/csv_read.h"
+#include "util/files.h"
 
-/* Results of plot_figure and plot_field. */
+/* Results of the functions below. */
 #define PLOT_OK 0
 #define PLOT_UNAVAILABLE 1 /* gnuplot or OSMesa is missing: tell the user, it is not an error */
 #define PLOT_ERROR (-1)    /* could not draw or write the picture (err says why) */
 #define PLOT_BAD_CSV (-2)  /* the CSV is unreadable or malformed (err says "FILE:LINE: ...") */
 
 #define PLOT_MAX_WHEELS CSV_MAX_WHEELS
+#define PLOT_PATH_MAX CLI_PATH_MAX
 
 /* Picture sizes, px. */
 #define PLOT_FIGURE_WIDTH 1600
@@ -71,19 +73,40 @@ void plot_field_frame(const csv_table *table, const csv_layout *layout,
 void plot_field_to_pixel(const plot_field_view *view, double x, double y, double *column,
                          double *row);
 
+/* A run's CSV, read once and checked, for both pictures. */
+typedef struct {
+    const char *path; /* as given: the figure's script reads the file by it */
+    csv_table table;
+    csv_layout layout;
+} plot_csv;
+
+/* Reads and checks the CSV at path (kept by pointer, not copied). Returns PLOT_OK, or
+ * PLOT_BAD_CSV with "FILE:LINE: ..." in err and nothing to free. */
+int plot_csv_load(plot_csv *csv, const char *path, char *err, size_t err_size);
+
+/* Releases what plot_csv_load allocated. */
+void plot_csv_free(plot_csv *csv);
+
 /* Writes out_dir/NAME.gp (reading the CSV by its path relative to out_dir) and runs gnuplot in
  * out_dir to draw out_dir/NAME.png. out_dir must exist. Returns PLOT_OK, PLOT_UNAVAILABLE
- * (no gnuplot on PATH, or one without the pngcairo terminal; nothing written), PLOT_BAD_CSV or
- * PLOT_ERROR, with a message in err for all but PLOT_OK. */
-int plot_figure(const char *csv_path, const char *out_dir, const char *name, char *err,
+ * (no gnuplot on PATH, or one without the pngcairo terminal; nothing written) or PLOT_ERROR,
+ * with a message in err for all but PLOT_OK. */
+int plot_figure(const plot_csv *csv, const char *out_dir, const char *name, char *err,
                 size_t err_size);
 
 /* Renders out_dir/NAME-field.png off-screen. geometry may be NULL for the default layout of
  * the CSV's wheel count; otherwise its wheel count must match the CSV's. The same CSV gives
  * the same bytes. Returns PLOT_OK, PLOT_UNAVAILABLE (no OSMesa context could be created;
- * nothing written), PLOT_BAD_CSV or PLOT_ERROR, with a message in err for all but PLOT_OK. */
-int plot_field(const char *csv_path, const char *out_dir, const char *name,
+ * nothing written) or PLOT_ERROR, with a message in err for all but PLOT_OK. */
+int plot_field(const plot_csv *csv, const char *out_dir, const char *name,
                const plot_geometry *geometry, char *err, size_t err_size);
+
+/* plot_figure and plot_field for a CSV given by its path, read here: for a caller that draws
+ * the two pictures in different processes. A bad CSV gives PLOT_BAD_CSV. */
+int plot_figure_file(const char *csv_path, const char *out_dir, const char *name, char *err,
+                     size_t err_size);
+int plot_field_file(const char *csv_path, const char *out_dir, const char *name,
+                    const plot_geometry *geometry, char *err, size_t err_size);
 
 /* `omnisim plot NAME.csv [-o DIR]` (argv[0] is "plot"): draws both pictures again into DIR
  * (default: the CSV's folder; created if missing). Prints a notice and carries on when a

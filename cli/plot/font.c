@@ -1,5 +1,5 @@
 /* A 5x8 pixel font (printable ASCII) for the labels of the field view. */
-#include "plot_font.h"
+#include "plot/font.h"
 
 /* Space (32) to tilde (126); one byte per row, top first, bit 4 the left column. */
 static const unsigned char font_rows[95][PLOT_FONT_ROWS] = {

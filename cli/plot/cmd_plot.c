@@ -5,8 +5,7 @@
 #include <sys/stat.h>
 #include <sys/types.h>
 
-#include "plot.h"
-#include "plot_io.h"
+#include "plot/plot.h"
 
 static const char plot_usage[] =
     "usage: omnisim plot NAME.csv [-o DIR]\n"
@@ -84,26 +83,27 @@ int cmd_plot(int argc, char **argv)
 
     /* A bad CSV is bad input (2), found before any folder is made. */
     char err[1024] = "";
-    csv_table table;
-    csv_layout layout;
-    if (plot_load_csv(csv_path, &table, &layout, err, sizeof err) != 0) {
+    plot_csv csv;
+    if (plot_csv_load(&csv, csv_path, err, sizeof err) != PLOT_OK) {
         fprintf(stderr, "omnisim plot: %s\n", err);
         return 2;
     }
-    csv_free(&table);
     if (make_dirs(out_dir) != 0) {
         fprintf(stderr, "omnisim plot: %s: %s\n", out_dir, strerror(errno));
+        plot_csv_free(&csv);
         return 1;
     }
 
+    /* The CSV, read once, for both pictures. */
     char files[3 * sizeof name];
-    int figure = plot_figure(csv_path, out_dir, name, err, sizeof err);
+    int figure = plot_figure(&csv, out_dir, name, err, sizeof err);
     snprintf(files, sizeof files, "%s.png and %s.gp", name, name);
     int status = report(figure, err, out_dir, files);
 
     err[0] = '\0';
-    int field = plot_field(csv_path, out_dir, name, NULL, err, sizeof err);
+    int field = plot_field(&csv, out_dir, name, NULL, err, sizeof err);
     snprintf(files, sizeof files, "%s-field.png", name);
     int field_status = report(field, err, out_dir, files);
+    plot_csv_free(&csv);
     return status > field_status ? status : field_status;
 }

@@ -1,0 +1,261 @@
+/* NAME.gp and NAME.png: the paper's Fig. 5 as four panels, drawn by gnuplot in a child process.
+ * The script reads the CSV itself, by its header names, so that it can be rerun and restyled. */
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/types.h>
+#include <unistd.h>
+
+#include "plot/plot.h"
+#include "util/child.h"
+#include "util/message.h"
+
+/* Wheel colours (the same wheel has the same colour in every panel), then vx, vy, omega. */
+static const char *const figure_colours[PLOT_MAX_WHEELS + 3] = {
+    "#1f77b4", "#d62728", "#2ca02c", "#8c564b", "#e377c2", "#17becf",
+    "#222222", "#ff7f0e", "#9467bd",
+};
+
+/* text as a gnuplot single-quoted string, in which only ' needs escaping (as ''); -1 when
+ * it does not fit. */
+static int quote(char *out, size_t out_size, const char *text)
+{
+    size_t used = 0;
+    if (out_size < 3)
+        return -1;
+    out[used++] = '\'';
+    for (; *text != '\0'; text++) {
+        if (used + 4 > out_size)
+            return -1;
+        if (*text == '\'')
+            out[used++] = '\'';
+        out[used++] = *text;
+    }
+    out[used++] = '\'';
+    out[used] = '\0';
+    return 0;
+}
+
+static void write_quoted(FILE *file, const char *text)
+{
+    char quoted[2 * PLOT_PATH_MAX + 3];
+    if (quote(quoted, sizeof quoted, text) == 0)
+        fputs(quoted, file);
+}
+
+/* The comments, the file names, the terminal and the line types. */
+static void write_preamble(FILE *file, const char *name, const char *data_path, int wheel_count)
+{
+    fprintf(file,
+            "# omnisim: the paper's Fig. 5 as four panels over time, drawn from the CSV of a run.\n"
+            "# Draw it again in this folder with:   gnuplot %s.gp\n"
+            "# Another CSV or picture:              gnuplot -e \"datafile='other.csv'; "
+            "outfile='other.png'\" %s.gp\n"
+            "# Restyle freely: size and font (set terminal), colours (set linetype), ranges, titles.\n"
+            "# Columns are read by their header names (t, slip1, force1, vx, w1, w1_set, ...).\n\n",
+            name, name);
+    fputs("if (!exists(\"datafile\")) datafile = ", file);
+    write_quoted(file, data_path);
+    fputs("\nif (!exists(\"outfile\")) outfile = ", file);
+    char png_name[PLOT_PATH_MAX];
+    snprintf(png_name, sizeof png_name, "%s.png", name);
+    write_quoted(file, png_name);
+    fprintf(file, "\nwheels = %d\n\n", wheel_count);
+
+    fprintf(file,
+            "set encoding utf8\n"
+            "set terminal pngcairo size %d,%d enhanced font 'DejaVu Sans,14' linewidth 1.5\n"
+            "set output outfile\n"
+            "set datafile separator comma\n\n",
+            PLOT_FIGURE_WIDTH, PLOT_FIGURE_HEIGHT);
+
+    fputs("# Line types 1..6: wheels 1..6; 7, 8, 9: vx, vy, omega.\n", file);
+    for (int i = 0; i < PLOT_MAX_WHEELS + 3; i++)
+        fprintf(file, "set linetype %d lc rgb '%s' lw 2\n", i + 1, figure_colours[i]);
+}
+
+/* The four panels on one time axis. */
+static void write_panels(FILE *file, const char *name)
+{
+    fputs("\n# Four panels on one time axis: equal plot areas, time labels on the last only.\n"
+          "set grid\n"
+          "set xzeroaxis lt -1 lw 0.5\n"
+          "set autoscale xfix\n"
+          "set key at screen 0.845, graph 1 left top Left reverse samplen 3 spacing 1.1\n"
+          "set multiplot layout 4,1 margins 0.08,0.83,0.06,0.93 spacing 0,0.06 title ",
+          file);
+    char title[PLOT_PATH_MAX + 64];
+    snprintf(title, sizeof title, "%s: slip, traction, body velocity and wheel speeds", name);
+    write_quoted(file, title);
+    fputs(" noenhanced font ',18'\n\n", file);
+
+    fputs("set title '(a) slip velocity of each wheel'\n"
+          "set ylabel 'slip s_i [m/s]'\n"
+          "set format x ''\n"
+          "plot for [i=1:wheels] datafile using 't':(column(sprintf('slip%d', i))) \\\n"
+          "     with lines lt i title sprintf('wheel %d', i)\n\n"
+          "set title '(b) traction force of each wheel'\n"
+          "set ylabel 'force F_i [N]'\n"
+          "plot for [i=1:wheels] datafile using 't':(column(sprintf('force%d', i))) \\\n"
+          "     with lines lt i title sprintf('wheel %d', i)\n\n"
+          "set title '(c) body velocity in the local frame'\n"
+          "set ylabel 'v_x, v_y [m/s];  ω [rad/s]'\n"
+          "plot datafile using 't':'vx' with lines lt 7 title 'v_x [m/s]', \\\n"
+          "     datafile using 't':'vy' with lines lt 8 title 'v_y [m/s]', \\\n"
+          "     datafile using 't':'omega' with lines lt 9 title 'ω [rad/s]'\n\n"
+          "set title '(d) wheel speeds (solid) and their set-points (dashed)'\n"
+          "set ylabel 'wheel speed w_i [rad/s]'\n"
+          "set format x '%g'\n"
+          "set xlabel 'time t [s]'\n"
+          "plot for [i=1:wheels] datafile using 't':(column(sprintf('w%d', i))) \\\n"
+          "     with lines lt i title sprintf('wheel %d', i), \\\n"
+          "     for [i=1:wheels] datafile using 't':(column(sprintf('w%d_set', i))) \\\n"
+          "     with lines lt i dt 2 title sprintf('wheel %d set-point', i)\n\n"
+          "unset multiplot\n"
+          "set output\n",
+          file);
+}
+
+static void write_script(FILE *file, const char *name, const char *data_path, int wheel_count)
+{
+    write_preamble(file, name, data_path, wheel_count);
+    write_panels(file, name);
+}
+
+/* The files of one figure: final names and the temporary ones they are written under. */
+typedef struct {
+    char gnuplot[PLOT_PATH_MAX];   /* the program, an absolute path */
+    char data_path[PLOT_PATH_MAX]; /* the CSV, relative to the output folder */
+    char script_path[PLOT_PATH_MAX], png_path[PLOT_PATH_MAX];
+    char script_temp[PLOT_PATH_MAX], png_temp[PLOT_PATH_MAX];
+} figure_files;
+
+/* The final paths. Returns PLOT_OK or PLOT_ERROR. */
+static int figure_paths(figure_files *files, const char *csv_path, const char *out_dir,
+                        const char *name, char *err, size_t err_size)
+{
+    char file_name[PLOT_PATH_MAX];
+    if (path_relative(out_dir, csv_path, files->data_path, sizeof files->data_path) != 0) {
+        set_error(err, err_size, "%s: cannot locate it from %s: %s", csv_path, out_dir,
+                  strerror(errno));
+        return PLOT_ERROR;
+    }
+    snprintf(file_name, sizeof file_name, "%s.gp", name);
+    int joined = path_join(files->script_path, sizeof files->script_path, out_dir, file_name);
+    snprintf(file_name, sizeof file_name, "%s.png", name);
+    joined |= path_join(files->png_path, sizeof files->png_path, out_dir, file_name);
+    if (joined != 0) {
+        set_error(err, err_size, "%s: output path too long", out_dir);
+        return PLOT_ERROR;
+    }
+    return PLOT_OK;
+}
+
+/* Reserves both temporary names and writes the script under its own. Returns PLOT_OK, or
+ * PLOT_ERROR with nothing left behind. */
+static int figure_script(figure_files *files, const char *name, int wheel_count, char *err,
+                         size_t err_size)
+{
+    int script_fd = temp_create(files->script_path, files->script_temp, sizeof files->script_temp);
+    if (script_fd < 0) {
+        set_error(err, err_size, "%s: %s", files->script_path, strerror(errno));
+        return PLOT_ERROR;
+    }
+    int png_fd = temp_create(files->png_path, files->png_temp, sizeof files->png_temp);
+    if (png_fd < 0) {
+        set_error(err, err_size, "%s: %s", files->png_path, strerror(errno));
+        close(script_fd);
+        unlink(files->script_temp);
+        return PLOT_ERROR;
+    }
+    close(png_fd); /* gnuplot writes it; the name is reserved */
+
+    FILE *script = fdopen(script_fd, "w");
+    if (script == NULL) {
+        close(script_fd);
+        set_error(err, err_size, "%s: %s", files->script_path, strerror(errno));
+    } else {
+        write_script(script, name, files->data_path, wheel_count);
+        if (!(ferror(script) | fclose(script)))
+            return PLOT_OK;
+        set_error(err, err_size, "%s: write error", files->script_path);
+    }
+    unlink(files->script_temp);
+    unlink(files->png_temp);
+    return PLOT_ERROR;
+}
+
+/* Runs gnuplot on the script in out_dir, drawing the temporary picture. Returns PLOT_OK,
+ * PLOT_UNAVAILABLE (no pngcairo terminal) or PLOT_ERROR. */
+static int figure_draw(figure_files *files, const char *out_dir, const char *name, char *err,
+                       size_t err_size)
+{
+    char out_assignment[2 * PLOT_PATH_MAX + 16];
+    memcpy(out_assignment, "outfile=", 8);
+    quote(out_assignment + 8, sizeof out_assignment - 8, path_base(files->png_temp));
+    char arg0[] = "gnuplot", arg1[] = "-e", script[PLOT_PATH_MAX];
+    snprintf(script, sizeof script, "%s", path_base(files->script_temp));
+    char *argv[] = {arg0, arg1, out_assignment, script, NULL};
+    char messages[2048];
+    int status = child_run(files->gnuplot, argv, out_dir, messages, sizeof messages);
+    if (status == 0)
+        return PLOT_OK;
+    char line[512];
+    last_line(messages, line, sizeof line);
+    if (strstr(messages, "unknown or ambiguous terminal") != NULL) {
+        set_error(err, err_size, "%s has no pngcairo terminal: %s.png and %s.gp not drawn",
+                  files->gnuplot, name, name);
+        return PLOT_UNAVAILABLE;
+    }
+    if (status < 0)
+        set_error(err, err_size, "%s: could not run %s", files->png_path, files->gnuplot);
+    else
+        set_error(err, err_size, "%s: gnuplot failed (exit status %d): %s", files->png_path,
+                  status, line[0] != '\0' ? line : "no message");
+    return PLOT_ERROR;
+}
+
+/* Renames the picture, then the script, into place. Returns PLOT_OK or PLOT_ERROR. */
+static int figure_commit(const figure_files *files, char *err, size_t err_size)
+{
+    struct stat info;
+    if (stat(files->png_temp, &info) != 0 || info.st_size == 0) {
+        set_error(err, err_size, "%s: gnuplot wrote no picture", files->png_path);
+        return PLOT_ERROR;
+    }
+    if (rename(files->png_temp, files->png_path) != 0) {
+        set_error(err, err_size, "%s: %s", files->png_path, strerror(errno));
+        return PLOT_ERROR;
+    }
+    if (rename(files->script_temp, files->script_path) != 0) {
+        set_error(err, err_size, "%s: %s", files->script_path, strerror(errno));
+        unlink(files->png_path);
+        return PLOT_ERROR;
+    }
+    return PLOT_OK;
+}
+
+int plot_figure(const plot_csv *csv, const char *out_dir, const char *name, char *err,
+                size_t err_size)
+{
+    figure_files files;
+    if (child_find_program("gnuplot", files.gnuplot, sizeof files.gnuplot) != 0) {
+        set_error(err, err_size, "gnuplot not found on PATH: %s.png and %s.gp not drawn "
+                  "(install gnuplot, then run 'omnisim plot %s')", name, name, csv->path);
+        return PLOT_UNAVAILABLE;
+    }
+    int result = figure_paths(&files, csv->path, out_dir, name, err, err_size);
+    if (result == PLOT_OK)
+        result = figure_script(&files, name, csv->layout.wheel_count, err, err_size);
+    if (result != PLOT_OK)
+        return result;
+    result = figure_draw(&files, out_dir, name, err, err_size);
+    if (result == PLOT_OK)
+        result = figure_commit(&files, err, err_size);
+    if (result != PLOT_OK) {
+        unlink(files.script_temp);
+        unlink(files.png_temp);
+    }
+    return result;
+}

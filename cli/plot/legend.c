@@ -1,0 +1,153 @@
+/* The legend panel below the field view's map, in five columns: what and when, the symbols,
+ * the slip colour scale, the scale bar and the wheel numbers. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "plot/draw.h"
+#include "plot/field_view.h"
+
+/* The first and the last row's time. */
+static double first_time(const field_scene *scene)
+{
+    return csv_value(scene->table, 0, scene->layout->t);
+}
+
+static double last_time(const field_scene *scene)
+{
+    return csv_value(scene->table, scene->table->row_count - 1, scene->layout->t);
+}
+
+static void grey_wheels(unsigned *rgb)
+{
+    for (int i = 0; i < PLOT_MAX_WHEELS; i++)
+        rgb[i] = 0x8a8a8au;
+}
+
+/* Column 1: what and when. */
+static void legend_run(const field_scene *scene, double top)
+{
+    const plot_field_view *view = &scene->view;
+    char text[512], number[32], other[32];
+    double x = 24.0;
+    set_colour(TEXT_RGB, 1.0);
+    snprintf(text, sizeof text, "%.21s%s", scene->name, strlen(scene->name) > 21 ? ".." : "");
+    draw_text(x, top + 42.0, 3.0, text);
+    format_number(number, sizeof number, first_time(scene));
+    format_number(other, sizeof other, last_time(scene));
+    snprintf(text, sizeof text, "t = %s to %s s", number, other);
+    draw_text(x, top + 76.0, 2.0, text);
+    format_number(number, sizeof number, view->grid_step);
+    snprintf(text, sizeof text, "grid: %s m squares", number);
+    draw_text(x, top + 104.0, 2.0, text);
+    draw_text(x, top + 132.0, 2.0, "floor frame: x right, y up");
+    if (view->field_lines)
+        draw_text(x, top + 160.0, 2.0, "RoboCup mid-size field lines");
+}
+
+/* Column 2: the symbols. */
+static void legend_symbols(const field_scene *scene, double top)
+{
+    char text[512], number[32];
+    double x = 420.0;
+    double row_y[4] = {top + 34.0, top + 70.0, top + 110.0, top + 148.0};
+    set_colour(PLOT_FIELD_PATH_RGB, 1.0);
+    stroke_segment(x, row_y[0], x + 44.0, row_y[0], PATH_WIDTH_PX);
+    unsigned grey[PLOT_MAX_WHEELS];
+    grey_wheels(grey);
+    draw_robot(scene->geometry, scene->body_radius, x + 22.0, row_y[1], 0.0,
+               15.0 / scene->body_radius, grey);
+    draw_start_marker(x + 22.0, row_y[2]);
+    draw_end_marker(x + 22.0, row_y[3]);
+    set_colour(TEXT_RGB, 1.0);
+    draw_text(x + 64.0, row_y[0] + 7.0, 2.0, "path of the robot's centre");
+    format_number(number, sizeof number, scene->view.snapshot_interval);
+    snprintf(text, sizeof text, "robot every %s s, arrow: heading", number);
+    draw_text(x + 64.0, row_y[1] + 7.0, 2.0, text);
+    format_number(number, sizeof number, first_time(scene));
+    snprintf(text, sizeof text, "start (t = %s s)", number);
+    draw_text(x + 64.0, row_y[2] + 7.0, 2.0, text);
+    format_number(number, sizeof number, last_time(scene));
+    snprintf(text, sizeof text, "end (t = %s s)", number);
+    draw_text(x + 64.0, row_y[3] + 7.0, 2.0, text);
+}
+
+/* Column 3: the slip colour scale. */
+static void legend_slip_scale(const field_scene *scene, double top)
+{
+    char number[32];
+    double x = 900.0;
+    double bar_width = 300.0, bar_top = top + 58.0, bar_bottom = top + 84.0;
+    set_colour(TEXT_RGB, 1.0);
+    draw_text(x, top + 40.0, 2.0, "wheel slip |s_i| [m/s]");
+    const int steps = 150;
+    for (int i = 0; i < steps; i++) {
+        set_colour(slip_colour((i + 0.5) / steps), 1.0);
+        fill_rect(x + bar_width * i / steps, bar_top, x + bar_width * (i + 1) / steps, bar_bottom);
+    }
+    set_colour(OUTLINE_RGB, 1.0);
+    double frame[8] = {x, bar_top, x + bar_width, bar_top, x + bar_width, bar_bottom, x, bar_bottom};
+    stroke_polyline(frame, 4, 1.0, 1);
+    for (int i = 0; i <= 2; i++) {
+        double tick_x = x + bar_width * i / 2.0;
+        fill_rect(tick_x - 0.5, bar_bottom, tick_x + 0.5, bar_bottom + 6.0);
+        format_number(number, sizeof number, scene->slip_scale * i / 2.0);
+        draw_text(tick_x - 0.5 * text_width(number, 2.0), bar_bottom + 26.0, 2.0, number);
+    }
+    draw_text(x, top + 160.0, 2.0, "0 = rolling without slip");
+}
+
+/* Column 4: the scale bar, a round length 64 to 160 px long. */
+static void legend_scale_bar(const field_scene *scene, double top)
+{
+    char text[512], number[32];
+    double x = 1262.0;
+    double length = nice_floor(160.0 / scene->view.scale);
+    double length_px = length * scene->view.scale;
+    double bar_y = top + 92.0;
+    set_colour(TEXT_RGB, 1.0);
+    format_number(number, sizeof number, length);
+    snprintf(text, sizeof text, "%s m", number);
+    draw_text(x + 0.5 * length_px - 0.5 * text_width(text, 2.0), bar_y - 16.0, 2.0, text);
+    fill_rect(x, bar_y, x + length_px, bar_y + 5.0);
+    fill_rect(x, bar_y - 8.0, x + 2.0, bar_y + 13.0);
+    fill_rect(x + length_px - 2.0, bar_y - 8.0, x + length_px, bar_y + 13.0);
+    draw_text(x, top + 40.0, 2.0, "scale");
+}
+
+/* Column 5: the wheel numbers, on a large robot heading right (+x). */
+static void legend_wheels(const field_scene *scene, double top)
+{
+    char number[32];
+    unsigned grey[PLOT_MAX_WHEELS];
+    grey_wheels(grey);
+    double cx = 1520.0, cy = top + 96.0, px_per_m = 48.0 / scene->body_radius;
+    draw_robot(scene->geometry, scene->body_radius, cx, cy, 0.0, px_per_m, grey);
+    set_colour(TEXT_RGB, 1.0);
+    draw_text(cx - 0.5 * text_width("wheels", 2.0), top + 26.0, 2.0, "wheels");
+    for (int i = 0; i < scene->geometry->wheel_count; i++) {
+        double angle = scene->geometry->angle_deg[i] * PI / 180.0;
+        double reach = (scene->body_radius * px_per_m) + 13.0;
+        snprintf(number, sizeof number, "%d", i + 1);
+        double label_x = cx + reach * cos(angle), label_y = cy - reach * sin(angle);
+        draw_text(label_x - 0.5 * text_width(number, 2.0), label_y + 7.0, 2.0, number);
+    }
+}
+
+void draw_legend(const field_scene *scene)
+{
+    const plot_field_view *view = &scene->view;
+    double top = view->map_top + view->map_height;
+    double bottom = view->height;
+
+    set_colour(PLOT_FIELD_PANEL_RGB, 1.0);
+    fill_rect(0.0, top, view->width, bottom);
+    set_colour(0x9a9a9au, 1.0);
+    fill_rect(0.0, top, view->width, top + 1.0);
+
+    legend_run(scene, top);
+    legend_symbols(scene, top);
+    legend_slip_scale(scene, top);
+    legend_scale_bar(scene, top);
+    legend_wheels(scene, top);
+}
