@@ -108,10 +108,11 @@ int plot_figure_file(const char *csv_path, const char *out_dir, const char *name
 int plot_field_file(const char *csv_path, const char *out_dir, const char *name,
                     const plot_geometry *geometry, char *err, size_t err_size);
 
-/* `omnisim plot NAME.csv [-o DIR]` (argv[0] is "plot"): draws both pictures again into DIR
- * (default: the CSV's folder; created if missing). Prints a notice and carries on when a
- * renderer is unavailable. Returns the exit status: 0 done, 1 a picture could not be
- * written, 2 bad usage or a bad CSV. */
+/* `omnisim plot NAME.csv [-o DIR]` (argv[0] is "plot"; options as util/options.h reads them):
+ * reads the CSV once and draws both pictures again into DIR (default: the CSV's folder;
+ * created if missing). Prints a notice and carries on when a renderer is unavailable. Returns
+ * the exit status (util/status.h): EXIT_DONE, EXIT_SIM_FAILED when a picture could not be
+ * written, EXIT_BAD_INPUT for bad usage or a bad CSV. */
 int cmd_plot(int argc, char **argv);
 
 #endif
