@@ -73,6 +73,58 @@ static const char digit_pairs[201] = "000102030405060708091011121314151617181920
                                      "50515253545556575859606162636465666768697071727374"
                                      "75767778798081828384858687888990919293949596979899";
 
+/* Writes n (9 digits, 10^8 <= n < 10^9) times 10^(e-8) as "%.9g" does: trailing zeros
+ * dropped, exponent form below 1e-4 and from 1e9 on. Returns the end. */
+static char *write_digits(char *p, uint32_t n, int e)
+{
+    char dig[9];
+    uint32_t lo = n % 100000000u;
+    dig[0] = (char)('0' + n / 100000000u);
+    for (int i = 7; i > 0; i -= 2) {
+        uint32_t pair = lo % 100u;
+        lo /= 100u;
+        dig[i] = digit_pairs[2 * pair];
+        dig[i + 1] = digit_pairs[2 * pair + 1];
+    }
+    int nd = 9;
+    while (nd > 1 && dig[nd - 1] == '0')
+        nd--;
+
+    if (e < -4 || e >= 9) {
+        *p++ = dig[0];
+        if (nd > 1) {
+            *p++ = '.';
+            memcpy(p, dig + 1, (size_t)(nd - 1));
+            p += nd - 1;
+        }
+        *p++ = 'e';
+        *p++ = e < 0 ? '-' : '+';
+        unsigned ue = (unsigned)(e < 0 ? -e : e);
+        if (ue >= 100) {
+            *p++ = (char)('0' + ue / 100);
+            ue %= 100;
+        }
+        *p++ = digit_pairs[2 * ue];
+        *p++ = digit_pairs[2 * ue + 1];
+    } else if (e >= 0) {
+        memcpy(p, dig, (size_t)(e + 1));
+        p += e + 1;
+        if (nd > e + 1) {
+            *p++ = '.';
+            memcpy(p, dig + e + 1, (size_t)(nd - e - 1));
+            p += nd - e - 1;
+        }
+    } else {
+        *p++ = '0';
+        *p++ = '.';
+        for (int i = -1; i > e; i--)
+            *p++ = '0';
+        memcpy(p, dig, (size_t)nd);
+        p += nd;
+    }
+    return p;
+}
+
 size_t format_g9(char *buf, double x)
 {
     uint64_t bits;
@@ -122,51 +174,7 @@ size_t format_g9(char *buf, double x)
     if (n < 100000000u || n > 999999999u)
         return fallback(buf, x); /* not reached */
 
-    char dig[9];
-    uint32_t lo = n % 100000000u;
-    dig[0] = (char)('0' + n / 100000000u);
-    for (int i = 7; i > 0; i -= 2) {
-        uint32_t pair = lo % 100u;
-        lo /= 100u;
-        dig[i] = digit_pairs[2 * pair];
-        dig[i + 1] = digit_pairs[2 * pair + 1];
-    }
-    int nd = 9;
-    while (nd > 1 && dig[nd - 1] == '0')
-        nd--;
-
-    if (e < -4 || e >= 9) {
-        *p++ = dig[0];
-        if (nd > 1) {
-            *p++ = '.';
-            memcpy(p, dig + 1, (size_t)(nd - 1));
-            p += nd - 1;
-        }
-        *p++ = 'e';
-        *p++ = e < 0 ? '-' : '+';
-        unsigned ue = (unsigned)(e < 0 ? -e : e);
-        if (ue >= 100) {
-            *p++ = (char)('0' + ue / 100);
-            ue %= 100;
-        }
-        *p++ = digit_pairs[2 * ue];
-        *p++ = digit_pairs[2 * ue + 1];
-    } else if (e >= 0) {
-        memcpy(p, dig, (size_t)(e + 1));
-        p += e + 1;
-        if (nd > e + 1) {
-            *p++ = '.';
-            memcpy(p, dig + e + 1, (size_t)(nd - e - 1));
-            p += nd - e - 1;
-        }
-    } else {
-        *p++ = '0';
-        *p++ = '.';
-        for (int i = -1; i > e; i--)
-            *p++ = '0';
-        memcpy(p, dig, (size_t)nd);
-        p += nd;
-    }
+    p = write_digits(p, n, e);
     *p = '\0';
     return (size_t)(p - buf);
 }
