@@ -54,7 +54,7 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/%.o)
 
 LIBA := $(BUILD)/libomnisim.a
 CLI := $(BUILD)/omnisim
-CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: dlopen'ed by cli/plot_field.c
+CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: opened at run time by cli/plot/gl_loader.c
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 

@@ -7,8 +7,8 @@
 #include <unistd.h>
 
 #include "commands.h"
-#include "output.h"
-#include "plot.h"
+#include "csv/csv_write.h"
+#include "plot/plot.h"
 #include "scenario/scenario.h"
 #include "util/clock.h"
 #include "util/message.h"
@@ -85,11 +85,11 @@ static int parse_run_options(run_options_t *o, int argc, char **argv, int is_che
     return -1;
 }
 
-/* The figure, in the calling process: 0, or -1 after printing why. */
-static int draw_figure(const scenario *sc, const char *dir, const char *csv_path)
+/* The figure: 0, or -1 after printing why. */
+static int draw_figure(const scenario *sc, const char *dir, const plot_csv *csv)
 {
     char err[4600];
-    int rc = plot_figure(csv_path, dir, sc->name, err, sizeof err);
+    int rc = plot_figure(csv, dir, sc->name, err, sizeof err);
     if (rc == PLOT_UNAVAILABLE)
         fprintf(stderr, "omnisim: notice: %s; the CSV is written, the figure is not\n", err);
     else if (rc != PLOT_OK)
@@ -97,7 +97,7 @@ static int draw_figure(const scenario *sc, const char *dir, const char *csv_path
     return 0;
 }
 
-static int draw_field(const scenario *sc, const char *dir, const char *csv_path)
+static int draw_field(const scenario *sc, const char *dir, const plot_csv *csv)
 {
     char err[4600];
     plot_geometry geometry;
@@ -107,7 +107,7 @@ static int draw_field(const scenario *sc, const char *dir, const char *csv_path)
         geometry.distance[i] = omni_to_double(sc->params.wheel[i].distance);
         geometry.radius[i] = omni_to_double(sc->params.wheel[i].radius);
     }
-    int rc = plot_field(csv_path, dir, sc->name, &geometry, err, sizeof err);
+    int rc = plot_field(csv, dir, sc->name, &geometry, err, sizeof err);
     if (rc == PLOT_UNAVAILABLE)
         fprintf(stderr, "omnisim: notice: %s; the CSV is written, the field view is not\n", err);
     else if (rc != PLOT_OK)
@@ -115,23 +115,30 @@ static int draw_field(const scenario *sc, const char *dir, const char *csv_path)
     return 0;
 }
 
-/* Renders the pictures; a missing renderer is a notice, not a failure. The
- * figure (gnuplot, a few tenths of a second) is drawn in a child process while
- * this one renders the field view, so a run waits for the slower of the two. */
+/* Renders the pictures from the CSV just written, read once; a missing
+ * renderer is a notice, not a failure. The figure (gnuplot, a few tenths of a
+ * second) is drawn in a child process while this one renders the field view,
+ * so a run waits for the slower of the two. */
 static int draw_pictures(const scenario *sc, const char *dir, const char *csv_path)
 {
+    if (!sc->plots && !sc->field)
+        return 0;
+    char err[4600];
+    plot_csv csv;
+    if (plot_csv_load(&csv, csv_path, err, sizeof err) != PLOT_OK)
+        return fprintf(stderr, "omnisim: %s\n", err), -1;
     pid_t child = -1;
     int failed = 0;
     if (sc->plots && sc->field) {
         fflush(NULL);
         child = fork();
         if (child == 0)
-            _exit(draw_figure(sc, dir, csv_path) == 0 ? 0 : 1);
+            _exit(draw_figure(sc, dir, &csv) == 0 ? 0 : 1);
     }
     if (sc->plots && child < 0) /* no field view, or no fork: in turn */
-        failed |= draw_figure(sc, dir, csv_path) != 0;
+        failed |= draw_figure(sc, dir, &csv) != 0;
     if (sc->field)
-        failed |= draw_field(sc, dir, csv_path) != 0;
+        failed |= draw_field(sc, dir, &csv) != 0;
     if (child > 0) {
         int status = 0;
         pid_t got;
@@ -139,6 +146,7 @@ static int draw_pictures(const scenario *sc, const char *dir, const char *csv_pa
             ;
         failed |= got != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0;
     }
+    plot_csv_free(&csv);
     return failed ? -1 : 0;
 }
 
