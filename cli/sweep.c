@@ -387,44 +387,82 @@ static const char *axis_name(const study *st, int j, char *buf, size_t size)
     return buf;
 }
 
+/* The metric columns, from the lists of include/omnisim/metrics.h: for each axis its
+ * per-axis metrics (NAME_AXIS), for each wheel its per-wheel ones (NAMEWHEEL, from 1), then
+ * the scalars (NAME). */
+typedef struct {
+    const char *name;
+    int is_signed; /* the sign carries meaning: the best is the smallest magnitude */
+} metric_kind;
+
+#define SWEEP_METRIC_KIND(name, unit, is_signed) {#name, is_signed},
+static const metric_kind per_axis[] = {OMNI_METRICS_PER_AXIS(SWEEP_METRIC_KIND)};
+static const metric_kind per_wheel[] = {OMNI_METRICS_PER_WHEEL(SWEEP_METRIC_KIND)};
+static const metric_kind scalars[] = {OMNI_METRICS_SCALARS(SWEEP_METRIC_KIND)};
+#undef SWEEP_METRIC_KIND
+#define SWEEP_COUNT(table) ((int)(sizeof table / sizeof table[0]))
+#define SWEEP_MAX_METRICS (SWEEP_COUNT(per_axis) * OMNI_MAX_WHEELS + SWEEP_COUNT(per_wheel) * OMNI_MAX_WHEELS + \
+                           SWEEP_COUNT(scalars))
+
+static int metric_count(int axes, int wheels)
+{
+    return SWEEP_COUNT(per_axis) * axes + SWEEP_COUNT(per_wheel) * wheels + SWEEP_COUNT(scalars);
+}
+
 /* Metric column names, in order, into names (each up to 64 bytes); returns how many. */
 static int metric_names(const study *st, char names[][64])
 {
-    static const char *const per_axis[4] = {"rise_time", "settling_time", "overshoot", "steady_state_error"};
     int n = 0;
     for (int j = 0; j < st->axes; j++) {
         char axis[16];
         axis_name(st, j, axis, sizeof axis);
-        for (int k = 0; k < 4; k++)
-            snprintf(names[n++], 64, "%s_%s", per_axis[k], axis);
+        for (int k = 0; k < SWEEP_COUNT(per_axis); k++)
+            snprintf(names[n++], 64, "%s_%s", per_axis[k].name, axis);
     }
     for (int i = 0; i < st->wheels; i++)
-        snprintf(names[n++], 64, "peak_slip%d", i + 1);
-    static const char *const tail[4] = {"path_error", "heading_drift", "energy", "peak_current"};
-    for (int k = 0; k < 4; k++)
-        snprintf(names[n++], 64, "%s", tail[k]);
+        for (int k = 0; k < SWEEP_COUNT(per_wheel); k++)
+            snprintf(names[n++], 64, "%s%d", per_wheel[k].name, i + 1);
+    for (int k = 0; k < SWEEP_COUNT(scalars); k++)
+        snprintf(names[n++], 64, "%s", scalars[k].name);
     return n;
 }
-
-#define SWEEP_MAX_METRICS (4 * OMNI_MAX_WHEELS + OMNI_MAX_WHEELS + 4)
 
 /* Metrics in column order. */
 static int metric_values(const omni_metrics *r, double *v)
 {
     int n = 0;
-    for (int j = 0; j < r->axes; j++) {
-        v[n++] = omni_to_double(r->rise_time[j]);
-        v[n++] = omni_to_double(r->settling_time[j]);
-        v[n++] = omni_to_double(r->overshoot[j]);
-        v[n++] = omni_to_double(r->steady_state_error[j]);
+#define SWEEP_ARRAY_VALUE(name, unit, is_signed) v[n++] = omni_to_double(r->name[k]);
+#define SWEEP_SCALAR_VALUE(name, unit, is_signed) v[n++] = omni_to_double(r->name);
+    for (int k = 0; k < r->axes; k++) {
+        OMNI_METRICS_PER_AXIS(SWEEP_ARRAY_VALUE)
     }
-    for (int i = 0; i < r->wheels; i++)
-        v[n++] = omni_to_double(r->peak_slip[i]);
-    v[n++] = omni_to_double(r->path_error);
-    v[n++] = omni_to_double(r->heading_drift);
-    v[n++] = omni_to_double(r->energy);
-    v[n++] = omni_to_double(r->peak_current);
+    for (int k = 0; k < r->wheels; k++) {
+        OMNI_METRICS_PER_WHEEL(SWEEP_ARRAY_VALUE)
+    }
+    OMNI_METRICS_SCALARS(SWEEP_SCALAR_VALUE)
+#undef SWEEP_ARRAY_VALUE
+#undef SWEEP_SCALAR_VALUE
     return n;
+}
+
+/* Whether column name is a metric whose sign carries meaning. */
+static int signed_metric(const char *name)
+{
+    for (int k = 0; k < SWEEP_COUNT(per_axis); k++) {
+        size_t len = strlen(per_axis[k].name);
+        if (per_axis[k].is_signed && strncmp(name, per_axis[k].name, len) == 0 && name[len] == '_')
+            return 1;
+    }
+    for (int k = 0; k < SWEEP_COUNT(per_wheel); k++) {
+        size_t len = strlen(per_wheel[k].name);
+        if (per_wheel[k].is_signed && strncmp(name, per_wheel[k].name, len) == 0 &&
+            isdigit((unsigned char)name[len]))
+            return 1;
+    }
+    for (int k = 0; k < SWEEP_COUNT(scalars); k++)
+        if (scalars[k].is_signed && strcmp(name, scalars[k].name) == 0)
+            return 1;
+    return 0;
 }
 
 static void build_header(study *st)
@@ -458,8 +496,7 @@ static void format_row(const study *st, long run, const point_sets *ps, const om
         row[used++] = ',';
         used = append_clean(row, used, size, ps->value[j]);
     }
-    char names[SWEEP_MAX_METRICS][64];
-    int n = metric_names(st, names);
+    int n = metric_count(st->axes, st->wheels);
     double v[SWEEP_MAX_METRICS];
     if (r != NULL)
         metric_values(r, v);
@@ -845,12 +882,6 @@ static size_t header_count(const char *header)
     return n;
 }
 
-/* Metrics whose sign carries meaning; the best are the smallest in magnitude. */
-static int signed_metric(const char *name)
-{
-    return strncmp(name, "steady_state_error_", 19) == 0 || strcmp(name, "heading_drift") == 0;
-}
-
 typedef struct {
     long index;
     double score;
@@ -869,9 +900,13 @@ static int compare_ranked(const void *a, const void *b)
 /* Names of the varied keys: header columns 1 .. keys. */
 static int key_count_of(const char *header)
 {
-    long c = header_column(header, "rise_time_vx");
-    if (c < 0)
-        c = header_column(header, "rise_time_w1");
+    char first[64]; /* the first metric column, in either frame */
+    snprintf(first, sizeof first, "%s_vx", per_axis[0].name);
+    long c = header_column(header, first);
+    if (c < 0) {
+        snprintf(first, sizeof first, "%s_w1", per_axis[0].name);
+        c = header_column(header, first);
+    }
     return c < 1 ? 0 : (int)c - 1;
 }
 

@@ -109,21 +109,44 @@ typedef struct {
     omni_real path_error;                 /* m */
 } omni_metrics_acc;
 
-/* The results. Arrays run over axes (see above) and wheels; unused entries are 0. */
+/* The metrics, listed once: the fields of omni_metrics below, the columns of
+ * the CLI's sweep CSV and their formatting are generated from these lists
+ * (X-macros: define X(name, unit, is_signed), then OMNI_METRICS_PER_AXIS(X)).
+ * unit is the metric's unit as text; is_signed is 1 when the sign carries
+ * meaning (the best value is the smallest magnitude), 0 when smaller is
+ * better. The order is the order of the fields and of the columns; a new
+ * metric goes at the end of its list and is computed in lib/metrics.c. */
+#define OMNI_METRICS_PER_AXIS(X)                 \
+    X(rise_time, "s, or NaN", 0)                 \
+    X(settling_time, "s, or NaN", 0)             \
+    X(overshoot, "%, or NaN", 0)                 \
+    X(steady_state_error, "axis unit, or NaN", 1)
+#define OMNI_METRICS_PER_WHEEL(X) \
+    X(peak_slip, "m/s", 0)
+#define OMNI_METRICS_SCALARS(X)  \
+    X(path_error, "m", 0)        \
+    X(heading_drift, "rad", 1)   \
+    X(energy, "J", 0)            \
+    X(peak_current, "A", 0)
+
+/* The results. Arrays run over axes (see above) and wheels; unused entries are 0:
+ *     int frame;                          enum omni_frame of the axes
+ *     int axes;                           3 or the wheel count
+ *     int wheels;                         wheel count
+ *     omni_real NAME[OMNI_MAX_WHEELS];    per axis, then per wheel, in list order
+ *     omni_real NAME;                     the scalars, in list order */
+#define OMNI_METRICS_ARRAY_FIELD_(name, unit, is_signed) omni_real name[OMNI_MAX_WHEELS];
+#define OMNI_METRICS_SCALAR_FIELD_(name, unit, is_signed) omni_real name;
 typedef struct {
-    int frame;                                   /* enum omni_frame of the axes */
-    int axes;                                    /* 3 or the wheel count */
-    int wheels;                                  /* wheel count */
-    omni_real rise_time[OMNI_MAX_WHEELS];        /* s, or NaN */
-    omni_real settling_time[OMNI_MAX_WHEELS];    /* s, or NaN */
-    omni_real overshoot[OMNI_MAX_WHEELS];        /* %, or NaN */
-    omni_real steady_state_error[OMNI_MAX_WHEELS]; /* axis unit, or NaN */
-    omni_real peak_slip[OMNI_MAX_WHEELS];        /* m/s */
-    omni_real path_error;                        /* m */
-    omni_real heading_drift;                     /* rad */
-    omni_real energy;                            /* J */
-    omni_real peak_current;                      /* A */
+    int frame;
+    int axes;
+    int wheels;
+    OMNI_METRICS_PER_AXIS(OMNI_METRICS_ARRAY_FIELD_)
+    OMNI_METRICS_PER_WHEEL(OMNI_METRICS_ARRAY_FIELD_)
+    OMNI_METRICS_SCALARS(OMNI_METRICS_SCALAR_FIELD_)
 } omni_metrics;
+#undef OMNI_METRICS_ARRAY_FIELD_
+#undef OMNI_METRICS_SCALAR_FIELD_
 
 /* Starts an accumulator for a run of the given duration (s; it places the
  * steady-state window, [0.9 duration, duration]). The frame of the axes is
