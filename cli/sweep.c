@@ -600,20 +600,6 @@ typedef struct {
     size_t used;
 } worker;
 
-static int write_all(int fd, const char *data, size_t size)
-{
-    while (size > 0) {
-        ssize_t n = write(fd, data, size);
-        if (n < 0 && errno == EINTR)
-            continue;
-        if (n <= 0)
-            return -1;
-        data += n;
-        size -= (size_t)n;
-    }
-    return 0;
-}
-
 static void worker_main(const study *st, int task_fd, int result_fd)
 {
     worker_ctx w;

@@ -129,6 +129,21 @@ int path_relative(const char *dir, const char *file, char *out, size_t out_size)
     return written < 0 || (size_t)written >= out_size - used ? -1 : 0;
 }
 
+int write_all(int fd, const void *data, size_t size)
+{
+    const char *p = data;
+    while (size > 0) {
+        ssize_t n = write(fd, p, size);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            return -1;
+        p += n;
+        size -= (size_t)n;
+    }
+    return 0;
+}
+
 int temp_create(const char *final_path, char *temp_path, size_t temp_size)
 {
     const char *base = path_base(final_path);

@@ -28,6 +28,11 @@ int path_stem(const char *path, char *out, size_t out_size);
  * or "../data/run.csv"; -1 when it cannot be worked out or does not fit. */
 int path_relative(const char *dir, const char *file, char *out, size_t out_size);
 
+/* Writes all of data to fd (a pipe, or a file opened with O_APPEND: one
+ * write per call while the system takes it whole), retrying after a signal.
+ * Returns 0, or -1 with errno set. */
+int write_all(int fd, const void *data, size_t size);
+
 /* Creates a new, empty temporary file beside final_path, with the permissions
  * a plain new file would get. Returns an open descriptor and its name in
  * temp_path, or -1 with errno set. For outputs that a child process writes. */

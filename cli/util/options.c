@@ -1,6 +1,7 @@
 /* Command-line options (options.h). */
 #include "util/options.h"
 
+#include <ctype.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -49,6 +50,19 @@ static const cli_option *find(const cli_option *options, const char *arg, size_t
             return o;
     }
     return NULL;
+}
+
+int option_attached_number(option_reader *r, const char *alias, const char **value)
+{
+    size_t length = strlen(alias);
+    if (r->options_done || r->next >= r->argc)
+        return 0;
+    const char *arg = r->argv[r->next];
+    if (strncmp(arg, alias, length) != 0 || !isdigit((unsigned char)arg[length]))
+        return 0;
+    r->next++;
+    *value = arg + length;
+    return 1;
 }
 
 int option_next(option_reader *r, const cli_option *options, const char **value)

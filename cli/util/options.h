@@ -36,6 +36,12 @@ int option_next(option_reader *r, const cli_option *options, const char **value)
 /* The name of the option with this id ("?" if none). */
 const char *option_name(const cli_option *options, int id);
 
+/* A short alias with its number attached ("-j4" for "-j 4"): when the next
+ * argument is alias followed by a digit, consumes it, points *value at the
+ * number and returns 1; otherwise returns 0 and consumes nothing. Call it
+ * before option_next. */
+int option_attached_number(option_reader *r, const char *alias, const char **value);
+
 /* Prints "omnisim: MESSAGE" and the usage on stderr; returns EXIT_BAD_INPUT. */
 int option_usage_error(const option_reader *r, const char *format, ...)
 #if defined(__GNUC__)
