@@ -104,7 +104,7 @@ static int read_rows(const char *path, char *header, size_t header_size, char **
         return usage_error("%s: cannot open: %s", path, strerror(errno));
     char *line = malloc(SWEEP_ROW_MAX + 64);
     if (line == NULL)
-        return fclose(f), usage_error("out of memory");
+        return fclose(f), fail(EXIT_SIM_FAILED, "out of memory");
     int status = 0, first = 1;
     long lineno = 0;
     while (status == 0 && fgets(line, SWEEP_ROW_MAX + 64, f) != NULL) {
@@ -119,7 +119,7 @@ static int read_rows(const char *path, char *header, size_t header_size, char **
             snprintf(header, header_size, "%s", line);
             first = 0;
         } else if (push_row(rows, count, cap, line) != 0) {
-            status = usage_error("out of memory");
+            status = fail(EXIT_SIM_FAILED, "out of memory");
         }
     }
     if (status == 0 && first)
@@ -204,7 +204,7 @@ static int write_group(const shard_file *group, const merge_options *o, const ch
     char path[4400], err[SWEEP_ERR_MAX];
     snprintf(path, sizeof path, "%s/%s-sweep.csv", o->out_dir, name);
     if (make_dirs(o->out_dir) != 0)
-        return usage_error("%s: cannot create the output folder: %s", o->out_dir, strerror(errno));
+        return fail(EXIT_SIM_FAILED, "%s: cannot create the output folder: %s", o->out_dir, strerror(errno));
     if (report_write_csv(path, header, rows, row_count, err, sizeof err) != 0)
         return fail(EXIT_SIM_FAILED, "%s", err);
     printf("%s: %ld runs from %ld shards\n  wrote %s\n", name, row_count, group[0].n, path);
@@ -296,7 +296,7 @@ static int find_shards(const char *dir_path, shard_file **files, size_t *count, 
             size_t ncap = *cap ? 2 * *cap : 64;
             shard_file *grown = realloc(*files, ncap * sizeof *grown);
             if (grown == NULL) {
-                status = usage_error("out of memory");
+                status = fail(EXIT_SIM_FAILED, "out of memory");
                 break;
             }
             *files = grown;

@@ -62,8 +62,9 @@ static int add_vary(study *st, const char *value)
 {
     if (st->vary_count == SWEEP_MAX_KEYS)
         return usage_error("more than %d --vary options", SWEEP_MAX_KEYS);
-    if (points_parse_vary(value, &st->vary[st->vary_count]) != 0)
-        return EXIT_BAD_INPUT;
+    int status = points_parse_vary(value, &st->vary[st->vary_count]);
+    if (status != 0)
+        return status;
     for (int j = 0; j < st->vary_count; j++)
         if (strcmp(st->vary[j].key, st->vary[st->vary_count].key) == 0)
             return usage_error("--vary %s is given twice", st->vary[j].key);
@@ -213,8 +214,9 @@ static int prepare(study *st, scenario *sc)
     st->frame = sc->command_frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
     st->axes = st->frame == OMNI_FRAME_WHEELS ? st->wheels : 3;
     st->plots = sc->plots && !st->no_plots;
-    if (points_expand(st) != 0)
-        return EXIT_BAD_INPUT;
+    int status = points_expand(st);
+    if (status != 0)
+        return status;
     columns_header(st);
     if (st->objective != NULL) {
         long c = columns_index(st->header, st->objective);
@@ -235,20 +237,20 @@ static int open_outputs(study *st, scenario *sc, const char *journal_path, char 
                         int *journal_fd)
 {
     if (journal_read(st, journal_path, rows, loaded) != 0)
-        return usage_error("out of memory");
+        return fail(EXIT_SIM_FAILED, "out of memory");
     int status = points_validate(st, sc, rows);
     if (status != 0)
         return status;
     if (make_dirs(st->dir) != 0)
-        return usage_error("%s: cannot create the output folder: %s", st->dir, strerror(errno));
+        return fail(EXIT_SIM_FAILED, "%s: cannot create the output folder: %s", st->dir, strerror(errno));
     *journal_fd = journal_rewrite(st, journal_path, rows);
     if (*journal_fd < 0)
-        return usage_error("%s: cannot write the journal: %s", journal_path, strerror(errno));
+        return fail(EXIT_SIM_FAILED, "%s: cannot write the journal: %s", journal_path, strerror(errno));
     if (st->keep_runs) {
         char runs_dir[4300];
         snprintf(runs_dir, sizeof runs_dir, "%s/runs", st->dir);
         if (make_dirs(runs_dir) != 0)
-            return usage_error("%s: cannot create: %s", runs_dir, strerror(errno));
+            return fail(EXIT_SIM_FAILED, "%s: cannot create: %s", runs_dir, strerror(errno));
     }
     return 0;
 }
@@ -296,7 +298,7 @@ static int sweep_main(study *st, scenario *sc)
     snprintf(journal_path, sizeof journal_path, "%s.journal", stem);
     char **rows = calloc((size_t)st->runs, sizeof *rows);
     if (rows == NULL)
-        return usage_error("out of memory");
+        return fail(EXIT_SIM_FAILED, "out of memory");
     long loaded = 0;
     int journal_fd = -1;
     pool_summary sum = {0, 0, 0, 0.0};

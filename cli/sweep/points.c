@@ -74,7 +74,7 @@ static int parse_list(const char *arg, const char *rhs, vary_spec *v)
         cap += *p == ',';
     v->values = calloc(cap, sizeof *v->values);
     if (v->values == NULL)
-        return usage_error("out of memory");
+        return fail(EXIT_SIM_FAILED, "out of memory");
     const char *p = rhs;
     for (;;) {
         const char *c = strchr(p, ',');
@@ -89,7 +89,7 @@ static int parse_list(const char *arg, const char *rhs, vary_spec *v)
             return usage_error("--vary %s: value too long", arg);
         char *s = malloc(len + 1);
         if (s == NULL)
-            return usage_error("out of memory");
+            return fail(EXIT_SIM_FAILED, "out of memory");
         memcpy(s, p, len);
         s[len] = '\0';
         v->values[v->value_count++] = s;
@@ -130,14 +130,14 @@ static int grid_values(vary_spec *v)
                            v->start, v->stop);
     v->values = calloc((size_t)v->count, sizeof *v->values);
     if (v->values == NULL)
-        return usage_error("out of memory");
+        return fail(EXIT_SIM_FAILED, "out of memory");
     for (long i = 0; i < v->count; i++) {
         double f = v->count == 1 ? 0.0 : (double)i / (double)(v->count - 1);
         double x = i == v->count - 1 && v->count > 1 ? v->stop : v->start + (v->stop - v->start) * f;
         char buf[64];
         format_value(buf, sizeof buf, x);
         if ((v->values[i] = strdup(buf)) == NULL)
-            return usage_error("out of memory");
+            return fail(EXIT_SIM_FAILED, "out of memory");
     }
     v->value_count = (size_t)v->count;
     return 0;
@@ -149,7 +149,7 @@ static int lhs_strata(const study *st, int j, vary_spec *v)
 {
     v->perm = malloc((size_t)st->runs * sizeof *v->perm);
     if (v->perm == NULL)
-        return usage_error("out of memory");
+        return fail(EXIT_SIM_FAILED, "out of memory");
     for (long i = 0; i < st->runs; i++)
         v->perm[i] = (uint32_t)i;
     uint64_t seed = splitmix_at(st->seed ^ 0x4c48534c48534c48ull, (uint64_t)j);

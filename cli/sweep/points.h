@@ -17,12 +17,13 @@ typedef struct {
     char text[SWEEP_MAX_KEYS][SWEEP_KEY_MAX + SWEEP_VALUE_MAX + 2];
 } point_sets;
 
-/* KEY=V1,V2,... or KEY=START:STOP[:COUNT] into v. Returns 0, or EXIT_BAD_INPUT after the
- * message. */
+/* KEY=V1,V2,... or KEY=START:STOP[:COUNT] into v. Returns 0, or the exit status after the
+ * message (EXIT_BAD_INPUT; EXIT_SIM_FAILED when out of memory). */
 int points_parse_vary(const char *arg, vary_spec *v);
 
 /* Expands ranges into grid values (grid mode), draws the Latin hypercube's strata, and fixes
- * st->runs. Returns 0, or the exit status after the message. */
+ * st->runs. Returns 0, or the exit status after the message (EXIT_BAD_INPUT; EXIT_SIM_FAILED when
+ * out of memory). */
 int points_expand(study *st);
 
 /* The --set strings of point run. */

@@ -19,6 +19,7 @@
 #include "sweep/run_point.h"
 #include "util/clock.h"
 #include "util/files.h"
+#include "util/message.h"
 #include "util/status.h"
 
 typedef struct {
@@ -285,7 +286,7 @@ int pool_run(const study *st, char **rows, int journal_fd, pool_summary *sum)
     pool p = {st, rows, journal_fd, NULL, 0, NULL, 0, 0, 0, 0, 0};
     p.queue = malloc((size_t)st->runs * sizeof *p.queue);
     if (p.queue == NULL)
-        return fprintf(stderr, "omnisim: out of memory\n"), EXIT_BAD_INPUT;
+        return fail(EXIT_SIM_FAILED, "out of memory");
     for (long run = 0; run < st->runs; run++)
         if (study_in_shard(st, run) && rows[run] == NULL)
             p.queue[p.todo++] = run;
@@ -296,7 +297,7 @@ int pool_run(const study *st, char **rows, int journal_fd, pool_summary *sum)
     if (p.ws == NULL) {
         free(fds);
         free(p.queue);
-        return fprintf(stderr, "omnisim: out of memory\n"), EXIT_BAD_INPUT;
+        return fail(EXIT_SIM_FAILED, "out of memory");
     }
     signal(SIGPIPE, SIG_IGN);
     start_workers(&p);

@@ -18,7 +18,7 @@ typedef struct {
 /* Runs every run of this shard that has no row in rows[] (st->runs entries) on st->jobs
  * workers, storing the rows (malloc'ed) in rows[] and appending them to the journal open on
  * journal_fd. Returns 0, or EXIT_SIM_FAILED after the message when a worker could not be
- * started; runs may be left without a row (sum->done < sum->todo) either way. */
+ * started or memory ran out; runs may be left without a row (sum->done < sum->todo) either way. */
 int pool_run(const study *st, char **rows, int journal_fd, pool_summary *sum);
 
 #endif
