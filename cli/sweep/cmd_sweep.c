@@ -62,12 +62,15 @@ static int add_vary(study *st, const char *value)
 {
     if (st->vary_count == SWEEP_MAX_KEYS)
         return usage_error("more than %d --vary options", SWEEP_MAX_KEYS);
-    int status = points_parse_vary(value, &st->vary[st->vary_count]);
-    if (status != 0)
+    vary_spec *v = &st->vary[st->vary_count];
+    int status = points_parse_vary(value, v);
+    for (int j = 0; j < st->vary_count && status == 0; j++)
+        if (strcmp(st->vary[j].key, v->key) == 0)
+            status = usage_error("--vary %s is given twice", v->key);
+    if (status != 0) {
+        vary_spec_free(v); /* refused: not counted, so study_free would miss it */
         return status;
-    for (int j = 0; j < st->vary_count; j++)
-        if (strcmp(st->vary[j].key, st->vary[st->vary_count].key) == 0)
-            return usage_error("--vary %s is given twice", st->vary[j].key);
+    }
     st->vary_count++;
     return 0;
 }

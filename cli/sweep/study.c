@@ -24,12 +24,19 @@ void study_output_stem(const study *st, char *buf, size_t size)
         snprintf(buf, size, "%s/%s-sweep", st->dir, st->name);
 }
 
+void vary_spec_free(vary_spec *v)
+{
+    for (size_t i = 0; i < v->value_count; i++)
+        free(v->values[i]);
+    free(v->values);
+    free(v->perm);
+    v->values = NULL;
+    v->value_count = 0;
+    v->perm = NULL;
+}
+
 void study_free(study *st)
 {
-    for (int j = 0; j < st->vary_count; j++) {
-        for (size_t i = 0; i < st->vary[j].value_count; i++)
-            free(st->vary[j].values[i]);
-        free(st->vary[j].values);
-        free(st->vary[j].perm);
-    }
+    for (int j = 0; j < st->vary_count; j++)
+        vary_spec_free(&st->vary[j]);
 }

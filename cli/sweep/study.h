@@ -72,6 +72,9 @@ int study_in_shard(const study *st, long run);
 /* DIR/NAME-sweep or DIR/NAME-sweep-K-of-N: the outputs' path without its extension. */
 void study_output_stem(const study *st, char *buf, size_t size);
 
+/* Frees the values and the permutation of one --vary option (and forgets them). */
+void vary_spec_free(vary_spec *v);
+
 /* Frees the values and permutations of the --vary options. */
 void study_free(study *st);
 
