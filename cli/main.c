@@ -7,7 +7,7 @@
 #include "commands.h"
 #include "plot/plot.h"
 #include "serve/serve.h"
-#include "sweep.h"
+#include "sweep/sweep.h"
 #include "util/status.h"
 
 typedef struct {
