@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # omnisim build. `make` builds the library and the CLI into build/,
 # `make test` runs the whole test suite (plain, then under ASan/UBSan),
 # `make bench` the benchmarks, `make install` installs (PREFIX, DESTDIR).

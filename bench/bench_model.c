@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `make bench`: speed and accuracy of the model on a scenario (default
  * scenarios/paper_fig5.ini), measured in one run so that ratios compare like
  * with like:

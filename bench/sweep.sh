@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # `make bench-sweep`: runs per second of `omnisim sweep` on a scenario (default
 # scenarios/paper_fig5.ini) with metrics only (no per-run CSV, no plots), on one
 # job and on two. The study varies sim.seed, which only moves the encoders'

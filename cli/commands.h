@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The subcommands of the omnisim CLI; each returns the process exit status
  * (0 success, 1 the simulation failed, 2 bad usage or input). */
 #ifndef OMNISIM_CLI_COMMANDS_H

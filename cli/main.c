@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* omnisim: the command line. Each subcommand is a row of one table. */
 #include <stdio.h>
 #include <string.h>

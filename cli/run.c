@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim run` and `omnisim check`. */
 #include <errno.h>
 #include <stdio.h>

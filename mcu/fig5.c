@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * Test firmware: the parameters of scenarios/paper_fig5.ini on the target,
  * stepped for 3 s. Prints the trajectory every 100 ms through semihosting

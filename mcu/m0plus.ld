@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* microbit (nRF51822, Cortex-M0) as qemu models it: 256 KiB flash at 0x0,
  * 16 KiB RAM at 0x20000000. The images are built for the M0+ (the same
  * instruction set: qemu 7.2 has no M0+ model). */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* mps2-an386 (Cortex-M4F) as qemu models it: code from 0x0, SRAM at 0x20000000. */
 MEMORY
 {

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Sections of the test firmware images; m4f.ld and m0plus.ld give the memory. */
 ENTRY(reset_handler)
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* ARM semihosting through BKPT 0xAB (the M-profile trap). */
 #include "semihost.h"
 

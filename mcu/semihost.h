@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* ARM semihosting, the few calls the test firmware needs (qemu: -semihosting-config enable=on). */
 #ifndef OMNISIM_MCU_SEMIHOST_H
 #define OMNISIM_MCU_SEMIHOST_H

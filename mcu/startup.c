@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * Startup code of the test firmware images (Cortex-M0+ and Cortex-M4F): the
  * vector table, the reset handler (copies .data, zeroes .bss, enables the FPU

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # Installs the Debian 12 packages omnisim needs to build, run and test.
 # Installs only what is missing; safe to run repeatedly. Needs root (or sudo).
 set -eu

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Compares a test firmware's trajectory (mcu/fig5.c's T lines, the values'
 bits in hex) with the host CLI's CSV of the same scenario and number type.
 

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # Reports one Cortex-M image for `make mcu`: the library's text/data/bss (its
 # writable data must be zero), the worst-case stack of omni_step's call tree,
 # and the instructions per step counted under qemu (docs/mcu.md).

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Worst-case stack use of a function's call tree.
 
 usage: stack-usage.py [--integer-only] OBJDUMP ELF ROOT FILE.ci...

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The test runner: every module's suite. Extra arguments name suites to run alone.
  * Environment: OMNISIM_CLI (the built CLI), OMNISIM_ROOT (the source tree). */
 #include <stdio.h>

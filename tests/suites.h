@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* One Check suite per module; tests/main.c runs them all. */
 #ifndef OMNISIM_TEST_SUITES_H
 #define OMNISIM_TEST_SUITES_H

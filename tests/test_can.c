@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The CAN profile codec and node (lib/can.c), and its agreement with omnisim.dbc. */
 #include <math.h>
 #include <sys/wait.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The CLI end to end: the real binary (OMNISIM_CLI) on the shipped scenarios. */
 #include <dirent.h>
 #include <stdio.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The discrete controller: encoder, PID with anti-windup, ramp, open loop, none, coast. */
 #include <string.h>
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The fixed-point primitives of include/omnisim/fixed.h against double. */
 #include <omnisim/fixed.h>
 

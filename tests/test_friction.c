@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The friction curves: odd, bounded by mu_max, slopes as stated. */
 #include "suites.h"
 #include "test_util.h"

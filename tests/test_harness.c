@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The firmware test harness: tests/harness/firmware.c, an integer PI speed
  * loop with a current limit behind a HAL, run against the library's plant
  * (controller type "none": the firmware writes the terminal voltages). */

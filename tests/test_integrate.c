@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The integrators: RK4's order, the default integrator against converged RK4,
  * stability at k = 1000, convergence under step halving, the reuse of W, and
  * the observation taken from the step's first evaluation. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Inverse and forward kinematics. */
 #include "suites.h"
 #include "test_util.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Metrics of a run (include/omnisim/metrics.h): trajectories with known answers, fed sample by
  * sample, and a real PID run checked against its own recorded trajectory. */
 #include <stdlib.h>

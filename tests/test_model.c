@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Normal forces, the continuous dynamics and its Jacobian, energy. */
 #include "../lib/internal.h"
 #include "suites.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* format_g9 against the C library's own snprintf("%.9g"), byte for byte. */
 #include <float.h>
 #include <math.h>

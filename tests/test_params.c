@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The parameter table, the defaults and the parameter check. */
 #include <string.h>
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The plots: reading a CSV back, the Fig. 5 figure through gnuplot, the field view through
  * OSMesa, and `omnisim plot`. Each test writes a synthetic CSV of a robot driving a known
  * curve into its own temporary folder; nothing needs a display. */

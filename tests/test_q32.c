@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The Q31.32 arithmetic of include/omnisim/q32.h (the fixed-point build's
  * number type), in every build: products and quotients against the exact
  * 128-bit results, the functions against double, saturation and the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The scenario loader: resolution, --set, and every class of bad input. */
 #include <stdio.h>
 #include <stdlib.h>

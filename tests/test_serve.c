@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * `omnisim serve` end to end: the built CLI (OMNISIM_CLI) on loopback, driven
  * by socketcand clients written here and by python-can (tests/python/), and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim sweep` and `omnisim merge` end to end: the real binary (OMNISIM_CLI) on the
  * shipped scenarios, shortened with --set sim.duration so that the suite stays quick. */
 #include <dirent.h>

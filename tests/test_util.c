@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 #include "test_util.h"
 
 #include <stdio.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Shared helpers of the test suites. */
 #ifndef OMNISIM_TEST_UTIL_H
 #define OMNISIM_TEST_UTIL_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The validation cases of docs/MODEL.md, each with its tolerance. */
 #include <string.h>
 

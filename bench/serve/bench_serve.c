@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * Benchmarks of `omnisim serve` over loopback TCP:
  *   - command-to-telemetry latency: a VelocityCmd written to the first

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Reading an omnisim CSV back: a header of names, then rows of numbers. */
 #include "csv/csv_read.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The run's CSV, its columns generated from csv/columns.h. Numbers are printed
  * as "%.9g" in the C locale would print them (format_g9, byte-identical and
  * faster; the CLI never switches LC_NUMERIC), so the decimal point is '.'

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The run's CSV (csv/columns.h, INTERFACES.md "CSV"), written under a
  * temporary name beside NAME.csv and renamed into place only when complete
  * (util/files.h, atomic_file). */

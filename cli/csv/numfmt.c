@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Fast "%.9g" for the CSV writer.
  *
  * glibc prints the exact binary value of x rounded to 9 significant digits

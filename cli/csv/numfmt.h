@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Fast "%.9g": byte-identical to glibc's snprintf(buf, n, "%.9g", x) in the C
  * locale and the default rounding mode, at a small fraction of its cost. */
 #ifndef OMNISIM_CLI_NUMFMT_H

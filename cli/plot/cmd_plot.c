@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim plot NAME.csv [-o DIR]`: draws the pictures of a run again from its CSV. */
 #include <errno.h>
 #include <stdio.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Drawing primitives for the field view, in picture pixels (origin top-left, y down), by
  * OpenGL 1.x immediate mode (draw.h). */
 #include "plot/draw.h"

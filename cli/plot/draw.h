@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Drawing primitives for the field view: fills, strokes and text in picture pixels (origin
  * top-left, y down), on the current OSMesa context. Colours are 0xRRGGBB. */
 #ifndef OMNISIM_CLI_PLOT_DRAW_H

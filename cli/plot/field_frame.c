@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* How the field view is framed and scaled: the default robot, the view of the path, 1-2-5
  * steps, the slip colour scale and the scene of a CSV. */
 #include <math.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* NAME-field.png: a top view of the floor with the robot's path, rendered off-screen by OSMesa
  * (OpenGL 1.x immediate mode, no display, no GPU) and written with libpng.
  *

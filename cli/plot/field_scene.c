@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The map of the field view: the floor, its grid or the RoboCup field's lines, the robot's
  * outline along the run, the start and end markers and the path. */
 #include <math.h>

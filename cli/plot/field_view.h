@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The field view's parts (field_frame.c, field_scene.c, legend.c, field_render.c): what a
  * picture is drawn from, and the functions they share. Private to cli/plot/. */
 #ifndef OMNISIM_CLI_PLOT_FIELD_VIEW_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* NAME.gp and NAME.png: the paper's Fig. 5 as four panels, drawn by gnuplot in a child process.
  * The script reads the CSV itself, by its header names, so that it can be rerun and restyled. */
 #include <errno.h>

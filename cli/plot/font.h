@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* A 5x8 pixel font (printable ASCII) for the labels of the field view: OpenGL has no text. */
 #ifndef OMNISIM_CLI_PLOT_FONT_H
 #define OMNISIM_CLI_PLOT_FONT_H

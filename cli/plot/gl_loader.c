@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* OSMesa, opened when a field view is drawn (gl_loader.h). */
 #include "plot/gl_loader.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* OpenGL for the field view, by dlopen of OSMesa rather than by linking it: it pulls in LLVM
  * (50 MB, ~15 ms to load), which a run with --no-plots or a sweep should not pay, and a machine
  * without it must still run simulations and write CSVs. After this header the OpenGL and OSMesa

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The legend panel below the field view's map, in five columns: what and when, the symbols,
  * the slip colour scale, the scale bar and the wheel numbers. */
 #include <math.h>

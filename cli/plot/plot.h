@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The pictures of a run, drawn from its CSV (docs/plots.md):
  *   NAME.png + NAME.gp   the paper's Fig. 5 as four panels, by gnuplot (pngcairo) in a child process;
  *   NAME-field.png       a top view of the floor with the robot's path, by OSMesa, written with libpng.

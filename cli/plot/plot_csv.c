@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The plots' CSV: read once and checked, then handed to both pictures. */
 #include <stddef.h>
 

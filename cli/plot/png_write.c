@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* PNG files by libpng (png_write.h). */
 #include "plot/png_write.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* An 8-bit RGB picture written as a PNG (libpng), under a temporary name renamed into place. */
 #ifndef OMNISIM_CLI_PLOT_PNG_WRITE_H
 #define OMNISIM_CLI_PLOT_PNG_WRITE_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The CLI's own scenario keys ([sim] duration, [command] frame, [output],
  * [can]): one table with their types, defaults, ranges and units, as
  * lib/params.c has for the model's parameters. [command] and [external]

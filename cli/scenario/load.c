@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Scenario files: inih reads the INI text into entries, with FILE:LINE for
  * each; --set options are entries too; resolve.c makes the scenario of them. */
 #include <ctype.h>

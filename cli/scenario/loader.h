@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Inside the scenario loader: the entries read from the file and --set, and
  * the steps that resolve them (load.c reads, resolve.c resolves against the
  * library's parameter table, keys.c holds the CLI's own keys, schedule.c the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim check`: every resolved parameter with its unit. */
 #include <math.h>
 #include <stddef.h>

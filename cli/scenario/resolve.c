@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Resolving a scenario's entries: the wheel count first (the layout's
  * defaults depend on it), then the library's parameter table (lib/params.c),
  * the CLI's keys and the schedule, then the cross-checks. */

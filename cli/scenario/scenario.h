@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Scenario files: INI into model parameters, a command schedule and run options. */
 #ifndef OMNISIM_CLI_SCENARIO_H
 #define OMNISIM_CLI_SCENARIO_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The schedule of a scenario: [command] and [external] lines as they are
  * read, and as a run samples them. */
 #include <ctype.h>

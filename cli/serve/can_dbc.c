@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The DBC description of the CAN profile, written from the library's message table. */
 #include <stdio.h>
 #include <stdlib.h>

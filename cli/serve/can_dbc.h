@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The DBC file of the omnisim CAN profile, generated from lib/can.c's message table. */
 #ifndef OMNISIM_CLI_SERVE_CAN_DBC_H
 #define OMNISIM_CLI_SERVE_CAN_DBC_H

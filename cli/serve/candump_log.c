@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Recording frames in candump's log format (candump_log.h). */
 #include <errno.h>
 #include <string.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Recording the bus in candump's log format (`serve --log`), the form
  * can-utils' canplayer and log2asc read. */
 #ifndef OMNISIM_CLI_SERVE_CANDUMP_LOG_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The simulated robot behind the bus: the scenario's model, its state and
  * inputs, as `omnisim serve` steps it. */
 #ifndef OMNISIM_CLI_SERVE_PLANT_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The CAN profiles of `omnisim serve`: what the simulated node says and
  * understands on the bus. A profile takes frames in, sends frames out, and
  * is ticked around every model step; the transport and the clock are not its

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* omnisim's own CAN profile (omnisim.dbc): the node of lib/can.c behind the
  * serve profile interface. Commands change the set-points at once; Sync asks
  * for one can.period of steps; telemetry goes out every can.period. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * `omnisim serve`: the simulation as a node on a CAN bus, over TCP (the
  * socketcand rawmode subset) or a SocketCAN interface, in soft real time,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim serve`: the simulator as a live CAN node over TCP (socketcand) or SocketCAN. */
 #ifndef OMNISIM_CLI_SERVE_H
 #define OMNISIM_CLI_SERVE_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The clocks and the event loop of `omnisim serve` (session.h). */
 #define _GNU_SOURCE /* ppoll */
 #include "serve/session.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* One `omnisim serve` run: a plant, a profile and a transport, driven by one
  * of three clocks in one ppoll() loop on one thread.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The transports of `omnisim serve`: how CAN frames reach the simulated node
  * and leave it. One interface (poll descriptors, read frames, send, flush),
  * two implementations behind it: TCP (socketcand's rawmode, many clients on

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* A CAN_RAW socket on a SocketCAN interface (vcan or real hardware). */
 #include <errno.h>
 #include <fcntl.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * The socketcand rawmode subset over TCP: many clients on one poll() loop,
  * each with a bounded output queue, all of them nodes on one simulated bus.

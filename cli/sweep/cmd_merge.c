@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim merge DIR... [-o DIR]` (docs/sweep.md): the NAME-sweep-K-of-N.csv of every shard
  * found in the folders, checked to be shards 1..N of one study, each once, and joined in run
  * order into NAME-sweep.csv, byte-identical to the CSV of the whole study. */

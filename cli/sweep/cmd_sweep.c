@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim sweep` (docs/sweep.md): the options read into a study, the study prepared (the
  * base scenario, the points, the columns, the journal), its runs handed to the worker pool,
  * and the results reported. The parts live beside this file; study.h says how they fit. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The columns of the sweep CSV (columns.h). */
 #include "sweep/columns.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The columns of the sweep CSV: "run", the varied keys, the metrics (generated from the lists
  * of include/omnisim/metrics.h), "error"; a point's row, and the fields of a row read back. */
 #ifndef OMNISIM_CLI_SWEEP_COLUMNS_H

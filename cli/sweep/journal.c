@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The journal of a sweep (journal.h). */
 #include "sweep/journal.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The journal of a sweep (DIR/NAME-sweep.journal, or -K-of-N.journal for a shard): one line
  * per finished run, "RUN<TAB>HASH<TAB>ROW", appended as the rows come in. HASH covers the
  * program, the scenario's bytes, the --set options, the header and the point's values, so

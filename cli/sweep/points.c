@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The points of a sweep (points.h). */
 #include "sweep/points.h"
 

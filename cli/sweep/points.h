@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The points of a sweep: the --vary options read, expanded into a grid or drawn as samples
  * (uniform random or Latin hypercube, from --seed), each point as its --set strings, and
  * every point checked through the scenario loader before anything runs. */

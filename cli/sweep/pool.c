@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The worker pool of a sweep (pool.h). */
 #define _XOPEN_SOURCE 700
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The worker pool of a sweep: -j worker processes (fork), each fed run numbers on a pipe
  * ("RUN\n", two in flight per worker) and answering with the run's row on another
  * ("RUN\tROW\n"). The parent polls the workers, stores each row and appends it to the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The results of a sweep (report.h). */
 #include "sweep/report.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The results of a sweep (or of a merge): the CSV written, the runs ranked by an objective
  * (the best printed), and the objective plotted by gnuplot over one varied key (a line) or two
  * (a heat map). rows[] holds count rows in run order; NULL entries are runs without a row. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Running one point of a sweep (run_point.h). */
 #include "sweep/run_point.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Running one point of a sweep in a worker process: the scenario loaded with the point's
  * --set strings, the model run to the end with the metrics accumulator fed at every step
  * (and with --keep-runs the run's CSV written), and the point's row formatted. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The study of a sweep (study.h). */
 #include "sweep/study.h"
 

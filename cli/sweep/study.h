@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The study of `omnisim sweep` (docs/sweep.md): its limits, the varied keys, the options
  * and what the base scenario fixes for every point. Shared by every file of cli/sweep/.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* `omnisim sweep` (parameter studies over grids and samples, with metrics, in parallel and in
  * shards) and `omnisim merge` (joins the shards); docs/sweep.md. */
 #ifndef OMNISIM_CLI_SWEEP_SWEEP_H

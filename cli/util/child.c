@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Child processes (child.h). */
 #define _XOPEN_SOURCE 700 /* realpath */
 

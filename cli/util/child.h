@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Child processes (gnuplot): found on PATH, run in a folder, their messages kept. */
 #ifndef OMNISIM_CLI_UTIL_CHILD_H
 #define OMNISIM_CLI_UTIL_CHILD_H

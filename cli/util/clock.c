@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The wall clock (clock.h). */
 #include "util/clock.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The wall clock of the CLI (CLOCK_MONOTONIC): the library has none. */
 #ifndef OMNISIM_CLI_UTIL_CLOCK_H
 #define OMNISIM_CLI_UTIL_CLOCK_H

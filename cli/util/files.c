@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Paths, folders and the atomic write (files.h). */
 #define _XOPEN_SOURCE 700 /* realpath */
 

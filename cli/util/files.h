@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Paths, folders and the atomic write: every output of the CLI is written
  * under a hidden temporary name beside its final path (".BASE.tmp-PID-K") and
  * renamed into place only when complete, so that a failure never leaves a

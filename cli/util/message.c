@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Error messages (message.h). */
 #include "util/message.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Error messages: formatted into a caller's buffer by the modules, printed
  * with the program's prefix by the subcommands. */
 #ifndef OMNISIM_CLI_UTIL_MESSAGE_H

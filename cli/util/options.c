@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Command-line options (options.h). */
 #include "util/options.h"
 

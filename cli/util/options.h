@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Command-line options, one style for every subcommand: "--name VALUE" or
  * "--name=VALUE", short aliases ("-o DIR"), "--" ends the options, and
  * "-h"/"--help" asks for the subcommand's usage. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Numbers from text (parse.h). */
 #include "util/parse.h"
 

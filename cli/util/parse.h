@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Numbers from text (options, scenario values, CSV cells), one set of rules:
  * the whole text is the number, surrounding white space allowed; nan, inf
  * and values out of the type's range are refused. */

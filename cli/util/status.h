@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The exit status of every subcommand: one policy for the whole CLI. */
 #ifndef OMNISIM_CLI_UTIL_STATUS_H
 #define OMNISIM_CLI_UTIL_STATUS_H

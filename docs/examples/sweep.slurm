@@ -1,4 +1,5 @@
 #!/bin/bash
+# SPDX-License-Identifier: MIT
 # A parameter study spread over a Slurm job array: one shard per array task,
 # then `omnisim merge` joins them (docs/sweep.md). Submit from the source tree:
 #     mkdir -p out/pid-study && sbatch docs/examples/sweep.slurm

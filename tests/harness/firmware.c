@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The test firmware's 1 kHz speed loop (see firmware.h). */
 #include "firmware.h"
 

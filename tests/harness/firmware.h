@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * A small motor-controller firmware, written as firmware is: integer only, no
  * heap, no floating point, one call per 1 kHz timer interrupt, and the

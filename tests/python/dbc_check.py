@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Checks that a DBC file and the C codec agree, frame by frame.
 
 usage: dbc_check.py FILE.dbc VECTORS

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """A robot program over python-can's socketcand interface drives paper_fig5.
 
 usage: pycan_fig5.py OMNISIM ROOT [--speed X]

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # `omnisim serve --can vcan0` against can-utils and python-can. Runs where
 # vcan0 exists: inside the VM of tests/vcan/vm-run, from the source tree:
 #

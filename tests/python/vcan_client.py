@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """python-can on SocketCAN (vcan0) against `omnisim serve --can vcan0`.
 
 usage: vcan_client.py OMNISIM SCENARIO

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # Makes (once) and names a virtual environment with a current python-can and
 # cantools from PyPI, for the tests that compare them with Debian's python3-can.
 #

@@ -1,4 +1,5 @@
 #!/bin/busybox sh
+# SPDX-License-Identifier: MIT
 # /init of the initramfs that tests/vcan/vm-run boots (busybox-static).
 #
 # Loads the modules listed in /lib/modules/load.list (dependencies first),

@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: MIT
 # Smoke test of the SocketCAN VM: vcan0 exists, can-utils and python-can
 # send and receive on it. Runs inside the VM; started on the host it
 # re-runs itself through tests/vcan/vm-run (exit 77 with SKIP: if the VM
