@@ -59,7 +59,7 @@ START_TEST(test_ids)
             ck_assert_int_eq(omni_can_msg_of_id(omni_can_id(msg, node), node), msg);
     ck_assert_int_eq(omni_can_msg_of_id(0x122, 1), -1);
     ck_assert_int_eq(omni_can_msg_of_id(0x7FF, 1), -1);
-    /* the names INTERFACES.md gives */
+    /* the names omnisim.dbc and docs/serve.md give */
     ck_assert_str_eq(omni_can_msgs[OMNI_CAN_VELOCITY_CMD].name, "VelocityCmd");
     ck_assert_str_eq(omni_can_msgs[OMNI_CAN_STATUS].signal[2].name, "RxErrors");
     ck_assert_int_eq(omni_can_msgs[OMNI_CAN_STATUS].length, 6);

@@ -234,7 +234,7 @@ END_TEST
 
 START_TEST(paper_fig5_metrics)
 {
-    /* The paper's experiment: vx reaches 2 m/s after about 1.41 s of sliding (MODEL.md case 4);
+    /* The paper's experiment: vx reaches 2 m/s after about 1.41 s of sliding (docs/model.md, validation case 4);
      * the robot yaws to about -0.27 rad, and the commanded path (straight ahead) is lost. */
     omni_params p;
     paper_params(&p);

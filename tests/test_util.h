@@ -35,7 +35,7 @@
  * reports only an "early exit", without the message. */
 #define MSG_TEXT "%.3000s"
 
-/* The paper's robot (docs/MODEL.md validation case 4) on the default layout. */
+/* The paper's robot (docs/model.md, validation case 4) on the default layout. */
 void paper_params(omni_params *p);
 
 /* A model from params, failing the test if the parameters are rejected. */

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* The validation cases of docs/MODEL.md, each with its tolerance. */
+/* The validation cases of docs/model.md, each with its tolerance. */
 #include <string.h>
 
 #include "suites.h"

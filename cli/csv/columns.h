@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* The columns of a run's CSV (INTERFACES.md, "CSV"), listed once. The writer's
+/* The columns of a run's CSV (README.md, "The CSV"), listed once. The writer's
  * header and rows and the reader's layout are all generated from these tables,
  * so a column is added, renamed or moved here and nowhere else.
  *

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Reading an omnisim CSV (INTERFACES.md, "CSV") back into memory, for the plots. */
+/* Reading an omnisim CSV (README.md, "The CSV") back into memory, for the plots. */
 #ifndef OMNISIM_CLI_CSV_READ_H
 #define OMNISIM_CLI_CSV_READ_H
 

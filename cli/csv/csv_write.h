@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* The run's CSV (csv/columns.h, INTERFACES.md "CSV"), written under a
+/* The run's CSV (csv/columns.h, README.md, "The CSV"), written under a
  * temporary name beside NAME.csv and renamed into place only when complete
  * (util/files.h, atomic_file). */
 #ifndef OMNISIM_CLI_CSV_WRITE_H

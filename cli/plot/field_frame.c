@@ -12,7 +12,7 @@
 #define MIN_SPAN 1.0               /* m: a robot that hardly moves still gets a 1 m view */
 #define GRID_MIN_PX 50.0           /* the grid step is the first 1-2-5 value at least this wide */
 #define SNAPSHOT_TARGET 10.0       /* about this many robot outlines along the run */
-#define DEFAULT_DISTANCE 0.20      /* m, MODEL.md default layout */
+#define DEFAULT_DISTANCE 0.20      /* m, docs/model.md, the default layout */
 #define DEFAULT_RADIUS 0.05        /* m */
 
 double nice_ceil(double value)

@@ -47,7 +47,7 @@ typedef struct {
     double radius[PLOT_MAX_WHEELS];      /* m */
 } plot_geometry;
 
-/* The default layout for n wheels (MODEL.md): angle 180/n - (i-1) 360/n deg (60, 300, 180 for
+/* The default layout for n wheels (docs/model.md): angle 180/n - (i-1) 360/n deg (60, 300, 180 for
  * three), distance 0.20 m, radius 0.05 m. */
 void plot_geometry_default(plot_geometry *geometry, int wheel_count);
 
