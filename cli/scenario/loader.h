@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* Inside the scenario loader: the entries read from the file and --set, and
- * the steps that resolve them (load.c reads, resolve.c resolves against the
+ * the steps that resolve them (entries.c holds them, load.c reads, resolve.c resolves against the
  * library's parameter table, keys.c holds the CLI's own keys, schedule.c the
  * [command] and [external] lines). Not for use outside cli/scenario/. */
 #ifndef OMNISIM_CLI_SCENARIO_LOADER_H
@@ -48,6 +48,12 @@ int failf(loader *ld, const entry *e, const char *fmt, ...) CLI_PRINTF(3, 4);
 
 /* The entry of section.key, or NULL. */
 entry *find(loader *ld, const char *section, const char *key);
+
+/* A key read at line (0 for a --set, then set is its argument). A --set
+ * replaces the file's value; a key given twice otherwise is an error.
+ * Returns 0, or -1 after failf. */
+int add_entry(loader *ld, const char *section, const char *key, const char *value, int line,
+              const char *set);
 
 /* A finite number, the whole text. */
 static inline int is_real(const char *text, double *out)

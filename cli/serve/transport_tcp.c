@@ -13,9 +13,10 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include "serve/socketcand.h"
+#include "serve/tcp_listen.h"
 #include "serve/transport.h"
 #include "util/clock.h"
-#include "util/parse.h"
 
 #define MSG_MAX 160          /* longest message body kept; a valid one is < 50 */
 #define RX_CHUNK 16384       /* one recv() */
@@ -54,104 +55,19 @@ struct tcp_server {
     char rx[RX_CHUNK];
 };
 
-static int set_nonblocking(int fd)
-{
-    int fl = fcntl(fd, F_GETFL, 0);
-    return fl < 0 ? -1 : fcntl(fd, F_SETFL, fl | O_NONBLOCK);
-}
-
-/* "[HOST:]PORT" into host and port (HOST default 127.0.0.1; "[::1]:PORT"). */
-static int parse_listen_spec(const char *spec, char *host, size_t host_size, const char **port,
-                             char *err, size_t err_size)
-{
-    snprintf(host, host_size, "127.0.0.1");
-    *port = spec;
-    const char *colon = strrchr(spec, ':');
-    if (colon != NULL) {
-        size_t len = (size_t)(colon - spec);
-        const char *h = spec;
-        if (len >= 2 && h[0] == '[' && h[len - 1] == ']') {
-            h++;
-            len -= 2;
-        }
-        if (len == 0 || len >= host_size) {
-            snprintf(err, err_size, "--tcp %s: bad host", spec);
-            return -1;
-        }
-        memcpy(host, h, len);
-        host[len] = '\0';
-        *port = colon + 1;
-    }
-    long pn;
-    if (**port == '\0' || parse_long(*port, 0, 65535, &pn) != 0) {
-        snprintf(err, err_size, "--tcp %s: bad port", spec);
-        return -1;
-    }
-    return 0;
-}
-
-/* A non-blocking listening socket on host:port, or -1 with a message in err. */
-static int listen_on(const char *spec, const char *host, const char *port, char *err,
-                     size_t err_size)
-{
-    struct addrinfo hints, *res = NULL;
-    memset(&hints, 0, sizeof hints);
-    hints.ai_family = AF_UNSPEC;
-    hints.ai_socktype = SOCK_STREAM;
-    hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
-    int gai = getaddrinfo(host, port, &hints, &res);
-    if (gai != 0) {
-        snprintf(err, err_size, "--tcp %s: %s", spec, gai_strerror(gai));
-        return -1;
-    }
-    int fd = -1;
-    int saved = 0;
-    for (struct addrinfo *ai = res; ai != NULL; ai = ai->ai_next) {
-        fd = socket(ai->ai_family, ai->ai_socktype, ai->ai_protocol);
-        if (fd < 0) {
-            saved = errno;
-            continue;
-        }
-        int one = 1;
-        setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-        if (bind(fd, ai->ai_addr, ai->ai_addrlen) == 0 && listen(fd, 64) == 0 &&
-            set_nonblocking(fd) == 0)
-            break;
-        saved = errno;
-        close(fd);
-        fd = -1;
-    }
-    freeaddrinfo(res);
-    if (fd < 0)
-        snprintf(err, err_size, "--tcp %s: %s", spec, strerror(saved));
-    return fd;
-}
-
-/* "HOST:PORT" (or "[HOST]:PORT") that fd is bound to. */
-static void bound_address(int fd, char *out, size_t out_size)
-{
-    struct sockaddr_storage sa;
-    socklen_t sl = sizeof sa;
-    char hbuf[128] = "?", pbuf[16] = "?";
-    memset(&sa, 0, sizeof sa);
-    if (getsockname(fd, (struct sockaddr *)&sa, &sl) == 0)
-        getnameinfo((struct sockaddr *)&sa, sl, hbuf, sizeof hbuf, pbuf, sizeof pbuf,
-                    NI_NUMERICHOST | NI_NUMERICSERV);
-    snprintf(out, out_size, sa.ss_family == AF_INET6 ? "[%s]:%s" : "%s:%s", hbuf, pbuf);
-}
 
 tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
                             size_t queue_bytes, char *err, size_t err_size)
 {
     char host[256];
     const char *port;
-    if (parse_listen_spec(spec, host, sizeof host, &port, err, err_size) != 0)
+    if (tcp_parse_listen_spec(spec, host, sizeof host, &port, err, err_size) != 0)
         return NULL;
     if (max_clients < 1 || queue_bytes < 256) {
         snprintf(err, err_size, "bad client limits");
         return NULL;
     }
-    int fd = listen_on(spec, host, port, err, err_size);
+    int fd = tcp_listen_on(spec, host, port, err, err_size);
     if (fd < 0)
         return NULL;
     tcp_server *t = calloc(1, sizeof *t);
@@ -175,7 +91,7 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
     t->max_clients = max_clients;
     t->queue_bytes = queue_bytes;
     snprintf(t->bus, sizeof t->bus, "%s", bus);
-    bound_address(fd, t->address, sizeof t->address);
+    tcp_bound_address(fd, t->address, sizeof t->address);
     return t;
 }
 
@@ -299,63 +215,6 @@ static void client_close(tcp_server *t, tcp_client *c)
     t->live--;
 }
 
-static int hexval(char ch)
-{
-    if (ch >= '0' && ch <= '9')
-        return ch - '0';
-    if (ch >= 'a' && ch <= 'f')
-        return ch - 'a' + 10;
-    if (ch >= 'A' && ch <= 'F')
-        return ch - 'A' + 10;
-    return -1;
-}
-
-/* Parses 1..maxdigits hex digits; -1 if not that. */
-static long parse_hex(const char *s, size_t maxdigits)
-{
-    size_t len = strlen(s);
-    if (len == 0 || len > maxdigits)
-        return -1;
-    long v = 0;
-    for (size_t i = 0; i < len; i++) {
-        int d = hexval(s[i]);
-        if (d < 0)
-            return -1;
-        v = v * 16 + d;
-    }
-    return v;
-}
-
-/* "send ID DLC B0 ..." tokens into a frame; 0 on success. */
-static int parse_send(char **tok, int ntok, omni_can_frame *f)
-{
-    memset(f, 0, sizeof *f);
-    if (ntok < 3)
-        return -1;
-    long id = parse_hex(tok[1], 8);
-    if (id < 0)
-        return -1;
-    if (strlen(tok[1]) == 8 || id > 0x7FF) {
-        f->flags |= OMNI_CAN_FLAG_EXT;
-        id &= 0x1FFFFFFFL; /* SavvyCAN sets bit 31 for extended IDs */
-    }
-    f->id = (uint32_t)id;
-    const char *d = tok[2];
-    if (d[0] < '0' || d[0] > '9' || (d[1] != '\0' && (d[1] < '0' || d[1] > '9' || d[2] != '\0')))
-        return -1;
-    int dlc = d[1] == '\0' ? d[0] - '0' : (d[0] - '0') * 10 + (d[1] - '0');
-    if (dlc > 8 || ntok != 3 + dlc)
-        return -1;
-    f->dlc = (uint8_t)dlc;
-    for (int i = 0; i < dlc; i++) {
-        long b = parse_hex(tok[3 + i], 2);
-        if (b < 0)
-            return -1;
-        f->data[i] = (uint8_t)b;
-    }
-    return 0;
-}
-
 static void handle_message(tcp_server *t, int slot, int64_t now, serve_rx_fn fn, void *ctx)
 {
     tcp_client *c = &t->clients[slot];
@@ -388,7 +247,7 @@ static void handle_message(tcp_server *t, int slot, int64_t now, serve_rx_fn fn,
             return;
         }
         omni_can_frame f;
-        if (parse_send(tok, ntok, &f) != 0) {
+        if (socketcand_parse_send(tok, ntok, &f) != 0) {
             t->st.bad_frames++;
             reply(t, c, "< error bad frame >", now);
             return;
@@ -470,7 +329,7 @@ static void accept_clients(tcp_server *t)
                 slot = i;
                 break;
             }
-        if (slot < 0 || set_nonblocking(fd) != 0) {
+        if (slot < 0 || tcp_set_nonblocking(fd) != 0) {
             static const char busy[] = "< error too many clients >";
             if (send(fd, busy, sizeof busy - 1, MSG_NOSIGNAL | MSG_DONTWAIT) < 0) {
                 /* nothing more to tell it */
@@ -545,27 +404,10 @@ void tcp_server_handle(tcp_server *t, const struct pollfd *fds, size_t n, int64_
 
 void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, int except)
 {
-    static const char hex[] = "0123456789ABCDEF";
-    char text[80];
-    int n = (f->flags & OMNI_CAN_FLAG_EXT)
-                ? snprintf(text, sizeof text, "< frame %08X %llu.%06llu ", (unsigned)f->id,
-                           (unsigned long long)(stamp_us / 1000000u),
-                           (unsigned long long)(stamp_us % 1000000u))
-                : snprintf(text, sizeof text, "< frame %03X %llu.%06llu ", (unsigned)f->id,
-                           (unsigned long long)(stamp_us / 1000000u),
-                           (unsigned long long)(stamp_us % 1000000u));
-    if (n < 0 || (size_t)n + 20 > sizeof text)
+    char text[SOCKETCAND_FRAME_MAX];
+    size_t len = socketcand_format_frame(text, sizeof text, f, stamp_us);
+    if (len == 0)
         return;
-    size_t len = (size_t)n;
-    unsigned dlc = f->dlc > 8 ? 8u : f->dlc;
-    if (f->flags & OMNI_CAN_FLAG_RTR)
-        dlc = 0;
-    for (unsigned i = 0; i < dlc; i++) {
-        text[len++] = hex[f->data[i] >> 4];
-        text[len++] = hex[f->data[i] & 0xFu];
-    }
-    text[len++] = ' ';
-    text[len++] = '>';
     int64_t now = monotonic_ns();
     for (int i = 0; i < t->max_clients; i++) {
         tcp_client *c = &t->clients[i];
