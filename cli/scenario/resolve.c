@@ -98,11 +98,10 @@ static int whole_multiple(double value, double dt)
     return ratio >= 1.0 - 1e-6 && fabs(ratio - floor(ratio + 0.5)) <= 1e-6 * ratio;
 }
 
-int resolve(loader *ld, scenario *sc)
+/* robot.wheels, before anything else: the layout's defaults depend on it.
+ * Returns the count, or -1. */
+static int resolve_wheel_count(loader *ld)
 {
-    omni_params *p = &sc->params;
-
-    /* The wheel count first: the defaults of the layout depend on it. */
     int wheels = 3;
     entry *we = find(ld, "robot", "wheels");
     if (we != NULL) {
@@ -115,10 +114,13 @@ int resolve(loader *ld, scenario *sc)
                          OMNI_MAX_WHEELS);
         wheels = (int)v;
     }
-    omni_default_params(p, wheels);
+    return wheels;
+}
 
-    /* Sections must be known, and wheel sections must name an existing wheel
-     * (headers first: a section without keys reaches no handler). */
+/* Sections must be known, and wheel sections must name an existing wheel
+ * (headers first: a section without keys reaches no handler). */
+static int check_sections(loader *ld, int wheels)
+{
     for (size_t k = 0; k < ld->section_count + ld->count; k++) {
         entry header = {{0}, {0}, {0}, 0, NULL, 0};
         entry *e = &header;
@@ -141,8 +143,13 @@ int resolve(loader *ld, scenario *sc)
             return failf(ld, e, "unknown section [%s]", e->section);
     }
 
-    /* Global parameters (except robot.wheels), then per-wheel ones: the
-     * section default ([wheel], [friction] mu_max), then [wheel.N]. */
+    return 0;
+}
+
+/* Global parameters (except robot.wheels), then per-wheel ones: the section
+ * default ([wheel], [friction] mu_max), then [wheel.N]. */
+static int apply_params(loader *ld, omni_params *p, int wheels)
+{
     for (size_t t = 0; t < omni_param_count; t++) {
         const omni_param_info *info = &omni_param_table[t];
         if (info->scope != OMNI_SCOPE_GLOBAL || info->offset == offsetof(omni_params, wheel_count))
@@ -165,7 +172,12 @@ int resolve(loader *ld, scenario *sc)
                 return -1;
         }
     }
-    /* Loads default to an even share of the weight, a table curve's peak to its own mu. */
+    return 0;
+}
+
+/* Loads default to an even share of the weight, a table curve's peak to its own mu. */
+static void default_loads(loader *ld, omni_params *p, int wheels)
+{
     omni_real peak = OMNI_R(0.0);
     for (int k = 0; k < p->table_count; k++)
         peak = p->table_mu[k] > peak ? p->table_mu[k] : peak;
@@ -177,8 +189,12 @@ int resolve(loader *ld, scenario *sc)
         if (p->friction_model == OMNI_FRICTION_TABLE && entry_of(ld, "friction", "mu_max", i) == NULL)
             p->wheel[i - 1].mu_max = peak;
     }
+}
 
-    /* The CLI's keys; [command] lines need the frame, so it goes first. */
+/* The CLI's keys and the schedule; [command] lines need the frame, so it goes
+ * first. Every entry must have been used by now. */
+static int apply_cli_entries(loader *ld, scenario *sc)
+{
     entry *frame = find(ld, "command", "frame");
     if (frame != NULL && scenario_keys_apply(ld, frame, sc) != 0)
         return -1;
@@ -203,10 +219,14 @@ int resolve(loader *ld, scenario *sc)
     if (schedule_sort(ld, sc, 0) != 0 || schedule_sort(ld, sc, 1) != 0)
         return -1;
 
-    if (find(ld, "sim", "duration") == NULL)
-        return failf(ld, NULL, "[sim] duration is required (the simulated time, s)");
+    return 0;
+}
 
-    /* Cross-checks: the library's, then the CLI's. */
+/* The library's cross-checks, then the CLI's. */
+static int cross_check(loader *ld, scenario *sc)
+{
+    omni_params *p = &sc->params;
+    entry *frame = find(ld, "command", "frame");
     omni_model *model = malloc(sizeof *model);
     if (model == NULL)
         return failf(ld, NULL, "out of memory");
@@ -227,4 +247,20 @@ int resolve(loader *ld, scenario *sc)
     if (!whole_multiple(sc->output_interval, scenario_step_seconds(p)))
         return failf(ld, find(ld, "output", "interval"), "output.interval must be a whole multiple of sim.dt");
     return 0;
+}
+
+int resolve(loader *ld, scenario *sc)
+{
+    int wheels = resolve_wheel_count(ld);
+    if (wheels < 0)
+        return -1;
+    omni_default_params(&sc->params, wheels);
+    if (check_sections(ld, wheels) != 0 || apply_params(ld, &sc->params, wheels) != 0)
+        return -1;
+    default_loads(ld, &sc->params, wheels);
+    if (apply_cli_entries(ld, sc) != 0)
+        return -1;
+    if (find(ld, "sim", "duration") == NULL)
+        return failf(ld, NULL, "[sim] duration is required (the simulated time, s)");
+    return cross_check(ld, sc);
 }
