@@ -181,7 +181,7 @@ MCU_NUM_m4f := float
 MCU_NUM_m0plus := fixed
 MCU_LABEL_m4f := Cortex-M4F, float on the FPU (qemu mps2-an386)
 MCU_LABEL_m0plus := Cortex-M0+, fixed point Q31.32, integer only (qemu microbit)
-# -Os on the M0+: one copy of the step's kernels (lib/internal.h), 52 KB of
+# -Os on the M0+: one copy of the step's kernels (lib/kernel.h), 52 KB of
 # library instead of 80, and no slower (159 000 instructions a step against
 # 164 000 at -O2).
 MCU_OPT_m4f := -O2

@@ -29,6 +29,7 @@
  * steps; it is unstable once h exceeds about 2.8 slip time constants. */
 #include <omnisim/model.h>
 
+#include "integrate.h"
 #include "rhs_kernel.h"
 
 /* Error tolerance per substep of the default integrator, on the velocity block. */

@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-#include "internal.h"
+#include "param_check.h"
 
 /* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale.
  * Unlike the step's invert3 (integrate.c) it divides every cofactor by det:

@@ -3,7 +3,7 @@
 
 #include <omnisim/params.h>
 
-#include "internal.h"
+#include "param_check.h"
 
 #define DEG (3.14159265358979323846 / 180.0)
 

@@ -5,7 +5,7 @@
 #ifndef OMNISIM_LIB_RHS_KERNEL_H
 #define OMNISIM_LIB_RHS_KERNEL_H
 
-#include "internal.h"
+#include "rhs.h"
 
 /* Normal forces in load mode "dynamic": the loads depend on the body's
  * acceleration and the acceleration on the loads' traction, a linear 2x2

@@ -1,7 +1,7 @@
 /* Reset, the discrete controller tick, the step, and the observed signals. */
 #include <omnisim/model.h>
 
-#include "internal.h"
+#include "integrate.h"
 
 /* Limits beyond which a state is taken as diverged: far beyond any robot. */
 #define ABSURD_SPEED OMNI_R(1e3)       /* m/s */

@@ -1,5 +1,5 @@
 /* Normal forces, the continuous dynamics and its Jacobian, energy. */
-#include "../lib/internal.h"
+#include "../lib/integrate.h"
 #include "suites.h"
 #include "test_util.h"
 

@@ -1,0 +1,35 @@
+/* The integrators and the structured solve of W (integrate.c); not part of the API. */
+#ifndef OMNISIM_LIB_INTEGRATE_H
+#define OMNISIM_LIB_INTEGRATE_H
+
+#include "rhs.h"
+
+/* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
+ * substep to try first, updated; returns the substeps taken), or RK4 in one.
+ * *first gets the signals of the evaluation at the step's start; *trig
+ * holds cos and sin of y's heading, on return of the new y's; *nonfinite
+ * counts the substeps rejected for a non-finite error estimate. */
+int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
+                        omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
+                        omni_heading_trig *trig, uint64_t *nonfinite);
+
+/* cos and sin of s->pose[2]: the ones the last step carried while they
+ * belong to it, libm's otherwise. */
+omni_heading_trig omni_state_trig(const omni_state *s);
+/* One classic RK4 step; nonzero if a stage was not finite where the state
+ * may not show it (fixed point: saturated terms of opposite sign cancel). */
+int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
+                       omni_real h, omni_eval *first);
+
+/* W = I - g J factored by its structure (omni_w_factors, in model.h): the
+ * wheels' own blocks (1x1, or 2x2 with the armature current) are inverted and
+ * eliminated, leaving a 3x3 Schur complement for the body. O(n) instead of the
+ * O(n^3) of a dense LU. */
+
+/* Returns 0 if W is singular (then f is unusable). */
+int omni_w_factor(const omni_model *restrict m, const omni_jacobian *restrict jac, omni_real g,
+                  omni_w_factors *restrict f);
+/* Solves W z = r in place; z is the velocity block (vx, vy, omega, w_1..n, I_1..n). */
+void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z);
+
+#endif

@@ -1,0 +1,14 @@
+/* How the library's hot paths are inlined; not part of the API. */
+#ifndef OMNISIM_LIB_KERNEL_H
+#define OMNISIM_LIB_KERNEL_H
+
+/* A kernel: always inlined where the compiler allows it, so that each
+ * instantiation gets its own code; left to the compiler when optimising for
+ * size. */
+#if defined(__GNUC__) && !defined(__OPTIMIZE_SIZE__)
+#define OMNI_KERNEL static inline __attribute__((always_inline))
+#else
+#define OMNI_KERNEL static inline
+#endif
+
+#endif

@@ -1,0 +1,61 @@
+/* The integrated state vector y: its layout, the signals an evaluation of
+ * its derivative yields, and the shape the hot loops are instantiated over.
+ * Shared by the continuous model (rhs_kernel.h), the right-hand side's functions
+ * and Jacobian (rhs.h), the integrators (integrate.h) and the step (step.c);
+ * not part of the API. */
+#ifndef OMNISIM_LIB_STATE_VECTOR_H
+#define OMNISIM_LIB_STATE_VECTOR_H
+
+#include <omnisim/model.h>
+
+#include "kernel.h"
+
+/* Layout of the integrated state vector y. */
+#define Y_POSE 0 /* x, y, heading */
+#define Y_VEL 3  /* vx, vy, omega: the first of the velocity block */
+#define Y_WHEEL 6
+#define Y_CURRENT(n) (6 + (n))
+#define Y_ANGLE(n) (6 + 2 * (n)) /* motor shaft angle gained since the step's start */
+#define Y_ENERGY(n) (6 + 3 * (n)) /* the six omni_energy fields, in order */
+#define Y_SIZE(n) (12 + 3 * (n))
+#define Y_MAX Y_SIZE(OMNI_MAX_WHEELS)
+#define Z_MAX (3 + 2 * OMNI_MAX_WHEELS) /* velocity block: vel, wheels, currents */
+
+/* What the hot loops branch on, gathered so that they can be instantiated
+ * with constants: the wheel count, the armature model, the friction curve. */
+typedef struct {
+    int n;          /* wheels */
+    int inductive;  /* the armature current is a state */
+    int atan_curve; /* the default atan friction curve */
+} omni_shape;
+
+static inline omni_shape omni_shape_of(const omni_model *m)
+{
+    omni_shape s = {m->n, m->p.inductance > OMNI_R(0.0), m->p.friction_model == OMNI_FRICTION_ATAN};
+    return s;
+}
+
+/* Size of the velocity block (the stiff part, with a Jacobian). */
+static inline int omni_block_size(const omni_model *m)
+{
+    return m->p.inductance > OMNI_R(0.0) ? 3 + 2 * m->n : 3 + m->n;
+}
+
+/* Signals computed with the derivatives. */
+typedef struct {
+    omni_real slip[OMNI_MAX_WHEELS];
+    omni_real mu[OMNI_MAX_WHEELS];
+    omni_real dmu[OMNI_MAX_WHEELS]; /* d mu / d s */
+    omni_real curve_angle[OMNI_MAX_WHEELS]; /* atan(k s) of the atan curve */
+    omni_real force[OMNI_MAX_WHEELS];
+    omni_real roller[OMNI_MAX_WHEELS];
+    omni_real normal[OMNI_MAX_WHEELS];
+    omni_real current[OMNI_MAX_WHEELS];
+    omni_real voltage[OMNI_MAX_WHEELS];
+    omni_real du_dw[OMNI_MAX_WHEELS]; /* d U / d w of the driver's limits (wheel side) */
+    omni_real accel[3];
+    omni_real power;
+    unsigned flags;
+} omni_eval;
+
+#endif
