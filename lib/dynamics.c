@@ -1,8 +1,9 @@
-/* The continuous dynamics: slip, traction, loads, drive train, rigid body
- * (rhs_kernel.h), exported as omni_rhs_rotated and omni_rhs. */
+/* The continuous model's exported instantiation: the general rhs_kernel
+ * (its stages, by MODEL.md's sections, are in dynamics.h) as
+ * omni_rhs_rotated and omni_rhs. */
 #include <omnisim/model.h>
 
-#include "rhs_kernel.h"
+#include "dynamics.h"
 
 void omni_rhs_rotated(const omni_model *restrict m, const omni_real *restrict y, omni_real cos_h, omni_real sin_h,
                       const omni_real *restrict u, const omni_inputs *restrict in, omni_real *restrict dy,

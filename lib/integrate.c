@@ -29,8 +29,8 @@
  * steps; it is unstable once h exceeds about 2.8 slip time constants. */
 #include <omnisim/model.h>
 
+#include "dynamics.h"
 #include "integrate.h"
-#include "rhs_kernel.h"
 
 /* Error tolerance per substep of the default integrator, on the velocity block. */
 #define ROS2_ATOL_BODY OMNI_R(3e-4)    /* m/s, rad/s */
@@ -297,12 +297,10 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
      * shrink (the error estimate, filtered, does not see it). The chord of
      * every curve goes as 1 / (|s| + knee) to within a small factor, which
      * needs no transcendental: the criterion is (hi / lo - 1) / (ratio - 1). */
+    const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
+    const omni_real v1[3] = {v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]};
     for (int i = 0; i < n; i++) {
-        const omni_wheel_derived *wd = &m->wd[i];
-        const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
-        omni_real s1 = OMNI_MUL(wd->dir[0], v[0] + dv[0]) + OMNI_MUL(wd->dir[1], v[1] + dv[1]) +
-                       OMNI_MUL(wd->dir[2], v[2] + dv[2]) -
-                       OMNI_MUL(m->p.wheel[i].radius, y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
+        omni_real s1 = slip_velocity(m, i, v1, y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
         omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
         omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
         omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));

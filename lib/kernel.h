@@ -11,4 +11,13 @@
 #define OMNI_KERNEL static inline
 #endif
 
+/* A few operations written once for several places (a slip, a curve):
+ * always inlined, also when optimising for size, where each use is about as
+ * large as a call to it. */
+#if defined(__GNUC__)
+#define OMNI_INLINE static inline __attribute__((always_inline))
+#else
+#define OMNI_INLINE static inline
+#endif
+
 #endif

@@ -1,14 +1,17 @@
-/* Model set-up: the parameter check, derived constants, kinematics, friction curves. */
+/* Model set-up: the parameter check, derived constants (the static wheel
+ * loads among them), kinematics, and omni_friction over the curves of
+ * contact.h. */
 #include <omnisim/model.h>
 
 #include <string.h>
 
+#include "contact.h"
 #include "param_check.h"
 
 /* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale.
- * Unlike the step's invert3 (integrate.c) it divides every cofactor by det:
- * here det can be large (1/r^2 terms), and a Q31.32 reciprocal of it would
- * keep few significant bits. */
+ * Unlike the step's invert3 (integrate.c, for W) it divides every cofactor
+ * by det: here det can be large (1/r^2 terms), and a Q31.32 reciprocal of
+ * it would keep few significant bits. */
 static int invert3(omni_real a[3][3], omni_real inv[3][3])
 {
     omni_real c00 = OMNI_MUL(a[1][1], a[2][2]) - OMNI_MUL(a[1][2], a[2][1]);
@@ -90,7 +93,7 @@ static void derive_wheels(omni_model *m)
         d->inv_radius = OMNI_DIV(OMNI_R(1.0), w->radius);
         d->roll[0] = m->cos_a[i];
         d->roll[1] = m->sin_a[i];
-        d->fric_c = OMNI_MUL(w->mu_max, OMNI_DIV(OMNI_R(2.0), OMNI_PI));
+        d->fric_c = friction_atan_factor(w->mu_max);
         d->slipping_mu = OMNI_MUL(OMNI_R(0.9), w->mu_max);
         d->dw_di = OMNI_MUL(m->torque_per_amp, m->inv_j[i]);
         d->dw_df = OMNI_MUL(w->radius, m->inv_j[i]);
@@ -245,11 +248,8 @@ omni_real omni_time(const omni_model *m, const omni_state *s)
 
 void omni_inverse_kinematics(const omni_model *m, const omni_real body[3], omni_real wheel[OMNI_MAX_WHEELS])
 {
-    for (int i = 0; i < m->n; i++) {
-        const omni_wheel_derived *d = &m->wd[i];
-        wheel[i] = OMNI_MUL(OMNI_MUL(d->dir[0], body[0]) + OMNI_MUL(d->dir[1], body[1]) + OMNI_MUL(d->dir[2], body[2]),
-                            d->inv_radius);
-    }
+    for (int i = 0; i < m->n; i++)
+        wheel[i] = rolling_wheel_speed(&m->wd[i], body);
 }
 
 void omni_forward_kinematics(const omni_model *m, const omni_real wheel[OMNI_MAX_WHEELS], omni_real body[3])
@@ -267,34 +267,12 @@ omni_real omni_friction(const omni_model *m, omni_real mu_max, omni_real s, omni
     const omni_params *p = &m->p;
     omni_real mu, dmu;
     if (p->friction_model == OMNI_FRICTION_LINEAR) {
-        omni_real x = OMNI_DIV(s, p->friction_knee);
-        if (x > OMNI_R(1.0) || x < OMNI_R(-1.0)) {
-            mu = x > OMNI_R(0.0) ? mu_max : -mu_max;
-            dmu = OMNI_R(0.0);
-        } else {
-            mu = OMNI_MUL(mu_max, x);
-            dmu = OMNI_DIV(mu_max, p->friction_knee);
-        }
+        mu = friction_linear(mu_max, p->friction_knee, s, &dmu);
     } else if (p->friction_model == OMNI_FRICTION_TABLE) {
-        omni_real a = omni_fabs(s), scale = OMNI_DIV(mu_max, m->table_peak);
-        int last = p->table_count - 1, k = 1;
-        while (k < last && a > p->table_slip[k])
-            k++;
-        if (a >= p->table_slip[last]) {
-            mu = p->table_mu[last];
-            dmu = OMNI_R(0.0);
-        } else {
-            omni_real ds = p->table_slip[k] - p->table_slip[k - 1];
-            dmu = OMNI_DIV(p->table_mu[k] - p->table_mu[k - 1], ds);
-            mu = p->table_mu[k - 1] + OMNI_MUL(dmu, a - p->table_slip[k - 1]);
-        }
-        mu = OMNI_MUL(mu, s < OMNI_R(0.0) ? -scale : scale);
-        dmu = OMNI_MUL(dmu, scale);
+        mu = friction_table(p, m->table_peak, mu_max, s, &dmu);
     } else {
-        omni_real ks = OMNI_MUL(p->friction_k, s);
-        omni_real c = OMNI_MUL(mu_max, OMNI_DIV(OMNI_R(2.0), OMNI_PI));
-        mu = OMNI_MUL(c, omni_atan(ks));
-        dmu = OMNI_DIV(OMNI_MUL(c, p->friction_k), OMNI_R(1.0) + OMNI_MUL(ks, ks));
+        const omni_real ks = OMNI_MUL(p->friction_k, s);
+        mu = friction_atan(friction_atan_factor(mu_max), p->friction_k, ks, omni_atan(ks), &dmu);
     }
     if (slope != NULL)
         *slope = dmu;

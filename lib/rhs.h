@@ -1,5 +1,6 @@
-/* The right-hand side dy/dt = f(y) as functions (dynamics.c) and the
- * velocity block's Jacobian (jacobian.c); not part of the API. */
+/* The right-hand side dy/dt = f(y) as functions (dynamics.c; its stages are
+ * in dynamics.h) and the velocity block's Jacobian (jacobian.c); not part of
+ * the API. */
 #ifndef OMNISIM_LIB_RHS_H
 #define OMNISIM_LIB_RHS_H
 

@@ -1,6 +1,6 @@
 /* The integrated state vector y: its layout, the signals an evaluation of
  * its derivative yields, and the shape the hot loops are instantiated over.
- * Shared by the continuous model (rhs_kernel.h), the right-hand side's functions
+ * Shared by the continuous model (dynamics.h), the right-hand side's functions
  * and Jacobian (rhs.h), the integrators (integrate.h) and the step (step.c);
  * not part of the API. */
 #ifndef OMNISIM_LIB_STATE_VECTOR_H

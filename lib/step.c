@@ -1,6 +1,7 @@
 /* Reset, the discrete controller tick, the step, and the observed signals. */
 #include <omnisim/model.h>
 
+#include "contact.h"
 #include "integrate.h"
 
 /* Limits beyond which a state is taken as diverged: far beyond any robot. */
@@ -104,14 +105,8 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
     const omni_params *p = &m->p;
     ramp_command(m, s, in, n);
     omni_real wheel_set[OMNI_MAX_WHEELS];
-    for (int i = 0; i < n; i++) {
-        const omni_wheel_derived *d = &m->wd[i];
-        const omni_real *c = s->command;
-        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL
-                           ? OMNI_MUL(OMNI_MUL(d->dir[0], c[0]) + OMNI_MUL(d->dir[1], c[1]) + OMNI_MUL(d->dir[2], c[2]),
-                                      d->inv_radius)
-                           : c[i];
-    }
+    for (int i = 0; i < n; i++)
+        wheel_set[i] = in->frame == OMNI_FRAME_LOCAL ? rolling_wheel_speed(&m->wd[i], s->command) : s->command[i];
 
     const omni_real Tc = p->period;
     unsigned flags = in->enabled ? OMNI_FLAG_ENABLED : 0u;
