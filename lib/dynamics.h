@@ -6,8 +6,8 @@
  *                     curves and the slip formula themselves: contact.h),
  *                     roller force
  *   wheel_loads       "Normal forces": given or cog (static loads, derived
- *                     once by omni_model_init in model.c), or dynamic (with
- *                     the load transfer of dynamic_loads)
+ *                     once by model.c's static_loads), or dynamic (with the
+ *                     load transfer of dynamic_loads)
  *   traction_force    "Traction": F_i = -mu(s_i) N_i, on the body
  *   drive_train       "Power transmission": driver limits, armature,
  *                     gearbox, the wheel's J dw/dt

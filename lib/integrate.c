@@ -213,6 +213,67 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
     }
 }
 
+/* The error of a substep from y with stages k1 and k2 (the non-skipped
+ * rows, skip_from to skip_to left out): y_ros2 - (y_n + h k1) = h (k1 + k2)
+ * / 2 on the velocity block, filtered through W^-1 (Shampine): the embedded
+ * first-order solution is not L-stable, and unfiltered its stiff components
+ * would force tiny substeps where the solution itself is smooth. Returns
+ * the largest of the scaled errors |e| / (atol + rtol |y|): independent
+ * quotients and a running maximum, no data-dependent branch. *poison
+ * gathers the quotients and, where saturation can hide, the stages. */
+OMNI_KERNEL omni_real ros2_error_norm(const omni_real *restrict y, const omni_real *restrict k1,
+                                      const omni_real *restrict k2, omni_real h, const omni_w_factors *restrict w,
+                                      int invertible, int skip_from, int skip_to, omni_shape shape, omni_real *poison)
+{
+    const int n = shape.n, size = Y_SIZE(n), d = shape.inductive ? 3 + 2 * n : 3 + n;
+    const int block_end = Y_VEL + d;
+    omni_real err[Z_MAX];
+    for (int k = 0; k < d; k++)
+        err[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[Y_VEL + k] + k2[Y_VEL + k]);
+    if (invertible)
+        w_solve_kernel(w, err, shape);
+
+    omni_real norm = OMNI_R(0.0);
+    if (OMNI_SATURATING) /* a stage that saturated, even where k1 and k2 cancel */
+        for (int k = 0; k < size; k++)
+            if (k < skip_from || k >= skip_to)
+                *poison = omni_poison(omni_poison(*poison, k1[k]), k2[k]);
+    for (int k = Y_VEL; k < block_end; k++) {
+        omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
+        omni_real r = OMNI_DIV(omni_fabs(err[k - Y_VEL]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k])));
+        norm = r > norm ? r : norm;
+        *poison = omni_poison(*poison, r);
+    }
+    return norm;
+}
+
+/* The knee criterion of a substep from y by incr, with the signals aux at
+ * its start and aux2 at its second stage. The linearisation holds while the
+ * friction curve's chord slope mu(s)/s does not change much across the step:
+ * crossing the knee between grip and sliding it changes by orders of
+ * magnitude, and there the step must shrink (the error estimate, filtered,
+ * does not see it). The chord of every curve goes as 1 / (|s| + knee) to
+ * within a small factor, which needs no transcendental: the criterion is
+ * (hi / lo - 1) / (ratio - 1). Returns the largest of norm and each
+ * wheel's criterion; *poison gathers those. */
+OMNI_KERNEL omni_real knee_change(const omni_model *restrict m, const omni_real *restrict y,
+                                  const omni_real *restrict incr, const omni_eval *restrict aux,
+                                  const omni_eval *restrict aux2, omni_real norm, omni_real *poison, int n)
+{
+    const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
+    const omni_real v1[3] = {v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]};
+    for (int i = 0; i < n; i++) {
+        omni_real s1 = slip_velocity(m, i, v1, y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
+        omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
+        omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
+        omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
+        change = aux2->normal[i] > OMNI_R(0.0) ? change : OMNI_R(0.0);
+        norm = change > norm ? change : norm;
+        *poison = omni_poison(*poison, change);
+    }
+    return norm;
+}
+
 /* One ROS2 step of size h from y (whose heading's trig is t): incr becomes
  * the second-order solution's increment; returns the scaled norm of its
  * difference to the embedded first-order one (<= 1 is within tolerance). */
@@ -267,47 +328,9 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     for (int k = skip_to; k < size; k++)
         incr[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[k] + k2[k]);
 
-    /* Error: y_ros2 - (y_n + h k1) = h (k1 + k2) / 2 on the velocity block,
-     * filtered through W^-1 (Shampine): the embedded first-order solution is
-     * not L-stable, and unfiltered its stiff components would force tiny
-     * substeps where the solution itself is smooth. */
-    omni_real err[Z_MAX];
-    for (int k = 0; k < d; k++)
-        err[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[Y_VEL + k] + k2[Y_VEL + k]);
-    if (invertible)
-        w_solve_kernel(w, err, shape);
-
-    /* The largest of the scaled errors |e| / (atol + rtol |y|): independent
-     * quotients and a running maximum, no data-dependent branch. */
-    omni_real norm = OMNI_R(0.0), poison = OMNI_R(0.0);
-    if (OMNI_SATURATING) /* a stage that saturated, even where k1 and k2 cancel */
-        for (int k = 0; k < size; k++)
-            if (k < skip_from || k >= skip_to)
-                poison = omni_poison(omni_poison(poison, k1[k]), k2[k]);
-    for (int k = Y_VEL; k < block_end; k++) {
-        omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : (k < Y_CURRENT(n) ? ROS2_ATOL_WHEEL : ROS2_ATOL_CURRENT);
-        omni_real r = OMNI_DIV(omni_fabs(err[k - Y_VEL]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k])));
-        norm = r > norm ? r : norm;
-        poison = omni_poison(poison, r);
-    }
-
-    /* The linearisation holds while the friction curve's chord slope mu(s)/s
-     * does not change much across the step: crossing the knee between grip
-     * and sliding it changes by orders of magnitude, and there the step must
-     * shrink (the error estimate, filtered, does not see it). The chord of
-     * every curve goes as 1 / (|s| + knee) to within a small factor, which
-     * needs no transcendental: the criterion is (hi / lo - 1) / (ratio - 1). */
-    const omni_real *v = &y[Y_VEL], *dv = &incr[Y_VEL];
-    const omni_real v1[3] = {v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]};
-    for (int i = 0; i < n; i++) {
-        omni_real s1 = slip_velocity(m, i, v1, y[Y_WHEEL + i] + incr[Y_WHEEL + i]);
-        omni_real a0 = omni_fabs(aux->slip[i]) + m->knee_slip, a1 = omni_fabs(s1) + m->knee_slip;
-        omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
-        omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
-        change = aux2.normal[i] > OMNI_R(0.0) ? change : OMNI_R(0.0);
-        norm = change > norm ? change : norm;
-        poison = omni_poison(poison, change);
-    }
+    omni_real poison = OMNI_R(0.0);
+    omni_real norm = ros2_error_norm(y, k1, k2, h, w, invertible, skip_from, skip_to, shape, &poison);
+    norm = knee_change(m, y, incr, aux, &aux2, norm, &poison, n);
     /* (a NaN anywhere: NaN; a singular W: 1e30, so the substep shrinks) */
     if (omni_poisoned(poison))
         return OMNI_NAN;

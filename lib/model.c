@@ -145,16 +145,9 @@ static uint32_t jacobian_key(const omni_model *m)
     return h;
 }
 
-int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
+/* The controller period as a whole number of steps. */
+static int derive_tick(omni_model *m, const omni_params *p, omni_error *err)
 {
-    int rc = omni_check_table_ranges(p, err);
-    if (rc != OMNI_OK)
-        return rc;
-
-    m->p = *p;
-    m->n = p->wheel_count;
-    const int n = m->n;
-
     omni_real ratio = OMNI_DIV(p->period, p->dt);
     omni_real steps = omni_floor(ratio + OMNI_R(0.5));
     /* (in fixed point dt and period are rounded to 2^-32 s: the ratio is off
@@ -165,8 +158,16 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     if (steps > OMNI_R(1e6))
         return omni_param_fail(err, "controller", "period", 0, "is more than a million steps");
     m->steps_per_tick = (int)omni_to_int(steps);
+    return OMNI_OK;
+}
 
-    omni_real kin[OMNI_MAX_WHEELS][3], pos[OMNI_MAX_WHEELS][3];
+/* The wheels' directions and inertias, and the forward kinematics (the
+ * pseudo-inverse of the ground-speed rows); pos gets each wheel's row of the
+ * static equilibrium (1, x_i, y_i) for static_loads. */
+static int derive_geometry(omni_model *m, const omni_params *p, omni_real pos[OMNI_MAX_WHEELS][3], omni_error *err)
+{
+    const int n = m->n;
+    omni_real kin[OMNI_MAX_WHEELS][3];
     for (int i = 0; i < n; i++) {
         const omni_wheel_params *w = &p->wheel[i];
         m->sin_a[i] = omni_sin(w->angle);
@@ -188,13 +189,21 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     for (int j = 0; j < 3; j++)
         for (int i = 0; i < n; i++)
             m->fk[j][i] = OMNI_MUL(m->fk[j][i], p->wheel[i].radius);
+    return OMNI_OK;
+}
 
-    /* Static loads N = P b with P the minimum-norm inverse of the equilibrium rows. */
+/* Wheel loads at rest (MODEL.md "Normal forces"): load mode given takes
+ * the scenario's N_i; cog the static equilibrium sum N_i = m g, sum N_i p_i
+ * = m g p_cg, N = P b with P the minimum-norm inverse of the equilibrium
+ * rows pos. Also the load transfer per unit m h a that load mode dynamic
+ * adds (dynamics.h). */
+static int static_loads(omni_model *m, const omni_params *p, omni_real pos[OMNI_MAX_WHEELS][3], omni_error *err)
+{
     omni_real pinv[3][OMNI_MAX_WHEELS];
-    if (!pseudo_inverse(pos, n, pinv))
+    if (!pseudo_inverse(pos, m->n, pinv))
         return omni_param_fail(err, "wheel", "angle_deg", 0, "the wheels stand on one line: the robot would tip");
     omni_real weight = OMNI_MUL(p->mass, p->gravity);
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; i < m->n; i++) {
         if (p->load_mode == OMNI_LOAD_GIVEN)
             m->load_static[i] = p->wheel[i].normal;
         else
@@ -208,8 +217,13 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         if (m->load_static[i] < OMNI_R(0.0))
             m->load_static[i] = OMNI_R(0.0);
     }
+    return OMNI_OK;
+}
 
-    for (int i = 0; i < n; i++)
+/* The drive train's and the controller's constants of the hot loop. */
+static int derive_drive(omni_model *m, const omni_params *p, omni_error *err)
+{
+    for (int i = 0; i < m->n; i++)
         m->inv_j[i] = OMNI_DIV(OMNI_R(1.0), m->j_eff[i]);
     m->inv_mass = OMNI_DIV(OMNI_R(1.0), p->mass);
     m->inv_inertia = OMNI_DIV(OMNI_R(1.0), p->inertia);
@@ -225,6 +239,30 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         return omni_param_fail(err, "encoder", "cpr", 0, "is beyond the range of this build's numbers");
     m->inv_gear_ratio = OMNI_DIV(OMNI_R(1.0), p->gear_ratio);
     m->inv_kd_filter = OMNI_DIV(OMNI_R(1.0), p->kd_filter + p->period);
+    return OMNI_OK;
+}
+
+int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
+{
+    int rc = omni_check_table_ranges(p, err);
+    if (rc != OMNI_OK)
+        return rc;
+
+    m->p = *p;
+    m->n = p->wheel_count;
+    omni_real pos[OMNI_MAX_WHEELS][3];
+    rc = derive_tick(m, p, err);
+    if (rc != OMNI_OK)
+        return rc;
+    rc = derive_geometry(m, p, pos, err);
+    if (rc != OMNI_OK)
+        return rc;
+    rc = static_loads(m, p, pos, err);
+    if (rc != OMNI_OK)
+        return rc;
+    rc = derive_drive(m, p, err);
+    if (rc != OMNI_OK)
+        return rc;
     derive_wheels(m);
     m->jacobian_key = jacobian_key(m);
 
