@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* Normal forces, the continuous dynamics and its Jacobian, energy. */
-#include "../lib/internal.h"
+#include "../lib/integrate.h"
 #include "suites.h"
 #include "test_util.h"
 
