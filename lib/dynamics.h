@@ -244,12 +244,12 @@ OMNI_KERNEL void rigid_body(const omni_model *restrict m, const omni_real v[3], 
 OMNI_KERNEL void energy_rates(const power_sums *pw, const omni_inputs *restrict in, const omni_real v[3],
                               omni_real *restrict e)
 {
-    e[0] = pw->electrical;
-    e[1] = pw->copper;
-    e[2] = pw->gear;
-    e[3] = pw->bearing;
-    e[4] = pw->slip;
-    e[5] = OMNI_MUL(in->force[0], v[0]) + OMNI_MUL(in->force[1], v[1]) + OMNI_MUL(in->torque, v[2]);
+    e[E_electrical] = pw->electrical;
+    e[E_copper] = pw->copper;
+    e[E_gear] = pw->gear;
+    e[E_bearing] = pw->bearing;
+    e[E_slip] = pw->slip;
+    e[E_external] = OMNI_MUL(in->force[0], v[0]) + OMNI_MUL(in->force[1], v[1]) + OMNI_MUL(in->torque, v[2]);
 }
 
 /* dy = f(y) at the heading's cos_h and sin_h with the held voltages u, and

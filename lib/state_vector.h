@@ -10,14 +10,22 @@
 
 #include "kernel.h"
 
+/* The energy rows of y, in OMNI_ENERGY_FIELDS's order: E_electrical, ... */
+enum {
+#define OMNI_ENERGY_INDEX(name) E_##name,
+    OMNI_ENERGY_FIELDS(OMNI_ENERGY_INDEX)
+#undef OMNI_ENERGY_INDEX
+    E_COUNT
+};
+
 /* Layout of the integrated state vector y. */
 #define Y_POSE 0 /* x, y, heading */
 #define Y_VEL 3  /* vx, vy, omega: the first of the velocity block */
 #define Y_WHEEL 6
 #define Y_CURRENT(n) (6 + (n))
 #define Y_ANGLE(n) (6 + 2 * (n)) /* motor shaft angle gained since the step's start */
-#define Y_ENERGY(n) (6 + 3 * (n)) /* the six omni_energy fields, in order */
-#define Y_SIZE(n) (12 + 3 * (n))
+#define Y_ENERGY(n) (6 + 3 * (n)) /* the omni_energy fields, in order (E_*) */
+#define Y_SIZE(n) (Y_ENERGY(n) + E_COUNT)
 #define Y_MAX Y_SIZE(OMNI_MAX_WHEELS)
 #define Z_MAX (3 + 2 * OMNI_MAX_WHEELS) /* velocity block: vel, wheels, currents */
 

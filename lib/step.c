@@ -189,12 +189,9 @@ OMNI_KERNEL void pack(const omni_state *s, omni_real *y, const int n)
         y[Y_ANGLE(n) + i] = OMNI_R(0.0);
     }
     omni_real *e = &y[Y_ENERGY(n)];
-    e[0] = s->energy.electrical;
-    e[1] = s->energy.copper;
-    e[2] = s->energy.gear;
-    e[3] = s->energy.bearing;
-    e[4] = s->energy.slip;
-    e[5] = s->energy.external;
+#define PACK_ENERGY(name) e[E_##name] = s->energy.name;
+    OMNI_ENERGY_FIELDS(PACK_ENERGY)
+#undef PACK_ENERGY
 }
 
 OMNI_KERNEL int sane(const omni_real *y, const int n)
@@ -230,12 +227,9 @@ OMNI_KERNEL void unpack(const omni_model *m, omni_state *s, const omni_real *y, 
         }
     }
     const omni_real *e = &y[Y_ENERGY(n)];
-    s->energy.electrical = e[0];
-    s->energy.copper = e[1];
-    s->energy.gear = e[2];
-    s->energy.bearing = e[3];
-    s->energy.slip = e[4];
-    s->energy.external = e[5];
+#define UNPACK_ENERGY(name) s->energy.name = e[E_##name];
+    OMNI_ENERGY_FIELDS(UNPACK_ENERGY)
+#undef UNPACK_ENERGY
 }
 
 /* The outputs at s's time from the signals of an evaluation there. */

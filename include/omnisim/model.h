@@ -225,13 +225,20 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err);
 
 /* ---- state: what the integrator advances, plus the discrete controller ---- */
 
+/* The energy account, J, each the integral of a power: one list for the
+ * struct, the state vector's energy rows and their rates (lib/dynamics.h). */
+#define OMNI_ENERGY_FIELDS(X)                                                     \
+    X(electrical) /* sum U I, taken from the supply */                          \
+    X(copper)     /* sum R I^2 */                                               \
+    X(gear)       /* sum (1 - eta) tau_m w_m (signed) */                        \
+    X(bearing)    /* sum b w^2 */                                               \
+    X(slip)       /* sum -F s (slip), and the rollers' losses */                \
+    X(external)   /* the work of the external force and torque */
+
 typedef struct {
-    omni_real electrical; /* J, integral of sum U I */
-    omni_real copper;     /* J, sum R I^2 */
-    omni_real gear;       /* J, sum (1 - eta) tau_m w_m (signed) */
-    omni_real bearing;    /* J, sum b w^2 */
-    omni_real slip;       /* J, sum -F s (slip) + roller losses */
-    omni_real external;   /* J, work of the external force and torque */
+#define OMNI_ENERGY_FIELD(name) omni_real name;
+    OMNI_ENERGY_FIELDS(OMNI_ENERGY_FIELD)
+#undef OMNI_ENERGY_FIELD
 } omni_energy;
 
 /* The default integrator's iteration matrix W = I - gamma h J, factored by
