@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The default CAN profile: message table, codec and the simulator's node. */
 #include <string.h>
 

@@ -1,4 +1,5 @@
-/* Contact and friction (MODEL.md "Kinematics" and "Traction"): the ground
+/* SPDX-License-Identifier: MIT */
+/* Contact and friction (docs/model.md, "Contact and friction"): the ground
  * speed of a wheel's contact point, its slip, and the friction curves mu(s),
  * each defined once here for the right-hand side (dynamics.h), the default
  * integrator's knee criterion (integrate.c), the kinematics and

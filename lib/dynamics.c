@@ -1,5 +1,6 @@
+/* SPDX-License-Identifier: MIT */
 /* The continuous model's exported instantiation: the general rhs_kernel
- * (its stages, by MODEL.md's sections, are in dynamics.h) as
+ * (its stages, by docs/model.md's sections, are in dynamics.h) as
  * omni_rhs_rotated and omni_rhs. */
 #include <omnisim/model.h>
 

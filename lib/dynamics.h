@@ -1,19 +1,20 @@
+/* SPDX-License-Identifier: MIT */
 /* The continuous model, dy/dt = f(y) for the state vector y of
  * state_vector.h, stage by stage; each stage is named after the section of
- * MODEL.md (and docs/model.md) that states its equations:
+ * docs/model.md that states its equations:
  *
- *   contact_friction  "Kinematics", "Traction": slip, friction curve (the
+ *   contact_friction  "Contact and friction": slip, friction curve (the
  *                     curves and the slip formula themselves: contact.h),
  *                     roller force
- *   wheel_loads       "Normal forces": given or cog (static loads, derived
+ *   wheel_loads       "Wheel loads": given or cog (static loads, derived
  *                     once by model.c's static_loads), or dynamic (with the
  *                     load transfer of dynamic_loads)
- *   traction_force    "Traction": F_i = -mu(s_i) N_i, on the body
- *   drive_train       "Power transmission": driver limits, armature,
+ *   traction_force    "Contact and friction": F_i = -mu(s_i) N_i, on the body
+ *   drive_train       "Drive train": driver limits, armature,
  *                     gearbox, the wheel's J dw/dt
  *   rigid_body        "Rigid body": accelerations in the rotating frame L,
  *                     pose rates in W
- *   energy_rates      validation case 8, "Energy": the powers integrated
+ *   energy_rates      "Energy" (validation case 8): the powers integrated
  *                     into omni_energy
  *
  * rhs_kernel chains them. It is an inline kernel over a model shape, so
@@ -36,7 +37,7 @@ typedef struct {
     omni_real slip;       /* sum -F s, and the rollers' losses */
 } power_sums;
 
-/* Wheel loads in load mode "dynamic" ("Normal forces"): the loads depend on
+/* Wheel loads in load mode "dynamic" ("Wheel loads"): the loads depend on
  * the body's acceleration and the acceleration on the loads' traction, a
  * linear 2x2 problem once the friction coefficients are known. Solved
  * exactly; then a wheel that would pull the floor is clamped to 0 and the
@@ -101,7 +102,7 @@ static omni_real atan_near(omni_real x, omni_real x0, omni_real a0)
     return omni_atan(x);
 }
 
-/* Contact and friction ("Kinematics", "Traction"), wheel i at body velocity
+/* Contact and friction, wheel i at body velocity
  * v and the wheel speed in y: the slip, the friction coefficient and its
  * slope, and the roller force -c_roll v_r along e_r, which is added to the
  * body force Q and to the slip power. The atan curve (slope factor k) is
@@ -140,7 +141,7 @@ OMNI_KERNEL void contact_friction(const omni_model *restrict m, int i, const omn
     *p_slip -= OMNI_MUL(roller, v_r);
 }
 
-/* Wheel loads ("Normal forces"): the static ones of load modes given and
+/* Wheel loads ("Wheel loads"): the static ones of load modes given and
  * cog as the model's set-up derived them, or in mode dynamic those with the
  * load transfer of the acceleration that the force Q (all but traction) and
  * the traction at the friction coefficients aux->mu give. */
@@ -153,7 +154,7 @@ OMNI_KERNEL void wheel_loads(const omni_model *restrict m, const omni_real Q[3],
             aux->normal[i] = m->load_static[i];
 }
 
-/* Traction ("Traction"), wheel i: F = -mu N along the wheel, added to the
+/* Traction ("Contact and friction"), wheel i: F = -mu N along the wheel, added to the
  * body force Q and to the slip power -F s. Returns F. */
 OMNI_KERNEL omni_real traction_force(const omni_model *restrict m, int i, omni_eval *restrict aux, omni_real Q[3],
                                      omni_real *p_slip)
@@ -168,7 +169,7 @@ OMNI_KERNEL omni_real traction_force(const omni_model *restrict m, int i, omni_e
     return F;
 }
 
-/* Drive train ("Power transmission"), wheel i with held voltage u[i] and
+/* Drive train, wheel i with held voltage u[i] and
  * traction F. The driver: the supply limit, then the current limit, which
  * lowers U; disabled, the terminals are open and U is the back-EMF. The
  * armature: with inductance the current is a state, L_a dI/dt = U - k_e G w

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The two integrators over the state vector y, and the structured solve of W.
  *
  * default: ROS2 (Verwer et al. 1999), a two-stage Rosenbrock W-method:

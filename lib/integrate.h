@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The integrators and the structured solve of W (integrate.c); not part of the API. */
 #ifndef OMNISIM_LIB_INTEGRATE_H
 #define OMNISIM_LIB_INTEGRATE_H

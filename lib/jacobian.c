@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The velocity block's Jacobian of the continuous model (the block is the
  * stiff part: body velocity, wheel speeds, armature currents), from the
  * signals an evaluation of the right-hand side left, and its dense form for

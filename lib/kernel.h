@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* How the library's hot paths are inlined; not part of the API. */
 #ifndef OMNISIM_LIB_KERNEL_H
 #define OMNISIM_LIB_KERNEL_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Metrics of a run from its trajectory (include/omnisim/metrics.h). */
 #include <omnisim/metrics.h>
 

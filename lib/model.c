@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Model set-up: the parameter check, derived constants (the static wheel
  * loads among them), kinematics, and omni_friction over the curves of
  * contact.h. */
@@ -192,7 +193,7 @@ static int derive_geometry(omni_model *m, const omni_params *p, omni_real pos[OM
     return OMNI_OK;
 }
 
-/* Wheel loads at rest (MODEL.md "Normal forces"): load mode given takes
+/* Wheel loads at rest (docs/model.md, "Wheel loads"): load mode given takes
  * the scenario's N_i; cog the static equilibrium sum N_i = m g, sum N_i p_i
  * = m g p_cg, N = P b with P the minimum-norm inverse of the equilibrium
  * rows pos. Also the load transfer per unit m h a that load mode dynamic

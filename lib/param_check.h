@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Helpers of the parameter check, shared by the parameter table (params.c)
  * and the model's set-up (model.c); not part of the API. */
 #ifndef OMNISIM_LIB_PARAM_CHECK_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The parameter table, defaults and the parameter check. */
 #include <stddef.h>
 

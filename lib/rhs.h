@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The right-hand side dy/dt = f(y) as functions (dynamics.c; its stages are
  * in dynamics.h) and the velocity block's Jacobian (jacobian.c); not part of
  * the API. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* The integrated state vector y: its layout, the signals an evaluation of
  * its derivative yields, and the shape the hot loops are instantiated over.
  * Shared by the continuous model (dynamics.h), the right-hand side's functions

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* Reset, the discrete controller tick, the step, and the observed signals. */
 #include <omnisim/model.h>
 

@@ -487,6 +487,30 @@ START_TEST(bash_completion_offers_commands_options_and_keys)
 }
 END_TEST
 
+/* Every docs/ page that the code or the docs name exists; every source file
+ * carries its licence's SPDX identifier. */
+START_TEST(named_pages_exist_and_sources_carry_a_licence)
+{
+    char cmd[16384];
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && for f in $(grep -rhoE 'docs/[A-Za-z0-9_-]+\\.md' README.md CHANGELOG.md docs lib "
+             "include cli tests bench mcu scripts | sort -u); do [ -f \"$f\" ] || echo \"missing: $f\"; done "
+             "> '%s/pages.txt' 2>&1; "
+             "find lib include cli tests bench mcu scripts completion debian/rules Makefile .ci -type f "
+             "\\( -name '*.c' -o -name '*.h' -o -name '*.sh' -o -name '*.py' -o -name '*.ld' -o -name rules "
+             "-o -name Makefile -o -name run -o -name vm-run -o -name omnisim \\) "
+             "-exec grep -L 'SPDX-License-Identifier: MIT' {} + > '%s/unlicensed.txt' 2>&1; true",
+             source_root(), tmp, tmp);
+    run_shell(cmd);
+    char *pages = tmp_file("pages.txt");
+    ck_assert_msg(pages[0] == '\0', "pages named but missing: " MSG_TEXT, pages);
+    free(pages);
+    char *unlicensed = tmp_file("unlicensed.txt");
+    ck_assert_msg(unlicensed[0] == '\0', "sources without an SPDX identifier: " MSG_TEXT, unlicensed);
+    free(unlicensed);
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -505,6 +529,7 @@ Suite *suite_cli(void)
     tcase_add_test(tc, usage_and_version);
     tcase_add_test(tc, man_page_renders_and_names_every_option);
     tcase_add_test(tc, bash_completion_offers_commands_options_and_keys);
+    tcase_add_test(tc, named_pages_exist_and_sources_carry_a_licence);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -1,5 +1,6 @@
+/* SPDX-License-Identifier: MIT */
 /*
- * omnisim CAN profile: the default messages of docs/INTERFACES.md as a pure
+ * omnisim CAN profile: the default messages (omnisim.dbc, docs/serve.md) as a pure
  * codec, and the simulator's side of a CAN node (set-points in, watchdog,
  * error counting, which telemetry is due), for the CLI's `serve` and for a
  * microcontroller that speaks the same profile.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * Fixed-point arithmetic in int32 Q formats (docs/numeric.md): integer only,
  * header only, no state, usable in every build. The fixed-point build's

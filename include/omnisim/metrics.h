@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * omnisim metrics: figures of merit of one run, computed incrementally from
  * its trajectory, so that the CLI's parameter sweeps, a firmware harness and

@@ -1,9 +1,10 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * omnisim model: an omnidirectional robot with 3..6 wheels, wheel slip on a
  * friction curve, per-wheel normal loads, DC motors behind a gearbox, discrete
  * motor controllers with encoders, and the rigid body in its rotating frame.
  *
- * Frames and signs follow docs/MODEL.md: world frame W (x, y on the floor,
+ * Frames and signs follow docs/model.md: world frame W (x, y on the floor,
  * heading CCW), local frame L (x forward, y left). Wheel i sits at polar angle
  * alpha_i, distance L_i; it rolls along e_t = (-sin alpha, cos alpha), and a
  * positive wheel speed pushes the robot along +e_t.

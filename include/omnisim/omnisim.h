@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* omnisim: physical simulation of omnidirectional robots. The one header to include. */
 #ifndef OMNISIM_H
 #define OMNISIM_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * The parameter table: every model parameter once, with the section and key a
  * scenario file names it by, its unit, default and range. Defaults, range

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * Q31.32 arithmetic: the number type of the fixed-point build (make NUM=fixed,
  * docs/numeric.md). Integer only, header only, no state; usable in every build.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * omnisim scalar type: one switch selects the arithmetic of the whole model.
  *
