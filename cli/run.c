@@ -28,7 +28,8 @@ static const char run_usage[] =
 
 static const char check_usage[] =
     "usage: omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]...\n"
-    "Validates the scenario and prints every resolved parameter with its unit.\n";
+    "Validates the scenario and prints every resolved parameter with its unit.\n"
+    "  --set SECTION.KEY=VALUE overrides a scenario key, as if written in the file\n";
 
 enum { OPT_OUTPUT = 1, OPT_SET, OPT_NO_PLOTS };
 

@@ -12,12 +12,13 @@
 static const char plot_usage[] =
     "usage: omnisim plot NAME.csv [-o DIR]\n"
     "Draws DIR/NAME.png and DIR/NAME.gp (the paper's Fig. 5, by gnuplot) and DIR/NAME-field.png\n"
-    "(the top view, by OSMesa) from the CSV of a run. DIR defaults to the CSV's folder.\n";
+    "(the top view, by OSMesa) from the CSV of a run.\n"
+    "  -o, --output DIR        the output folder (default: the CSV's; created if missing)\n";
 
 enum { OPTION_OUT_DIR = 1 };
 
 static const cli_option plot_options[] = {
-    {"-o", NULL, OPTION_OUT_DIR, 1},
+    {"--output", "-o", OPTION_OUT_DIR, 1},
     {NULL, NULL, 0, 0},
 };
 
