@@ -1,10 +1,14 @@
 /* SPDX-License-Identifier: MIT */
 /* The CLI end to end: the real binary (OMNISIM_CLI) on the shipped scenarios. */
 #include <dirent.h>
+#include <fcntl.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "suites.h"
@@ -511,6 +515,106 @@ START_TEST(named_pages_exist_and_sources_carry_a_licence)
 }
 END_TEST
 
+/* Whether folder dir holds a hidden temporary output (".NAME.tmp-PID-K"). */
+static int has_temp_file(const char *dir)
+{
+    DIR *d = opendir(dir);
+    if (d == NULL)
+        return 0;
+    int found = 0;
+    for (struct dirent *e; (e = readdir(d)) != NULL;)
+        found |= e->d_name[0] == '.' && strstr(e->d_name, ".tmp-") != NULL;
+    closedir(d);
+    return found;
+}
+
+/* Starts "omnisim ARGV..." in a process group of its own (so that a child it runs gets the
+ * signal too, as from a terminal), waits until a temporary output appears in out_dir, sends
+ * sig to the group and returns the wait status. */
+static int signal_mid_write(const char *out_dir, char *const argv[], int sig)
+{
+    fflush(NULL);
+    pid_t pid = fork();
+    ck_assert_int_ge(pid, 0);
+    if (pid == 0) {
+        setpgid(0, 0);
+        if (chdir(source_root()) != 0)
+            _exit(126);
+        int null_fd = open("/dev/null", O_WRONLY);
+        dup2(null_fd, STDOUT_FILENO);
+        dup2(null_fd, STDERR_FILENO);
+        execv(cli_path(), argv);
+        _exit(127);
+    }
+    setpgid(pid, pid);
+    int seen = 0;
+    for (int k = 0; k < 2000 && !seen; k++) { /* up to 20 s */
+        seen = has_temp_file(out_dir);
+        struct timespec pause = {0, 10000000};
+        if (!seen)
+            nanosleep(&pause, NULL);
+    }
+    ck_assert_msg(seen, "no temporary output appeared in %s", out_dir);
+    ck_assert_int_eq(kill(-pid, sig), 0);
+    int status = 0;
+    ck_assert_int_eq(waitpid(pid, &status, 0), pid);
+    return status;
+}
+
+START_TEST(signals_during_run_leave_no_temporary_file)
+{
+    static const int sigs[] = {SIGTERM, SIGINT, SIGHUP};
+    for (size_t k = 0; k < sizeof sigs / sizeof sigs[0]; k++) {
+        char out[1100];
+        snprintf(out, sizeof out, "%s/out%zu", tmp, k);
+        ck_assert_int_eq(mkdir(out, 0755), 0);
+        char a0[] = "omnisim", a1[] = "run", a2[] = "scenarios/paper_fig5.ini", a3[] = "--no-plots", a4[] = "-o",
+             a6[] = "--set", a7[] = "sim.duration=100000";
+        char *argv[] = {a0, a1, a2, a3, a4, out, a6, a7, NULL};
+        int status = signal_mid_write(out, argv, sigs[k]);
+        ck_assert_msg(WIFSIGNALED(status) && WTERMSIG(status) == sigs[k],
+                      "signal %d: wait status %#x, expected death by the signal", sigs[k], (unsigned)status);
+        ck_assert_msg(!has_temp_file(out), "signal %d left a temporary file in %s", sigs[k], out);
+        ck_assert_int_eq(count_files(out), 0);
+    }
+}
+END_TEST
+
+START_TEST(signal_during_plot_leaves_no_temporary_file)
+{
+    /* a gnuplot that takes its time: SIGTERM arrives while the script and the picture are
+     * temporary files */
+    char bin[1100], script[1200], out[1100], csv[1200];
+    snprintf(bin, sizeof bin, "%s/bin", tmp);
+    ck_assert_int_eq(mkdir(bin, 0755), 0);
+    snprintf(script, sizeof script, "%s/gnuplot", bin);
+    FILE *f = fopen(script, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs("#!/bin/sh\nexec sleep 30\n", f);
+    fclose(f);
+    ck_assert_int_eq(chmod(script, 0755), 0);
+    snprintf(out, sizeof out, "%s/out", tmp);
+    ck_assert_int_eq(mkdir(out, 0755), 0);
+    char args[3000];
+    snprintf(args, sizeof args, "run scenarios/paper_fig5.ini --no-plots -o '%s'", out);
+    ck_assert_int_eq(omnisim("", args), 0);
+    snprintf(csv, sizeof csv, "%s/paper_fig5.csv", out);
+    const char *old_path = getenv("PATH");
+    char saved_path[4096];
+    snprintf(saved_path, sizeof saved_path, "%s", old_path != NULL ? old_path : "/usr/bin:/bin");
+    char path[5200];
+    snprintf(path, sizeof path, "%s:%s", bin, saved_path);
+    ck_assert_int_eq(setenv("PATH", path, 1), 0);
+    char a0[] = "omnisim", a1[] = "plot", a3[] = "-o";
+    char *argv[] = {a0, a1, csv, a3, out, NULL};
+    int status = signal_mid_write(out, argv, SIGTERM);
+    setenv("PATH", saved_path, 1);
+    ck_assert_msg(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM, "wait status %#x", (unsigned)status);
+    ck_assert_msg(!has_temp_file(out), "SIGTERM left a temporary file in %s", out);
+    ck_assert_int_eq(count_files(out), 1); /* the CSV alone */
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -530,6 +634,8 @@ Suite *suite_cli(void)
     tcase_add_test(tc, man_page_renders_and_names_every_option);
     tcase_add_test(tc, bash_completion_offers_commands_options_and_keys);
     tcase_add_test(tc, named_pages_exist_and_sources_carry_a_licence);
+    tcase_add_test(tc, signals_during_run_leave_no_temporary_file);
+    tcase_add_test(tc, signal_during_plot_leaves_no_temporary_file);
     suite_add_tcase(s, tc);
     return s;
 }

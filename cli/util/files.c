@@ -7,6 +7,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
+#include <signal.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -145,6 +146,103 @@ int write_all(int fd, const void *data, size_t size)
     return 0;
 }
 
+/* ---- the temporary files alive, removed on a fatal signal -------------------------------- */
+
+/* Each slot: a temporary path of process owner, valid while used is 1. A slot is filled
+ * (path, owner, then used) and emptied (used first) outside the handler, so the handler
+ * only ever reads complete paths; workers forked by the process inherit the table and
+ * remove only their own. */
+static struct {
+    volatile sig_atomic_t used;
+    pid_t owner;
+    char path[CLI_PATH_MAX + 64];
+} temp_live[TEMP_LIVE_MAX];
+
+static volatile sig_atomic_t temp_handlers_installed = 0;
+
+static void temp_on_signal(int sig)
+{
+    int saved = errno;
+    pid_t self = getpid();
+    for (size_t k = 0; k < TEMP_LIVE_MAX; k++)
+        if (temp_live[k].used && temp_live[k].owner == self)
+            unlink(temp_live[k].path);
+    errno = saved;
+    raise(sig); /* the action is the default again (SA_RESETHAND): on return it ends the process */
+}
+
+/* The handler for SIGINT, SIGTERM and SIGHUP, where their action is still the default (a
+ * command with handlers of its own, such as serve, keeps them). */
+static void temp_install_handlers(void)
+{
+    static const int signals[] = {SIGINT, SIGTERM, SIGHUP};
+    if (temp_handlers_installed)
+        return;
+    temp_handlers_installed = 1;
+    for (size_t k = 0; k < sizeof signals / sizeof signals[0]; k++) {
+        struct sigaction old, sa;
+        if (sigaction(signals[k], NULL, &old) != 0 || old.sa_handler != SIG_DFL)
+            continue;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = temp_on_signal;
+        sigemptyset(&sa.sa_mask);
+        sigaddset(&sa.sa_mask, SIGINT);
+        sigaddset(&sa.sa_mask, SIGTERM);
+        sigaddset(&sa.sa_mask, SIGHUP);
+        sa.sa_flags = (int)SA_RESETHAND;
+        sigaction(signals[k], &sa, NULL);
+    }
+}
+
+int temp_register(const char *temp_path)
+{
+    size_t length = strlen(temp_path);
+    if (length >= sizeof temp_live[0].path)
+        return -1;
+    temp_install_handlers();
+    pid_t self = getpid();
+    size_t free_slot = TEMP_LIVE_MAX;
+    for (size_t k = 0; k < TEMP_LIVE_MAX; k++) {
+        if (temp_live[k].used && temp_live[k].owner == self && strcmp(temp_live[k].path, temp_path) == 0)
+            return 0;
+        if (temp_live[k].used && temp_live[k].owner == self && access(temp_live[k].path, F_OK) != 0 &&
+            errno == ENOENT)
+            temp_live[k].used = 0; /* renamed or removed without temp_forget */
+        if ((!temp_live[k].used || temp_live[k].owner != self) && free_slot == TEMP_LIVE_MAX)
+            free_slot = k;
+    }
+    if (free_slot == TEMP_LIVE_MAX)
+        return -1;
+    temp_live[free_slot].used = 0;
+    memcpy(temp_live[free_slot].path, temp_path, length + 1);
+    temp_live[free_slot].owner = self;
+    temp_live[free_slot].used = 1;
+    return 0;
+}
+
+void temp_forget(const char *temp_path)
+{
+    pid_t self = getpid();
+    for (size_t k = 0; k < TEMP_LIVE_MAX; k++)
+        if (temp_live[k].used && temp_live[k].owner == self && strcmp(temp_live[k].path, temp_path) == 0)
+            temp_live[k].used = 0;
+}
+
+void temp_remove(const char *temp_path)
+{
+    unlink(temp_path);
+    temp_forget(temp_path);
+}
+
+size_t temp_live_count(void)
+{
+    size_t n = 0;
+    pid_t self = getpid();
+    for (size_t k = 0; k < TEMP_LIVE_MAX; k++)
+        n += temp_live[k].used && temp_live[k].owner == self;
+    return n;
+}
+
 int temp_create(const char *final_path, char *temp_path, size_t temp_size)
 {
     const char *base = path_base(final_path);
@@ -157,6 +255,8 @@ int temp_create(const char *final_path, char *temp_path, size_t temp_size)
             return -1;
         }
         int fd = open(temp_path, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        if (fd >= 0)
+            temp_register(temp_path); /* a full table: still created, only not removed on a signal */
         if (fd >= 0 || errno != EEXIST)
             return fd;
     }
@@ -178,7 +278,7 @@ int atomic_open(atomic_file *a, const char *final_path, char *err, size_t err_si
     if (a->file == NULL) {
         set_error(err, err_size, "%s: cannot create: %s", final_path, strerror(errno));
         if (fd >= 0)
-            unlink(a->temp_path);
+            temp_remove(a->temp_path);
         a->temp_path[0] = '\0';
         return -1;
     }
@@ -189,9 +289,10 @@ int temp_commit(const char *temp_path, const char *final_path, char *err, size_t
 {
     if (rename(temp_path, final_path) != 0) {
         set_error(err, err_size, "%s: cannot rename into place: %s", final_path, strerror(errno));
-        unlink(temp_path);
+        temp_remove(temp_path);
         return -1;
     }
+    temp_forget(temp_path);
     return 0;
 }
 
@@ -220,6 +321,21 @@ void atomic_discard(atomic_file *a)
         fclose(a->file);
     a->file = NULL;
     if (a->temp_path[0] != '\0')
-        unlink(a->temp_path);
+        temp_remove(a->temp_path);
     a->temp_path[0] = '\0';
+}
+
+int png_file_complete(const char *path)
+{
+    static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    static const unsigned char iend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
+    unsigned char head[8], tail[12];
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return 0;
+    int complete = fread(head, 1, sizeof head, f) == sizeof head && memcmp(head, signature, sizeof head) == 0 &&
+                   fseek(f, -(long)sizeof tail, SEEK_END) == 0 && fread(tail, 1, sizeof tail, f) == sizeof tail &&
+                   memcmp(tail, iend, sizeof tail) == 0;
+    fclose(f);
+    return complete;
 }

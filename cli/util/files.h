@@ -39,6 +39,25 @@ int write_all(int fd, const void *data, size_t size);
  * temp_path, or -1 with errno set. For outputs that a child process writes. */
 int temp_create(const char *final_path, char *temp_path, size_t temp_size);
 
+/* The temporary files alive are listed (at most TEMP_LIVE_MAX at a time, per process), and
+ * SIGINT, SIGTERM or SIGHUP (where their action is the default when the first is created)
+ * removes them, then ends the process by the signal. temp_create registers its file;
+ * temp_commit, atomic_commit and atomic_discard forget it. */
+#define TEMP_LIVE_MAX 32
+
+/* Adds temp_path to the list (the handlers installed on the first call). Returns 0, or -1
+ * when the list is full or the path too long (the file is then not removed on a signal). */
+int temp_register(const char *temp_path);
+
+/* Takes temp_path off the list (after it was renamed into place or removed). */
+void temp_forget(const char *temp_path);
+
+/* Removes the file temp_path and takes it off the list. */
+void temp_remove(const char *temp_path);
+
+/* The number of temporary files of this process on the list. */
+size_t temp_live_count(void);
+
 /* An output file being written under its temporary name. */
 typedef struct {
     FILE *file;
@@ -60,5 +79,9 @@ void atomic_discard(atomic_file *a);
 /* Renames temp_path to final_path, or removes it. Returns 0, or -1 with
  * "FINAL: cannot rename into place: REASON" in err. */
 int temp_commit(const char *temp_path, const char *final_path, char *err, size_t err_size);
+
+/* Whether path holds a whole PNG as a program wrote it: the signature at its start and the
+ * IEND chunk at its end (a picture cut short by a full disk has not). 1 or 0. */
+int png_file_complete(const char *path);
 
 #endif
