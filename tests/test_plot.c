@@ -224,6 +224,25 @@ static void install_fake_gnuplot(const char *message)
     ck_assert_int_eq(setenv("PATH", bin, 1), 0);
 }
 
+/* A stand-in "gnuplot" on PATH that writes the picture it is given ("-e outfile='NAME'", a
+ * shell assignment too) as the bytes of printf format png_bytes, then exits 0. */
+static void install_gnuplot_writing(const char *png_bytes)
+{
+    char bin[1024], script[1200], text[1024];
+    path_in(bin, sizeof bin, "bin");
+    ck_assert_int_eq(mkdir(bin, 0755), 0);
+    snprintf(script, sizeof script, "%s/gnuplot", bin);
+    snprintf(text, sizeof text, "#!/bin/sh\neval \"$2\"\nprintf '%s' > \"$outfile\"\nexit 0\n", png_bytes);
+    write_text(script, text);
+    ck_assert_int_eq(chmod(script, 0755), 0);
+    ck_assert_int_eq(setenv("PATH", bin, 1), 0);
+}
+
+/* The PNG signature and a header chunk cut short, as a full disk leaves it; a whole PNG's
+ * signature and IEND chunk. */
+#define PNG_CUT_SHORT "\\211PNG\\r\\n\\032\\n\\000\\000\\000\\rIHDR\\000\\000"
+#define PNG_ENDS "\\211PNG\\r\\n\\032\\n\\000\\000\\000\\000IEND\\256B`\\202"
+
 /* Runs fn with stdout and stderr sent to /dev/null (the command prints notices). */
 static int quietly(int (*fn)(int, char **), int argc, char **argv)
 {
@@ -512,6 +531,56 @@ START_TEST(figure_gnuplot_failure_leaves_nothing)
     ck_assert_int_eq(plot_figure_file(csv, temp_dir, "run", err, sizeof err), PLOT_ERROR);
     ck_assert_msg(strstr(err, "out of ink") != NULL, "got '%s'", err);
     ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and bin/ */
+}
+END_TEST
+
+START_TEST(figure_cut_short_is_an_error)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    install_gnuplot_writing(PNG_CUT_SHORT); /* exits 0, as gnuplot does on a full disk */
+    ck_assert_int_eq(plot_figure_file(csv, temp_dir, "run", err, sizeof err), PLOT_ERROR);
+    ck_assert_msg(strstr(err, "run.png: gnuplot wrote an incomplete picture") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and bin/: no picture, no script */
+}
+END_TEST
+
+START_TEST(figure_whole_png_is_taken)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    install_gnuplot_writing(PNG_ENDS);
+    ck_assert_msg(plot_figure_file(csv, temp_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 4); /* the CSV, bin/, the picture and the script */
+}
+END_TEST
+
+START_TEST(figure_on_a_full_disk_is_an_error)
+{
+    /* a real gnuplot drawing into a 32 KiB tmpfs: the picture does not fit */
+    if (geteuid() != 0) {
+        skip_test("the full-disk figure: mounting a small tmpfs needs root");
+        return;
+    }
+    char csv[1024], full[1024], err[1024] = "", cmd[2200];
+    path_in(csv, sizeof csv, "run.csv");
+    path_in(full, sizeof full, "full");
+    write_run_csv(csv, 3, 2001, 0.005, ROUTE_ARC);
+    ck_assert_int_eq(mkdir(full, 0755), 0);
+    snprintf(cmd, sizeof cmd, "mount -t tmpfs -o size=32k tmpfs '%s'", full);
+    if (run_shell(cmd) != 0) {
+        skip_test("the full-disk figure: mount -t tmpfs failed");
+        return;
+    }
+    int rc = plot_figure_file(csv, full, "run", err, sizeof err);
+    size_t left = count_entries(full);
+    snprintf(cmd, sizeof cmd, "umount '%s'", full);
+    ck_assert_int_eq(run_shell(cmd), 0);
+    ck_assert_msg(rc == PLOT_ERROR, "a figure on a full disk gave %d: '%s'", rc, err);
+    ck_assert_msg(strstr(err, "run.png") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(left, 0); /* nothing left on the full disk */
 }
 END_TEST
 
@@ -870,14 +939,15 @@ Suite *suite_plot(void)
     Suite *suite = suite_create("plot");
     struct {
         const char *name;
-        const TTest *tests[10];
+        const TTest *tests[12];
     } groups[] = {
         {"csv", {csv_reads_columns_and_rows, csv_writer_and_reader_agree, csv_infers_wheel_count,
                  csv_errors_name_file_and_line, default_geometry_follows_the_model, NULL}},
         {"figure", {figure_is_a_png_of_the_expected_size, figure_script_draws_it_again,
                     figure_reads_a_csv_elsewhere_relatively, figure_without_gnuplot_is_unavailable,
                     figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,
-                    figure_bad_csv_names_the_line, NULL}},
+                    figure_bad_csv_names_the_line, figure_cut_short_is_an_error, figure_whole_png_is_taken,
+                    figure_on_a_full_disk_is_an_error, NULL}},
         {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic,
                    field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,
                    field_lines_on_a_robocup_field, field_takes_the_robot_geometry,

@@ -328,6 +328,26 @@ START_TEST(objective_prints_the_best_and_plots_a_heat_map)
 }
 END_TEST
 
+START_TEST(objective_plot_cut_short_is_an_error)
+{
+    /* a gnuplot that exits 0 with the picture cut short, as on a full disk */
+    char path[512];
+    snprintf(path, sizeof path, "%s/bin", tmp);
+    ck_assert_int_eq(mkdir(path, 0755), 0);
+    snprintf(path, sizeof path, "%s/bin/gnuplot", tmp);
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs("#!/bin/sh\neval \"$2\"\nprintf '\\211PNG\\r\\n\\032\\n\\000\\000' > \"$outfile\"\nexit 0\n", f);
+    fclose(f);
+    ck_assert_int_eq(chmod(path, 0755), 0);
+    ck_assert_int_eq(sh("PATH=$TMP/bin:$PATH $OMNISIM sweep " SHORT STUDY "--objective energy -o $TMP/obj"), 1);
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "paper_fig5-sweep.png: gnuplot wrote an incomplete picture") != NULL, MSG_TEXT, err);
+    free(err);
+    ck_assert_int_ne(sh("ls -A $TMP/obj | grep -e '\\.png' -e tmp-"), 0); /* no picture, no temporary file */
+}
+END_TEST
+
 Suite *suite_sweep(void)
 {
     Suite *s = suite_create("sweep");
@@ -343,6 +363,7 @@ Suite *suite_sweep(void)
     tcase_add_test(tc, bad_input_is_an_error_before_anything_runs);
     tcase_add_test(tc, a_diverged_run_is_a_row_with_its_error);
     tcase_add_test(tc, objective_prints_the_best_and_plots_a_heat_map);
+    tcase_add_test(tc, objective_plot_cut_short_is_an_error);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -167,7 +167,7 @@ static int figure_script(figure_files *files, const char *name, int wheel_count,
     if (png_fd < 0) {
         set_error(err, err_size, "%s: %s", files->png_path, strerror(errno));
         close(script_fd);
-        unlink(files->script_temp);
+        temp_remove(files->script_temp);
         return PLOT_ERROR;
     }
     close(png_fd); /* gnuplot writes it; the name is reserved */
@@ -178,12 +178,18 @@ static int figure_script(figure_files *files, const char *name, int wheel_count,
         set_error(err, err_size, "%s: %s", files->script_path, strerror(errno));
     } else {
         write_script(script, name, files->data_path, wheel_count);
-        if (!(ferror(script) | fclose(script)))
+        int failed = fflush(script) != 0 || ferror(script);
+        int saved = errno;
+        if (fclose(script) != 0 && !failed) {
+            failed = 1;
+            saved = errno;
+        }
+        if (!failed)
             return PLOT_OK;
-        set_error(err, err_size, "%s: write error", files->script_path);
+        set_error(err, err_size, "%s: write error: %s", files->script_path, strerror(saved));
     }
-    unlink(files->script_temp);
-    unlink(files->png_temp);
+    temp_remove(files->script_temp);
+    temp_remove(files->png_temp);
     return PLOT_ERROR;
 }
 
@@ -225,15 +231,22 @@ static int figure_commit(const figure_files *files, char *err, size_t err_size)
         set_error(err, err_size, "%s: gnuplot wrote no picture", files->png_path);
         return PLOT_ERROR;
     }
+    if (!png_file_complete(files->png_temp)) { /* e.g. a full disk, which gnuplot does not report */
+        set_error(err, err_size, "%s: gnuplot wrote an incomplete picture (%lld bytes, no PNG end): "
+                  "is the disk full?", files->png_path, (long long)info.st_size);
+        return PLOT_ERROR;
+    }
     if (rename(files->png_temp, files->png_path) != 0) {
         set_error(err, err_size, "%s: %s", files->png_path, strerror(errno));
         return PLOT_ERROR;
     }
+    temp_forget(files->png_temp);
     if (rename(files->script_temp, files->script_path) != 0) {
         set_error(err, err_size, "%s: %s", files->script_path, strerror(errno));
         unlink(files->png_path);
         return PLOT_ERROR;
     }
+    temp_forget(files->script_temp);
     return PLOT_OK;
 }
 
@@ -255,8 +268,8 @@ int plot_figure(const plot_csv *csv, const char *out_dir, const char *name, char
     if (result == PLOT_OK)
         result = figure_commit(&files, err, err_size);
     if (result != PLOT_OK) {
-        unlink(files.script_temp);
-        unlink(files.png_temp);
+        temp_remove(files.script_temp);
+        temp_remove(files.png_temp);
     }
     return result;
 }

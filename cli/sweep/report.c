@@ -279,9 +279,14 @@ static int draw(const char *dir, const char *stem)
     int status = child_run(gnuplot, argv, dir, messages, sizeof messages);
     fputs(messages, stderr); /* gnuplot's warnings, as when it wrote to our standard error */
     char err[CLI_PATH_MAX + 200];
+    if (status == 0 && !png_file_complete(temp_path)) { /* e.g. a full disk, which gnuplot does not report */
+        temp_remove(temp_path);
+        return fprintf(stderr, "omnisim: %s: gnuplot wrote an incomplete picture (no PNG end): is the disk "
+                       "full?\n", png_path), -1;
+    }
     if (status != 0 || temp_commit(temp_path, png_path, err, sizeof err) != 0) {
         if (status != 0)
-            remove(temp_path);
+            temp_remove(temp_path);
         return fprintf(stderr, "omnisim: gnuplot could not draw %s\n", png_path), -1;
     }
     printf("  wrote %s\n", png_path);
