@@ -558,6 +558,10 @@ static int signal_mid_write(const char *out_dir, char *const argv[], int sig)
     ck_assert_int_eq(kill(-pid, sig), 0);
     int status = 0;
     ck_assert_int_eq(waitpid(pid, &status, 0), pid);
+    for (int k = 0; k < 500 && kill(-pid, 0) == 0; k++) { /* the children it ran, up to 5 s */
+        struct timespec pause = {0, 10000000};
+        nanosleep(&pause, NULL);
+    }
     return status;
 }
 
@@ -615,6 +619,61 @@ START_TEST(signal_during_plot_leaves_no_temporary_file)
 }
 END_TEST
 
+START_TEST(serve_log_write_failure_is_reported_at_once)
+{
+    /* /dev/full: every write fails; the message comes when it happens, before the summary, no
+     * line is counted that was not written, and the exit status is 1 */
+    ck_assert_int_eq(omnisim("", "serve scenarios/paper_fig5.ini --tcp 127.0.0.1:0 --clock fast --duration 5 "
+                                 "--log /dev/full"),
+                     1);
+    char *err = tmp_file("err.txt");
+    ck_assert_ptr_nonnull(err);
+    const char *failed = strstr(err, "--log /dev/full: write failed: No space left on device");
+    const char *stopped = strstr(err, "omnisim serve: stopped (");
+    ck_assert_msg(failed != NULL && stopped != NULL && failed < stopped, "the failure not reported at once:\n" MSG_TEXT,
+                  err);
+    ck_assert_msg(strstr(err, "log lines=0 (stopped by a failed write)") != NULL, MSG_TEXT, err);
+    free(err);
+}
+END_TEST
+
+START_TEST(serve_log_on_a_full_disk_holds_the_lines_counted)
+{
+    if (geteuid() != 0) {
+        skip_test("serve --log on a full disk: mounting a small tmpfs needs root");
+        return;
+    }
+    char full[1100], cmd[2400], args[2400], log[1200];
+    snprintf(full, sizeof full, "%s/full", tmp);
+    ck_assert_int_eq(mkdir(full, 0755), 0);
+    snprintf(cmd, sizeof cmd, "mount -t tmpfs -o size=64k tmpfs '%s'", full);
+    if (run_shell(cmd) != 0) {
+        skip_test("serve --log on a full disk: mount -t tmpfs failed");
+        return;
+    }
+    snprintf(log, sizeof log, "%s/bus.log", full);
+    snprintf(args, sizeof args, "serve scenarios/paper_fig5.ini --tcp 127.0.0.1:0 --clock fast --duration 5 --log '%s'",
+             log);
+    int rc = omnisim("", args);
+    size_t size = 0;
+    char *text = read_whole_file(log, &size);
+    snprintf(cmd, sizeof cmd, "umount '%s'", full);
+    ck_assert_int_eq(run_shell(cmd), 0);
+    ck_assert_int_eq(rc, 1);
+    ck_assert_ptr_nonnull(text);
+    long lines = 0;
+    for (size_t k = 0; k < size; k++)
+        lines += text[k] == '\n';
+    ck_assert_msg(size > 0 && text[size - 1] == '\n', "the log ends in a line cut short (%zu bytes)", size);
+    free(text);
+    char *err = tmp_file("err.txt");
+    char want[64];
+    snprintf(want, sizeof want, "log lines=%ld (stopped by a failed write)", lines);
+    ck_assert_msg(strstr(err, want) != NULL, "the file holds %ld lines:\n" MSG_TEXT, lines, err);
+    free(err);
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -636,6 +695,8 @@ Suite *suite_cli(void)
     tcase_add_test(tc, named_pages_exist_and_sources_carry_a_licence);
     tcase_add_test(tc, signals_during_run_leave_no_temporary_file);
     tcase_add_test(tc, signal_during_plot_leaves_no_temporary_file);
+    tcase_add_test(tc, serve_log_write_failure_is_reported_at_once);
+    tcase_add_test(tc, serve_log_on_a_full_disk_holds_the_lines_counted);
     suite_add_tcase(s, tc);
     return s;
 }

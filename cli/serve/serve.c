@@ -250,15 +250,16 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
                 (unsigned long long)x->resyncs, serve_session_late_percentile_us(x, 0.50),
                 serve_session_late_percentile_us(x, 0.99), (double)x->late_max_ns / 1e3,
                 x->rt_priority ? "fifo" : "normal");
-    if (x->log.f != NULL)
-        fprintf(stderr, "omnisim serve: log lines=%llu\n", (unsigned long long)x->log.lines);
+    if (x->log.opened)
+        fprintf(stderr, "omnisim serve: log lines=%llu%s\n", (unsigned long long)x->log.lines,
+                x->log.failed ? " (stopped by a failed write)" : "");
     if (x->failed)
         fprintf(stderr, "omnisim serve: the simulation failed: %s\n",
                 x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
 }
 
 /* Runs the opened session to its end; returns the exit status. */
-static int serve_until_stopped(serve_session *x, const serve_options *o)
+static int serve_until_stopped(serve_session *x)
 {
     sigset_t blocked;
     catch_signals(&blocked, &x->run_mask);
@@ -272,12 +273,9 @@ static int serve_until_stopped(serve_session *x, const serve_options *o)
 
     int64_t start = monotonic_ns();
     serve_session_run(x);
+    int log_failed = candump_log_close(&x->log) != 0; /* its last lines written before they are counted */
     print_summary(x, monotonic_ns() - start);
-    int status = x->failed ? EXIT_SIM_FAILED : EXIT_DONE;
-    if (candump_log_close(&x->log) != 0) {
-        fprintf(stderr, "omnisim serve: --log %s: write failed\n", o->log_path);
-        status = EXIT_SIM_FAILED;
-    }
+    int status = x->failed || log_failed ? EXIT_SIM_FAILED : EXIT_DONE;
     sigprocmask(SIG_UNBLOCK, &blocked, NULL);
     return status;
 }
@@ -311,7 +309,7 @@ int cmd_serve(int argc, char **argv)
     if (status == 0)
         status = open_bus(x, &o);
     if (status == 0)
-        status = serve_until_stopped(x, &o);
+        status = serve_until_stopped(x);
     candump_log_close(&x->log);
     serve_transport_close(&x->transport);
     serve_profile_close(&x->profile);

@@ -254,9 +254,21 @@ int temp_create(const char *final_path, char *temp_path, size_t temp_size)
             errno = ENAMETOOLONG;
             return -1;
         }
+        /* the signals held from the file's creation to its registration, so that none
+         * comes between */
+        sigset_t fatal, saved;
+        temp_install_handlers();
+        sigemptyset(&fatal);
+        sigaddset(&fatal, SIGINT);
+        sigaddset(&fatal, SIGTERM);
+        sigaddset(&fatal, SIGHUP);
+        sigprocmask(SIG_BLOCK, &fatal, &saved);
         int fd = open(temp_path, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        int open_errno = errno;
         if (fd >= 0)
             temp_register(temp_path); /* a full table: still created, only not removed on a signal */
+        sigprocmask(SIG_SETMASK, &saved, NULL);
+        errno = open_errno;
         if (fd >= 0 || errno != EEXIST)
             return fd;
     }
