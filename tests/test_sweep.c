@@ -201,6 +201,93 @@ START_TEST(shards_merged_equal_the_whole)
 }
 END_TEST
 
+/* merge of shards a (1/2) and b (2/2) after edit, an awk program applied to line 2 of shard 1,
+ * must fail with exit 2 and "SHARD1:2: bad row: " then fragment. */
+static void expect_merge_refuses(const char *edit, const char *fragment)
+{
+    ck_assert_int_eq(sh("rm -rf $TMP/c && mkdir $TMP/c && cp $TMP/b/*.csv $TMP/c/ && "
+                        "awk -F, -v OFS=, '%s' $TMP/a/paper_fig5-sweep-1-of-2.csv > $TMP/c/paper_fig5-sweep-1-of-2.csv",
+                        edit),
+                     0);
+    ck_assert_int_eq(sh("$OMNISIM merge $TMP/c -o $TMP/m"), 2);
+    char *err = tmp_file("err.txt");
+    char want[1200];
+    snprintf(want, sizeof want, "%s/c/paper_fig5-sweep-1-of-2.csv:2: bad row: %s", tmp, fragment);
+    ck_assert_msg(strstr(err, want) != NULL, "%s: stderr lacks '%s':\n" MSG_TEXT, edit, want, err);
+    free(err);
+    char path[600];
+    snprintf(path, sizeof path, "%s/m/paper_fig5-sweep.csv", tmp);
+    ck_assert_msg(access(path, F_OK) != 0, "%s: merged anyway", edit);
+}
+
+START_TEST(merge_checks_every_row)
+{
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT STUDY "--shard 1/2 -j 1 -o $TMP/a && "
+                        "$OMNISIM sweep " SHORT STUDY "--shard 2/2 -j 1 -o $TMP/b"),
+                     0);
+    ck_assert_int_eq(sh("cp $TMP/a/*.csv $TMP/b/ && $OMNISIM merge $TMP/b -o $TMP/ok"), 0); /* as written: fine */
+    expect_merge_refuses("NR == 2 { $4 = \"fast\" } 1", "run 0: rise_time_vx = 'fast': not a number"); /* text */
+    expect_merge_refuses("NR == 2 { NF = NF - 1 } 1", "22 fields, the header has 23");  /* a missing field */
+    expect_merge_refuses("NR == 2 { $1 = \"x\" } 1", "run 'x': not a run number");    /* bad run numbers */
+    expect_merge_refuses("NR == 2 { $1 = \"-2\" } 1", "run '-2': not a run number");
+    expect_merge_refuses("NR == 2 { $1 = \"0.0\" } 1", "run '0.0': not a run number");
+    expect_merge_refuses("NR == 2 { $NF = \"boom\" } 1", "run 0: metrics beside the error 'boom'");
+    expect_merge_refuses("NR == 2 { $2 = \"\" } 1", "run 0: controller.kp is empty");
+    /* a run in the wrong shard, at its line */
+    ck_assert_int_eq(sh("rm -rf $TMP/c && mkdir $TMP/c && cp $TMP/b/*.csv $TMP/c/ && "
+                        "awk -F, -v OFS=, 'NR == 3 { $1 = 3 } 1' $TMP/a/paper_fig5-sweep-1-of-2.csv > "
+                        "$TMP/c/paper_fig5-sweep-1-of-2.csv"),
+                     0);
+    ck_assert_int_eq(sh("$OMNISIM merge $TMP/c -o $TMP/m"), 2);
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "paper_fig5-sweep-1-of-2.csv:3: run 3 does not belong to shard 1 of 2") != NULL,
+                  MSG_TEXT, err);
+    free(err);
+}
+END_TEST
+
+START_TEST(resume_reruns_a_corrupt_journal_row)
+{
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2,0.3 -j 1 -o $TMP/res"), 0);
+    /* run 1's row with a metric replaced by text, the hash kept: it must not be trusted */
+    ck_assert_int_eq(sh("cd $TMP/res && sed '/^1\\t/s/\\(\\t1,[^,]*,[^,]*,[^,]*,\\)[^,]*/\\1fast/' "
+                        "paper_fig5-sweep.journal > j && mv j paper_fig5-sweep.journal && "
+                        "grep -q '1,0.2,[^,]*,[^,]*,fast,' paper_fig5-sweep.journal"),
+                     0);
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2,0.3 -j 1 -o $TMP/res"), 0);
+    char *err = tmp_file("err.txt"), *out = tmp_file("out.txt");
+    char want[700];
+    snprintf(want, sizeof want, "%s/res/paper_fig5-sweep.journal:", tmp);
+    ck_assert_msg(strstr(err, want) != NULL && strstr(err, "corrupt journal line (run 1: ") != NULL &&
+                      strstr(err, "that run runs again") != NULL,
+                  MSG_TEXT, err);
+    ck_assert_msg(strstr(out, "ran 1 in") && strstr(out, "2 from the journal"), MSG_TEXT, out);
+    free(err);
+    free(out);
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.kp=0.1,0.2,0.3 -j 1 -o $TMP/fresh"), 0);
+    assert_same_file("res/paper_fig5-sweep.csv", "fresh/paper_fig5-sweep.csv");
+}
+END_TEST
+
+START_TEST(journal_write_failure_exits_1)
+{
+    /* files limited to 7680 bytes: the CSV of 40 runs (7249 bytes) fits, their journal (7730)
+     * does not; SIGXFSZ ignored, so that the write fails with EFBIG */
+    ck_assert_int_eq(sh("trap '' XFSZ; ulimit -f 15; $OMNISIM sweep " SHORT
+                        " --vary controller.kp=0.05:0.4:40 --no-plots -j 1 -o $TMP/lim"),
+                     1);
+    char *err = tmp_file("err.txt"), *out = tmp_file("out.txt");
+    ck_assert_msg(strstr(err, "paper_fig5-sweep.journal: cannot write the journal: File too large") != NULL,
+                  MSG_TEXT, err);
+    ck_assert_msg(strstr(out, "40 runs; ran 40") != NULL, MSG_TEXT, out); /* the runs went on */
+    free(err);
+    free(out);
+    char path[600];
+    snprintf(path, sizeof path, "%s/lim/paper_fig5-sweep.csv", tmp);
+    ck_assert_int_eq(access(path, R_OK), 0);
+}
+END_TEST
+
 START_TEST(gnu_parallel_spreads_the_shards)
 {
     /* Debian's GNU parallel, as docs/sweep.md shows it (scripts/install-deps.sh installs it). */
@@ -358,6 +445,9 @@ Suite *suite_sweep(void)
     tcase_add_test(tc, sample_expansion);
     tcase_add_test(tc, jobs_do_not_change_the_results);
     tcase_add_test(tc, shards_merged_equal_the_whole);
+    tcase_add_test(tc, merge_checks_every_row);
+    tcase_add_test(tc, resume_reruns_a_corrupt_journal_row);
+    tcase_add_test(tc, journal_write_failure_exits_1);
     tcase_add_test(tc, gnu_parallel_spreads_the_shards);
     tcase_add_test(tc, resume_skips_finished_runs);
     tcase_add_test(tc, bad_input_is_an_error_before_anything_runs);

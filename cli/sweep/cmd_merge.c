@@ -116,9 +116,18 @@ static int read_rows(const char *path, char *header, size_t header_size, char **
             break;
         }
         line[len - 1] = '\0';
+        if (len > 1 && line[len - 2] == '\r')
+            line[len - 2] = '\0';
+        char why[256];
+        long run;
         if (first) {
+            if (!columns_header_ok(line) || strlen(line) >= header_size)
+                status = usage_error("%s:%ld: not the header of a sweep CSV (run,KEY...,METRIC...,error)", path,
+                                     lineno);
             snprintf(header, header_size, "%s", line);
             first = 0;
+        } else if (columns_check_row(header, line, &run, why, sizeof why) != 0) {
+            status = usage_error("%s:%ld: bad row: %s", path, lineno, why);
         } else if (push_row(rows, count, cap, line) != 0) {
             status = fail(EXIT_SIM_FAILED, "out of memory");
         }
@@ -183,8 +192,8 @@ static int read_group(const shard_file *group, size_t count, char *header, size_
         for (long r = before; r < *row_count && status == 0; r++) {
             long run = strtol((*rows)[r], NULL, 10);
             if (run % n != group[k].k - 1)
-                status = usage_error("%s: run %ld does not belong to shard %ld of %ld", group[k].path, run,
-                                     group[k].k, n);
+                status = usage_error("%s:%ld: run %ld does not belong to shard %ld of %ld", group[k].path,
+                                     r - before + 2, run, group[k].k, n);
         }
     }
     if (status != 0)

@@ -305,15 +305,17 @@ static int sweep_main(study *st, scenario *sc)
         return fail(EXIT_SIM_FAILED, "out of memory");
     long loaded = 0;
     int journal_fd = -1;
-    pool_summary sum = {0, 0, 0, 0.0};
+    pool_summary sum = {0, 0, 0, 0.0, 0};
     status = open_outputs(st, sc, journal_path, rows, &loaded, &journal_fd);
     if (status == 0)
-        status = pool_run(st, rows, journal_fd, &sum);
+        status = pool_run(st, rows, journal_fd, journal_path, &sum);
     if (status == 0 && sum.done < sum.todo)
         status = fail(EXIT_SIM_FAILED, "%ld of %ld runs did not finish; rerun the same command to resume",
                       sum.todo - sum.done, sum.todo);
     if (status == 0)
         status = finish(st, rows, stem, &sum, loaded);
+    if (status == 0 && sum.journal_failed)
+        status = EXIT_SIM_FAILED; /* the CSV is whole; the journal, and so a resume, is not */
     if (journal_fd >= 0)
         close(journal_fd);
     for (long run = 0; run < st->runs; run++)

@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "csv/numfmt.h"
+#include "util/parse.h"
 
 /* The metric columns, from the lists of include/omnisim/metrics.h: for each axis its
  * per-axis metrics (NAME_AXIS), for each wheel its per-wheel ones (NAMEWHEEL, from 1), then
@@ -192,4 +193,63 @@ int columns_key_count(const char *header)
         c = columns_index(header, first);
     }
     return c < 1 ? 0 : (int)c - 1;
+}
+
+int columns_header_ok(const char *header)
+{
+    size_t n = columns_count(header), len = strlen(header);
+    int keys = columns_key_count(header);
+    return strncmp(header, "run,", 4) == 0 && len > 6 && strcmp(header + len - 6, ",error") == 0 && keys >= 1 &&
+           (size_t)keys + 2 < n;
+}
+
+/* A metric as columns_format_row writes it: a number, nan or inf. */
+static int metric_text_ok(const char *text, int *is_nan)
+{
+    double v;
+    *is_nan = strcmp(text, "nan") == 0;
+    return *is_nan || strcmp(text, "inf") == 0 || strcmp(text, "-inf") == 0 || parse_real(text, &v) == 0;
+}
+
+int columns_check_row(const char *header, const char *row, long *run, char *why, size_t why_size)
+{
+    size_t want = columns_count(header), have = columns_count(row);
+    size_t keys = (size_t)columns_key_count(header);
+    if (have != want) {
+        snprintf(why, why_size, "%zu fields, the header has %zu", have, want);
+        return -1;
+    }
+    char field[SWEEP_VALUE_MAX], name[SWEEP_KEY_MAX];
+    columns_field(row, 0, field, sizeof field);
+    char canonical[32];
+    if (parse_long(field, 0, SWEEP_MAX_RUNS - 1, run) != 0 ||
+        (snprintf(canonical, sizeof canonical, "%ld", *run), strcmp(canonical, field) != 0)) {
+        snprintf(why, why_size, "run '%.40s': not a run number (0 to %d)", field, SWEEP_MAX_RUNS - 1);
+        return -1;
+    }
+    for (size_t c = 1; c <= keys; c++) {
+        columns_field(row, c, field, sizeof field);
+        if (field[0] == '\0') {
+            columns_field(header, c, name, sizeof name);
+            snprintf(why, why_size, "run %ld: %s is empty", *run, name);
+            return -1;
+        }
+    }
+    int all_nan = 1;
+    for (size_t c = keys + 1; c + 1 < want; c++) {
+        int is_nan;
+        columns_field(row, c, field, sizeof field);
+        if (!metric_text_ok(field, &is_nan)) {
+            columns_field(header, c, name, sizeof name);
+            snprintf(why, why_size, "run %ld: %s = '%.40s': not a number", *run, name, field);
+            return -1;
+        }
+        all_nan &= is_nan;
+    }
+    columns_field(row, want - 1, field, sizeof field);
+    if (field[0] != '\0' && !all_nan) {
+        snprintf(why, why_size, "run %ld: metrics beside the error '%.60s'", *run, field);
+        return -1;
+    }
+    return 0;
 }

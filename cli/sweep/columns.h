@@ -32,6 +32,16 @@ size_t columns_count(const char *header);
 /* The number of varied keys of a header (the columns between "run" and the first metric). */
 int columns_key_count(const char *header);
 
+/* Whether header is the header of a sweep CSV: "run", at least one varied key, the metric
+ * columns, "error". */
+int columns_header_ok(const char *header);
+
+/* Checks a row of the sweep CSV of header, as columns_format_row writes it: as many fields as
+ * the header; the run a whole number from 0 to SWEEP_MAX_RUNS - 1 (into *run); each varied
+ * key a value; each metric a number, nan or inf; with an error, every metric nan. Returns 0,
+ * or -1 with why in why. */
+int columns_check_row(const char *header, const char *row, long *run, char *why, size_t why_size);
+
 /* Whether metric column name carries its sign: the best value is then the smallest
  * magnitude, else the smallest. */
 int columns_signed_metric(const char *name);

@@ -2,6 +2,7 @@
 /* The journal of a sweep (journal.h). */
 #include "sweep/journal.h"
 
+#include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,6 +10,7 @@
 
 #include <omnisim/omnisim.h>
 
+#include "sweep/columns.h"
 #include "sweep/points.h"
 #include "util/files.h"
 #include "util/parse.h"
@@ -65,24 +67,40 @@ static uint64_t point_hash(const study *st, long run)
 }
 
 /* The row of a journal line (NUL-terminated, without its newline) when it is one of this
- * shard's runs, not yet in rows[], and its point is unchanged; else NULL. */
-static const char *usable_row(const study *st, char *line, char *const *rows, long *run)
+ * shard's runs, not yet in rows[], and its point is unchanged; else NULL. A line that is not
+ * one the sweep writes is corrupt: NULL with why set (the run, when it has one, runs again). */
+static const char *usable_row(const study *st, char *line, char *const *rows, long *run, char *why,
+                              size_t why_size)
 {
+    why[0] = '\0';
     char *tab1 = strchr(line, '\t');
     char *tab2 = tab1 != NULL ? strchr(tab1 + 1, '\t') : NULL;
-    if (tab2 == NULL)
+    if (tab2 == NULL) {
+        snprintf(why, why_size, "not RUN<TAB>HASH<TAB>ROW");
         return NULL;
+    }
     *tab1 = *tab2 = '\0';
-    if (parse_long(line, 0, st->runs - 1, run) != 0 || !study_in_shard(st, *run) || rows[*run] != NULL)
+    if (parse_long(line, 0, SWEEP_MAX_RUNS - 1, run) != 0 || strlen(tab1 + 1) != 16 ||
+        strspn(tab1 + 1, "0123456789abcdef") != 16) {
+        snprintf(why, why_size, "not RUN<TAB>HASH<TAB>ROW");
         return NULL;
+    }
+    if (*run >= st->runs || !study_in_shard(st, *run) || rows[*run] != NULL)
+        return NULL; /* another study's, another shard's, or a run journaled again */
     char want[32];
     snprintf(want, sizeof want, "%016llx", (unsigned long long)point_hash(st, *run));
     if (strcmp(tab1 + 1, want) != 0)
+        return NULL; /* the point changed */
+    long row_run;
+    char check[200];
+    if (columns_check_row(st->header, tab2 + 1, &row_run, check, sizeof check) != 0) {
+        snprintf(why, why_size, "run %ld: %s", *run, check);
         return NULL;
-    char prefix[32];
-    int plen = snprintf(prefix, sizeof prefix, "%ld,", *run);
-    if (strncmp(tab2 + 1, prefix, (size_t)plen) != 0)
+    }
+    if (row_run != *run) {
+        snprintf(why, why_size, "run %ld: its row is run %ld's", *run, row_run);
         return NULL;
+    }
     return tab2 + 1;
 }
 
@@ -92,15 +110,33 @@ int journal_read(const study *st, const char *path, char **rows, long *loaded)
     FILE *f = fopen(path, "r");
     char *line = malloc(SWEEP_ROW_MAX + 64);
     int status = line == NULL ? -1 : 0;
+    long lineno = 0;
+    int cut = 0; /* the previous read ended without a newline: the rest of a long line */
     while (status == 0 && f != NULL && fgets(line, SWEEP_ROW_MAX + 64, f) != NULL) {
         size_t len = strlen(line);
-        if (len == 0 || line[len - 1] != '\n')
-            continue; /* cut short by a crash */
-        line[len - 1] = '\0';
-        long run;
-        const char *row = usable_row(st, line, rows, &run);
-        if (row == NULL)
+        int whole = len > 0 && line[len - 1] == '\n';
+        int continued = cut;
+        cut = !whole;
+        if (!continued)
+            lineno++;
+        if (!whole) {
+            if (!feof(f) || continued) /* longer than any row: corrupt; at the end: cut short by a crash */
+                fprintf(stderr, "omnisim: notice: %s:%ld: corrupt journal line (too long), ignored\n", path,
+                        lineno);
             continue;
+        }
+        if (continued)
+            continue;
+        line[len - 1] = '\0';
+        long run = -1;
+        char why[256];
+        const char *row = usable_row(st, line, rows, &run, why, sizeof why);
+        if (row == NULL) {
+            if (why[0] != '\0')
+                fprintf(stderr, "omnisim: notice: %s:%ld: corrupt journal line (%s), ignored%s\n", path, lineno,
+                        why, run >= 0 && run < st->runs ? ": that run runs again" : "");
+            continue;
+        }
         if ((rows[run] = strdup(row)) == NULL)
             status = -1;
         else
@@ -126,10 +162,13 @@ int journal_rewrite(const study *st, const char *path, char *const *rows)
     return open(path, O_WRONLY | O_APPEND);
 }
 
-void journal_append(const study *st, int fd, long run, const char *row)
+int journal_append(const study *st, int fd, long run, const char *row)
 {
     char line[SWEEP_ROW_MAX + 64];
     int len = snprintf(line, sizeof line, "%ld\t%016llx\t%s\n", run, (unsigned long long)point_hash(st, run), row);
-    if (len > 0 && (size_t)len < sizeof line)
-        write_all(fd, line, (size_t)len);
+    if (len < 0 || (size_t)len >= sizeof line) {
+        errno = EOVERFLOW;
+        return -1;
+    }
+    return write_all(fd, line, (size_t)len);
 }

@@ -14,8 +14,9 @@
 int journal_base_hash(study *st);
 
 /* Reads the journal: rows of this shard's runs whose point is unchanged go into rows[] (of
- * st->runs entries), *loaded counts them. A missing journal is an empty one. Returns 0, or
- * -1 when out of memory. */
+ * st->runs entries), *loaded counts them. A missing journal is an empty one. A corrupt line
+ * (not RUN<TAB>HASH<TAB>ROW, or a row that columns_check_row refuses) is a notice with
+ * FILE:LINE and is ignored: its run runs again. Returns 0, or -1 when out of memory. */
 int journal_read(const study *st, const char *path, char **rows, long *loaded);
 
 /* Rewrites the journal with the rows kept (via a temporary file) and returns it open for
@@ -23,7 +24,7 @@ int journal_read(const study *st, const char *path, char **rows, long *loaded);
 int journal_rewrite(const study *st, const char *path, char *const *rows);
 
 /* Appends the line of run's row (one write, so that a crash leaves at most a line cut short,
- * which journal_read skips). */
-void journal_append(const study *st, int fd, long run, const char *row);
+ * which journal_read skips). Returns 0, or -1 with errno set. */
+int journal_append(const study *st, int fd, long run, const char *row);
 
 #endif

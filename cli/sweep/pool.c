@@ -36,7 +36,9 @@ typedef struct {
 typedef struct {
     const study *st;
     char **rows;
-    int journal_fd;
+    int journal_fd; /* -1 once a write to it failed */
+    const char *journal_path;
+    int journal_failed;
     worker *ws;
     int jobs;
     long *queue; /* the runs to do, in order; queue[next..todo) not handed out yet */
@@ -184,7 +186,12 @@ static void take_rows(pool *p, worker *w)
         long run = strtol(w->buf, NULL, 10);
         if (tab != NULL && w->inflight_count > 0 && w->inflight[0] == run) {
             p->rows[run] = strdup(tab + 1);
-            journal_append(p->st, p->journal_fd, run, tab + 1);
+            if (p->journal_fd >= 0 && journal_append(p->st, p->journal_fd, run, tab + 1) != 0) {
+                fprintf(stderr, "omnisim: %s: cannot write the journal: %s; the sweep goes on without it "
+                        "(exit status 1)\n", p->journal_path, strerror(errno));
+                p->journal_fd = -1;
+                p->journal_failed = 1;
+            }
             p->done++;
             w->inflight[0] = w->inflight[1];
             w->inflight_count--;
@@ -282,9 +289,9 @@ static void stop_workers(pool *p)
         }
 }
 
-int pool_run(const study *st, char **rows, int journal_fd, pool_summary *sum)
+int pool_run(const study *st, char **rows, int journal_fd, const char *journal_path, pool_summary *sum)
 {
-    pool p = {st, rows, journal_fd, NULL, 0, NULL, 0, 0, 0, 0, 0};
+    pool p = {st, rows, journal_fd, journal_path, 0, NULL, 0, NULL, 0, 0, 0, 0, 0};
     p.queue = malloc((size_t)st->runs * sizeof *p.queue);
     if (p.queue == NULL)
         return fail(EXIT_SIM_FAILED, "out of memory");
@@ -312,6 +319,7 @@ int pool_run(const study *st, char **rows, int journal_fd, pool_summary *sum)
     sum->todo = p.todo;
     sum->done = p.done;
     sum->jobs = p.jobs;
+    sum->journal_failed = p.journal_failed;
     sum->elapsed = monotonic_seconds() - started;
     stop_workers(&p);
     free(fds);

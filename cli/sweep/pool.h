@@ -14,12 +14,13 @@ typedef struct {
     long done;      /* of those, runs that have a row at the end */
     int jobs;       /* worker processes (at most todo) */
     double elapsed; /* s, from the start of the pool to the last worker reaped */
+    int journal_failed; /* a write to the journal failed (after the message); not written since */
 } pool_summary;
 
 /* Runs every run of this shard that has no row in rows[] (st->runs entries) on st->jobs
  * workers, storing the rows (malloc'ed) in rows[] and appending them to the journal open on
- * journal_fd. Returns 0, or EXIT_SIM_FAILED after the message when a worker could not be
+ * journal_fd (journal_path, for the message when a write fails: the runs go on unjournaled). Returns 0, or EXIT_SIM_FAILED after the message when a worker could not be
  * started or memory ran out; runs may be left without a row (sum->done < sum->todo) either way. */
-int pool_run(const study *st, char **rows, int journal_fd, pool_summary *sum);
+int pool_run(const study *st, char **rows, int journal_fd, const char *journal_path, pool_summary *sum);
 
 #endif
