@@ -80,6 +80,8 @@ static double field(const char *line, int col)
     return strtod(line, NULL);
 }
 
+#define SWEEP_LINE 8192
+
 #define SHORT "scenarios/paper_fig5.ini --set sim.duration=0.4"
 
 static void assert_same_file(const char *a, const char *b)
@@ -367,6 +369,48 @@ START_TEST(bad_input_is_an_error_before_anything_runs)
 }
 END_TEST
 
+START_TEST(range_arithmetic_that_overflows_is_an_error)
+{
+    /* STOP - START beyond the largest double: the first grid value was nan */
+    expect_bad(SHORT " --vary controller.kp=-1e308:1e308:3", "--vary controller.kp=-1e308:1e308:3: range too wide");
+    expect_bad(SHORT " --vary controller.kp=-1.7e308:1.7e308 --sample random --runs 3",
+               "--vary controller.kp=-1.7e308:1.7e308: range too wide");
+    char *err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "nan") == NULL, "a nan the user never typed:\n" MSG_TEXT, err);
+    free(err);
+}
+END_TEST
+
+START_TEST(values_with_commas_are_separated_by_semicolons)
+{
+    /* friction.table holds commas: with a ';' in the list, ';' separates the values */
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --set friction.model=table "
+                        "--vary 'friction.table=0:0, 0.1:0.5, 1:0.4; 0:0, 0.05:0.6, 1:0.5' --no-plots -o $TMP/t"),
+                     0);
+    char *csv = tmp_file("t/paper_fig5-sweep.csv");
+    ck_assert_ptr_nonnull(csv);
+    ck_assert_int_eq(count_lines(csv), 3);
+    char line[SWEEP_LINE];
+    line_of(csv, 1, line, sizeof line);
+    ck_assert_msg(strncmp(line, "0,0:0; 0.1:0.5; 1:0.4,", 22) == 0, "%s", line); /* a CSV field: ',' as ';' */
+    line_of(csv, 2, line, sizeof line);
+    ck_assert_msg(strncmp(line, "1,0:0; 0.05:0.6; 1:0.5,", 23) == 0, "%s", line);
+    free(csv);
+    /* each point is the run of its value */
+    ck_assert_int_eq(sh("$OMNISIM run " SHORT " --set friction.model=table "
+                        "--set 'friction.table=0:0, 0.05:0.6, 1:0.5' --no-plots -o $TMP/r"),
+                     0);
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --set friction.model=table "
+                        "--vary 'friction.table=0:0, 0.1:0.5, 1:0.4; 0:0, 0.05:0.6, 1:0.5' --no-plots --keep-runs "
+                        "-o $TMP/k && cmp $TMP/r/paper_fig5.csv $TMP/k/runs/paper_fig5-1.csv"),
+                     0);
+    /* a bad value is named alone; an empty one is an error */
+    expect_bad(SHORT " --set friction.model=table --vary 'friction.table=0:0, 0.1:0.5; 0:0, x'",
+               "--set friction.table=0:0, x: friction.table: ");
+    expect_bad(SHORT " --vary 'friction.table=0:0, 0.1:0.5;;0:0, 1:0.4'", "empty value in the list");
+}
+END_TEST
+
 START_TEST(a_diverged_run_is_a_row_with_its_error)
 {
     /* Explicit RK4 at 1 ms with the armature inductance on is unstable (see test_cli.c). */
@@ -451,6 +495,8 @@ Suite *suite_sweep(void)
     tcase_add_test(tc, gnu_parallel_spreads_the_shards);
     tcase_add_test(tc, resume_skips_finished_runs);
     tcase_add_test(tc, bad_input_is_an_error_before_anything_runs);
+    tcase_add_test(tc, range_arithmetic_that_overflows_is_an_error);
+    tcase_add_test(tc, values_with_commas_are_separated_by_semicolons);
     tcase_add_test(tc, a_diverged_run_is_a_row_with_its_error);
     tcase_add_test(tc, objective_prints_the_best_and_plots_a_heat_map);
     tcase_add_test(tc, objective_plot_cut_short_is_an_error);

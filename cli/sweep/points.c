@@ -3,6 +3,8 @@
 #include "sweep/points.h"
 
 #include <ctype.h>
+#include <float.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -59,6 +61,9 @@ static int parse_range(const char *arg, const char *rhs, vary_spec *v)
     }
     if (n < 2 || n > 3 || parse_real(parts[0], &v->start) != 0 || parse_real(parts[1], &v->stop) != 0)
         return usage_error("--vary %s: bad range: expected START:STOP:COUNT with numbers", arg);
+    if (!isfinite(v->stop - v->start)) /* every value between is START + (STOP - START) * f */
+        return usage_error("--vary %s: range too wide: STOP - START is beyond the largest number (%g)", arg,
+                           DBL_MAX);
     v->range = 1;
     v->count = 0;
     if (n == 3 && parse_long(parts[2], 1, SWEEP_MAX_RUNS, &v->count) != 0)
@@ -67,18 +72,20 @@ static int parse_range(const char *arg, const char *rhs, vary_spec *v)
     return 0;
 }
 
-/* V1,V2,... (rhs) into v: split on commas, blanks trimmed. */
+/* V1,V2,... (rhs) into v: split on commas, blanks trimmed; split on semicolons instead when
+ * there is one (V1;V2;... for values that hold commas, such as friction.table). */
 static int parse_list(const char *arg, const char *rhs, vary_spec *v)
 {
+    char separator = strchr(rhs, ';') != NULL ? ';' : ',';
     size_t cap = 1;
     for (const char *p = rhs; *p; p++)
-        cap += *p == ',';
+        cap += *p == separator;
     v->values = calloc(cap, sizeof *v->values);
     if (v->values == NULL)
         return fail(EXIT_SIM_FAILED, "out of memory");
     const char *p = rhs;
     for (;;) {
-        const char *c = strchr(p, ',');
+        const char *c = strchr(p, separator);
         size_t len = c != NULL ? (size_t)(c - p) : strlen(p);
         while (len > 0 && isspace((unsigned char)*p))
             p++, len--;
@@ -116,7 +123,7 @@ int points_parse_vary(const char *arg, vary_spec *v)
     const char *rhs = eq + 1;
     if (*rhs == '\0')
         return usage_error("--vary %s: no values", arg);
-    if (strchr(rhs, ':') != NULL && strchr(rhs, ',') == NULL)
+    if (strchr(rhs, ':') != NULL && strchr(rhs, ',') == NULL && strchr(rhs, ';') == NULL)
         return parse_range(arg, rhs, v);
     return parse_list(arg, rhs, v);
 }
