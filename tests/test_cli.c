@@ -584,6 +584,22 @@ START_TEST(signals_during_run_leave_no_temporary_file)
 }
 END_TEST
 
+START_TEST(signal_during_sweep_leaves_no_temporary_file)
+{
+    /* --keep-runs: each worker writes its run's CSV under a temporary name */
+    char out[1100], runs[1200];
+    snprintf(out, sizeof out, "%s/study", tmp);
+    snprintf(runs, sizeof runs, "%s/runs", out);
+    char a0[] = "omnisim", a1[] = "sweep", a2[] = "scenarios/paper_fig5.ini", a3[] = "--set",
+         a4[] = "sim.duration=100000", a5[] = "--vary", a6[] = "controller.kp=0.1,0.2", a7[] = "--keep-runs",
+         a8[] = "-j", a9[] = "2", a10[] = "-o";
+    char *argv[] = {a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, out, NULL};
+    int status = signal_mid_write(runs, argv, SIGINT);
+    ck_assert_msg(WIFSIGNALED(status) && WTERMSIG(status) == SIGINT, "wait status %#x", (unsigned)status);
+    ck_assert_msg(!has_temp_file(runs) && !has_temp_file(out), "SIGINT left a temporary file in %s", out);
+}
+END_TEST
+
 START_TEST(signal_during_plot_leaves_no_temporary_file)
 {
     /* a gnuplot that takes its time: SIGTERM arrives while the script and the picture are
@@ -694,6 +710,7 @@ Suite *suite_cli(void)
     tcase_add_test(tc, bash_completion_offers_commands_options_and_keys);
     tcase_add_test(tc, named_pages_exist_and_sources_carry_a_licence);
     tcase_add_test(tc, signals_during_run_leave_no_temporary_file);
+    tcase_add_test(tc, signal_during_sweep_leaves_no_temporary_file);
     tcase_add_test(tc, signal_during_plot_leaves_no_temporary_file);
     tcase_add_test(tc, serve_log_write_failure_is_reported_at_once);
     tcase_add_test(tc, serve_log_on_a_full_disk_holds_the_lines_counted);
