@@ -554,6 +554,10 @@ static int signal_mid_write(const char *out_dir, char *const argv[], int sig)
         if (!seen)
             nanosleep(&pause, NULL);
     }
+    if (!seen) { /* not left running */
+        kill(-pid, SIGKILL);
+        waitpid(pid, NULL, 0);
+    }
     ck_assert_msg(seen, "no temporary output appeared in %s", out_dir);
     ck_assert_int_eq(kill(-pid, sig), 0);
     int status = 0;
