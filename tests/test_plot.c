@@ -20,6 +20,7 @@
 #include "csv/csv_read.h"
 #include "csv/csv_write.h"
 #include "plot/plot.h"
+#include "util/files.h"
 #include "suites.h"
 #include "test_util.h"
 
@@ -557,6 +558,21 @@ START_TEST(figure_whole_png_is_taken)
 }
 END_TEST
 
+START_TEST(figure_forgets_its_temporary_names)
+{
+    /* the list of temporary files that a signal removes holds none once the figure is drawn,
+     * or has failed */
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    ck_assert_msg(plot_figure_file(csv, temp_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_uint_eq(temp_live_count(), 0);
+    install_gnuplot_writing(PNG_CUT_SHORT);
+    ck_assert_int_eq(plot_figure_file(csv, temp_dir, "cut", err, sizeof err), PLOT_ERROR);
+    ck_assert_uint_eq(temp_live_count(), 0);
+}
+END_TEST
+
 START_TEST(figure_on_a_full_disk_is_an_error)
 {
     /* a real gnuplot drawing into a 32 KiB tmpfs: the picture does not fit */
@@ -939,7 +955,7 @@ Suite *suite_plot(void)
     Suite *suite = suite_create("plot");
     struct {
         const char *name;
-        const TTest *tests[12];
+        const TTest *tests[16];
     } groups[] = {
         {"csv", {csv_reads_columns_and_rows, csv_writer_and_reader_agree, csv_infers_wheel_count,
                  csv_errors_name_file_and_line, default_geometry_follows_the_model, NULL}},
@@ -947,7 +963,7 @@ Suite *suite_plot(void)
                     figure_reads_a_csv_elsewhere_relatively, figure_without_gnuplot_is_unavailable,
                     figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,
                     figure_bad_csv_names_the_line, figure_cut_short_is_an_error, figure_whole_png_is_taken,
-                    figure_on_a_full_disk_is_an_error, NULL}},
+                    figure_on_a_full_disk_is_an_error, figure_forgets_its_temporary_names, NULL}},
         {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic,
                    field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,
                    field_lines_on_a_robocup_field, field_takes_the_robot_geometry,
