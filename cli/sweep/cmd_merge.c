@@ -264,7 +264,7 @@ static const cli_option merge_option_table[] = {
 static int parse_merge_args(merge_options *o, int argc, char **argv)
 {
     option_reader r;
-    option_reader_init(&r, argc, argv, "merge", sweep_usage);
+    option_reader_init(&r, argc, argv, "merge", merge_usage);
     const char *value;
     for (int id; (id = option_next(&r, merge_option_table, &value)) != OPTION_END;) {
         if (id == OPTION_HELP)
@@ -285,7 +285,7 @@ static int parse_merge_args(merge_options *o, int argc, char **argv)
             o->dirs[o->dir_count++] = value;
     }
     if (o->dir_count == 0)
-        return usage_error("merge needs the folders of the shards\n%s", sweep_usage);
+        return usage_error("merge needs the folders of the shards\n%s", merge_usage);
     if (o->out_dir == NULL)
         o->out_dir = o->dirs[0];
     return 0;

@@ -66,6 +66,7 @@ typedef struct {
 
 /* The usage of `omnisim sweep` and `omnisim merge`. */
 extern const char sweep_usage[];
+extern const char merge_usage[];
 
 /* Whether run belongs to this shard (every run without --shard). */
 int study_in_shard(const study *st, long run);
