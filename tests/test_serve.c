@@ -730,11 +730,138 @@ START_TEST(test_too_many_clients)
 }
 END_TEST
 
+
 static int run_status(const char *cmd)
 {
     int rc = system(cmd);
     return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
 }
+
+/* Waits up to timeout for the server to close c; the seconds it took, or -1. */
+static double closed_within(client *c, double timeout)
+{
+    double start = now_s(), end = start + timeout;
+    while (now_s() < end)
+        if (client_read(c, end - now_s()) < 0)
+            return now_s() - start;
+    return -1.0;
+}
+
+/* 32 connections that never send a byte hold every slot (the default
+ * --max-clients 32); a real client still gets in (the oldest silent one makes
+ * room) and is served; the clients in rawmode are never the ones dropped. */
+START_TEST(test_silent_clients_do_not_lock_out)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--open-timeout", "60", NULL};
+    server_start(&s, extra);
+    client *silent = calloc(40, sizeof *silent);
+    ck_assert_ptr_nonnull(silent);
+    for (int i = 0; i < 32; i++) {
+        ck_assert_int_eq(client_connect(&silent[i], s.port), 0);
+        client_expect_alone(&silent[i], "< hi >");
+    }
+    assert_serves(s.port);
+    /* a node in rawmode, then 32 more silent ones: the node stays */
+    client node;
+    client_handshake(&node, s.port);
+    for (int i = 32; i < 40; i++) {
+        ck_assert_int_eq(client_connect(&silent[i], s.port), 0);
+        client_expect_alone(&silent[i], "< hi >");
+    }
+    client_send(&node, "< send 1F1 1 A1 >");
+    ck_assert_msg(client_expect(&node, "< frame 1A1 ", 5.0), "the node in rawmode was dropped");
+    /* the first silent ones were closed to make room */
+    ck_assert_double_ge(closed_within(&silent[0], 2.0), 0.0);
+    client_close(&node);
+    for (int i = 0; i < 40; i++)
+        client_close(&silent[i]);
+    free(silent);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "evicted"), 9); /* 1 + 8 */
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "refused"), 0);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "open_timeouts"), 0);
+}
+END_TEST
+
+/* A client that does not open the bus within --open-timeout is closed; one
+ * that did is not, however long it then stays quiet. */
+START_TEST(test_open_timeout)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--open-timeout", "0.5", NULL};
+    server_start(&s, extra);
+    client quiet, opened;
+    ck_assert_int_eq(client_connect(&quiet, s.port), 0);
+    client_handshake(&opened, s.port);
+    double t = closed_within(&quiet, 5.0);
+    ck_assert_msg(t >= 0.3, "silent client closed after %.3f s (-1: never)", t);
+    sleep_ms(700);
+    client_send(&opened, "< send 1F1 1 A1 >");
+    ck_assert_msg(client_expect(&opened, "< frame 1A1 ", 5.0), "the open client was closed");
+    client_close(&quiet);
+    client_close(&opened);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "open_timeouts"), 1);
+    ck_assert_int_eq((int)summary_value(&s, "tcp", "message_timeouts"), 0);
+}
+END_TEST
+
+/* Slow loris: a message sent a byte at a time, slower than --message-timeout
+ * allows, closes the client; the realtime clock keeps its pace meanwhile. */
+START_TEST(test_slow_message_closed)
+{
+    static const char *const clocks[] = {"lockstep", "realtime"};
+    for (int k = 0; k < 2; k++) {
+        server s;
+        const char *extra[] = {"--clock", clocks[k], "--message-timeout", "1", NULL};
+        server_start(&s, extra);
+        client c;
+        client_handshake(&c, s.port);
+        const char *msg = "< send 1F1 1 A1 >";
+        double start = now_s(), closed = -1.0;
+        for (size_t i = 0; msg[i] != '\0' && closed < 0; i++) {
+            char one[2] = {msg[i], '\0'};
+            if (send(c.fd, one, 1, MSG_NOSIGNAL) != 1)
+                break;
+            struct pollfd p = {c.fd, POLLIN, 0};
+            double until = now_s() + 0.25;
+            while (closed < 0 && now_s() < until && poll(&p, 1, 50) >= 0)
+                if ((p.revents & (POLLIN | POLLHUP)) && recv(c.fd, c.buf, sizeof c.buf, 0) <= 0)
+                    closed = now_s() - start;
+        }
+        ck_assert_msg(closed >= 0.8 && closed < 3.0, "%s: closed after %.3f s (-1: never)",
+                      clocks[k], closed);
+        client_close(&c);
+        assert_serves(s.port);
+        server_stop(&s, SIGTERM);
+        ck_assert_int_eq(s.status, 0);
+        ck_assert_int_eq((int)summary_value(&s, "tcp", "message_timeouts"), 1);
+        ck_assert_int_eq((int)summary_value(&s, "tcp", "closed_mid_message"), 1);
+    }
+}
+END_TEST
+
+/* Listening beyond loopback says so; loopback does not. */
+START_TEST(test_exposed_warning)
+{
+    char cmd[9000];
+    const char *cli = cli_path(), *root = source_root();
+    static const char *const spec[] = {"0.0.0.0:0", "[::]:0", "127.0.0.1:0", "[::1]:0"};
+    for (int i = 0; i < 4; i++) {
+        snprintf(cmd, sizeof cmd,
+                 "'%s' serve '%s/scenarios/paper_fig5.ini' --tcp '%s' --clock fast --duration 0.01 "
+                 "2>&1 >/dev/null | grep -q 'warning: --tcp .* reachable from the network'",
+                 cli, root, spec[i]);
+        int rc = run_status(cmd);
+        if (i == 1 && rc != 0 && run_status("test -e /proc/net/if_inet6") != 0)
+            continue; /* no IPv6 here */
+        ck_assert_msg(rc == (i < 2 ? 0 : 1), "warning for --tcp %s: grep exit %d", spec[i], rc);
+    }
+}
+END_TEST
 
 START_TEST(test_usage)
 {
@@ -750,6 +877,10 @@ START_TEST(test_usage)
         "--tcp 127.0.0.1:0 --frobnicate 1",
         "--tcp 127.0.0.1:99999",
         "--tcp 127.0.0.1:0 --set robot.mass=-1",
+        "--tcp 127.0.0.1:0 --open-timeout -1",
+        "--tcp 127.0.0.1:0 --open-timeout 1e300",
+        "--tcp 127.0.0.1:0 --message-timeout nan",
+        "--tcp 127.0.0.1:0 --message-timeout x",
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/paper_fig5.ini' %s 2>/dev/null",
@@ -832,6 +963,10 @@ Suite *suite_serve(void)
     tcase_add_test(tc, test_watchdog);
     tcase_add_test(tc, test_too_many_clients);
     tcase_add_test(tc, test_abuse);
+    tcase_add_test(tc, test_silent_clients_do_not_lock_out);
+    tcase_add_test(tc, test_open_timeout);
+    tcase_add_test(tc, test_slow_message_closed);
+    tcase_add_test(tc, test_exposed_warning);
     tcase_set_timeout(tc, 180);
     suite_add_tcase(s, tc);
     tc = tcase_create("python_can");

@@ -37,6 +37,7 @@ static const char serve_usage[] =
     "           [--clock realtime|fast|lockstep] [--speed X] [--node N] [--period S]\n"
     "           [--timeout S] [--bus NAME] [--duration S] [--log FILE]\n"
     "           [--set SECTION.KEY=VALUE]... [--max-clients N] [--queue BYTES]\n"
+    "           [--open-timeout S] [--message-timeout S]\n"
     "       omnisim serve --dbc [--node N]\n"
     "Serves the simulated robot as a CAN node (docs/serve.md). Set-points come from\n"
     "CAN; runs until SIGINT/SIGTERM or --duration S of simulated time.\n";
@@ -46,13 +47,14 @@ typedef struct {
     const char *sets[MAX_SETS];
     size_t set_count;
     long node_id, max_clients, queue_bytes;
-    double speed, period, timeout, duration;
+    double speed, period, timeout, duration, open_timeout, message_timeout;
     int clock, want_dbc;
 } serve_options;
 
 enum {
     OPT_DBC = 1, OPT_TCP, OPT_CAN, OPT_CLOCK, OPT_SPEED, OPT_NODE, OPT_PERIOD, OPT_TIMEOUT,
-    OPT_DURATION, OPT_BUS, OPT_LOG, OPT_SET, OPT_MAX_CLIENTS, OPT_QUEUE
+    OPT_DURATION, OPT_BUS, OPT_LOG, OPT_SET, OPT_MAX_CLIENTS, OPT_QUEUE,
+    OPT_OPEN_TIMEOUT, OPT_MESSAGE_TIMEOUT
 };
 
 static const cli_option serve_option_table[] = {
@@ -70,8 +72,16 @@ static const cli_option serve_option_table[] = {
     {"--set", NULL, OPT_SET, 1},
     {"--max-clients", NULL, OPT_MAX_CLIENTS, 1},
     {"--queue", NULL, OPT_QUEUE, 1},
+    {"--open-timeout", NULL, OPT_OPEN_TIMEOUT, 1},
+    {"--message-timeout", NULL, OPT_MESSAGE_TIMEOUT, 1},
     {NULL, NULL, 0, 0},
 };
+
+/* A time limit in seconds: 0 (none) to a day. */
+static int parse_limit(const char *val, double *out)
+{
+    return parse_real(val, out) != 0 || !(*out >= 0.0 && *out <= 86400.0) ? -1 : 0;
+}
 
 /* One option's value into o; 0, or -1 when it is out of its range. */
 static int take_option(serve_options *o, int id, const char *val)
@@ -98,6 +108,8 @@ static int take_option(serve_options *o, int id, const char *val)
         return *val == '\0' || strlen(val) >= 64 || strpbrk(val, " <>\t\r\n") != NULL ? -1 : 0;
     case OPT_MAX_CLIENTS: return parse_long(val, 1, 1024, &o->max_clients);
     case OPT_QUEUE: return parse_long(val, 1024, 64L << 20, &o->queue_bytes);
+    case OPT_OPEN_TIMEOUT: return parse_limit(val, &o->open_timeout);
+    case OPT_MESSAGE_TIMEOUT: return parse_limit(val, &o->message_timeout);
     default: return -1;
     }
 }
@@ -107,6 +119,7 @@ static int parse_options(serve_options *o, int argc, char **argv)
 {
     *o = (serve_options){.node_id = -1, .max_clients = 32, .queue_bytes = 65536, .speed = 1.0,
                          .period = -1.0, .timeout = -1.0, .duration = -1.0,
+                         .open_timeout = 10.0, .message_timeout = 5.0,
                          .clock = SERVE_CLOCK_REALTIME};
     option_reader r;
     option_reader_init(&r, argc, argv, "serve", serve_usage);
@@ -211,9 +224,10 @@ static int open_bus(serve_session *x, const serve_options *o)
     if (serve_profile_omnisim(&x->profile, &x->plant, node, period, timeout, err, sizeof err) != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
     const char *bus = o->bus != NULL ? o->bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
+    tcp_limits lim = {(int)o->max_clients, (size_t)o->queue_bytes,
+                      (int64_t)(o->open_timeout * 1e9), (int64_t)(o->message_timeout * 1e9)};
     int rc = o->tcp_spec != NULL
-                 ? serve_transport_tcp(&x->transport, o->tcp_spec, bus, (int)o->max_clients,
-                                       (size_t)o->queue_bytes, err, sizeof err)
+                 ? serve_transport_tcp(&x->transport, o->tcp_spec, bus, &lim, err, sizeof err)
                  : serve_transport_socketcan(&x->transport, o->iface, err, sizeof err);
     if (rc != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;

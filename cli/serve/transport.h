@@ -49,9 +49,12 @@ typedef struct {
     void *impl;
 } serve_transport;
 
-/* The TCP transport on "[HOST:]PORT" (see tcp_server_open). */
-int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus, int max_clients,
-                        size_t queue_bytes, char *err, size_t err_size);
+typedef struct tcp_limits tcp_limits;
+
+/* The TCP transport on "[HOST:]PORT" (see tcp_server_open); warns on stderr
+ * when the address is not a loopback one. */
+int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus,
+                        const tcp_limits *lim, char *err, size_t err_size);
 /* The SocketCAN transport on iface (see socketcan_open). */
 int serve_transport_socketcan(serve_transport *t, const char *iface, char *err, size_t err_size);
 /* Closes the transport (safe on one that never opened). */
@@ -67,6 +70,14 @@ static inline void serve_transport_close(serve_transport *t)
 
 typedef struct tcp_server tcp_server;
 
+/* What one client may hold: a slot, a queue, time. */
+struct tcp_limits {
+    int max_clients;          /* slots */
+    size_t queue_bytes;       /* output queue per client */
+    int64_t open_timeout_ns;  /* from connect to < open BUS >; 0: no limit */
+    int64_t message_timeout_ns; /* from a message's '<' to its '>'; 0: no limit */
+};
+
 typedef struct {
     uint64_t accepted, refused, max_concurrent, closed_mid_message;
     uint64_t garbage_bytes;   /* bytes outside < ... > */
@@ -78,15 +89,22 @@ typedef struct {
     uint64_t frames_in;       /* well-formed < send > */
     uint64_t frames_queued;   /* frames queued to clients */
     uint64_t dropped;         /* frames or replies a full queue did not take */
+    uint64_t open_timeouts;   /* closed: no < open BUS > in time */
+    uint64_t message_timeouts; /* closed: a message not finished in time */
+    uint64_t evicted;         /* closed to make room: oldest not in rawmode, all slots taken */
 } tcp_stats;
 
 /* Listens on "[HOST:]PORT" (HOST default 127.0.0.1, "[::1]:PORT" for IPv6;
- * PORT 0 picks a free one). bus: the name < open > accepts. Returns NULL with
- * a message in err. */
-tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
-                            size_t queue_bytes, char *err, size_t err_size);
+ * PORT 0 picks a free one). bus: the name < open > accepts. When every slot
+ * is taken, a newcomer takes the slot of the oldest client not in rawmode
+ * (closed, counted as evicted), or is refused if all are in rawmode.
+ * Returns NULL with a message in err. */
+tcp_server *tcp_server_open(const char *spec, const char *bus, const tcp_limits *lim,
+                            char *err, size_t err_size);
 /* "HOST:PORT" actually bound. */
 const char *tcp_server_address(const tcp_server *t);
+/* 1 if it listens on an address that is not loopback (0.0.0.0, [::], a LAN address). */
+int tcp_server_exposed(const tcp_server *t);
 /* Adds the server's descriptors to fds (room for tcp_server_max_fds()). */
 size_t tcp_server_max_fds(const tcp_server *t);
 size_t tcp_server_pollfds(tcp_server *t, struct pollfd *fds, int64_t now_ns);
@@ -97,7 +115,8 @@ void tcp_server_handle(tcp_server *t, const struct pollfd *fds, size_t n, int64_
 void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, int except);
 /* Writes what the clients' queues hold, as far as their sockets take it. */
 void tcp_server_flush(tcp_server *t, int64_t now_ns);
-/* Earliest time a held client becomes writable, or -1. */
+/* Earliest time a held client becomes writable or a client's time limit
+ * ends (tcp_server_pollfds closes those), or -1. */
 int64_t tcp_server_next_wake(const tcp_server *t);
 /* 1 if some client still has queued bytes. */
 int tcp_server_pending(const tcp_server *t);

@@ -8,6 +8,7 @@
 #include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
@@ -34,6 +35,9 @@ typedef struct {
     int hung_up;              /* the peer is gone: drop output, but read what it sent before */
     int blocked;              /* the last send() would have blocked */
     int64_t hold_until;       /* ns; 0 = not held */
+    int64_t since;            /* ns: when it connected (eviction takes the oldest) */
+    int64_t open_by;          /* ns: closed if not open by then; 0 = opened or no limit */
+    int64_t msg_by;           /* ns: closed if the message begun is not ended by then; 0 = none */
     int in_msg, overlong;
     size_t msg_len;
     char msg[MSG_MAX];
@@ -47,23 +51,50 @@ struct tcp_server {
     char address[160];
     int max_clients;
     size_t queue_bytes;
+    int64_t open_timeout_ns, message_timeout_ns; /* 0: no limit */
     tcp_client *clients;
     int *pfd_slot;            /* for each pollfd added: client slot, -1 the listener */
     size_t pfd_count;
     int live;
+    int exposed;              /* listens on an address other hosts can reach */
     tcp_stats st;
     char rx[RX_CHUNK];
 };
 
 
-tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
-                            size_t queue_bytes, char *err, size_t err_size)
+/* 1 if the socket listens on a loopback address only. */
+static int loopback_only(int fd)
 {
+    struct sockaddr_storage sa;
+    socklen_t sl = sizeof sa;
+    memset(&sa, 0, sizeof sa);
+    if (getsockname(fd, (struct sockaddr *)&sa, &sl) != 0)
+        return 0;
+    if (sa.ss_family == AF_INET) {
+        const struct sockaddr_in *a = (const struct sockaddr_in *)&sa;
+        return (ntohl(a->sin_addr.s_addr) >> 24) == 127;
+    }
+    if (sa.ss_family == AF_INET6) {
+        const struct sockaddr_in6 *a = (const struct sockaddr_in6 *)&sa;
+        static const unsigned char v4mapped[12] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xff, 0xff};
+        const unsigned char *b = a->sin6_addr.s6_addr;
+        return IN6_IS_ADDR_LOOPBACK(&a->sin6_addr) ||
+               (memcmp(b, v4mapped, sizeof v4mapped) == 0 && b[12] == 127);
+    }
+    return 0;
+}
+
+tcp_server *tcp_server_open(const char *spec, const char *bus, const tcp_limits *lim,
+                            char *err, size_t err_size)
+{
+    int max_clients = lim->max_clients;
+    size_t queue_bytes = lim->queue_bytes;
     char host[256];
     const char *port;
     if (tcp_parse_listen_spec(spec, host, sizeof host, &port, err, err_size) != 0)
         return NULL;
-    if (max_clients < 1 || queue_bytes < 256) {
+    if (max_clients < 1 || queue_bytes < 256 || lim->open_timeout_ns < 0 ||
+        lim->message_timeout_ns < 0) {
         snprintf(err, err_size, "bad client limits");
         return NULL;
     }
@@ -90,12 +121,17 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, int max_clients,
     t->listen_fd = fd;
     t->max_clients = max_clients;
     t->queue_bytes = queue_bytes;
+    t->open_timeout_ns = lim->open_timeout_ns;
+    t->message_timeout_ns = lim->message_timeout_ns;
+    t->exposed = !loopback_only(fd);
     snprintf(t->bus, sizeof t->bus, "%s", bus);
     tcp_bound_address(fd, t->address, sizeof t->address);
     return t;
 }
 
 const char *tcp_server_address(const tcp_server *t) { return t->address; }
+
+int tcp_server_exposed(const tcp_server *t) { return t->exposed; }
 
 size_t tcp_server_max_fds(const tcp_server *t) { return (size_t)t->max_clients + 1; }
 
@@ -104,9 +140,40 @@ static int held(const tcp_client *c, int64_t now)
     return c->hold_until != 0 && now < c->hold_until;
 }
 
+static void client_close(tcp_server *t, tcp_client *c);
+
+/* 1 if bytes (or the end of the stream) wait to be read: a deadline that
+ * passed while the loop was busy elsewhere is not the client's fault. */
+static int input_waiting(const tcp_client *c)
+{
+    char b;
+    return recv(c->fd, &b, 1, MSG_PEEK | MSG_DONTWAIT) >= 0;
+}
+
+/* Closes the clients whose greeting or message ran out of time. */
+static void expire_clients(tcp_server *t, int64_t now)
+{
+    for (int i = 0; i < t->max_clients; i++) {
+        tcp_client *c = &t->clients[i];
+        if (c->fd < 0 || c->dead)
+            continue;
+        int late = (c->open_by != 0 && now >= c->open_by) || (c->msg_by != 0 && now >= c->msg_by);
+        if (!late || input_waiting(c))
+            continue;
+        if (c->open_by != 0 && now >= c->open_by) {
+            t->st.open_timeouts++;
+            client_close(t, c);
+        } else if (c->msg_by != 0 && now >= c->msg_by) {
+            t->st.message_timeouts++;
+            client_close(t, c);
+        }
+    }
+}
+
 size_t tcp_server_pollfds(tcp_server *t, struct pollfd *fds, int64_t now_ns)
 {
     size_t n = 0;
+    expire_clients(t, now_ns);
     fds[n].fd = t->listen_fd;
     fds[n].events = POLLIN;
     fds[n].revents = 0;
@@ -257,6 +324,7 @@ static void handle_message(tcp_server *t, int slot, int64_t now, serve_rx_fn fn,
     } else if (strcmp(tok[0], "open") == 0 && ntok == 2) {
         if (c->state == C_HELLO && strcmp(tok[1], t->bus) == 0) {
             c->state = C_OPEN;
+            c->open_by = 0;
             reply_alone(t, c, "< ok >", now);
         } else {
             t->st.bad_bus++;
@@ -292,6 +360,8 @@ static void handle_bytes(tcp_server *t, int slot, const char *buf, size_t n, int
                 c->in_msg = 1;
                 c->msg_len = 0;
                 c->overlong = 0;
+                if (t->message_timeout_ns > 0)
+                    c->msg_by = now + t->message_timeout_ns;
             } else if (b != ' ' && b != '\t' && b != '\r' && b != '\n') {
                 t->st.garbage_bytes++;
             }
@@ -302,6 +372,7 @@ static void handle_bytes(tcp_server *t, int slot, const char *buf, size_t n, int
             c->overlong = 0;
         } else if (b == '>') {
             c->in_msg = 0;
+            c->msg_by = 0;
             if (c->overlong) {
                 t->st.overlong++;
                 reply(t, c, "< error message too long >", now);
@@ -317,19 +388,34 @@ static void handle_bytes(tcp_server *t, int slot, const char *buf, size_t n, int
     }
 }
 
-static void accept_clients(tcp_server *t)
+/* A free slot; when there is none, the slot of the client connected longest
+ * ago that has not reached rawmode, closed to make room (a node that talks
+ * on the bus is never dropped for a newcomer); -1 when all are in rawmode. */
+static int free_slot(tcp_server *t)
+{
+    int oldest = -1;
+    for (int i = 0; i < t->max_clients; i++) {
+        const tcp_client *c = &t->clients[i];
+        if (c->fd < 0)
+            return i;
+        if (c->state != C_RAW && (oldest < 0 || c->since < t->clients[oldest].since))
+            oldest = i;
+    }
+    if (oldest >= 0) {
+        t->st.evicted++;
+        client_close(t, &t->clients[oldest]);
+    }
+    return oldest;
+}
+
+static void accept_clients(tcp_server *t, int64_t now)
 {
     for (int k = 0; k < ACCEPTS_PER_POLL; k++) {
         int fd = accept(t->listen_fd, NULL, NULL);
         if (fd < 0)
             return;
-        int slot = -1;
-        for (int i = 0; i < t->max_clients; i++)
-            if (t->clients[i].fd < 0) {
-                slot = i;
-                break;
-            }
-        if (slot < 0 || tcp_set_nonblocking(fd) != 0) {
+        int slot = tcp_set_nonblocking(fd) == 0 ? free_slot(t) : -1;
+        if (slot < 0) {
             static const char busy[] = "< error too many clients >";
             if (send(fd, busy, sizeof busy - 1, MSG_NOSIGNAL | MSG_DONTWAIT) < 0) {
                 /* nothing more to tell it */
@@ -350,6 +436,9 @@ static void accept_clients(tcp_server *t)
         c->q = q;
         c->fd = fd;
         c->state = C_HELLO;
+        c->since = now;
+        if (t->open_timeout_ns > 0)
+            c->open_by = now + t->open_timeout_ns;
         t->live++;
         t->st.accepted++;
         if ((uint64_t)t->live > t->st.max_concurrent)
@@ -370,7 +459,7 @@ void tcp_server_handle(tcp_server *t, const struct pollfd *fds, size_t n, int64_
             continue;
         int slot = t->pfd_slot[k];
         if (slot < 0) {
-            accept_clients(t);
+            accept_clients(t, now_ns);
             continue;
         }
         tcp_client *c = &t->clients[slot];
@@ -435,9 +524,12 @@ int64_t tcp_server_next_wake(const tcp_server *t)
     int64_t wake = -1;
     for (int i = 0; i < t->max_clients; i++) {
         const tcp_client *c = &t->clients[i];
-        if (c->fd >= 0 && c->hold_until != 0 && c->q_len > 0 &&
-            (wake < 0 || c->hold_until < wake))
-            wake = c->hold_until;
+        if (c->fd < 0)
+            continue;
+        int64_t at[3] = {c->q_len > 0 ? c->hold_until : 0, c->open_by, c->msg_by};
+        for (int j = 0; j < 3; j++)
+            if (at[j] != 0 && (wake < 0 || at[j] < wake))
+                wake = at[j];
     }
     return wake;
 }
@@ -506,14 +598,17 @@ static void tcp_print_stats(const void *impl, FILE *out)
             "omnisim serve: tcp accepted=%llu refused=%llu max_concurrent=%llu "
             "frames_in=%llu garbage_bytes=%llu overlong=%llu unknown_commands=%llu "
             "bad_frames=%llu not_open=%llu bad_bus=%llu closed_mid_message=%llu "
-            "queued=%llu dropped=%llu\n",
+            "queued=%llu dropped=%llu open_timeouts=%llu message_timeouts=%llu "
+            "evicted=%llu\n",
             (unsigned long long)t->accepted, (unsigned long long)t->refused,
             (unsigned long long)t->max_concurrent, (unsigned long long)t->frames_in,
             (unsigned long long)t->garbage_bytes, (unsigned long long)t->overlong,
             (unsigned long long)t->unknown_commands, (unsigned long long)t->bad_frames,
             (unsigned long long)t->not_open, (unsigned long long)t->bad_bus,
             (unsigned long long)t->closed_mid_message,
-            (unsigned long long)t->frames_queued, (unsigned long long)t->dropped);
+            (unsigned long long)t->frames_queued, (unsigned long long)t->dropped,
+            (unsigned long long)t->open_timeouts, (unsigned long long)t->message_timeouts,
+            (unsigned long long)t->evicted);
 }
 
 static void tcp_close(void *impl) { tcp_server_close(impl); }
@@ -532,10 +627,16 @@ static const serve_transport_ops tcp_ops = {
     .close = tcp_close,
 };
 
-int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus, int max_clients,
-                        size_t queue_bytes, char *err, size_t err_size)
+int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus,
+                        const tcp_limits *lim, char *err, size_t err_size)
 {
-    t->impl = tcp_server_open(spec, bus, max_clients, queue_bytes, err, err_size);
+    t->impl = tcp_server_open(spec, bus, lim, err, err_size);
+    if (t->impl != NULL && tcp_server_exposed(t->impl))
+        fprintf(stderr,
+                "omnisim serve: warning: --tcp %s listens on %s: the simulator is reachable "
+                "from the network, with no authentication (use 127.0.0.1 or [::1] to keep "
+                "it to this machine)\n",
+                spec, tcp_server_address(t->impl));
     t->ops = t->impl != NULL ? &tcp_ops : NULL;
     return t->impl != NULL ? 0 : -1;
 }
