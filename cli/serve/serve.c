@@ -244,6 +244,7 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
 {
     const serve_plant *p = &x->plant;
     const char *why = x->failed ? "the simulation failed"
+                      : x->lost ? "the interface is gone"
                       : x->done ? "duration reached"
                       : stop_signal == SIGTERM ? "SIGTERM"
                       : stop_signal == SIGINT  ? "SIGINT"
@@ -287,7 +288,7 @@ static int serve_until_stopped(serve_session *x, const serve_options *o)
     int64_t start = monotonic_ns();
     serve_session_run(x);
     print_summary(x, monotonic_ns() - start);
-    int status = x->failed ? EXIT_SIM_FAILED : EXIT_DONE;
+    int status = x->failed || x->lost ? EXIT_SIM_FAILED : EXIT_DONE;
     if (candump_log_close(&x->log) != 0) {
         fprintf(stderr, "omnisim serve: --log %s: write failed\n", o->log_path);
         status = EXIT_SIM_FAILED;

@@ -20,9 +20,12 @@ static int stopped(const serve_session *x)
     return *x->stop_signal != 0;
 }
 
-static int running(const serve_session *x)
+static int running(serve_session *x)
 {
-    return !stopped(x) && x->failed == 0 && !x->done;
+    const serve_transport_ops *t = x->transport.ops;
+    if (t->lost != NULL && t->lost(x->transport.impl))
+        x->lost = 1;
+    return !stopped(x) && x->failed == 0 && !x->done && !x->lost;
 }
 
 /* The profile's frames: to the log and the bus. */

@@ -34,6 +34,7 @@ typedef struct {
     int has_end;
     int failed;  /* omni_* error code that stopped the run, 0 if none */
     int done;    /* --duration reached */
+    int lost;    /* the transport stopped working (transport ops lost) */
     struct pollfd *fds;
     sigset_t run_mask; /* the mask during ppoll: SIGINT/SIGTERM deliverable */
     volatile sig_atomic_t *stop_signal;

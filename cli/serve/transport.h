@@ -39,6 +39,9 @@ typedef struct {
     int (*pending)(const void *impl);
     /* "tcp 127.0.0.1:29536 bus can0", for the start-up line. */
     void (*describe)(const void *impl, char *buf, size_t size);
+    /* 1 once the transport can no longer work (the interface was removed):
+     * the session stops with exit status 1 (NULL: never). */
+    int (*lost)(const void *impl);
     /* The counters, one "omnisim serve: NAME key=value ..." line. */
     void (*print_stats)(const void *impl, FILE *out);
     void (*close)(void *impl);
@@ -129,14 +132,20 @@ typedef struct socketcan socketcan;
 
 typedef struct {
     uint64_t frames_in, frames_out, rtr_in, dropped, read_errors, ignored;
+    uint64_t link_downs;      /* times the interface was found down */
 } socketcan_stats;
 
 socketcan *socketcan_open(const char *iface, char *err, size_t err_size);
 int socketcan_fd(const socketcan *c);
 /* Reads what is waiting (bounded per call). */
 void socketcan_handle(socketcan *c, short revents, serve_rx_fn fn, void *ctx);
-/* Sends a frame; a full transmit queue drops it (counted). */
+/* Sends a frame; a full transmit queue drops it (counted). While the
+ * interface is down (ENETDOWN) frames are dropped and counted; the change
+ * both ways is told once on stderr. */
 void socketcan_send(socketcan *c, const omni_can_frame *f);
+/* 1 once the interface is gone (removed: ENODEV, ENXIO); it never comes back
+ * to this socket. */
+int socketcan_lost(const socketcan *c);
 const socketcan_stats *socketcan_get_stats(const socketcan *c);
 void socketcan_close(socketcan *c);
 

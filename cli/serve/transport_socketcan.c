@@ -2,6 +2,7 @@
 /* A CAN_RAW socket on a SocketCAN interface (vcan or real hardware). */
 #include <errno.h>
 #include <fcntl.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/ioctl.h>
@@ -19,8 +20,39 @@
 struct socketcan {
     int fd;
     char iface[IF_NAMESIZE];
+    int down;                 /* ENETDOWN seen, no frame through since */
+    int lost;                 /* the interface was removed */
     socketcan_stats st;
 };
+
+/* An error of read() or write(): the interface down or gone is told once. */
+static void link_error(socketcan *c, int err)
+{
+    if (err == ENODEV || err == ENXIO) {
+        if (!c->lost)
+            fprintf(stderr, "omnisim serve: --can %s: the interface is gone (%s): stopping\n",
+                    c->iface, strerror(err));
+        c->lost = 1;
+    } else if (err == ENETDOWN && !c->down) {
+        c->down = 1;
+        c->st.link_downs++;
+        fprintf(stderr,
+                "omnisim serve: --can %s: the interface is down (%s): frames to it are "
+                "dropped until it is up again\n",
+                c->iface, strerror(err));
+        fflush(stderr);
+    }
+}
+
+/* A frame went through: the interface is up. */
+static void link_ok(socketcan *c)
+{
+    if (c->down) {
+        c->down = 0;
+        fprintf(stderr, "omnisim serve: --can %s: the interface is up again\n", c->iface);
+        fflush(stderr);
+    }
+}
 
 socketcan *socketcan_open(const char *iface, char *err, size_t err_size)
 {
@@ -72,10 +104,13 @@ void socketcan_handle(socketcan *c, short revents, serve_rx_fn fn, void *ctx)
         struct can_frame cf;
         ssize_t got = read(c->fd, &cf, sizeof cf);
         if (got < 0) {
-            if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)
+            if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
                 c->st.read_errors++;
+                link_error(c, errno);
+            }
             return;
         }
+        link_ok(c);
         if ((size_t)got != sizeof cf || (cf.can_id & CAN_ERR_FLAG)) {
             c->st.ignored++;
             continue;
@@ -110,19 +145,26 @@ void socketcan_send(socketcan *c, const omni_can_frame *f)
         cf.can_id |= CAN_RTR_FLAG;
     cf.can_dlc = f->dlc > 8 ? 8 : f->dlc;
     memcpy(cf.data, f->data, cf.can_dlc);
+    int err = 0;
     for (int tries = 0; tries < 2; tries++) {
         ssize_t w = write(c->fd, &cf, sizeof cf);
         if (w == (ssize_t)sizeof cf) {
             c->st.frames_out++;
+            link_ok(c);
             return;
         }
-        if (!(w < 0 && errno == EINTR))
+        err = w < 0 ? errno : 0;
+        if (err != EINTR)
             break;
     }
+    if (err != 0 && err != ENOBUFS && err != EAGAIN && err != EWOULDBLOCK)
+        link_error(c, err);
     c->st.dropped++; /* ENOBUFS / EAGAIN: the transmit queue is full */
 }
 
 const socketcan_stats *socketcan_get_stats(const socketcan *c) { return &c->st; }
+
+int socketcan_lost(const socketcan *c) { return c->lost; }
 
 void socketcan_close(socketcan *c)
 {
@@ -175,11 +217,14 @@ static void can_print_stats(const void *impl, FILE *out)
     const socketcan_stats *c = socketcan_get_stats(impl);
     fprintf(out,
             "omnisim serve: socketcan frames_in=%llu rtr_in=%llu frames_out=%llu "
-            "dropped=%llu read_errors=%llu ignored=%llu\n",
+            "dropped=%llu read_errors=%llu ignored=%llu link_downs=%llu\n",
             (unsigned long long)c->frames_in, (unsigned long long)c->rtr_in,
             (unsigned long long)c->frames_out, (unsigned long long)c->dropped,
-            (unsigned long long)c->read_errors, (unsigned long long)c->ignored);
+            (unsigned long long)c->read_errors, (unsigned long long)c->ignored,
+            (unsigned long long)c->link_downs);
 }
+
+static int can_lost(const void *impl) { return socketcan_lost(impl); }
 
 static void can_close(void *impl) { socketcan_close(impl); }
 
@@ -193,6 +238,7 @@ static const serve_transport_ops socketcan_ops = {
     .flush = NULL,
     .pending = NULL,
     .describe = can_describe,
+    .lost = can_lost,
     .print_stats = can_print_stats,
     .close = can_close,
 };

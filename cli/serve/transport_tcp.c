@@ -623,6 +623,7 @@ static const serve_transport_ops tcp_ops = {
     .flush = tcp_flush,
     .pending = tcp_pending,
     .describe = tcp_describe,
+    .lost = NULL,
     .print_stats = tcp_print_stats,
     .close = tcp_close,
 };

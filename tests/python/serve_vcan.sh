@@ -73,6 +73,76 @@ else
     fail "python-can on vcan0"
 fi
 
+# 3. vcan0 taken down and up while serve runs: told once each way, it carries
+#    on (frames meanwhile dropped and counted) and answers again.
+waitfor() { # waitfor PATTERN FILE
+    i=0
+    while [ $i -lt 200 ] && ! grep -q "$1" "$2" 2>/dev/null; do
+        sleep 0.05
+        i=$((i + 1))
+    done
+    grep -q "$1" "$2"
+}
+"$cli" serve "$ini" --can vcan0 --clock realtime 2>"$tmp/down.err" &
+srv=$!
+if started "$tmp/down.err"; then
+    sleep 0.3
+    ip link set vcan0 down
+    if waitfor "vcan0: the interface is down (Network is down)" "$tmp/down.err"; then
+        pass "vcan0 down is reported: $(grep 'interface is down' "$tmp/down.err")"
+    else
+        fail "vcan0 down not reported: $(cat "$tmp/down.err")"
+    fi
+    sleep 0.3
+    ip link set vcan0 up
+    if waitfor "vcan0: the interface is up again" "$tmp/down.err"; then
+        pass "vcan0 up again is reported"
+    else
+        fail "vcan0 up not reported: $(cat "$tmp/down.err")"
+    fi
+    dump "$tmp/rtr2" 2 1A1:7FF
+    cansend vcan0 1A1#R
+    if wait "$dump_pid" && grep -Eq ' 1A1#[0-9A-F]{12}$' "$tmp/rtr2"; then
+        pass "serve answers again after vcan0 came back"
+    else
+        fail "no answer after vcan0 came back: $(cat "$tmp/rtr2")"
+    fi
+    kill -TERM "$srv"
+    if wait "$srv" && grep -q "link_downs=1$" "$tmp/down.err" &&
+        [ "$(grep -c 'interface is down' "$tmp/down.err")" -eq 1 ]; then
+        pass "serve stopped cleanly after the outage, link_downs=1"
+    else
+        fail "after the outage: $(cat "$tmp/down.err")"
+    fi
+else
+    fail "serve --can vcan0 did not start: $(cat "$tmp/down.err")"
+    kill "$srv" 2>/dev/null
+fi
+
+# 4. vcan0 removed while serve runs: told, serve stops with exit status 1.
+"$cli" serve "$ini" --can vcan0 --clock realtime 2>"$tmp/gone.err" &
+srv=$!
+if started "$tmp/gone.err"; then
+    sleep 0.3
+    ip link delete vcan0
+    (sleep 20 && kill -TERM "$srv" 2>/dev/null) &
+    guard=$!
+    wait "$srv"
+    rc=$?
+    kill "$guard" 2>/dev/null
+    if [ "$rc" -eq 1 ] && grep -q "vcan0: the interface is gone" "$tmp/gone.err" &&
+        grep -q "stopped (the interface is gone)" "$tmp/gone.err"; then
+        pass "vcan0 removed: serve stops with exit 1: $(grep 'is gone (' "$tmp/gone.err")"
+    else
+        fail "vcan0 removed: exit $rc: $(cat "$tmp/gone.err")"
+    fi
+else
+    fail "serve --can vcan0 did not start: $(cat "$tmp/gone.err")"
+    kill "$srv" 2>/dev/null
+fi
+ip link add dev vcan0 type vcan 2>/dev/null
+ip link set up vcan0
+
 rm -rf "$tmp"
 if [ "$fails" -ne 0 ]; then
     echo "FAIL: $fails check(s) failed"
