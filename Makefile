@@ -269,3 +269,12 @@ bench: bench-serve
 bench-sweep: $(CLI)
 	bench/sweep.sh $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-sweep
+
+# `omnisim serve --tcp` under 32 hostile clients (connect, flood, stall, half-close,
+# trickle, vanish) for SOAK_SECONDS per clock, with a well-behaved client alongside:
+# RSS, descriptors, counters, overruns; lockstep bytes as an undisturbed run's.
+# Not part of `make test` (30 minutes by default).
+SOAK_SECONDS ?= 600
+.PHONY: soak
+soak: $(CLI)
+	SOAK_SECONDS=$(SOAK_SECONDS) python3 tests/soak/soak.py $(abspath $(CLI)) scenarios/paper_fig5.ini
