@@ -398,6 +398,67 @@ START_TEST(csv_errors_name_file_and_line)
 }
 END_TEST
 
+/* A header of 400 000 columns: the duplicate check sorts (comparing each name
+ * with every earlier one took minutes here), and still names the first repeat. */
+START_TEST(csv_wide_header_is_checked_at_once)
+{
+    const size_t columns = 400000;
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "wide.csv");
+    for (int repeat = 0; repeat < 2; repeat++) {
+        FILE *file = fopen(csv, "w");
+        ck_assert_ptr_nonnull(file);
+        for (size_t i = 0; i < columns; i++)
+            fprintf(file, "%sc%zu", i ? "," : "", repeat && i == columns - 1 ? (size_t)17 : i);
+        fputc('\n', file);
+        for (size_t i = 0; i < columns; i++)
+            fputs(i ? ",0" : "0", file);
+        fputc('\n', file);
+        ck_assert_int_eq(fclose(file), 0);
+        csv_table table;
+        if (!repeat) {
+            ck_assert_msg(csv_read(csv, &table, err, sizeof err) == 0, "%s", err);
+            ck_assert_uint_eq(table.column_count, columns);
+            ck_assert_int_eq(csv_column(&table, "c399999"), 399999);
+            csv_free(&table);
+        } else {
+            ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), -1);
+            ck_assert_msg(strstr(err, ":1: column 'c17' appears twice") != NULL, "got '%s'", err);
+        }
+    }
+    /* the first repeat in the header's order, whatever the names' order */
+    write_text(csv, "b,a,t,a,b\n0,1,2,3,4\n");
+    csv_table table;
+    ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, ":1: column 'a' appears twice") != NULL, "got '%s'", err);
+}
+END_TEST
+
+/* A NUL byte is an error with its line, not the end of the line. */
+START_TEST(csv_nul_byte_names_the_line)
+{
+    static const char text[] = "t,x\n0,1\n0.1,2\0,5\n";
+    char csv[1024], err[1024] = "", expected[1100];
+    path_in(csv, sizeof csv, "nul.csv");
+    FILE *file = fopen(csv, "wb");
+    ck_assert_ptr_nonnull(file);
+    fwrite(text, 1, sizeof text - 1, file);
+    ck_assert_int_eq(fclose(file), 0);
+    csv_table table;
+    ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), -1);
+    snprintf(expected, sizeof expected, "%s:3: NUL byte", csv);
+    ck_assert_msg(strncmp(err, expected, strlen(expected)) == 0, "got '%s'", err);
+    ck_assert_ptr_null(table.values);
+    static const char header[] = "t\0,x\n0,1\n";
+    file = fopen(csv, "wb");
+    fwrite(header, 1, sizeof header - 1, file);
+    ck_assert_int_eq(fclose(file), 0);
+    ck_assert_int_eq(csv_read(csv, &table, err, sizeof err), -1);
+    snprintf(expected, sizeof expected, "%s:1: NUL byte", csv);
+    ck_assert_msg(strncmp(err, expected, strlen(expected)) == 0, "got '%s'", err);
+}
+END_TEST
+
 START_TEST(default_geometry_follows_the_model)
 {
     plot_geometry geometry;
@@ -873,7 +934,8 @@ Suite *suite_plot(void)
         const TTest *tests[10];
     } groups[] = {
         {"csv", {csv_reads_columns_and_rows, csv_writer_and_reader_agree, csv_infers_wheel_count,
-                 csv_errors_name_file_and_line, default_geometry_follows_the_model, NULL}},
+                 csv_errors_name_file_and_line, csv_wide_header_is_checked_at_once, csv_nul_byte_names_the_line,
+                 default_geometry_follows_the_model, NULL}},
         {"figure", {figure_is_a_png_of_the_expected_size, figure_script_draws_it_again,
                     figure_reads_a_csv_elsewhere_relatively, figure_without_gnuplot_is_unavailable,
                     figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,

@@ -93,6 +93,39 @@ void csv_free(csv_table *table)
     table->row_count = 0;
 }
 
+typedef struct {
+    const char *name;
+    size_t index;
+} named_column;
+
+/* By name, and equal names by their place. */
+static int compare_names(const void *a, const void *b)
+{
+    const named_column *x = a, *y = b;
+    int order = strcmp(x->name, y->name);
+    return order != 0 ? order : (x->index > y->index) - (x->index < y->index);
+}
+
+/* The first column (in the header's order) whose name an earlier column has,
+ * or column_count: sorted, equal names are neighbours, so that this is
+ * O(n log n) (a header of many thousand columns is read at once). */
+static int first_repeat(const csv_table *table, size_t *repeat)
+{
+    size_t count = table->column_count;
+    named_column *order = malloc(count * sizeof *order);
+    if (order == NULL)
+        return -1;
+    for (size_t i = 0; i < count; i++)
+        order[i] = (named_column){table->names[i], i};
+    qsort(order, count, sizeof *order, compare_names);
+    *repeat = count;
+    for (size_t k = 1; k < count; k++)
+        if (strcmp(order[k].name, order[k - 1].name) == 0 && order[k].index < *repeat)
+            *repeat = order[k].index;
+    free(order);
+    return 0;
+}
+
 static int read_header(csv_table *table, char *line, char **fields, const char *path, char *err,
                        size_t err_size)
 {
@@ -108,11 +141,6 @@ static int read_header(csv_table *table, char *line, char **fields, const char *
             set_error(err, err_size, "%s:1: column %zu has an empty name", path, i + 1);
             return -1;
         }
-        for (size_t j = 0; j < i; j++)
-            if (strcmp(table->names[j], fields[i]) == 0) {
-                set_error(err, err_size, "%s:1: column '%s' appears twice", path, fields[i]);
-                return -1;
-            }
         size_t size = strlen(fields[i]) + 1;
         table->names[i] = malloc(size);
         if (table->names[i] == NULL) {
@@ -120,6 +148,15 @@ static int read_header(csv_table *table, char *line, char **fields, const char *
             return -1;
         }
         memcpy(table->names[i], fields[i], size);
+    }
+    size_t repeat;
+    if (first_repeat(table, &repeat) != 0) {
+        set_error(err, err_size, "%s: out of memory", path);
+        return -1;
+    }
+    if (repeat < count) {
+        set_error(err, err_size, "%s:1: column '%s' appears twice", path, table->names[repeat]);
+        return -1;
     }
     return 0;
 }
@@ -149,8 +186,14 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
     long line_number = 1;
     long time_column = csv_column(table, "t");
     int result = 0;
-    while (getline(&line, &line_size, file) >= 0) {
+    ssize_t length;
+    while ((length = getline(&line, &line_size, file)) >= 0) {
         line_number++;
+        if (strlen(line) != (size_t)length) {
+            set_error(err, err_size, "%s:%ld: NUL byte: not a text file", path, line_number);
+            result = -1;
+            break;
+        }
         chomp(line);
         if (line_is_empty(line))
             continue;
@@ -181,7 +224,7 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
             break;
         if (time_column >= 0 && table->row_count > 0) {
             size_t tc = (size_t)time_column;
-            double previous = row[tc - table->column_count];
+            double previous = table->values[(table->row_count - 1) * table->column_count + tc];
             if (row[tc] < previous) {
                 set_error(err, err_size, "%s:%ld: time goes backwards (%.9g after %.9g)", path,
                           line_number, row[tc], previous);
@@ -219,8 +262,13 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
     size_t line_size = 0;
     char **fields = NULL;
     int result = -1;
-    if (getline(&line, &line_size, file) < 0) {
+    ssize_t length = getline(&line, &line_size, file);
+    if (length < 0) {
         set_error(err, err_size, "%s:1: empty file, expected a header row", path);
+        goto done;
+    }
+    if (strlen(line) != (size_t)length) {
+        set_error(err, err_size, "%s:1: NUL byte: not a text file", path);
         goto done;
     }
     chomp(line);
