@@ -47,6 +47,27 @@ static void expect_error(const char *text, int line, const char *fragment)
     ck_assert_msg(strstr(err, fragment) != NULL, "'%s' does not say '%s'", err, fragment);
 }
 
+/* Writes size bytes (NULs and all) to DIR/case.ini and loads it. */
+static int load_bytes(const char *bytes, size_t size, char *err, size_t err_size)
+{
+    char path[256];
+    snprintf(path, sizeof path, "%s/case.ini", dir);
+    FILE *f = fopen(path, "wb");
+    ck_assert_ptr_nonnull(f);
+    ck_assert_uint_eq(fwrite(bytes, 1, size, f), size);
+    fclose(f);
+    return scenario_load(sc, path, NULL, 0, err, err_size);
+}
+
+static void expect_bytes_error(const char *bytes, size_t size, int line, const char *fragment)
+{
+    char err[4096], place[64];
+    ck_assert_msg(load_bytes(bytes, size, err, sizeof err) != 0, "accepted:\n%s", bytes);
+    snprintf(place, sizeof place, "case.ini:%d: ", line);
+    ck_assert_msg(strstr(err, place) != NULL, "'%s' does not name line %d", err, line);
+    ck_assert_msg(strstr(err, fragment) != NULL, "'%s' does not say '%s'", err, fragment);
+}
+
 START_TEST(resolves_sections_and_defaults)
 {
     char err[4096];
@@ -127,6 +148,82 @@ START_TEST(bad_input_names_file_and_line)
 }
 END_TEST
 
+/* A header is the whole line; text after it, a missing ']' and unknown
+ * sections however many headers come first are errors on their own line. */
+START_TEST(headers_are_whole_lines)
+{
+    expect_error("[sim]\nduration = 1\n[robot] mass = -5\n", 3, "text after the section header [robot]");
+    expect_error("[sim]\nduration = 1\n[robot]]\nmass = 3\n", 3, "text after the section header");
+    expect_error("[sim]\nduration = 1\n[robot\nmass = 3\n", 3, "'[' without ']'");
+    expect_error("[sim\nduration = 1\n", 1, "'[' without ']'");
+    expect_error("[sim]\nduration = 1\n[robot] ; a comment\nmass = 3\n[robot]x\n", 5, "text after");
+    /* (50 characters: inih would cut the name) */
+    expect_error("[sim]\nduration = 1\n[frictionfrictionfrictionfrictionfrictionfrictionab]\n", 3, "longer than 49");
+    size_t size = 300 * 12 + 64;
+    char *text = malloc(size);
+    strcpy(text, "[sim]\nduration = 1\n");
+    for (int k = 0; k < 300; k++)
+        strcat(text, "[robot]\n");
+    strcat(text, "[robt]\n");
+    expect_error(text, 303, "unknown section [robt]");
+    strcpy(text, "[sim]\nduration = 1\n");
+    for (int k = 0; k < 257; k++)
+        snprintf(text + strlen(text), size - strlen(text), "[s%d]\n", k);
+    expect_error(text, 258, "more than 256 different [sections]"); /* [sim] and s0 to s254 are 256 */
+    strcpy(text, "[sim]\nduration = 1\n[command]\n[sim]\n[external]\n[output]\n[can]\n[robot]\n");
+    for (int k = 0; k < 250; k++)
+        snprintf(text + strlen(text), size - strlen(text), "[wheel.%d]\n", k % 3 + 1);
+    char err[4096];
+    ck_assert_msg(load_text(text, NULL, 0, err, sizeof err) == 0, "%s", err);
+    free(text);
+}
+END_TEST
+
+/* Scenario files are UTF-8 text: NUL, control bytes outside comments and
+ * invalid UTF-8 are errors with the line; a BOM and CRLF are fine. */
+START_TEST(files_are_text)
+{
+    static const char nul_line[] = "[sim]\nduration = 1\n\0[robot]\nmass = -5\n";
+    expect_bytes_error(nul_line, sizeof nul_line - 1, 3, "NUL byte");
+    static const char nul_inside[] = "[sim]\nduration = 1\n[robot]\nmass = 3\0 -5\n";
+    expect_bytes_error(nul_inside, sizeof nul_inside - 1, 4, "NUL byte");
+    static const char nul_comment[] = "[sim]\nduration = 1 # \0\n";
+    expect_bytes_error(nul_comment, sizeof nul_comment - 1, 2, "NUL byte");
+    expect_error("[sim]\nduration = 1\x01\n", 2, "control character 0x01");
+    expect_error("[sim]\nduration = 1\r2\n", 2, "control character 0x0d");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = 3\x1b[0m\n", 4, "control character 0x1b");
+    expect_error("[sim]\nduration = 1\n[robot]\nmass = 3\xff\n", 4, "not UTF-8");
+    expect_error("[sim]\nduration = 1\n# caf\xe9\n", 3, "not UTF-8");      /* Latin-1 */
+    expect_error("[sim]\nduration = 1\n# \xc0\xaf\n", 3, "not UTF-8");     /* overlong '/' */
+    expect_error("[sim]\nduration = 1\n# \xed\xa0\x80\n", 3, "not UTF-8"); /* a surrogate */
+    expect_error("[sim]\nduration = 1\n# \xe2\x82\n", 3, "not UTF-8");     /* cut short */
+    char err[4096];
+    int rc = load_text("\xef\xbb\xbf[sim]\r\nduration = 2\r\n; \x01 in a comment \xcf\x89\r\n[robot]\r\n"
+                       "mass = 20   # \xe2\x80\x94 \x7f\r\n",
+                       NULL, 0, err, sizeof err);
+    ck_assert_msg(rc == 0, "%s", err);
+    ck_assert_near(sc->duration, 2.0, 0.0);
+    ck_assert_near(omni_to_double(sc->params.mass), 20.0, 0.0);
+    /* a BOM on a later line is not a BOM */
+    expect_error("[sim]\nduration = 1\n\xef\xbb\xbf[robot]\n", 3, "syntax error");
+}
+END_TEST
+
+/* The first error ends the reading: 200 000 [command] lines (15 s before,
+ * as every later key was looked up among the first 16 384) stop at the
+ * line after the last key the loader holds. */
+START_TEST(first_error_ends_the_reading)
+{
+    const int lines = 200000;
+    char *text = malloc((size_t)lines * 24 + 64);
+    size_t used = (size_t)sprintf(text, "[sim]\nduration = 1\n[command]\n");
+    for (int k = 0; k < lines; k++)
+        used += (size_t)sprintf(text + used, "%d.5 = 1 0 0\n", k);
+    expect_error(text, 16387, "too many keys");
+    free(text);
+}
+END_TEST
+
 START_TEST(missing_file_is_an_error)
 {
     char err[4096];
@@ -167,6 +264,9 @@ Suite *suite_scenario(void)
     tcase_add_test(tc, resolves_sections_and_defaults);
     tcase_add_test(tc, set_overrides_as_if_in_the_file);
     tcase_add_test(tc, bad_input_names_file_and_line);
+    tcase_add_test(tc, headers_are_whole_lines);
+    tcase_add_test(tc, files_are_text);
+    tcase_add_test(tc, first_error_ends_the_reading);
     tcase_add_test(tc, missing_file_is_an_error);
     tcase_add_test(tc, every_shipped_scenario_loads);
     suite_add_tcase(s, tc);

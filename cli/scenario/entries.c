@@ -37,12 +37,41 @@ int failf(loader *ld, const entry *e, const char *fmt, ...)
     return -1;
 }
 
+/* The entries are indexed by a hash of section and key (open addressing,
+ * slots hold index + 1, at most half full), so that reading a file is
+ * linear in its keys. */
+static size_t hash_of(const char *section, const char *key)
+{
+    size_t h = 2166136261u;
+    for (const char *c = section; *c != '\0'; c++)
+        h = (h ^ (unsigned char)*c) * 16777619u;
+    h = (h ^ '.') * 16777619u;
+    for (const char *c = key; *c != '\0'; c++)
+        h = (h ^ (unsigned char)*c) * 16777619u;
+    return h;
+}
+
 entry *find(loader *ld, const char *section, const char *key)
 {
-    for (size_t k = 0; k < ld->count; k++)
-        if (strcmp(ld->entries[k].section, section) == 0 && strcmp(ld->entries[k].key, key) == 0)
-            return &ld->entries[k];
-    return NULL;
+    if (ld->slot_count == 0)
+        return NULL;
+    for (size_t k = hash_of(section, key) & (ld->slot_count - 1);; k = (k + 1) & (ld->slot_count - 1)) {
+        if (ld->slots[k] == 0)
+            return NULL;
+        entry *e = &ld->entries[ld->slots[k] - 1];
+        if (strcmp(e->section, section) == 0 && strcmp(e->key, key) == 0)
+            return e;
+    }
+}
+
+/* Index entry i (its section and key not yet in the index). */
+static void index_entry(loader *ld, size_t i)
+{
+    const entry *e = &ld->entries[i];
+    size_t k = hash_of(e->section, e->key) & (ld->slot_count - 1);
+    while (ld->slots[k] != 0)
+        k = (k + 1) & (ld->slot_count - 1);
+    ld->slots[k] = i + 1;
 }
 
 int add_entry(loader *ld, const char *section, const char *key, const char *value, int line,
@@ -72,6 +101,14 @@ int add_entry(loader *ld, const char *section, const char *key, const char *valu
             return failf(ld, &probe, "out of memory");
         ld->entries = grown;
         ld->capacity = capacity;
+        size_t *slots = calloc(2 * capacity, sizeof *slots);
+        if (slots == NULL)
+            return failf(ld, &probe, "out of memory");
+        free(ld->slots);
+        ld->slots = slots;
+        ld->slot_count = 2 * capacity;
+        for (size_t i = 0; i < ld->count; i++)
+            index_entry(ld, i);
     }
     entry *e = &ld->entries[ld->count++];
     snprintf(e->section, sizeof e->section, "%s", section);
@@ -80,6 +117,7 @@ int add_entry(loader *ld, const char *section, const char *key, const char *valu
     e->line = line;
     e->set = set;
     e->used = 0;
+    index_entry(ld, ld->count - 1);
     return 0;
 }
 

@@ -15,49 +15,129 @@
 #include "scenario/loader.h"
 #include "util/files.h"
 
+/* Length of a valid UTF-8 sequence at s (of at most n bytes), or 0. */
+static size_t utf8_length(const unsigned char *s, size_t n)
+{
+    size_t len = s[0] < 0x80 ? 1 : s[0] >= 0xc2 && s[0] <= 0xdf ? 2 : s[0] >= 0xe0 && s[0] <= 0xef ? 3
+                                  : s[0] >= 0xf0 && s[0] <= 0xf4 ? 4 : 0;
+    if (len == 0 || len > n)
+        return 0;
+    for (size_t k = 1; k < len; k++)
+        if ((s[k] & 0xc0) != 0x80)
+            return 0;
+    if ((s[0] == 0xe0 && s[1] < 0xa0) || (s[0] == 0xed && s[1] > 0x9f) || /* overlong, surrogates */
+        (s[0] == 0xf0 && s[1] < 0x90) || (s[0] == 0xf4 && s[1] > 0x8f))   /* overlong, > U+10FFFF */
+        return 0;
+    return len;
+}
+
+/* Where a line's comment starts: '#' anywhere, ';' first or after a blank
+ * (inih's inline comments), or the end. */
+static size_t comment_start(const char *line, size_t len)
+{
+    size_t lead = strspn(line, " \t");
+    for (size_t k = 0; k < len; k++)
+        if (line[k] == '#' || (line[k] == ';' && (k == lead || line[k - 1] == ' ' || line[k - 1] == '\t')))
+            return k;
+    return len;
+}
+
+/* A [section] header: the whole line (before a comment), a name inih keeps
+ * whole, recorded once for check_sections (a header without keys reaches no
+ * handler). Returns 0, or -1 after failf. */
+static int read_header(loader *ld, const char *text, size_t len, const entry *here)
+{
+    const char *close = memchr(text, ']', len);
+    if (close == NULL)
+        return failf(ld, here, "'[' without ']': expected a [section] header");
+    for (const char *c = close + 1; c < text + len; c++)
+        if (*c != ' ' && *c != '\t')
+            return failf(ld, here, "text after the section header [%.*s]", (int)(close - text - 1), text + 1);
+    /* inih strips blanks inside the brackets too */
+    const char *name = text + 1;
+    while (name < close && (*name == ' ' || *name == '\t'))
+        name++;
+    size_t name_len = (size_t)(close - name);
+    while (name_len > 0 && (name[name_len - 1] == ' ' || name[name_len - 1] == '\t'))
+        name_len--;
+    if (name_len > SECTION_NAME_MAX)
+        return failf(ld, here, "section name longer than %d characters", SECTION_NAME_MAX);
+    for (size_t k = 0; k < ld->section_count; k++)
+        if (strlen(ld->sections[k]) == name_len && memcmp(ld->sections[k], name, name_len) == 0)
+            return 0;
+    if (ld->section_count == MAX_SECTIONS)
+        return failf(ld, here, "more than %d different [sections]", MAX_SECTIONS);
+    memcpy(ld->sections[ld->section_count], name, name_len);
+    ld->sections[ld->section_count][name_len] = '\0';
+    ld->section_lines[ld->section_count++] = ld->line;
+    return 0;
+}
+
 /* Line reader for inih: counts lines (inih's handler has no line number in
- * Debian's build), drops leading blanks (no continuation lines: an indented
- * line is an ordinary line) and '#' comments anywhere, and flags overlong lines. */
+ * Debian's build), reads byte by byte so that a NUL is seen, and checks what
+ * inih would pass over: the text is UTF-8 (a BOM first is dropped, CRLF is a
+ * line end), no control bytes outside comments, no overlong line, headers
+ * whole, every other line a comment or key = value. It hands inih the line
+ * without blanks in front (no continuation lines: an indented line is an
+ * ordinary line) and without its comment. The first error ends the reading. */
 static char *read_line(char *str, int num, void *stream)
 {
     loader *ld = stream;
-    if (fgets(str, num, ld->file) == NULL)
+    if (ld->failed)
+        return NULL;
+    const size_t max = (size_t)num - 2; /* room for '\n' and '\0' */
+    size_t len = 0;
+    int c, too_long = 0;
+    while ((c = getc(ld->file)) != EOF && c != '\n' && c != '\0') {
+        if (len == max + 1) {
+            too_long = 1;
+            break;
+        }
+        str[len++] = (char)c;
+    }
+    if (c == EOF && len == 0)
         return NULL;
     ld->line++;
-    size_t len = strlen(str);
-    if (len == (size_t)num - 1 && str[len - 1] != '\n' && !feof(ld->file)) {
-        int c;
-        while ((c = fgetc(ld->file)) != EOF && c != '\n')
-            ;
-        if (!ld->overlong)
-            ld->overlong = ld->line;
+    entry here = {{0}, {0}, {0}, ld->line, NULL, 0};
+    if (c == '\0')
+        return failf(ld, &here, "NUL byte: not a text file"), NULL;
+    if (!too_long && len > 0 && str[len - 1] == '\r')
+        len--; /* CRLF (the check below sees a CR anywhere else) */
+    if (too_long || len > max)
+        return failf(ld, &here, "line too long (at most %zu characters)", max), NULL;
+    str[len] = '\0';
+    size_t skip = 0;
+    if (ld->line == 1 && strncmp(str, "\xef\xbb\xbf", 3) == 0)
+        skip = 3; /* a byte-order mark */
+    size_t comment = comment_start(str + skip, len - skip) + skip;
+    for (size_t k = skip; k < len;) {
+        size_t n = utf8_length((const unsigned char *)str + k, len - k);
+        if (n == 0)
+            return failf(ld, &here, "not UTF-8 text (byte %zu)", k + 1), NULL;
+        if (k < comment && n == 1 && ((unsigned char)str[k] < 0x20 || str[k] == 0x7f) && str[k] != '\t')
+            return failf(ld, &here, "control character 0x%02x (byte %zu)", (unsigned)str[k], k + 1), NULL;
+        k += n;
     }
-    char *hash = strchr(str, '#');
-    if (hash != NULL) {
-        hash[0] = '\n';
-        hash[1] = '\0';
-    }
-    size_t lead = strspn(str, " \t\r");
-    if (lead > 0)
-        memmove(str, str + lead, strlen(str + lead) + 1);
-    char *close = str[0] == '[' ? strchr(str, ']') : NULL;
-    if (close != NULL && ld->section_count < sizeof ld->sections / sizeof ld->sections[0]) {
-        size_t name_len = (size_t)(close - str - 1);
-        char *name = ld->sections[ld->section_count];
-        snprintf(name, SECTION_SIZE, "%.*s", (int)(name_len < SECTION_SIZE ? name_len : SECTION_SIZE - 1), str + 1);
-        /* inih strips blanks inside the brackets too */
-        while (name[0] == ' ' || name[0] == '\t')
-            memmove(name, name + 1, strlen(name));
-        for (size_t n = strlen(name); n > 0 && (name[n - 1] == ' ' || name[n - 1] == '\t'); n--)
-            name[n - 1] = '\0';
-        ld->section_lines[ld->section_count++] = ld->line;
-    }
+    size_t lead = skip + strspn(str + skip, " \t");
+    size_t end = comment;
+    while (end > lead && (str[end - 1] == ' ' || str[end - 1] == '\t'))
+        end--;
+    if (end > lead && str[lead] == '[' && read_header(ld, str + lead, end - lead, &here) != 0)
+        return NULL;
+    if (end > lead && str[lead] != '[' && memchr(str + lead, '=', end - lead) == NULL &&
+        memchr(str + lead, ':', end - lead) == NULL)
+        return failf(ld, &here, "syntax error: expected [section], key = value, or a comment"), NULL;
+    memmove(str, str + lead, end - lead);
+    str[end - lead] = '\n';
+    str[end - lead + 1] = '\0';
     return str;
 }
 
 static int on_key(void *user, const char *section, const char *name, const char *value)
 {
     loader *ld = user;
+    if (ld->failed)
+        return 0;
     if (section[0] == '\0') {
         entry probe = {{0}, {0}, {0}, ld->line, NULL, 0};
         failf(ld, &probe, "key '%s' before any [section]", name);
@@ -119,6 +199,7 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
         if (ld.file != NULL)
             fclose(ld.file);
         free(ld.entries);
+        free(ld.slots);
         return -1;
     }
     int rc = ini_parse_stream(read_line, &ld, on_key, &ld);
@@ -126,10 +207,6 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
     fclose(ld.file);
     if (!ld.failed && read_error)
         failf(&ld, NULL, "read error");
-    if (!ld.failed && ld.overlong) {
-        entry probe = {{0}, {0}, {0}, ld.overlong, NULL, 0};
-        failf(&ld, &probe, "line too long (at most %d characters)", INI_MAX_LINE - 2);
-    }
     if (!ld.failed && rc > 0) {
         entry probe = {{0}, {0}, {0}, rc, NULL, 0};
         failf(&ld, &probe, "syntax error: expected [section], key = value, or a comment");
@@ -146,6 +223,7 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
     if (!ld.failed)
         resolve(&ld, sc);
     free(ld.entries);
+    free(ld.slots);
     return ld.failed ? -1 : 0;
 }
 

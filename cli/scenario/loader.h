@@ -16,6 +16,8 @@
 #define SECTION_SIZE 64
 #define KEY_SIZE 64
 #define VALUE_SIZE 512
+#define MAX_SECTIONS 256     /* different [section] names in a file */
+#define SECTION_NAME_MAX 49  /* inih keeps 49 characters of a section name (its MAX_SECTION) */
 
 typedef struct {
     char section[SECTION_SIZE];
@@ -30,11 +32,12 @@ typedef struct {
     const char *path;
     FILE *file;
     int line;
-    int overlong;
     entry *entries; /* grown as keys come: most files have a few dozen */
     size_t count, capacity;
-    char sections[256][SECTION_SIZE]; /* every [section] header, even without keys */
-    int section_lines[256];
+    size_t *slots;     /* entries indexed by section and key (entries.c) */
+    size_t slot_count; /* a power of two, 2 * capacity */
+    char sections[MAX_SECTIONS][SECTION_SIZE]; /* each [section] name once, even without keys */
+    int section_lines[MAX_SECTIONS];           /* where each was first */
     size_t section_count;
     char *err;
     size_t err_size;
