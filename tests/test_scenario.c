@@ -68,6 +68,17 @@ static void expect_bytes_error(const char *bytes, size_t size, int line, const c
     ck_assert_msg(strstr(err, fragment) != NULL, "'%s' does not say '%s'", err, fragment);
 }
 
+/* Loads text with one --set and expects an error naming the --set and saying fragment. */
+static void expect_set_error(const char *text, const char *set, const char *fragment)
+{
+    char err[4096], place[256];
+    const char *sets[] = {set};
+    ck_assert_msg(load_text(text, sets, 1, err, sizeof err) != 0, "accepted --set %s", set);
+    snprintf(place, sizeof place, "--set %s: ", set);
+    ck_assert_msg(strstr(err, place) != NULL, "'%s' does not name the --set", err);
+    ck_assert_msg(strstr(err, fragment) != NULL, "'%s' does not say '%s'", err, fragment);
+}
+
 START_TEST(resolves_sections_and_defaults)
 {
     char err[4096];
@@ -148,6 +159,37 @@ START_TEST(bad_input_names_file_and_line)
 }
 END_TEST
 
+/* Every time over sim.dt that becomes an integer count is range-checked at
+ * load (an interval of 1e17 s made a step counter of 0, then a modulo by it). */
+START_TEST(step_counts_are_range_checked)
+{
+    expect_set_error("[sim]\nduration = 3\n", "output.interval=1e17", "more than 1e+15 steps");
+    expect_error("[sim]\nduration = 1\ndt = 0x1p-1074\n", 3, "sim.dt = 4.94065646e-324 s");
+    expect_error("[sim]\nduration = 1e-6\ndt = 1e-10\n", 3, "controller.period = 0.001 s over sim.dt");
+    expect_error("[sim]\nduration = 1e-12\ndt = 1e-15\n[controller]\nperiod = 1e-12\n[can]\nperiod = 10\n", 7,
+                 "can.period = 10 s over sim.dt = 1e-15 s is more than 1e+15 steps");
+    expect_error("[sim]\nduration = 1e-12\ndt = 1e-15\n[controller]\nperiod = 1e-12\n[can]\ntimeout = 1e6\n", 7,
+                 "can.timeout");
+    /* a duration is a whole number of steps, as output.interval is */
+    expect_error("[sim]\nduration = 1.0005\n", 2, "sim.duration = 1.0005 s must be a whole multiple of sim.dt");
+    expect_error("[sim]\nduration = 1\n[output]\ninterval = 0.0015\n", 4, "whole multiple of sim.dt");
+    char err[4096];
+    ck_assert_msg(load_text("[sim]\nduration = 1.5\ndt = 0.0005\n", NULL, 0, err, sizeof err) == 0, "%s", err);
+    /* the run that died of SIGFPE: an input error, and nothing written */
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd,
+             "'%s' run '%s/scenarios/paper_fig5.ini' -o '%s/out' --no-plots --set output.interval=1e17 "
+             "2> '%s/err.txt'",
+             cli_path(), source_root(), dir, dir);
+    ck_assert_int_eq(run_shell(cmd), 2);
+    char *message = read_file_in(dir, "err.txt");
+    ck_assert_msg(message != NULL && strstr(message, "--set output.interval=1e17: ") != NULL, "%s", message);
+    free(message);
+    snprintf(cmd, sizeof cmd, "test -z \"$(ls -A '%s/out' 2>/dev/null)\"", dir);
+    ck_assert_msg(run_shell(cmd) == 0, "a file was left in %s/out", dir);
+}
+END_TEST
+
 /* A header is the whole line; text after it, a missing ']' and unknown
  * sections however many headers come first are errors on their own line. */
 START_TEST(headers_are_whole_lines)
@@ -209,6 +251,38 @@ START_TEST(files_are_text)
 }
 END_TEST
 
+/* Set-points and external forces are bounded, so that no wheel set-point,
+ * voltage or force is infinite in any number type. */
+START_TEST(schedule_values_are_bounded)
+{
+    expect_error("[sim]\nduration = 1\n[command]\n0 = 1e308 0 0\n", 4, "value 1 = 1e+308 is out of range");
+    expect_error("[sim]\nduration = 1\n[command]\n0 = 0 -2e6 0\n", 4, "at most 1e+06 in magnitude");
+    expect_error("[sim]\nduration = 1\n[command]\nframe = wheels\n0 = 0 0 1e7\n", 5, "value 3");
+    expect_error("[sim]\nduration = 1\n[external]\n0.5 = 0 0 -1e9\n", 4, "out of range");
+    char err[4096];
+    ck_assert_msg(load_text("[sim]\nduration = 1\n[command]\n0 = 1e6 -1e6 0\n[external]\n0 = 1e6 0 0\n", NULL, 0,
+                            err, sizeof err) == 0,
+                  "%s", err);
+}
+END_TEST
+
+START_TEST(friction_table_items_are_all_given)
+{
+    const char *head = "[sim]\nduration = 1\n[friction]\nmodel = table\n";
+    char text[512];
+    snprintf(text, sizeof text, "%stable = 0:0,,0.1:0.25\n", head);
+    expect_error(text, 5, "item 2 is empty");
+    snprintf(text, sizeof text, "%stable = 0:0, 0.1:0.25,\n", head);
+    expect_error(text, 5, "item 3 is empty");
+    snprintf(text, sizeof text, "%stable = , 0:0, 0.1:0.25\n", head);
+    expect_error(text, 5, "item 1 is empty");
+    char err[4096];
+    snprintf(text, sizeof text, "%stable = 0:0, 0.02:0.2 ,0.1:0.25\n", head);
+    ck_assert_msg(load_text(text, NULL, 0, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(sc->params.table_count, 3);
+}
+END_TEST
+
 /* The first error ends the reading: 200 000 [command] lines (15 s before,
  * as every later key was looked up among the first 16 384) stop at the
  * line after the last key the loader holds. */
@@ -264,8 +338,11 @@ Suite *suite_scenario(void)
     tcase_add_test(tc, resolves_sections_and_defaults);
     tcase_add_test(tc, set_overrides_as_if_in_the_file);
     tcase_add_test(tc, bad_input_names_file_and_line);
+    tcase_add_test(tc, step_counts_are_range_checked);
     tcase_add_test(tc, headers_are_whole_lines);
     tcase_add_test(tc, files_are_text);
+    tcase_add_test(tc, schedule_values_are_bounded);
+    tcase_add_test(tc, friction_table_items_are_all_given);
     tcase_add_test(tc, first_error_ends_the_reading);
     tcase_add_test(tc, missing_file_is_an_error);
     tcase_add_test(tc, every_shipped_scenario_loads);

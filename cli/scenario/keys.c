@@ -34,11 +34,11 @@ static const char *const frame_names[] = {"local", "wheels", "voltage", NULL};
 #define SC(field) offsetof(scenario, field)
 
 static const scenario_key_info scenario_keys[] = {
-    {"sim", "duration", "s", KEY_REAL, SC(duration), NAN, 0.0, 1e7, 1,
+    {"sim", "duration", "s", KEY_REAL, SC(duration), (double)NAN, 0.0, 1e7, 1,
      "must be > 0 s (and at most 1e7 s)", NULL, NULL},
     {"command", "frame", "", KEY_CHOICE, SC(command_frame), OMNI_FRAME_LOCAL, 0, 0, 0,
      "must be one of local, wheels, voltage", frame_names, NULL},
-    {"output", "interval", "s", KEY_REAL, SC(output_interval), 1e-3, 0.0, INFINITY, 1,
+    {"output", "interval", "s", KEY_REAL, SC(output_interval), 1e-3, 0.0, (double)INFINITY, 1,
      "must be a number > 0 s", NULL, NULL},
     {"output", "plots", "", KEY_BOOL, SC(plots), 1, 0, 1, 0, "must be yes or no", NULL, NULL},
     {"output", "field", "", KEY_BOOL, SC(field), 1, 0, 1, 0, "must be yes or no", NULL, NULL},

@@ -18,12 +18,20 @@ void join_names(const char *const *names, char *buf, size_t size)
     }
 }
 
+/* slip:mu, slip:mu, ...: every item given (an empty one is an error, not skipped). */
 static int parse_table(loader *ld, entry *e, omni_params *p)
 {
     int count = 0;
     char copy[VALUE_SIZE];
     snprintf(copy, sizeof copy, "%s", e->value);
-    for (char *save = NULL, *tok = strtok_r(copy, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
+    char *tok = copy;
+    for (int item = 1;; item++) {
+        char *comma = strchr(tok, ',');
+        if (comma != NULL)
+            *comma = '\0';
+        tok += strspn(tok, " \t");
+        if (*tok == '\0')
+            return failf(ld, e, "friction.table: item %d is empty (expected slip:mu)", item);
         char *colon = strchr(tok, ':');
         double s, mu;
         if (colon == NULL)
@@ -36,6 +44,9 @@ static int parse_table(loader *ld, entry *e, omni_params *p)
         p->table_slip[count] = omni_from_double(s);
         p->table_mu[count] = omni_from_double(mu);
         count++;
+        if (comma == NULL)
+            break;
+        tok = comma + 1;
     }
     p->table_count = count;
     return 0;
@@ -222,11 +233,47 @@ static int apply_cli_entries(loader *ld, scenario *sc)
     return 0;
 }
 
+/* value / dt as a count of steps, for a key of the scenario (section.key,
+ * its value in seconds): at most max, so that every count the CLI and the
+ * library derive (samples, rows, controller ticks, CAN periods, timeouts)
+ * fits its integer type, and a whole multiple of dt if whole. The message
+ * names the key's entry, or sim.dt's if the key has its default (or, for
+ * too many steps, if the key's own range bounds it: dt_first). Returns 0, or -1 after failf. */
+static int check_steps(loader *ld, const char *section, const char *key, double value, double dt, int whole,
+                       double max, int dt_first)
+{
+    entry *e = find(ld, section, key);
+    entry *dt_entry = find(ld, "sim", "dt");
+    entry *place = e != NULL ? e : dt_entry;
+    if (!(value / dt <= max))
+        return failf(ld, dt_first && dt_entry != NULL ? dt_entry : place, "%s.%s = %.9g s over sim.dt = %.9g s is more than %.0e steps", section, key, value,
+                     dt, max);
+    if (whole && !whole_multiple(value, dt))
+        return failf(ld, place, "%s.%s = %.9g s must be a whole multiple of sim.dt = %.9g s", section, key, value,
+                     dt);
+    return 0;
+}
+
+/* Every count of steps derived from a time of the scenario. */
+static int check_counts(loader *ld, const scenario *sc)
+{
+    const double dt = scenario_step_seconds(&sc->params);
+    if (check_steps(ld, "sim", "duration", sc->duration, dt, 1, SCENARIO_MAX_STEPS, 1) != 0 ||
+        check_steps(ld, "controller", "period", omni_to_double(sc->params.period), dt, 0, 1e6, 0) != 0 ||
+        check_steps(ld, "output", "interval", sc->output_interval, dt, 1, SCENARIO_MAX_STEPS, 0) != 0 ||
+        check_steps(ld, "can", "period", sc->can_period, dt, 0, SCENARIO_MAX_STEPS, 0) != 0 ||
+        check_steps(ld, "can", "timeout", sc->can_timeout, dt, 0, SCENARIO_MAX_STEPS, 0) != 0)
+        return -1;
+    return 0;
+}
+
 /* The library's cross-checks, then the CLI's. */
 static int cross_check(loader *ld, scenario *sc)
 {
     omni_params *p = &sc->params;
     entry *frame = find(ld, "command", "frame");
+    if (check_counts(ld, sc) != 0)
+        return -1;
     omni_model *model = malloc(sizeof *model);
     if (model == NULL)
         return failf(ld, NULL, "out of memory");
@@ -235,6 +282,8 @@ static int cross_check(loader *ld, scenario *sc)
     free(model);
     if (rc != OMNI_OK) {
         entry *e = entry_of(ld, err.section, err.key, err.wheel);
+        if (e == NULL && strcmp(err.section, "controller") == 0 && strcmp(err.key, "period") == 0)
+            e = find(ld, "sim", "dt"); /* the default period, and the step given */
         if (err.wheel > 0)
             return failf(ld, e, "wheel %d %s: %s", err.wheel, err.key, err.message);
         return failf(ld, e, "%s.%s %s", err.section, err.key, err.message);
@@ -244,8 +293,6 @@ static int cross_check(loader *ld, scenario *sc)
         return failf(ld, ctl, "controller.type = none needs [command] frame = voltage (terminal volts per wheel)");
     if (p->controller_type != OMNI_CONTROLLER_NONE && sc->command_frame == SCENARIO_FRAME_VOLTAGE)
         return failf(ld, frame, "[command] frame = voltage needs controller.type = none");
-    if (!whole_multiple(sc->output_interval, scenario_step_seconds(p)))
-        return failf(ld, find(ld, "output", "interval"), "output.interval must be a whole multiple of sim.dt");
     return 0;
 }
 

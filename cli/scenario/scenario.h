@@ -9,6 +9,8 @@
 #include <omnisim/omnisim.h>
 
 #define SCENARIO_MAX_EVENTS 4096
+#define SCENARIO_MAX_STEPS 1e15 /* at most, any time of a scenario over sim.dt (exact in a double) */
+#define SCENARIO_MAX_VALUE 1e6  /* at most, the magnitude of a [command] or [external] value */
 #define SCENARIO_FRAME_VOLTAGE 2 /* [command] frame = voltage: terminal volts per wheel */
 
 typedef struct {

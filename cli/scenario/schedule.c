@@ -62,6 +62,10 @@ int schedule_add(loader *ld, entry *e, scenario *sc, int external)
         return failf(ld, e, "[%s] %s: expected %d values (%s), got %d", e->section, e->key, want,
                      external ? "fx fy tau" :
                      sc->command_frame == OMNI_FRAME_LOCAL ? "vx vy omega" : "one per wheel", got);
+    for (int k = 0; k < got; k++)
+        if (!(fabs(ev->value[k]) <= SCENARIO_MAX_VALUE))
+            return failf(ld, e, "[%s] %s: value %d = %g is out of range (at most %g in magnitude)", e->section,
+                         e->key, k + 1, ev->value[k], SCENARIO_MAX_VALUE);
     return 0;
 }
 
@@ -97,7 +101,7 @@ double scenario_next_event(const scenario *sc, double t)
 {
     size_t c = latest_at(sc->command, sc->command_count, t);
     size_t e = latest_at(sc->external, sc->external_count, t);
-    double next = INFINITY;
+    double next = (double)INFINITY;
     if (c < sc->command_count)
         next = sc->command[c].t;
     if (e < sc->external_count && sc->external[e].t < next)
@@ -133,7 +137,7 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
     r->t = 0.0;
     r->last = 0;
     r->next = 0;
-    r->next_event = -INFINITY;
+    r->next_event = -(double)INFINITY;
 }
 
 int scenario_run_sample(scenario_run *r, omni_outputs *out)
