@@ -164,12 +164,15 @@ END_TEST
 START_TEST(step_counts_are_range_checked)
 {
     expect_set_error("[sim]\nduration = 3\n", "output.interval=1e17", "more than 1e+15 steps");
-    expect_error("[sim]\nduration = 1\ndt = 0x1p-1074\n", 3, "sim.dt = 4.94065646e-324 s");
+    expect_error("[sim]\nduration = 1\ndt = 0x1p-1074\n", 3, "sim.duration = 1 s over sim.dt = "); /* (0 in float) */
+    expect_error("[sim]\nduration = 1e7\ndt = 1e-9\n", 3, "sim.duration = 1e+07 s over sim.dt = 1e-09 s");
+#if !defined(OMNI_NUM_FIXED) /* (steps below its resolution of 2^-32 s) */
     expect_error("[sim]\nduration = 1e-6\ndt = 1e-10\n", 3, "controller.period = 0.001 s over sim.dt");
     expect_error("[sim]\nduration = 1e-12\ndt = 1e-15\n[controller]\nperiod = 1e-12\n[can]\nperiod = 10\n", 7,
                  "can.period = 10 s over sim.dt = 1e-15 s is more than 1e+15 steps");
     expect_error("[sim]\nduration = 1e-12\ndt = 1e-15\n[controller]\nperiod = 1e-12\n[can]\ntimeout = 1e6\n", 7,
                  "can.timeout");
+#endif
     /* a duration is a whole number of steps, as output.interval is */
     expect_error("[sim]\nduration = 1.0005\n", 2, "sim.duration = 1.0005 s must be a whole multiple of sim.dt");
     expect_error("[sim]\nduration = 1\n[output]\ninterval = 0.0015\n", 4, "whole multiple of sim.dt");

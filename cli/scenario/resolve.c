@@ -246,10 +246,10 @@ static int check_steps(loader *ld, const char *section, const char *key, double 
     entry *dt_entry = find(ld, "sim", "dt");
     entry *place = e != NULL ? e : dt_entry;
     if (!(value / dt <= max))
-        return failf(ld, dt_first && dt_entry != NULL ? dt_entry : place, "%s.%s = %.9g s over sim.dt = %.9g s is more than %.0e steps", section, key, value,
+        return failf(ld, dt_first && dt_entry != NULL ? dt_entry : place, "%s.%s = %g s over sim.dt = %g s is more than %.0e steps", section, key, value,
                      dt, max);
     if (whole && !whole_multiple(value, dt))
-        return failf(ld, place, "%s.%s = %.9g s must be a whole multiple of sim.dt = %.9g s", section, key, value,
+        return failf(ld, place, "%s.%s = %g s must be a whole multiple of sim.dt = %g s", section, key, value,
                      dt);
     return 0;
 }
