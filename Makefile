@@ -120,7 +120,7 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 # tolerances: tests/test_util.h), the fixed-point one under the sanitizers
 # too, then the Cortex-M images under qemu against the host builds of their
 # number types (test-mcu), then the Debian packages (test-deb).
-test: test-unit test-sanitize test-float test-fixed test-sanitize-fixed test-mcu test-deb
+test: test-unit test-sanitize test-sanitize-clang test-float test-fixed test-sanitize-fixed test-mcu test-deb
 
 # Under the sanitizers OSMesa renders on one thread (LP_NUM_THREADS=0):
 # LeakSanitizer stops every thread at exit to scan, and with llvmpipe's
@@ -133,6 +133,15 @@ test-sanitize:
 	$(MAKE) --no-print-directory BUILD=build-sanitize$(if $(filter double,$(NUM)),,-$(NUM)) OPT=-O1 \
 	    SANITIZE="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	    test-unit
+
+# The suite built with clang's sanitizers in its own folder: gcc's UBSan has
+# no float-cast-overflow (a real too large for its integer type) and no
+# pointer-overflow (an offset that wraps) check.
+.PHONY: test-sanitize-clang
+test-sanitize-clang:
+	$(MAKE) --no-print-directory CC=clang BUILD=build-sanitize-clang$(if $(filter double,$(NUM)),,-$(NUM)) \
+	    OPT=-O1 SANITIZE="-fsanitize=address,undefined,float-cast-overflow,pointer-overflow \
+	    -fno-sanitize-recover=all -fno-omit-frame-pointer" test-unit
 
 # One build of build-float/ for both test-float and test-mcu (safe under -j).
 float-build:

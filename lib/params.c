@@ -261,7 +261,7 @@ const omni_param_info *omni_param_find(const char *section, const char *key)
 double omni_param_get(const omni_param_info *info, const omni_params *p, int wheel)
 {
     if (info->kind == OMNI_PARAM_TABLE)
-        return NAN;
+        return (double)NAN;
     const void *field = field_of(info, p, wheel);
     if (info->kind == OMNI_PARAM_ENUM)
         return (double)*(const int *)field;

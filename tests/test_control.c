@@ -165,7 +165,7 @@ START_TEST(non_finite_input_is_refused)
     omni_state s, before;
     omni_inputs in;
     start_at_rest(&m, &p, &s, &in);
-    in.setpoint[1] = omni_from_double(NAN);
+    in.setpoint[1] = omni_from_double((double)NAN);
     before = s;
     ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_ERR_INPUT);
     ck_assert_int_eq(memcmp(&before, &s, sizeof s), 0);

@@ -237,7 +237,7 @@ START_TEST(non_finite_state_ends_the_step_as_diverged)
         in.setpoint[0] = OMNI_R(1.0);
         for (int k = 0; k < 100; k++)
             ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
-        s.wheel[1] = omni_from_double(NAN);
+        s.wheel[1] = omni_from_double((double)NAN);
         omni_state before = s;
         ck_assert_int_eq(omni_control(&m, &s, &in), OMNI_OK);
         before = s;

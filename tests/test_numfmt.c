@@ -272,8 +272,8 @@ START_TEST(specials)
     check(-0.0);
     check(HUGE_VAL);
     check(-HUGE_VAL);
-    check(NAN);
-    check(-NAN);
+    check((double)NAN);
+    check(-(double)NAN);
     check_both_signs(1.0);
     check_both_signs(0.1);
     check_both_signs(DBL_EPSILON);

@@ -72,7 +72,7 @@ START_TEST(bad_parameters_are_named)
     expect_rejected(&p, "wheels", 0);
 
     omni_default_params(&p, 3);
-    p.dt = omni_from_double(NAN);
+    p.dt = omni_from_double((double)NAN);
     expect_rejected(&p, "dt", 0);
 
     omni_default_params(&p, 3);
@@ -159,7 +159,7 @@ START_TEST(get_and_set_by_key)
     ck_assert_double_eq_tol(omni_to_double(p.mass), 20.5, 1e-6);
     /* refused values leave the parameters as they were */
     ck_assert_ptr_nonnull(omni_param_set(mass, &p, 0, -1.0));
-    ck_assert_ptr_nonnull(omni_param_set(mass, &p, 0, NAN));
+    ck_assert_ptr_nonnull(omni_param_set(mass, &p, 0, (double)NAN));
     ck_assert_double_eq_tol(omni_to_double(p.mass), 20.5, 1e-6);
     /* a wheel key, in the file's unit (degrees), for one wheel */
     const omni_param_info *angle = omni_param_find("wheel", "angle_deg");
