@@ -526,6 +526,48 @@ START_TEST(figure_is_a_png_of_the_expected_size)
 }
 END_TEST
 
+/* A CSV that starts with a UTF-8 byte-order mark (some spreadsheets write
+ * one): gnuplot reads the file itself and would see the mark in the first
+ * name, so the script numbers the time column instead; the picture is the
+ * one the same CSV without the mark gives. */
+START_TEST(figure_of_a_csv_with_a_byte_order_mark)
+{
+    char plain_dir[1024], bom_dir[1024], plain[1100], bom[1100], err[1024] = "";
+    path_in(plain_dir, sizeof plain_dir, "plain");
+    path_in(bom_dir, sizeof bom_dir, "bom");
+    ck_assert_int_eq(mkdir(plain_dir, 0755), 0);
+    ck_assert_int_eq(mkdir(bom_dir, 0755), 0);
+    snprintf(plain, sizeof plain, "%s/run.csv", plain_dir);
+    snprintf(bom, sizeof bom, "%s/run.csv", bom_dir);
+    write_run_csv(plain, 3, 401, 0.005, ROUTE_ARC);
+    size_t size;
+    char *text = read_all(plain, &size);
+    FILE *file = fopen(bom, "wb");
+    ck_assert_ptr_nonnull(file);
+    fputs("\xef\xbb\xbf", file);
+    fwrite(text, 1, size, file);
+    ck_assert_int_eq(fclose(file), 0);
+    free(text);
+    ck_assert_msg(plot_figure_file(plain, plain_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_figure_file(bom, bom_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
+    char path[1200];
+    snprintf(path, sizeof path, "%s/run.gp", bom_dir);
+    char *script = read_all(path, &size);
+    ck_assert_ptr_null(strstr(script, "using 't'"));
+    ck_assert_ptr_nonnull(strstr(script, "using 1:'vx'"));
+    free(script);
+    size_t plain_size, bom_size;
+    snprintf(path, sizeof path, "%s/run.png", plain_dir);
+    char *plain_png = read_all(path, &plain_size);
+    snprintf(path, sizeof path, "%s/run.png", bom_dir);
+    char *bom_png = read_all(path, &bom_size);
+    ck_assert_msg(plain_size == bom_size && memcmp(plain_png, bom_png, plain_size) == 0,
+                  "the figure of the CSV with a byte-order mark differs from the one without");
+    free(plain_png);
+    free(bom_png);
+}
+END_TEST
+
 START_TEST(figure_script_draws_it_again)
 {
     char csv[1024], png[1024], err[1024] = "";
@@ -1025,7 +1067,8 @@ Suite *suite_plot(void)
                     figure_reads_a_csv_elsewhere_relatively, figure_without_gnuplot_is_unavailable,
                     figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,
                     figure_bad_csv_names_the_line, figure_cut_short_is_an_error, figure_whole_png_is_taken,
-                    figure_on_a_full_disk_is_an_error, figure_forgets_its_temporary_names, NULL}},
+                    figure_on_a_full_disk_is_an_error, figure_forgets_its_temporary_names,
+                    figure_of_a_csv_with_a_byte_order_mark, NULL}},
         {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic,
                    field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,
                    field_lines_on_a_robocup_field, field_takes_the_robot_geometry,

@@ -877,6 +877,7 @@ START_TEST(test_usage)
         "--tcp 127.0.0.1:0 --frobnicate 1",
         "--tcp 127.0.0.1:99999",
         "--tcp 127.0.0.1:0 --set robot.mass=-1",
+        "--tcp 127.0.0.1:0 --duration 1e300",     /* more steps than a count holds */
         "--tcp 127.0.0.1:0 --open-timeout -1",
         "--tcp 127.0.0.1:0 --open-timeout 1e300",
         "--tcp 127.0.0.1:0 --message-timeout nan",

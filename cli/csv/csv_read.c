@@ -252,6 +252,7 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
     table->names = NULL;
     table->row_count = 0;
     table->values = NULL;
+    table->starts_with_bom = 0;
 
     FILE *file = fopen(path, "r");
     if (file == NULL) {
@@ -273,7 +274,8 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
     }
     chomp(line);
     /* A byte-order mark, as some spreadsheets write. */
-    if (strncmp(line, "\xef\xbb\xbf", 3) == 0)
+    table->starts_with_bom = strncmp(line, "\xef\xbb\xbf", 3) == 0;
+    if (table->starts_with_bom)
         memmove(line, line + 3, strlen(line + 3) + 1);
     if (line_is_empty(line)) {
         set_error(err, err_size, "%s:1: empty header row", path);

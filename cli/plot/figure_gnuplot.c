@@ -77,7 +77,24 @@ static void write_preamble(FILE *file, const char *name, const char *data_path, 
 }
 
 /* The four panels on one time axis. */
-static void write_panels(FILE *file, const char *name)
+/* text, with the time column named 't' or, where the CSV's header starts with
+ * a byte-order mark (gnuplot would read the first name as "\xef\xbb\xbft"),
+ * numbered 1. */
+static void put_panels(FILE *file, const char *text, int time_by_number)
+{
+    for (const char *p = text; *p != '\0';) {
+        const char *at = time_by_number ? strstr(p, "'t':") : NULL;
+        if (at == NULL) {
+            fputs(p, file);
+            return;
+        }
+        fwrite(p, 1, (size_t)(at - p), file);
+        fputs("1:", file);
+        p = at + 4;
+    }
+}
+
+static void write_panels(FILE *file, const char *name, int time_by_number)
 {
     fputs("\n# Four panels on one time axis: equal plot areas, time labels on the last only.\n"
           "set grid\n"
@@ -91,7 +108,7 @@ static void write_panels(FILE *file, const char *name)
     write_quoted(file, title);
     fputs(" noenhanced font ',18'\n\n", file);
 
-    fputs("set title '(a) slip velocity of each wheel'\n"
+    put_panels(file, "set title '(a) slip velocity of each wheel'\n"
           "set ylabel 'slip s_i [m/s]'\n"
           "set format x ''\n"
           "plot for [i=1:wheels] datafile using 't':(column(sprintf('slip%d', i))) \\\n"
@@ -115,13 +132,14 @@ static void write_panels(FILE *file, const char *name)
           "     with lines lt i dt 2 title sprintf('wheel %d set-point', i)\n\n"
           "unset multiplot\n"
           "set output\n",
-          file);
+          time_by_number);
 }
 
-static void write_script(FILE *file, const char *name, const char *data_path, int wheel_count)
+static void write_script(FILE *file, const char *name, const char *data_path, int wheel_count,
+                         int time_by_number)
 {
     write_preamble(file, name, data_path, wheel_count);
-    write_panels(file, name);
+    write_panels(file, name, time_by_number);
 }
 
 /* The files of one figure: final names and the temporary ones they are written under. */
@@ -155,8 +173,8 @@ static int figure_paths(figure_files *files, const char *csv_path, const char *o
 
 /* Reserves both temporary names and writes the script under its own. Returns PLOT_OK, or
  * PLOT_ERROR with nothing left behind. */
-static int figure_script(figure_files *files, const char *name, int wheel_count, char *err,
-                         size_t err_size)
+static int figure_script(figure_files *files, const char *name, int wheel_count, int time_by_number,
+                         char *err, size_t err_size)
 {
     int script_fd = temp_create(files->script_path, files->script_temp, sizeof files->script_temp);
     if (script_fd < 0) {
@@ -177,7 +195,7 @@ static int figure_script(figure_files *files, const char *name, int wheel_count,
         close(script_fd);
         set_error(err, err_size, "%s: %s", files->script_path, strerror(errno));
     } else {
-        write_script(script, name, files->data_path, wheel_count);
+        write_script(script, name, files->data_path, wheel_count, time_by_number);
         int failed = fflush(script) != 0 || ferror(script);
         int saved = errno;
         if (fclose(script) != 0 && !failed) {
@@ -261,7 +279,8 @@ int plot_figure(const plot_csv *csv, const char *out_dir, const char *name, char
     }
     int result = figure_paths(&files, csv->path, out_dir, name, err, err_size);
     if (result == PLOT_OK)
-        result = figure_script(&files, name, csv->layout.wheel_count, err, err_size);
+        result = figure_script(&files, name, csv->layout.wheel_count,
+                               csv->table.starts_with_bom && csv->layout.t == 0, err, err_size);
     if (result != PLOT_OK)
         return result;
     result = figure_draw(&files, out_dir, name, err, err_size);

@@ -21,6 +21,7 @@
 #include "serve/can_dbc.h"
 #include "serve/session.h"
 #include "util/clock.h"
+#include "util/message.h"
 #include "util/options.h"
 #include "util/parse.h"
 #include "util/status.h"
@@ -317,6 +318,9 @@ int cmd_serve(int argc, char **argv)
     x->speed = o.speed;
     x->stop_signal = &stop_signal;
     status = open_plant(&x->plant, sc, &o);
+    if (status == 0 && o.duration > 0.0 && !(o.duration / x->plant.dt <= SCENARIO_MAX_STEPS))
+        status = fail(EXIT_BAD_INPUT, "serve: --duration %g s over sim.dt = %g s is more than %g steps",
+                      o.duration, x->plant.dt, SCENARIO_MAX_STEPS);
     if (status == 0 && o.duration > 0.0) {
         x->has_end = 1;
         x->end_step = (uint64_t)ceil(o.duration / x->plant.dt - 1e-9);
