@@ -608,15 +608,8 @@ START_TEST(signal_during_plot_leaves_no_temporary_file)
 {
     /* a gnuplot that takes its time: SIGTERM arrives while the script and the picture are
      * temporary files */
-    char bin[1100], script[1200], out[1100], csv[1200];
-    snprintf(bin, sizeof bin, "%s/bin", tmp);
-    ck_assert_int_eq(mkdir(bin, 0755), 0);
-    snprintf(script, sizeof script, "%s/gnuplot", bin);
-    FILE *f = fopen(script, "w");
-    ck_assert_ptr_nonnull(f);
-    fputs("#!/bin/sh\nexec sleep 30\n", f);
-    fclose(f);
-    ck_assert_int_eq(chmod(script, 0755), 0);
+    char bin[1100], out[1100], csv[1200];
+    install_fake_program(tmp, "gnuplot", "exec sleep 30\n", bin, sizeof bin);
     snprintf(out, sizeof out, "%s/out", tmp);
     ck_assert_int_eq(mkdir(out, 0755), 0);
     char args[3000];

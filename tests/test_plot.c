@@ -215,13 +215,9 @@ static int run_in(const char *dir, char *const argv[])
 /* A stand-in "gnuplot" on PATH: a shell script that prints message and exits 1. */
 static void install_fake_gnuplot(const char *message)
 {
-    char bin[1024], script[1200], text[1024];
-    path_in(bin, sizeof bin, "bin");
-    ck_assert_int_eq(mkdir(bin, 0755), 0);
-    snprintf(script, sizeof script, "%s/gnuplot", bin);
-    snprintf(text, sizeof text, "#!/bin/sh\necho '%s' >&2\nexit 1\n", message);
-    write_text(script, text);
-    ck_assert_int_eq(chmod(script, 0755), 0);
+    char bin[1024], body[1024];
+    snprintf(body, sizeof body, "echo '%s' >&2\nexit 1\n", message);
+    install_fake_program(temp_dir, "gnuplot", body, bin, sizeof bin);
     ck_assert_int_eq(setenv("PATH", bin, 1), 0);
 }
 
@@ -229,13 +225,9 @@ static void install_fake_gnuplot(const char *message)
  * shell assignment too) as the bytes of printf format png_bytes, then exits 0. */
 static void install_gnuplot_writing(const char *png_bytes)
 {
-    char bin[1024], script[1200], text[1024];
-    path_in(bin, sizeof bin, "bin");
-    ck_assert_int_eq(mkdir(bin, 0755), 0);
-    snprintf(script, sizeof script, "%s/gnuplot", bin);
-    snprintf(text, sizeof text, "#!/bin/sh\neval \"$2\"\nprintf '%s' > \"$outfile\"\nexit 0\n", png_bytes);
-    write_text(script, text);
-    ck_assert_int_eq(chmod(script, 0755), 0);
+    char bin[1024], body[1024];
+    snprintf(body, sizeof body, "eval \"$2\"\nprintf '%s' > \"$outfile\"\nexit 0\n", png_bytes);
+    install_fake_program(temp_dir, "gnuplot", body, bin, sizeof bin);
     ck_assert_int_eq(setenv("PATH", bin, 1), 0);
 }
 

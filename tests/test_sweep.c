@@ -462,15 +462,10 @@ END_TEST
 START_TEST(objective_plot_cut_short_is_an_error)
 {
     /* a gnuplot that exits 0 with the picture cut short, as on a full disk */
-    char path[512];
-    snprintf(path, sizeof path, "%s/bin", tmp);
-    ck_assert_int_eq(mkdir(path, 0755), 0);
-    snprintf(path, sizeof path, "%s/bin/gnuplot", tmp);
-    FILE *f = fopen(path, "w");
-    ck_assert_ptr_nonnull(f);
-    fputs("#!/bin/sh\neval \"$2\"\nprintf '\\211PNG\\r\\n\\032\\n\\000\\000' > \"$outfile\"\nexit 0\n", f);
-    fclose(f);
-    ck_assert_int_eq(chmod(path, 0755), 0);
+    char bin[512];
+    install_fake_program(tmp, "gnuplot",
+                         "eval \"$2\"\nprintf '\\211PNG\\r\\n\\032\\n\\000\\000' > \"$outfile\"\nexit 0\n", bin,
+                         sizeof bin);
     ck_assert_int_eq(sh("PATH=$TMP/bin:$PATH $OMNISIM sweep " SHORT STUDY "--objective energy -o $TMP/obj"), 1);
     char *err = tmp_file("err.txt");
     ck_assert_msg(strstr(err, "paper_fig5-sweep.png: gnuplot wrote an incomplete picture") != NULL, MSG_TEXT, err);

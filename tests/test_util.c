@@ -1,9 +1,11 @@
 /* SPDX-License-Identifier: MIT */
 #include "test_util.h"
 
+#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -135,4 +137,17 @@ int run_shell(const char *cmd)
     int rc = system(cmd);
     ck_assert_msg(rc != -1 && WIFEXITED(rc), "could not run %s", cmd);
     return WEXITSTATUS(rc);
+}
+
+void install_fake_program(const char *dir, const char *name, const char *body, char *bin, size_t bin_size)
+{
+    char script[4200];
+    snprintf(bin, bin_size, "%s/bin", dir);
+    ck_assert_msg(mkdir(bin, 0755) == 0 || errno == EEXIST, "%s: %s", bin, strerror(errno));
+    snprintf(script, sizeof script, "%s/%s", bin, name);
+    FILE *f = fopen(script, "w");
+    ck_assert_ptr_nonnull(f);
+    fprintf(f, "#!/bin/sh\n%s", body);
+    ck_assert_int_eq(fclose(f), 0);
+    ck_assert_int_eq(chmod(script, 0755), 0);
 }

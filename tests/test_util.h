@@ -56,6 +56,11 @@ char *read_whole_file(const char *path, size_t *size);
 /* A file NAME in folder DIR, read as read_whole_file does. */
 char *read_file_in(const char *dir, const char *name);
 
+/* A stand-in for a program (a fake gnuplot): an executable shell script
+ * DIR/bin/NAME running body after "#!/bin/sh"; DIR/bin (made if missing) in
+ * bin, to put first on PATH. */
+void install_fake_program(const char *dir, const char *name, const char *body, char *bin, size_t bin_size);
+
 /* Runs a shell command, failing the test if it could not run or was killed;
  * returns its exit status. */
 int run_shell(const char *cmd);
