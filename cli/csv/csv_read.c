@@ -181,7 +181,7 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
             break;
         if (time_column >= 0 && table->row_count > 0) {
             size_t tc = (size_t)time_column;
-            double previous = row[tc - table->column_count];
+            double previous = table->values[(table->row_count - 1) * table->column_count + tc];
             if (row[tc] < previous) {
                 set_error(err, err_size, "%s:%ld: time goes backwards (%.9g after %.9g)", path,
                           line_number, row[tc], previous);
