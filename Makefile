@@ -120,7 +120,7 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 # tolerances: tests/test_util.h), the fixed-point one under the sanitizers
 # too, then the Cortex-M images under qemu against the host builds of their
 # number types (test-mcu), then the Debian packages (test-deb).
-test: test-unit test-sanitize test-float test-fixed test-sanitize-fixed test-mcu test-deb
+test: test-unit test-sanitize test-fuzz test-float test-fixed test-sanitize-fixed test-mcu test-deb
 
 # Under the sanitizers OSMesa renders on one thread (LP_NUM_THREADS=0):
 # LeakSanitizer stops every thread at exit to scan, and with llvmpipe's
@@ -269,3 +269,45 @@ bench: bench-serve
 bench-sweep: $(CLI)
 	bench/sweep.sh $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-sweep
+
+# ---- Fuzzing (tests/fuzz/README.md) -----------------------------------------
+# libFuzzer harnesses, one per input the CLI reads, built with clang and
+# -fsanitize=fuzzer,address,undefined against the library and the CLI archive
+# built the same way in build-fuzz/. `make fuzz FUZZ_SECONDS=N` runs each for N
+# seconds on its corpus (tests/fuzz/corpus/NAME/, new inputs kept in
+# build-fuzz/corpus/NAME/); `make test-fuzz` (part of `make test`) replays the
+# corpus and every past crash (tests/fuzz/crashes/NAME/), then fuzzes each for
+# FUZZ_SHORT seconds. Each run prints its executions and executions per second.
+FUZZ_CC ?= clang
+FUZZ_SECONDS ?= 60
+FUZZ_SHORT ?= 8
+FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node sweep_vary
+FUZZ_SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+# clang counts C99's NAN and INFINITY (floats) in a double as a promotion; the
+# gcc builds keep -Wdouble-promotion.
+FUZZ_CFLAGS := -Wno-double-promotion
+FUZZ_BIN := $(FUZZ_HARNESSES:%=build-fuzz/fuzz/%)
+.PHONY: fuzz fuzz-build test-fuzz fuzz-merge
+
+fuzz-build:
+	$(MAKE) --no-print-directory CC=$(FUZZ_CC) BUILD=build-fuzz OPT=-O1 CFLAGS="$(FUZZ_CFLAGS)" \
+	    SANITIZE="-fsanitize=fuzzer-no-link $(FUZZ_SANITIZE)" build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a
+	$(MAKE) --no-print-directory $(FUZZ_BIN)
+
+build-fuzz/fuzz/%: tests/fuzz/%.c tests/fuzz/fuzz_util.h build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a
+	@mkdir -p $(dir $@)
+	$(FUZZ_CC) -D_POSIX_C_SOURCE=200809L -Iinclude -Icli $(WARN) $(FUZZ_CFLAGS) -O1 -g -fsanitize=fuzzer $(FUZZ_SANITIZE) \
+	    $< build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a $(CLI_LIBS) -o $@
+
+# tests/fuzz/run.sh MODE SECONDS NAME...: replay (the files alone, each once),
+# fuzz (SECONDS each) or merge.
+fuzz: fuzz-build
+	tests/fuzz/run.sh fuzz $(FUZZ_SECONDS) $(FUZZ_HARNESSES)
+
+test-fuzz: fuzz-build
+	tests/fuzz/run.sh replay 0 $(FUZZ_HARNESSES)
+	tests/fuzz/run.sh fuzz $(FUZZ_SHORT) $(FUZZ_HARNESSES)
+
+# Minimises the corpus in the tree with what build-fuzz/corpus/ found (-merge=1).
+fuzz-merge: fuzz-build
+	tests/fuzz/run.sh merge 0 $(FUZZ_HARNESSES)
