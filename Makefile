@@ -33,10 +33,19 @@ CPPFLAGS_ALL := -D_POSIX_C_SOURCE=200809L $(NUM_CPPFLAGS)
 # Include paths per folder: lib/ sees only the public headers (and its own),
 # so that the library cannot include a CLI header.
 INCLUDES := -Iinclude
+# Debian's hardening, as dpkg-buildflags gives it on Debian 12 (checked by
+# hardening-check, tests/test_cli.c): fortified libc calls, stack protector,
+# position-independent executable, full RELRO. Not in the sanitizer builds:
+# _FORTIFY_SOURCE's checks hide accesses from ASan.
+HARDEN ?= $(if $(SANITIZE),no,yes)
+HARDEN_CPPFLAGS_yes := -D_FORTIFY_SOURCE=2
+HARDEN_CFLAGS_yes := -fstack-protector-strong -fPIE
+HARDEN_LDFLAGS_yes := -pie -Wl,-z,relro,-z,now
+CPPFLAGS_ALL += $(HARDEN_CPPFLAGS_$(HARDEN))
 # -ffp-contract=off: no fused multiply-adds, so that every build and every
 # instantiation of a kernel rounds the same way (bit-identical runs).
-CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(SANITIZE) $(CFLAGS)
-LDFLAGS_ALL := $(SANITIZE) $(LDFLAGS)
+CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
+LDFLAGS_ALL := $(HARDEN_LDFLAGS_$(HARDEN)) $(SANITIZE) $(LDFLAGS)
 
 PKGS_CLI := inih libpng
 PKGS_TEST := check

@@ -511,6 +511,45 @@ START_TEST(named_pages_exist_and_sources_carry_a_licence)
 }
 END_TEST
 
+/* The CLI is built with Debian's hardening (the Makefile's HARDEN flags): hardening-check
+ * answers no to none of its checks. Control-flow protection is not asked for: Debian 12's
+ * flags do not have it, and its own start-up files are not marked for it. */
+START_TEST(cli_is_built_hardened)
+{
+    const char *sanitize = getenv("OMNISIM_SANITIZE");
+    if (sanitize != NULL && sanitize[0] != '\0') {
+        skip_test("a sanitizer build is not hardened (_FORTIFY_SOURCE hides accesses from ASan)");
+        return;
+    }
+    if (run_shell("command -v hardening-check > /dev/null 2>&1") != 0) {
+        skip_test("hardening-check (Debian package devscripts) is not installed");
+        return;
+    }
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "hardening-check --nocfprotection '%s' > '%s/out.txt' 2>&1", cli_path(), tmp);
+    int rc = run_shell(cmd);
+    char *out = tmp_file("out.txt");
+    ck_assert_msg(rc == 0, "hardening-check failed: " MSG_TEXT, out);
+    int checks = 0;
+    for (char *line = out; *line != '\0';) {
+        char *end = strchr(line, '\n');
+        if (end != NULL)
+            *end = '\0';
+        char *value = strstr(line, ": ");
+        if (value != NULL) {
+            checks++;
+            ck_assert_msg(strncmp(value + 2, "no", 2) != 0 || strstr(value, "(ignored)") != NULL,
+                          "not hardened: %s", line);
+        }
+        if (end == NULL)
+            break;
+        line = end + 1;
+    }
+    ck_assert_msg(checks >= 5, "hardening-check reported %d checks: " MSG_TEXT, checks, out);
+    free(out);
+}
+END_TEST
+
 Suite *suite_cli(void)
 {
     Suite *s = suite_create("cli");
@@ -530,6 +569,7 @@ Suite *suite_cli(void)
     tcase_add_test(tc, man_page_renders_and_names_every_option);
     tcase_add_test(tc, bash_completion_offers_commands_options_and_keys);
     tcase_add_test(tc, named_pages_exist_and_sources_carry_a_licence);
+    tcase_add_test(tc, cli_is_built_hardened);
     suite_add_tcase(s, tc);
     return s;
 }
