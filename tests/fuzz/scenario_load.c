@@ -1,15 +1,22 @@
 /* SPDX-License-Identifier: MIT */
 /* The scenario loader with --set: the input up to a line "--set" is the
- * scenario file; each line after it is one --set argument. */
+ * scenario file; each line after it is one --set argument. A scenario it
+ * accepts then runs as omnisim run starts it: the model built, the run
+ * started, its first samples (what the loader admits must run). */
 #include <stdlib.h>
 #include <string.h>
+
+#include <omnisim/model.h>
 
 #include "fuzz_util.h"
 #include "scenario/scenario.h"
 
 #define MAX_SETS 16
+#define MAX_SAMPLES 20
 
 static scenario *sc;
+static omni_model model;
+static scenario_run run;
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
@@ -55,8 +62,20 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     char err[1024];
     err[0] = '\0';
-    if (scenario_load(sc, path, sets, set_count, err, sizeof err) != 0 && err[0] == '\0')
-        abort(); /* a refusal always says why */
+    int loaded = scenario_load(sc, path, sets, set_count, err, sizeof err);
     free(text);
+    if (loaded != 0) {
+        if (err[0] == '\0')
+            abort(); /* a refusal always says why */
+        return 0;
+    }
+    omni_error e;
+    if (omni_model_init(&model, &sc->params, &e) != OMNI_OK)
+        abort(); /* the loader checked the parameters */
+    scenario_run_start(&run, sc, &model);
+    omni_outputs out;
+    for (int i = 0; i < MAX_SAMPLES && !run.last; i++)
+        if (scenario_run_sample(&run, &out) != OMNI_OK)
+            break; /* a run may diverge: omnisim run reports it */
     return 0;
 }
