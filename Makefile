@@ -317,6 +317,7 @@ test-fuzz: fuzz-build
 	tests/fuzz/run.sh replay 0 $(FUZZ_HARNESSES)
 	tests/fuzz/run.sh fuzz $(FUZZ_SHORT) $(FUZZ_HARNESSES)
 
-# Minimises the corpus in the tree with what build-fuzz/corpus/ found (-merge=1).
+# Adds to the corpus in the tree what build-fuzz/corpus/ found that reaches new
+# code (-merge=1: the fewest inputs that do).
 fuzz-merge: fuzz-build
 	tests/fuzz/run.sh merge 0 $(FUZZ_HARNESSES)

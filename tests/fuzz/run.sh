@@ -5,7 +5,8 @@
 #                             tests/fuzz/crashes/NAME/ once, as regression inputs
 #   run.sh fuzz SECONDS NAME...  fuzz each for SECONDS from its corpus; new inputs go to
 #                             build-fuzz/corpus/NAME/, a crash to build-fuzz/crashes/NAME/
-#   run.sh merge 0 NAME...    minimises tests/fuzz/corpus/NAME/ with build-fuzz/corpus/NAME/
+#   run.sh merge 0 NAME...    adds to tests/fuzz/corpus/NAME/ the inputs of build-fuzz/corpus/NAME/
+#                             that reach code it does not (libFuzzer's -merge=1)
 # Prints one line per harness: executions and executions per second. Exits 1 on
 # the first harness that fails, with the end of its log.
 set -u
@@ -42,10 +43,12 @@ for name in "$@"; do
         rc=$?
         ;;
     merge)
+        # the corpus here is kept whole (the seeds by their names); of the new
+        # inputs only those that reach something it does not are added
         rm -rf "build-fuzz/merged/$name"
-        mkdir -p "build-fuzz/merged/$name"
-        "$bin/$name" $common -merge=1 "build-fuzz/merged/$name" "$src/corpus/$name" \
-            "build-fuzz/corpus/$name" > "$log" 2>&1
+        mkdir -p build-fuzz/merged
+        cp -R "$src/corpus/$name" "build-fuzz/merged/$name"
+        "$bin/$name" $common -merge=1 "build-fuzz/merged/$name" "build-fuzz/corpus/$name" > "$log" 2>&1
         rc=$?
         if [ $rc -eq 0 ]; then
             rm -rf "$src/corpus/$name"
