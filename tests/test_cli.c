@@ -692,11 +692,6 @@ END_TEST
  * flags do not have it, and its own start-up files are not marked for it. */
 START_TEST(cli_is_built_hardened)
 {
-    const char *sanitize = getenv("OMNISIM_SANITIZE");
-    if (sanitize != NULL && sanitize[0] != '\0') {
-        skip_test("a sanitizer build is not hardened (_FORTIFY_SOURCE hides accesses from ASan)");
-        return;
-    }
     if (run_shell("command -v hardening-check > /dev/null 2>&1") != 0) {
         skip_test("hardening-check (Debian package devscripts) is not installed");
         return;
@@ -750,7 +745,11 @@ Suite *suite_cli(void)
     tcase_add_test(tc, signal_during_plot_leaves_no_temporary_file);
     tcase_add_test(tc, serve_log_write_failure_is_reported_at_once);
     tcase_add_test(tc, serve_log_on_a_full_disk_holds_the_lines_counted);
-    tcase_add_test(tc, cli_is_built_hardened);
+    /* The hardening is a property of the plain builds (double, float, fixed): a
+     * sanitizer build leaves _FORTIFY_SOURCE out, as it hides accesses from ASan. */
+    const char *sanitize = getenv("OMNISIM_SANITIZE");
+    if (sanitize == NULL || sanitize[0] == '\0')
+        tcase_add_test(tc, cli_is_built_hardened);
     suite_add_tcase(s, tc);
     return s;
 }
