@@ -37,7 +37,9 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     (void)argc;
     (void)argv;
     char err[256];
-    server = tcp_server_open("127.0.0.1:0", "can0", MAX_CLIENTS, QUEUE_BYTES, err, sizeof err);
+    /* no time limits: an input is one burst, and wall time must not decide what happens */
+    const tcp_limits limits = {MAX_CLIENTS, QUEUE_BYTES, 0, 0};
+    server = tcp_server_open("127.0.0.1:0", "can0", &limits, err, sizeof err);
     if (server == NULL)
         return 1;
     const char *a = tcp_server_address(server); /* "127.0.0.1:PORT" */
