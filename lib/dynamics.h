@@ -10,7 +10,7 @@
  *                     once by model.c's static_loads), or dynamic (with the
  *                     load transfer of dynamic_loads)
  *   traction_force    "Contact and friction": F_i = -mu(s_i) N_i, on the body
- *   drive_train       "Drive train": driver limits, armature,
+ *   drive_train       "Drive train": driver modes and limits, armature,
  *                     gearbox, the wheel's J dw/dt
  *   rigid_body        "Rigid body": accelerations in the rotating frame L,
  *                     pose rates in W
@@ -170,13 +170,17 @@ OMNI_KERNEL omni_real traction_force(const omni_model *restrict m, int i, omni_e
 }
 
 /* Drive train, wheel i with held voltage u[i] and
- * traction F. The driver: the supply limit, then the current limit, which
- * lowers U; disabled, the terminals are open and U is the back-EMF. The
- * armature: with inductance the current is a state, L_a dI/dt = U - k_e G w
- * - R_a I; without, it follows U, I = (U - k_e G w) / R_a. The gearbox and
- * the wheel: J dw/dt = eta G k_t I - r F - b w; the motor shaft turns at
- * G w. Then the wheel's powers. (R = R_a and emf_k = k_e G from the caller,
- * read once per evaluation.) */
+ * traction F, its driver in the wheel's effective mode (omni_drive_of).
+ * Speed mode: the held voltage, then the supply limit, then the current
+ * limit, which lowers U. Off: the terminals are open and U is the back-EMF.
+ * Current mode: an ideal current loop, U = k_e G w + R_a I_set with I_set
+ * clamped to the current limit, then to the supply. The armature: with
+ * inductance the current is a state, L_a dI/dt = U - k_e G w - R_a I (open
+ * terminals: the left-hand side's U - k_e G w is 0); without, it follows U,
+ * I = (U - k_e G w) / R_a, which in current mode is I_set itself while the
+ * supply allows it. The gearbox and the wheel: J dw/dt = eta G k_t I - r F
+ * - b w; the motor shaft turns at G w. Then the wheel's powers. (R = R_a and
+ * emf_k = k_e G from the caller, read once per evaluation.) */
 OMNI_KERNEL void drive_train(const omni_model *restrict m, int i, const omni_real *restrict y,
                              const omni_real *restrict u, const omni_inputs *restrict in, omni_real F, omni_real R,
                              omni_real emf_k, omni_shape shape, omni_eval *restrict aux, omni_real *restrict dy,
@@ -184,14 +188,34 @@ OMNI_KERNEL void drive_train(const omni_model *restrict m, int i, const omni_rea
 {
     const omni_params *p = &m->p;
     const omni_wheel_derived *d = &m->wd[i];
-    const int n = shape.n;
+    const int n = shape.n, mode = omni_drive_of(in, i);
     const omni_real wheel = y[Y_WHEEL + i], emf = OMNI_MUL(emf_k, wheel);
-    omni_real U = omni_clamp(u[i], -p->supply, p->supply), du_dw = OMNI_R(0.0), I;
-    if (!in->enabled) {
+    /* over_emf: U - k_e G w, what drives the armature current */
+    omni_real U, over_emf, du_dw = OMNI_R(0.0), I;
+    if (mode == OMNI_DRIVE_OFF) {
         U = emf; /* open terminals */
+        over_emf = OMNI_R(0.0);
         I = shape.inductive ? y[Y_CURRENT(n) + i] : OMNI_R(0.0);
         du_dw = emf_k;
+    } else if (mode == OMNI_DRIVE_CURRENT) {
+        omni_real I_set = in->current_set[i];
+        if (p->current_limit > OMNI_R(0.0) && (I_set > p->current_limit || I_set < -p->current_limit)) {
+            I_set = omni_clamp(I_set, -p->current_limit, p->current_limit);
+            *flags |= OMNI_FLAG_CURRENT_LIMITED;
+        }
+        over_emf = OMNI_MUL(R, I_set);
+        U = emf + over_emf;
+        du_dw = emf_k;
+        int saturated = U > p->supply || U < -p->supply;
+        if (saturated) {
+            U = omni_clamp(U, -p->supply, p->supply);
+            over_emf = U - emf;
+            du_dw = OMNI_R(0.0);
+            *flags |= OMNI_FLAG_SATURATED;
+        }
+        I = shape.inductive ? y[Y_CURRENT(n) + i] : (saturated ? OMNI_MUL(over_emf, m->inv_resistance) : I_set);
     } else {
+        U = omni_clamp(u[i], -p->supply, p->supply);
         if (p->current_limit > OMNI_R(0.0)) {
             omni_real lo = emf - OMNI_MUL(R, p->current_limit), hi = emf + OMNI_MUL(R, p->current_limit);
             if (U < lo || U > hi) {
@@ -204,15 +228,16 @@ OMNI_KERNEL void drive_train(const omni_model *restrict m, int i, const omni_rea
                 du_dw = OMNI_R(0.0);
             }
         }
-        I = shape.inductive ? y[Y_CURRENT(n) + i] : OMNI_MUL(U - emf, m->inv_resistance);
+        over_emf = U - emf;
+        I = shape.inductive ? y[Y_CURRENT(n) + i] : OMNI_MUL(over_emf, m->inv_resistance);
     }
     aux->voltage[i] = U;
     aux->current[i] = I;
-    aux->du_dw[i] = du_dw; /* d U / d w of the limit that acts */
+    aux->du_dw[i] = du_dw; /* d U / d w of the driver's mode and the limit that acts */
 
     dy[Y_WHEEL + i] = OMNI_MUL(d->dw_di, I) - OMNI_MUL(d->dw_df, F) - OMNI_MUL(d->dw_dw, wheel);
     if (shape.inductive)
-        dy[Y_CURRENT(n) + i] = OMNI_MUL((in->enabled ? U - emf : OMNI_R(0.0)) - OMNI_MUL(R, I), m->inv_inductance);
+        dy[Y_CURRENT(n) + i] = OMNI_MUL(over_emf - OMNI_MUL(R, I), m->inv_inductance);
     else
         dy[Y_CURRENT(n) + i] = OMNI_R(0.0);
     dy[Y_ANGLE(n) + i] = OMNI_MUL(p->gear_ratio, wheel);

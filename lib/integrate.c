@@ -169,13 +169,14 @@ omni_heading_trig omni_state_trig(const omni_state *s)
 #define ROS2_W_DRIFT OMNI_R(0.02)
 
 /* Whether the cached W still serves at g = gamma h with the signals aux at
- * the substep's start: the same g and drive regime, and no wheel's entry of
+ * the substep's start: the same g, the same effective drive mode of every
+ * wheel (drives: omni_drive_key) and driver regime, and no wheel's entry of
  * W, 1 - g dF/ds (r^2/J + |dir|^2 / mass), moved by more than ROS2_W_DRIFT of
  * itself; nor the rotating frame's terms by more than that of 1. */
 OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_real g, const omni_eval *aux,
-                               const omni_real *v, int enabled, omni_shape shape)
+                               const omni_real *v, uint32_t drives, omni_shape shape)
 {
-    if (!(omni_fabs(c->g - g) <= OMNI_MUL(OMNI_R(1e-12), g)) || c->enabled != enabled ||
+    if (!(omni_fabs(c->g - g) <= OMNI_MUL(OMNI_R(1e-12), g)) || c->drives != drives ||
         c->model_key != m->jacobian_key)
         return 0;
     for (int a = 0; a < 3; a++)
@@ -192,7 +193,7 @@ OMNI_KERNEL int w_still_serves(const omni_model *m, const omni_w_cache *c, omni_
 }
 
 static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const omni_real *y, const omni_inputs *in,
-                       const omni_eval *aux)
+                       uint32_t drives, const omni_eval *aux)
 {
     omni_jacobian jac;
     omni_jacobian_eval(m, y, in, aux, &jac);
@@ -200,7 +201,7 @@ static void w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const 
     c->factorizations++;
     c->g = g;
     c->model_key = m->jacobian_key;
-    c->enabled = in->enabled;
+    c->drives = drives;
     for (int a = 0; a < 3; a++)
         c->vel[a] = y[Y_VEL + a];
     c->vel_drift = OMNI_DIV(ROS2_W_DRIFT, g);
@@ -290,8 +291,9 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     omni_eval *aux = first != NULL ? first : &own; /* the caller's, when it wants them */
 
     rhs_kernel(m, y, t.c, t.s, u, in, k1, aux, NULL, shape);
-    if (!w_still_serves(m, cache, g, aux, &y[Y_VEL], in->enabled, shape))
-        w_refactor(m, cache, g, y, in, aux);
+    const uint32_t drives = omni_drive_key(in, n);
+    if (!w_still_serves(m, cache, g, aux, &y[Y_VEL], drives, shape))
+        w_refactor(m, cache, g, y, in, drives, aux);
     /* W is I minus a small multiple of a Jacobian with a non-positive
      * dominant part; a singular W means h is absurd for the model. */
     const int invertible = cache->invertible;

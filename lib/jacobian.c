@@ -37,8 +37,11 @@ void omni_jacobian_eval(const omni_model *restrict m, const omni_real *restrict 
             jac->wheel_body[i][a] = OMNI_MUL(D, d->jwb[a]);
         }
         /* The wheel's own entries; without inductance the current follows
-         * the voltage, I = (U - emf) / R, and folds into d(dw/dt)/dw. */
-        const omni_real dU = in->enabled ? aux->du_dw[i] - emf_k : OMNI_R(0.0);
+         * the voltage, I = (U - emf) / R, and folds into d(dw/dt)/dw. dU is
+         * d(U - emf)/dw: 0 with open terminals (off) and wherever the driver
+         * moves U with the back-EMF (a current loop or limit that acts),
+         * -emf_k where U is held (the controller's voltage, the supply). */
+        const omni_real dU = omni_drive_of(in, i) != OMNI_DRIVE_OFF ? aux->du_dw[i] - emf_k : OMNI_R(0.0);
         const omni_real ww = OMNI_MUL(D, d->jww) - d->dw_dw;
         if (inductive) {
             jac->ww[i] = ww;

@@ -44,6 +44,23 @@ static inline omni_shape omni_shape_of(const omni_model *m)
     return s;
 }
 
+/* The effective enum omni_drive of wheel i: OFF when the inputs disable every
+ * driver, the wheel's own mode otherwise (omni_control refuses an unknown one). */
+static inline int omni_drive_of(const omni_inputs *in, int i)
+{
+    return in->enabled ? (int)in->drive[i] : OMNI_DRIVE_OFF;
+}
+
+/* The effective modes of n wheels, two bits a wheel (wheel i at bit 2 i):
+ * what the integrator's cached W was factored for (omni_w_cache.drives). */
+static inline uint32_t omni_drive_key(const omni_inputs *in, int n)
+{
+    uint32_t key = 0u;
+    for (int i = 0; i < n; i++)
+        key |= (uint32_t)omni_drive_of(in, i) << (2 * i);
+    return key;
+}
+
 /* Size of the velocity block (the stiff part, with a Jacobian). */
 static inline int omni_block_size(const omni_model *m)
 {

@@ -51,6 +51,8 @@ static int bounded(omni_real x, omni_real bound)
 }
 
 
+/* The inputs fit the model: a known frame, a known drive mode of every wheel
+ * (whether or not the drivers are enabled), finite numbers. */
 static int inputs_finite(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
@@ -58,10 +60,13 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
     /* One poison accumulator, not a branch per value (the branch on it is
      * predicted). */
     omni_real bad = omni_poison(omni_poison(omni_poison(OMNI_R(0.0), in->force[0]), in->force[1]), in->torque);
+    int unknown_drive = 0;
     const int count = m->n > 3 ? m->n : 3;
-    for (int i = 0; i < count; i++)
-        bad = omni_poison(omni_poison(bad, in->setpoint[i]), in->voltage[i]);
-    return !omni_poisoned(bad);
+    for (int i = 0; i < count; i++) {
+        bad = omni_poison(omni_poison(omni_poison(bad, in->setpoint[i]), in->voltage[i]), in->current_set[i]);
+        unknown_drive |= in->drive[i] > OMNI_DRIVE_CURRENT;
+    }
+    return !omni_poisoned(bad) && !unknown_drive;
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -110,8 +115,11 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
         wheel_set[i] = in->frame == OMNI_FRAME_LOCAL ? rolling_wheel_speed(&m->wd[i], s->command) : s->command[i];
 
     const omni_real Tc = p->period;
-    unsigned flags = in->enabled ? OMNI_FLAG_ENABLED : 0u;
+    unsigned flags = 0u;
     for (int i = 0; i < n; i++) {
+        const int mode = omni_drive_of(in, i);
+        if (mode != OMNI_DRIVE_OFF)
+            flags |= OMNI_FLAG_ENABLED;
         s->motor_set[i] = OMNI_MUL(p->gear_ratio, wheel_set[i]);
 
         /* 1. Measure. */
@@ -126,9 +134,11 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
         omni_real previous = s->ticked ? s->motor_meas[i] : meas;
         s->motor_meas[i] = meas;
 
-        /* 2.-4. Error, controller, output held until the next tick. */
+        /* 2.-4. Error, controller, output held until the next tick; a wheel
+         * that is off or in current mode has no use for it, and its PID
+         * starts afresh when the wheel is back in speed mode. */
         omni_real u;
-        if (!in->enabled) {
+        if (mode != OMNI_DRIVE_SPEED) {
             u = OMNI_R(0.0);
             s->integral[i] = OMNI_R(0.0);
             s->deriv[i] = OMNI_R(0.0);

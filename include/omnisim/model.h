@@ -75,14 +75,24 @@ enum omni_controller_type {
     OMNI_CONTROLLER_NONE = 2       /* terminal voltages come from omni_inputs.voltage */
 };
 
+/* How the driver of one wheel drives its motor (omni_inputs.drive). */
+enum omni_drive {
+    OMNI_DRIVE_SPEED = 0,  /* the controller (pid, open loop, or none with omni_inputs.voltage)
+                              sets the voltage held until the next tick */
+    OMNI_DRIVE_OFF = 1,    /* driver off: open terminals, no current, the wheel coasts */
+    OMNI_DRIVE_CURRENT = 2 /* the driver's own (ideal) current loop holds the armature
+                              current at omni_inputs.current_set, within the supply */
+};
+
 enum omni_frame {
     OMNI_FRAME_LOCAL = 0, /* set-point (vx, vy, omega) in L: m/s, m/s, rad/s */
     OMNI_FRAME_WHEELS = 1 /* set-point is one wheel speed per wheel, rad/s (wheel side) */
 };
 
 /* Bits of omni_state.flags and omni_outputs.flags (the CAN Status flags). */
-#define OMNI_FLAG_ENABLED 0x01u         /* drive enabled (not coasting) */
-#define OMNI_FLAG_SATURATED 0x02u       /* some controller output hit the supply */
+#define OMNI_FLAG_ENABLED 0x01u         /* some wheel is driven (not OMNI_DRIVE_OFF) */
+#define OMNI_FLAG_SATURATED 0x02u       /* some controller output, or some current-mode
+                                           driver's voltage, hit the supply */
 #define OMNI_FLAG_SLIPPING 0x04u        /* some wheel beyond the friction peak's knee */
 #define OMNI_FLAG_CURRENT_LIMITED 0x08u /* some driver is limiting its current */
 
@@ -265,7 +275,8 @@ typedef struct {
     omni_real vel_drift;                  /* how far it may move with this W */
     uint32_t model_key;                   /* omni_model.jacobian_key of the model then */
     uint32_t factorizations;              /* times W was factored since reset (diagnostic) */
-    int enabled;                          /* the drivers were enabled */
+    uint32_t drives;                      /* each wheel's effective enum omni_drive then,
+                                             two bits a wheel (wheel i at bit 2 i) */
     int invertible;                       /* W was invertible */
 } omni_w_cache; /* (no padding: whole states compare bytewise) */
 
@@ -317,16 +328,35 @@ void omni_reset(const omni_model *m, omni_state *s);
 
 /* ---- inputs: what the world and the higher-level software provide --------- */
 
+/* Each wheel's driver runs in the mode drive[i] (enum omni_drive); enabled = 0
+ * turns every driver off whatever drive[] says. The effective mode of wheel i
+ * is OMNI_DRIVE_OFF if !enabled, drive[i] otherwise:
+ *   SPEED    the voltage is the controller's (controller_type), held from the
+ *            tick, then limited by the driver (supply, current_limit);
+ *   OFF      open terminals: no current, no motor torque, the wheel coasts
+ *            (with inductance the current decays with L_a/R_a); the controller
+ *            does not run for the wheel and its PID state is reset to 0;
+ *   CURRENT  an ideal current loop: at every evaluation of the dynamics
+ *            U = k_e w_m + R_a I_set, clamped to +-supply, with I_set =
+ *            current_set[i] clamped first to +-current_limit (if > 0). Without
+ *            inductance I = I_set exactly while the supply allows it; with
+ *            inductance I follows I_set with the time constant L_a/R_a. The
+ *            controller does not run for the wheel (PID state reset to 0). */
 typedef struct {
     int frame;                           /* enum omni_frame of setpoint[] */
     omni_real setpoint[OMNI_MAX_WHEELS]; /* local: vx, vy, omega; wheels: rad/s each */
     omni_real voltage[OMNI_MAX_WHEELS];  /* V, terminal voltages (controller "none") */
+    omni_real current_set[OMNI_MAX_WHEELS]; /* A, armature current set-point of an
+                                               OMNI_DRIVE_CURRENT wheel (positive drives
+                                               the wheel forward, as omni_outputs.current) */
     omni_real force[2];  /* N, external force on the body, in L */
     omni_real torque;    /* N m, external torque about the vertical axis */
-    int enabled;         /* 0: drive disabled, motors coast (open terminals) */
+    int enabled;         /* 0: every driver off, motors coast (open terminals) */
+    unsigned char drive[OMNI_MAX_WHEELS]; /* enum omni_drive of each wheel */
 } omni_inputs;
 
-/* Zero set-point in the local frame, zero voltages and forces, drive enabled. */
+/* Zero set-point in the local frame, zero voltages, current set-points and
+ * forces, drives enabled, every wheel in OMNI_DRIVE_SPEED. */
 #define omni_inputs_init OMNI_ABI(omni_inputs_init)
 void omni_inputs_init(const omni_model *m, omni_inputs *in);
 
@@ -354,13 +384,16 @@ typedef struct {
 
 /* Runs the controller tick if one is due at the state's time (every
  * steps_per_tick steps, the first at t = 0): ramps the set-point, reads the
- * encoders, computes the voltages to hold until the next tick. Returns
- * OMNI_ERR_INPUT (and leaves the state as it was) for a non-finite input. */
+ * encoders, computes the voltages to hold until the next tick (0 for a wheel
+ * that is OFF or in CURRENT mode). Returns OMNI_ERR_INPUT (and leaves the state
+ * as it was) for a non-finite input, an unknown frame or an unknown drive mode
+ * of one of the model's wheels. */
 #define omni_control OMNI_ABI(omni_control)
 int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in);
 
-/* Advances the state by one dt with the held voltages and the inputs' forces.
- * Returns OMNI_ERR_DIVERGED if the new state is non-finite or absurd (then
+/* Advances the state by one dt with the held voltages, the inputs' drive
+ * modes and current set-points, and their forces. Returns OMNI_ERR_INPUT for
+ * inputs that omni_control refuses (the state unchanged), OMNI_ERR_DIVERGED if the new state is non-finite or absurd (then
  * the state keeps its last good value; only the integrator's bookkeeping,
  * w_cache and substep, may have moved). */
 #define omni_advance OMNI_ABI(omni_advance)

@@ -12,7 +12,7 @@
  * that a different number type changes this header and nothing else.
  *
  * Public function names are remapped per number type and layout version
- * (omni_step becomes omni_step_d3 or omni_step_f3), so a header and a library
+ * (omni_step becomes omni_step_d4 or omni_step_f4), so a header and a library
  * of different builds, or of versions whose structs differ, fail to link
  * instead of running wrongly.
  */
@@ -24,7 +24,7 @@
 
 /* Bumped whenever a public struct's layout or a public function's
  * parameters change: it is part of every exported name. */
-#define OMNI_ABI_VERSION 3
+#define OMNI_ABI_VERSION 4
 /* (the type letter is pasted at once, so that no macro named d or f can
  * change it; the version goes through one level, to be expanded first) */
 #define OMNI_ABI_CAT(name, version) OMNI_ABI_CAT_(name, version)
