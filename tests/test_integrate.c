@@ -197,6 +197,42 @@ START_TEST(w_is_factored_again_for_another_model)
 }
 END_TEST
 
+START_TEST(w_is_factored_again_when_a_drive_changes_mode)
+{
+    /* The cached W is keyed on each wheel's effective drive mode: switching
+     * the idling wheel 3 of a steady run from speed to off, from off to
+     * current mode and back to speed factors W again each time, even where
+     * the driver's dU/dw is the same in both modes (off and an unclamped
+     * current loop both move U with the back-EMF); disabling every driver
+     * does too. Between the switches, W is kept. */
+    omni_params p;
+    omni_model m;
+    omni_state s;
+    omni_inputs in;
+    paper_params(&p);
+    p.cpr = 0; /* no encoder chatter: a steady run is steady */
+    start_at_rest(&m, &p, &s, &in);
+    in.setpoint[0] = OMNI_R(1.0);
+    for (int k = 0; k < 2000; k++)
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    const int modes[4] = {OMNI_DRIVE_OFF, OMNI_DRIVE_CURRENT, OMNI_DRIVE_SPEED, -1};
+    for (int c = 0; c < 4; c++) {
+        uint32_t before = s.w_cache.factorizations;
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+        ck_assert_uint_eq(s.w_cache.factorizations, before);
+        if (modes[c] < 0)
+            in.enabled = 0;
+        else
+            in.drive[2] = (unsigned char)modes[c];
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+        ck_assert_msg(s.w_cache.factorizations == before + 1, "switch %d: W factored %u times, not once", c,
+                      (unsigned)(s.w_cache.factorizations - before));
+        for (int k = 0; k < 20; k++) /* settle again */
+            ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    }
+}
+END_TEST
+
 START_TEST(carried_heading_trig_keeps_unit_length_in_a_long_turn)
 {
     /* The step turns the heading's cos and sin from step to step; in a
@@ -305,6 +341,7 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, advance_observed_matches_observe_then_advance);
     tcase_add_test(tc, non_finite_state_ends_the_step_as_diverged);
     tcase_add_test(tc, w_is_factored_again_for_another_model);
+    tcase_add_test(tc, w_is_factored_again_when_a_drive_changes_mode);
     tcase_add_test(tc, carried_heading_trig_keeps_unit_length_in_a_long_turn);
     suite_add_tcase(s, tc);
     return s;

@@ -125,28 +125,75 @@ START_TEST(lifted_wheel_keeps_total_load)
 }
 END_TEST
 
+/* The drive regimes the Jacobian is checked in, one set of inputs each, and
+ * the limit flags the evaluation must report (so that the regime is the one
+ * named: at the held voltages 5, -3, 2 V and the state of the test the
+ * wheels' back-EMFs are -5.4, 9.6 and -1.2 V, R_a I_max is 0.3 V). */
+typedef struct {
+    const char *name;
+    int enabled;
+    unsigned char drive[3];
+    double current_set[3]; /* A */
+    double current_limit;  /* A */
+    unsigned flags;        /* OMNI_FLAG_SATURATED, OMNI_FLAG_CURRENT_LIMITED */
+} drive_case;
+
+static const drive_case drive_cases[] = {
+    {"speed", 1, {OMNI_DRIVE_SPEED, OMNI_DRIVE_SPEED, OMNI_DRIVE_SPEED}, {0, 0, 0}, 0.0, 0u},
+    {"off, current, speed", 1, {OMNI_DRIVE_OFF, OMNI_DRIVE_CURRENT, OMNI_DRIVE_SPEED}, {0, 3, 0}, 0.0, 0u},
+    {"current at the supply, current, off", 1, {OMNI_DRIVE_CURRENT, OMNI_DRIVE_CURRENT, OMNI_DRIVE_OFF},
+     {500, -2, 0}, 0.0, OMNI_FLAG_SATURATED},
+    {"speed and current at the current limit", 1, {OMNI_DRIVE_SPEED, OMNI_DRIVE_SPEED, OMNI_DRIVE_CURRENT},
+     {0, 0, 3}, 1.0, OMNI_FLAG_CURRENT_LIMITED},
+    {"disabled", 0, {OMNI_DRIVE_CURRENT, OMNI_DRIVE_SPEED, OMNI_DRIVE_CURRENT}, {1, 0, 1}, 0.0, 0u},
+};
+
+static void set_drive_case(const drive_case *c, omni_inputs *in)
+{
+    in->enabled = c->enabled;
+    for (int i = 0; i < 3; i++) {
+        in->drive[i] = c->drive[i];
+        in->current_set[i] = omni_from_double(c->current_set[i]);
+    }
+}
+
 START_TEST(jacobian_matches_finite_differences)
 {
-    for (int inductive = 0; inductive < 2; inductive++) {
+    const int cases = (int)(sizeof drive_cases / sizeof drive_cases[0]);
+    for (int run = 0; run < 2 * cases; run++) {
+        const int inductive = run / cases;
+        const drive_case *dc = &drive_cases[run % cases];
         omni_params p;
         omni_model m;
         paper_params(&p);
         p.inductance = omni_from_double(inductive ? 8.2e-5 : 0.0);
         p.roller_damping = OMNI_R(2.0);
         p.wheel[0].damping = OMNI_R(0.01);
+        p.current_limit = omni_from_double(dc->current_limit);
         make_model(&m, &p);
         omni_inputs in;
         omni_inputs_init(&m, &in);
+        set_drive_case(dc, &in);
         omni_real y[Y_MAX], dy[Y_MAX], dy2[Y_MAX], jac[Z_MAX * Z_MAX];
         omni_jacobian structured;
         omni_eval aux;
         /* Small slips: there the chord slope the integrator uses equals the tangent.
          * In float a one-sided difference cannot resolve these sums of large,
          * cancelling terms: there the slips are a few cm/s (smaller slopes) and
-         * the difference is central, over a wider step. */
+         * the difference is central, over a wider step. With inductance the
+         * currents are set to values on both sides of what the drivers aim at. */
         double vel[3] = {1.2, 0.3, 0.7}, slip[3] = {TOL(1e-6, 2e-2), TOL(-2e-6, -3e-2), TOL(3e-6, 4e-2)};
         double u[3] = {5, -3, 2};
-        evaluate(&m, vel, slip, u, &in, y, dy, &aux, &structured);
+        const omni_real volts[OMNI_MAX_WHEELS] = {OMNI_R(5), OMNI_R(-3), OMNI_R(2)};
+        evaluate(&m, vel, slip, u, &in, y, dy, &aux, NULL);
+        if (inductive) {
+            y[Y_CURRENT(3)] = OMNI_R(4.0);
+            y[Y_CURRENT(3) + 1] = OMNI_R(-1.0);
+            y[Y_CURRENT(3) + 2] = OMNI_R(0.5);
+        }
+        omni_rhs(&m, y, volts, &in, dy, &aux, &structured);
+        ck_assert_msg((aux.flags & (OMNI_FLAG_SATURATED | OMNI_FLAG_CURRENT_LIMITED)) == dc->flags,
+                      "%s: the limits that act are %#x, not %#x", dc->name, aux.flags, dc->flags);
         omni_jacobian_dense(&m, &structured, jac);
         const int d = omni_block_size(&m);
         for (int c = 0; c < d; c++) {
@@ -157,16 +204,16 @@ START_TEST(jacobian_matches_finite_differences)
             }
             double h = TOL(1e-7, 1e-3);
             yy[Y_VEL + c] += omni_from_double(h);
-            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){OMNI_R(5), OMNI_R(-3), OMNI_R(2)}, &in, dy2, &aux, NULL);
+            omni_rhs(&m, yy, volts, &in, dy2, &aux, NULL);
 #if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
             yy[Y_VEL + c] = y[Y_VEL + c] - omni_from_double(h);
-            omni_rhs(&m, yy, (omni_real[OMNI_MAX_WHEELS]){OMNI_R(5), OMNI_R(-3), OMNI_R(2)}, &in, base, &aux, NULL);
+            omni_rhs(&m, yy, volts, &in, base, &aux, NULL);
             h = 2.0 * h;
 #endif
             for (int r = 0; r < d; r++) {
                 double fd = omni_to_double(dy2[Y_VEL + r] - base[Y_VEL + r]) / h;
                 ck_assert_msg(fabs(fd - omni_to_double(jac[r * d + c])) <= TOL(2e-3, 1e-2) * (1.0 + fabs(fd)),
-                              "La %d: d f%d / d z%d = %g, finite difference %g", inductive, r, c,
+                              "%s, La %d: d f%d / d z%d = %g, finite difference %g", dc->name, inductive, r, c,
                               omni_to_double(jac[r * d + c]), fd);
             }
         }

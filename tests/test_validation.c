@@ -166,12 +166,22 @@ START_TEST(case7_determinism)
 }
 END_TEST
 
+/* Per-wheel drive modes for an energy run: drive[0] for the first second,
+ * drive[1] for the second; current set-points of the current-mode wheels;
+ * whether some current loop must have met the supply. */
+typedef struct {
+    unsigned char drive[2][3];
+    double current_set[3]; /* A */
+    int at_supply;
+} energy_drives;
+
 /* 8. Energy: electrical = copper + gear + bearing + slip + change of kinetic
  * energy (+ the inductor's), to integration accuracy: 1e-6 of the electrical
  * energy with RK4 at 0.1 ms, 1e-3 with the default integrator at 1 ms. In
  * float the RK4 runs add 20 000 to 200 000 increments to sums of about 100 J
- * (an ulp of 7.6e-6 J), so there the RK4 tolerance is 1e-4. */
-static void energy_case(int integrator, double dt, double inductance, double tol)
+ * (an ulp of 7.6e-6 J), so there the RK4 tolerance is 1e-4. drives: NULL for
+ * every wheel in speed mode. */
+static void energy_case(int integrator, double dt, double inductance, double tol, const energy_drives *drives)
 {
     omni_params p;
     omni_model m;
@@ -188,8 +198,22 @@ static void energy_case(int integrator, double dt, double inductance, double tol
     in.setpoint[0] = OMNI_R(2.0);
     in.setpoint[2] = OMNI_R(1.0);
     long steps = lround(2.0 / dt);
-    for (long k = 0; k < steps; k++)
-        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    int at_supply = 0;
+    omni_outputs out;
+    for (long k = 0; k < steps; k++) {
+        if (drives != NULL)
+            for (int i = 0; i < 3; i++) {
+                in.drive[i] = drives->drive[2 * k >= steps][i];
+                in.current_set[i] = omni_from_double(drives->current_set[i]);
+            }
+        ck_assert_int_eq(omni_control(&m, &s, &in), OMNI_OK);
+        ck_assert_int_eq(omni_advance_observed(&m, &s, &in, &out), OMNI_OK);
+        for (int i = 0; i < 3; i++)
+            if (in.drive[i] == OMNI_DRIVE_CURRENT && omni_fabs(out.voltage[i]) >= p.supply)
+                at_supply = 1;
+    }
+    if (drives != NULL)
+        ck_assert_int_eq(at_supply, drives->at_supply);
     double vx = omni_to_double(s.vel[0]), vy = omni_to_double(s.vel[1]), wz = omni_to_double(s.vel[2]);
     double ke = 0.5 * omni_to_double(p.mass) * (vx * vx + vy * vy) + 0.5 * omni_to_double(p.inertia) * wz * wz;
     for (int i = 0; i < 3; i++)
@@ -208,10 +232,37 @@ static void energy_case(int integrator, double dt, double inductance, double tol
 
 START_TEST(case8_energy_balance)
 {
-    energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, TOL(1e-6, 1e-4));
-    energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, TOL(1e-6, 1e-4));
-    energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 0.0, 1e-3);
-    energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 8.2e-5, 1e-3);
+    energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, TOL(1e-6, 1e-4), NULL);
+    energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, TOL(1e-6, 1e-4), NULL);
+    energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 0.0, 1e-3, NULL);
+    energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 8.2e-5, 1e-3, NULL);
+}
+END_TEST
+
+/* The same balance with the wheels' drivers in the other modes: a current
+ * loop within the supply and one against it, wheels switched off mid-run
+ * (with inductance their current then decays through the balance's copper
+ * term), back-driven wheels. Measured: 3e-10 with RK4; with the default
+ * integrator up to 6e-4 (mixed, with inductance: the remaining controllers'
+ * encoder chatter kicks the inductive currents at every tick, each kick a
+ * 0.27 ms transient within a 1 ms step; 7e-5 with an ideal encoder). */
+START_TEST(case8_energy_balance_in_each_drive_mode)
+{
+    static const energy_drives mixed = {
+        {{OMNI_DRIVE_SPEED, OMNI_DRIVE_SPEED, OMNI_DRIVE_CURRENT}, {OMNI_DRIVE_OFF, OMNI_DRIVE_SPEED, OMNI_DRIVE_CURRENT}},
+        {0.0, 0.0, 1.5},
+        0};
+    static const energy_drives hard = {
+        {{OMNI_DRIVE_CURRENT, OMNI_DRIVE_CURRENT, OMNI_DRIVE_SPEED}, {OMNI_DRIVE_CURRENT, OMNI_DRIVE_OFF, OMNI_DRIVE_OFF}},
+        {40.0, -30.0, 0.0},
+        1};
+    const energy_drives *cases[2] = {&mixed, &hard};
+    for (int c = 0; c < 2; c++) {
+        energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, TOL(1e-6, 1e-4), cases[c]);
+        energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, TOL(1e-6, 1e-4), cases[c]);
+        energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 0.0, 1e-3, cases[c]);
+        energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 8.2e-5, 1e-3, cases[c]);
+    }
 }
 END_TEST
 
@@ -227,6 +278,7 @@ Suite *suite_validation(void)
     tcase_add_test(tc, case5_mirror_symmetry);
     tcase_add_test(tc, case7_determinism);
     tcase_add_test(tc, case8_energy_balance);
+    tcase_add_test(tc, case8_energy_balance_in_each_drive_mode);
     suite_add_tcase(s, tc);
     return s;
 }
