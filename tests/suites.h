@@ -24,6 +24,7 @@
     X(sweep)                   \
     X(numfmt)                  \
     X(can)                     \
+    X(canopen)                 \
     X(serve)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);

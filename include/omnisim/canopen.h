@@ -124,6 +124,8 @@ typedef struct {
     uint8_t access;       /* enum omni_co_access */
     uint8_t pdo;          /* OMNI_CO_MAP_* it may be mapped into */
     uint8_t node_relative;/* the default is $NODEID plus default_value */
+    uint8_t from_model;   /* the default comes from the scenario (rated current and
+                             torque, encoder increments): read it from a drive */
     const char *name;     /* the entry's name (for sub 0 of an array or record: the object's) */
     const char *unit;     /* "rpm", "ms", "" */
     int64_t low, high;    /* the range a write must lie in */
@@ -199,6 +201,9 @@ typedef struct {
     omni_real gear_ratio;       /* motor turns per wheel turn */
     omni_real kt;               /* N m/A */
     omni_real dt;               /* s, one model step */
+    omni_real supply;           /* V, the driver's limit */
+    omni_real current_limit;    /* A, 0: none */
+    uint32_t rated_current_default, rated_torque_default, increments_default;
     uint64_t sync_timeout_us;   /* no SYNC for this long in CSV/CST faults; 0: off */
 
     /* States. */
@@ -208,8 +213,7 @@ typedef struct {
     uint8_t target_reached;     /* statusword bit 10 */
     uint8_t limit_active;       /* statusword bit 11 */
     omni_real demand;           /* rpm, the ramped velocity demand */
-    uint64_t in_window_since_us;
-    int in_window;
+    uint64_t in_window_steps;   /* steps the velocity has been within the window */
 
     /* Time keeping, in the caller's microseconds. */
     uint64_t now_us;            /* of the last call that gave a time */
@@ -309,6 +313,19 @@ void omni_co_drive_tick(omni_co_drive *d, uint64_t now_us, omni_co_tx *tx);
  * reaction, then FAULT, with its EMCY. */
 #define omni_co_drive_fault OMNI_ABI(omni_co_drive_fault)
 void omni_co_drive_fault(omni_co_drive *d, uint16_t code, omni_co_tx *tx);
+
+/* The value of index:sub as an SDO upload gives it (little-endian, at most
+ * OMNI_CO_SDO_BUFFER bytes, the length in *size). Returns 0 or the abort code. */
+#define omni_co_drive_upload OMNI_ABI(omni_co_drive_upload)
+uint32_t omni_co_drive_upload(const omni_co_drive *d, uint16_t index, uint8_t sub, uint8_t *buf,
+                              int *size);
+
+/* Writes index:sub as an SDO download would (same checks and effects; the
+ * frames it causes, such as an EMCY after a fault reset, go to tx). Returns 0
+ * or the abort code. */
+#define omni_co_drive_download OMNI_ABI(omni_co_drive_download)
+uint32_t omni_co_drive_download(omni_co_drive *d, uint16_t index, uint8_t sub, const uint8_t *buf,
+                                int size, omni_co_tx *tx);
 
 /* The state's name as python canopen spells it ("OPERATION ENABLED"). */
 #define omni_co_state_name OMNI_ABI(omni_co_state_name)
