@@ -167,7 +167,7 @@ static void remove_outputs(const char *dir, const char *name)
 static int simulate_to_csv(const scenario *sc, const omni_model *m, csv_writer *csv,
                            double peak_slip[], omni_state *final)
 {
-    const uint64_t every = (uint64_t)(sc->output_interval / scenario_step_seconds(&m->p) + 0.5);
+    const uint64_t every = scenario_output_every(sc, m);
     omni_outputs out = {0};
     scenario_run run;
     scenario_run_start(&run, sc, m);

@@ -27,11 +27,21 @@ static void write_header(FILE *file, int wheels)
 
 int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size)
 {
+    char path[sizeof w->final_path];
+    int length = snprintf(path, sizeof path, "%s/%s.csv", dir, name);
+    if (length < 0 || (size_t)length >= sizeof path) {
+        set_error(err, err_size, "%.200s...: path too long", path);
+        return -1;
+    }
+    return csv_open_path(w, path, wheels, err, err_size);
+}
+
+int csv_open_path(csv_writer *w, const char *path, int wheels, char *err, size_t err_size)
+{
     memset(w, 0, sizeof *w);
     w->wheels = wheels;
-    int length = snprintf(w->final_path, sizeof w->final_path, "%s/%s.csv", dir, name);
-    if (length < 0 || (size_t)length >= sizeof w->final_path) {
-        set_error(err, err_size, "%.200s...: path too long", w->final_path);
+    if (snprintf(w->final_path, sizeof w->final_path, "%s", path) >= (int)sizeof w->final_path) {
+        set_error(err, err_size, "%.200s...: path too long", path);
         return -1;
     }
     if (atomic_open(&w->out, w->final_path, err, err_size) != 0)
@@ -45,7 +55,7 @@ int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char 
 #define CSV_BODY_VALUE_(name, field, index, unit) v[n++] = omni_to_double(out->field[index]);
 #define CSV_WHEEL_VALUE_(name, header, field, unit) v[n++] = omni_to_double(out->field[i]);
 
-void csv_row(csv_writer *w, double t, const omni_outputs *out)
+int csv_row(csv_writer *w, double t, const omni_outputs *out)
 {
     double v[CSV_BODY_COUNT + CSV_WHEEL_COUNT * OMNI_MAX_WHEELS];
     size_t n = 0;
@@ -56,6 +66,7 @@ void csv_row(csv_writer *w, double t, const omni_outputs *out)
     }
     char line[sizeof v / sizeof v[0] * FORMAT_G9_MAX + 1];
     fwrite(line, 1, format_g9_row(line, v, n), w->out.file);
+    return ferror(w->out.file) ? -1 : 0;
 }
 
 int csv_commit(csv_writer *w, char *err, size_t err_size)

@@ -21,9 +21,15 @@ typedef struct {
 /* Opens dir/NAME.csv for writing under a temporary name and writes the header. */
 int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char *err, size_t err_size);
 
+/* The same for the file path (`serve --csv FILE`). */
+int csv_open_path(csv_writer *w, const char *path, int wheels, char *err, size_t err_size);
+
 /* One row: the state at t and the signals just after the controller tick at t;
- * t is the nominal time, the step count times the scenario's dt. */
-void csv_row(csv_writer *w, double t, const omni_outputs *out);
+ * t is the nominal time, the step count times the scenario's dt. Returns 0, or
+ * -1 once a write to the file has failed (the stream's error flag: rows are
+ * buffered, so a failure shows when a bufferful is written); csv_commit then
+ * fails too. */
+int csv_row(csv_writer *w, double t, const omni_outputs *out);
 
 /* Flushes, closes and renames into place; on error removes the temporary file. */
 int csv_commit(csv_writer *w, char *err, size_t err_size);

@@ -87,6 +87,10 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
  * prints with the decimal, which the rounded value recovers. */
 double scenario_step_seconds(const omni_params *p);
 
+/* The steps between two CSV rows: output.interval over the model's step, as
+ * scenario_step_seconds() gives it. */
+uint64_t scenario_output_every(const scenario *sc, const omni_model *m);
+
 /* Produces the next sample into *out (the state at t is in it). Returns
  * OMNI_OK; OMNI_ERR_INPUT if the model rejects the schedule's inputs (then
  * out is not filled); OMNI_ERR_DIVERGED if the step from t failed (out holds

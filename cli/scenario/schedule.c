@@ -125,6 +125,11 @@ double scenario_step_seconds(const omni_params *p)
 #endif
 }
 
+uint64_t scenario_output_every(const scenario *sc, const omni_model *m)
+{
+    return (uint64_t)(sc->output_interval / scenario_step_seconds(&m->p) + 0.5);
+}
+
 void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m)
 {
     r->sc = sc;

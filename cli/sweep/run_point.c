@@ -66,7 +66,7 @@ void run_point(const study *st, point_runner *w, long run, char *row, size_t siz
         }
         csv = &writer;
     }
-    const uint64_t every = (uint64_t)(sc->output_interval / scenario_step_seconds(&m->p) + 0.5);
+    const uint64_t every = scenario_output_every(sc, m);
     omni_outputs out = {0};
     omni_metrics_acc acc;
     omni_metrics_init(&acc, m, omni_from_double(sc->duration));

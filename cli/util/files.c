@@ -284,6 +284,11 @@ int atomic_open(atomic_file *a, const char *final_path, char *err, size_t err_si
         set_error(err, err_size, "%.200s...: path too long", final_path);
         return -1;
     }
+    struct stat info;
+    if (stat(final_path, &info) == 0 && S_ISDIR(info.st_mode)) { /* the rename would fail at the end */
+        set_error(err, err_size, "%s: cannot create: %s", final_path, strerror(EISDIR));
+        return -1;
+    }
     int fd = temp_create(final_path, a->temp_path, sizeof a->temp_path);
     if (fd >= 0 && (a->file = fdopen(fd, "w")) == NULL)
         close(fd);

@@ -66,7 +66,8 @@ typedef struct {
 } atomic_file;
 
 /* Opens the temporary file of final_path for writing. Returns 0, or -1 with
- * "PATH: cannot create: REASON" in err. */
+ * "PATH: cannot create: REASON" in err (a final_path that is a folder included:
+ * the rename into place would fail). */
 int atomic_open(atomic_file *a, const char *final_path, char *err, size_t err_size);
 
 /* Flushes and closes, checking every write, then renames into place. On any
