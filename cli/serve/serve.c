@@ -21,6 +21,7 @@
 #include "serve/can_dbc.h"
 #include "serve/session.h"
 #include "util/clock.h"
+#include "util/files.h"
 #include "util/message.h"
 #include "util/options.h"
 #include "util/parse.h"
@@ -36,15 +37,17 @@
 static const char serve_usage[] =
     "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE)\n"
     "           [--clock realtime|fast|lockstep] [--speed X] [--node N] [--period S]\n"
-    "           [--timeout S] [--bus NAME] [--duration S] [--log FILE]\n"
+    "           [--timeout S] [--bus NAME] [--duration S] [--log FILE] [--csv FILE]\n"
     "           [--set SECTION.KEY=VALUE]... [--max-clients N] [--queue BYTES]\n"
     "           [--open-timeout S] [--message-timeout S]\n"
     "       omnisim serve --dbc [--node N]\n"
     "Serves the simulated robot as a CAN node (docs/serve.md). Set-points come from\n"
-    "CAN; runs until SIGINT/SIGTERM or --duration S of simulated time.\n";
+    "CAN; runs until SIGINT/SIGTERM or --duration S of simulated time. --log FILE\n"
+    "records the bus; --csv FILE the simulated truth as `omnisim run` writes its CSV,\n"
+    "put in place when the server stops normally.\n";
 
 typedef struct {
-    const char *scenario_path, *tcp_spec, *iface, *log_path, *bus;
+    const char *scenario_path, *tcp_spec, *iface, *log_path, *csv_path, *bus;
     const char *sets[MAX_SETS];
     size_t set_count;
     long node_id, max_clients, queue_bytes;
@@ -55,7 +58,7 @@ typedef struct {
 enum {
     OPT_DBC = 1, OPT_TCP, OPT_CAN, OPT_CLOCK, OPT_SPEED, OPT_NODE, OPT_PERIOD, OPT_TIMEOUT,
     OPT_DURATION, OPT_BUS, OPT_LOG, OPT_SET, OPT_MAX_CLIENTS, OPT_QUEUE,
-    OPT_OPEN_TIMEOUT, OPT_MESSAGE_TIMEOUT
+    OPT_OPEN_TIMEOUT, OPT_MESSAGE_TIMEOUT, OPT_CSV
 };
 
 static const cli_option serve_option_table[] = {
@@ -70,6 +73,7 @@ static const cli_option serve_option_table[] = {
     {"--duration", NULL, OPT_DURATION, 1},
     {"--bus", NULL, OPT_BUS, 1},
     {"--log", NULL, OPT_LOG, 1},
+    {"--csv", NULL, OPT_CSV, 1},
     {"--set", NULL, OPT_SET, 1},
     {"--max-clients", NULL, OPT_MAX_CLIENTS, 1},
     {"--queue", NULL, OPT_QUEUE, 1},
@@ -92,6 +96,7 @@ static int take_option(serve_options *o, int id, const char *val)
     case OPT_TCP: o->tcp_spec = val; return 0;
     case OPT_CAN: o->iface = val; return 0;
     case OPT_LOG: o->log_path = val; return 0;
+    case OPT_CSV: o->csv_path = val; return 0;
     case OPT_CLOCK:
         for (int c = 0; c < 3; c++)
             if (strcmp(val, serve_clock_names[c]) == 0) {
@@ -274,6 +279,37 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
                 x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
 }
 
+/* --csv FILE: its temporary file, before the server starts. Returns 0 or the exit status. */
+static int open_record(serve_session *x, const serve_options *o)
+{
+    char err[CLI_PATH_MAX + 128];
+    if (o->csv_path == NULL)
+        return 0;
+    if (serve_record_open(&x->record, o->csv_path, &x->plant, err, sizeof err) != 0)
+        return fprintf(stderr, "omnisim serve: --csv %s\n", err), EXIT_SIM_FAILED;
+    return 0;
+}
+
+/* --csv FILE at the end: in place if the session ended normally, else removed
+ * (as `omnisim run` leaves no CSV when it fails). Returns the exit status. */
+static int close_record(serve_session *x, int status)
+{
+    serve_record *r = &x->record;
+    if (!r->open)
+        return status;
+    if (status != EXIT_DONE) {
+        serve_record_discard(r);
+        fprintf(stderr, "omnisim serve: --csv %s: not written (the session failed)\n",
+                r->csv.final_path);
+        return status;
+    }
+    if (serve_record_commit(r) != 0)
+        return EXIT_SIM_FAILED;
+    fprintf(stderr, "omnisim serve: wrote %s (%llu rows)\n", r->csv.final_path,
+            (unsigned long long)r->rows);
+    return status;
+}
+
 /* Runs the opened session to its end; returns the exit status. */
 static int serve_until_stopped(serve_session *x)
 {
@@ -292,6 +328,7 @@ static int serve_until_stopped(serve_session *x)
     int log_failed = candump_log_close(&x->log) != 0; /* its last lines written before they are counted */
     print_summary(x, monotonic_ns() - start);
     int status = x->failed || x->lost || log_failed ? EXIT_SIM_FAILED : EXIT_DONE;
+    status = close_record(x, status);
     sigprocmask(SIG_UNBLOCK, &blocked, NULL);
     return status;
 }
@@ -326,10 +363,13 @@ int cmd_serve(int argc, char **argv)
         x->end_step = (uint64_t)ceil(o.duration / x->plant.dt - 1e-9);
     }
     if (status == 0)
+        status = open_record(x, &o);
+    if (status == 0)
         status = open_bus(x, &o);
     if (status == 0)
         status = serve_until_stopped(x);
     candump_log_close(&x->log);
+    serve_record_discard(&x->record);
     serve_transport_close(&x->transport);
     serve_profile_close(&x->profile);
     free(x->fds);

@@ -37,6 +37,21 @@ static void emit(void *ctx, const omni_can_frame *f)
     x->transport.ops->send(x->transport.impl, f, us, -1);
 }
 
+/* What comes before a step from the state at time t: the [external] forces,
+ * the profile's before_step, the controller tick. Returns an omni_* code. */
+static int begin_step(serve_session *x, double t)
+{
+    serve_plant *p = &x->plant;
+    if (p->sc->external_count > 0) {
+        scenario_inputs_at(p->sc, t, &p->ext);
+        p->in.force[0] = p->ext.force[0];
+        p->in.force[1] = p->ext.force[1];
+        p->in.torque = p->ext.torque;
+    }
+    x->profile.ops->before_step(x->profile.impl, p);
+    return omni_control(&p->m, &p->s, &p->in);
+}
+
 static void run_steps(serve_session *x, uint64_t n)
 {
     serve_plant *p = &x->plant;
@@ -45,16 +60,15 @@ static void run_steps(serve_session *x, uint64_t n)
             x->done = 1;
             break;
         }
-        if (p->sc->external_count > 0) {
-            scenario_inputs_at(p->sc, (double)p->s.step * p->dt, &p->ext);
-            p->in.force[0] = p->ext.force[0];
-            p->in.force[1] = p->ext.force[1];
-            p->in.torque = p->ext.torque;
-        }
-        x->profile.ops->before_step(x->profile.impl, p);
-        int rc = omni_control(&p->m, &p->s, &p->in);
-        if (rc == OMNI_OK)
+        const double t = (double)p->s.step * p->dt;
+        int rc = begin_step(x, t);
+        if (rc == OMNI_OK && serve_record_due(&x->record, p->s.step)) {
+            omni_outputs out;
+            rc = omni_advance_observed(&p->m, &p->s, &p->in, &out);
+            serve_record_row(&x->record, t, &out);
+        } else if (rc == OMNI_OK) {
             rc = omni_advance(&p->m, &p->s, &p->in);
+        }
         if (rc != OMNI_OK) {
             x->failed = rc;
             break;
@@ -208,6 +222,22 @@ static void drain(serve_session *x)
     }
 }
 
+/* The row of the state the session stopped at, as `omnisim run` writes its
+ * last: the controller tick at that time, then the signals. */
+static void record_last_row(serve_session *x)
+{
+    serve_plant *p = &x->plant;
+    const double t = (double)p->s.step * p->dt;
+    int rc = begin_step(x, t);
+    if (rc != OMNI_OK) {
+        x->failed = rc;
+        return;
+    }
+    omni_outputs out;
+    omni_observe(&p->m, &p->s, &p->in, &out);
+    serve_record_row(&x->record, t, &out);
+}
+
 void serve_session_run(serve_session *x)
 {
     if (x->clock == SERVE_CLOCK_REALTIME)
@@ -217,4 +247,6 @@ void serve_session_run(serve_session *x)
     else
         loop_lockstep(x);
     drain(x);
+    if (x->record.open && x->failed == 0)
+        record_last_row(x);
 }

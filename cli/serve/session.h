@@ -5,7 +5,9 @@
  * Per model step: the profile's before_step (watchdog), omni_control(),
  * omni_advance(), the profile's after_step (telemetry when due). Frames that
  * arrive are applied at once to the inputs, so the next controller tick uses
- * them; in lockstep a Sync frame runs the steps it asks for. */
+ * them; in lockstep a Sync frame runs the steps it asks for. With --csv a step
+ * whose start is due for a row takes its signals from omni_advance_observed(),
+ * as `omnisim run` does, and the end state gets its row after the loop. */
 #ifndef OMNISIM_CLI_SERVE_SESSION_H
 #define OMNISIM_CLI_SERVE_SESSION_H
 
@@ -16,6 +18,7 @@
 #include "serve/candump_log.h"
 #include "serve/plant.h"
 #include "serve/profile.h"
+#include "serve/record.h"
 #include "serve/transport.h"
 
 enum { SERVE_CLOCK_REALTIME = 0, SERVE_CLOCK_FAST = 1, SERVE_CLOCK_LOCKSTEP = 2 };
@@ -28,6 +31,7 @@ typedef struct {
     serve_profile profile;
     serve_transport transport;
     candump_log log;
+    serve_record record; /* --csv */
     int clock;
     double speed;
     uint64_t end_step;
@@ -47,7 +51,8 @@ typedef struct {
 } serve_session;
 
 /* Runs the session's clock until the duration, a signal or a failure, then
- * gives clients a short while to take what is still queued. */
+ * gives clients a short while to take what is still queued; with --csv, then
+ * writes the row of the state it stopped at (the caller commits the file). */
 void serve_session_run(serve_session *x);
 
 /* The p-quantile of the realtime tick lateness, us. */
