@@ -43,18 +43,6 @@ static char *tmp_file(const char *name)
     return read_file_in(tmp, name);
 }
 
-static int count_files(const char *path)
-{
-    DIR *d = opendir(path);
-    if (d == NULL)
-        return 0;
-    int n = 0;
-    for (struct dirent *e; (e = readdir(d)) != NULL;)
-        n += e->d_name[0] != '.' || (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0);
-    closedir(d);
-    return n;
-}
-
 static const char header3[] =
     "t,x,y,heading,vx,vy,omega,"
     "w1,w1_set,slip1,force1,normal1,current1,voltage1,"
@@ -514,19 +502,6 @@ START_TEST(named_pages_exist_and_sources_carry_a_licence)
     free(unlicensed);
 }
 END_TEST
-
-/* Whether folder dir holds a hidden temporary output (".NAME.tmp-PID-K"). */
-static int has_temp_file(const char *dir)
-{
-    DIR *d = opendir(dir);
-    if (d == NULL)
-        return 0;
-    int found = 0;
-    for (struct dirent *e; (e = readdir(d)) != NULL;)
-        found |= e->d_name[0] == '.' && strstr(e->d_name, ".tmp-") != NULL;
-    closedir(d);
-    return found;
-}
 
 /* Starts "omnisim ARGV..." in a process group of its own (so that a child it runs gets the
  * signal too, as from a terminal), waits until a temporary output appears in out_dir, sends

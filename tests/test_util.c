@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 #include "test_util.h"
 
+#include <dirent.h>
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -150,4 +151,28 @@ void install_fake_program(const char *dir, const char *name, const char *body, c
     fprintf(f, "#!/bin/sh\n%s", body);
     ck_assert_int_eq(fclose(f), 0);
     ck_assert_int_eq(chmod(script, 0755), 0);
+}
+
+int count_files(const char *path)
+{
+    DIR *d = opendir(path);
+    if (d == NULL)
+        return 0;
+    int n = 0;
+    for (struct dirent *e; (e = readdir(d)) != NULL;)
+        n += e->d_name[0] != '.' || (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0);
+    closedir(d);
+    return n;
+}
+
+int has_temp_file(const char *dir)
+{
+    DIR *d = opendir(dir);
+    if (d == NULL)
+        return 0;
+    int found = 0;
+    for (struct dirent *e; (e = readdir(d)) != NULL;)
+        found |= e->d_name[0] == '.' && strstr(e->d_name, ".tmp-") != NULL;
+    closedir(d);
+    return found;
 }

@@ -49,6 +49,12 @@ void start_at_rest(omni_model *m, const omni_params *p, omni_state *s, omni_inpu
 void make_temp_dir(char *template_path);
 void remove_temp_dir(const char *path);
 
+/* The entries of a folder, hidden ones included (0 if it cannot be read). */
+int count_files(const char *path);
+
+/* Whether folder dir holds a hidden temporary output (".NAME.tmp-PID-K", util/files.h). */
+int has_temp_file(const char *dir);
+
 /* A file's bytes, NUL-terminated, in malloc'ed memory (NULL if it cannot be
  * opened); its length in *size if size is not NULL. */
 char *read_whole_file(const char *path, size_t *size);
