@@ -125,18 +125,48 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
 # The suite, then the same suite built with ASan and UBSan in its own folder,
-# then the suite against the float and the fixed-point builds (per-build
-# tolerances: tests/test_util.h), the fixed-point one under the sanitizers
-# too, then the Cortex-M images under qemu against the host builds of their
-# number types (test-mcu), then the Debian packages (test-deb).
-test: test-unit test-sanitize test-sanitize-clang test-fuzz test-float test-fixed test-sanitize-fixed test-mcu test-deb
+# then with clang's sanitizers, the fuzzing corpus replayed, the suite against
+# the float and the fixed-point builds (per-build tolerances: tests/test_util.h),
+# the fixed-point one under the sanitizers too, then the Cortex-M images under
+# qemu against the host builds of their number types (test-mcu), then the
+# Debian packages (test-deb).
+#
+# Which run covers what. Every run has every suite, with one exception: the
+# test case tagged vm (serve/socketcan: the SocketCAN backend on vcan0 in a qemu
+# VM, 4 to 5 minutes under TCG, most of a run) is in test-unit (double) and
+# test-sanitize (double, gcc's ASan and UBSan) only. The others leave it out with
+# CK_EXCLUDE_TAGS=vm (TEST_EXCLUDE_TAGS): Check then neither runs nor counts it, so
+# it is no skip, and CI=true, where a skip fails, stays as strict. What the VM adds
+# is transport_socketcan.c and the kernel's vcan, the same code whatever the number
+# type; each number type's frames are checked in every run by the C socketcand
+# clients (serve/tcp), python-can over TCP (serve/python_can) and the codec and DBC
+# suites (can), and clang's extra checks and the fixed build's UBSan see the
+# server's code through those. So:
+#   test-unit, test-sanitize                          everything, the VM included
+#   test-sanitize-clang, test-float, test-fixed,
+#   test-sanitize-fixed                               everything but the VM
+#
+# The parts run TEST_JOBS at a time (default 2, the cores CI has): each builds in
+# a folder of its own, the servers under test take free ports (port 0), the
+# python venv (tests/python/venv.sh) and the VM's kernel cache (tests/vcan/vm-run)
+# are prepared under a lock, and the two VM runs boot one single-CPU VM each. They
+# are listed longest first, so that the short ones fill in behind; -Otarget
+# prints each part's output whole when it ends.
+TEST_JOBS ?= 2
+TEST_PARTS := test-sanitize test-unit test-sanitize-clang test-sanitize-fixed test-deb test-float test-fixed \
+              test-fuzz test-mcu
+test:
+	$(MAKE) --no-print-directory -j$(TEST_JOBS) -Otarget $(TEST_PARTS)
+
+# Test cases left out of a run, by their Check tags (tests/suites.h).
+TEST_EXCLUDE_TAGS ?=
 
 # Under the sanitizers OSMesa renders on one thread (LP_NUM_THREADS=0):
 # LeakSanitizer stops every thread at exit to scan, and with llvmpipe's
 # rasterizer threads its tracer has crashed (signal 11) in a loaded run.
 test-unit: $(TEST_RUNNER) $(CLI)
 	$(if $(SANITIZE),LP_NUM_THREADS=0) OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) \
-	    OMNISIM_SANITIZE="$(SANITIZE)" $(TEST_RUNNER)
+	    OMNISIM_SANITIZE="$(SANITIZE)" CK_EXCLUDE_TAGS="$(TEST_EXCLUDE_TAGS)" $(TEST_RUNNER)
 
 test-sanitize:
 	$(MAKE) --no-print-directory BUILD=build-sanitize$(if $(filter double,$(NUM)),,-$(NUM)) OPT=-O1 \
@@ -150,25 +180,25 @@ test-sanitize:
 test-sanitize-clang:
 	$(MAKE) --no-print-directory CC=clang BUILD=build-sanitize-clang$(if $(filter double,$(NUM)),,-$(NUM)) \
 	    OPT=-O1 SANITIZE="-fsanitize=address,undefined,float-cast-overflow,pointer-overflow \
-	    -fno-sanitize-recover=all -fno-omit-frame-pointer" test-unit
+	    -fno-sanitize-recover=all -fno-omit-frame-pointer" TEST_EXCLUDE_TAGS=vm test-unit
 
 # One build of build-float/ for both test-float and test-mcu (safe under -j).
 float-build:
 	$(MAKE) --no-print-directory NUM=float BUILD=build-float build-float/omnisim build-float/tests/run-tests
 
 test-float: float-build
-	$(MAKE) --no-print-directory NUM=float BUILD=build-float test-unit
+	$(MAKE) --no-print-directory NUM=float BUILD=build-float TEST_EXCLUDE_TAGS=vm test-unit
 
 # The fixed-point build under UBSan too: its integer arithmetic must never
 # overflow (q32.h keeps 3 bits of headroom; a wrap would be undefined).
 test-sanitize-fixed:
-	$(MAKE) --no-print-directory NUM=fixed test-sanitize
+	$(MAKE) --no-print-directory NUM=fixed TEST_EXCLUDE_TAGS=vm test-sanitize
 
 fixed-build:
 	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed build-fixed/omnisim build-fixed/tests/run-tests
 
 test-fixed: fixed-build
-	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed test-unit
+	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed TEST_EXCLUDE_TAGS=vm test-unit
 
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini

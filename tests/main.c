@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* The test runner: every module's suite. Extra arguments name suites to run alone.
- * Environment: OMNISIM_CLI (the built CLI), OMNISIM_ROOT (the source tree). */
+ * Environment: OMNISIM_CLI (the built CLI), OMNISIM_ROOT (the source tree), and
+ * Check's own: CK_EXCLUDE_TAGS (test cases left out, suites.h), CK_RUN_SUITE, CK_RUN_CASE. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -48,6 +49,9 @@ int main(int argc, char **argv)
         close(fd);
         setenv("OMNISIM_SKIP_LOG", skip_log, 1);
     }
+    const char *excluded = getenv("CK_EXCLUDE_TAGS");
+    if (excluded != NULL && excluded[strspn(excluded, " ")] != '\0')
+        printf("Test cases tagged %s are not run here (CK_EXCLUDE_TAGS; suites.h)\n", excluded);
     srunner_run_all(runner, CK_NORMAL);
     int failed = srunner_ntests_failed(runner), run = srunner_ntests_run(runner);
     srunner_free(runner);

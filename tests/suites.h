@@ -1,5 +1,10 @@
 /* SPDX-License-Identifier: MIT */
-/* One Check suite per module; tests/main.c runs them all. */
+/* One Check suite per module; tests/main.c runs them all.
+ *
+ * Tags (tcase_set_tags): "vm" marks the test case that boots the qemu VM
+ * (serve/socketcan, minutes under TCG). CK_EXCLUDE_TAGS=vm leaves it out of a
+ * run: not run and not counted, so not a skip either; the Makefile's test
+ * comment says which runs do that and why. */
 #ifndef OMNISIM_TEST_SUITES_H
 #define OMNISIM_TEST_SUITES_H
 

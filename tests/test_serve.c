@@ -762,6 +762,7 @@ Suite *suite_serve(void)
     tcase_set_timeout(tc, 500);
     suite_add_tcase(s, tc);
     tc = tcase_create("socketcan");
+    tcase_set_tags(tc, "vm"); /* the qemu VM: which runs of make test have it, see the Makefile */
     tcase_add_test(tc, test_vcan_vm);
     tcase_set_timeout(tc, 700);
     suite_add_tcase(s, tc);
