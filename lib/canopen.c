@@ -945,7 +945,7 @@ static void sdo_request(omni_co_drive *d, const uint8_t *r, omni_co_tx *tx)
                 return;
             }
         }
-        b[0] = (uint8_t)(0x20u | toggle << 4);
+        b[0] = (uint8_t)(0x20u | (unsigned)toggle << 4);
         sdo_reply(d, tx, b);
         return;
     }
@@ -990,7 +990,7 @@ static void sdo_request(omni_co_drive *d, const uint8_t *r, omni_co_tx *tx)
         if (n > 7u)
             n = 7u;
         const int last = d->sdo.offset + n == d->sdo.size;
-        b[0] = (uint8_t)(toggle << 4 | (7u - n) << 1 | (last ? 1u : 0u));
+        b[0] = (uint8_t)((unsigned)toggle << 4 | (7u - n) << 1 | (last ? 1u : 0u));
         memcpy(b + 1, d->sdo.buffer + d->sdo.offset, n);
         d->sdo.offset += n;
         d->sdo.toggle ^= 1u;
