@@ -245,7 +245,11 @@ END_TEST
  * term), back-driven wheels. Measured: 3e-10 with RK4; with the default
  * integrator up to 6e-4 (mixed, with inductance: the remaining controllers'
  * encoder chatter kicks the inductive currents at every tick, each kick a
- * 0.27 ms transient within a 1 ms step; 7e-5 with an ideal encoder). */
+ * 0.27 ms transient within a 1 ms step; 7e-5 with an ideal encoder). In
+ * float the inductive RK4 run takes steps of 0.1 ms: at 0.01 ms its 200 000
+ * increments to a sum of 230 J, nearly equal in the long phase at the
+ * supply, all round the same way (2e-3 of the sum measured, N ulp / 2 =
+ * 7e-3 of it at worst); at 0.1 ms RK4 itself is within 3e-6 of the balance. */
 START_TEST(case8_energy_balance_in_each_drive_mode)
 {
     static const energy_drives mixed = {
@@ -259,7 +263,7 @@ START_TEST(case8_energy_balance_in_each_drive_mode)
     const energy_drives *cases[2] = {&mixed, &hard};
     for (int c = 0; c < 2; c++) {
         energy_case(OMNI_INTEGRATOR_RK4, 1e-4, 0.0, TOL(1e-6, 1e-4), cases[c]);
-        energy_case(OMNI_INTEGRATOR_RK4, 1e-5, 8.2e-5, TOL(1e-6, 1e-4), cases[c]);
+        energy_case(OMNI_INTEGRATOR_RK4, TOL(1e-5, 1e-4), 8.2e-5, TOL(1e-6, 1e-4), cases[c]);
         energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 0.0, 1e-3, cases[c]);
         energy_case(OMNI_INTEGRATOR_DEFAULT, 1e-3, 8.2e-5, 1e-3, cases[c]);
     }
