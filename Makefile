@@ -348,7 +348,8 @@ FUZZ_BIN := $(FUZZ_HARNESSES:%=build-fuzz/fuzz/%)
 
 fuzz-build:
 	$(MAKE) --no-print-directory CC=$(FUZZ_CC) BUILD=build-fuzz OPT=-O1 CFLAGS="$(FUZZ_CFLAGS)" \
-	    SANITIZE="-fsanitize=fuzzer-no-link $(FUZZ_SANITIZE)" build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a
+	    SANITIZE="-fsanitize=fuzzer-no-link -fsanitize-coverage-ignorelist=tests/fuzz/coverage-ignore.txt $(FUZZ_SANITIZE)" \
+	    build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a
 	$(MAKE) --no-print-directory $(FUZZ_BIN)
 
 build-fuzz/fuzz/%: tests/fuzz/%.c tests/fuzz/fuzz_util.h build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a

@@ -1,7 +1,10 @@
 /* SPDX-License-Identifier: MIT */
 /* The CAN codec and node: the input as frames of 14 bytes (ID as 4 bytes
- * little-endian, flags, DLC, 8 data bytes) after a first byte that picks the node id, watchdog and wheel count), each decoded, then given
- * to the node on a model, which steps and sends its telemetry between frames. */
+ * little-endian, flags, DLC, 8 data bytes) after a first byte that picks the
+ * node id, watchdog and wheel count, each decoded, then given to the node on a
+ * model that steps and sends its telemetry after every fourth frame (a step
+ * costs ten times the rest: stepping less often makes the campaign ten times
+ * longer in frames for the same time). */
 #include <stdlib.h>
 #include <string.h>
 
@@ -58,6 +61,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             if (!omni_isfinite(in.setpoint[w]))
                 abort();
         omni_can_node_update(&n, &m, &s, &in);
+        if ((off / FRAME_BYTES) % 4 != 0)
+            continue;
         omni_step(&m, &s, &in);
         omni_observe(&m, &s, &in, &out);
         if (omni_can_node_due(&n, &s))

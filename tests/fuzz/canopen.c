@@ -70,9 +70,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     check_sent(&d, &tx);
     for (size_t off = 1; off + FRAME_BYTES <= size; off += FRAME_BYTES) {
         const uint8_t *b = data + off;
-        /* the wait, in steps of 1 ms (at most 64 per frame, to stay fast) */
+        /* the wait: at most 7 steps of 1 ms per frame (a step costs more
+         * than the frame: the protocol, not the model, is fuzzed here),
+         * then up to 8 s more without steps */
         unsigned wait = (unsigned)(b[0] | b[1] << 8);
-        for (unsigned i = 0; i < (wait & 0x3Fu); i++) {
+        for (unsigned i = 0; i < (wait & 0x7u); i++) {
             omni_co_drive_inputs(&d, &in);
             if (omni_control(&m, &s, &in) != OMNI_OK || omni_advance(&m, &s, &in) != OMNI_OK) {
                 tx.count = 0;
@@ -87,7 +89,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             omni_co_drive_tick(&d, now, &tx);
             check_sent(&d, &tx);
         }
-        now += (wait >> 6) * 1000u; /* and time without steps */
+        now += (wait >> 3) * 1000u; /* and time without steps */
         omni_can_frame f;
         memset(&f, 0, sizeof f);
         f.id = (uint32_t)b[2] | (uint32_t)b[3] << 8;
