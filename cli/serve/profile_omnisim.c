@@ -21,9 +21,11 @@ static void send_telemetry(omnisim_profile *op, serve_plant *p, int msg, serve_e
     emit(ctx, &f);
 }
 
+/* The node counts model steps, not bus time: now_us is not needed. */
 static uint64_t omnisim_receive(void *impl, serve_plant *p, const omni_can_frame *f,
-                                serve_emit_fn emit, void *ctx)
+                                uint64_t now_us, serve_emit_fn emit, void *ctx)
 {
+    (void)now_us;
     omnisim_profile *op = impl;
     omni_can_rx rx;
     int kind = omni_can_node_receive(&op->node, &p->m, &p->s, &p->in, f, &rx);
@@ -34,14 +36,17 @@ static uint64_t omnisim_receive(void *impl, serve_plant *p, const omni_can_frame
     return kind == OMNI_CAN_RX_SYNC ? (uint64_t)op->node.period_steps : 0u;
 }
 
-static void omnisim_before_step(void *impl, serve_plant *p)
+static void omnisim_before_step(void *impl, serve_plant *p, uint64_t now_us)
 {
+    (void)now_us;
     omnisim_profile *op = impl;
     omni_can_node_update(&op->node, &p->m, &p->s, &p->in);
 }
 
-static void omnisim_after_step(void *impl, serve_plant *p, serve_emit_fn emit, void *ctx)
+static void omnisim_after_step(void *impl, serve_plant *p, uint64_t now_us, serve_emit_fn emit,
+                               void *ctx)
 {
+    (void)now_us;
     omnisim_profile *op = impl;
     if (!omni_can_node_due(&op->node, &p->s))
         return;
@@ -66,20 +71,23 @@ static void omnisim_print_stats(const void *impl, FILE *out)
             (unsigned long)n->watchdog_trips, (unsigned long long)op->frames_out);
 }
 
-static unsigned omnisim_node(const void *impl)
+static void omnisim_describe(const void *impl, char *buf, size_t size)
 {
-    return ((const omnisim_profile *)impl)->node.node;
+    snprintf(buf, size, "profile omnisim node %u", ((const omnisim_profile *)impl)->node.node);
 }
 
 static void omnisim_close(void *impl) { free(impl); }
 
 static const serve_profile_ops omnisim_ops = {
     .name = "omnisim",
+    .start = NULL,
     .receive = omnisim_receive,
     .before_step = omnisim_before_step,
     .after_step = omnisim_after_step,
+    .after_sync = NULL, /* its telemetry follows the steps (after_step) */
+    .failed = NULL,
     .print_stats = omnisim_print_stats,
-    .node = omnisim_node,
+    .describe = omnisim_describe,
     .close = omnisim_close,
 };
 

@@ -281,10 +281,10 @@ static int serve_until_stopped(serve_session *x)
     catch_signals(&blocked, &x->run_mask);
     if (x->clock == SERVE_CLOCK_REALTIME)
         x->rt_priority = realtime_scheduling();
-    char where[256];
+    char where[256], who[128];
     x->transport.ops->describe(x->transport.impl, where, sizeof where);
-    fprintf(stderr, "omnisim serve: %s node %u clock %s\n", where,
-            x->profile.ops->node(x->profile.impl), serve_clock_names[x->clock]);
+    x->profile.ops->describe(x->profile.impl, who, sizeof who);
+    fprintf(stderr, "omnisim serve: %s %s clock %s\n", where, who, serve_clock_names[x->clock]);
     fflush(stderr);
 
     int64_t start = monotonic_ns();

@@ -28,6 +28,17 @@ static int running(serve_session *x)
     return !stopped(x) && x->failed == 0 && !x->done && !x->lost;
 }
 
+/* The bus time the profile's timers run on (profile.h): the simulated time
+ * in lockstep, so that the same frames in give the same frames out; else the
+ * wall clock since the session started. */
+static uint64_t bus_now_us(const serve_session *x)
+{
+    if (x->clock == SERVE_CLOCK_LOCKSTEP)
+        return serve_plant_stamp_us(&x->plant);
+    int64_t ns = monotonic_ns() - x->start_ns;
+    return ns > 0 ? (uint64_t)ns / 1000u : 0u;
+}
+
 /* The profile's frames: to the log and the bus. */
 static void emit(void *ctx, const omni_can_frame *f)
 {
@@ -51,21 +62,26 @@ static void run_steps(serve_session *x, uint64_t n)
             p->in.force[1] = p->ext.force[1];
             p->in.torque = p->ext.torque;
         }
-        x->profile.ops->before_step(x->profile.impl, p);
+        const serve_profile_ops *ops = x->profile.ops;
+        ops->before_step(x->profile.impl, p, bus_now_us(x));
         int rc = omni_control(&p->m, &p->s, &p->in);
         if (rc == OMNI_OK)
             rc = omni_advance(&p->m, &p->s, &p->in);
         if (rc != OMNI_OK) {
             x->failed = rc;
+            if (ops->failed != NULL) /* its last words go out before the session stops */
+                ops->failed(x->profile.impl, p, bus_now_us(x), emit, x);
             break;
         }
-        x->profile.ops->after_step(x->profile.impl, p, emit, x);
+        ops->after_step(x->profile.impl, p, bus_now_us(x), emit, x);
     }
     if (x->has_end && p->s.step >= x->end_step)
         x->done = 1;
 }
 
-/* A frame from the bus: logged, relayed to the other peers, given to the profile. */
+/* A frame from the bus: logged, relayed to the other peers, given to the
+ * profile. A Sync: in lockstep the steps it asks for, then (in every clock)
+ * the profile's answer to it. */
 static void on_frame(void *ctx, const omni_can_frame *f, int source)
 {
     serve_session *x = ctx;
@@ -73,9 +89,14 @@ static void on_frame(void *ctx, const omni_can_frame *f, int source)
     candump_log_frame(&x->log, f, us);
     if (x->transport.ops->relay != NULL)
         x->transport.ops->relay(x->transport.impl, f, us, source);
-    uint64_t steps = x->profile.ops->receive(x->profile.impl, &x->plant, f, emit, x);
-    if (steps > 0 && x->clock == SERVE_CLOCK_LOCKSTEP)
+    const serve_profile_ops *ops = x->profile.ops;
+    uint64_t steps = ops->receive(x->profile.impl, &x->plant, f, bus_now_us(x), emit, x);
+    if (steps == 0)
+        return;
+    if (x->clock == SERVE_CLOCK_LOCKSTEP)
         run_steps(x, steps);
+    if (ops->after_sync != NULL && x->failed == 0)
+        ops->after_sync(x->profile.impl, &x->plant, bus_now_us(x), emit, x);
 }
 
 static struct timespec timespec_of(int64_t ns)
@@ -210,6 +231,11 @@ static void drain(serve_session *x)
 
 void serve_session_run(serve_session *x)
 {
+    x->start_ns = monotonic_ns();
+    if (x->profile.ops->start != NULL) {
+        x->profile.ops->start(x->profile.impl, &x->plant, bus_now_us(x), emit, x);
+        flush_io(x);
+    }
     if (x->clock == SERVE_CLOCK_REALTIME)
         loop_realtime(x);
     else if (x->clock == SERVE_CLOCK_FAST)

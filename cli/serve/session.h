@@ -2,10 +2,14 @@
 /* One `omnisim serve` run: a plant, a profile and a transport, driven by one
  * of three clocks in one ppoll() loop on one thread.
  *
- * Per model step: the profile's before_step (watchdog), omni_control(),
- * omni_advance(), the profile's after_step (telemetry when due). Frames that
- * arrive are applied at once to the inputs, so the next controller tick uses
- * them; in lockstep a Sync frame runs the steps it asks for. */
+ * At the start the profile's start (boot-up frames). Per model step: the
+ * profile's before_step (watchdog, set-points), omni_control(),
+ * omni_advance(), the profile's after_step (telemetry when due); a step that
+ * fails ends the run after the profile's failed. Frames that arrive are
+ * applied at once to the inputs, so the next controller tick uses them; in
+ * lockstep a Sync frame runs the steps it asks for, and then (in every clock)
+ * the profile's after_sync answers it. The profile's bus time (profile.h) is
+ * the simulated time in lockstep, the wall clock since the start otherwise. */
 #ifndef OMNISIM_CLI_SERVE_SESSION_H
 #define OMNISIM_CLI_SERVE_SESSION_H
 
@@ -30,6 +34,7 @@ typedef struct {
     candump_log log;
     int clock;
     double speed;
+    int64_t start_ns; /* CLOCK_MONOTONIC when the run started: bus time 0 outside lockstep */
     uint64_t end_step;
     int has_end;
     int failed;  /* omni_* error code that stopped the run, 0 if none */
