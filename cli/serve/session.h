@@ -9,7 +9,10 @@
  * applied at once to the inputs, so the next controller tick uses them; in
  * lockstep a Sync frame runs the steps it asks for, and then (in every clock)
  * the profile's after_sync answers it. The profile's bus time (profile.h) is
- * the simulated time in lockstep, the wall clock since the start otherwise. */
+ * the simulated time in lockstep, the wall clock since the start otherwise.
+ * With --csv a step whose start is due for a row takes its signals from
+ * omni_advance_observed(), as `omnisim run` does, and the end state gets its
+ * row after the loop. */
 #ifndef OMNISIM_CLI_SERVE_SESSION_H
 #define OMNISIM_CLI_SERVE_SESSION_H
 
@@ -20,6 +23,7 @@
 #include "serve/candump_log.h"
 #include "serve/plant.h"
 #include "serve/profile.h"
+#include "serve/record.h"
 #include "serve/transport.h"
 
 enum { SERVE_CLOCK_REALTIME = 0, SERVE_CLOCK_FAST = 1, SERVE_CLOCK_LOCKSTEP = 2 };
@@ -32,6 +36,7 @@ typedef struct {
     serve_profile profile;
     serve_transport transport;
     candump_log log;
+    serve_record record; /* --csv */
     int clock;
     double speed;
     int64_t start_ns; /* CLOCK_MONOTONIC when the run started: bus time 0 outside lockstep */
@@ -52,7 +57,8 @@ typedef struct {
 } serve_session;
 
 /* Runs the session's clock until the duration, a signal or a failure, then
- * gives clients a short while to take what is still queued. */
+ * gives clients a short while to take what is still queued; with --csv, then
+ * writes the row of the state it stopped at (the caller commits the file). */
 void serve_session_run(serve_session *x);
 
 /* The p-quantile of the realtime tick lateness, us. */
