@@ -215,7 +215,7 @@ install: all
 	$(SUBSTITUTE) omnisim.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/omnisim.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
-	install -m 644 omnisim.dbc $(DESTDIR)$(PREFIX)/share/omnisim/
+	install -m 644 omnisim.dbc omnisim.eds $(DESTDIR)$(PREFIX)/share/omnisim/
 	$(SUBSTITUTE) man/omnisim.1 > $(DESTDIR)$(PREFIX)/share/man/man1/omnisim.1
 	install -m 644 completion/omnisim $(DESTDIR)$(PREFIX)/share/bash-completion/completions/
 

@@ -31,7 +31,8 @@
     X(can)                     \
     X(canopen)                 \
     X(serve)                   \
-    X(serve_csv)
+    X(serve_csv)               \
+    X(cia402_serve)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)

@@ -343,7 +343,8 @@ START_TEST(install_and_link_the_readme_harness)
     static const char *const installed[] = {"usr/lib/libomnisim.a", "usr/include/omnisim/omnisim.h",
                                             "usr/include/omnisim/model.h", "usr/lib/pkgconfig/omnisim.pc",
                                             "usr/bin/omnisim", "usr/share/omnisim/scenarios/paper_fig5.ini",
-                                            "usr/share/omnisim/omnisim.dbc", "usr/share/man/man1/omnisim.1",
+                                            "usr/share/omnisim/omnisim.dbc", "usr/share/omnisim/omnisim.eds",
+                                            "usr/share/man/man1/omnisim.1",
                                             "usr/share/bash-completion/completions/omnisim"};
     for (size_t k = 0; k < sizeof installed / sizeof installed[0]; k++) {
         snprintf(path, sizeof path, "%s/stage/%s", tmp, installed[k]);

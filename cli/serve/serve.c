@@ -15,10 +15,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <omnisim/canopen.h>
 #include <omnisim/omnisim.h>
 
 #include "scenario/scenario.h"
 #include "serve/can_dbc.h"
+#include "serve/can_eds.h"
 #include "serve/session.h"
 #include "util/clock.h"
 #include "util/files.h"
@@ -36,15 +38,18 @@
 
 static const char serve_usage[] =
     "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE)\n"
-    "           [--clock realtime|fast|lockstep] [--speed X] [--node N] [--period S]\n"
-    "           [--timeout S] [--bus NAME] [--duration S] [--log FILE] [--csv FILE]\n"
-    "           [--set SECTION.KEY=VALUE]... [--max-clients N] [--queue BYTES]\n"
-    "           [--open-timeout S] [--message-timeout S]\n"
+    "           [--profile omnisim|cia402] [--clock realtime|fast|lockstep] [--speed X]\n"
+    "           [--node N] [--period S] [--timeout S] [--bus NAME] [--duration S]\n"
+    "           [--log FILE] [--csv FILE] [--set SECTION.KEY=VALUE]... [--max-clients N]\n"
+    "           [--queue BYTES] [--open-timeout S] [--message-timeout S]\n"
     "       omnisim serve --dbc [--node N]\n"
-    "Serves the simulated robot as a CAN node (docs/serve.md). Set-points come from\n"
-    "CAN; runs until SIGINT/SIGTERM or --duration S of simulated time. --log FILE\n"
-    "records the bus; --csv FILE the simulated truth as `omnisim run` writes its CSV,\n"
-    "put in place when the server stops normally.\n";
+    "       omnisim serve --eds [--node N]\n"
+    "Serves the simulated robot as a CAN node (docs/serve.md), or each wheel as a\n"
+    "CiA 402 drive, node N + i - 1 for wheel i (--profile cia402, docs/cia402.md).\n"
+    "Set-points come from CAN; runs until SIGINT/SIGTERM or --duration S of\n"
+    "simulated time. --log FILE records the bus; --csv FILE the simulated truth as\n"
+    "`omnisim run` writes its CSV, put in place when the server stops normally.\n"
+    "--dbc and --eds write the profiles' DBC and EDS files.\n";
 
 typedef struct {
     const char *scenario_path, *tcp_spec, *iface, *log_path, *csv_path, *bus;
@@ -52,17 +57,22 @@ typedef struct {
     size_t set_count;
     long node_id, max_clients, queue_bytes;
     double speed, period, timeout, duration, open_timeout, message_timeout;
-    int clock, want_dbc;
+    int clock, profile, want_dbc, want_eds;
 } serve_options;
 
+enum { PROFILE_OMNISIM = 0, PROFILE_CIA402 = 1 };
+static const char *const profile_names[2] = {"omnisim", "cia402"};
+
 enum {
-    OPT_DBC = 1, OPT_TCP, OPT_CAN, OPT_CLOCK, OPT_SPEED, OPT_NODE, OPT_PERIOD, OPT_TIMEOUT,
+    OPT_DBC = 1, OPT_EDS, OPT_PROFILE, OPT_TCP, OPT_CAN, OPT_CLOCK, OPT_SPEED, OPT_NODE, OPT_PERIOD, OPT_TIMEOUT,
     OPT_DURATION, OPT_BUS, OPT_LOG, OPT_SET, OPT_MAX_CLIENTS, OPT_QUEUE,
     OPT_OPEN_TIMEOUT, OPT_MESSAGE_TIMEOUT, OPT_CSV
 };
 
 static const cli_option serve_option_table[] = {
     {"--dbc", NULL, OPT_DBC, 0},
+    {"--eds", NULL, OPT_EDS, 0},
+    {"--profile", NULL, OPT_PROFILE, 1},
     {"--tcp", NULL, OPT_TCP, 1},
     {"--can", NULL, OPT_CAN, 1},
     {"--clock", NULL, OPT_CLOCK, 1},
@@ -88,24 +98,29 @@ static int parse_limit(const char *val, double *out)
     return parse_real(val, out) != 0 || !(*out >= 0.0 && *out <= 86400.0) ? -1 : 0;
 }
 
+/* The index of name in names[0..n), or -1. */
+static int name_index(const char *name, const char *const *names, int n)
+{
+    for (int k = 0; k < n; k++)
+        if (strcmp(name, names[k]) == 0)
+            return k;
+    return -1;
+}
+
 /* One option's value into o; 0, or -1 when it is out of its range. */
 static int take_option(serve_options *o, int id, const char *val)
 {
     switch (id) {
     case OPT_DBC: o->want_dbc = 1; return 0;
+    case OPT_EDS: o->want_eds = 1; return 0;
+    case OPT_PROFILE: return (o->profile = name_index(val, profile_names, 2)) < 0 ? -1 : 0;
     case OPT_TCP: o->tcp_spec = val; return 0;
     case OPT_CAN: o->iface = val; return 0;
     case OPT_LOG: o->log_path = val; return 0;
     case OPT_CSV: o->csv_path = val; return 0;
-    case OPT_CLOCK:
-        for (int c = 0; c < 3; c++)
-            if (strcmp(val, serve_clock_names[c]) == 0) {
-                o->clock = c;
-                return 0;
-            }
-        return -1;
+    case OPT_CLOCK: return (o->clock = name_index(val, serve_clock_names, 3)) < 0 ? -1 : 0;
     case OPT_SPEED: return parse_real(val, &o->speed) != 0 || !(o->speed > 0.0) || o->speed > 1e6 ? -1 : 0;
-    case OPT_NODE: return parse_long(val, 0, (long)OMNI_CAN_NODE_MAX, &o->node_id);
+    case OPT_NODE: return parse_long(val, 0, (long)OMNI_CO_NODE_MAX, &o->node_id); /* per profile: node_range() */
     case OPT_PERIOD: return parse_real(val, &o->period) != 0 || !(o->period > 0.0) ? -1 : 0;
     case OPT_TIMEOUT: return parse_real(val, &o->timeout) != 0 || o->timeout < 0.0 ? -1 : 0;
     case OPT_DURATION: return parse_real(val, &o->duration) != 0 || !(o->duration > 0.0) ? -1 : 0;
@@ -149,8 +164,19 @@ static int parse_options(serve_options *o, int argc, char **argv)
                                       option_name(serve_option_table, id), val);
         }
     }
-    if (!o->want_dbc && (o->scenario_path == NULL || (o->tcp_spec == NULL) == (o->iface == NULL)))
+    if (o->want_dbc && o->want_eds)
+        return option_usage_error(&r, "serve: --dbc or --eds, not both");
+    if (!o->want_dbc && !o->want_eds &&
+        (o->scenario_path == NULL || (o->tcp_spec == NULL) == (o->iface == NULL)))
         return option_usage_error(&r, "serve: a scenario and exactly one of --tcp or --can are needed");
+    /* --node as far as it is known without the scenario: the omnisim profile's
+     * 0..15 (its DBC too), a CANopen node id 1..127 (its EDS too) */
+    int omnisim = o->want_dbc || (!o->want_eds && o->profile == PROFILE_OMNISIM);
+    long lo = omnisim ? 0 : 1, hi = omnisim ? (long)OMNI_CAN_NODE_MAX : (long)OMNI_CO_NODE_MAX;
+    if (o->node_id >= 0 && (o->node_id < lo || o->node_id > hi))
+        return option_usage_error(&r, "serve: --node %ld: bad value (%ld to %ld for the %s %s)",
+                                  o->node_id, lo, hi, omnisim ? "omnisim" : "cia402",
+                                  o->want_dbc ? "DBC" : o->want_eds ? "EDS" : "profile");
     return -1;
 }
 
@@ -213,9 +239,12 @@ static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
     omni_reset(&p->m, &p->s);
     omni_inputs_init(&p->m, &p->in);
     omni_inputs_init(&p->m, &p->ext);
-    if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
+    if (sc->params.controller_type == OMNI_CONTROLLER_NONE && o->profile == PROFILE_OMNISIM)
         fprintf(stderr, "omnisim serve: warning: controller.type = none: CAN set-points have "
                         "no effect (terminal voltages stay 0)\n");
+    else if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
+        fprintf(stderr, "omnisim serve: warning: controller.type = none: the drives' velocity "
+                        "modes (PV, CSV) have no effect\n");
     return 0;
 }
 
@@ -227,12 +256,15 @@ static int open_bus(serve_session *x, const serve_options *o)
     unsigned node = o->node_id >= 0 ? (unsigned)o->node_id : (unsigned)sc->can_node;
     double period = o->period > 0.0 ? o->period : sc->can_period;
     double timeout = o->timeout >= 0.0 ? o->timeout : sc->can_timeout;
-    if (serve_profile_omnisim(&x->profile, &x->plant, node, period, timeout, err, sizeof err) != 0)
+    int rc = o->profile == PROFILE_CIA402
+                 ? serve_profile_cia402(&x->profile, &x->plant, node, period, timeout, err, sizeof err)
+                 : serve_profile_omnisim(&x->profile, &x->plant, node, period, timeout, err, sizeof err);
+    if (rc != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
     const char *bus = o->bus != NULL ? o->bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
     tcp_limits lim = {(int)o->max_clients, (size_t)o->queue_bytes,
                       (int64_t)(o->open_timeout * 1e9), (int64_t)(o->message_timeout * 1e9)};
-    int rc = o->tcp_spec != NULL
+    rc = o->tcp_spec != NULL
                  ? serve_transport_tcp(&x->transport, o->tcp_spec, bus, &lim, err, sizeof err)
                  : serve_transport_socketcan(&x->transport, o->iface, err, sizeof err);
     if (rc != 0)
@@ -341,6 +373,10 @@ int cmd_serve(int argc, char **argv)
         return status;
     if (o.want_dbc) {
         can_dbc_write(stdout, o.node_id < 0 ? 1u : (unsigned)o.node_id);
+        return fflush(stdout) == 0 ? EXIT_DONE : EXIT_BAD_INPUT;
+    }
+    if (o.want_eds) {
+        can_eds_write(stdout, o.node_id < 0 ? 0u : (unsigned)o.node_id);
         return fflush(stdout) == 0 ? EXIT_DONE : EXIT_BAD_INPUT;
     }
     serve_session *x = calloc(1, sizeof *x);

@@ -45,6 +45,8 @@ expect --version omnisim --v
 expect --no-plots omnisim run scenarios/paper_fig5.ini --no
 expect --clock omnisim serve scenarios/paper_fig5.ini --cl
 expect lockstep omnisim serve scenarios/paper_fig5.ini --clock ""
+expect cia402 omnisim serve scenarios/paper_fig5.ini --profile c
+expect --eds omnisim serve --e
 expect lhs omnisim sweep scenarios/paper_fig5.ini --sample l
 expect --objective omnisim sweep scenarios/paper_fig5.ini --obj
 expect controller.kp= omnisim run scenarios/paper_fig5.ini --set controller.k
