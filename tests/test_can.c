@@ -528,10 +528,13 @@ START_TEST(test_dbc_cantools)
         py[0] = '\0';
     int rc = pclose(p);
     py[strcspn(py, "\n")] = '\0';
-    if (!WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
-        printf("%s\n", py[0] != '\0' ? py : "SKIP: no venv with cantools");
+    int code = WIFEXITED(rc) ? WEXITSTATUS(rc) : 1;
+    if (code == 77) {
+        printf("%s\n", py);
+        skip_test("cantools: no PyPI venv (tests/python/venv.sh said why above)");
         return;
     }
+    ck_assert_msg(code == 0, "tests/python/venv.sh failed (exit %d): %s", code, py);
     dbc_agreement(py);
 }
 END_TEST

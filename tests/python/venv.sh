@@ -1,20 +1,29 @@
 #!/bin/sh
 # SPDX-License-Identifier: MIT
-# Makes (once) and names a virtual environment with a current python-can and
-# cantools from PyPI, for the tests that compare them with Debian's python3-can.
+# Makes (once) and names a virtual environment with python-can, cantools and
+# the python canopen library from PyPI, every package at the version
+# tests/python/requirements.txt pins, for the tests that compare them with
+# Debian's python3-can and drive the CiA 402 profile with a real CANopen master.
 #
 #   tests/python/venv.sh ROOT     prints the venv's python on stdout
 #
-# The venv lives in ROOT/build/venv-can and is reused while it works.
+# The venv lives in ROOT/build/venv-can and is reused while it works and was
+# made from the same requirements (a stamp holds their checksum).
 # Exit 77 with "SKIP: reason" on stdout when it cannot be made (no python3-venv,
 # PyPI unreachable).
 set -u
 root=${1:?usage: venv.sh ROOT}
+here=$(cd "$(dirname "$0")" && pwd)
+req="$here/requirements.txt"
 venv="$root/build/venv-can"
 py="$venv/bin/python"
 stamp="$venv/.omnisim-ready"
+want=$(sha256sum <"$req" | cut -c1-64)
 
-ready() { [ -f "$stamp" ] && "$py" -c 'import can, cantools' >/dev/null 2>&1; }
+ready() {
+    [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
+        "$py" -c 'import can, cantools, canopen' >/dev/null 2>&1
+}
 
 if ready; then echo "$py"; exit 0; fi
 mkdir -p "$root/build" || { echo "SKIP: cannot create $root/build"; exit 77; }
@@ -29,10 +38,19 @@ if ! /usr/bin/python3 -m venv "$venv" >/dev/null 2>&1; then
     exit 77
 fi
 if ! timeout 300 "$py" -m pip install --disable-pip-version-check -q --timeout 20 --retries 1 \
-        python-can cantools >"$root/build/venv-can.log" 2>&1; then
+        -r "$req" >"$root/build/venv-can.log" 2>&1; then
     rm -rf "$venv"
-    echo "SKIP: pip could not install python-can and cantools (PyPI unreachable?), see build/venv-can.log"
+    echo "SKIP: pip could not install tests/python/requirements.txt (PyPI unreachable?), see build/venv-can.log"
     exit 77
 fi
-touch "$stamp"
+# Everything installed must be what the file pins: nothing unpinned slipped in.
+if ! "$py" -m pip freeze --disable-pip-version-check 2>/dev/null | LC_ALL=C sort >"$venv/.freeze" ||
+        ! grep -E '^[A-Za-z0-9_.-]+==' "$req" | LC_ALL=C sort | cmp -s - "$venv/.freeze"; then
+    echo "pip installed other versions than tests/python/requirements.txt pins:" >>"$root/build/venv-can.log"
+    diff "$venv/.freeze" "$req" >>"$root/build/venv-can.log" 2>&1
+    rm -rf "$venv"
+    echo "FAIL: the venv differs from tests/python/requirements.txt (update the pins), see build/venv-can.log"
+    exit 1
+fi
+echo "$want" >"$stamp"
 echo "$py"
