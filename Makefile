@@ -282,6 +282,17 @@ bench-serve: $(BENCH_SERVE) $(CLI)
 	$(BENCH_SERVE) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-serve
 
+# `omnisim serve --profile cia402`: SDO round trip and SYNC-to-TPDO latency in
+# each clock, lockstep SYNC periods per second with three drives (their own program).
+BENCH_CIA402 := $(BUILD)/bench/omnisim-bench-cia402
+.PHONY: bench-cia402
+$(BENCH_CIA402): bench/serve/bench_cia402.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $< $(LDFLAGS_ALL) -lm -o $@
+bench-cia402: $(BENCH_CIA402) $(CLI)
+	$(BENCH_CIA402) $(abspath $(CLI)) scenarios/paper_fig5.ini
+bench: bench-cia402
+
 # `omnisim sweep` throughput: runs per second on one job and on two (bench/sweep.sh).
 .PHONY: bench-sweep
 bench-sweep: $(CLI)

@@ -24,7 +24,8 @@
     X(sweep)                   \
     X(numfmt)                  \
     X(can)                     \
-    X(serve)
+    X(serve)                   \
+    X(cia402_python)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)

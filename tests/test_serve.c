@@ -944,7 +944,8 @@ START_TEST(test_vcan_vm)
 {
     char cmd[9000];
     snprintf(cmd, sizeof cmd,
-             "cd '%s' && OMNISIM_CLI='%s' timeout 600 tests/vcan/vm-run --timeout 400 -- "
+             "cd '%s' && { tests/python/venv.sh . >/dev/null; true; } && "
+             "OMNISIM_CLI='%s' timeout 900 tests/vcan/vm-run --timeout 800 -- "
              "sh tests/python/serve_vcan.sh '%s'",
              source_root(), cli_path(), cli_path());
     run_script(cmd, "SocketCAN backend on vcan0 in a VM");
@@ -977,7 +978,7 @@ Suite *suite_serve(void)
     suite_add_tcase(s, tc);
     tc = tcase_create("socketcan");
     tcase_add_test(tc, test_vcan_vm);
-    tcase_set_timeout(tc, 700);
+    tcase_set_timeout(tc, 1000);
     suite_add_tcase(s, tc);
     return s;
 }

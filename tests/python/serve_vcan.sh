@@ -1,9 +1,11 @@
 #!/bin/sh
 # SPDX-License-Identifier: MIT
-# `omnisim serve --can vcan0` against can-utils and python-can. Runs where
-# vcan0 exists: inside the VM of tests/vcan/vm-run, from the source tree:
+# `omnisim serve --can vcan0` against can-utils and python-can, and the CiA 402
+# profile against python canopen (from the venv of tests/python/venv.sh, made
+# on the host first). Runs where vcan0 exists: inside the VM of
+# tests/vcan/vm-run, from the source tree:
 #
-#   tests/vcan/vm-run -- sh tests/python/serve_vcan.sh build/omnisim
+#   tests/python/venv.sh . && tests/vcan/vm-run -- sh tests/python/serve_vcan.sh build/omnisim
 set -u
 cli=${1:?usage: serve_vcan.sh OMNISIM}
 ini=scenarios/paper_fig5.ini
@@ -143,9 +145,34 @@ fi
 ip link add dev vcan0 type vcan 2>/dev/null
 ip link set up vcan0
 
+# 5. The CiA 402 profile on vcan0 driven by python canopen (PyPI): the venv
+#    is made on the host beforehand (the guest has no network and a
+#    read-only /), by tests/python/venv.sh.
+skips=0
+venv_py=build/venv-can/bin/python
+if [ -x "$venv_py" ] && "$venv_py" -c 'import canopen' 2>/dev/null; then
+    "$venv_py" tests/python/cia402_client.py "$cli" . vcan
+    rc=$?
+    if [ "$rc" -eq 0 ]; then
+        pass "python canopen drives serve --profile cia402 --can vcan0"
+    elif [ "$rc" -eq 77 ]; then
+        echo "SKIP: python canopen on vcan0 (the reason is above)"
+        skips=$((skips + 1))
+    else
+        fail "python canopen on vcan0 (exit $rc)"
+    fi
+else
+    echo "SKIP: python canopen on vcan0: no venv with canopen in build/venv-can (tests/python/venv.sh makes it on the host)"
+    skips=$((skips + 1))
+fi
+
 rm -rf "$tmp"
 if [ "$fails" -ne 0 ]; then
     echo "FAIL: $fails check(s) failed"
     exit 1
+fi
+if [ "$skips" -ne 0 ]; then
+    echo "SKIP: serve on vcan0 passed, but $skips part(s) could not run"
+    exit 77
 fi
 echo "PASS: serve on vcan0"

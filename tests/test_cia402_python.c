@@ -1,0 +1,46 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * `omnisim serve --profile cia402` driven by a real CANopen master: python
+ * canopen (PyPI, tests/python/requirements.txt) over socketcand TCP,
+ * tests/python/cia402_client.py. The same script over vcan0 runs in the VM
+ * of the serve suite's socketcan test (tests/python/serve_vcan.sh), so that
+ * the VM boots once for every vcan check.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+
+#include "suites.h"
+#include "test_util.h"
+
+static int run_status(const char *cmd)
+{
+    int rc = system(cmd);
+    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+START_TEST(test_python_canopen_tcp)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
+             "timeout 600 \"$py\" '%s/tests/python/cia402_client.py' '%s' '%s' tcp",
+             source_root(), source_root(), source_root(), cli_path(), source_root());
+    int code = run_status(cmd);
+    if (code == 77) {
+        skip_test("python canopen over socketcand (the reason is in its output above)");
+        return;
+    }
+    ck_assert_msg(code == 0, "python canopen against serve --profile cia402 over TCP failed (exit %d)", code);
+}
+END_TEST
+
+Suite *suite_cia402_python(void)
+{
+    Suite *s = suite_create("cia402_python");
+    TCase *tc = tcase_create("socketcand");
+    tcase_add_test(tc, test_python_canopen_tcp);
+    tcase_set_timeout(tc, 700);
+    suite_add_tcase(s, tc);
+    return s;
+}
