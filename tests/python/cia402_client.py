@@ -18,9 +18,9 @@ canopen.import_od(ROOT/omnisim.eds) and canopen.BaseNode402:
   heartbeat  0x1017 heartbeats of the three nodes: period, state byte
   eds        every entry of the EDS answers an upload with its type's length
              (and after reset communication its 0x1000-0x1FFF default), and
-             nothing the drive answers in 0x1000-0x1FFF and 0x6000-0x67FF (every
-             index at sub-index 0, every sub-index of an index that exists) is
-             missing from the EDS
+             (tcp) nothing the drive answers in 0x1000-0x1FFF and 0x6000-0x67FF
+             (every index at sub-index 0, every sub-index of an index that
+             exists) is missing from the EDS
   sdo        segmented upload of 0x1008; aborts 0x06020000, 0x06090011,
              0x06010002, 0x06070010, 0x06090030, 0x05040001 as python canopen
              reports them
@@ -273,7 +273,7 @@ class Session:
         self.args = args
         self.sc = sc
         self.ids = [BASE_NODE + i for i in range(int(sc["robot.wheels"]))]
-        self.eds = os.path.join(args.root, "omnisim.eds")
+        self.eds_path = os.path.join(args.root, "omnisim.eds")
         self.net = self.rec = self.srv = None
         self.nodes = []
         self.sync_on = False
@@ -298,7 +298,7 @@ class Session:
             self.srv = Server(cmd + ["--can", "vcan0"])
             self.srv.wait_ready()
         for n in self.ids:
-            node = BaseNode402(n, self.eds)
+            node = BaseNode402(n, self.eds_path)
             self.net.add_node(node)
             self.nodes.append(node)
 
@@ -375,21 +375,26 @@ class Session:
         """Whether the drive has index:sub, with one initiate request only
         (a segmented upload is aborted by the client at once)."""
         req = struct.pack("<BHB4x", 0x40, index, sub)
-        try:
-            resp = node.sdo.request_response(req)
-        except SdoAbortedError as e:
-            if e.code in (0x06020000, 0x06090011):
-                return False, e.code
-            return True, e.code
-        except SdoCommunicationError:
-            return True, None
+        for attempt in (1, 2):
+            try:
+                resp = node.sdo.request_response(req)
+                break
+            except SdoAbortedError as e:
+                if e.code in (0x06020000, 0x06090011):
+                    return False, e.code
+                return True, e.code
+            except SdoCommunicationError:
+                if attempt == 2:
+                    raise Abort("0x%04X:%02X: no SDO answer, twice" % (index, sub))
+        if struct.unpack_from("<HB", resp, 1) != (index, sub):
+            raise Abort("0x%04X:%02X answered with %s (another transfer's answer?)" % (index, sub, resp.hex()))
         if resp[0] & 0xE0 == 0x40 and not resp[0] & 0x02:
             # segmented: abort it ourselves (0x08000000), no answer expected
             self.net.send_message(0x600 + node.id, struct.pack("<BHBL", 0x80, index, sub, 0x08000000))
         return True, resp[0]
 
     def eds(self):
-        od = canopen.import_od(self.eds, node_id=self.ids[0])
+        od = canopen.import_od(self.eds_path, node_id=self.ids[0])
         node = self.nodes[0]
         check(0x6041 in od and 0x1A03 in od and 0x60FF in od,
               "canopen.import_od(omnisim.eds): %d objects, 0x6041, 0x60FF, 0x1A03 there" % len(od))
@@ -429,18 +434,22 @@ class Session:
                 wrong.append("%s: %r, the EDS default is %r" % (where, value, default))
         check(not wrong, "node %d: all %d entries of the EDS answer with their type's length "
               "(and their default): %s" % (node.id, len(entries), "; ".join(wrong[:8]) or "yes"))
-        # What the drive answers: nothing missing from the EDS.
+        # What the drive answers: nothing missing from the EDS. Over TCP only:
+        # 16000 uploads take minutes on the VM's emulated CPU, and the
+        # dictionary does not depend on the transport.
+        if self.args.transport != "tcp":
+            print("eds: the scan of the index ranges runs over TCP only")
+            return self.eds_other_nodes()
         t0 = time.monotonic()
         ranges = list(range(0x1000, 0x2000)) + list(range(0x6000, 0x6800))
         found, missing, asked = [], [], 0
         for index in ranges:
-            there, _ = self.exists_answer(node, index, 0)
+            there, how = self.exists_answer(node, index, 0)
             asked += 1
-            if not there:
-                # sub 0 of an index that exists always answers (a VAR's value, or a
-                # record's count): 0x06090011 at sub 0 still says the index is there
-                continue
-            found.append(index)
+            # anything but 0x06020000 says the index is there (0x06090011 at sub 0
+            # would be a record without its count, still an index that exists)
+            if there or how == 0x06090011:
+                found.append(index)
         for index in found:
             if index not in od:
                 missing.append("0x%04X" % index)
@@ -461,7 +470,10 @@ class Session:
               "answer, the EDS lists %d there; not in the EDS: %s"
               % (node.id, asked, time.monotonic() - t0, len(found), len(ours),
                  ", ".join(missing[:10]) or "none"))
-        # node-relative entries on the other nodes
+        self.eds_other_nodes()
+
+    def eds_other_nodes(self):
+        """The node-relative entries of the other nodes."""
         for node in self.nodes[1:]:
             cob = node.sdo[0x1800][1].raw & 0x7FF
             serial = node.sdo[0x1018][4].raw
@@ -497,6 +509,8 @@ class Session:
         want_t = {1: [0x6041], 2: [0x6041, 0x6061], 3: [0x6041, 0x6064], 4: [0x6041, 0x606C]}
         want_r = {1: [0x6040], 2: [0x6040, 0x6060], 3: [0x6040, 0x6071], 4: [0x6040, 0x60FF]}
         for node in self.nodes:
+            if node.nmt.state not in ("PRE-OPERATIONAL", "OPERATIONAL"):
+                node.nmt.wait_for_heartbeat(1.0)  # python canopen asserts on the NMT state
             t0 = time.monotonic()
             node.setup_402_state_machine()
             reqs = len(self.rec.since(t0, 0x580 + node.id))
@@ -688,7 +702,7 @@ class Session:
         pos_sdo = node.sdo[0x6064].raw
         vel = tpdo_value(node, 0x606C)
         check(lens == {8} and last is not None and abs(last[1] - 300) <= self.tol(300)
-              and abs(pos_sdo - last[0]) < 0.2 * 300 / 60 * self.sc["encoder.cpr"] * 4
+              and abs(pos_sdo - last[0]) < 0.1 * 300 / 60 * self.sc["encoder.cpr"]
               and abs(vel - 300) <= self.tol(300),
               "TPDO4 with the new layout: %d frames of %s bytes, last (position, velocity) %s, "
               "python canopen's 0x606C %d, 0x6064 by SDO %d" % (len(fr), lens, last, vel, pos_sdo))
@@ -744,15 +758,16 @@ class Session:
               % (consumer_ms, fine))
         t0 = time.monotonic()
         task.stop()
+        wait_until(lambda: all(self.rec.since(t0, 0x80 + n) for n in self.ids), 2.0)
         for node in self.nodes:
-            e = node.emcy.wait(0x8130, timeout=2.0)
             fr = self.rec.since(t0, 0x80 + node.id)
             took = fr[0][0] - t0 if fr else float("nan")
-            check(e is not None and fr and len(fr[0][2]) == 8 and fr[0][2][2] != 0
-                  and 0.5 * consumer_ms < took * 1e3 < consumer_ms + 300,
+            codes = ["0x%04X" % e.code for e in node.emcy.active]
+            check(fr and len(fr[0][2]) == 8 and fr[0][2][:2] == b"\x30\x81" and fr[0][2][2] != 0
+                  and "0x8130" in codes and 0.5 * consumer_ms < took * 1e3 < consumer_ms + 300,
                   "node %d: EMCY %s %.0f ms after the master's last heartbeat (consumer %d ms), "
-                  "frame %s" % (node.id, "0x%04X" % e.code if e else None, took * 1e3, consumer_ms,
-                                fr[0][2].hex() if fr else None))
+                  "python canopen's active EMCYs %s" % (node.id, fr[0][2].hex() if fr else None,
+                                                        took * 1e3, consumer_ms, codes))
         for node in self.nodes:
             wait_until(lambda: node.state == "FAULT", 0.5)
             check(node.state == "FAULT" and node.sdo[0x603F].raw == 0x8130 and node.sdo[0x1001].raw != 0,
@@ -995,8 +1010,8 @@ def main():
                         can.CanError) as e:
                     bad("%s: %s: %s" % (name, type(e).__name__, e))
                 print("  (%s: %.1f s)" % (name, time.monotonic() - t0), flush=True)
-        except Abort as e:
-            bad(str(e))
+        except (Abort, can.CanError, OSError) as e:
+            bad("%s: %s" % (type(e).__name__, e))
         finally:
             s.stop()
     if "lockstep" in only:
