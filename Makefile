@@ -4,7 +4,7 @@
 # `make bench` the benchmarks, `make install` installs (PREFIX, DESTDIR).
 
 # One version, in include/omnisim/omnisim.h; the ABI version (part of every
-# exported name: omni_step_d3) in include/omnisim/scalar.h.
+# exported name: omni_step_d4) in include/omnisim/scalar.h.
 VERSION := $(shell sed -n 's/^\#define OMNISIM_VERSION "\(.*\)"/\1/p' include/omnisim/omnisim.h)
 ABI_VERSION := $(shell sed -n 's/^\#define OMNI_ABI_VERSION \([0-9]*\)/\1/p' include/omnisim/scalar.h)
 PREFIX ?= /usr/local
@@ -319,7 +319,7 @@ soak: $(CLI)
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 60
 FUZZ_SHORT ?= 8
-FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node sweep_vary
+FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary
 FUZZ_SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # clang counts C99's NAN and INFINITY (floats) in a double as a promotion; the
 # gcc builds keep -Wdouble-promotion.

@@ -24,6 +24,7 @@
     X(sweep)                   \
     X(numfmt)                  \
     X(can)                     \
+    X(canopen)                 \
     X(serve)                   \
     X(cia402_python)
 
