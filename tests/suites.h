@@ -32,7 +32,8 @@
     X(canopen)                 \
     X(serve)                   \
     X(serve_csv)               \
-    X(cia402_serve)
+    X(cia402_serve)            \
+    X(cia402_python)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)
