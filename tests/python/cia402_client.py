@@ -645,9 +645,14 @@ class Session:
         pos0 = {node.id: tpdo_value(node, 0x6064) for node in self.nodes}
         for node in self.nodes:
             send_rpdo(node, 3, v6071=t)
-        time.sleep(0.3)
+        # read soon: the freely spinning robot speeds up until the motors'
+        # back-EMF leaves too little of the supply for the torque asked
+        # (after 0.3 s one wheel gave 29 of 50 per mille, as it should)
+        time.sleep(0.05)
+        torque = {node.id: node.sdo[0x6077].raw for node in self.nodes}
+        time.sleep(0.1)
         for node in self.nodes:
-            got = node.sdo[0x6077].raw
+            got = torque[node.id]
             pos = tpdo_value(node, 0x6064)
             check(abs(got - t) <= 2 + 0.02 * t and pos > pos0[node.id],
                   "node %d: CST 0x6071 = %d per mille: 0x6077 = %d, position %d -> %d increments (TPDO3)"
