@@ -302,7 +302,9 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
                 x->speed, (unsigned long long)x->ticks, (unsigned long long)x->overruns,
                 (unsigned long long)x->resyncs, serve_session_late_percentile_us(x, 0.50),
                 serve_session_late_percentile_us(x, 0.99), (double)x->late_max_ns / 1e3,
-                x->rt_priority ? "fifo" : "normal");
+                x->rt_priority == SERVE_PRIORITY_FIFO           ? "fifo"
+                : x->rt_priority == SERVE_PRIORITY_FIFO_DROPPED ? "fifo-dropped"
+                                                                : "normal");
     if (x->log.opened)
         fprintf(stderr, "omnisim serve: log lines=%llu%s\n", (unsigned long long)x->log.lines,
                 x->log.failed ? " (stopped by a failed write)" : "");
@@ -348,7 +350,7 @@ static int serve_until_stopped(serve_session *x)
     sigset_t blocked;
     catch_signals(&blocked, &x->run_mask);
     if (x->clock == SERVE_CLOCK_REALTIME)
-        x->rt_priority = realtime_scheduling();
+        x->rt_priority = realtime_scheduling() ? SERVE_PRIORITY_FIFO : SERVE_PRIORITY_NORMAL;
     char where[256], who[128];
     x->transport.ops->describe(x->transport.impl, where, sizeof where);
     x->profile.ops->describe(x->profile.impl, who, sizeof who);

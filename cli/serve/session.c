@@ -5,6 +5,8 @@
 
 #include <errno.h>
 #include <math.h>
+#include <sched.h>
+#include <stdio.h>
 #include <time.h>
 
 #include "util/clock.h"
@@ -14,6 +16,10 @@ const char *const serve_clock_names[3] = {"realtime", "fast", "lockstep"};
 #define RESYNC_NS 200000000    /* realtime: more than 200 ms behind re-anchors the clock */
 #define MIN_TICK_WALL_S 0.0005 /* realtime: a tick is at least 0.5 ms of wall time */
 #define DRAIN_NS 200000000     /* at the end, up to 200 ms to send what is queued */
+/* realtime: this far behind under SCHED_FIFO, the loop cannot keep up and
+ * would take every cycle of its CPU from the other programs, the client
+ * under test among them; it gives the priority up */
+#define FIFO_GIVE_UP_NS 20000000
 
 static int stopped(const serve_session *x)
 {
@@ -172,6 +178,21 @@ double serve_session_late_percentile_us(const serve_session *x, double p)
     return (double)x->late_max_ns / 1e3;
 }
 
+static void give_up_fifo(serve_session *x, int64_t late)
+{
+#if defined(__linux__)
+    struct sched_param normal = {.sched_priority = 0};
+    if (sched_setscheduler(0, SCHED_OTHER, &normal) != 0)
+        return;
+#endif
+    x->rt_priority = SERVE_PRIORITY_FIFO_DROPPED;
+    fprintf(stderr,
+            "omnisim serve: realtime: %.1f ms behind the clock at t=%.3f s (simulated): the "
+            "real-time priority (SCHED_FIFO) is given up, not to starve this machine's other "
+            "programs\n",
+            (double)late / 1e6, (double)x->plant.s.step * x->plant.dt);
+}
+
 /* Absolute deadlines on CLOCK_MONOTONIC; a batch of steps per tick of at
  * least MIN_TICK_WALL_S; far behind, the clock is re-anchored. */
 static void loop_realtime(serve_session *x)
@@ -184,6 +205,8 @@ static void loop_realtime(serve_session *x)
     while (running(x)) {
         int64_t deadline = t0 + wall_of_step(x, x->plant.s.step + batch);
         int64_t now = monotonic_ns();
+        if (now >= deadline)
+            poll_io(x, 0); /* late, the bus is still read: once per tick */
         while (now < deadline && !stopped(x)) {
             poll_io(x, deadline - now);
             now = monotonic_ns();
@@ -194,6 +217,8 @@ static void loop_realtime(serve_session *x)
         record_lateness(x, late);
         if (late > tick_ns)
             x->overruns++;
+        if (late > FIFO_GIVE_UP_NS && x->rt_priority == SERVE_PRIORITY_FIFO)
+            give_up_fifo(x, late);
         if (late > RESYNC_NS) {
             x->resyncs++;
             t0 += late;

@@ -51,10 +51,16 @@ typedef struct {
 
     /* realtime statistics */
     uint64_t ticks, overruns, resyncs;
-    int rt_priority; /* SCHED_FIFO granted */
+    int rt_priority; /* enum serve_priority */
     int64_t late_max_ns;
     uint32_t late_hist[SERVE_LATE_BINS_US + 1]; /* the last bin for >= 20 ms */
 } serve_session;
+
+enum serve_priority {
+    SERVE_PRIORITY_NORMAL = 0,
+    SERVE_PRIORITY_FIFO = 1,        /* SCHED_FIFO granted (realtime clock) */
+    SERVE_PRIORITY_FIFO_DROPPED = 2 /* granted, then given up: the loop fell behind */
+};
 
 /* Runs the session's clock until the duration, a signal or a failure, then
  * gives clients a short while to take what is still queued; with --csv, then

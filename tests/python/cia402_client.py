@@ -281,6 +281,13 @@ class Session:
         # of a speed measured over one period.
         cpr = sc.get("encoder.cpr", 0) or 0
         self.count_rpm = 60.0 / (cpr * sc["controller.period"]) if cpr else 1.0
+        # On vcan0 the client runs in the test VM, on one emulated (TCG) CPU
+        # some 30 times slower than the host: at the factory 10 ms event
+        # timers (1200 TPDO frames/s from three drives) python canopen's
+        # socket overflows and SDO answers are lost. There setup() sets the
+        # timers to 50 ms over SDO, and SDO waits up to 2 s for an answer.
+        self.event_ms = 10 if args.transport == "tcp" else 50
+        self.sdo_timeout = 0.3 if args.transport == "tcp" else 2.0
 
     # -- start ----------------------------------------------------------------
     def start(self):
@@ -299,6 +306,7 @@ class Session:
             self.srv.wait_ready()
         for n in self.ids:
             node = BaseNode402(n, self.eds_path)
+            node.sdo.RESPONSE_TIMEOUT = self.sdo_timeout
             self.net.add_node(node)
             self.nodes.append(node)
 
@@ -528,17 +536,23 @@ class Session:
                   % (node.id, reqs, time.monotonic() - t0,
                      {k: ["%04X" % i for i in v] for k, v in got_t.items()}, types, timers,
                      {k: ["%04X" % i for i in v] for k, v in got_r.items()}))
+        if self.event_ms != 10:
+            for node in self.nodes:
+                for k in range(4):
+                    node.sdo[0x1800 + k][5].raw = self.event_ms
         t0 = time.monotonic()
         self.net.nmt.state = "OPERATIONAL"
-        time.sleep(0.35)
+        window = 30 * self.event_ms / 1000.0
+        time.sleep(window + 0.05)
+        rate = 1000.0 / self.event_ms
         for node in self.nodes:
             hb = [d for _, _, d, _ in self.rec.since(t0 + 0.01, 0x700 + node.id)]
             tp = [self.rec.since(t0 + 0.05, cob + node.id) for cob in (0x180, 0x280, 0x380, 0x480)]
-            rates = [len(f) / 0.3 for f in tp]
-            check(hb and set(hb) == {b"\x05"} and all(60 < r < 140 for r in rates),
-                  "node %d: NMT start: heartbeat %s, TPDO1-4 at %s frames/s (event timer 10 ms)"
+            rates = [len(f) / window for f in tp]
+            check(hb and set(hb) == {b"\x05"} and all(0.6 * rate < r < 1.4 * rate for r in rates),
+                  "node %d: NMT start: heartbeat %s, TPDO1-4 at %s frames/s (event timer %d ms)"
                   % (node.id, " ".join(sorted(set(d.hex() for d in hb))),
-                     " ".join("%.0f" % r for r in rates)))
+                     " ".join("%.0f" % r for r in rates), self.event_ms))
 
     # -- enable -----------------------------------------------------------------
     def enable(self):
