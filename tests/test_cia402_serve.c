@@ -386,7 +386,7 @@ START_TEST(test_diverged)
     ck_assert_int_eq(s.status, 1);
     ck_assert_msg(strstr(s.summary, "the state diverged") != NULL, MSG_TEXT, s.summary);
     for (int node = 1; node <= 3; node++) {
-        char group[16];
+        char group[24];
         snprintf(group, sizeof group, "node %d", node);
         ck_assert_int_eq((int)summary_value(&s, group, "faults"), 1);
         ck_assert_int_ge((int)summary_value(&s, group, "emcys"), 1);
