@@ -4,7 +4,10 @@
  * canopen (PyPI, tests/python/requirements.txt) over socketcand TCP,
  * tests/python/cia402_client.py. The same script over vcan0 runs in the VM
  * of the serve suite's socketcan test (tests/python/serve_vcan.sh), so that
- * the VM boots once for every vcan check.
+ * the VM boots once for every vcan check. And ros2_canopen's configuration:
+ * docs/examples/ros2_canopen/bus.yml through Lely's dcfgen (PyPI dcf-tools,
+ * in the same venv), what it generates sent to the drives,
+ * tests/python/ros2_bus_check.py.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -35,6 +38,23 @@ START_TEST(test_python_canopen_tcp)
 }
 END_TEST
 
+START_TEST(test_ros2_canopen_bus)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
+             "timeout 120 \"$py\" '%s/tests/python/ros2_bus_check.py' '%s' '%s'",
+             source_root(), source_root(), source_root(), cli_path(), source_root());
+    int code = run_status(cmd);
+    if (code == 77) {
+        skip_test("ros2_canopen's bus.yml through dcfgen (the reason is in its output above)");
+        return;
+    }
+    ck_assert_msg(code == 0, "ros2_canopen's bus.yml through dcfgen against serve --profile cia402 failed (exit %d)",
+                  code);
+}
+END_TEST
+
 Suite *suite_cia402_python(void)
 {
     Suite *s = suite_create("cia402_python");
@@ -42,5 +62,9 @@ Suite *suite_cia402_python(void)
     tcase_add_test(tc, test_python_canopen_tcp);
     tcase_set_timeout(tc, 700);
     suite_add_tcase(s, tc);
+    TCase *ros2 = tcase_create("ros2_canopen");
+    tcase_add_test(ros2, test_ros2_canopen_bus);
+    tcase_set_timeout(ros2, 400);
+    suite_add_tcase(s, ros2);
     return s;
 }
