@@ -37,6 +37,52 @@ static void assert_serves(int port)
 
 /* ---- tests --------------------------------------------------------------- */
 
+/* A realtime server that cannot keep up (a 0.1 us step: ten million steps a
+ * second asked of it) still reads the bus on every tick, late or not: its
+ * Requests are answered within a tick's work, not when the clock resyncs
+ * (200 ms behind). And where it was granted SCHED_FIFO (root), it gives the
+ * priority up, saying so, rather than take a whole CPU from the rest. */
+START_TEST(test_realtime_behind)
+{
+    server s;
+    const char *extra[] = {"--clock", "realtime", "--timeout", "0", "--set", "sim.dt=0.0000001",
+                           "--set", "can.period=10", NULL};
+    server_start(&s, extra);
+    client c;
+    client_handshake(&c, s.port);
+    sleep_ms(1200); /* past the start-up second */
+    double waits[10];
+    for (int k = 0; k < 10; k++) {
+        c.len = 0;
+        double t0 = now_s();
+        client_send(&c, "< send 1F1 1 71 >"); /* Request Pose; no periodic telemetry */
+        ck_assert_msg(client_expect(&c, "< frame 171 ", 5.0), "no Pose after Request %d", k);
+        waits[k] = now_s() - t0;
+        sleep_ms(50);
+    }
+    client_close(&c);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    for (int i = 1; i < 10; i++) /* sort, for the median */
+        for (int j = i; j > 0 && waits[j] < waits[j - 1]; j--) {
+            double w = waits[j];
+            waits[j] = waits[j - 1];
+            waits[j - 1] = w;
+        }
+    ck_assert_msg(summary_value(&s, "realtime", "overruns") > 100, "the server kept up:\n%s", s.summary);
+    ck_assert_msg(waits[5] < 0.05, "Requests answered in %.0f ms (median) while behind", waits[5] * 1e3);
+    if (strstr(s.summary, "priority=normal") != NULL) {
+        ck_assert(strstr(s.summary, "SCHED_FIFO) is given up") == NULL);
+        printf("realtime behind: Requests answered in %.1f ms (median); SCHED_FIFO not granted here "
+               "(not root), so nothing to give up\n", waits[5] * 1e3);
+    } else {
+        ck_assert_msg(strstr(s.summary, "priority=fifo-dropped") != NULL &&
+                          strstr(s.summary, "SCHED_FIFO) is given up") != NULL,
+                      "SCHED_FIFO kept while behind:\n%s", s.summary);
+    }
+}
+END_TEST
+
 START_TEST(test_protocol_strings)
 {
     server s;
@@ -747,6 +793,7 @@ Suite *suite_serve(void)
     tcase_add_test(tc, test_protocol_strings);
     tcase_add_test(tc, test_lockstep_determinism);
     tcase_add_test(tc, test_lockstep_final_state);
+    tcase_add_test(tc, test_realtime_behind);
     tcase_add_test(tc, test_frames_before_reset_are_read);
     tcase_add_test(tc, test_watchdog);
     tcase_add_test(tc, test_too_many_clients);

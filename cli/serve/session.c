@@ -16,10 +16,11 @@ const char *const serve_clock_names[3] = {"realtime", "fast", "lockstep"};
 #define RESYNC_NS 200000000    /* realtime: more than 200 ms behind re-anchors the clock */
 #define MIN_TICK_WALL_S 0.0005 /* realtime: a tick is at least 0.5 ms of wall time */
 #define DRAIN_NS 200000000     /* at the end, up to 200 ms to send what is queued */
-/* realtime: this far behind under SCHED_FIFO, the loop cannot keep up and
- * would take every cycle of its CPU from the other programs, the client
- * under test among them; it gives the priority up */
-#define FIFO_GIVE_UP_NS 20000000
+/* realtime: a resync under SCHED_FIFO after the first second (whose ticks
+ * may be late: start-up) means that the loop cannot keep up and would take
+ * every cycle of its CPU from the other programs, the client under test
+ * among them: it gives the priority up */
+#define FIFO_WARM_UP_NS 1000000000
 
 static int stopped(const serve_session *x)
 {
@@ -201,7 +202,8 @@ static void loop_realtime(serve_session *x)
     if (batch < 1)
         batch = 1;
     int64_t tick_ns = wall_of_step(x, batch);
-    int64_t t0 = monotonic_ns() - wall_of_step(x, x->plant.s.step);
+    int64_t start = monotonic_ns();
+    int64_t t0 = start - wall_of_step(x, x->plant.s.step);
     while (running(x)) {
         int64_t deadline = t0 + wall_of_step(x, x->plant.s.step + batch);
         int64_t now = monotonic_ns();
@@ -217,9 +219,9 @@ static void loop_realtime(serve_session *x)
         record_lateness(x, late);
         if (late > tick_ns)
             x->overruns++;
-        if (late > FIFO_GIVE_UP_NS && x->rt_priority == SERVE_PRIORITY_FIFO)
-            give_up_fifo(x, late);
         if (late > RESYNC_NS) {
+            if (x->rt_priority == SERVE_PRIORITY_FIFO && now - start > FIFO_WARM_UP_NS)
+                give_up_fifo(x, late);
             x->resyncs++;
             t0 += late;
         }
