@@ -588,11 +588,22 @@ static uint32_t check_map_count(const omni_co_pdo *p, uint32_t count, unsigned d
 }
 
 /* A COB-ID write: the ID may change only while the PDO is not valid. */
+/* CiA 301's restricted CAN-IDs (NMT, the default SDOs, NMT error control and
+ * the reserved ranges), which no configurable object may take. */
+static int restricted_can_id(uint32_t id)
+{
+    return id <= 0x07Fu || (id >= 0x101u && id <= 0x180u) || (id >= 0x581u && id <= 0x5FFu) ||
+           (id >= 0x601u && id <= 0x67Fu) || (id >= 0x6E0u && id <= 0x6FFu) ||
+           (id >= 0x701u && id <= 0x77Fu) || id >= 0x780u;
+}
+
 static uint32_t check_pdo_cob(const omni_co_pdo *p, uint32_t value)
 {
     if ((value & COB_EXTENDED) != 0 || (value & 0x1FFFF800u) != 0)
         return OMNI_CO_ABORT_RANGE; /* 11-bit identifiers only */
     int was_valid = (p->cob_id & COB_INVALID) == 0, stays_valid = (value & COB_INVALID) == 0;
+    if (stays_valid && restricted_can_id(value & 0x7FFu))
+        return OMNI_CO_ABORT_RANGE; /* (a disabled PDO may keep any, 0x80000000 among them) */
     if (was_valid && stays_valid && ((p->cob_id ^ value) & 0x7FFu) != 0)
         return OMNI_CO_ABORT_RANGE;
     return 0;
@@ -620,11 +631,12 @@ static uint32_t write_entry(omni_co_drive *d, const entry *e, uint32_t raw, omni
             return OMNI_CO_ABORT_RANGE;
         break;
     case H_COB_SYNC:
-        if ((raw & (COB_NO_RTR | COB_EXTENDED | 0x1FFFF800u)) != 0)
+        if ((raw & (COB_NO_RTR | COB_EXTENDED | 0x1FFFF800u)) != 0 || restricted_can_id(raw & 0x7FFu))
             return OMNI_CO_ABORT_RANGE; /* a consumer of 11-bit SYNC only */
         break;
     case H_COB_EMCY:
-        if ((raw & (COB_NO_RTR | COB_EXTENDED | 0x1FFFF800u)) != 0)
+        if ((raw & (COB_NO_RTR | COB_EXTENDED | 0x1FFFF800u)) != 0 ||
+            ((raw & COB_INVALID) == 0 && restricted_can_id(raw & 0x7FFu)))
             return OMNI_CO_ABORT_RANGE;
         break;
     case H_RPDO_COB:

@@ -508,6 +508,37 @@ START_TEST(test_pdo_mapping)
 }
 END_TEST
 
+/* CiA 301's restricted CAN-IDs are refused for every configurable COB-ID
+ * while it is to be valid (found by fuzzing: a TPDO could be put on 0x581,
+ * the node's own SDO answers); a disabled PDO keeps any, as masters write
+ * 0x80000000 to disable one; a TPDO may take a free CAN-ID such as the
+ * EMCY's (0x80 + node), a configuration error the standard does not forbid. */
+START_TEST(test_restricted_can_ids)
+{
+    bench b;
+    bench_init(&b, 0);
+    const uint32_t emcy = upload(&b, 0x1014, 0);
+    const uint32_t restricted[] = {0x000u, 0x07Fu, 0x101u, 0x180u, 0x581u, 0x5FFu, 0x601u,
+                                   0x67Fu, 0x6E0u, 0x6FFu, 0x701u, 0x77Fu, 0x780u, 0x7FFu};
+    for (size_t i = 0; i < sizeof restricted / sizeof restricted[0]; i++) {
+        uint32_t id = restricted[i];
+        ck_assert_uint_eq(download(&b, 0x1803, 1, 0xC0000481u, 4), 0); /* disabled */
+        ck_assert_uint_eq(download(&b, 0x1803, 1, 0x40000000u | id, 4), OMNI_CO_ABORT_RANGE);
+        ck_assert_uint_eq(download(&b, 0x1403, 1, 0x80000501u, 4), 0);
+        ck_assert_uint_eq(download(&b, 0x1403, 1, id, 4), OMNI_CO_ABORT_RANGE);
+        ck_assert_uint_eq(download(&b, 0x1014, 0, id, 4), OMNI_CO_ABORT_RANGE);
+        ck_assert_uint_eq(download(&b, 0x1005, 0, id, 4), OMNI_CO_ABORT_RANGE);
+        ck_assert_uint_eq(download(&b, 0x1803, 1, 0x80000000u | id, 4), 0);
+    }
+    ck_assert_uint_eq(upload(&b, 0x1014, 0), emcy); /* unchanged by the refused writes */
+    ck_assert_uint_eq(upload(&b, 0x1005, 0), 0x80u);
+    ck_assert_uint_eq(download(&b, 0x1803, 1, 0x80000000u, 4), 0);
+    ck_assert_uint_eq(download(&b, 0x1803, 1, 0x40000000u | emcy, 4), 0);
+    ck_assert_uint_eq(download(&b, 0x1014, 0, 0x80000000u, 4), 0); /* an invalid EMCY */
+    ck_assert_uint_eq(download(&b, 0x1014, 0, 0x000000FFu, 4), 0);
+}
+END_TEST
+
 START_TEST(test_sync_and_rpdo)
 {
     bench b;
@@ -658,6 +689,7 @@ Suite *suite_canopen(void)
     tcase_add_test(tc, test_state_machine);
     tcase_add_test(tc, test_heartbeat_fault);
     tcase_add_test(tc, test_pdo_mapping);
+    tcase_add_test(tc, test_restricted_can_ids);
     tcase_add_test(tc, test_sync_and_rpdo);
     tcase_add_test(tc, test_sync_timeout);
     suite_add_tcase(s, tc);

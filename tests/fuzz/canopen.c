@@ -31,8 +31,14 @@ static void check_sent(const omni_co_drive *d, const omni_co_tx *tx)
             abort();
         if (f->id == 0x580u + d->node_id && f->dlc != 8)
             abort(); /* an SDO answer is 8 bytes */
-        if (f->id == (d->cob_emcy & 0x7FFu) && f->dlc != 8)
+        int tpdo = 0; /* (a TPDO may take the EMCY's CAN-ID: CiA 301 allows it) */
+        for (int p = 0; p < OMNI_CO_PDOS; p++)
+            tpdo |= (d->tpdo[p].cob_id & 0x800007FFu) == f->id;
+        if (f->id == (d->cob_emcy & 0x7FFu) && !tpdo && f->dlc != 8)
             abort(); /* so is an EMCY */
+        if (f->id <= 0x7Fu || (f->id >= 0x101u && f->id <= 0x180u) || f->id >= 0x780u ||
+            (f->id >= 0x6E0u && f->id <= 0x6FFu) || (f->id >= 0x601u && f->id <= 0x67Fu))
+            abort(); /* CiA 301's restricted CAN-IDs, which the drive never sends on */
     }
     if (d->state > OMNI_CO_FAULT)
         abort();
