@@ -777,7 +777,7 @@ START_TEST(test_vcan_vm)
     char cmd[9000];
     snprintf(cmd, sizeof cmd,
              "cd '%s' && { tests/python/venv.sh . >/dev/null; true; } && "
-             "OMNISIM_CLI='%s' timeout 900 tests/vcan/vm-run --timeout 800 -- "
+             "OMNISIM_CLI='%s' timeout 1800 tests/vcan/vm-run --timeout 800 -- "
              "sh tests/python/serve_vcan.sh '%s'",
              source_root(), cli_path(), cli_path());
     run_script(cmd, "SocketCAN backend on vcan0 in a VM");
@@ -812,7 +812,7 @@ Suite *suite_serve(void)
     tc = tcase_create("socketcan");
     tcase_set_tags(tc, "vm"); /* the qemu VM: which runs of make test have it, see the Makefile */
     tcase_add_test(tc, test_vcan_vm);
-    tcase_set_timeout(tc, 1000);
+    tcase_set_timeout(tc, 1900); /* (it may wait for the other run's VM first) */
     suite_add_tcase(s, tc);
     return s;
 }

@@ -47,6 +47,7 @@ Exit 0 pass, 1 fail, 77 skip (no python canopen, no omnisim.eds, no vcan0),
 with a reason on stdout.
 """
 import argparse
+import bisect
 import csv
 import logging
 import math
@@ -146,23 +147,35 @@ def wheel_rpm(sc, vx, vy, omega):
 
 
 class Recorder(can.Listener):
-    """Every frame received, with the monotonic time it came."""
+    """Every frame received, with the monotonic time it came, in time order
+    overall and per COB-ID: since() bisects instead of scanning, and holds the
+    lock (which the receiving thread needs) for a slice, not for a pass over
+    every frame so far (in the VM's emulated CPU such passes delayed the
+    reception of SDO answers past their timeout)."""
 
     def __init__(self):
-        self.frames = []
+        self.times, self.frames = [], []
+        self.by_cob = {}
         self.lock = threading.Lock()
 
     def on_message_received(self, msg):
         if msg.is_error_frame:
             return
+        t = time.monotonic()
+        f = (t, msg.arbitration_id & 0x1FFFFFFF, bytes(msg.data), msg.is_remote_frame)
         with self.lock:
-            self.frames.append((time.monotonic(), msg.arbitration_id & 0x1FFFFFFF, bytes(msg.data),
-                                msg.is_remote_frame))
+            self.times.append(t)
+            self.frames.append(f)
+            times, frames = self.by_cob.setdefault(f[1], ([], []))
+            times.append(t)
+            frames.append(f)
 
     def since(self, t0, cob=None, t1=None):
         with self.lock:
-            return [f for f in self.frames
-                    if f[0] >= t0 and (t1 is None or f[0] < t1) and (cob is None or f[1] == cob)]
+            times, frames = (self.times, self.frames) if cob is None else self.by_cob.get(cob, ([], []))
+            i = bisect.bisect_left(times, t0)
+            j = len(times) if t1 is None else bisect.bisect_left(times, t1)
+            return frames[i:j]
 
     def stop(self):
         pass
@@ -257,8 +270,12 @@ def wait_until(cond, timeout, step=0.02):
     return cond()
 
 
-def tpdo_value(node, index, timeout=0.5):
+TPDO_WAIT = 0.5  # s; longer in the VM (Session)
+
+
+def tpdo_value(node, index, timeout=None):
     """The value of index in the next TPDO that carries it."""
+    timeout = TPDO_WAIT if timeout is None else timeout
     pdo = node.tpdo_pointers[index].pdo_parent
     if pdo.wait_for_reception(timeout) is None:
         raise Abort("node %d: no TPDO with 0x%04X within %g s" % (node.id, index, timeout))
@@ -281,19 +298,33 @@ class Session:
         # of a speed measured over one period.
         cpr = sc.get("encoder.cpr", 0) or 0
         self.count_rpm = 60.0 / (cpr * sc["controller.period"]) if cpr else 1.0
-        # On vcan0 the client runs in the test VM, on one emulated (TCG) CPU
-        # some 30 times slower than the host: at the factory 10 ms event
-        # timers (1200 TPDO frames/s from three drives) python canopen's
-        # socket overflows and SDO answers are lost. There setup() sets the
-        # timers to 50 ms over SDO, and SDO waits up to 2 s for an answer.
-        self.event_ms = 10 if args.transport == "tcp" else 50
-        self.sdo_timeout = 0.3 if args.transport == "tcp" else 2.0
+        # On vcan0 the client runs in the test VM, on an emulated (TCG) CPU
+        # some 50 times slower than the host, beside the server: at the
+        # factory 10 ms event timers (1200 TPDO frames/s from three drives)
+        # python canopen falls ever further behind the bus and SDO answers
+        # come too late. There setup(), after checking the factory values,
+        # sets the event timers and inhibit times to 200 ms and the heartbeats to 500 ms over
+        # SDO; SDO and TPDO waits are longer, and frames may be seen up to
+        # `lag` s after they were sent. The timing itself is checked over TCP.
+        slow = args.transport != "tcp"
+        self.event_ms = 200 if slow else 10
+        self.hb_ms = 500 if slow else 100
+        self.sdo_timeout = 3.0 if slow else 0.3
+        self.lag = 0.3 if slow else 0.03
+        # and the simulation at half speed there (--speed 0.5): half the
+        # server's work; waits for the physics (ramps, settling) are in
+        # simulated time, self.sim(s) in wall time
+        # (a quarter in the run whose server is built with the sanitizers,
+        # two to three times slower: OMNISIM_SANITIZE, from make test)
+        self.speed = (0.25 if os.environ.get("OMNISIM_SANITIZE") else 0.5) if slow else 1.0
+        global TPDO_WAIT
+        TPDO_WAIT = 4 * self.event_ms / 1000.0 + (3.0 if slow else 0.4)
 
     # -- start ----------------------------------------------------------------
     def start(self):
         a = self.args
         cmd = [a.cli, "serve", os.path.join(a.root, SCENARIO), "--profile", "cia402",
-               "--node", str(BASE_NODE), "--clock", "realtime"]
+               "--node", str(BASE_NODE), "--clock", "realtime", "--speed", "%g" % self.speed]
         if a.transport == "tcp":
             self.srv = Server(cmd + ["--tcp", "127.0.0.1:0"])
             self.srv.wait_ready()
@@ -307,6 +338,11 @@ class Session:
         for n in self.ids:
             node = BaseNode402(n, self.eds_path)
             node.sdo.RESPONSE_TIMEOUT = self.sdo_timeout
+            if self.event_ms != 10:  # BaseNode402's waits, for the VM's slower TPDOs
+                for name in ("TIMEOUT_RESET_FAULT", "TIMEOUT_SWITCH_OP_MODE",
+                             "TIMEOUT_SWITCH_STATE_FINAL", "TIMEOUT_SWITCH_STATE_SINGLE"):
+                    setattr(node, name, 8 * getattr(BaseNode402, name))
+                node.TIMEOUT_CHECK_TPDO = 3 * self.event_ms / 1000.0 + self.lag + 0.5
             self.net.add_node(node)
             self.nodes.append(node)
 
@@ -331,7 +367,8 @@ class Session:
         self.net.nmt.state = "RESET COMMUNICATION"  # to all nodes (id 0)
         time.sleep(0.5)
         for n in self.ids:
-            fr = self.rec.since(t0, 0x700 + n)
+            # (a heartbeat sent before the reset may be seen after it, in the VM)
+            fr = [f for f in self.rec.since(t0, 0x700 + n) if f[2] != b"\x7f" or f[0] > t0 + self.lag]
             datas = [d for _, _, d, _ in fr]
             check(datas[:1] == [b"\x00"] and b"\x7f" in datas[1:],
                   "node %d: boot-up after reset communication, then heartbeats 7F (%d frames %s)"
@@ -537,12 +574,23 @@ class Session:
                      {k: ["%04X" % i for i in v] for k, v in got_t.items()}, types, timers,
                      {k: ["%04X" % i for i in v] for k, v in got_r.items()}))
         if self.event_ms != 10:
+            # also an inhibit time as long: a moving wheel's TPDO3 and TPDO4
+            # change every step and would go out at 1 kHz (set while the PDO
+            # is disabled, as CiA 301 wants)
             for node in self.nodes:
                 for k in range(4):
+                    cob = node.sdo[0x1800 + k][1].raw
+                    node.sdo[0x1800 + k][1].raw = cob | 0x80000000
+                    node.sdo[0x1800 + k][3].raw = self.event_ms * 10  # 100 us units
+                    node.sdo[0x1800 + k][1].raw = cob
                     node.sdo[0x1800 + k][5].raw = self.event_ms
+                    # and in python canopen's copy, which pdo.save() writes back
+                    node.tpdo[k + 1].event_timer = self.event_ms
+                    node.tpdo[k + 1].inhibit_time = self.event_ms * 10
+                node.sdo[0x1017].raw = self.hb_ms
         t0 = time.monotonic()
         self.net.nmt.state = "OPERATIONAL"
-        window = 30 * self.event_ms / 1000.0
+        window = max(0.3, 8 * self.event_ms / 1000.0)
         time.sleep(window + 0.05)
         rate = 1000.0 / self.event_ms
         for node in self.nodes:
@@ -582,9 +630,13 @@ class Session:
     def tol(self, v):
         return self.count_rpm + 0.01 * abs(v)
 
+    def sim(self, seconds):
+        """The wall time that seconds of simulated time take."""
+        return seconds / self.speed
+
     def settle_time(self, v_from, v_to):
         acc = min(n.sdo[0x6083].raw for n in self.nodes) or 1
-        return abs(v_to - v_from) / acc + 0.6
+        return self.sim(abs(v_to - v_from) / acc + 0.6)
 
     def velocities_track(self, v, how, via_tpdo=True):
         for node in self.nodes:
@@ -639,11 +691,11 @@ class Session:
         v = 800
         for node in self.nodes:
             send_rpdo(node, 4, v60FF=v)
-        time.sleep(0.6)
+        time.sleep(self.sim(0.6))
         self.velocities_track(v, "CSV with SYNC every 10 ms")
         for node in self.nodes:
             send_rpdo(node, 4, v60FF=0)
-        time.sleep(0.6)
+        time.sleep(self.sim(0.6))
         self.velocities_track(0, "CSV stopped")
 
     # -- cst ----------------------------------------------------------------------
@@ -684,7 +736,7 @@ class Session:
             check(node.op_mode == "PROFILED VELOCITY" and node.state == "OPERATION ENABLED",
                   "node %d: back to 'PROFILED VELOCITY', state %s" % (node.id, node.state))
         self.sync(False)
-        time.sleep(1.0)
+        time.sleep(self.sim(1.0))
 
     # -- remap --------------------------------------------------------------------
     def remap(self):
@@ -736,10 +788,10 @@ class Session:
         node, other = self.nodes[0], self.nodes[1]
         t0 = time.monotonic()
         node.nmt.state = "STOPPED"
-        time.sleep(0.45)
-        pdos = [f for cob in (0x180, 0x280, 0x380, 0x480) for f in self.rec.since(t0 + 0.03, cob + node.id)]
-        others = [f for cob in (0x180, 0x280) for f in self.rec.since(t0 + 0.03, cob + other.id)]
-        hb = [d for _, _, d, _ in self.rec.since(t0 + 0.01, 0x700 + node.id)]
+        time.sleep(max(0.45, 1.5 * self.hb_ms / 1000.0 + self.lag))
+        pdos = [f for cob in (0x180, 0x280, 0x380, 0x480) for f in self.rec.since(t0 + self.lag, cob + node.id)]
+        others = [f for cob in (0x180, 0x280) for f in self.rec.since(t0 + self.lag, cob + other.id)]
+        hb = [d for _, _, d, _ in self.rec.since(t0 + max(0.01, self.lag), 0x700 + node.id)]
         check(not pdos and others and hb and set(hb) == {b"\x04"},
               "node %d stopped: %d PDOs from it (node %d: %d), heartbeat %s"
               % (node.id, len(pdos), other.id, len(others), " ".join(sorted(set(d.hex() for d in hb)))))
@@ -753,9 +805,9 @@ class Session:
         check(node.nmt.state == "STOPPED", "python canopen's NMT state of node %d: %s" % (node.id, node.nmt.state))
         t2 = time.monotonic()
         node.nmt.state = "OPERATIONAL"
-        time.sleep(0.3)
-        pdos = self.rec.since(t2 + 0.02, 0x180 + node.id)
-        hb = [d for _, _, d, _ in self.rec.since(t2 + 0.01, 0x700 + node.id)]
+        time.sleep(max(0.3, 1.5 * self.hb_ms / 1000.0 + self.lag))
+        pdos = self.rec.since(t2 + self.lag, 0x180 + node.id)
+        hb = [d for _, _, d, _ in self.rec.since(t2 + max(0.01, self.lag), 0x700 + node.id)]
         try:
             dt = node.sdo[0x1000].raw
         except SdoCommunicationError:
@@ -783,7 +835,7 @@ class Session:
             took = fr[0][0] - t0 if fr else float("nan")
             codes = ["0x%04X" % e.code for e in node.emcy.active]
             check(fr and len(fr[0][2]) == 8 and fr[0][2][:2] == b"\x30\x81" and fr[0][2][2] != 0
-                  and "0x8130" in codes and 0.5 * consumer_ms < took * 1e3 < consumer_ms + 300,
+                  and "0x8130" in codes and 0.5 * consumer_ms < took * 1e3 < consumer_ms + 300 + 1e3 * self.lag,
                   "node %d: EMCY %s %.0f ms after the master's last heartbeat (consumer %d ms), "
                   "python canopen's active EMCYs %s" % (node.id, fr[0][2].hex() if fr else None,
                                                         took * 1e3, consumer_ms, codes))
