@@ -305,9 +305,9 @@ test-mcu: mcu float-build fixed-build
 # `omnisim serve` benchmarks (latency, realtime jitter, TCP throughput): their own program.
 BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve
 .PHONY: bench-serve
-$(BENCH_SERVE): bench/serve/bench_serve.c
+$(BENCH_SERVE): bench/serve/bench_serve.c bench/serve/bench_client.c bench/serve/bench_client.h
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $< $(LDFLAGS_ALL) -lm -o $@
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(filter %.c,$^) $(LDFLAGS_ALL) -lm -o $@
 bench-serve: $(BENCH_SERVE) $(CLI)
 	$(BENCH_SERVE) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-serve
@@ -316,9 +316,9 @@ bench: bench-serve
 # each clock, lockstep SYNC periods per second with three drives (their own program).
 BENCH_CIA402 := $(BUILD)/bench/omnisim-bench-cia402
 .PHONY: bench-cia402
-$(BENCH_CIA402): bench/serve/bench_cia402.c
+$(BENCH_CIA402): bench/serve/bench_cia402.c bench/serve/bench_client.c bench/serve/bench_client.h
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $< $(LDFLAGS_ALL) -lm -o $@
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(filter %.c,$^) $(LDFLAGS_ALL) -lm -o $@
 bench-cia402: $(BENCH_CIA402) $(CLI)
 	$(BENCH_CIA402) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-cia402

@@ -18,123 +18,29 @@
  * (the targets are reported, not enforced), 1 when a measurement could not
  * be made.
  */
-#include <errno.h>
-#include <math.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <poll.h>
 #include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 
-static const char *cli, *ini;
+#include "bench_client.h"
 
 #define NODE 1      /* --node: the wheels are nodes 1, 2, 3 */
 #define DRIVES 3
 
-static void sleep_us(long us)
-{
-    struct timespec ts = {us / 1000000, (us % 1000000) * 1000};
-    nanosleep(&ts, NULL);
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
-
-static void die(const char *what)
-{
-    fprintf(stderr, "omnisim-bench-cia402: %s\n", what);
-    exit(1);
-}
-
 /* ---- the server -------------------------------------------------------- */
 
-typedef struct {
-    pid_t pid;
-    int port;
-    char err_path[64];
-    char summary[16384];
-} server;
-
-/* 0 when it listens, -1 when it exited first (its stderr in s->summary). */
-static int server_start(server *s, const char *clock)
+/* serve --profile cia402 --node NODE in that clock: 0 when it listens, -1
+ * when it exited first (its stderr in s->summary). */
+static int cia402_start(server *s, const char *clock)
 {
-    memset(s, 0, sizeof *s);
-    snprintf(s->err_path, sizeof s->err_path, "/tmp/omnisim-bench-cia-XXXXXX");
-    int fd = mkstemp(s->err_path);
-    if (fd < 0)
-        die("mkstemp");
     char node[8];
     snprintf(node, sizeof node, "%d", NODE);
-    const char *argv[] = {cli, "serve", ini, "--profile", "cia402", "--node", node, "--tcp",
-                          "127.0.0.1:0", "--clock", clock, "--timeout", "0", NULL};
-    s->pid = fork();
-    if (s->pid < 0)
-        die("fork");
-    if (s->pid == 0) {
-        dup2(fd, 2);
-        execv(argv[0], (char *const *)argv);
-        _exit(127);
-    }
-    close(fd);
-    for (int i = 0; i < 1000 && s->port == 0; i++) {
-        FILE *f = fopen(s->err_path, "r");
-        char line[512];
-        while (f != NULL && fgets(line, sizeof line, f) != NULL) {
-            const char *p = strstr(line, "listening on tcp 127.0.0.1:");
-            if (p != NULL)
-                s->port = atoi(p + strlen("listening on tcp 127.0.0.1:"));
-        }
-        if (f != NULL)
-            fclose(f);
-        if (s->port != 0)
-            break;
-        int st;
-        if (waitpid(s->pid, &st, WNOHANG) == s->pid) {
-            f = fopen(s->err_path, "r");
-            size_t n = f != NULL ? fread(s->summary, 1, sizeof s->summary - 1, f) : 0;
-            s->summary[n] = '\0';
-            if (f != NULL)
-                fclose(f);
-            unlink(s->err_path);
-            return -1;
-        }
-        sleep_us(10000);
-    }
-    if (s->port == 0)
-        die("serve did not start");
-    return 0;
-}
-
-static void server_stop(server *s)
-{
-    kill(s->pid, SIGTERM);
-    int st;
-    waitpid(s->pid, &st, 0);
-    FILE *f = fopen(s->err_path, "r");
-    size_t n = f != NULL ? fread(s->summary, 1, sizeof s->summary - 1, f) : 0;
-    s->summary[n] = '\0';
-    if (f != NULL)
-        fclose(f);
-    unlink(s->err_path);
-}
-
-static double summary_value(const server *s, const char *key)
-{
-    char pat[64];
-    snprintf(pat, sizeof pat, " %s=", key);
-    const char *p = strstr(s->summary, pat);
-    return p != NULL ? atof(p + strlen(pat)) : (double)NAN;
+    const char *extra[] = {"--profile", "cia402", "--node", node, "--clock", clock,
+                           "--timeout", "0", NULL};
+    return server_start(s, extra);
 }
 
 /* ---- the client: socketcand rawmode ------------------------------------ */
@@ -144,42 +50,6 @@ typedef struct {
     int len;
     uint8_t data[8];
 } frame;
-
-typedef struct {
-    int fd;
-    char buf[1 << 17];
-    size_t len;
-    long frames;      /* every frame parsed */
-} conn;
-
-static void send_all(conn *c, const char *text, size_t len)
-{
-    size_t off = 0;
-    while (off < len) {
-        ssize_t w = send(c->fd, text + off, len - off, MSG_NOSIGNAL);
-        if (w <= 0)
-            die("send");
-        off += (size_t)w;
-    }
-}
-
-static void send_str(conn *c, const char *text) { send_all(c, text, strlen(text)); }
-
-/* One poll and one recv; 0 on timeout. */
-static int read_some(conn *c, int timeout_ms)
-{
-    struct pollfd p = {c->fd, POLLIN, 0};
-    if (poll(&p, 1, timeout_ms) <= 0)
-        return 0;
-    if (c->len >= sizeof c->buf - 1)
-        die("receive buffer full (a message without '>')");
-    ssize_t r = recv(c->fd, c->buf + c->len, sizeof c->buf - 1 - c->len, 0);
-    if (r <= 0)
-        die("connection closed");
-    c->len += (size_t)r;
-    c->buf[c->len] = '\0';
-    return 1;
-}
 
 static int hexval(char ch)
 {
@@ -224,7 +94,6 @@ static int take_frames(conn *c, frame_fn fn, void *ctx)
                 f.data[f.len++] = (uint8_t)(hexval(q[0]) << 4 | hexval(q[1]));
                 q += 2;
             }
-            c->frames++;
             stop = fn(&f, ctx);
         }
         p = gt + 1;
@@ -234,40 +103,6 @@ static int take_frames(conn *c, frame_fn fn, void *ctx)
     c->len -= used;
     c->buf[c->len] = '\0';
     return stop;
-}
-
-static void expect_text(conn *c, const char *text)
-{
-    double end = now_s() + 10;
-    while (strstr(c->buf, text) == NULL) {
-        if (now_s() > end)
-            die("timeout in the handshake");
-        read_some(c, 100);
-    }
-    c->len = 0;
-    c->buf[0] = '\0';
-}
-
-static void handshake(conn *c, int port)
-{
-    memset(c, 0, sizeof *c);
-    c->fd = socket(AF_INET, SOCK_STREAM, 0);
-    struct sockaddr_in a;
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_port = htons((uint16_t)port);
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (connect(c->fd, (struct sockaddr *)&a, sizeof a) != 0)
-        die("connect");
-    int one = 1;
-    setsockopt(c->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-    expect_text(c, "< hi >");
-    send_str(c, "< open can0 >");
-    expect_text(c, "< ok >");
-    send_str(c, "< rawmode >");
-    expect_text(c, "< ok >");
-    sleep_us(60000);
-    c->len = 0;
 }
 
 static int ignore_frame(const frame *f, void *ctx)
@@ -365,12 +200,6 @@ static void tpdo_config(conn *c, int node, int k, int type)
     sdo_write(c, node, com, 1, 4, cob);
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static double pct(const double *sorted, int n, double p)
 {
     return sorted[(int)(p * (n - 1) + 0.5)];
@@ -381,7 +210,7 @@ static int targets_missed;
 static void bench_sdo(const char *clock, int operational, int trials)
 {
     server s;
-    if (server_start(&s, clock) != 0)
+    if (cia402_start(&s, clock) != 0)
         die("serve --profile cia402 did not start");
     conn *c = calloc(1, sizeof *c);
     handshake(c, s.port);
@@ -413,7 +242,7 @@ static void bench_sdo(const char *clock, int operational, int trials)
            pct(lat, trials, 0.5) * 1e6, p99 * 1e6, lat[trials - 1] * 1e6, trials, lost,
            met ? "met" : "NOT MET");
     close(c->fd);
-    server_stop(&s);
+    server_stop(&s, SIGTERM);
     free(lat);
     free(c);
 }
@@ -436,7 +265,7 @@ static int tpdo_match(const frame *f, void *ctx)
 static void bench_sync_tpdo(const char *clock, int trials)
 {
     server s;
-    if (server_start(&s, clock) != 0)
+    if (cia402_start(&s, clock) != 0)
         die("serve --profile cia402 did not start");
     conn *c = calloc(1, sizeof *c);
     handshake(c, s.port);
@@ -469,7 +298,7 @@ static void bench_sync_tpdo(const char *clock, int trials)
     if (lost != 0)
         targets_missed++;
     close(c->fd);
-    server_stop(&s);
+    server_stop(&s, SIGTERM);
     free(lat);
     free(c);
 }
@@ -496,7 +325,7 @@ static int count_tpdo(const frame *f, void *ctx)
 static void bench_throughput(int window, double seconds)
 {
     server s;
-    if (server_start(&s, "lockstep") != 0)
+    if (cia402_start(&s, "lockstep") != 0)
         die("serve --profile cia402 did not start");
     conn *c = calloc(1, sizeof *c);
     handshake(c, s.port);
@@ -534,7 +363,7 @@ static void bench_throughput(int window, double seconds)
     }
     double el = now_s() - t0;
     close(c->fd);
-    server_stop(&s);
+    server_stop(&s, SIGTERM);
     double rate = (double)done / el;
     int met = rate >= 5000 && k.tpdos == sent * PER;
     if (window == 1)
@@ -552,12 +381,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: omnisim-bench-cia402 OMNISIM SCENARIO.ini [--quick]\n");
         return 2;
     }
-    cli = argv[1];
-    ini = argv[2];
+    bench_init("omnisim-bench-cia402", argv[1], argv[2]);
     int quick = argc > 3 && strcmp(argv[3], "--quick") == 0;
     signal(SIGPIPE, SIG_IGN);
     server probe;
-    if (server_start(&probe, "lockstep") != 0) {
+    if (cia402_start(&probe, "lockstep") != 0) {
         char *nl = strchr(probe.summary, '\n');
         if (nl != NULL)
             *nl = '\0';
@@ -565,7 +393,7 @@ int main(int argc, char **argv)
                probe.summary);
         return 1;
     }
-    server_stop(&probe);
+    server_stop(&probe, SIGTERM);
     int trials = quick ? 200 : 2000;
     bench_sdo("realtime", 0, trials);
     bench_sdo("realtime", 1, trials);

@@ -8,175 +8,18 @@
  *
  *   omnisim-bench-serve OMNISIM SCENARIO.ini [--quick]
  */
-#include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
 #include <poll.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 
-static const char *cli, *ini;
-
-static void sleep_us(long us)
-{
-    struct timespec ts = {us / 1000000, (us % 1000000) * 1000};
-    nanosleep(&ts, NULL);
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
-}
-
-static void die(const char *what)
-{
-    fprintf(stderr, "omnisim-bench-serve: %s\n", what);
-    exit(1);
-}
-
-typedef struct {
-    pid_t pid;
-    int port;
-    char err_path[64];
-    char summary[8192];
-} server;
-
-static void server_start(server *s, const char *const *extra)
-{
-    memset(s, 0, sizeof *s);
-    snprintf(s->err_path, sizeof s->err_path, "/tmp/omnisim-bench-XXXXXX");
-    int fd = mkstemp(s->err_path);
-    if (fd < 0)
-        die("mkstemp");
-    const char *argv[32] = {cli, "serve", ini, "--tcp", "127.0.0.1:0"};
-    int argc = 5;
-    for (int i = 0; extra[i] != NULL && argc < 31; i++)
-        argv[argc++] = extra[i];
-    argv[argc] = NULL;
-    s->pid = fork();
-    if (s->pid < 0)
-        die("fork");
-    if (s->pid == 0) {
-        dup2(fd, 2);
-        execv(argv[0], (char *const *)argv);
-        _exit(127);
-    }
-    close(fd);
-    for (int i = 0; i < 500 && s->port == 0; i++) {
-        FILE *f = fopen(s->err_path, "r");
-        char line[512];
-        while (f != NULL && fgets(line, sizeof line, f) != NULL) {
-            const char *p = strstr(line, "listening on tcp 127.0.0.1:");
-            if (p != NULL)
-                s->port = atoi(p + strlen("listening on tcp 127.0.0.1:"));
-        }
-        if (f != NULL)
-            fclose(f);
-        if (s->port == 0)
-            sleep_us(10000);
-    }
-    if (s->port == 0)
-        die("serve did not start");
-}
-
-static void server_stop(server *s, int sig)
-{
-    if (sig)
-        kill(s->pid, sig);
-    int st;
-    waitpid(s->pid, &st, 0);
-    FILE *f = fopen(s->err_path, "r");
-    size_t n = f != NULL ? fread(s->summary, 1, sizeof s->summary - 1, f) : 0;
-    s->summary[n] = '\0';
-    if (f != NULL)
-        fclose(f);
-    unlink(s->err_path);
-}
-
-static double summary_value(const server *s, const char *key)
-{
-    char pat[64];
-    snprintf(pat, sizeof pat, " %s=", key);
-    const char *p = strstr(s->summary, pat);
-    return p != NULL ? atof(p + strlen(pat)) : (double)NAN;
-}
-
-typedef struct {
-    int fd;
-    char buf[1 << 17];
-    size_t len;
-} conn;
-
-static void send_all(conn *c, const char *text, size_t len)
-{
-    size_t off = 0;
-    while (off < len) {
-        ssize_t w = send(c->fd, text + off, len - off, MSG_NOSIGNAL);
-        if (w <= 0)
-            die("send");
-        off += (size_t)w;
-    }
-}
-
-static void send_str(conn *c, const char *text) { send_all(c, text, strlen(text)); }
-
-static int read_some(conn *c, int timeout_ms)
-{
-    struct pollfd p = {c->fd, POLLIN, 0};
-    if (poll(&p, 1, timeout_ms) <= 0)
-        return 0;
-    if (c->len >= sizeof c->buf - 1)
-        c->len = 0;
-    ssize_t r = recv(c->fd, c->buf + c->len, sizeof c->buf - 1 - c->len, 0);
-    if (r <= 0)
-        die("connection closed");
-    c->len += (size_t)r;
-    c->buf[c->len] = '\0';
-    return 1;
-}
-
-static void expect(conn *c, const char *text)
-{
-    double end = now_s() + 10;
-    while (strstr(c->buf, text) == NULL) {
-        if (now_s() > end)
-            die("timeout in handshake");
-        read_some(c, 100);
-    }
-    c->len = 0;
-    c->buf[0] = '\0';
-}
-
-static void handshake(conn *c, int port)
-{
-    memset(c, 0, sizeof *c);
-    c->fd = socket(AF_INET, SOCK_STREAM, 0);
-    struct sockaddr_in a;
-    memset(&a, 0, sizeof a);
-    a.sin_family = AF_INET;
-    a.sin_port = htons((uint16_t)port);
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (connect(c->fd, (struct sockaddr *)&a, sizeof a) != 0)
-        die("connect");
-    int one = 1;
-    setsockopt(c->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-    expect(c, "< hi >");
-    send_str(c, "< open can0 >");
-    expect(c, "< ok >");
-    send_str(c, "< rawmode >");
-    expect(c, "< ok >");
-    sleep_us(60000);
-}
+#include "bench_client.h"
 
 /* Finds complete WheelSpeed frames in the buffer, returns wheel 1 (rad/s) of
  * the last one and consumes everything complete; (double)NAN if none. */
@@ -211,12 +54,6 @@ static double take_wheel1(conn *c, int *frames)
     return w;
 }
 
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static void report_latency(const char *name, double *lat, int n, int reflected)
 {
     qsort(lat, (size_t)n, sizeof *lat, cmp_double);
@@ -236,9 +73,11 @@ static void bench_latency_lockstep(int trials)
 {
     server s;
     const char *extra[] = {"--clock", "lockstep", "--timeout", "0", NULL};
-    server_start(&s, extra);
+    if (server_start(&s, extra) != 0)
+        die("serve did not start");
     conn *c = calloc(1, sizeof *c);
     handshake(c, s.port);
+    c->drop_when_full = 1;
     double *lat = calloc((size_t)trials, sizeof *lat);
     int reflected = 0;
     double w_prev = 0;
@@ -279,9 +118,11 @@ static void bench_latency_fast(int trials)
 {
     server s;
     const char *extra[] = {"--clock", "fast", "--timeout", "0", NULL};
-    server_start(&s, extra);
+    if (server_start(&s, extra) != 0)
+        die("serve did not start");
     conn *c = calloc(1, sizeof *c);
     handshake(c, s.port);
+    c->drop_when_full = 1;
     double *lat = calloc((size_t)trials, sizeof *lat);
     int done = 0, reflected = 0;
     for (int k = 0; k < trials; k++) {
@@ -346,7 +187,8 @@ static void bench_jitter(double seconds)
     char dur[32];
     snprintf(dur, sizeof dur, "%g", seconds);
     const char *extra[] = {"--clock", "realtime", "--duration", dur, NULL};
-    server_start(&s, extra);
+    if (server_start(&s, extra) != 0)
+        die("serve did not start");
     server_stop(&s, 0);
     printf("serve realtime tick lateness over %g s: p50 %.0f us, p99 %.0f us, max %.0f us, "
            "%.0f ticks, %.0f overruns\n",
@@ -363,7 +205,8 @@ static void bench_throughput(int nclients, long per)
     server s;
     /* lockstep: no periodic telemetry, so the clients' reading is only the relay */
     const char *extra[] = {"--clock", "lockstep", "--timeout", "0", NULL};
-    server_start(&s, extra);
+    if (server_start(&s, extra) != 0)
+        die("serve did not start");
     conn *c = calloc((size_t)nclients, sizeof *c);
     for (int i = 0; i < nclients; i++)
         handshake(&c[i], s.port);
@@ -440,8 +283,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: omnisim-bench-serve OMNISIM SCENARIO.ini [--quick]\n");
         return 2;
     }
-    cli = argv[1];
-    ini = argv[2];
+    bench_init("omnisim-bench-serve", argv[1], argv[2]);
     int quick = argc > 3 && strcmp(argv[3], "--quick") == 0;
     signal(SIGPIPE, SIG_IGN);
     bench_latency_lockstep(quick ? 20 : 200);
