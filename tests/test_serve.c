@@ -37,15 +37,18 @@ static void assert_serves(int port)
 
 /* ---- tests --------------------------------------------------------------- */
 
-/* A realtime server that cannot keep up (a 0.1 us step: ten million steps a
- * second asked of it) still reads the bus on every tick, late or not: its
- * Requests are answered within a tick's work, not when the clock resyncs
- * (200 ms behind). And where it was granted SCHED_FIFO (root), it gives the
- * priority up, saying so, rather than take a whole CPU from the rest. */
+/* A realtime server that cannot keep up (a step of 0.1 us, ten million
+ * steps a second asked of it; 1 us in the sanitizers' slower builds, so
+ * that a tick stays a few ms of work) still reads the bus on every tick,
+ * late or not: its Requests are answered within a tick or so, not when the
+ * clock resyncs (200 ms behind). And where it was granted SCHED_FIFO (root),
+ * it gives the priority up, saying so, rather than take a whole CPU. */
 START_TEST(test_realtime_behind)
 {
+    const char *sanitized = getenv("OMNISIM_SANITIZE");
+    const char *dt = sanitized != NULL && sanitized[0] != '\0' ? "sim.dt=0.000001" : "sim.dt=0.0000001";
     server s;
-    const char *extra[] = {"--clock", "realtime", "--timeout", "0", "--set", "sim.dt=0.0000001",
+    const char *extra[] = {"--clock", "realtime", "--timeout", "0", "--set", dt,
                            "--set", "can.period=10", NULL};
     server_start(&s, extra);
     client c;
@@ -69,8 +72,18 @@ START_TEST(test_realtime_behind)
             waits[j] = waits[j - 1];
             waits[j - 1] = w;
         }
-    ck_assert_msg(summary_value(&s, "realtime", "overruns") > 100, "the server kept up:\n%s", s.summary);
-    ck_assert_msg(waits[5] < 0.05, "Requests answered in %.0f ms (median) while behind", waits[5] * 1e3);
+    double ticks = summary_value(&s, "realtime", "ticks");
+    double overruns = summary_value(&s, "realtime", "overruns");
+    double wall = 0;
+    const char *after = strstr(s.summary, " after ");
+    ck_assert_msg(after != NULL && sscanf(after, " after %lf s (wall)", &wall) == 1 && ticks > 0,
+                  "no wall time or ticks in the summary:\n%s", s.summary);
+    ck_assert_msg(2 * overruns > ticks, "the server kept up (%g of %g ticks late):\n%s", overruns,
+                  ticks, s.summary);
+    double tick = wall / ticks; /* the wall time of a tick's work */
+    ck_assert_msg(waits[5] < 0.05 + 3 * tick && waits[5] < 0.15,
+                  "Requests answered in %.0f ms (median) while behind, ticks of %.1f ms", waits[5] * 1e3,
+                  tick * 1e3);
     if (strstr(s.summary, "priority=normal") != NULL) {
         ck_assert(strstr(s.summary, "SCHED_FIFO) is given up") == NULL);
         printf("realtime behind: Requests answered in %.1f ms (median); SCHED_FIFO not granted here "

@@ -17,10 +17,12 @@ const char *const serve_clock_names[3] = {"realtime", "fast", "lockstep"};
 #define MIN_TICK_WALL_S 0.0005 /* realtime: a tick is at least 0.5 ms of wall time */
 #define DRAIN_NS 200000000     /* at the end, up to 200 ms to send what is queued */
 /* realtime: a resync under SCHED_FIFO after the first second (whose ticks
- * may be late: start-up) means that the loop cannot keep up and would take
- * every cycle of its CPU from the other programs, the client under test
- * among them: it gives the priority up */
+ * may be late: start-up), or a second in which most ticks overran, means
+ * that the loop cannot keep up and would take every cycle of its CPU from
+ * the other programs, the client under test among them: it gives the
+ * priority up */
 #define FIFO_WARM_UP_NS 1000000000
+#define FIFO_WINDOW_NS 1000000000
 
 static int stopped(const serve_session *x)
 {
@@ -202,7 +204,8 @@ static void loop_realtime(serve_session *x)
     if (batch < 1)
         batch = 1;
     int64_t tick_ns = wall_of_step(x, batch);
-    int64_t start = monotonic_ns();
+    int64_t start = monotonic_ns(), window_start = start;
+    uint64_t window_ticks = 0, window_overruns = 0;
     int64_t t0 = start - wall_of_step(x, x->plant.s.step);
     while (running(x)) {
         int64_t deadline = t0 + wall_of_step(x, x->plant.s.step + batch);
@@ -217,8 +220,19 @@ static void loop_realtime(serve_session *x)
             break;
         int64_t late = now - deadline;
         record_lateness(x, late);
-        if (late > tick_ns)
+        if (late > tick_ns) {
             x->overruns++;
+            window_overruns++;
+        }
+        window_ticks++;
+        if (now - window_start >= FIFO_WINDOW_NS) {
+            /* most ticks of a second late: behind for good */
+            if (x->rt_priority == SERVE_PRIORITY_FIFO && now - start > FIFO_WARM_UP_NS &&
+                2 * window_overruns > window_ticks)
+                give_up_fifo(x, late);
+            window_start = now;
+            window_ticks = window_overruns = 0;
+        }
         if (late > RESYNC_NS) {
             if (x->rt_priority == SERVE_PRIORITY_FIFO && now - start > FIFO_WARM_UP_NS)
                 give_up_fifo(x, late);

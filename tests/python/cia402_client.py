@@ -630,6 +630,10 @@ class Session:
     def tol(self, v):
         return self.count_rpm + 0.01 * abs(v)
 
+    def tpdo_age(self):
+        """The simulated seconds a TPDO's value may be behind an SDO read."""
+        return max(0.1, self.speed * (self.event_ms / 1000.0 + self.lag) + 0.05)
+
     def sim(self, seconds):
         """The wall time that seconds of simulated time take."""
         return seconds / self.speed
@@ -766,14 +770,14 @@ class Session:
         send_rpdo(node, 4, v60FF=300)
         time.sleep(self.settle_time(0, 300))
         t1 = time.monotonic()
-        time.sleep(0.1)
+        time.sleep(max(0.1, 2.5 * self.event_ms / 1000.0 + self.lag))
         fr = self.rec.since(t1, 0x480 + node.id)
         lens = set(len(d) for _, _, d, _ in fr)
         last = struct.unpack("<ii", fr[-1][2]) if fr and len(fr[-1][2]) == 8 else None
         pos_sdo = node.sdo[0x6064].raw
         vel = tpdo_value(node, 0x606C)
         check(lens == {8} and last is not None and abs(last[1] - 300) <= self.tol(300)
-              and abs(pos_sdo - last[0]) < 0.1 * 300 / 60 * self.sc["encoder.cpr"]
+              and abs(pos_sdo - last[0]) < self.tpdo_age() * 300 / 60 * self.sc["encoder.cpr"]
               and abs(vel - 300) <= self.tol(300),
               "TPDO4 with the new layout: %d frames of %s bytes, last (position, velocity) %s, "
               "python canopen's 0x606C %d, 0x6064 by SDO %d" % (len(fr), lens, last, vel, pos_sdo))
