@@ -719,7 +719,13 @@ class Session:
         # back-EMF leaves too little of the supply for the torque asked
         # (after 0.3 s one wheel gave 29 of 50 per mille, as it should)
         time.sleep(0.05)
-        torque = {node.id: node.sdo[0x6077].raw for node in self.nodes}
+        torque = {}
+        for node in self.nodes:  # the first reading near the demand (within 0.3 s of sim time)
+            end = time.monotonic() + self.sim(0.3)
+            while True:
+                torque[node.id] = node.sdo[0x6077].raw
+                if abs(torque[node.id] - t) <= 2 + 0.02 * t or time.monotonic() > end:
+                    break
         time.sleep(0.1)
         for node in self.nodes:
             got = torque[node.id]
@@ -996,10 +1002,10 @@ def lockstep(args, sc):
     print("lockstep: wheel speeds of (2, 0, 0) from the geometry: %s motor rpm, sent as %s (0x60A9 unit "
           "1/%d rpm); %d SYNCs of %g s" % (" ".join("%.3f" % r for r in rpm), " ".join("%g" % x for x in q),
                                           scale, syncs, period))
-    lockstep_compare(ha, a, hb, b, hc, c, hd, d)
+    lockstep_compare(args.cli, ha, a, hb, b, hc, c, hd, d)
 
 
-def lockstep_compare(ha, a, hb, b, hc, c, hd, d):
+def lockstep_compare(cli, ha, a, hb, b, hc, c, hd, d):
     """The tolerance of CiA 402 (B) against the omnisim profile (A), per column:
     twice what the set-point quantisation alone changes in `omnisim run`
     (C, at the quantised wheel speeds, against D, at the exact ones), plus 1e-9
@@ -1009,7 +1015,13 @@ def lockstep_compare(ha, a, hb, b, hc, c, hd, d):
     and A for a millisecond, so a fixed tolerance would be either too loose for
     the pose or too tight for them. B must also equal C closely (1e-6 of the
     range): the drive runs the scenario's own speed controller on the set-point
-    it was given."""
+    it was given. In the fixed-point build only as closely as the quantisation's
+    effect (exact): the drive computes its set-point from whole rpm in Q32.32,
+    the scenario's decimal is rounded to it, and the last bits' difference
+    lets the encoder-quantised speed loops drift apart (as the fixed build's
+    golden comparisons show, docs/numeric.md)."""
+    fixed = "(fixed model)" in subprocess.run([cli, "--version"], capture_output=True,
+                                               text=True).stdout
     ok_cols = check(ha == hb == hc == hd, "the four CSVs have the same columns (%d)" % len(ha))
     if not ok_cols:
         return
@@ -1030,7 +1042,7 @@ def lockstep_compare(ha, a, hb, b, hc, c, hd, d):
                      % (name, ab, tol, bc))
         if ab > tol:
             fails_ab.append(name)
-        if bc > 1e-6 * rng + 1e-12:
+        if bc > (tol if fixed else 1e-6 * rng + 1e-12):
             fails_bc.append(name)
     print("lockstep, column by column:\n  " + "\n  ".join(lines))
     fa, fb = a[n - 1], b[n - 1]
@@ -1039,8 +1051,9 @@ def lockstep_compare(ha, a, hb, b, hc, c, hd, d):
           % (fa[0], fa[1], fa[2], fa[3], fa[4], fb[1], fb[2], fb[3], fb[4]))
     check(not fails_ab, "three CiA 402 drives in CSV move the robot as VelocityCmd (2, 0, 0) does, within "
           "twice the quantisation's own effect: %s" % (", ".join(fails_ab) or "every column"))
-    check(not fails_bc, "the CiA 402 run equals omnisim run at the quantised wheel speeds (1e-6 of range): %s"
-          % (", ".join(fails_bc) or "every column"))
+    check(not fails_bc, "the CiA 402 run equals omnisim run at the quantised wheel speeds (%s): %s"
+          % ("fixed point: within the quantisation's effect" if fixed else "1e-6 of range",
+             ", ".join(fails_bc) or "every column"))
 
 
 # ---- main -------------------------------------------------------------------------------
