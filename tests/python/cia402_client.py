@@ -368,7 +368,7 @@ class Session:
         time.sleep(0.5)
         for n in self.ids:
             # (a heartbeat sent before the reset may be seen after it, in the VM)
-            fr = [f for f in self.rec.since(t0, 0x700 + n) if f[2] != b"\x7f" or f[0] > t0 + self.lag]
+            fr = [f for f in self.rec.since(t0, 0x700 + n) if f[2] == b"\x00" or f[0] > t0 + self.lag]
             datas = [d for _, _, d, _ in fr]
             check(datas[:1] == [b"\x00"] and b"\x7f" in datas[1:],
                   "node %d: boot-up after reset communication, then heartbeats 7F (%d frames %s)"
@@ -879,8 +879,9 @@ class Session:
         node = self.nodes[0]
         t0 = time.monotonic()
         node.nmt.state = "RESET COMMUNICATION"
-        time.sleep(0.3)
-        boot = [d for _, _, d, _ in self.rec.since(t0, 0x700 + node.id)]
+        time.sleep(0.3 + self.lag)
+        boot = [d for t, _, d, _r in self.rec.since(t0, 0x700 + node.id)
+                if d == b"\x00" or t > t0 + self.lag]  # (as in bootup)
         m = [node.sdo[0x1A03][s].raw for s in range(0, 3)]
         check(boot[:1] == [b"\x00"] and m == [2, 0x60410010, 0x606C0020],
               "node %d: reset communication: boot-up, 0x1A03 back to %s"
@@ -901,7 +902,7 @@ def run_serve_lockstep(cli, ini, profile, out_csv, duration, feed, extra=()):
                   "--timeout", "0", "--duration", "%g" % duration, "--csv", out_csv] + list(extra))
     srv.wait_ready()
     try:
-        feed(srv.port)
+        feed(srv.port, srv.proc)
         rc = srv.stop(sig=None, timeout=120)
     finally:
         if srv.proc.poll() is None:
@@ -921,7 +922,10 @@ def lockstep(args, sc):
     rpm = wheel_rpm(sc, vx, vy, om)
 
     # A: the omnisim profile, VelocityCmd (2, 0, 0) before the first Sync.
-    def feed_omnisim(port):
+    # Each feed stays connected, reading, until the server stops at the
+    # duration: closing with its frames unread would reset the connection and
+    # drop SYNCs it has not read yet (then it never reaches the duration).
+    def feed_omnisim(port, proc):
         bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="can0")
         try:
             node = int(sc["can.node"])
@@ -929,6 +933,9 @@ def lockstep(args, sc):
                                  data=struct.pack("<hhh", round(vx * 1e3), round(vy * 1e3), round(om * 1e3))))
             for _ in range(syncs):
                 bus.send(can.Message(arbitration_id=0x080, is_extended_id=False, data=b""))
+            end = time.monotonic() + 120
+            while proc.poll() is None and time.monotonic() < end:
+                bus.recv(0.1)
         finally:
             bus.shutdown()
     a_csv = os.path.join(tmp, "omnisim.csv")
@@ -940,7 +947,7 @@ def lockstep(args, sc):
     # by RPDO4, then the SYNCs.
     unit = {}
 
-    def feed_cia(port):
+    def feed_cia(port, proc):
         net = canopen.Network()
         net.connect(interface="socketcand", host="127.0.0.1", port=port, channel="can0")
         try:
@@ -979,6 +986,9 @@ def lockstep(args, sc):
                     raise Abort("node %d: 0x60FF = %d after RPDO4 of %d" % (node.id, got, round(r)))
             for _ in range(syncs):
                 net.sync.transmit()
+            end = time.monotonic() + 120
+            while proc.poll() is None and time.monotonic() < end:
+                time.sleep(0.1)  # (python canopen's notifier reads meanwhile)
         finally:
             net.disconnect()
     b_csv = os.path.join(tmp, "cia402.csv")
