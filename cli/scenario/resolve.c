@@ -21,35 +21,9 @@ void join_names(const char *const *names, char *buf, size_t size)
 /* slip:mu, slip:mu, ...: every item given (an empty one is an error, not skipped). */
 static int parse_table(loader *ld, entry *e, omni_params *p)
 {
-    int count = 0;
-    char copy[VALUE_SIZE];
-    snprintf(copy, sizeof copy, "%s", e->value);
-    char *tok = copy;
-    for (int item = 1;; item++) {
-        char *comma = strchr(tok, ',');
-        if (comma != NULL)
-            *comma = '\0';
-        tok += strspn(tok, " \t");
-        if (*tok == '\0')
-            return failf(ld, e, "friction.table: item %d is empty (expected slip:mu)", item);
-        char *colon = strchr(tok, ':');
-        double s, mu;
-        if (colon == NULL)
-            return failf(ld, e, "friction.table: '%s' is not slip:mu", tok);
-        *colon = '\0';
-        if (!is_real(tok, &s) || !is_real(colon + 1, &mu))
-            return failf(ld, e, "friction.table: '%s:%s' is not two numbers", tok, colon + 1);
-        if (count == OMNI_MAX_TABLE)
-            return failf(ld, e, "friction.table: more than %d points", OMNI_MAX_TABLE);
-        p->table_slip[count] = omni_from_double(s);
-        p->table_mu[count] = omni_from_double(mu);
-        count++;
-        if (comma == NULL)
-            break;
-        tok = comma + 1;
-    }
-    p->table_count = count;
-    return 0;
+    int item;
+    const char *why = omni_param_set_table(p, e->value, &item);
+    return why == NULL ? 0 : failf(ld, e, "friction.table: item %d %s", item, why);
 }
 
 /* Sets one parameter of the library's table from an entry, range-checked by the table. */

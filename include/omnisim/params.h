@@ -75,9 +75,16 @@ double omni_param_get(const omni_param_info *info, const omni_params *p, int whe
 
 /* Sets a parameter from a value in the file's unit, range-checked (and, for
  * integer and enum kinds, checked to be whole and in range). Returns NULL, or
- * why not (then *p is unchanged). Not for the table kind. */
+ * why not (then *p is unchanged). Not for the table kind (omni_param_set_table). */
 #define omni_param_set OMNI_ABI(omni_param_set)
 const char *omni_param_set(const omni_param_info *info, omni_params *p, int wheel, double value);
+
+/* Sets the friction table from its text, "slip:mu, slip:mu, ..." as a
+ * scenario file writes it: every item given, spaces around numbers allowed.
+ * Returns NULL, or why not (then *p is unchanged) with *item the 1-based item
+ * at fault. The points' order and values are omni_model_init's to check. */
+#define omni_param_set_table OMNI_ABI(omni_param_set_table)
+const char *omni_param_set_table(omni_params *p, const char *text, int *item);
 
 #ifdef __cplusplus
 }
