@@ -79,7 +79,7 @@ $(BUILD)/%.o: %.c Makefile
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -MMD -MP -c $< -o $@
 
-$(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o: INCLUDES := -Iinclude -Icli
+$(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o $(BUILD)/fmu/%.o: INCLUDES := -Iinclude -Icli
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 
@@ -164,9 +164,16 @@ TEST_EXCLUDE_TAGS ?=
 # Under the sanitizers OSMesa renders on one thread (LP_NUM_THREADS=0):
 # LeakSanitizer stops every thread at exit to scan, and with llvmpipe's
 # rasterizer threads its tracer has crashed (signal 11) in a loaded run.
-test-unit: $(TEST_RUNNER) $(CLI)
+#
+# The FMU (tag fmu) is built and tested in the double builds only (FMI's Real is
+# a double); FMPy (tag fmpy) loads it into python, which the sanitizer builds'
+# .so cannot go into without their runtime, so it runs in the plain build: the
+# C host (tests/test_fmu.c) is what runs the FMU under ASan and UBSan.
+FMU_TEST_EXCLUDE := $(if $(filter double,$(NUM)),$(if $(SANITIZE),fmpy),fmu fmpy)
+test-unit: $(TEST_RUNNER) $(CLI) $(if $(filter double,$(NUM)),$(FMU))
 	$(if $(SANITIZE),LP_NUM_THREADS=0) OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) \
-	    OMNISIM_SANITIZE="$(SANITIZE)" CK_EXCLUDE_TAGS="$(TEST_EXCLUDE_TAGS)" $(TEST_RUNNER)
+	    OMNISIM_FMU=$(abspath $(FMU_DIR)) OMNISIM_SANITIZE="$(SANITIZE)" \
+	    CK_EXCLUDE_TAGS="$(strip $(TEST_EXCLUDE_TAGS) $(FMU_TEST_EXCLUDE))" $(TEST_RUNNER)
 
 test-sanitize:
 	$(MAKE) --no-print-directory BUILD=build-sanitize$(if $(filter double,$(NUM)),,-$(NUM)) OPT=-O1 \
@@ -206,7 +213,7 @@ bench: $(BENCH) $(CLI)
 deps:
 	scripts/install-deps.sh
 
-install: all
+install: all fmu
 	install -d $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(PREFIX)/include/omnisim \
 	    $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/omnisim/scenarios \
 	    $(DESTDIR)$(PREFIX)/share/man/man1 $(DESTDIR)$(PREFIX)/share/bash-completion/completions
@@ -215,7 +222,7 @@ install: all
 	$(SUBSTITUTE) omnisim.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/omnisim.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
-	install -m 644 omnisim.dbc omnisim.eds $(DESTDIR)$(PREFIX)/share/omnisim/
+	install -m 644 omnisim.dbc omnisim.eds $(FMU) $(DESTDIR)$(PREFIX)/share/omnisim/
 	$(SUBSTITUTE) man/omnisim.1 > $(DESTDIR)$(PREFIX)/share/man/man1/omnisim.1
 	install -m 644 completion/omnisim $(DESTDIR)$(PREFIX)/share/bash-completion/completions/
 
@@ -227,6 +234,55 @@ uninstall:
 
 clean:
 	rm -rf build build-*
+
+# ---- The FMU (fmu/, docs/fmu.md) ---------------------------------------------
+# `make fmu` builds $(BUILD)/omnisim.fmu, FMI 2.0 co-simulation: the library and
+# fmu/ compiled position-independent, with hidden symbols but the fmi2 functions,
+# into binaries/linux64/omnisim.so; modelDescription.xml written by fmu/describe
+# from the variable list (the library's parameter table, the CSV's columns);
+# sources/ with every file to build the binary elsewhere (docs/fmu.md says how);
+# the licences in documentation/licenses/. The unpacked FMU is $(FMU_DIR).
+FMU := $(BUILD)/omnisim.fmu
+FMU_DIR := $(BUILD)/omnisim-fmu
+FMU_SO := $(FMU_DIR)/binaries/linux64/omnisim.so
+FMU_SRC := fmu/omnisim_fmu.c fmu/variables.c
+FMU_PIC_OBJ := $(LIB_SRC:%.c=$(BUILD)/pic/%.o) $(FMU_SRC:%.c=$(BUILD)/pic/%.o)
+FMU_LDFLAGS := -shared -Wl,-z,relro,-z,now $(if $(SANITIZE),,-Wl,--no-undefined -s)
+.PHONY: fmu
+
+$(BUILD)/pic/%.o: %.c Makefile
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) -fPIC -fvisibility=hidden -MMD -MP -c $< -o $@
+$(BUILD)/pic/fmu/%.o: INCLUDES := -Iinclude -Icli
+
+$(FMU_SO): $(FMU_PIC_OBJ)
+	@mkdir -p $(dir $@)
+	$(CC) $(FMU_LDFLAGS) $(SANITIZE) $(LDFLAGS) $^ -lm -o $@
+
+$(BUILD)/fmu/describe: $(BUILD)/fmu/describe.o $(BUILD)/fmu/variables.o $(LIBA)
+	$(CC) $(LDFLAGS_ALL) $^ -lm -o $@
+
+$(FMU_DIR)/modelDescription.xml: $(BUILD)/fmu/describe
+	@mkdir -p $(dir $@)
+	$< $(notdir $(filter %.c,$(LIB_SRC) $(FMU_SRC))) > $@.tmp && mv $@.tmp $@
+
+$(FMU_DIR)/sources.stamp: $(LIB_SRC) $(wildcard lib/*.h) $(FMU_SRC) fmu/variables.h $(wildcard include/omnisim/*.h) \
+                          $(wildcard fmu/fmi2/*) cli/csv/columns.h LICENSE Makefile
+	rm -rf $(FMU_DIR)/sources $(FMU_DIR)/documentation
+	mkdir -p $(FMU_DIR)/sources/omnisim $(FMU_DIR)/sources/fmi2 $(FMU_DIR)/sources/csv \
+	    $(FMU_DIR)/documentation/licenses
+	cp $(LIB_SRC) $(wildcard lib/*.h) $(FMU_SRC) fmu/variables.h $(FMU_DIR)/sources/
+	cp include/omnisim/*.h $(FMU_DIR)/sources/omnisim/
+	cp fmu/fmi2/*.h $(FMU_DIR)/sources/fmi2/
+	cp cli/csv/columns.h $(FMU_DIR)/sources/csv/
+	cp LICENSE $(FMU_DIR)/documentation/licenses/omnisim.txt
+	cp fmu/fmi2/LICENSE.txt $(FMU_DIR)/documentation/licenses/fmi2-headers.txt
+	touch $@
+
+$(FMU): $(FMU_SO) $(FMU_DIR)/modelDescription.xml $(FMU_DIR)/sources.stamp scripts/fmu-pack.py
+	python3 scripts/fmu-pack.py $(FMU_DIR) $@
+
+fmu: $(FMU)
 
 # ---- Debian package (debian/) ----------------------------------------------
 # `make deb` builds omnisim and libomnisim-dev with Debian's own tools, without

@@ -2,9 +2,11 @@
 /* One Check suite per module; tests/main.c runs them all.
  *
  * Tags (tcase_set_tags): "vm" marks the test case that boots the qemu VM
- * (serve/socketcan, minutes under TCG). CK_EXCLUDE_TAGS=vm leaves it out of a
- * run: not run and not counted, so not a skip either; the Makefile's test
- * comment says which runs do that and why. */
+ * (serve/socketcan, minutes under TCG); "fmu" the FMU's binary in a C host
+ * (the double builds only) and "fmpy" the FMU in FMPy (the plain double build
+ * only). CK_EXCLUDE_TAGS leaves them out of a run: not run and not counted, so
+ * not a skip either; the Makefile's test comment says which runs do that and
+ * why. */
 #ifndef OMNISIM_TEST_SUITES_H
 #define OMNISIM_TEST_SUITES_H
 
@@ -33,7 +35,8 @@
     X(serve)                   \
     X(serve_csv)               \
     X(cia402_serve)            \
-    X(cia402_python)
+    X(cia402_python)           \
+    X(fmu)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)

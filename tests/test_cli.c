@@ -487,13 +487,16 @@ START_TEST(named_pages_exist_and_sources_carry_a_licence)
     char cmd[16384];
     snprintf(cmd, sizeof cmd,
              "cd '%s' && for f in $(grep -rhoE 'docs/[A-Za-z0-9_-]+\\.md' README.md CHANGELOG.md docs scenarios lib "
-             "include cli tests bench mcu scripts | sort -u); do [ -f \"$f\" ] || echo \"missing: $f\"; done "
+             "include cli fmu tests bench mcu scripts | sort -u); do [ -f \"$f\" ] || echo \"missing: $f\"; done "
              "> '%s/pages.txt' 2>&1; "
-             "find lib include cli tests bench mcu scripts completion debian/rules Makefile .ci -type f "
+             "find lib include cli fmu tests bench mcu scripts completion debian/rules Makefile .ci -type f "
              "\\( -name '*.c' -o -name '*.h' -o -name '*.sh' -o -name '*.py' -o -name '*.ld' -o -name rules "
-             "-o -name Makefile -o -name run -o -name vm-run -o -name omnisim \\) "
-             "-exec grep -L 'SPDX-License-Identifier: MIT' {} + > '%s/unlicensed.txt' 2>&1; true",
-             source_root(), tmp, tmp);
+             "-o -name Makefile -o -name run -o -name vm-run -o -name omnisim \\) ! -path 'fmu/fmi2/*' "
+             "-exec grep -L 'SPDX-License-Identifier: MIT' {} + > '%s/unlicensed.txt' 2>&1; "
+             /* the FMI headers are the standard's own: their BSD-2-Clause notice, kept */
+             "grep -L 'licensed by the copyright holders under the 2-Clause BSD License' fmu/fmi2/*.h "
+             ">> '%s/unlicensed.txt' 2>&1; true",
+             source_root(), tmp, tmp, tmp);
     run_shell(cmd);
     char *pages = tmp_file("pages.txt");
     ck_assert_msg(pages[0] == '\0', "pages named but missing: " MSG_TEXT, pages);

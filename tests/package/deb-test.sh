@@ -29,7 +29,7 @@ dpkg_root -s omnisim libomnisim-dev | grep -q "^Version: $version$" || fail "dpk
 pass "dpkg installed omnisim and libomnisim-dev $version"
 
 for f in usr/bin/omnisim usr/share/omnisim/scenarios/paper_fig5.ini usr/share/omnisim/omnisim.dbc \
-         usr/share/omnisim/omnisim.eds \
+         usr/share/omnisim/omnisim.eds usr/share/omnisim/omnisim.fmu \
          usr/share/man/man1/omnisim.1.gz usr/share/bash-completion/completions/omnisim \
          usr/share/doc/omnisim/copyright usr/include/omnisim/omnisim.h \
          "usr/lib/$multiarch/libomnisim.a" "usr/lib/$multiarch/pkgconfig/omnisim.pc"; do

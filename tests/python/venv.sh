@@ -1,10 +1,11 @@
 #!/bin/sh
 # SPDX-License-Identifier: MIT
 # Makes (once) and names a virtual environment with python-can, cantools, the
-# python canopen library and Lely's dcf-tools (dcfgen) from PyPI, every package
-# at the version tests/python/requirements.txt pins, for the tests that compare
-# them with Debian's python3-can and drive the CiA 402 profile with a real
-# CANopen master and the configuration dcfgen makes for ros2_canopen.
+# python canopen library, Lely's dcf-tools (dcfgen) and FMPy from PyPI, every
+# package at the version tests/python/requirements.txt pins, for the tests that
+# compare them with Debian's python3-can, drive the CiA 402 profile with a real
+# CANopen master and the configuration dcfgen makes for ros2_canopen, and load
+# the FMU as a Python user does.
 #
 #   tests/python/venv.sh ROOT     prints the venv's python on stdout
 #
@@ -23,7 +24,7 @@ want=$(sha256sum <"$req" | cut -c1-64)
 
 ready() {
     [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ] &&
-        "$py" -c 'import can, cantools, canopen, dcfgen.cli' >/dev/null 2>&1
+        "$py" -c 'import can, cantools, canopen, dcfgen.cli, fmpy' >/dev/null 2>&1
 }
 
 if ready; then echo "$py"; exit 0; fi
