@@ -395,7 +395,7 @@ soak: $(CLI)
 	SOAK_SECONDS=$(SOAK_SECONDS) python3 tests/soak/soak.py $(abspath $(CLI)) scenarios/paper_fig5.ini
 
 # ---- Fuzzing (tests/fuzz/README.md) -----------------------------------------
-# libFuzzer harnesses, one per input the CLI reads, built with clang and
+# libFuzzer harnesses, one per input the CLI reads and one for the FMU, built with clang and
 # -fsanitize=fuzzer,address,undefined against the library and the CLI archive
 # built the same way in build-fuzz/. `make fuzz FUZZ_SECONDS=N` runs each for N
 # seconds on its corpus (tests/fuzz/corpus/NAME/, new inputs kept in
@@ -405,7 +405,7 @@ soak: $(CLI)
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 60
 FUZZ_SHORT ?= 8
-FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary
+FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary fmu_api
 FUZZ_SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # clang counts C99's NAN and INFINITY (floats) in a double as a promotion; the
 # gcc builds keep -Wdouble-promotion.
@@ -419,10 +419,13 @@ fuzz-build:
 	    build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a
 	$(MAKE) --no-print-directory $(FUZZ_BIN)
 
-build-fuzz/fuzz/%: tests/fuzz/%.c tests/fuzz/fuzz_util.h build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a
+# A harness's own sources beyond the archives: the FMU's for fmu_api.
+FUZZ_SRC_fmu_api := $(FMU_SRC)
+build-fuzz/fuzz/%: tests/fuzz/%.c tests/fuzz/fuzz_util.h $(FMU_SRC) fmu/variables.h build-fuzz/libomnisim-cli.a \
+                   build-fuzz/libomnisim.a
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) -D_POSIX_C_SOURCE=200809L -Iinclude -Icli $(WARN) $(FUZZ_CFLAGS) -O1 -g -fsanitize=fuzzer $(FUZZ_SANITIZE) \
-	    $< build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a $(CLI_LIBS) -o $@
+	    $< $(FUZZ_SRC_$*) build-fuzz/libomnisim-cli.a build-fuzz/libomnisim.a $(CLI_LIBS) -o $@
 
 # tests/fuzz/run.sh MODE SECONDS NAME...: replay (the files alone, each once),
 # fuzz (SECONDS each) or merge.

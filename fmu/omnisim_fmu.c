@@ -10,6 +10,10 @@
  * Every byte comes from the importer's allocateMemory; nothing is static but
  * constants, so any number of instances live side by side.
  */
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 200809L /* newlocale, uselocale: a build from sources/ with -std=c99 alone */
+#endif
+#include <locale.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -25,14 +29,13 @@ enum phase { PHASE_INSTANTIATED, PHASE_INITIALIZATION, PHASE_STEP, PHASE_TERMINA
 static const char *const phase_names[] = {"instantiated", "initialization mode", "step mode", "terminated",
                                           "error"};
 
-/* What a state snapshot holds besides the values: everything the future depends on. */
+/* What a state snapshot holds besides the values (everything the future depends on). */
 typedef struct {
     uint32_t magic;   /* SNAPSHOT_MAGIC: also tells a foreign byte order */
     uint32_t size;    /* of the whole snapshot, values and flags included */
     char guid[40];    /* of the FMU that took it */
     int phase;
     int ready;        /* params, and the model from them, and state hold a robot */
-    int table_given;
     double start_time;
     omni_params params;
     omni_state state;
@@ -51,9 +54,9 @@ typedef struct {
     size_t count;          /* variables */
     fmu_variable *vars;    /* [count] */
     double *value;         /* [count]: parameters and inputs as set (an enumeration's item value) */
-    unsigned char *given;  /* [count]: set by the importer (else the default applies) */
-    char table[FMU_TABLE_TEXT]; /* friction.table as set */
-    int table_given;
+    unsigned char *derived; /* [count]: the value is the model's default, read back (not the importer's) */
+    char table[FMU_TABLE_TEXT];       /* friction.table as set */
+    char table_start[FMU_TABLE_TEXT]; /* and its start value */
     size_t frame_vr, wheels_vr;
 
     double start_time;
@@ -118,17 +121,43 @@ static void *allocate(const instance *fmu, size_t count, size_t size)
     return fmu->cb.allocateMemory(count, size); /* zeroed, as calloc */
 }
 
+/* Numbers in C's notation whatever the host's locale: the friction table's
+ * text is "0.02", not "0,02", in an importer that runs in German too. A C
+ * locale of every category is glibc's own static object: nothing allocated. */
+static locale_t use_c_numbers(void)
+{
+    locale_t c = newlocale(LC_ALL_MASK, "C", (locale_t)0);
+    return c != (locale_t)0 ? uselocale(c) : (locale_t)0;
+}
+
+static void restore_numbers(locale_t old)
+{
+    if (old != (locale_t)0)
+        freelocale(uselocale(old));
+}
+
 static void start_values(instance *fmu)
 {
-    omni_params defaults;
-    omni_default_params(&defaults, 3);
     for (size_t k = 0; k < fmu->count; k++) {
         fmu->value[k] = fmu->vars[k].start;
-        fmu->given[k] = 0;
+        fmu->derived[k] = 0;
     }
-    fmu_table_text(&defaults, fmu->table);
-    fmu->table_given = 0;
+    memcpy(fmu->table, fmu->table_start, sizeof fmu->table);
     fmu->start_time = 0.0;
+}
+
+/* A parameter the importer moved from its start value. One that holds its
+ * start value (written or not: importers write every start value, some
+ * every value they read back) takes the default a scenario file without it
+ * would give, which for the layout's angles, the loads and a table curve's
+ * mu_max is derived from other parameters. */
+static int moved(const instance *fmu, size_t k)
+{
+    if (fmu->derived[k])
+        return 0;
+    if (fmu->vars[k].type == FMU_TYPE_STRING)
+        return strcmp(fmu->table, fmu->table_start) != 0;
+    return fmu->value[k] < fmu->vars[k].start || fmu->value[k] > fmu->vars[k].start;
 }
 
 /* ---- from the values as set to a model ------------------------------------ */
@@ -155,7 +184,12 @@ static int apply_param(instance *fmu, const fmu_variable *v, double value, omni_
     double file_value = v->type == FMU_TYPE_ENUM ? value - 1.0 : value;
     if (v->type == FMU_TYPE_ENUM && item_name(v, as_index(file_value, 64)) == NULL)
         return fail(fmu, "%s = %g: not an item of its enumeration", v->name, value);
-    const char *why = omni_param_set(info, p, v->wheel < 0 ? 0 : v->wheel, file_value);
+    const char *why = NULL;
+    if (info->scope != OMNI_SCOPE_GLOBAL && v->wheel < 0) /* a section's value: every wheel's */
+        for (int i = 0; i < p->wheel_count && why == NULL; i++)
+            why = omni_param_set(info, p, i, file_value);
+    else
+        why = omni_param_set(info, p, v->wheel < 0 ? 0 : v->wheel, file_value);
     if (why != NULL) {
         if (v->type == FMU_TYPE_REAL || v->type == FMU_TYPE_INTEGER)
             return fail(fmu, "%s = %.17g: %s (range %g to %g%s%s)", v->name, value, why, v->min, v->max,
@@ -165,38 +199,36 @@ static int apply_param(instance *fmu, const fmu_variable *v, double value, omni_
     return 0;
 }
 
-/* The parameters as a scenario file with the given values would resolve them:
- * the defaults for robot.wheels, the values given, each unset normal force
- * an equal share of the weight and an unset mu_max the table's peak; then the
- * library's own check, as omnisim check does it. 0, or -1 after the message. */
-static int build_params(instance *fmu, omni_params *p, omni_model *m)
+static int build_params_c(instance *fmu, omni_params *p, omni_model *m)
 {
     int wheels = as_index(fmu->value[fmu->wheels_vr], OMNI_MAX_WHEELS + 1);
     if (wheels < OMNI_MIN_WHEELS)
         return fail(fmu, "robot.wheels = %g: omnisim supports %d to %d wheels", fmu->value[fmu->wheels_vr],
                     OMNI_MIN_WHEELS, OMNI_MAX_WHEELS);
+    memset(p, 0, sizeof *p); /* (no stray padding bytes in a serialised state) */
     omni_default_params(p, wheels);
-    int normal_given[OMNI_MAX_WHEELS] = {0}, mu_given[OMNI_MAX_WHEELS] = {0};
+    int normal_set[OMNI_MAX_WHEELS] = {0}, mu_set[OMNI_MAX_WHEELS] = {0};
+    /* the list holds the global parameters and the sections' first, then each wheel's */
     for (size_t k = 0; k < fmu->count; k++) {
         const fmu_variable *v = &fmu->vars[k];
-        if (v->kind != FMU_VAR_PARAM || k == fmu->wheels_vr || v->wheel >= wheels)
-            continue;
-        if (v->param->kind == OMNI_PARAM_TABLE ? !fmu->table_given : !fmu->given[k])
+        if (v->kind != FMU_VAR_PARAM || k == fmu->wheels_vr || v->wheel >= wheels || !moved(fmu, k))
             continue;
         if (apply_param(fmu, v, fmu->value[k], p) != 0)
             return -1;
-        if (v->wheel >= 0 && strcmp(v->param->key, "normal") == 0)
-            normal_given[v->wheel] = 1;
-        if (v->wheel >= 0 && strcmp(v->param->key, "mu_max") == 0)
-            mu_given[v->wheel] = 1;
+        for (int i = 0; i < wheels; i++) {
+            if (v->wheel != i && !(v->wheel < 0 && v->param->scope != OMNI_SCOPE_GLOBAL))
+                continue;
+            normal_set[i] |= strcmp(v->param->key, "normal") == 0;
+            mu_set[i] |= strcmp(v->param->key, "mu_max") == 0;
+        }
     }
     omni_real peak = OMNI_R(0.0);
     for (int k = 0; k < p->table_count; k++)
         peak = p->table_mu[k] > peak ? p->table_mu[k] : peak;
     for (int i = 0; i < wheels; i++) {
-        if (!normal_given[i])
+        if (!normal_set[i])
             p->wheel[i].normal = OMNI_DIV(OMNI_MUL(p->mass, p->gravity), omni_from_int(wheels));
-        if (!mu_given[i] && p->friction_model == OMNI_FRICTION_TABLE)
+        if (!mu_set[i] && p->friction_model == OMNI_FRICTION_TABLE)
             p->wheel[i].mu_max = peak;
     }
     omni_error err = {0};
@@ -215,18 +247,32 @@ static int build_params(instance *fmu, omni_params *p, omni_model *m)
     return 0;
 }
 
-/* The values of the parameters as the model took them (an unset normal force
- * reads as the share it got). */
+/* The parameters as a scenario file with the values moved would resolve
+ * them: the defaults for robot.wheels, the values moved (a section's, then a
+ * wheel's own), each other normal force an equal share of the weight and,
+ * with the table model, each other mu_max the table's peak; then the
+ * library's own check, as omnisim check does it. 0, or -1 after the message. */
+static int build_params(instance *fmu, omni_params *p, omni_model *m)
+{
+    locale_t old = use_c_numbers();
+    int rc = build_params_c(fmu, p, m);
+    restore_numbers(old);
+    return rc;
+}
+
+/* The values of the parameters the importer left as they start, as the model
+ * took them: an unmoved normal force reads as the share of the weight it got. */
 static void read_back_params(instance *fmu)
 {
     for (size_t k = 0; k < fmu->count; k++) {
         const fmu_variable *v = &fmu->vars[k];
-        if (v->kind != FMU_VAR_PARAM || v->param->kind == OMNI_PARAM_TABLE || v->wheel >= fmu->params.wheel_count)
+        if (v->kind != FMU_VAR_PARAM || v->param->kind == OMNI_PARAM_TABLE || v->wheel >= fmu->params.wheel_count ||
+            (v->wheel < 0 && v->param->scope != OMNI_SCOPE_GLOBAL) || moved(fmu, k))
             continue;
         double value = omni_param_get(v->param, &fmu->params, v->wheel < 0 ? 0 : v->wheel);
         fmu->value[k] = v->type == FMU_TYPE_ENUM ? value + 1.0 : value;
+        fmu->derived[k] = 1; /* a default still: it follows the parameters it comes from */
     }
-    fmu_table_text(&fmu->params, fmu->table);
 }
 
 /* The inputs as set, into the library's inputs. */
@@ -305,7 +351,7 @@ static void free_instance(instance *fmu)
     fmi2CallbackFreeMemory release = fmu->cb.freeMemory;
     release(fmu->vars);
     release(fmu->value);
-    release(fmu->given);
+    release(fmu->derived);
     release(fmu);
 }
 
@@ -326,8 +372,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     fmu->count = fmu_variable_count();
     fmu->vars = allocate(fmu, fmu->count, sizeof *fmu->vars);
     fmu->value = allocate(fmu, fmu->count, sizeof *fmu->value);
-    fmu->given = allocate(fmu, fmu->count, 1);
-    if (fmu->vars == NULL || fmu->value == NULL || fmu->given == NULL) {
+    fmu->derived = allocate(fmu, fmu->count, 1);
+    if (fmu->vars == NULL || fmu->value == NULL || fmu->derived == NULL) {
         fail(fmu, "out of memory");
         free_instance(fmu);
         return NULL;
@@ -352,6 +398,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
             fmu->vars[k].param->offset == offsetof(omni_params, wheel_count))
             fmu->wheels_vr = k;
     }
+    omni_params defaults;
+    omni_default_params(&defaults, 3);
+    locale_t old = use_c_numbers();
+    fmu_table_text(&defaults, fmu->table_start);
+    restore_numbers(old);
     start_values(fmu);
     fmu->phase = PHASE_INSTANTIATED;
     return fmu;
@@ -488,6 +539,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2GetReal");
     if (!in_phase(fmu, "fmi2GetReal", SETUP | RUNNING))
         return fmi2Error;
     for (size_t k = 0; k < nvr; k++)
@@ -501,6 +554,8 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2GetInteger");
     if (!in_phase(fmu, "fmi2GetInteger", SETUP | RUNNING))
         return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
@@ -518,6 +573,8 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2GetBoolean");
     return nvr == 0 ? fmi2OK : FAIL(fmu, "fmi2GetBoolean: omnisim has no Boolean variable (vr %u)", vr[0]);
 }
 
@@ -526,6 +583,8 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2GetString");
     if (!in_phase(fmu, "fmi2GetString", SETUP | RUNNING))
         return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
@@ -547,18 +606,22 @@ static unsigned settable(const fmu_variable *v)
 }
 
 /* A tunable parameter set while stepping: the model from the new values, the
- * state as it is (it refactors its W for the new constants). */
-static fmi2Status retune(instance *fmu, size_t vr, double old)
+ * state as it is (it refactors its W for the new constants); the defaults
+ * that follow it (the loads, after sim.gravity) read back anew. Refused, the
+ * value and what it was are as before. */
+static fmi2Status retune(instance *fmu, size_t vr, double old, unsigned char old_derived)
 {
     omni_params p;
     omni_model m;
     if (build_params(fmu, &p, &m) != 0) {
         fmu->value[vr] = old;
+        fmu->derived[vr] = old_derived;
         return fmi2Error;
     }
-    fmu->params = p;
+    memcpy(&fmu->params, &p, sizeof p);
     fmu->model = m;
     fmu->out_valid = 0;
+    read_back_params(fmu);
     return fmi2OK;
 }
 
@@ -575,11 +638,12 @@ static fmi2Status set_value(instance *fmu, fmi2ValueReference vr, int type, cons
         return FAIL(fmu, "%s: %s = %g is out of range (at most %g in magnitude)", function, v->name, value,
                     FMU_MAX_INPUT);
     double old = fmu->value[vr];
+    unsigned char old_derived = fmu->derived[vr];
     fmu->value[vr] = value;
-    fmu->given[vr] = 1;
+    fmu->derived[vr] = 0;
     fmu->out_valid = 0;
     if (fmu->phase == PHASE_STEP && v->kind == FMU_VAR_PARAM)
-        return retune(fmu, vr, old);
+        return retune(fmu, vr, old, old_derived);
     return fmi2OK;
 }
 
@@ -588,6 +652,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2SetReal");
     for (size_t k = 0; k < nvr; k++)
         if (set_value(fmu, vr[k], FMU_TYPE_REAL, "fmi2SetReal", value[k]) != fmi2OK)
             return fmi2Error;
@@ -599,6 +665,8 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2SetInteger");
     for (size_t k = 0; k < nvr; k++)
         if (set_value(fmu, vr[k], FMU_TYPE_INTEGER, "fmi2SetInteger", (double)value[k]) != fmi2OK)
             return fmi2Error;
@@ -611,6 +679,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2SetBoolean");
     return nvr == 0 ? fmi2OK : FAIL(fmu, "fmi2SetBoolean: omnisim has no Boolean variable (vr %u)", vr[0]);
 }
 
@@ -619,6 +689,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (nvr > 0 && (vr == NULL || value == NULL))
+        return FAIL(fmu, "%s: no value references or no values", "fmi2SetString");
     for (size_t k = 0; k < nvr; k++) {
         const fmu_variable *v = variable(fmu, vr[k], FMU_TYPE_STRING, "fmi2SetString");
         if (v == NULL)
@@ -629,7 +701,6 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
             return FAIL(fmu, "fmi2SetString: %s is missing or longer than %u characters", v->name,
                         (unsigned)sizeof fmu->table - 1);
         snprintf(fmu->table, sizeof fmu->table, "%s", value[k]);
-        fmu->table_given = 1;
         fmu->out_valid = 0;
     }
     return fmi2OK;
@@ -650,15 +721,17 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return FAIL(fmu, "fmi2DoStep: no robot (the FMU state set had none)");
     const double dt = omni_to_double(fmu->model.p.dt);
     const double t = now(fmu);
-    /* the importer's times carry its rounding; a millionth of a step is that, more is a mistake */
-    if (!(fabs(currentCommunicationPoint - t) <= 1e-6 * dt))
+    /* The FMU counts its steps: its time is exact. An importer that adds up its
+     * communication steps drifts from it by rounding, a millionth of a step
+     * after hours; half a step away is another time. */
+    if (!(fabs(currentCommunicationPoint - t) < 0.5 * dt))
         return FAIL(fmu, "fmi2DoStep: the communication point %.17g s is not the FMU's time %.17g s",
                     currentCommunicationPoint, t);
     const double ratio = communicationStepSize / dt;
     const double steps = floor(ratio + 0.5);
-    if (!(ratio >= -1e-6) || !(fabs(ratio - steps) <= 1e-6) || steps > 1e12)
-        return FAIL(fmu, "fmi2DoStep: the communication step %.17g s is not a multiple of sim.dt = %g s",
-                    communicationStepSize, dt);
+    if (!(steps >= 1.0) || !(fabs(ratio - steps) <= 1e-6) || steps > 1e12)
+        return FAIL(fmu, "fmi2DoStep: the communication step %.17g s is not a multiple of sim.dt = %g s%s",
+                    communicationStepSize, dt, communicationStepSize > 0.0 ? "" : " (it must be > 0)");
     apply_inputs(fmu);
     fmu->out_valid = 0;
     for (uint64_t k = 0; k < (uint64_t)steps; k++) {
@@ -697,6 +770,8 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (value == NULL)
+        return FAIL(fmu, "fmi2GetRealStatus: no place for the value given");
     if (s == fmi2LastSuccessfulTime && fmu->phase != PHASE_INSTANTIATED) {
         *value = now(fmu);
         return fmi2OK;
@@ -713,6 +788,10 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
+    if (c == NULL)
+        return fmi2Error;
+    if (value == NULL)
+        return FAIL((instance *)c, "fmi2GetBooleanStatus: no place for the value given");
     if (s == fmi2Terminated) {
         *value = fmi2False; /* the robot never ends the simulation itself */
         return fmi2OK;
@@ -764,7 +843,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 }
 
 /* ---- FMU state --------------------------------------------------------------
- * A snapshot is one block: the head, then the values, then the given flags.
+ * A snapshot is one block: the head, then the values, then the derived flags.
  * Serialised, it is those bytes as they are (the magic refuses another
  * byte order, the GUID another FMU). */
 
@@ -782,14 +861,13 @@ static void take(const instance *fmu, unsigned char *block)
     memcpy(head.guid, fmu->guid, sizeof head.guid);
     head.phase = fmu->phase;
     head.ready = fmu->ready;
-    head.table_given = fmu->table_given;
     head.start_time = fmu->start_time;
-    head.params = fmu->params;
-    head.state = fmu->state;
+    memcpy(&head.params, &fmu->params, sizeof head.params);
+    memcpy(&head.state, &fmu->state, sizeof head.state);
     memcpy(head.table, fmu->table, sizeof head.table);
     memcpy(block, &head, sizeof head);
     memcpy(block + sizeof head, fmu->value, fmu->count * sizeof(double));
-    memcpy(block + sizeof head + fmu->count * sizeof(double), fmu->given, fmu->count);
+    memcpy(block + sizeof head + fmu->count * sizeof(double), fmu->derived, fmu->count);
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
@@ -799,6 +877,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
         return fmi2Error;
     if (!in_phase(fmu, "fmi2GetFMUstate", SETUP | RUNNING))
         return fmi2Error;
+    if (FMUstate == NULL)
+        return FAIL(fmu, "fmi2GetFMUstate: no place for the state given");
     unsigned char *block = *FMUstate;
     if (block == NULL) {
         block = allocate(fmu, 1, snapshot_size(fmu));
@@ -810,8 +890,20 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     return fmi2OK;
 }
 
+/* A value a variable can hold: finite; an Integer's or an enumeration's whole
+ * and an fmi2Integer; an input's within FMU_MAX_INPUT. */
+static int holdable(const fmu_variable *v, double value)
+{
+    if (!isfinite(value))
+        return 0;
+    if (v->type == FMU_TYPE_INTEGER || v->type == FMU_TYPE_ENUM)
+        return floor(value) >= value && value >= -2147483648.0 && value <= 2147483647.0;
+    return v->kind != FMU_VAR_INPUT || fabs(value) <= FMU_MAX_INPUT;
+}
+
 /* A snapshot's bytes checked, as far as they can be: its size, magic, GUID,
- * phase, and that its parameters make a model. 0, or -1 after the message. */
+ * phase, values, that its parameters make a model and that its robot is one
+ * the model's steps accept. 0, or -1 after the message. */
 static int check_snapshot(instance *fmu, const unsigned char *block, size_t size, snapshot_head *head,
                           omni_model *m)
 {
@@ -820,20 +912,24 @@ static int check_snapshot(instance *fmu, const unsigned char *block, size_t size
     memcpy(head, block, sizeof *head);
     if (head->magic != SNAPSHOT_MAGIC || head->size != size || memcmp(head->guid, fmu->guid, sizeof head->guid) != 0)
         return fail(fmu, "the FMU state is not one of this FMU (another build, or another byte order)");
-    int finite = 1;
-    for (size_t k = 0; k < fmu->count; k++) {
+    int ok = head->phase >= PHASE_INSTANTIATED && head->phase <= PHASE_ERROR &&
+             memchr(head->table, '\0', sizeof head->table) != NULL && (head->ready == 0 || head->ready == 1);
+    for (size_t k = 0; k < fmu->count && ok; k++) {
         double v;
         memcpy(&v, block + sizeof *head + k * sizeof v, sizeof v);
-        finite = finite && isfinite(v);
+        unsigned char derived = block[sizeof *head + fmu->count * sizeof v + k];
+        ok = holdable(&fmu->vars[k], v) && derived <= 1;
     }
-    if (head->phase < PHASE_INSTANTIATED || head->phase > PHASE_ERROR || memchr(head->table, '\0', sizeof head->table) == NULL ||
-        !finite)
-        return fail(fmu, "the FMU state is damaged");
+    if (!ok)
+        return fail(fmu, "the FMU state is damaged (a phase, value or flag that none can have)");
     if (head->ready) {
         omni_error err = {0};
         if (omni_model_init(m, &head->params, &err) != OMNI_OK)
             return fail(fmu, "the FMU state's parameters are not valid: %s.%s %s", err.section, err.key,
                         err.message);
+        if (omni_state_check(m, &head->state) != OMNI_OK)
+            return fail(fmu, "the FMU state's robot is not one a step could reach (a number not finite or "
+                        "absurd)");
     }
     return 0;
 }
@@ -853,16 +949,15 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
     if (check_snapshot(fmu, block, snapshot_size(fmu), &head, &m) != 0)
         return fmi2Error;
     fmu->phase = head.phase;
-    fmu->ready = head.ready != 0;
-    fmu->table_given = head.table_given != 0;
+    fmu->ready = head.ready;
     fmu->start_time = head.start_time;
-    fmu->params = head.params;
+    memcpy(&fmu->params, &head.params, sizeof fmu->params);
     if (fmu->ready)
         fmu->model = m;
-    fmu->state = head.state;
+    memcpy(&fmu->state, &head.state, sizeof fmu->state);
     memcpy(fmu->table, head.table, sizeof fmu->table);
     memcpy(fmu->value, block + sizeof head, fmu->count * sizeof(double));
-    memcpy(fmu->given, block + sizeof head + fmu->count * sizeof(double), fmu->count);
+    memcpy(fmu->derived, block + sizeof head + fmu->count * sizeof(double), fmu->count);
     fmu->out_valid = 0;
     return fmi2OK;
 }
@@ -882,9 +977,12 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     (void)FMUstate;
-    if (c == NULL)
+    instance *fmu = c;
+    if (fmu == NULL)
         return fmi2Error;
-    *size = snapshot_size(c);
+    if (size == NULL)
+        return FAIL(fmu, "fmi2SerializedFMUstateSize: no place for the size given");
+    *size = snapshot_size(fmu);
     return fmi2OK;
 }
 
@@ -893,8 +991,10 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
-    if (FMUstate == NULL || size < snapshot_size(fmu))
-        return FAIL(fmu, "fmi2SerializeFMUstate: %s", FMUstate == NULL ? "no FMU state given" : "the buffer is too small");
+    if (FMUstate == NULL || serializedState == NULL || size < snapshot_size(fmu))
+        return FAIL(fmu, "fmi2SerializeFMUstate: %s",
+                    FMUstate == NULL ? "no FMU state given" : serializedState == NULL ? "no buffer given" :
+                                                                                        "the buffer is too small");
     memcpy(serializedState, FMUstate, snapshot_size(fmu));
     return fmi2OK;
 }
@@ -905,9 +1005,12 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     instance *fmu = c;
     if (fmu == NULL)
         return fmi2Error;
+    if (serializedState == NULL || FMUstate == NULL)
+        return FAIL(fmu, "fmi2DeSerializeFMUstate: no bytes or no place for the state given");
+    *FMUstate = NULL;
     snapshot_head head;
     omni_model m;
-    if (serializedState == NULL || check_snapshot(fmu, (const unsigned char *)serializedState, size, &head, &m) != 0)
+    if (check_snapshot(fmu, (const unsigned char *)serializedState, size, &head, &m) != 0)
         return fmi2Error;
     unsigned char *block = allocate(fmu, 1, size);
     if (block == NULL)

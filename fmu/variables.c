@@ -61,7 +61,10 @@ static void add_param(fmu_variable *out, size_t *count, const omni_param_info *i
         snprintf(v->name, sizeof v->name, "%s.%s", info->section, info->key);
     v->unit = info->unit;
     v->tunable = is_tunable(info);
-    if (info->kind == OMNI_PARAM_REAL || info->unit[0] == '\0')
+    if (wheel < 0 && info->scope != OMNI_SCOPE_GLOBAL)
+        snprintf(v->description, sizeof v->description, "%s, of every wheel (wheel.N.%s: of one)", info->help,
+                 info->key);
+    else if (info->kind == OMNI_PARAM_REAL || info->unit[0] == '\0')
         snprintf(v->description, sizeof v->description, "%s", info->help);
     else
         snprintf(v->description, sizeof v->description, "%s [%s]", info->help, info->unit);
@@ -135,6 +138,11 @@ static size_t list(fmu_variable *out)
     for (size_t t = 0; t < omni_param_count; t++)
         if (omni_param_table[t].scope == OMNI_SCOPE_GLOBAL)
             add_param(out, &count, &omni_param_table[t], -1, &defaults);
+    /* a section's value for every wheel, as [wheel] and [friction] mu_max give it
+     * (before the wheels' own, which override it) */
+    for (size_t t = 0; t < omni_param_count; t++)
+        if (omni_param_table[t].scope == OMNI_SCOPE_WHEEL)
+            add_param(out, &count, &omni_param_table[t], -1, &defaults);
     fmu_variable *frame = add(out, &count);
     if (frame != NULL) {
         snprintf(frame->name, sizeof frame->name, "command.frame");
@@ -201,8 +209,10 @@ void fmu_guid(const fmu_variable *vars, size_t count, char guid[39])
     uint64_t a = 14695981039346656037u, b = 0x6f6d6e6973696d31u; /* two seeds: 128 bits */
     char text[160];
     for (size_t k = 0; k < count; k++) {
-        snprintf(text, sizeof text, "%s|%d|%d|%d|%s|%.17g", vars[k].name, vars[k].kind, vars[k].type,
-                 vars[k].tunable, vars[k].unit, vars[k].start);
+        uint64_t start; /* its bits, not its decimals: the same whatever the locale */
+        memcpy(&start, &vars[k].start, sizeof start);
+        snprintf(text, sizeof text, "%s|%d|%d|%d|%s|%016llx", vars[k].name, vars[k].kind, vars[k].type,
+                 vars[k].tunable, vars[k].unit, (unsigned long long)start);
         a = fnv1a(a, text);
         b = fnv1a(b, text);
     }

@@ -243,6 +243,36 @@ static int derive_drive(omni_model *m, const omni_params *p, omni_error *err)
     return OMNI_OK;
 }
 
+/* Every reciprocal derived above is a number of this build: a value within
+ * its range can still be so small that its reciprocal is not (a resistance of
+ * 1e-310 ohm: 1/R is infinite, and every current with it). */
+static int check_reciprocals(const omni_model *m, omni_error *err)
+{
+    static const char why[] = "is so small that its reciprocal is beyond the range of this build's numbers";
+    const struct {
+        omni_real value;
+        const char *section, *key;
+    } global[] = {
+        {m->inv_mass, "robot", "mass"},
+        {m->inv_inertia, "robot", "inertia"},
+        {m->inv_resistance, "motor", "resistance"},
+        {m->inv_inductance, "motor", "inductance"},
+        {m->inv_gear_ratio, "gear", "ratio"},
+        {m->inv_kd_filter, "controller", "kd_filter"},
+        {m->knee_slip, "friction", m->p.friction_model == OMNI_FRICTION_ATAN ? "k" : "knee"},
+    };
+    for (size_t k = 0; k < sizeof global / sizeof global[0]; k++)
+        if (!omni_isfinite(global[k].value))
+            return omni_param_fail(err, global[k].section, global[k].key, 0, why);
+    for (int i = 0; i < m->n; i++) {
+        if (!omni_isfinite(m->inv_j[i]))
+            return omni_param_fail(err, "wheel", "inertia", i + 1, why);
+        if (!omni_isfinite(m->wd[i].inv_radius))
+            return omni_param_fail(err, "wheel", "radius", i + 1, why);
+    }
+    return OMNI_OK;
+}
+
 int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 {
     int rc = omni_check_table_ranges(p, err);
@@ -270,6 +300,9 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     m->knee_slip = p->friction_model == OMNI_FRICTION_LINEAR ? p->friction_knee :
                    p->friction_model == OMNI_FRICTION_TABLE  ? p->table_slip[1] :
                                                                OMNI_DIV(OMNI_R(1.0), p->friction_k);
+    rc = check_reciprocals(m, err);
+    if (rc != OMNI_OK)
+        return rc;
 
     m->table_peak = OMNI_R(1.0);
     if (p->friction_model == OMNI_FRICTION_TABLE) {

@@ -12,6 +12,7 @@
 #define ABSURD_DISTANCE OMNI_R(1e7)    /* m */
 #define ABSURD_HEADING OMNI_R(1e12)    /* rad, unwrapped */
 #define ABSURD_ENERGY OMNI_R(1e15)     /* J */
+#define ABSURD_CONTROL OMNI_R(1e9)     /* the controller's set-points, measures and terms */
 
 /* splitmix32-style hash: the seed's encoder phases, no global state. */
 static uint32_t mix(uint32_t x)
@@ -308,6 +309,38 @@ int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs 
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
 {
     return omni_advance_observed(m, s, in, NULL);
+}
+
+static int all_finite(const omni_real *v, size_t count)
+{
+    int ok = 1;
+    for (size_t k = 0; k < count; k++)
+        ok &= omni_isfinite(v[k]);
+    return ok;
+}
+
+int omni_state_check(const omni_model *m, const omni_state *s)
+{
+    const int n = m->n;
+    omni_real y[Y_MAX];
+    pack(s, y, n);
+    int ok = sane(y, n) && (s->command_frame == OMNI_FRAME_LOCAL || s->command_frame == OMNI_FRAME_WHEELS);
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
+        ok &= bounded(s->command[i], ABSURD_CONTROL) & bounded(s->motor_set[i], ABSURD_CONTROL) &
+              bounded(s->motor_meas[i], ABSURD_CONTROL) & bounded(s->integral[i], ABSURD_CONTROL) &
+              bounded(s->deriv[i], ABSURD_CONTROL) & bounded(s->voltage_cmd[i], m->p.supply);
+        ok &= s->enc_phase[i] >= OMNI_R(0.0) && s->enc_phase[i] < OMNI_R(1.0);
+    }
+    const omni_w_cache *w = &s->w_cache;
+    ok &= all_finite(&w->w.s_inv[0][0], 9) & all_finite(&w->w.b[0][0], 3 * OMNI_MAX_WHEELS) &
+          all_finite(&w->w.c[0][0], 3 * OMNI_MAX_WHEELS) & all_finite(&w->w.d_inv[0][0][0], 4 * OMNI_MAX_WHEELS) &
+          all_finite(w->stiffness, OMNI_MAX_WHEELS) & all_finite(w->stiffness_drift, OMNI_MAX_WHEELS) &
+          all_finite(w->du_dw, OMNI_MAX_WHEELS) & all_finite(w->vel, 3) & omni_isfinite(w->vel_drift);
+    ok &= w->g >= OMNI_R(0.0) && w->g <= OMNI_MUL(OMNI_R(2.0), m->p.dt); /* gamma h, gamma 1.707 */
+    ok &= s->substep >= OMNI_R(0.0) && s->substep <= m->p.dt;
+    ok &= bounded(s->trig.heading, ABSURD_HEADING) & bounded(s->trig.c, OMNI_R(1.0)) &
+          bounded(s->trig.s, OMNI_R(1.0));
+    return ok ? OMNI_OK : OMNI_ERR_DIVERGED;
 }
 
 int omni_step(const omni_model *m, omni_state *s, const omni_inputs *in)

@@ -9,6 +9,7 @@
  * fmu_python (tests/python/fmu_check.py).
  */
 #include <dlfcn.h>
+#include <locale.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -515,15 +516,130 @@ START_TEST(fmu_refuses_wrong_calls_with_a_message)
     ck_assert(api.exit_init(c) == fmi2OK);
     step(c, 0);
 
-    /* a communication point that is not the FMU's time, a step not of sim.dt */
+    /* a communication point that is not the FMU's time (a rounding away is), a step not of sim.dt */
     ck_assert(api.do_step(c, 0.5, 0.001, fmi2True) == fmi2Error);
-    ck_assert(api.do_step(c, 0.001, 0.0005, fmi2True) == fmi2Error);
+    ck_assert(api.do_step(c, 0.001 + 0.0006, 0.001, fmi2True) == fmi2Error);
+    ck_assert(api.do_step(c, 0.001, 0.0, fmi2True) == fmi2Error);
+    ck_assert_msg(strstr(env.log, "(it must be > 0)") != NULL, MSG_TEXT, env.log);
+    ck_assert(api.do_step(c, 0.001 + 3e-7, 0.001, fmi2True) == fmi2OK);
+    ck_assert(api.do_step(c, 0.002 - 3e-7, 0.001, fmi2True) == fmi2OK);
+    ck_assert(api.get_real(c, NULL, 1, NULL) == fmi2Error);
+    ck_assert(api.set_real(c, NULL, 2, NULL) == fmi2Error);
+    ck_assert(api.get_state(c, NULL) == fmi2Error);
+    ck_assert(api.state_size(c, NULL, NULL) == fmi2Error);
+    fmi2FMUstate none = NULL;
+    ck_assert(api.deserialize(c, NULL, 10, &none) == fmi2Error && none == NULL);
+    ck_assert(api.do_step(c, 0.003, 0.0005, fmi2True) == fmi2Error);
     ck_assert_msg(strstr(env.log, "not a multiple of sim.dt") != NULL, MSG_TEXT, env.log);
-    ck_assert(api.do_step(c, 0.001, 0.01, fmi2True) == fmi2OK);
+    ck_assert(api.do_step(c, 0.003, 0.01, fmi2True) == fmi2OK);
     ck_assert(fabs(get_real(c, "vx")) < 1e-6); /* no set-point: at rest still */
     api.free_instance(c);
     ck_assert_int_eq(env.live, 0);
     unload_fmu();
+}
+END_TEST
+
+/* Every start value written back, as importers that apply a whole parameter
+ * dialog do, is as good as none: the defaults derived from other parameters
+ * (the layout, the loads) still follow them. And a section's value reaches
+ * every wheel whose own holds its start value. */
+START_TEST(fmu_start_values_written_back_keep_the_derived_defaults)
+{
+    load_fmu();
+    fmi2Component c = instantiate("dialog");
+    fmi2GetIntegerTYPE *get_integer;
+    *(void **)&get_integer = symbol("fmi2GetInteger");
+    /* read every parameter, write it back */
+    for (fmi2ValueReference vr = 0;; vr++) {
+        char key[64];
+        snprintf(key, sizeof key, "valueReference=\"%u\"", vr);
+        const char *at = strstr(api.description, key);
+        if (at == NULL)
+            break;
+        const char *end = strstr(at, "</ScalarVariable>");
+        if (strstr(at, "causality=\"parameter\"") == NULL || strstr(at, "causality=\"parameter\"") > end)
+            continue;
+        const char *type = strstr(at, ">\n      <") + 9;
+        if (strncmp(type, "Real", 4) == 0) {
+            double v;
+            ck_assert(api.get_real(c, &vr, 1, &v) == fmi2OK && api.set_real(c, &vr, 1, &v) == fmi2OK);
+        } else if (strncmp(type, "String", 6) != 0) {
+            fmi2Integer v;
+            ck_assert(get_integer(c, &vr, 1, &v) == fmi2OK && api.set_integer(c, &vr, 1, &v) == fmi2OK);
+        }
+    }
+    fmi2ValueReference wheels = vr_of("robot.wheels");
+    fmi2Integer four = 4;
+    ck_assert(api.set_integer(c, &wheels, 1, &four) == fmi2OK);
+    set_real(c, "robot.mass", 30.0);
+    set_real(c, "friction.mu_max", 0.3);
+    set_real(c, "wheel.2.mu_max", 0.2);
+    ck_assert(api.enter_init(c) == fmi2OK);
+    ck_assert_msg(api.exit_init(c) == fmi2OK, MSG_TEXT, env.log);
+    omni_params p;
+    omni_default_params(&p, 4);
+    for (int i = 0; i < 4; i++) {
+        char key[40];
+        snprintf(key, sizeof key, "wheel.%d.angle_deg", i + 1);
+        ck_assert_msg(fabs(get_real(c, key) - omni_to_double(p.wheel[i].angle) * 180.0 / 3.14159265358979323846) < 1e-9,
+                      "%s = %g, not the four-wheel layout's", key, get_real(c, key));
+        snprintf(key, sizeof key, "wheel.%d.normal", i + 1);
+        ck_assert_msg(fabs(get_real(c, key) - 30.0 * 9.81 / 4.0) < 1e-9, "%s = %g, not a quarter of 30 kg", key,
+                      get_real(c, key));
+        snprintf(key, sizeof key, "wheel.%d.mu_max", i + 1);
+        ck_assert_msg(fabs(get_real(c, key) - (i == 1 ? 0.2 : 0.3)) < 1e-12, "%s = %g", key, get_real(c, key));
+    }
+    /* the loads follow sim.gravity when it is retuned; a refused value leaves all as it was */
+    set_real(c, "sim.gravity", 5.0);
+    ck_assert(fabs(get_real(c, "wheel.1.normal") - 30.0 * 5.0 / 4.0) < 1e-9);
+    fmi2ValueReference normal = vr_of("wheel.1.normal");
+    double bad = -1.0;
+    ck_assert(api.set_real(c, &normal, 1, &bad) == fmi2Error);
+    set_real(c, "sim.gravity", 9.81);
+    ck_assert_msg(fabs(get_real(c, "wheel.1.normal") - 30.0 * 9.81 / 4.0) < 1e-9, "wheel.1.normal = %g after a "
+                  "refused value and a retune", get_real(c, "wheel.1.normal"));
+    api.free_instance(c);
+    unload_fmu();
+}
+END_TEST
+
+/* A host in a locale with a decimal comma: the GUID, the table's text and
+ * the numbers in it are C's notation still. */
+START_TEST(fmu_works_under_a_comma_locale)
+{
+    char tmp[] = "/tmp/omnisim-fmu-locale-XXXXXX";
+    make_temp_dir(tmp);
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "localedef -i de_DE -f UTF-8 '%s/de_DE.UTF-8' 2>/dev/null", tmp);
+    ck_assert_msg(run_shell(cmd) <= 1, "localedef could not build de_DE.UTF-8 (package locales is needed)");
+    setenv("LOCPATH", tmp, 1);
+    ck_assert_msg(setlocale(LC_ALL, "de_DE.UTF-8") != NULL, "the locale de_DE.UTF-8 in %s does not load", tmp);
+    char probe[16];
+    snprintf(probe, sizeof probe, "%.1f", 0.5);
+    ck_assert_msg(strcmp(probe, "0,5") == 0, "the locale does not use a comma (%s)", probe);
+    load_fmu();
+    fmi2Component c = instantiate("komma");
+    fmi2GetStringTYPE *get_string = api.get_string;
+    fmi2ValueReference table = vr_of("friction.table");
+    fmi2String text = NULL;
+    ck_assert(get_string(c, &table, 1, &text) == fmi2OK);
+    ck_assert_msg(strcmp(text, "0:0, 0.02:0.2, 0.1:0.25") == 0, "friction.table starts as '%s'", text);
+    fmi2SetStringTYPE *set_string;
+    *(void **)&set_string = symbol("fmi2SetString");
+    fmi2String mine = "0:0, 0.05:0.6, 1:0.5";
+    ck_assert(set_string(c, &table, 1, &mine) == fmi2OK);
+    fmi2ValueReference model = vr_of("friction.model");
+    fmi2Integer item = 3;
+    ck_assert(api.set_integer(c, &model, 1, &item) == fmi2OK);
+    ck_assert(api.enter_init(c) == fmi2OK);
+    ck_assert_msg(api.exit_init(c) == fmi2OK, MSG_TEXT, env.log);
+    ck_assert_msg(fabs(get_real(c, "wheel.1.mu_max") - 0.6) < 1e-12, "the table's peak %g", get_real(c, "wheel.1.mu_max"));
+    step(c, 0);
+    api.free_instance(c);
+    unload_fmu();
+    setlocale(LC_ALL, "C");
+    unsetenv("LOCPATH");
+    remove_temp_dir(tmp);
 }
 END_TEST
 
@@ -560,6 +676,8 @@ Suite *suite_fmu(void)
     tcase_add_test(tc, fmu_instances_are_independent);
     tcase_add_test(tc, fmu_tunable_parameter_takes_effect_at_the_next_step);
     tcase_add_test(tc, fmu_refuses_wrong_calls_with_a_message);
+    tcase_add_test(tc, fmu_start_values_written_back_keep_the_derived_defaults);
+    tcase_add_test(tc, fmu_works_under_a_comma_locale);
     tcase_set_timeout(tc, 120);
     suite_add_tcase(s, tc);
 

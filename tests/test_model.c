@@ -1,5 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* Normal forces, the continuous dynamics and its Jacobian, energy. */
+#include <math.h>
+#include <string.h>
+
 #include "../lib/integrate.h"
 #include "suites.h"
 #include "test_util.h"
@@ -255,6 +258,78 @@ START_TEST(structured_solve_matches_dense)
 }
 END_TEST
 
+/* A value inside its range whose reciprocal is not a number of the build (a
+ * resistance of 1e-310 ohm, through an FMU's setter that has no strtod to
+ * refuse the subnormal) is refused by name, not run with infinite currents.
+ * (The float and fixed builds hold it as 0: refused by its range then.) */
+START_TEST(tiny_values_with_infinite_reciprocals_are_refused)
+{
+    const struct {
+        const char *section, *key;
+        int wheel;
+    } cases[] = {{"motor", "resistance", 0}, {"robot", "mass", 0},  {"robot", "inertia", 0},
+                 {"gear", "ratio", 0},       {"friction", "k", 0}, {"wheel", "radius", 2}};
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        omni_params p;
+        omni_model m;
+        omni_error err = {0};
+        omni_default_params(&p, 3);
+        const omni_param_info *info = omni_param_find(cases[k].section, cases[k].key);
+        ck_assert_ptr_nonnull(info);
+        const char *why = omni_param_set(info, &p, cases[k].wheel > 0 ? cases[k].wheel - 1 : 0, 1e-310);
+        if (why == NULL)
+            ck_assert_int_eq(omni_model_init(&m, &p, &err), OMNI_ERR_PARAM);
+        ck_assert_msg(why != NULL || strcmp(err.key, cases[k].key) == 0, "%s.%s = 1e-310: refused for %s.%s",
+                      cases[k].section, cases[k].key, err.section, err.key);
+#if !defined(OMNI_NUM_FLOAT) && !defined(OMNI_NUM_FIXED)
+        ck_assert_msg(why == NULL && strstr(err.message, "reciprocal") != NULL, "%s.%s: %s", cases[k].section,
+                      cases[k].key, why != NULL ? why : err.message);
+#endif
+    }
+}
+END_TEST
+
+/* omni_state_check: what the steps reach passes, a state no step reaches does not. */
+START_TEST(state_check_refuses_states_no_step_reaches)
+{
+    omni_params p;
+    omni_model m;
+    omni_state s, bad;
+    omni_inputs in;
+    paper_params(&p);
+    start_at_rest(&m, &p, &s, &in);
+    ck_assert_int_eq(omni_state_check(&m, &s), OMNI_OK);
+    in.setpoint[0] = OMNI_R(2.0);
+    for (int k = 0; k < 1500; k++) {
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+        ck_assert_msg(omni_state_check(&m, &s) == OMNI_OK, "the state after step %d is refused", k + 1);
+    }
+    bad = s;
+    bad.vel[0] = OMNI_R(5e3);
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+    bad = s;
+    bad.enc_phase[1] = OMNI_R(1.5);
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+    bad = s;
+    bad.voltage_cmd[2] = OMNI_MUL(OMNI_R(2.0), p.supply);
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+    bad = s;
+    bad.substep = OMNI_MUL(OMNI_R(2.0), p.dt);
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+    bad = s;
+    bad.command_frame = 7;
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+#if !defined(OMNI_NUM_FIXED)
+    bad = s;
+    bad.w_cache.w.s_inv[1][2] = (omni_real)NAN;
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+    bad = s;
+    bad.integral[0] = (omni_real)INFINITY;
+    ck_assert_int_eq(omni_state_check(&m, &bad), OMNI_ERR_DIVERGED);
+#endif
+}
+END_TEST
+
 Suite *suite_model(void)
 {
     Suite *s = suite_create("model");
@@ -263,6 +338,8 @@ Suite *suite_model(void)
     tcase_add_test(tc, time_and_encoder_within_the_number_range);
     tcase_add_test(tc, dynamic_loads_shift_backwards_when_accelerating);
     tcase_add_test(tc, lifted_wheel_keeps_total_load);
+    tcase_add_test(tc, tiny_values_with_infinite_reciprocals_are_refused);
+    tcase_add_test(tc, state_check_refuses_states_no_step_reaches);
     suite_add_tcase(s, tc);
     tc = tcase_create("dynamics");
     tcase_add_test(tc, jacobian_matches_finite_differences);

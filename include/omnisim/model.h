@@ -326,6 +326,15 @@ typedef struct {
 #define omni_reset OMNI_ABI(omni_reset)
 void omni_reset(const omni_model *m, omni_state *s);
 
+/* Checks a state that did not come from omni_reset and the steps (built by
+ * hand, or read back from bytes): OMNI_OK if every number in it is finite and
+ * within what a step accepts (the bounds beyond which a step counts as
+ * diverged, the held voltages within the supply, the encoder phases in
+ * [0, 1), the substep within dt), else OMNI_ERR_DIVERGED. Step only states it
+ * accepts: the step trusts its own. */
+#define omni_state_check OMNI_ABI(omni_state_check)
+int omni_state_check(const omni_model *m, const omni_state *s);
+
 /* ---- inputs: what the world and the higher-level software provide --------- */
 
 /* Each wheel's driver runs in the mode drive[i] (enum omni_drive); enabled = 0
