@@ -379,6 +379,16 @@ bench-cia402: $(BENCH_CIA402) $(CLI)
 	$(BENCH_CIA402) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-cia402
 
+# The FMU against the library it wraps: steps per second from a C host (its own program).
+BENCH_FMU := $(BUILD)/bench/omnisim-bench-fmu
+.PHONY: bench-fmu
+$(BENCH_FMU): bench/fmu/bench_fmu.c $(LIBA)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) -Iinclude $(CPPFLAGS) $(CFLAGS_ALL) $< $(LIBA) $(LDFLAGS_ALL) -ldl -lm -o $@
+bench-fmu: $(BENCH_FMU) $(FMU)
+	$(BENCH_FMU) $(abspath $(FMU_DIR))
+bench: bench-fmu
+
 # `omnisim sweep` throughput: runs per second on one job and on two (bench/sweep.sh).
 .PHONY: bench-sweep
 bench-sweep: $(CLI)

@@ -66,7 +66,8 @@ typedef struct {
     omni_state state;
     omni_inputs inputs;
     omni_outputs out;
-    int out_valid;         /* out is the sample at the state's time with the inputs as set */
+    int out_valid;         /* out is the sample at the state's time with the inputs as set, */
+    omni_state ticked;     /* and this the state after that time's controller tick */
 } instance;
 
 static void vsay(const instance *fmu, fmi2Status status, const char *category, const char *format, va_list ap)
@@ -307,11 +308,11 @@ static int sample(instance *fmu)
         return 0;
     if (!fmu->ready)
         return fail(fmu, "no robot yet: the initialization has not run or failed");
-    omni_state tick = fmu->state;
+    memcpy(&fmu->ticked, &fmu->state, sizeof fmu->ticked);
     apply_inputs(fmu);
-    if (omni_control(&fmu->model, &tick, &fmu->inputs) != OMNI_OK)
+    if (omni_control(&fmu->model, &fmu->ticked, &fmu->inputs) != OMNI_OK)
         return fail(fmu, "the inputs do not fit the model");
-    omni_observe(&fmu->model, &tick, &fmu->inputs, &fmu->out);
+    omni_observe(&fmu->model, &fmu->ticked, &fmu->inputs, &fmu->out);
     fmu->out_valid = 1;
     return 0;
 }
@@ -732,10 +733,16 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!(steps >= 1.0) || !(fabs(ratio - steps) <= 1e-6) || steps > 1e12)
         return FAIL(fmu, "fmi2DoStep: the communication step %.17g s is not a multiple of sim.dt = %g s%s",
                     communicationStepSize, dt, communicationStepSize > 0.0 ? "" : " (it must be > 0)");
-    apply_inputs(fmu);
+    /* outputs read since the last change: their tick is this step's first, done */
+    const int ticked = fmu->out_valid;
+    if (ticked)
+        memcpy(&fmu->state, &fmu->ticked, sizeof fmu->state);
+    else
+        apply_inputs(fmu);
     fmu->out_valid = 0;
     for (uint64_t k = 0; k < (uint64_t)steps; k++) {
-        int rc = omni_step(&fmu->model, &fmu->state, &fmu->inputs);
+        int rc = k == 0 && ticked ? omni_advance(&fmu->model, &fmu->state, &fmu->inputs)
+                                  : omni_step(&fmu->model, &fmu->state, &fmu->inputs);
         if (rc == OMNI_ERR_INPUT)
             return FAIL(fmu, "fmi2DoStep: at t = %.17g s the inputs do not fit the model", now(fmu));
         if (rc != OMNI_OK) {

@@ -576,6 +576,57 @@ START_TEST(test_too_many_clients)
 END_TEST
 
 
+/* A client that floods the bus costs a client that reads none of the node's
+ * own frames: relayed frames fill at most three quarters of a client's queue.
+ * (The soak found it: under its flood, a lockstep client got 16 080 fewer
+ * bytes than an undisturbed run, its queue full of relayed frames.) */
+START_TEST(test_flood_leaves_room_for_the_nodes_frames)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--timeout", "0", "--queue", "4096", NULL};
+    server_start(&s, extra);
+    client reader, flooder;
+    client_small_rcvbuf = 1; /* small kernel buffers: the server's queue is what fills */
+    client_handshake(&reader, s.port);
+    client_small_rcvbuf = 0;
+    client_handshake(&flooder, s.port);
+    static char burst[1000 * 40 + 1];
+    size_t used = 0;
+    for (int k = 0; k < 1000; k++) /* node 15's VelocityCmd: relayed, ignored by node 1 */
+        used += (size_t)snprintf(burst + used, sizeof burst - used, "< send 12F 6 %02X 00 00 00 00 00 >", k & 0xff);
+    const int syncs = 40;
+    int twists = 0;
+    for (int k = 0; k < syncs; k++) {
+        client_send(&flooder, burst);
+        sleep_ms(30); /* the burst relayed: the reader's queue full of it */
+        client_send(&reader, "< send 80 0 >< echo >");
+        char seen[1 << 16];
+        size_t seen_len = 0;
+        double end = now_s() + 10.0;
+        while (now_s() < end) {
+            ssize_t got = client_read(&reader, end - now_s());
+            ck_assert_msg(got >= 0, "the server closed the reader");
+            if (seen_len + reader.len < sizeof seen) {
+                memcpy(seen + seen_len, reader.buf, reader.len);
+                seen_len += reader.len;
+                seen[seen_len] = '\0';
+            }
+            reader.len = 0;
+            if (strstr(seen, "< echo >") != NULL)
+                break;
+        }
+        ck_assert_msg(strstr(seen, "< echo >") != NULL, "Sync %d: no echo within 10 s", k);
+        twists += strstr(seen, "< frame 181 ") != NULL;
+    }
+    client_close(&flooder);
+    client_close(&reader);
+    server_stop(&s, SIGTERM);
+    ck_assert_msg(summary_value(&s, "tcp", "dropped") > 0, "the flood never filled the reader's queue: the test "
+                  "did not test");
+    ck_assert_msg(twists == syncs, "%d of %d Syncs got their Twist to the reader under the flood", twists, syncs);
+}
+END_TEST
+
 static int run_status(const char *cmd)
 {
     int rc = system(cmd);
@@ -810,6 +861,7 @@ Suite *suite_serve(void)
     tcase_add_test(tc, test_frames_before_reset_are_read);
     tcase_add_test(tc, test_watchdog);
     tcase_add_test(tc, test_too_many_clients);
+    tcase_add_test(tc, test_flood_leaves_room_for_the_nodes_frames);
     tcase_add_test(tc, test_abuse);
     tcase_add_test(tc, test_silent_clients_do_not_lock_out);
     tcase_add_test(tc, test_open_timeout);

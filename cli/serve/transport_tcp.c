@@ -224,8 +224,9 @@ static void client_flush(tcp_client *c, int64_t now)
         c->q_off = 0;
 }
 
-/* Queues len bytes whole, or drops them (returns 0). */
-static int client_push(tcp_server *t, tcp_client *c, const char *data, size_t len, int64_t now)
+/* Queues len bytes whole within limit bytes of queue, or drops them (returns 0). */
+static int client_push_within(tcp_server *t, tcp_client *c, const char *data, size_t len, size_t limit,
+                              int64_t now)
 {
     if (c->hung_up)
         return 0;
@@ -238,20 +239,35 @@ static int client_push(tcp_server *t, tcp_client *c, const char *data, size_t le
         memmove(c->q, c->q + c->q_off, c->q_len);
         c->q_off = 0;
     }
-    if (c->q_len + len > t->queue_bytes && !c->blocked) {
+    if (c->q_len + len > limit && !c->blocked) {
         client_flush(c, now);
         if (c->q_off > 0) {
             memmove(c->q, c->q + c->q_off, c->q_len);
             c->q_off = 0;
         }
     }
-    if (c->q_len + len > t->queue_bytes) {
+    if (c->q_len + len > limit) {
         t->st.dropped++;
         return 0;
     }
     memcpy(c->q + c->q_off + c->q_len, data, len);
     c->q_len += len;
     return 1;
+}
+
+/* The node's own frames and the server's replies may fill the whole queue;
+ * frames relayed from the other clients three quarters of it, so that a flood
+ * from one client never costs another the simulator's own frames while it
+ * reads (a lockstep client got fewer bytes than an undisturbed run under the
+ * soak's flood: its queue was full of relayed frames). */
+static int client_push(tcp_server *t, tcp_client *c, const char *data, size_t len, int64_t now)
+{
+    return client_push_within(t, c, data, len, t->queue_bytes, now);
+}
+
+static int client_push_relayed(tcp_server *t, tcp_client *c, const char *data, size_t len, int64_t now)
+{
+    return client_push_within(t, c, data, len, t->queue_bytes - t->queue_bytes / 4, now);
 }
 
 static void reply(tcp_server *t, tcp_client *c, const char *text, int64_t now)
@@ -502,7 +518,7 @@ void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, 
         tcp_client *c = &t->clients[i];
         if (c->fd < 0 || c->dead || c->state != C_RAW || i == except)
             continue;
-        if (client_push(t, c, text, len, now))
+        if (except >= 0 ? client_push_relayed(t, c, text, len, now) : client_push(t, c, text, len, now))
             t->st.frames_queued++;
     }
 }
