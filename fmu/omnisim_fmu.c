@@ -58,6 +58,7 @@ typedef struct {
     char table[FMU_TABLE_TEXT];       /* friction.table as set */
     char table_start[FMU_TABLE_TEXT]; /* and its start value */
     size_t frame_vr, wheels_vr;
+    size_t inputs_vr;      /* the first input's: they follow in enum fmu_input's order */
 
     double start_time;
     int ready;             /* params, model and state hold a robot (from initialization on) */
@@ -116,6 +117,23 @@ static int in_phase(instance *fmu, const char *function, unsigned allowed)
 #define IN(p) (1u << (p))
 #define SETUP (IN(PHASE_INSTANTIATED) | IN(PHASE_INITIALIZATION))
 #define RUNNING (IN(PHASE_INITIALIZATION) | IN(PHASE_STEP) | IN(PHASE_TERMINATED) | IN(PHASE_ERROR))
+#define ALL_PHASES (SETUP | RUNNING)
+
+/* The instance behind a get or set call whose arrays are there (nvr of each)
+ * in one of the phases allowed (setters check each variable's own); NULL
+ * after the message if not. */
+static instance *arrays_given(fmi2Component c, const char *function, size_t nvr, const void *vr,
+                              const void *value, unsigned allowed)
+{
+    instance *fmu = c;
+    if (fmu == NULL)
+        return NULL;
+    if (nvr > 0 && (vr == NULL || value == NULL)) {
+        fail(fmu, "%s: no value references or no values", function);
+        return NULL;
+    }
+    return in_phase(fmu, function, allowed) ? fmu : NULL;
+}
 
 static void *allocate(const instance *fmu, size_t count, size_t size)
 {
@@ -281,10 +299,7 @@ static void apply_inputs(instance *fmu)
 {
     omni_inputs *in = &fmu->inputs;
     int frame = as_index(fmu->value[fmu->frame_vr] - 1.0, FMU_FRAME_VOLTAGE + 1); /* checked by build_params */
-    double input[FMU_INPUT_COUNT] = {0};
-    for (size_t k = 0; k < fmu->count; k++)
-        if (fmu->vars[k].kind == FMU_VAR_INPUT)
-            input[fmu->vars[k].input] = fmu->value[k];
+    const double *input = &fmu->value[fmu->inputs_vr];
     in->frame = frame == FMU_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
         double set = 0.0;
@@ -395,6 +410,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     for (size_t k = 0; k < fmu->count; k++) {
         if (fmu->vars[k].kind == FMU_VAR_FRAME)
             fmu->frame_vr = k;
+        if (fmu->vars[k].kind == FMU_VAR_INPUT && fmu->vars[k].input == 0)
+            fmu->inputs_vr = k;
         if (fmu->vars[k].kind == FMU_VAR_PARAM && fmu->vars[k].param->scope == OMNI_SCOPE_GLOBAL &&
             fmu->vars[k].param->offset == offsetof(omni_params, wheel_count))
             fmu->wheels_vr = k;
@@ -537,12 +554,8 @@ static fmi2Status get_value(instance *fmu, fmi2ValueReference vr, int type, cons
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2GetReal", nvr, vr, value, SETUP | RUNNING);
     if (fmu == NULL)
-        return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2GetReal");
-    if (!in_phase(fmu, "fmi2GetReal", SETUP | RUNNING))
         return fmi2Error;
     for (size_t k = 0; k < nvr; k++)
         if (get_value(fmu, vr[k], FMU_TYPE_REAL, "fmi2GetReal", &value[k]) != fmi2OK)
@@ -552,12 +565,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2GetInteger", nvr, vr, value, SETUP | RUNNING);
     if (fmu == NULL)
-        return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2GetInteger");
-    if (!in_phase(fmu, "fmi2GetInteger", SETUP | RUNNING))
         return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         double v;
@@ -570,23 +579,16 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    (void)value;
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2GetBoolean", nvr, vr, value, ALL_PHASES);
     if (fmu == NULL)
         return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2GetBoolean");
     return nvr == 0 ? fmi2OK : FAIL(fmu, "fmi2GetBoolean: omnisim has no Boolean variable (vr %u)", vr[0]);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2GetString", nvr, vr, value, SETUP | RUNNING);
     if (fmu == NULL)
-        return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2GetString");
-    if (!in_phase(fmu, "fmi2GetString", SETUP | RUNNING))
         return fmi2Error;
     for (size_t k = 0; k < nvr; k++) {
         if (variable(fmu, vr[k], FMU_TYPE_STRING, "fmi2GetString") == NULL)
@@ -650,11 +652,9 @@ static fmi2Status set_value(instance *fmu, fmi2ValueReference vr, int type, cons
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2SetReal", nvr, vr, value, ALL_PHASES);
     if (fmu == NULL)
         return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2SetReal");
     for (size_t k = 0; k < nvr; k++)
         if (set_value(fmu, vr[k], FMU_TYPE_REAL, "fmi2SetReal", value[k]) != fmi2OK)
             return fmi2Error;
@@ -663,11 +663,9 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2SetInteger", nvr, vr, value, ALL_PHASES);
     if (fmu == NULL)
         return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2SetInteger");
     for (size_t k = 0; k < nvr; k++)
         if (set_value(fmu, vr[k], FMU_TYPE_INTEGER, "fmi2SetInteger", (double)value[k]) != fmi2OK)
             return fmi2Error;
@@ -676,22 +674,17 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
-    (void)value;
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2SetBoolean", nvr, vr, value, ALL_PHASES);
     if (fmu == NULL)
         return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2SetBoolean");
     return nvr == 0 ? fmi2OK : FAIL(fmu, "fmi2SetBoolean: omnisim has no Boolean variable (vr %u)", vr[0]);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
-    instance *fmu = c;
+    instance *fmu = arrays_given(c, "fmi2SetString", nvr, vr, value, ALL_PHASES);
     if (fmu == NULL)
         return fmi2Error;
-    if (nvr > 0 && (vr == NULL || value == NULL))
-        return FAIL(fmu, "%s: no value references or no values", "fmi2SetString");
     for (size_t k = 0; k < nvr; k++) {
         const fmu_variable *v = variable(fmu, vr[k], FMU_TYPE_STRING, "fmi2SetString");
         if (v == NULL)

@@ -159,6 +159,7 @@ static size_t list(fmu_variable *out)
             if (omni_param_table[t].scope != OMNI_SCOPE_GLOBAL)
                 add_param(out, &count, &omni_param_table[t], i, &defaults);
 
+    /* the inputs in enum fmu_input's order, one after another (the FMU reads them so) */
     add_input(out, &count, FMU_IN_VX, "setpoint.vx", "m/s", "set-point, forward (command.frame local)", -1);
     add_input(out, &count, FMU_IN_VY, "setpoint.vy", "m/s", "set-point, left (command.frame local)", -1);
     add_input(out, &count, FMU_IN_OMEGA, "setpoint.omega", "rad/s", "set-point, turn rate (command.frame local)",
