@@ -47,7 +47,7 @@ CPPFLAGS_ALL += $(HARDEN_CPPFLAGS_$(HARDEN))
 CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(HARDEN_LDFLAGS_$(HARDEN)) $(SANITIZE) $(LDFLAGS)
 
-PKGS_CLI := inih libpng
+PKGS_CLI := inih libpng cminpack
 PKGS_TEST := check
 
 LIB_SRC := $(wildcard lib/*.c)
@@ -80,6 +80,8 @@ $(BUILD)/%.o: %.c Makefile
 	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -MMD -MP -c $< -o $@
 
 $(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o $(BUILD)/fmu/%.o: INCLUDES := -Iinclude -Icli
+# MINPACK's header lives in its own folder (cminpack.pc says where)
+$(BUILD)/cli/fit/%.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I cminpack 2>/dev/null)
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 

@@ -6,6 +6,7 @@
 #include <omnisim/omnisim.h>
 
 #include "commands.h"
+#include "fit/fit.h"
 #include "plot/plot.h"
 #include "serve/serve.h"
 #include "sweep/sweep.h"
@@ -28,6 +29,9 @@ static const command commands[] = {
      "omnisim sweep SCENARIO.ini --vary KEY=V1,V2,...|KEY=START:STOP:COUNT ... [--sample random|lhs --runs N]\n"
      "                [-j JOBS] [--shard K/N] [-o DIR] [--keep-runs] [--objective METRIC] (docs/sweep.md)"},
     {"merge", cmd_merge, "omnisim merge DIR... [-o DIR]"},
+    {"fit", cmd_fit,
+     "omnisim fit SCENARIO.ini --data LOG.csv|LOG.log --free KEY[=LO:HI][,KEY...] [--set K=V]...\n"
+     "                [--weight COLUMN=SIGMA]... [--starts N] [-j N] [-o DIR] [--no-plots] (docs/fit.md)"},
 };
 
 #define COMMAND_COUNT (sizeof commands / sizeof commands[0])

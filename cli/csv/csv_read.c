@@ -64,9 +64,14 @@ static size_t count_fields(const char *line)
     return count;
 }
 
-/* A number as omnisim writes it ("%.9g" or similar, '.' as decimal point). */
-static int parse_number(const char *text, double *value)
+/* A number as omnisim writes it ("%.9g" or similar, '.' as decimal point); with
+ * CSV_MISSING_ALLOWED an empty cell is a missing sample, NAN. */
+static int parse_number(const char *text, double *value, unsigned flags)
 {
+    if (*text == '\0' && (flags & CSV_MISSING_ALLOWED)) {
+        *value = (double)NAN;
+        return 0;
+    }
     if (*text == '\0')
         return -1;
     char *end = NULL;
@@ -177,8 +182,8 @@ static int grow_rows(csv_table *table, size_t *row_capacity)
     return 0;
 }
 
-static int read_rows(csv_table *table, FILE *file, char **fields, const char *path, char *err,
-                     size_t err_size)
+static int read_rows(csv_table *table, FILE *file, char **fields, unsigned flags, const char *path,
+                     char *err, size_t err_size)
 {
     char *line = NULL;
     size_t line_size = 0;
@@ -215,7 +220,7 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
         }
         double *row = table->values + table->row_count * table->column_count;
         for (size_t i = 0; i < count && result == 0; i++)
-            if (parse_number(fields[i], &row[i]) != 0) {
+            if (parse_number(fields[i], &row[i], (long)i == time_column ? 0u : flags) != 0) {
                 set_error(err, err_size, "%s:%ld: column '%s': '%s' is not a finite number", path,
                           line_number, table->names[i], fields[i]);
                 result = -1;
@@ -225,9 +230,9 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
         if (time_column >= 0 && table->row_count > 0) {
             size_t tc = (size_t)time_column;
             double previous = table->values[(table->row_count - 1) * table->column_count + tc];
-            if (row[tc] < previous) {
-                set_error(err, err_size, "%s:%ld: time goes backwards (%.9g after %.9g)", path,
-                          line_number, row[tc], previous);
+            if (row[tc] < previous || ((flags & CSV_TIME_INCREASING) && !(row[tc] > previous))) {
+                set_error(err, err_size, "%s:%ld: time %s (%.9g after %.9g)", path, line_number,
+                          row[tc] < previous ? "goes backwards" : "does not increase", row[tc], previous);
                 result = -1;
                 break;
             }
@@ -247,6 +252,11 @@ static int read_rows(csv_table *table, FILE *file, char **fields, const char *pa
 }
 
 int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
+{
+    return csv_read_with(path, table, 0u, err, err_size);
+}
+
+int csv_read_with(const char *path, csv_table *table, unsigned flags, char *err, size_t err_size)
 {
     table->column_count = 0;
     table->names = NULL;
@@ -289,7 +299,7 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
     }
     if (read_header(table, line, fields, path, err, err_size) != 0)
         goto done;
-    result = read_rows(table, file, fields, path, err, err_size);
+    result = read_rows(table, file, fields, flags, path, err, err_size);
 done:
     free(fields);
     free(line);

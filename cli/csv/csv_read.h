@@ -39,6 +39,14 @@ typedef struct {
  * empty and writes "FILE:LINE: message" (or "FILE: message") to err. */
 int csv_read(const char *path, csv_table *table, char *err, size_t err_size);
 
+/* csv_read's options: an empty cell is a missing sample (NAN) except in column "t"; time
+ * strictly increasing, not only never decreasing. */
+#define CSV_MISSING_ALLOWED 0x1u
+#define CSV_TIME_INCREASING 0x2u
+
+/* csv_read with flags (CSV_*). */
+int csv_read_with(const char *path, csv_table *table, unsigned flags, char *err, size_t err_size);
+
 /* Releases what csv_read allocated; the table is then empty. Safe on an empty table. */
 void csv_free(csv_table *table);
 

@@ -18,9 +18,7 @@ static const char *const figure_colours[PLOT_MAX_WHEELS + 3] = {
     "#222222", "#ff7f0e", "#9467bd",
 };
 
-/* text as a gnuplot single-quoted string, in which only ' needs escaping (as ''); -1 when
- * it does not fit. */
-static int quote(char *out, size_t out_size, const char *text)
+int gnuplot_quote(char *out, size_t out_size, const char *text)
 {
     size_t used = 0;
     if (out_size < 3)
@@ -41,7 +39,7 @@ static int quote(char *out, size_t out_size, const char *text)
 static void write_quoted(FILE *file, const char *text)
 {
     char quoted[2 * PLOT_PATH_MAX + 3];
-    if (quote(quoted, sizeof quoted, text) == 0)
+    if (gnuplot_quote(quoted, sizeof quoted, text) == 0)
         fputs(quoted, file);
 }
 
@@ -218,7 +216,7 @@ static int figure_draw(figure_files *files, const char *out_dir, const char *nam
 {
     char out_assignment[2 * PLOT_PATH_MAX + 16];
     memcpy(out_assignment, "outfile=", 8);
-    quote(out_assignment + 8, sizeof out_assignment - 8, path_base(files->png_temp));
+    gnuplot_quote(out_assignment + 8, sizeof out_assignment - 8, path_base(files->png_temp));
     char arg0[] = "gnuplot", arg1[] = "-e", script[PLOT_PATH_MAX];
     snprintf(script, sizeof script, "%s", path_base(files->script_temp));
     char *argv[] = {arg0, arg1, out_assignment, script, NULL};

@@ -85,6 +85,10 @@ typedef struct {
  * PLOT_BAD_CSV with "FILE:LINE: ..." in err and nothing to free. */
 int plot_csv_load(plot_csv *csv, const char *path, char *err, size_t err_size);
 
+/* text as a gnuplot single-quoted string, in which only ' needs escaping (as ''); -1 when
+ * it does not fit. */
+int gnuplot_quote(char *out, size_t out_size, const char *text);
+
 /* Releases what plot_csv_load allocated. */
 void plot_csv_free(plot_csv *csv);
 

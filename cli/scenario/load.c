@@ -178,30 +178,16 @@ static int split_set(const char *arg, char *section, char *key, const char **val
     return 1;
 }
 
-int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count, char *err,
-                  size_t err_size)
+/* Reads the open file (closed here) and the --set strings into sc. */
+static int load_from(scenario *sc, const char *path, FILE *file, const char *const *sets, size_t set_count,
+                     char *err, size_t err_size)
 {
     static const loader empty;
     loader ld = empty;
     ld.path = path;
     ld.err = err;
     ld.err_size = err_size;
-    err[0] = '\0';
-    memset(sc, 0, offsetof(scenario, command));
-    snprintf(sc->path, sizeof sc->path, "%s", path);
-    path_stem(path, sc->name, sizeof sc->name);
-    scenario_keys_default(sc);
-
-    struct stat st;
-    ld.file = fopen(path, "r");
-    if (ld.file == NULL || fstat(fileno(ld.file), &st) != 0 || !S_ISREG(st.st_mode)) {
-        snprintf(err, err_size, "%s: cannot open: %s", path, ld.file == NULL ? strerror(errno) : "not a regular file");
-        if (ld.file != NULL)
-            fclose(ld.file);
-        free(ld.entries);
-        free(ld.slots);
-        return -1;
-    }
+    ld.file = file;
     int rc = ini_parse_stream(read_line, &ld, on_key, &ld);
     int read_error = ferror(ld.file);
     fclose(ld.file);
@@ -227,11 +213,42 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
     return ld.failed ? -1 : 0;
 }
 
-/* Significant digits of a parameter as `check` prints it: a float holds about
- * 7, and more would print its binary rounding (60.43 as 60.4300003). */
-#if defined(OMNI_NUM_FLOAT)
-#define PARAM_DIGITS 7
-#else
-#define PARAM_DIGITS 9
-#endif
+static void start_scenario(scenario *sc, const char *path, char *err)
+{
+    err[0] = '\0';
+    memset(sc, 0, offsetof(scenario, command));
+    snprintf(sc->path, sizeof sc->path, "%s", path);
+    path_stem(path, sc->name, sizeof sc->name);
+    scenario_keys_default(sc);
+}
 
+int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count, char *err,
+                  size_t err_size)
+{
+    start_scenario(sc, path, err);
+    struct stat st;
+    FILE *file = fopen(path, "r");
+    if (file == NULL || fstat(fileno(file), &st) != 0 || !S_ISREG(st.st_mode)) {
+        snprintf(err, err_size, "%s: cannot open: %s", path, file == NULL ? strerror(errno) : "not a regular file");
+        if (file != NULL)
+            fclose(file);
+        return -1;
+    }
+    return load_from(sc, path, file, sets, set_count, err, err_size);
+}
+
+int scenario_load_text(scenario *sc, const char *path, const char *text, size_t size, const char *const *sets,
+                       size_t set_count, char *err, size_t err_size)
+{
+    start_scenario(sc, path, err);
+    static const char nothing[1] = "";
+    /* fmemopen of an empty buffer fails on some C libraries: an empty file reads as "" */
+    FILE *file = fmemopen((void *)(size > 0 ? text : nothing), size > 0 ? size : 1, "r");
+    if (file == NULL) {
+        snprintf(err, err_size, "%s: cannot read: %s", path, strerror(errno));
+        return -1;
+    }
+    if (size == 0)
+        (void)getc(file);
+    return load_from(sc, path, file, sets, set_count, err, err_size);
+}

@@ -51,6 +51,11 @@ typedef struct {
 int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count,
                   char *err, size_t err_size);
 
+/* scenario_load from the file's text, read before (path names it in messages): a process
+ * that loads the same scenario many times with other --set values (fit) reads the file once. */
+int scenario_load_text(scenario *sc, const char *path, const char *text, size_t size, const char *const *sets,
+                       size_t set_count, char *err, size_t err_size);
+
 /* Fills in with what the schedule commands at time t (the latest command and
  * external force at or before t); in must have been set up by omni_inputs_init. */
 void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in);

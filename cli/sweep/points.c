@@ -12,24 +12,8 @@
 
 #include "util/message.h"
 #include "util/parse.h"
+#include "util/random.h"
 #include "util/status.h"
-
-/* ---- random numbers ---------------------------------------------------------- */
-
-/* The idx-th output of the splitmix64 sequence started at seed. */
-static uint64_t splitmix_at(uint64_t seed, uint64_t idx)
-{
-    uint64_t z = seed + (idx + 1) * 0x9e3779b97f4a7c15ull;
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-    return z ^ (z >> 31);
-}
-
-/* Uniform in [0, 1), 53 bits. */
-static double unit_of(uint64_t x)
-{
-    return (double)(x >> 11) * (1.0 / 9007199254740992.0);
-}
 
 /* A computed value as the string the scenario gets: 15 significant digits, so that 0.1:0.5:5
  * gives 0.1, 0.2, 0.3, 0.4, 0.5. */
