@@ -172,6 +172,10 @@ TEST_EXCLUDE_TAGS ?=
 # .so cannot go into without their runtime, so it runs in the plain build: the
 # C host (tests/test_fmu.c) is what runs the FMU under ASan and UBSan.
 FMU_TEST_EXCLUDE := $(if $(filter double,$(NUM)),$(if $(SANITIZE),fmpy),fmu fmpy)
+# The fit's 20-draw statistics of its intervals (tag fit_coverage) test the model and the
+# errors, not memory: the sanitizer builds, where it would take minutes, run the fit suite's
+# other cases (a whole fit each) and leave it out.
+FMU_TEST_EXCLUDE += $(if $(SANITIZE),fit_coverage)
 test-unit: $(TEST_RUNNER) $(CLI) $(if $(filter double,$(NUM)),$(FMU))
 	$(if $(SANITIZE),LP_NUM_THREADS=0) OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) \
 	    OMNISIM_FMU=$(abspath $(FMU_DIR)) OMNISIM_SANITIZE="$(SANITIZE)" \
@@ -223,7 +227,7 @@ install: all fmu
 	install -m 644 include/omnisim/*.h $(DESTDIR)$(PREFIX)/include/omnisim/
 	$(SUBSTITUTE) omnisim.pc.in > $(DESTDIR)$(LIBDIR)/pkgconfig/omnisim.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
-	install -m 644 scenarios/*.ini $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
+	install -m 644 scenarios/*.ini scenarios/*.csv $(DESTDIR)$(PREFIX)/share/omnisim/scenarios/
 	install -m 644 omnisim.dbc omnisim.eds $(FMU) $(DESTDIR)$(PREFIX)/share/omnisim/
 	$(SUBSTITUTE) man/omnisim.1 > $(DESTDIR)$(PREFIX)/share/man/man1/omnisim.1
 	install -m 644 completion/omnisim $(DESTDIR)$(PREFIX)/share/bash-completion/completions/
@@ -397,6 +401,11 @@ bench-sweep: $(CLI)
 	bench/sweep.sh $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-sweep
 
+.PHONY: bench-fit
+bench-fit: $(CLI)
+	bench/fit.sh $(abspath $(CLI))
+bench: bench-fit
+
 # `omnisim serve --tcp` under 32 hostile clients (connect, flood, stall, half-close,
 # trickle, vanish) for SOAK_SECONDS per clock, with a well-behaved client alongside:
 # RSS, descriptors, counters, overruns; lockstep bytes as an undisturbed run's.
@@ -417,7 +426,7 @@ soak: $(CLI)
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 60
 FUZZ_SHORT ?= 8
-FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary fmu_api
+FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary fmu_api fit_log
 FUZZ_SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # clang counts C99's NAN and INFINITY (floats) in a double as a promotion; the
 # gcc builds keep -Wdouble-promotion.

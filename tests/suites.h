@@ -4,7 +4,8 @@
  * Tags (tcase_set_tags): "vm" marks the test case that boots the qemu VM
  * (serve/socketcan, minutes under TCG); "fmu" the FMU's binary in a C host
  * (the double builds only) and "fmpy" the FMU in FMPy (the plain double build
- * only). CK_EXCLUDE_TAGS leaves them out of a run: not run and not counted, so
+ * only); "fit_coverage" the 20 fits of the intervals' statistics (not the sanitizer builds).
+ * CK_EXCLUDE_TAGS leaves them out of a run: not run and not counted, so
  * not a skip either; the Makefile's test comment says which runs do that and
  * why. */
 #ifndef OMNISIM_TEST_SUITES_H
@@ -36,7 +37,8 @@
     X(serve_csv)               \
     X(cia402_serve)            \
     X(cia402_python)           \
-    X(fmu)
+    X(fmu)                     \
+    X(fit)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)

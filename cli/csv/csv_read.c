@@ -92,8 +92,10 @@ void csv_free(csv_table *table)
             free(table->names[i]);
     free(table->names);
     free(table->values);
+    free(table->lines);
     table->names = NULL;
     table->values = NULL;
+    table->lines = NULL;
     table->column_count = 0;
     table->row_count = 0;
 }
@@ -178,6 +180,10 @@ static int grow_rows(csv_table *table, size_t *row_capacity)
     if (grown == NULL)
         return -1;
     table->values = grown;
+    long *lines = realloc(table->lines, capacity * sizeof *lines);
+    if (lines == NULL)
+        return -1;
+    table->lines = lines;
     *row_capacity = capacity;
     return 0;
 }
@@ -237,7 +243,7 @@ static int read_rows(csv_table *table, FILE *file, char **fields, unsigned flags
                 break;
             }
         }
-        table->row_count++;
+        table->lines[table->row_count++] = line_number;
     }
     if (result == 0 && ferror(file)) {
         set_error(err, err_size, "%s:%ld: read error", path, line_number);
@@ -262,6 +268,7 @@ int csv_read_with(const char *path, csv_table *table, unsigned flags, char *err,
     table->names = NULL;
     table->row_count = 0;
     table->values = NULL;
+    table->lines = NULL;
     table->starts_with_bom = 0;
 
     FILE *file = fopen(path, "r");

@@ -15,6 +15,7 @@ typedef struct {
     char **names;     /* column_count header names */
     size_t row_count; /* data rows, the header not counted */
     double *values;   /* row_count * column_count, row-major */
+    long *lines;      /* row_count: the file's line of each row (blank lines are skipped) */
     int starts_with_bom; /* the file began with a UTF-8 byte-order mark (dropped from names[0]) */
 } csv_table;
 

@@ -308,8 +308,6 @@ static int fit_main(fit_problem *pb, scenario *sc, const fit_args *a)
     if (read_text(a->path, &pb->scenario_text, &pb->scenario_size) != 0)
         return EXIT_BAD_INPUT;
     pb->scenario_path = a->path;
-    pb->sets = a->sets;
-    pb->set_count = a->set_count;
     if (scenario_load_text(sc, a->path, pb->scenario_text, pb->scenario_size, a->sets, a->set_count, err,
                            sizeof err) != 0)
         return fail(EXIT_BAD_INPUT, "%s", err);
@@ -318,6 +316,20 @@ static int fit_main(fit_problem *pb, scenario *sc, const fit_args *a)
     int rc = parse_frees(pb, sc, a);
     if (rc != -1)
         return rc;
+    /* a --set of a free key gives its start value (sc has it); the simulations set it themselves */
+    static const char *kept[MAX_SETS];
+    size_t kept_count = 0;
+    for (size_t k = 0; k < a->set_count; k++) {
+        int free_key = 0;
+        for (size_t j = 0; j < pb->free_count; j++) {
+            size_t len = strlen(pb->free[j].key);
+            free_key |= strncmp(a->sets[k], pb->free[j].key, len) == 0 && a->sets[k][len] == '=';
+        }
+        if (!free_key)
+            kept[kept_count++] = a->sets[k];
+    }
+    pb->sets = kept;
+    pb->set_count = kept_count;
     if (fit_log_read(&pb->log, a->data, sc, a->ignores, a->ignore_count, err, sizeof err) != 0)
         return fail(EXIT_BAD_INPUT, "%s", err);
     if ((rc = apply_weights(pb, a)) != -1)

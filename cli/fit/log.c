@@ -99,6 +99,12 @@ static int grow(void **array, size_t *capacity, size_t count, size_t size)
     return 0;
 }
 
+/* A time the simulation can count to in steps of dt (as a scenario's times). */
+static int countable(double t, double dt)
+{
+    return t / dt <= SCENARIO_MAX_STEPS;
+}
+
 static uint64_t step_at(double t, double dt)
 {
     return (uint64_t)floor(t / dt + 0.5);
@@ -207,8 +213,14 @@ static int read_csv_log(fit_log *log, const scenario *sc, const char *const *ign
     if (classify(log, &table, sc, ignore, ignore_count, roles, err, err_size) != 0)
         goto done;
     if (csv_value(&table, 0, (size_t)tc) < 0.0) {
-        set_error(err, err_size, "%s:2: t = %.9g: the simulation starts at 0", log->path,
+        set_error(err, err_size, "%s:%ld: t = %.9g: the simulation starts at 0", log->path, table.lines[0],
                   csv_value(&table, 0, (size_t)tc));
+        goto done;
+    }
+    const double last_t = csv_value(&table, table.row_count - 1, (size_t)tc);
+    if (!countable(last_t, dt)) {
+        set_error(err, err_size, "%s:%ld: t = %.9g s: more than %.0e steps of %g s", log->path,
+                  table.lines[table.row_count - 1], last_t, SCENARIO_MAX_STEPS, dt);
         goto done;
     }
     double held[OMNI_MAX_WHEELS] = {0};
@@ -405,6 +417,12 @@ static int read_candump_log(fit_log *log, FILE *file, const scenario *sc, char *
         const double t = stamp - origin;
         if (t < last - 1e-7) {
             set_error(err, err_size, "%s:%ld: time goes backwards (%.6f after %.6f)", log->path, number, t, last);
+            rc = -1;
+            break;
+        }
+        if (!countable(t, dt)) {
+            set_error(err, err_size, "%s:%ld: t = %.6f s: more than %.0e steps of %g s", log->path, number, t,
+                      SCENARIO_MAX_STEPS, dt);
             rc = -1;
             break;
         }

@@ -71,6 +71,7 @@ typedef struct {
     const fit_options *opt;
     size_t n, m;
     double origin[FIT_MAX_FREE]; /* the transform's angle of the run's start: lmder's u is from it */
+    double origin_p[FIT_MAX_FREE]; /* the run's start itself (at u = 0, exactly: no sin(asin()) rounding) */
     double *r0;           /* residuals at u0, the last point evaluated in this process */
     double u0[FIT_MAX_FREE];
     int have_r0;
@@ -90,7 +91,7 @@ typedef struct {
 static void params_of(const lm_context *c, const double *u, double *p)
 {
     for (size_t k = 0; k < c->n; k++)
-        p[k] = p_of_u(&c->pb->free[k], c->origin[k] + u[k]);
+        p[k] = !(u[k] < 0.0) && !(u[k] > 0.0) ? c->origin_p[k] : p_of_u(&c->pb->free[k], c->origin[k] + u[k]);
 }
 
 /* The Jacobian in p at p0 (residuals r0 there) into jac (m x n, column-major): central
@@ -211,6 +212,7 @@ static int run_lm(lm_context *c, double *p, double *cost)
     for (int k = 0; k < n; k++) {
         const fit_free *f = &c->pb->free[k];
         c->origin[k] = u_of_p(f, p[k]);
+        c->origin_p[k] = p[k];
         u[k] = 0.0;
         diag[k] = fmax(dp_du(f, c->origin[k]) / fit_scale(f), 1e-12);
     }
@@ -226,8 +228,7 @@ static int run_lm(lm_context *c, double *p, double *cost)
     c->have_r0 = 0;
     int info = lmder(lm_callback, c, m, n, u, fvec, fjac, m, 1e-8, 1e-8, 0.0, 100 * (n + 1), diag, 2, 1.0, 1,
                      &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
-    for (int k = 0; k < n; k++)
-        p[k] = p_of_u(&c->pb->free[k], c->origin[k] + u[k]);
+    params_of(c, u, p);
     *cost = sum_squares(fvec, c->m);
     free(fvec), free(fjac), free(wa4);
     return c->fatal ? -1 : info;

@@ -55,4 +55,7 @@ expect wheel.4.normal= omnisim sweep scenarios/four_wheels.ini --vary wheel.4.no
 expect friction.knee= omnisim check scenarios/paper_fig5.ini --set fri
 expect scenarios/paper_fig5.ini omnisim run scenarios/paper_f
 expect run omnisim help r
+expect fit omnisim fi
+expect --starts omnisim fit scenarios/carpet_drive.ini --sta
+expect motor.resistance= omnisim fit scenarios/carpet_drive.ini --free motor.resis
 exit $failed

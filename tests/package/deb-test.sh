@@ -28,7 +28,7 @@ dpkg_root -i "$debs/omnisim_${version}_${arch}.deb" "$debs/libomnisim-dev_${vers
 dpkg_root -s omnisim libomnisim-dev | grep -q "^Version: $version$" || fail "dpkg -s: not version $version"
 pass "dpkg installed omnisim and libomnisim-dev $version"
 
-for f in usr/bin/omnisim usr/share/omnisim/scenarios/paper_fig5.ini usr/share/omnisim/omnisim.dbc \
+for f in usr/bin/omnisim usr/share/omnisim/scenarios/paper_fig5.ini usr/share/omnisim/scenarios/carpet_drive-log.csv usr/share/omnisim/omnisim.dbc \
          usr/share/omnisim/omnisim.eds usr/share/omnisim/omnisim.fmu \
          usr/share/man/man1/omnisim.1.gz usr/share/bash-completion/completions/omnisim \
          usr/share/doc/omnisim/copyright usr/include/omnisim/omnisim.h \
@@ -46,6 +46,12 @@ rows=$(wc -l < "$root/out/paper_fig5.csv")
 vx=$(tail -1 "$root/out/paper_fig5.csv" | cut -d, -f5)
 awk -v vx="$vx" 'BEGIN { exit !(vx > 1.98 && vx < 2.02) }' || fail "final vx $vx, not 2 m/s"
 pass "omnisim run on the installed scenario: 3001 rows, final vx $vx"
+
+"$cli" fit "$root/usr/share/omnisim/scenarios/carpet_drive.ini" \
+    --data "$root/usr/share/omnisim/scenarios/carpet_drive-log.csv" --free friction.mu_max,wheel.2.normal \
+    --no-plots -o "$root/fit" > "$root/fit.txt" 2>&1 || { cat "$root/fit.txt" >&2; fail "omnisim fit on the installed example"; }
+[ "$(wc -l < "$root/fit/carpet_drive-fit.csv")" -eq 3 ] || fail "carpet_drive-fit.csv is not a header and 2 rows"
+pass "omnisim fit on the installed example log"
 
 # The README's harness example, with a one-line proportional "firmware".
 src=$(dirname "$0")/../..
