@@ -83,7 +83,7 @@ typedef struct {
     double penalty;       /* a residual for a point whose simulation failed */
     long simulations;
     long iterations;
-    double last_cost;
+    double last_p[FIT_MAX_FREE]; /* the parameters at the iteration before */
     int fatal;
     char err[FIT_ERR_MAX];
 } lm_context;
@@ -157,10 +157,13 @@ static int lm_callback(void *context, int m, int n, const double *u, double *fve
     (void)m;
     if (iflag == 0) {
         c->iterations++;
+        double p[FIT_MAX_FREE], step = 0.0;
+        params_of(c, u, p);
+        for (int k = 0; k < n && c->iterations > 1; k++) /* the largest move, in scales */
+            step = fmax(step, fabs(p[k] - c->last_p[k]) / fit_scale(&c->pb->free[k]));
+        memcpy(c->last_p, p, (size_t)n * sizeof *p);
         if (c->opt->verbose) {
-            double p[FIT_MAX_FREE];
-            params_of(c, u, p);
-            fprintf(stderr, "  iteration %ld: cost %.6g,", c->iterations, sum_squares(fvec, c->m));
+            fprintf(stderr, "  iteration %ld: cost %.6g, step %.3g,", c->iterations, sum_squares(fvec, c->m), step);
             for (int k = 0; k < n; k++)
                 fprintf(stderr, " %s %.6g", c->pb->free[k].key, p[k]);
             fputc('\n', stderr);
