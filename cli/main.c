@@ -31,7 +31,8 @@ static const command commands[] = {
     {"merge", cmd_merge, "omnisim merge DIR... [-o DIR]"},
     {"fit", cmd_fit,
      "omnisim fit SCENARIO.ini --data LOG.csv|LOG.log --free KEY[=LO:HI][,KEY...] [--set K=V]...\n"
-     "                [--weight COLUMN=SIGMA]... [--starts N] [-j N] [-o DIR] [--no-plots] (docs/fit.md)"},
+     "                [--weight COLUMN=SIGMA]... [--ignore COLUMN]... [--starts N] [-j N] [-o DIR] [--no-plots]\n"
+     "                (docs/fit.md)"},
 };
 
 #define COMMAND_COUNT (sizeof commands / sizeof commands[0])

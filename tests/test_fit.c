@@ -511,6 +511,8 @@ START_TEST(bad_logs_are_errors_naming_file_and_line)
         {"(0.000000) can0 121#D00700000000\n(0.010000) can0 141#7DF4\nx\n", "log.log:2: WheelSpeed with 2 bytes"},
         {"(0.000000) can0 121#D00700000000\n(0.010000) can0 14#7DF4\n", "log.log:2: expected an identifier"},
         {"(0.000000) can0 121#D00700000000\n", "log.log:1: no telemetry of node 1"},
+        {"(-1.000000) can0 121#D00700000000\n", "log.log:1: expected (SECONDS.MICROSECONDS)"},
+        {"t,x\n0,0\n0.1,0.01\n2000000,0.02\n", "log.csv:4: t = 2000000 s: more than 1e+08 steps"},
     };
     char path[256], args[1024];
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
@@ -553,6 +555,8 @@ START_TEST(bad_keys_and_options_are_usage_errors_naming_them)
         {"--free friction.mu_max --weight x=0", "--weight x=0: expected COLUMN=SIGMA with SIGMA > 0"},
         {"--free friction.mu_max --starts -1", "--starts -1: expected a whole number"},
         {"--free friction.mu_max -j 0", "-j 0: expected a whole number from 1"},
+        {"--free sim.dt", "--free sim.dt: the step and the controller's period set the grid"},
+        {"--free friction.mu_max --weight x=1 --weight x=2", "--weight x=2: column 'x' has a --weight already"},
         {"", "fit needs the parameters to fit"},
     };
     char path[256], args[1024];
@@ -573,6 +577,44 @@ START_TEST(bad_keys_and_options_are_usage_errors_naming_them)
 }
 END_TEST
 
+/* The fitted scenario is the file as written, its layout kept: a byte-order mark, a section in two
+ * parts, comments after a value; and `omnisim run` takes it. */
+START_TEST(fitted_scenario_keeps_the_files_layout)
+{
+    char path[256], args[2048];
+    snprintf(path, sizeof path, "%s/odd.ini", tmp);
+    FILE *f = fopen(path, "w");
+    ck_assert_ptr_nonnull(f);
+    fputs("\xef\xbb\xbf; odd but valid\n[sim]\nduration = 1\n[friction]\nmodel = atan\n[robot]\nmass = 17 # kg\n"
+          "[friction]\nmu_max = 0.25 ; the carpet\n[command]\n0 = 1 0 0\n",
+          f);
+    fclose(f);
+    snprintf(args, sizeof args, "run '%s' -o '%s/truth' --no-plots --set friction.mu_max=0.3 --set friction.k=150", path,
+             tmp);
+    ck_assert_int_eq(omnisim("truth", args), 0);
+    snprintf(args, sizeof args,
+             "fit '%s' --data '%s/truth/odd.csv' --ignore w1_set --ignore w2_set --ignore w3_set --free "
+             "friction.mu_max,friction.k,robot.mass=10:30 --set 'robot.mass = 18' -o '%s/o' --no-plots",
+             path, tmp, tmp);
+    int rc = omnisim("odd", args);
+    char *err = output_of("odd", "err");
+    ck_assert_msg(rc == 0, MSG_TEXT, err);
+    free(err);
+    char *ini = read_file_in(tmp, "o/odd-fit.ini");
+    ck_assert_ptr_nonnull(ini);
+    ck_assert_msg(strncmp(ini, "; odd.ini fitted by omnisim fit", 31) == 0, MSG_TEXT, ini);
+    ck_assert_msg(strstr(ini, "\nmass = ") != NULL && strstr(ini, " # kg\n") != NULL, MSG_TEXT, ini);
+    const char *mu = strstr(ini, "\nmu_max = ");
+    ck_assert_msg(mu != NULL && strstr(mu + 1, "\nmu_max = ") == NULL && strstr(mu, " ; the carpet\n") != NULL,
+                  MSG_TEXT, ini);
+    const char *k = strstr(ini, "\nk = ");
+    ck_assert_msg(k != NULL && k > mu, "k goes to the last [friction]: " MSG_TEXT, ini);
+    free(ini);
+    snprintf(args, sizeof args, "run '%s/o/odd-fit.ini' -o '%s/rerun' --no-plots", tmp, tmp);
+    ck_assert_int_eq(omnisim("rerun", args), 0);
+}
+END_TEST
+
 Suite *suite_fit(void)
 {
     Suite *s = suite_create("fit");
@@ -587,6 +629,7 @@ Suite *suite_fit(void)
     tcase_add_test(tc, candump_log_of_serve_is_fitted_back);
     tcase_add_test(tc, bad_logs_are_errors_naming_file_and_line);
     tcase_add_test(tc, bad_keys_and_options_are_usage_errors_naming_them);
+    tcase_add_test(tc, fitted_scenario_keeps_the_files_layout);
     suite_add_tcase(s, tc);
     /* 20 fits: a statistical check of the model and the errors, not of memory; the sanitizer
      * builds leave it out (the Makefile's test comment) */

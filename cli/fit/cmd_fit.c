@@ -204,6 +204,15 @@ static int parse_free(fit_problem *pb, const scenario *sc, const char *item, fit
                            f->info->kind == OMNI_PARAM_INT ? "a whole number, not fitted" : "not a number");
     if (f->wheel >= sc->params.wheel_count)
         return usage_error("--free %s: the robot has %d wheels", f->key, sc->params.wheel_count);
+    if (strcmp(f->key, "sim.dt") == 0 || strcmp(f->key, "controller.period") == 0)
+        return usage_error("--free %s: the step and the controller's period set the grid the log is compared on: "
+                           "not fitted", f->key);
+    if (f->info->scope != OMNI_SCOPE_GLOBAL && f->wheel < 0)
+        for (int i = 1; i < sc->params.wheel_count; i++)
+            if (omni_param_get(f->info, &sc->params, i) < omni_param_get(f->info, &sc->params, 0) ||
+                omni_param_get(f->info, &sc->params, i) > omni_param_get(f->info, &sc->params, 0))
+                return usage_error("--free %s: the wheels have different values of it (a [wheel.N] section sets "
+                                   "its own): free wheel.N.%s for each", f->key, f->info->key);
     f->lo = f->info->min;
     f->hi = f->info->max;
     if (eq != NULL) {
@@ -243,6 +252,8 @@ static int parse_frees(fit_problem *pb, const scenario *sc, const fit_args *a)
 {
     for (size_t k = 0; k < a->free_count; k++) {
         char list[1024];
+        if (strlen(a->frees[k]) >= sizeof list)
+            return usage_error("--free: a list longer than %zu characters", sizeof list - 1);
         snprintf(list, sizeof list, "%s", a->frees[k]);
         for (char *save = NULL, *item = strtok_r(list, ",", &save); item != NULL; item = strtok_r(NULL, ",", &save)) {
             if (pb->free_count == FIT_MAX_FREE)
@@ -270,6 +281,8 @@ static int apply_weights(fit_problem *pb, const fit_args *a)
         if (c < 0)
             return usage_error("--weight %s: the log %s has no measured column '%s'", a->weights[k], pb->log.path,
                                name);
+        if (pb->log.columns[c].sigma_given)
+            return usage_error("--weight %s: column '%s' has a --weight already", a->weights[k], name);
         pb->log.columns[c].sigma = sigma;
         pb->log.columns[c].sigma_given = 1;
     }
@@ -313,6 +326,7 @@ static int fit_main(fit_problem *pb, scenario *sc, const fit_args *a)
         return fail(EXIT_BAD_INPUT, "%s", err);
     pb->dt = scenario_step_seconds(&sc->params);
     pb->duration = sc->duration;
+    pb->wheels = sc->params.wheel_count;
     int rc = parse_frees(pb, sc, a);
     if (rc != -1)
         return rc;
@@ -321,10 +335,12 @@ static int fit_main(fit_problem *pb, scenario *sc, const fit_args *a)
     size_t kept_count = 0;
     for (size_t k = 0; k < a->set_count; k++) {
         int free_key = 0;
-        for (size_t j = 0; j < pb->free_count; j++) {
-            size_t len = strlen(pb->free[j].key);
-            free_key |= strncmp(a->sets[k], pb->free[j].key, len) == 0 && a->sets[k][len] == '=';
-        }
+        const char *eq = strchr(a->sets[k], '=');
+        size_t len = eq != NULL ? (size_t)(eq - a->sets[k]) : strlen(a->sets[k]);
+        while (len > 0 && (a->sets[k][len - 1] == ' ' || a->sets[k][len - 1] == '\t'))
+            len--; /* "key = value", as the loader reads it */
+        for (size_t j = 0; j < pb->free_count; j++)
+            free_key |= strlen(pb->free[j].key) == len && strncmp(a->sets[k], pb->free[j].key, len) == 0;
         if (!free_key)
             kept[kept_count++] = a->sets[k];
     }
@@ -346,8 +362,11 @@ static int fit_main(fit_problem *pb, scenario *sc, const fit_args *a)
     for (size_t k = 0; k < pb->free_count; k++) {
         char set[FIT_NAME_MAX + 40];
         fit_set_string(pb, k, pb->free[k].start, set, sizeof set);
-        const char *one[1] = {set};
-        if (scenario_load_text(fs.sc, a->path, pb->scenario_text, pb->scenario_size, one, 1, err, sizeof err) != 0) {
+        const char *with[MAX_SETS + 1];
+        memcpy(with, pb->sets, pb->set_count * sizeof *with);
+        with[pb->set_count] = set;
+        if (scenario_load_text(fs.sc, a->path, pb->scenario_text, pb->scenario_size, with, pb->set_count + 1, err,
+                               sizeof err) != 0) {
             fit_sim_free(&fs);
             return fail(EXIT_BAD_INPUT, "--free %s: %s", pb->free[k].key, err);
         }

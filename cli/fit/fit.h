@@ -83,6 +83,7 @@ typedef struct {
     size_t event_count;
     fit_event *events;       /* candump logs */
     unsigned node;           /* candump logs: the node whose frames count */
+    uint64_t saturated;      /* candump logs: telemetry values left out, at their integer's limit */
     double t_end;            /* s, the last sample's or frame's time */
     uint64_t steps;          /* model steps to simulate: to t_end */
 } fit_log;
@@ -111,6 +112,7 @@ typedef struct {
     fit_log log;
     double dt;               /* s, the scenario's step */
     double duration;         /* s, the scenario's [sim] duration */
+    int wheels;
     int controller_none;
 } fit_problem;
 

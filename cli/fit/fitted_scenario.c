@@ -13,6 +13,7 @@
 #include "util/message.h"
 
 #define MAX_ITEMS (64 + FIT_MAX_FREE + 1)
+#define MAX_SECTIONS_COUNTED 256
 
 typedef struct {
     char section[64];
@@ -28,8 +29,8 @@ typedef struct {
     int commands_written;
 } edit;
 
-/* "section.key=value" (wheel.2.normal=48: section wheel.2) into an item, replacing an earlier
- * item of the same key. */
+/* "section.key=value" into an item, as the loader splits a --set (at the first dot; wheel.2.normal:
+ * section wheel.2; command.1.5: section command, key 1.5), replacing an earlier item of the key. */
 static void add_item(edit *e, const char *set)
 {
     const char *eq = strchr(set, '=');
@@ -39,15 +40,22 @@ static void add_item(edit *e, const char *set)
     if ((size_t)(eq - set) >= sizeof name)
         return;
     snprintf(name, sizeof name, "%.*s", (int)(eq - set), set);
-    char *dot = strrchr(name, '.');
+    for (size_t len = strlen(name); len > 0 && isspace((unsigned char)name[len - 1]);)
+        name[--len] = '\0';
+    char *dot = strchr(name, '.');
+    if (dot != NULL && strncmp(name, "wheel.", 6) == 0 && isdigit((unsigned char)name[6]))
+        dot = strchr(name + 6, '.');
     if (dot == NULL)
         return;
     *dot = '\0';
+    const char *value = eq + 1;
+    while (isspace((unsigned char)*value))
+        value++;
     item it;
     memset(&it, 0, sizeof it);
     snprintf(it.section, sizeof it.section, "%s", name);
     snprintf(it.key, sizeof it.key, "%s", dot + 1);
-    snprintf(it.value, sizeof it.value, "%s", eq + 1);
+    snprintf(it.value, sizeof it.value, "%s", value);
     for (size_t k = 0; k < e->count; k++)
         if (strcmp(e->items[k].section, it.section) == 0 && strcmp(e->items[k].key, it.key) == 0) {
             e->items[k] = it;
@@ -63,27 +71,47 @@ static const char *trim_start(const char *s)
     return s;
 }
 
-/* The log's commands, as [command] lines: the frame, then a line where the command changes. */
-static void write_commands(const fit_log *log, FILE *out)
+/* The fewest digits that read back as v. */
+static void write_exact(FILE *out, double v)
+{
+    char text[40];
+    for (int digits = 9; digits <= 17; digits++) {
+        snprintf(text, sizeof text, "%.*g", digits, v);
+        const double back = strtod(text, NULL);
+        if (!(back < v) && !(back > v))
+            break;
+    }
+    fputs(text, out);
+}
+
+/* The log's commands, as [command] lines: the frame, zero until the log's first (as the fit
+ * drove), then a line where the command changes, each with a value per wheel (or vx vy omega). */
+static void write_commands(const fit_log *log, int wheels, FILE *out)
 {
     static const char *const frames[] = {"", "local", "wheels", "voltage"};
     fprintf(out, "; the commands of %s\nframe = %s\n", path_base(log->path), frames[log->command_kind]);
-    const int values = log->command_kind == FIT_COMMAND_LOCAL ? 3 : OMNI_MAX_WHEELS;
-    int used = values;
-    while (log->command_kind != FIT_COMMAND_LOCAL && used > 0 && log->command_names[used - 1][0] == '\0')
-        used--;
+    const int used = log->command_kind == FIT_COMMAND_LOCAL ? 3 : wheels;
+    if (log->commands[0].t > 0.0) {
+        fputs("0 =", out);
+        for (int i = 0; i < used; i++)
+            fputs(" 0", out);
+        fputc('\n', out);
+    }
     for (size_t c = 0; c < log->command_count; c++) {
         if (c > 0 && memcmp(log->commands[c].value, log->commands[c - 1].value, sizeof log->commands[c].value) == 0)
             continue;
-        fprintf(out, "%.9g =", log->commands[c].t);
-        for (int i = 0; i < used; i++)
-            fprintf(out, " %.17g", log->commands[c].value[i]);
+        write_exact(out, log->commands[c].t);
+        fputs(" =", out);
+        for (int i = 0; i < used; i++) {
+            fputc(' ', out);
+            write_exact(out, log->commands[c].value[i]);
+        }
         fputc('\n', out);
     }
 }
 
 /* The items of section not yet written (at the end of the section, or of the file). */
-static void flush_section(edit *e, const fit_log *log, const char *section, FILE *out)
+static void flush_section(edit *e, const fit_log *log, int wheels, const char *section, FILE *out)
 {
     for (size_t k = 0; k < e->count; k++)
         if (!e->items[k].written && strcmp(e->items[k].section, section) == 0) {
@@ -91,7 +119,7 @@ static void flush_section(edit *e, const fit_log *log, const char *section, FILE
             e->items[k].written = 1;
         }
     if (e->replace_commands && !e->commands_written && strcmp(section, "command") == 0) {
-        write_commands(log, out);
+        write_commands(log, wheels, out);
         e->commands_written = 1;
     }
 }
@@ -109,6 +137,63 @@ static int key_of(const char *line, char *key, size_t size)
         len--;
     snprintf(key, size, "%.*s", (int)len, p);
     return 1;
+}
+
+/* How often each [section] appears: a key the file lacks goes at the end of its last one (a
+ * key in an earlier one would be given twice if a later one has it). */
+typedef struct {
+    char name[MAX_SECTIONS_COUNTED][64];
+    int total[MAX_SECTIONS_COUNTED], seen[MAX_SECTIONS_COUNTED];
+    int count;
+} section_counts;
+
+static void section_name(const char *p, char *name, size_t size)
+{
+    size_t n = strcspn(p + 1, "]\n");
+    snprintf(name, size, "%.*s", (int)(n < size ? n : size - 1), p + 1);
+    char *s = name + strlen(name);
+    while (s > name && isspace((unsigned char)s[-1]))
+        *--s = '\0';
+    const char *start = trim_start(name);
+    memmove(name, start, strlen(start) + 1);
+}
+
+static int section_index(section_counts *c, const char *name)
+{
+    for (int k = 0; k < c->count; k++)
+        if (strcmp(c->name[k], name) == 0)
+            return k;
+    if (c->count == MAX_SECTIONS_COUNTED)
+        return -1;
+    snprintf(c->name[c->count], sizeof c->name[0], "%s", name);
+    c->total[c->count] = c->seen[c->count] = 0;
+    return c->count++;
+}
+
+static void count_sections(const char *text, const char *end, section_counts *c)
+{
+    c->count = 0;
+    while (text < end) {
+        const char *nl = memchr(text, '\n', (size_t)(end - text));
+        const char *p = trim_start(text);
+        if (p < end && *p == '[') {
+            char name[64];
+            section_name(p, name, sizeof name);
+            int k = section_index(c, name);
+            if (k >= 0)
+                c->total[k]++;
+        }
+        text = nl != NULL ? nl + 1 : end;
+    }
+}
+
+/* Leaving an occurrence of section: whether it was the last (the file's start, "", is one). */
+static int last_occurrence(section_counts *c, const char *section)
+{
+    if (section[0] == '\0')
+        return 1;
+    int k = section_index(c, section);
+    return k < 0 || ++c->seen[k] >= c->total[k];
 }
 
 /* The number of log command changes (what [command] would hold). */
@@ -139,7 +224,7 @@ int fit_write_scenario(const fit_problem *pb, const fit_result *res, const char 
     }
     char duration[64];
     const double t_end = (double)log->steps * pb->dt;
-    snprintf(duration, sizeof duration, "sim.duration=%.9g", t_end);
+    snprintf(duration, sizeof duration, "sim.duration=%.17g", t_end);
     if (t_end > pb->duration + 1e-9)
         add_item(e, duration);
     e->replace_commands = log->kind == FIT_LOG_CSV && log->command_count > 0;
@@ -161,10 +246,17 @@ int fit_write_scenario(const fit_problem *pb, const fit_result *res, const char 
     for (size_t k = 0; k < res->n; k++)
         fprintf(out, ";   %s = %.9g +- %.3g (95 %%: %.9g to %.9g)%s\n", pb->free[k].key, res->value[k],
                 res->std_error[k], res->ci_low[k], res->ci_high[k], res->flags[k] ? " (see the fit's warnings)" : "");
+    if (log->kind == FIT_LOG_CANDUMP)
+        fprintf(out, "; (the log's commands came over CAN: serve this scenario and replay them, as with canplayer,\n"
+                     ";  to drive it as the log was; its [command] lines are the scenario's)\n");
     fputc('\n', out);
 
     char section[64] = "";
     const char *text = pb->scenario_text, *end = text + pb->scenario_size;
+    if (end - text >= 3 && memcmp(text, "\xef\xbb\xbf", 3) == 0) /* a byte-order mark: the header comes first */
+        text += 3;
+    section_counts counts;
+    count_sections(text, end, &counts);
     while (text < end) {
         const char *nl = memchr(text, '\n', (size_t)(end - text));
         const size_t len = nl != NULL ? (size_t)(nl - text) + 1 : (size_t)(end - text);
@@ -176,13 +268,9 @@ int fit_write_scenario(const fit_problem *pb, const fit_result *res, const char 
         const char *p = trim_start(line);
         char key[64];
         if (*p == '[') {
-            flush_section(e, log, section, out);
-            size_t n = strcspn(p + 1, "]");
-            snprintf(section, sizeof section, "%.*s", (int)n, p + 1);
-            char *s = section + strlen(section);
-            while (s > section && isspace((unsigned char)s[-1]))
-                *--s = '\0';
-            memmove(section, trim_start(section), strlen(trim_start(section)) + 1);
+            if (last_occurrence(&counts, section))
+                flush_section(e, log, pb->wheels, section, out);
+            section_name(p, section, sizeof section);
             fputs(line, out);
             continue;
         }
@@ -200,19 +288,21 @@ int fit_write_scenario(const fit_problem *pb, const fit_result *res, const char 
             fputs(line, out);
             continue;
         }
-        const char *comment = strstr(line, " ;");
+        const char *comment = strstr(line, " ;"), *hash = strstr(line, " #");
+        if (comment == NULL || (hash != NULL && hash < comment))
+            comment = hash;
         fprintf(out, "%s = %s%s", key, match->value, comment != NULL ? comment : "\n");
         match->written = 1;
     }
-    flush_section(e, log, section, out);
+    flush_section(e, log, pb->wheels, section, out);
     for (size_t k = 0; k < e->count; k++) /* keys of sections the file does not have */
         if (!e->items[k].written) {
             fprintf(out, "\n[%s]\n", e->items[k].section);
-            flush_section(e, log, e->items[k].section, out);
+            flush_section(e, log, pb->wheels, e->items[k].section, out);
         }
     if (e->replace_commands && !e->commands_written) {
         fputs("\n[command]\n", out);
-        write_commands(log, out);
+        write_commands(log, pb->wheels, out);
     }
     free(e);
     return atomic_commit(&a, err, err_size);

@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "csv/csv_read.h"
 #include "util/message.h"
@@ -99,11 +100,17 @@ static int grow(void **array, size_t *capacity, size_t count, size_t size)
     return 0;
 }
 
-/* A time the simulation can count to in steps of dt (as a scenario's times). */
+/* A log's end a fit can simulate to, in steps of dt: each fit runs it a hundred times or so. */
+#define FIT_MAX_STEPS 1e8
+
 static int countable(double t, double dt)
 {
-    return t / dt <= SCENARIO_MAX_STEPS;
+    return t / dt <= FIT_MAX_STEPS;
 }
+
+/* Logs whose first time is above this are stamped with a wall clock (seconds since 1970, as
+ * candump -l and many loggers write): their times count from the first. */
+#define EPOCH_STAMP 1e6
 
 static uint64_t step_at(double t, double dt)
 {
@@ -117,9 +124,14 @@ typedef struct {
     int index; /* column, or command slot */
 } csv_role;
 
-static int command_kind_of(fit_log *log, int kind, const char *name, const char *path, char *err,
-                           size_t err_size)
+static int command_kind_of(fit_log *log, int kind, int voltage_commands, const char *name, const char *path,
+                           char *err, size_t err_size)
 {
+    if (kind != FIT_COMMAND_VOLTAGE && voltage_commands) {
+        set_error(err, err_size, "%s:1: column '%s': a set-point, and the scenario's controller.type = none drives "
+                                 "by voltages (voltage{i} columns)", path, name);
+        return -1;
+    }
     if (log->command_kind != FIT_COMMAND_NONE && log->command_kind != kind) {
         set_error(err, err_size, "%s:1: column '%s' is a command of another kind than '%s' (a log's commands "
                                  "are all velocities, all wheel set-points or all voltages)",
@@ -146,7 +158,7 @@ static int classify(fit_log *log, const csv_table *table, const scenario *sc, co
             continue;
         for (int k = 0; k < 3; k++)
             if (strcmp(name, local_command_names[k]) == 0) {
-                if (command_kind_of(log, FIT_COMMAND_LOCAL, name, path, err, err_size) != 0)
+                if (command_kind_of(log, FIT_COMMAND_LOCAL, voltage_commands, name, path, err, err_size) != 0)
                     return -1;
                 snprintf(log->command_names[k], FIT_NAME_MAX, "%s", name);
                 roles[i] = (csv_role){2, k};
@@ -168,7 +180,7 @@ static int classify(fit_log *log, const csv_table *table, const scenario *sc, co
             int signal = wheel_columns[k].signal;
             if (signal == FIT_W_SET || (signal == FIT_VOLTAGE && voltage_commands)) {
                 int kind = signal == FIT_W_SET ? FIT_COMMAND_WHEELS : FIT_COMMAND_VOLTAGE;
-                if (command_kind_of(log, kind, name, path, err, err_size) != 0)
+                if (command_kind_of(log, kind, voltage_commands, name, path, err, err_size) != 0)
                     return -1;
                 snprintf(log->command_names[n - 1], FIT_NAME_MAX, "%s", name);
                 roles[i] = (csv_role){2, n - 1};
@@ -212,6 +224,10 @@ static int read_csv_log(fit_log *log, const scenario *sc, const char *const *ign
     }
     if (classify(log, &table, sc, ignore, ignore_count, roles, err, err_size) != 0)
         goto done;
+    /* wall-clock times: from the first row on */
+    const double origin = csv_value(&table, 0, (size_t)tc) > EPOCH_STAMP ? csv_value(&table, 0, (size_t)tc) : 0.0;
+    for (size_t r = 0; r < table.row_count && origin > 0.0; r++)
+        table.values[r * table.column_count + (size_t)tc] -= origin;
     if (csv_value(&table, 0, (size_t)tc) < 0.0) {
         set_error(err, err_size, "%s:%ld: t = %.9g: the simulation starts at 0", log->path, table.lines[0],
                   csv_value(&table, 0, (size_t)tc));
@@ -219,8 +235,8 @@ static int read_csv_log(fit_log *log, const scenario *sc, const char *const *ign
     }
     const double last_t = csv_value(&table, table.row_count - 1, (size_t)tc);
     if (!countable(last_t, dt)) {
-        set_error(err, err_size, "%s:%ld: t = %.9g s: more than %.0e steps of %g s", log->path,
-                  table.lines[table.row_count - 1], last_t, SCENARIO_MAX_STEPS, dt);
+        set_error(err, err_size, "%s:%ld: t = %.9g s: more than %.0e steps of %g s (fit a shorter log)", log->path,
+                  table.lines[table.row_count - 1], last_t, FIT_MAX_STEPS, dt);
         goto done;
     }
     double held[OMNI_MAX_WHEELS] = {0};
@@ -277,15 +293,25 @@ static int hex_value(char c)
  * and serve --log write it. Returns 0, or -1 with the reason in why. */
 static int parse_candump_line(const char *line, double *stamp, omni_can_frame *f, const char **why)
 {
-    unsigned long long sec, usec;
-    int used = 0;
     memset(f, 0, sizeof *f);
-    if (sscanf(line, "(%llu.%6llu)%n", &sec, &usec, &used) != 2 || used == 0) {
+    const char *p = line;
+    double seconds = 0.0, fraction = 0.0, unit = 1.0;
+    int digits = 0, decimals = 0;
+    if (*p++ != '(') {
         *why = "expected (SECONDS.MICROSECONDS) IFACE ID#DATA";
         return -1;
     }
-    *stamp = (double)sec + (double)usec * 1e-6;
-    const char *p = line + used;
+    for (; *p >= '0' && *p <= '9' && digits < 12; p++, digits++)
+        seconds = 10.0 * seconds + (*p - '0');
+    if (*p == '.')
+        for (p++; *p >= '0' && *p <= '9' && decimals < 9; p++, decimals++)
+            fraction += (unit *= 0.1) * (*p - '0');
+    if (digits == 0 || *p != ')') {
+        *why = "expected (SECONDS.MICROSECONDS) IFACE ID#DATA";
+        return -1;
+    }
+    *stamp = seconds + fraction;
+    p++;
     if (*p != ' ' && *p != '\t') {
         *why = "expected a blank after the time stamp";
         return -1;
@@ -296,18 +322,16 @@ static int parse_candump_line(const char *line, double *stamp, omni_can_frame *f
         p++; /* the interface */
     while (*p == ' ' || *p == '\t')
         p++;
-    const char *id_start = p;
     uint32_t id = 0;
-    int digits = 0;
-    for (; hex_value(*p) >= 0; p++, digits++)
+    int id_digits = 0;
+    for (; hex_value(*p) >= 0 && id_digits < 9; p++, id_digits++)
         id = id * 16u + (uint32_t)hex_value(*p);
-    if (*p != '#' || (digits != 3 && digits != 8) || (digits == 3 && id > 0x7FFu) || id > 0x1FFFFFFFu) {
+    if (*p != '#' || (id_digits != 3 && id_digits != 8) || (id_digits == 3 && id > 0x7FFu) || id > 0x1FFFFFFFu) {
         *why = "expected an identifier of 3 or 8 hex digits and '#'";
         return -1;
     }
     f->id = id;
-    f->flags = digits == 8 ? OMNI_CAN_FLAG_EXT : 0u;
-    (void)id_start;
+    f->flags = id_digits == 8 ? OMNI_CAN_FLAG_EXT : 0u;
     p++;
     if (*p == '#') {
         *why = "a CAN FD frame (##): the omnisim profile is classic CAN";
@@ -335,6 +359,21 @@ static int parse_candump_line(const char *line, double *stamp, omni_can_frame *f
         return -1;
     }
     return 0;
+}
+
+/* A signal whose raw count is at its integer's limit: the value saturated (omni_can_pack), and
+ * the log says only that it was at least that. */
+static int saturated(const omni_can_signal_info *sig, const omni_can_frame *f)
+{
+    uint32_t raw = 0;
+    const int bytes = sig->bits / 8, first = sig->start / 8;
+    for (int b = bytes - 1; b >= 0; b--)
+        raw = raw << 8 | f->data[first + b];
+    const uint32_t top = sig->bits >= 32 ? 0xFFFFFFFFu : (1u << sig->bits) - 1u;
+    if (!sig->is_signed)
+        return raw == top;
+    const uint32_t sign = 1u << (sig->bits - 1);
+    return raw == sign - 1u || raw == sign; /* the largest, the smallest */
 }
 
 /* The columns a telemetry message carries, and the samples of one frame. */
@@ -367,6 +406,10 @@ static int telemetry_samples(fit_log *log, int msg, const omni_can_frame *f, int
             snprintf(name, sizeof name, "%s%d", prefix[which], k + 1);
             signal = signals[which];
             wheel = k;
+        }
+        if (saturated(&info->signal[k], f)) {
+            log->saturated++;
+            continue;
         }
         int c = fit_log_column(log, name);
         if (c < 0)
@@ -413,7 +456,7 @@ static int read_candump_log(fit_log *log, FILE *file, const scenario *sc, char *
         }
         /* serve --log stamps simulated time; candump -l on a real bus, the time since 1970 */
         if (origin < 0.0)
-            origin = stamp > 1e6 ? stamp : 0.0;
+            origin = stamp > EPOCH_STAMP ? stamp : 0.0;
         const double t = stamp - origin;
         if (t < last - 1e-7) {
             set_error(err, err_size, "%s:%ld: time goes backwards (%.6f after %.6f)", log->path, number, t, last);
@@ -421,8 +464,8 @@ static int read_candump_log(fit_log *log, FILE *file, const scenario *sc, char *
             break;
         }
         if (!countable(t, dt)) {
-            set_error(err, err_size, "%s:%ld: t = %.6f s: more than %.0e steps of %g s", log->path, number, t,
-                      SCENARIO_MAX_STEPS, dt);
+            set_error(err, err_size, "%s:%ld: t = %.6f s: more than %.0e steps of %g s (fit a shorter log)", log->path,
+                      number, t, FIT_MAX_STEPS, dt);
             rc = -1;
             break;
         }
@@ -471,12 +514,18 @@ int fit_log_read(fit_log *log, const char *path, const scenario *sc, const char 
     memset(log, 0, sizeof *log);
     snprintf(log->path, sizeof log->path, "%s", path);
     FILE *file = fopen(path, "r");
-    if (file == NULL) {
-        set_error(err, err_size, "%s: %s", path, strerror(errno));
+    struct stat st;
+    if (file == NULL || fstat(fileno(file), &st) != 0 || !S_ISREG(st.st_mode)) {
+        /* the log is read twice (its kind, then its lines): a pipe would be read once */
+        set_error(err, err_size, "%s: %s", path, file == NULL ? strerror(errno) : "not a regular file");
+        if (file != NULL)
+            fclose(file);
         return -1;
     }
     int first = ' ';
     while (first == ' ' || first == '\t' || first == '\n' || first == '\r')
+        first = getc(file);
+    if (first == 0xEF && getc(file) == 0xBB && getc(file) == 0xBF) /* a byte-order mark */
         first = getc(file);
     int rc;
     if (first == '(') {
@@ -498,7 +547,7 @@ int fit_log_read(fit_log *log, const char *path, const scenario *sc, const char 
         return -1;
     }
     const double dt = scenario_step_seconds(&sc->params);
-    log->steps = (uint64_t)ceil(log->t_end / dt - STEP_TOLERANCE / dt);
+    log->steps = (uint64_t)fmax(0.0, ceil(log->t_end / dt - STEP_TOLERANCE / dt));
     if (log->kind == FIT_LOG_CANDUMP && log->event_count > 0)
         log->steps = log->events[log->event_count - 1].step;
     return 0;

@@ -162,16 +162,20 @@ static void write_plot_script(const fit_problem *pb, FILE *file, const char *dat
 {
     const fit_log *log = &pb->log;
     const size_t rows = (panels + 1) / 2;
-    char quoted_data[2 * PLOT_PATH_MAX + 3], quoted_png[2 * PLOT_PATH_MAX + 3];
+    char quoted_data[2 * PLOT_PATH_MAX + 3], quoted_png[2 * PLOT_PATH_MAX + 3], title[2 * PLOT_PATH_MAX],
+        quoted_title[4 * PLOT_PATH_MAX + 3];
     gnuplot_quote(quoted_data, sizeof quoted_data, data);
     gnuplot_quote(quoted_png, sizeof quoted_png, png);
+    /* names from the command line, in a single-quoted string (gnuplot reads nothing in it) */
+    snprintf(title, sizeof title, "omnisim fit of %s to %s: measured, simulated before and after", name,
+             path_base(log->path));
+    gnuplot_quote(quoted_title, sizeof quoted_title, title);
     fprintf(file,
             "set terminal pngcairo size 1400,%zu enhanced font 'DejaVu Sans,12' linewidth 1.3\n"
             "set output %s\n"
-            "set multiplot layout %zu,2 title \"omnisim fit of %s to %s: measured, simulated before and after\" "
-            "noenhanced font ',15'\n"
+            "set multiplot layout %zu,2 title %s noenhanced font ',15'\n"
             "set grid\nset key top right font ',10'\nset xlabel 't (s)'\n",
-            80 + 280 * rows, quoted_png, rows, name, path_base(log->path));
+            80 + 280 * rows, quoted_png, rows, quoted_title);
     for (size_t c = 0; c < panels; c++) {
         const fit_column *col = &log->columns[c];
         fprintf(file, "set title '%s (%s)' noenhanced\n", col->name, col->unit);

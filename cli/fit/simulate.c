@@ -69,10 +69,12 @@ static double signal_of(const fit_column *c, const omni_outputs *o)
     }
 }
 
-/* The log's command c over the scenario's inputs. */
-static void apply_command(const fit_log *log, size_t c, int wheels, omni_inputs *in)
+/* The log's commands up to the applied-th over the scenario's inputs: before the log's first, all
+ * zero (the log's commands replace the scenario's). */
+static void apply_command(const fit_log *log, size_t applied, int wheels, omni_inputs *in)
 {
-    const fit_command *cmd = &log->commands[c];
+    static const fit_command none;
+    const fit_command *cmd = applied > 0 ? &log->commands[applied - 1] : &none;
     in->frame = log->command_kind == FIT_COMMAND_LOCAL ? OMNI_FRAME_LOCAL : OMNI_FRAME_WHEELS;
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
         const int used = log->command_kind == FIT_COMMAND_LOCAL ? i < 3 : i < wheels;
@@ -110,8 +112,8 @@ static int run_csv(fit_sim *fs, double *r, char *err, size_t err_size)
             next_command++;
             changed = 1;
         }
-        if (changed && next_command > 0)
-            apply_command(log, next_command - 1, m->n, &in);
+        if (changed && log->command_count > 0)
+            apply_command(log, next_command, m->n, &in);
         if (omni_control(m, &s, &in) != OMNI_OK) {
             set_error(err, err_size, "inputs rejected at t = %.6g s", t);
             return -1;

@@ -46,13 +46,19 @@ static double dp_du(const fit_free *f, double u)
     return (f->hi - f->eval_lo) * 0.5 * cos(u);
 }
 
-/* Student's t quantile at 97.5 % for dof degrees of freedom (Cornish-Fisher expansion about
- * the normal's 1.959964; within 1e-3 from 5 degrees on). */
+/* Student's t quantile at 97.5 % for dof degrees of freedom: the table to 30, then the
+ * Cornish-Fisher expansion about the normal's 1.959964 (within 1e-5 there). */
 static double t975(double dof)
 {
+    static const double table[31] = {(double)INFINITY, 12.7062, 4.3027, 3.1824, 2.7764, 2.5706, 2.4469, 2.3646,
+                                     2.3060, 2.2622, 2.2281, 2.2010, 2.1788, 2.1604, 2.1448, 2.1314, 2.1199, 2.1098,
+                                     2.1009, 2.0930, 2.0860, 2.0796, 2.0739, 2.0687, 2.0639, 2.0595, 2.0555, 2.0518,
+                                     2.0484, 2.0452, 2.0423};
     const double z = 1.959963984540054, z3 = z * z * z, z5 = z3 * z * z, z7 = z5 * z * z;
     if (dof < 1.0)
         return (double)INFINITY;
+    if (dof <= 30.0)
+        return table[(int)dof];
     return z + (z3 + z) / (4.0 * dof) + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof) +
            (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * dof * dof * dof);
 }
