@@ -47,7 +47,7 @@ CPPFLAGS_ALL += $(HARDEN_CPPFLAGS_$(HARDEN))
 CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(HARDEN_LDFLAGS_$(HARDEN)) $(SANITIZE) $(LDFLAGS)
 
-PKGS_CLI := inih libpng cminpack
+PKGS_CLI := inih libpng cminpack libmicrohttpd
 PKGS_TEST := check
 
 LIB_SRC := $(wildcard lib/*.c)
@@ -58,13 +58,14 @@ TEST_SRC := $(wildcard tests/*.c) $(wildcard tests/harness/*.c)
 BENCH_SRC := $(wildcard bench/*.c)
 
 LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
-CLI_CORE_OBJ := $(CLI_CORE:%.c=$(BUILD)/%.o)
+# The live view's page is compiled in (cli/view/page.html as view_page[], scripts/embed.py).
+CLI_CORE_OBJ := $(CLI_CORE:%.c=$(BUILD)/%.o) $(BUILD)/gen/view_page.o
 TEST_OBJ := $(TEST_SRC:%.c=$(BUILD)/%.o)
 BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/%.o)
 
 LIBA := $(BUILD)/libomnisim.a
 CLI := $(BUILD)/omnisim
-CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -ldl -lm # OSMesa: opened at run time by cli/plot/gl_loader.c
+CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -pthread -ldl -lm # OSMesa: opened at run time by cli/plot/gl_loader.c
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 
@@ -80,6 +81,12 @@ $(BUILD)/%.o: %.c Makefile
 	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -MMD -MP -c $< -o $@
 
 $(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o $(BUILD)/fmu/%.o: INCLUDES := -Iinclude -Icli
+$(BUILD)/gen/view_page.c: cli/view/page.html scripts/embed.py
+	@mkdir -p $(dir $@)
+	python3 scripts/embed.py view_page $< > $@.tmp && mv $@.tmp $@
+$(BUILD)/gen/view_page.o: $(BUILD)/gen/view_page.c
+	$(CC) $(CPPFLAGS_ALL) $(CPPFLAGS) $(CFLAGS_ALL) -c $< -o $@
+
 # MINPACK's header lives in its own folder (cminpack.pc says where)
 $(BUILD)/cli/fit/%.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I cminpack 2>/dev/null)
 
@@ -405,6 +412,11 @@ bench: bench-sweep
 bench-fit: $(CLI)
 	bench/fit.sh $(abspath $(CLI))
 bench: bench-fit
+
+.PHONY: bench-view
+bench-view: $(CLI)
+	bench/view.sh $(abspath $(CLI))
+bench: bench-view
 
 # `omnisim serve --tcp` under 32 hostile clients (connect, flood, stall, half-close,
 # trickle, vanish) for SOAK_SECONDS per clock, with a well-behaved client alongside:

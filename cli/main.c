@@ -11,6 +11,7 @@
 #include "serve/serve.h"
 #include "sweep/sweep.h"
 #include "util/status.h"
+#include "view/view.h"
 
 typedef struct {
     const char *name;
@@ -22,13 +23,14 @@ static const command commands[] = {
     {"run", cmd_run, "omnisim run SCENARIO.ini [-o DIR] [--set SECTION.KEY=VALUE]... [--no-plots]"},
     {"serve", cmd_serve,
      "omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE) [--clock realtime|fast|lockstep]\n"
-     "                [--speed X] [--node N] [--duration S] [--log FILE]"},
+     "                [--speed X] [--node N] [--duration S] [--log FILE] [--http [HOST:]PORT]"},
     {"check", cmd_check, "omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]..."},
     {"plot", cmd_plot, "omnisim plot NAME.csv [-o DIR]"},
     {"sweep", cmd_sweep,
      "omnisim sweep SCENARIO.ini --vary KEY=V1,V2,...|KEY=START:STOP:COUNT ... [--sample random|lhs --runs N]\n"
      "                [-j JOBS] [--shard K/N] [-o DIR] [--keep-runs] [--objective METRIC] (docs/sweep.md)"},
     {"merge", cmd_merge, "omnisim merge DIR... [-o DIR]"},
+    {"view", cmd_view, "omnisim view NAME.csv [--http [HOST:]PORT] [--speed X] (docs/view.md)"},
     {"fit", cmd_fit,
      "omnisim fit SCENARIO.ini --data LOG.csv|LOG.log --free KEY[=LO:HI][,KEY...] [--set K=V]...\n"
      "                [--weight COLUMN=SIGMA]... [--ignore COLUMN]... [--starts N] [-j N] [-o DIR] [--no-plots]\n"

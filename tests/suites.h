@@ -38,7 +38,8 @@
     X(cia402_serve)            \
     X(cia402_python)           \
     X(fmu)                     \
-    X(fit)
+    X(fit)                     \
+    X(view)
 
 #define OMNISIM_DECLARE_SUITE(name) Suite *suite_##name(void);
 OMNISIM_TEST_SUITES(OMNISIM_DECLARE_SUITE)

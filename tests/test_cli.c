@@ -430,7 +430,7 @@ START_TEST(man_page_renders_and_names_every_option)
     ck_assert_ptr_nonnull(page);
     ck_assert_msg(strstr(page, "\"omnisim " OMNISIM_VERSION "\"") != NULL, "the man page is not of version %s",
                   OMNISIM_VERSION);
-    static const char *const commands[] = {"run", "check", "plot", "serve", "sweep", "merge", "fit"};
+    static const char *const commands[] = {"run", "check", "plot", "serve", "sweep", "merge", "fit", "view"};
     for (size_t c = 0; c < sizeof commands / sizeof commands[0]; c++) {
         char args[64];
         snprintf(args, sizeof args, "%s --help", commands[c]);

@@ -142,9 +142,14 @@ void field_scene_init(field_scene *scene, const csv_table *table, const csv_layo
     scene->name = name;
     scene->body_radius = body_radius_of(geometry);
     plot_field_frame(table, layout, geometry, &scene->view);
+    scene->slip_scale = plot_slip_scale(table, layout);
+}
+
+double plot_slip_scale(const csv_table *table, const csv_layout *layout)
+{
     double peak_slip = 0.0;
     for (size_t row = 0; row < table->row_count; row++)
         for (int i = 0; i < layout->wheel_count; i++)
             peak_slip = fmax(peak_slip, fabs(csv_value(table, row, layout->slip[i])));
-    scene->slip_scale = nice_ceil(fmax(peak_slip, 0.01));
+    return nice_ceil(fmax(peak_slip, 0.01));
 }

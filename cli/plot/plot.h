@@ -89,6 +89,10 @@ int plot_csv_load(plot_csv *csv, const char *path, char *err, size_t err_size);
  * it does not fit. */
 int gnuplot_quote(char *out, size_t out_size, const char *text);
 
+/* The top of the field view's slip colour scale (m/s): the run's peak |slip|, rounded up to 1, 2
+ * or 5 times a power of ten. */
+double plot_slip_scale(const csv_table *table, const csv_layout *layout);
+
 /* Releases what plot_csv_load allocated. */
 void plot_csv_free(plot_csv *csv);
 

@@ -28,6 +28,8 @@
 #include "util/options.h"
 #include "util/parse.h"
 #include "util/status.h"
+#include "view/http.h"
+#include "view/json.h"
 
 #if defined(__linux__)
 #include <sched.h>
@@ -42,6 +44,7 @@ static const char serve_usage[] =
     "           [--node N] [--period S] [--timeout S] [--bus NAME] [--duration S]\n"
     "           [--log FILE] [--csv FILE] [--set SECTION.KEY=VALUE]... [--max-clients N]\n"
     "           [--queue BYTES] [--open-timeout S] [--message-timeout S]\n"
+    "           [--http [HOST:]PORT] [--max-viewers N]\n"
     "       omnisim serve --dbc [--node N]\n"
     "       omnisim serve --eds [--node N]\n"
     "Serves the simulated robot as a CAN node (docs/serve.md), or each wheel as a\n"
@@ -49,13 +52,15 @@ static const char serve_usage[] =
     "Set-points come from CAN; runs until SIGINT/SIGTERM or --duration S of\n"
     "simulated time. --log FILE records the bus; --csv FILE the simulated truth as\n"
     "`omnisim run` writes its CSV, put in place when the server stops normally.\n"
+    "--http serves the live view to a browser (docs/view.md): the field, the robot,\n"
+    "its path and strip charts, at most --max-viewers N (default 8) at once.\n"
     "--dbc and --eds write the profiles' DBC and EDS files.\n";
 
 typedef struct {
-    const char *scenario_path, *tcp_spec, *iface, *log_path, *csv_path, *bus;
+    const char *scenario_path, *tcp_spec, *iface, *log_path, *csv_path, *bus, *http_spec;
     const char *sets[MAX_SETS];
     size_t set_count;
-    long node_id, max_clients, queue_bytes;
+    long node_id, max_clients, queue_bytes, max_viewers;
     double speed, period, timeout, duration, open_timeout, message_timeout;
     int clock, profile, want_dbc, want_eds;
 } serve_options;
@@ -66,7 +71,7 @@ static const char *const profile_names[2] = {"omnisim", "cia402"};
 enum {
     OPT_DBC = 1, OPT_EDS, OPT_PROFILE, OPT_TCP, OPT_CAN, OPT_CLOCK, OPT_SPEED, OPT_NODE, OPT_PERIOD, OPT_TIMEOUT,
     OPT_DURATION, OPT_BUS, OPT_LOG, OPT_SET, OPT_MAX_CLIENTS, OPT_QUEUE,
-    OPT_OPEN_TIMEOUT, OPT_MESSAGE_TIMEOUT, OPT_CSV
+    OPT_OPEN_TIMEOUT, OPT_MESSAGE_TIMEOUT, OPT_CSV, OPT_HTTP, OPT_MAX_VIEWERS
 };
 
 static const cli_option serve_option_table[] = {
@@ -89,6 +94,8 @@ static const cli_option serve_option_table[] = {
     {"--queue", NULL, OPT_QUEUE, 1},
     {"--open-timeout", NULL, OPT_OPEN_TIMEOUT, 1},
     {"--message-timeout", NULL, OPT_MESSAGE_TIMEOUT, 1},
+    {"--http", NULL, OPT_HTTP, 1},
+    {"--max-viewers", NULL, OPT_MAX_VIEWERS, 1},
     {NULL, NULL, 0, 0},
 };
 
@@ -131,6 +138,8 @@ static int take_option(serve_options *o, int id, const char *val)
     case OPT_QUEUE: return parse_long(val, 1024, 64L << 20, &o->queue_bytes);
     case OPT_OPEN_TIMEOUT: return parse_limit(val, &o->open_timeout);
     case OPT_MESSAGE_TIMEOUT: return parse_limit(val, &o->message_timeout);
+    case OPT_HTTP: o->http_spec = val; return 0;
+    case OPT_MAX_VIEWERS: return parse_long(val, 1, 256, &o->max_viewers);
     default: return -1;
     }
 }
@@ -138,7 +147,8 @@ static int take_option(serve_options *o, int id, const char *val)
 /* Returns -1 when the options are good, else the exit status. */
 static int parse_options(serve_options *o, int argc, char **argv)
 {
-    *o = (serve_options){.node_id = -1, .max_clients = 32, .queue_bytes = 65536, .speed = 1.0,
+    *o = (serve_options){.node_id = -1, .max_clients = 32, .queue_bytes = 65536, .max_viewers = VIEW_MAX_VIEWERS_DEFAULT,
+                         .speed = 1.0,
                          .period = -1.0, .timeout = -1.0, .duration = -1.0,
                          .open_timeout = 10.0, .message_timeout = 5.0,
                          .clock = SERVE_CLOCK_REALTIME};
@@ -344,11 +354,72 @@ static int close_record(serve_session *x, int status)
     return status;
 }
 
+/* --http: the live view's server, on threads made here, after SIGINT and SIGTERM are blocked
+ * (so that they reach the loop's ppoll) and before the loop takes a real-time priority (so that
+ * they do not inherit it). Returns the server, NULL without --http; *status is set on failure. */
+static view_server *open_view(serve_session *x, const serve_options *o, view_feed *feed, char **info,
+                              char **scenario_json, int *status)
+{
+    if (o->http_spec == NULL)
+        return NULL;
+    const scenario *sc = x->plant.sc;
+    char err[1024];
+    plot_geometry geometry;
+    view_geometry_of(&geometry, &sc->params);
+    *info = view_info_json("live", serve_clock_names[x->clock], sc->name, "", x->speed, &geometry, 1.0);
+    *scenario_json = view_scenario_json(sc);
+    if (*info == NULL || *scenario_json == NULL || view_feed_init(feed, x->plant.m.n) != 0) {
+        *status = fail(EXIT_SIM_FAILED, "omnisim serve: --http: out of memory");
+        return NULL;
+    }
+    /* a page that opens late gets the last 12 s of samples (its charts show 10) */
+    const uint64_t every = scenario_output_every(sc, &x->plant.m);
+    const uint64_t history = (uint64_t)(12.0 / ((double)every * x->plant.dt)) + 1;
+    view_config cfg = {"--http", o->http_spec, (int)o->max_viewers, *info, *scenario_json, NULL, 0, feed, history};
+    view_server *v = view_server_start(&cfg, err, sizeof err);
+    if (v == NULL) {
+        view_feed_destroy(feed);
+        *status = fail(EXIT_BAD_INPUT, "serve: %s", err);
+        return NULL;
+    }
+    x->feed = feed;
+    x->feed_every = every;
+    char where[160];
+    view_server_address(v, where, sizeof where);
+    fprintf(stderr, "omnisim serve: live view on http://%s/\n", where);
+    return v;
+}
+
+static void close_view(serve_session *x, view_server *v)
+{
+    if (v == NULL)
+        return;
+    view_feed_end(x->feed); /* the streams send what is left and end */
+    view_stats st;
+    view_server_stats(v, &st);
+    view_server_stop(v);
+    fprintf(stderr, "omnisim serve: http requests=%llu viewers=%llu refused=%llu samples_sent=%llu skipped=%llu\n",
+            (unsigned long long)st.requests, (unsigned long long)st.viewers, (unsigned long long)st.refused,
+            (unsigned long long)st.samples, (unsigned long long)st.skipped);
+    view_feed_destroy(x->feed);
+    x->feed = NULL;
+}
+
 /* Runs the opened session to its end; returns the exit status. */
-static int serve_until_stopped(serve_session *x)
+static int serve_until_stopped(serve_session *x, const serve_options *o)
 {
     sigset_t blocked;
     catch_signals(&blocked, &x->run_mask);
+    int status = EXIT_DONE;
+    char *info = NULL, *scenario_json = NULL;
+    view_feed *feed = calloc(1, sizeof *feed);
+    view_server *view = feed != NULL ? open_view(x, o, feed, &info, &scenario_json, &status)
+                                     : (status = fail(EXIT_SIM_FAILED, "omnisim serve: out of memory"), NULL);
+    if (status != EXIT_DONE) {
+        free(info), free(scenario_json), free(feed);
+        sigprocmask(SIG_UNBLOCK, &blocked, NULL);
+        return status;
+    }
     if (x->clock == SERVE_CLOCK_REALTIME)
         x->rt_priority = realtime_scheduling() ? SERVE_PRIORITY_FIFO : SERVE_PRIORITY_NORMAL;
     char where[256], who[128];
@@ -361,7 +432,9 @@ static int serve_until_stopped(serve_session *x)
     serve_session_run(x);
     int log_failed = candump_log_close(&x->log) != 0; /* its last lines written before they are counted */
     print_summary(x, monotonic_ns() - start);
-    int status = x->failed || x->lost || log_failed ? EXIT_SIM_FAILED : EXIT_DONE;
+    close_view(x, view);
+    free(info), free(scenario_json), free(feed);
+    status = x->failed || x->lost || log_failed ? EXIT_SIM_FAILED : EXIT_DONE;
     status = close_record(x, status);
     sigprocmask(SIG_UNBLOCK, &blocked, NULL);
     return status;
@@ -405,7 +478,7 @@ int cmd_serve(int argc, char **argv)
     if (status == 0)
         status = open_bus(x, &o);
     if (status == 0)
-        status = serve_until_stopped(x);
+        status = serve_until_stopped(x, &o);
     candump_log_close(&x->log);
     serve_record_discard(&x->record);
     serve_transport_close(&x->transport);

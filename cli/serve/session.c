@@ -48,6 +48,14 @@ static uint64_t bus_now_us(const serve_session *x)
     return ns > 0 ? (uint64_t)ns / 1000u : 0u;
 }
 
+/* A sample for the live view. */
+static void publish(serve_session *x, double t, const omni_outputs *out)
+{
+    view_sample sample;
+    view_sample_of(&sample, t, out, x->plant.m.n);
+    view_feed_publish(x->feed, &sample);
+}
+
 /* The profile's frames: to the log and the bus. */
 static void emit(void *ctx, const omni_can_frame *f)
 {
@@ -82,10 +90,15 @@ static void run_steps(serve_session *x, uint64_t n)
         }
         const double t = (double)p->s.step * p->dt;
         int rc = begin_step(x, t);
-        if (rc == OMNI_OK && serve_record_due(&x->record, p->s.step)) {
+        const int to_feed = x->feed != NULL && p->s.step % x->feed_every == 0;
+        if (rc == OMNI_OK && (serve_record_due(&x->record, p->s.step) || to_feed)) {
             omni_outputs out;
+            const uint64_t step = p->s.step;
             rc = omni_advance_observed(&p->m, &p->s, &p->in, &out);
-            serve_record_row(&x->record, t, &out);
+            if (serve_record_due(&x->record, step))
+                serve_record_row(&x->record, t, &out);
+            if (to_feed)
+                publish(x, t, &out);
         } else if (rc == OMNI_OK) {
             rc = omni_advance(&p->m, &p->s, &p->in);
         }
@@ -298,6 +311,8 @@ static void record_last_row(serve_session *x)
     omni_outputs out;
     omni_observe(&p->m, &p->s, &p->in, &out);
     serve_record_row(&x->record, t, &out);
+    if (x->feed != NULL)
+        publish(x, t, &out);
 }
 
 void serve_session_run(serve_session *x)
@@ -314,6 +329,6 @@ void serve_session_run(serve_session *x)
     else
         loop_lockstep(x);
     drain(x);
-    if (x->record.open && x->failed == 0)
+    if ((x->record.open || x->feed != NULL) && x->failed == 0)
         record_last_row(x);
 }

@@ -12,7 +12,8 @@
  * the simulated time in lockstep, the wall clock since the start otherwise.
  * With --csv a step whose start is due for a row takes its signals from
  * omni_advance_observed(), as `omnisim run` does, and the end state gets its
- * row after the loop. */
+ * row after the loop. With --http the same samples go to the live view's feed
+ * (view/feed.h), which never makes the loop wait. */
 #ifndef OMNISIM_CLI_SERVE_SESSION_H
 #define OMNISIM_CLI_SERVE_SESSION_H
 
@@ -25,6 +26,7 @@
 #include "serve/profile.h"
 #include "serve/record.h"
 #include "serve/transport.h"
+#include "view/feed.h"
 
 enum { SERVE_CLOCK_REALTIME = 0, SERVE_CLOCK_FAST = 1, SERVE_CLOCK_LOCKSTEP = 2 };
 extern const char *const serve_clock_names[3];
@@ -37,6 +39,8 @@ typedef struct {
     serve_transport transport;
     candump_log log;
     serve_record record; /* --csv */
+    view_feed *feed;     /* --http: the live view's samples, or NULL */
+    uint64_t feed_every; /* model steps between two samples (output.interval, as --csv's rows) */
     int clock;
     double speed;
     int64_t start_ns; /* CLOCK_MONOTONIC when the run started: bus time 0 outside lockstep */

@@ -20,7 +20,7 @@ int tcp_set_nonblocking(int fd)
 }
 
 /* "[HOST:]PORT" into host and port (HOST default 127.0.0.1; "[::1]:PORT"). */
-int tcp_parse_listen_spec(const char *spec, char *host, size_t host_size, const char **port,
+int tcp_parse_listen_spec(const char *option, const char *spec, char *host, size_t host_size, const char **port,
                              char *err, size_t err_size)
 {
     snprintf(host, host_size, "127.0.0.1");
@@ -34,7 +34,7 @@ int tcp_parse_listen_spec(const char *spec, char *host, size_t host_size, const 
             len -= 2;
         }
         if (len == 0 || len >= host_size) {
-            snprintf(err, err_size, "--tcp %s: bad host", spec);
+            snprintf(err, err_size, "%s %s: bad host", option, spec);
             return -1;
         }
         memcpy(host, h, len);
@@ -43,14 +43,14 @@ int tcp_parse_listen_spec(const char *spec, char *host, size_t host_size, const 
     }
     long pn;
     if (**port == '\0' || parse_long(*port, 0, 65535, &pn) != 0) {
-        snprintf(err, err_size, "--tcp %s: bad port", spec);
+        snprintf(err, err_size, "%s %s: bad port", option, spec);
         return -1;
     }
     return 0;
 }
 
 /* A non-blocking listening socket on host:port, or -1 with a message in err. */
-int tcp_listen_on(const char *spec, const char *host, const char *port, char *err,
+int tcp_listen_on(const char *option, const char *spec, const char *host, const char *port, char *err,
                      size_t err_size)
 {
     struct addrinfo hints, *res = NULL;
@@ -60,7 +60,7 @@ int tcp_listen_on(const char *spec, const char *host, const char *port, char *er
     hints.ai_flags = AI_PASSIVE | AI_NUMERICSERV;
     int gai = getaddrinfo(host, port, &hints, &res);
     if (gai != 0) {
-        snprintf(err, err_size, "--tcp %s: %s", spec, gai_strerror(gai));
+        snprintf(err, err_size, "%s %s: %s", option, spec, gai_strerror(gai));
         return -1;
     }
     int fd = -1;
@@ -82,7 +82,7 @@ int tcp_listen_on(const char *spec, const char *host, const char *port, char *er
     }
     freeaddrinfo(res);
     if (fd < 0)
-        snprintf(err, err_size, "--tcp %s: %s", spec, strerror(saved));
+        snprintf(err, err_size, "%s %s: %s", option, spec, strerror(saved));
     return fd;
 }
 

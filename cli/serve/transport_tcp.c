@@ -91,14 +91,14 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, const tcp_limits 
     size_t queue_bytes = lim->queue_bytes;
     char host[256];
     const char *port;
-    if (tcp_parse_listen_spec(spec, host, sizeof host, &port, err, err_size) != 0)
+    if (tcp_parse_listen_spec("--tcp", spec, host, sizeof host, &port, err, err_size) != 0)
         return NULL;
     if (max_clients < 1 || queue_bytes < 256 || lim->open_timeout_ns < 0 ||
         lim->message_timeout_ns < 0) {
         snprintf(err, err_size, "bad client limits");
         return NULL;
     }
-    int fd = tcp_listen_on(spec, host, port, err, err_size);
+    int fd = tcp_listen_on("--tcp", spec, host, port, err, err_size);
     if (fd < 0)
         return NULL;
     tcp_server *t = calloc(1, sizeof *t);

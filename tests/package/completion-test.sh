@@ -56,6 +56,8 @@ expect friction.knee= omnisim check scenarios/paper_fig5.ini --set fri
 expect scenarios/paper_fig5.ini omnisim run scenarios/paper_f
 expect run omnisim help r
 expect fit omnisim fi
+expect view omnisim vi
+expect --max-viewers omnisim serve scenarios/paper_fig5.ini --max-v
 expect --starts omnisim fit scenarios/carpet_drive.ini --sta
 expect motor.resistance= omnisim fit scenarios/carpet_drive.ini --free motor.resis
 exit $failed

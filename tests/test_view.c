@@ -1,0 +1,254 @@
+/* SPDX-License-Identifier: MIT */
+/* The live view (docs/view.md): /events against serve --csv with python-can driving in lockstep,
+ * the rate in realtime, headless Chromium's screenshots of the live and replay pages
+ * (tests/python/view_check.py); and hostile HTTP clients (headers too long, slow-loris, too many
+ * connections and viewers) that are refused or time out while the simulation keeps its pace. */
+#include <arpa/inet.h>
+#include <errno.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include "serve_client.h"
+#include "suites.h"
+#include "test_util.h"
+#include "view/http.h"
+
+/* view_check.py MODE in the test venv (tests/python/venv.sh). */
+static void python_check(const char *mode, const char *what)
+{
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd,
+             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
+             "timeout 600 \"$py\" '%s/tests/python/view_check.py' '%s' '%s' %s",
+             source_root(), source_root(), source_root(), cli_path(), source_root(), mode);
+    int code = run_shell(cmd);
+    if (code == 77) {
+        skip_test(what);
+        return;
+    }
+    ck_assert_msg(code == 0, "%s failed (exit %d)", what, code);
+}
+
+START_TEST(events_equal_the_csv_in_lockstep)
+{
+    python_check("lockstep", "/events against serve --csv with python-can (the reason is in its output above)");
+}
+END_TEST
+
+START_TEST(events_rate_in_realtime)
+{
+    python_check("rate", "the live view's rate in realtime (the reason is in its output above)");
+}
+END_TEST
+
+START_TEST(chromium_shows_the_robot_where_the_csv_has_it)
+{
+    python_check("browser", "headless Chromium on the live and replay pages (the reason is in its output above)");
+}
+END_TEST
+
+/* ---- hostile clients ------------------------------------------------------------------- */
+
+/* The live view's port, from the server's messages. */
+static int http_port(const server *s)
+{
+    FILE *f = fopen(s->err_path, "r");
+    ck_assert_ptr_nonnull(f);
+    char line[512];
+    int port = 0;
+    while (port == 0 && fgets(line, sizeof line, f) != NULL) {
+        const char *p = strstr(line, "live view on http://127.0.0.1:");
+        if (p != NULL)
+            port = atoi(p + strlen("live view on http://127.0.0.1:"));
+    }
+    fclose(f);
+    ck_assert_int_gt(port, 0);
+    return port;
+}
+
+static int connect_to(int port)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    ck_assert_int_ge(fd, 0);
+    struct sockaddr_in a = {0};
+    a.sin_family = AF_INET;
+    a.sin_port = htons((uint16_t)port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    struct timeval tv = {5, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    ck_assert_int_eq(connect(fd, (struct sockaddr *)&a, sizeof a), 0);
+    return fd;
+}
+
+static void send_text(int fd, const char *text, size_t len)
+{
+    while (len > 0) {
+        ssize_t n = send(fd, text, len, MSG_NOSIGNAL);
+        if (n <= 0)
+            return; /* the server closed it: that is for the caller to see */
+        text += n;
+        len -= (size_t)n;
+    }
+}
+
+#define send_literal(fd, text) send_text(fd, text, sizeof text - 1)
+
+/* What the server answers before it closes or goes quiet (5 s), NUL-terminated. */
+static size_t answer(int fd, char *buf, size_t size)
+{
+    size_t used = 0;
+    for (;;) {
+        ssize_t n = recv(fd, buf + used, size - 1 - used, 0);
+        if (n <= 0)
+            break;
+        used += (size_t)n;
+        if (used == size - 1 || strstr(buf, "\r\n\r\n") != NULL)
+            break;
+    }
+    buf[used] = '\0';
+    return used;
+}
+
+/* One GET; the status line's code, or 0 when the server closed without one. */
+static int get_status(int port, const char *path)
+{
+    int fd = connect_to(port);
+    char req[256], buf[4096];
+    snprintf(req, sizeof req, "GET %s HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n", path);
+    send_text(fd, req, strlen(req));
+    answer(fd, buf, sizeof buf);
+    close(fd);
+    int code = 0;
+    sscanf(buf, "HTTP/1.1 %d", &code);
+    return code;
+}
+
+/* Whether the server closed fd (within 5 s). */
+static int closed_by_server(int fd)
+{
+    char c;
+    ssize_t n = recv(fd, &c, 1, 0);
+    return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK);
+}
+
+/* The lockstep simulation answers every Sync with its Status, in time, while this goes on. */
+static void syncs_answered(client *c, int *k, int count)
+{
+    for (int i = 0; i < count; i++, (*k)++) {
+        client_send(c, "< send 80 0 >");
+        char want[64];
+        snprintf(want, sizeof want, "< frame 1A1 %d.%02d0000 ", (*k + 1) / 100, (*k + 1) % 100);
+        ck_assert_msg(client_expect(c, want, 5.0), "Sync %d went unanswered", *k + 1);
+    }
+}
+
+START_TEST(hostile_clients_are_refused_or_time_out)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--timeout", "0", "--http", "127.0.0.1:0", NULL};
+    server_start(&s, extra);
+    const int port = http_port(&s);
+    client c;
+    client_handshake(&c, s.port);
+    int k = 0;
+    syncs_answered(&c, &k, 10);
+
+    /* headers past the request limit: refused, never a page */
+    int fd = connect_to(port);
+    size_t big = VIEW_REQUEST_BYTES + 4096;
+    char *req = malloc(big + 64);
+    ck_assert_ptr_nonnull(req);
+    int at = sprintf(req, "GET / HTTP/1.1\r\nHost: x\r\nX-Long: ");
+    memset(req + at, 'a', big);
+    memcpy(req + at + big, "\r\n\r\n", 5);
+    send_text(fd, req, strlen(req));
+    free(req);
+    char buf[4096];
+    answer(fd, buf, sizeof buf);
+    int code = 0;
+    sscanf(buf, "HTTP/1.1 %d", &code);
+    ck_assert_msg(code == 431 || code == 413 || code == 400 || code == 0, "a %zu-byte header got %d", big, code);
+    close(fd);
+    syncs_answered(&c, &k, 10);
+
+    /* the wrong method, a path that is not there */
+    int post = connect_to(port);
+    send_literal(post, "POST / HTTP/1.1\r\nHost: x\r\nContent-Length: 3\r\nConnection: close\r\n\r\nabc");
+    answer(post, buf, sizeof buf);
+    ck_assert_msg(strncmp(buf, "HTTP/1.1 405", 12) == 0, "POST: " MSG_TEXT, buf);
+    close(post);
+    ck_assert_int_eq(get_status(port, "/nothing"), 404);
+
+    /* slow-loris: half a request each, more connections than the server takes */
+    enum { LORIS = VIEW_MAX_VIEWERS_DEFAULT + 8 + 6 };
+    int loris[LORIS], refused = 0;
+    for (int i = 0; i < LORIS; i++) {
+        loris[i] = connect_to(port);
+        send_literal(loris[i], "GET / HTTP/1.1\r\nHost: x\r\n");
+    }
+    sleep_ms(300);
+    for (int i = 0; i < LORIS; i++) {
+        struct timeval quick = {0, 200000};
+        setsockopt(loris[i], SOL_SOCKET, SO_RCVTIMEO, &quick, sizeof quick);
+        refused += closed_by_server(loris[i]);
+    }
+    ck_assert_msg(refused >= 6, "%d of %d half-open connections refused beyond the limit", refused, LORIS);
+    syncs_answered(&c, &k, 20);
+    /* ... and the rest time out: closed within the idle limit, while the simulation goes on */
+    const double start = now_s();
+    int open = LORIS - refused;
+    while (open > 0 && now_s() - start < VIEW_IDLE_SECONDS + 5) {
+        syncs_answered(&c, &k, 5);
+        open = 0;
+        for (int i = 0; i < LORIS; i++) {
+            struct timeval quick = {0, 1000};
+            setsockopt(loris[i], SOL_SOCKET, SO_RCVTIMEO, &quick, sizeof quick);
+            open += !closed_by_server(loris[i]);
+        }
+    }
+    ck_assert_msg(open == 0, "%d slow-loris connections still open after %.1f s", open, now_s() - start);
+    for (int i = 0; i < LORIS; i++)
+        close(loris[i]);
+    int status = 0; /* the server's threads let go of the closed ones, then it takes new clients */
+    for (int tries = 0; tries < 40 && status != 200; tries++, sleep_ms(50))
+        status = get_status(port, "/info");
+    ck_assert_int_eq(status, 200);
+
+    /* viewers past --max-viewers: 503 */
+    int viewers[VIEW_MAX_VIEWERS_DEFAULT];
+    for (int i = 0; i < VIEW_MAX_VIEWERS_DEFAULT; i++) {
+        viewers[i] = connect_to(port);
+        send_literal(viewers[i], "GET /events HTTP/1.1\r\nHost: x\r\n\r\n");
+        answer(viewers[i], buf, sizeof buf);
+        ck_assert_msg(strncmp(buf, "HTTP/1.1 200", 12) == 0, "viewer %d: " MSG_TEXT, i, buf);
+    }
+    ck_assert_int_eq(get_status(port, "/events"), 503);
+    syncs_answered(&c, &k, 20);
+    for (int i = 0; i < VIEW_MAX_VIEWERS_DEFAULT; i++)
+        close(viewers[i]);
+
+    client_close(&c);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_int_ge((long)summary_value(&s, "http", "refused"), 1);
+}
+END_TEST
+
+Suite *suite_view(void)
+{
+    Suite *s = suite_create("view");
+    TCase *tc = tcase_create("view");
+    tcase_set_timeout(tc, 600);
+    tcase_add_test(tc, events_equal_the_csv_in_lockstep);
+    tcase_add_test(tc, events_rate_in_realtime);
+    tcase_add_test(tc, chromium_shows_the_robot_where_the_csv_has_it);
+    tcase_add_test(tc, hostile_clients_are_refused_or_time_out);
+    suite_add_tcase(s, tc);
+    return s;
+}
