@@ -438,7 +438,7 @@ soak: $(CLI)
 FUZZ_CC ?= clang
 FUZZ_SECONDS ?= 60
 FUZZ_SHORT ?= 8
-FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary fmu_api fit_log
+FUZZ_HARNESSES := scenario_load csv_read socketcand tcp_server can_node canopen sweep_vary fmu_api fit_log http_view
 FUZZ_SANITIZE := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # clang counts C99's NAN and INFINITY (floats) in a double as a promotion; the
 # gcc builds keep -Wdouble-promotion.
