@@ -185,6 +185,20 @@ START_TEST(hostile_clients_are_refused_or_time_out)
     close(post);
     ck_assert_int_eq(get_status(port, "/nothing"), 404);
 
+    /* a viewer that stops reading: a small receive buffer that fills, then nothing taken */
+    int stalled = socket(AF_INET, SOCK_STREAM, 0);
+    ck_assert_int_ge(stalled, 0);
+    int small = 4096;
+    setsockopt(stalled, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    struct sockaddr_in to = {0};
+    to.sin_family = AF_INET;
+    to.sin_port = htons((uint16_t)port);
+    to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ck_assert_int_eq(connect(stalled, (struct sockaddr *)&to, sizeof to), 0);
+    send_literal(stalled, "GET /events HTTP/1.1\r\nHost: x\r\n\r\n");
+    syncs_answered(&c, &k, 300); /* 3000 samples, 1.2 MB: more than the buffers take */
+    const double stalled_since = now_s();
+
     /* slow-loris: half a request each, more connections than the server takes */
     enum { LORIS = VIEW_MAX_VIEWERS_DEFAULT + 8 + 6 };
     int loris[LORIS], refused = 0;
@@ -213,6 +227,19 @@ START_TEST(hostile_clients_are_refused_or_time_out)
         }
     }
     ck_assert_msg(open == 0, "%d slow-loris connections still open after %.1f s", open, now_s() - start);
+    /* the stalled viewer was dropped too (its buffers filled, and then it was idle): what it holds,
+     * then the end */
+    while (now_s() - stalled_since < VIEW_IDLE_SECONDS + 3)
+        syncs_answered(&c, &k, 5);
+    struct timeval slow = {1, 0};
+    setsockopt(stalled, SOL_SOCKET, SO_RCVTIMEO, &slow, sizeof slow);
+    size_t held = 0;
+    ssize_t got;
+    while ((got = recv(stalled, buf, sizeof buf, 0)) > 0)
+        held += (size_t)got;
+    ck_assert_msg(got == 0, "the stalled viewer is still connected (%zu bytes read, then %s)", held,
+                  got < 0 ? strerror(errno) : "?");
+    close(stalled);
     for (int i = 0; i < LORIS; i++)
         close(loris[i]);
     int status = 0; /* the server's threads let go of the closed ones, then it takes new clients */

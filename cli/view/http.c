@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/types.h>
 #include <time.h>
 #include <unistd.h>
@@ -248,6 +249,10 @@ view_server *view_server_start(const view_config *cfg, char *err, size_t err_siz
     int fd = tcp_listen_on(cfg->option, cfg->listen, host, port, err, err_size);
     if (fd < 0)
         return NULL;
+    /* the connections take this send buffer (Linux: accepted sockets inherit it): a viewer that
+     * stops reading holds at most this much, and is idle, and dropped, soon after */
+    int send_buffer = VIEW_SEND_BUFFER;
+    setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &send_buffer, sizeof send_buffer);
     view_server *v = calloc(1, sizeof *v);
     if (v == NULL || pthread_mutex_init(&v->lock, NULL) != 0) {
         free(v);

@@ -3,8 +3,9 @@
  * connection: the simulation's loop never waits for it. GET / is the page, /info what the page
  * is showing, /scenario the resolved parameters, /events the live samples as server-sent events
  * (serve), /data.csv the CSV replayed (view). At most max_viewers event streams at once; a
- * connection idle or unable to send for VIEW_IDLE_SECONDS is closed; a request whose headers
- * pass VIEW_REQUEST_BYTES is refused. */
+ * connection idle or unable to send for VIEW_IDLE_SECONDS is closed (a viewer that stops
+ * reading: once VIEW_SEND_BUFFER is full); a request whose headers pass VIEW_REQUEST_BYTES is
+ * refused. */
 #ifndef OMNISIM_CLI_VIEW_HTTP_H
 #define OMNISIM_CLI_VIEW_HTTP_H
 
@@ -16,6 +17,7 @@
 #define VIEW_IDLE_SECONDS 10
 #define VIEW_REQUEST_BYTES 16384
 #define VIEW_MAX_VIEWERS_DEFAULT 8
+#define VIEW_SEND_BUFFER (256 * 1024) /* bytes a connection's socket holds unsent */
 
 typedef struct {
     const char *option;        /* "--http", for messages */
