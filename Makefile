@@ -47,7 +47,7 @@ CPPFLAGS_ALL += $(HARDEN_CPPFLAGS_$(HARDEN))
 CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(HARDEN_LDFLAGS_$(HARDEN)) $(SANITIZE) $(LDFLAGS)
 
-PKGS_CLI := inih libpng cminpack libmicrohttpd
+PKGS_CLI := inih libpng cminpack
 PKGS_TEST := check
 
 LIB_SRC := $(wildcard lib/*.c)
@@ -65,7 +65,8 @@ BENCH_OBJ := $(BENCH_SRC:%.c=$(BUILD)/%.o)
 
 LIBA := $(BUILD)/libomnisim.a
 CLI := $(BUILD)/omnisim
-CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -pthread -ldl -lm # OSMesa: opened at run time by cli/plot/gl_loader.c
+# OSMesa and libmicrohttpd: opened at run time (cli/plot/gl_loader.c, cli/view/mhd_loader.c)
+CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -pthread -ldl -lm
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
 
@@ -87,8 +88,9 @@ $(BUILD)/gen/view_page.c: cli/view/page.html scripts/embed.py
 $(BUILD)/gen/view_page.o: $(BUILD)/gen/view_page.c
 	$(CC) $(CPPFLAGS_ALL) $(CPPFLAGS) $(CFLAGS_ALL) -c $< -o $@
 
-# MINPACK's header lives in its own folder (cminpack.pc says where)
+# MINPACK's header lives in its own folder (cminpack.pc says where); libmicrohttpd's too, on some systems
 $(BUILD)/cli/fit/%.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I cminpack 2>/dev/null)
+$(BUILD)/cli/view/%.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I libmicrohttpd 2>/dev/null)
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 

@@ -267,6 +267,31 @@ START_TEST(hostile_clients_are_refused_or_time_out)
 }
 END_TEST
 
+/* Without libmicrohttpd, --http is an error that says so, and every other command still runs
+ * (the library is opened only for --http). */
+START_TEST(without_libmicrohttpd_http_says_so)
+{
+    char dir[] = "/tmp/omnisim-view-XXXXXX";
+    make_temp_dir(dir);
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && OMNISIM_MICROHTTPD=/nonexistent/libmicrohttpd.so '%s' serve scenarios/paper_fig5.ini --tcp "
+             "127.0.0.1:0 --http 127.0.0.1:0 --duration 0.1 --clock fast 2> '%s/err.txt'",
+             source_root(), cli_path(), dir);
+    ck_assert_int_eq(run_shell(cmd), 2);
+    char *err = read_file_in(dir, "err.txt");
+    ck_assert_ptr_nonnull(err);
+    ck_assert_msg(strstr(err, "--http 127.0.0.1:0: libmicrohttpd unavailable") != NULL, MSG_TEXT, err);
+    free(err);
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && OMNISIM_MICROHTTPD=/nonexistent/libmicrohttpd.so '%s' serve scenarios/paper_fig5.ini --tcp "
+             "127.0.0.1:0 --duration 0.1 --clock fast 2> /dev/null",
+             source_root(), cli_path());
+    ck_assert_int_eq(run_shell(cmd), 0);
+    remove_temp_dir(dir);
+}
+END_TEST
+
 Suite *suite_view(void)
 {
     Suite *s = suite_create("view");
@@ -276,6 +301,7 @@ Suite *suite_view(void)
     tcase_add_test(tc, events_rate_in_realtime);
     tcase_add_test(tc, chromium_shows_the_robot_where_the_csv_has_it);
     tcase_add_test(tc, hostile_clients_are_refused_or_time_out);
+    tcase_add_test(tc, without_libmicrohttpd_http_says_so);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -11,9 +11,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include <microhttpd.h>
-
 #include "serve/tcp_listen.h"
+#include "view/mhd_loader.h"
 #include "util/message.h"
 
 /* The page (cli/view/page.html, made into view_page[] by the build). */
@@ -242,6 +241,11 @@ static enum MHD_Result handle(void *cls, struct MHD_Connection *c, const char *u
 
 view_server *view_server_start(const view_config *cfg, char *err, size_t err_size)
 {
+    char why[512];
+    if (!mhd_load(why, sizeof why)) {
+        set_error(err, err_size, "%s %s: %s", cfg->option, cfg->listen, why);
+        return NULL;
+    }
     char host[256];
     const char *port;
     if (tcp_parse_listen_spec(cfg->option, cfg->listen, host, sizeof host, &port, err, err_size) != 0)
