@@ -396,8 +396,7 @@ static void close_view(serve_session *x, view_server *v)
         return;
     view_feed_end(x->feed); /* the streams send what is left and end */
     view_stats st;
-    view_server_stats(v, &st);
-    view_server_stop(v);
+    view_server_stop(v, &st);
     fprintf(stderr, "omnisim serve: http requests=%llu viewers=%llu refused=%llu samples_sent=%llu skipped=%llu\n",
             (unsigned long long)st.requests, (unsigned long long)st.viewers, (unsigned long long)st.refused,
             (unsigned long long)st.samples, (unsigned long long)st.skipped);

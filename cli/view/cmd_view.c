@@ -135,8 +135,7 @@ int cmd_view(int argc, char **argv)
     while (!stopped)
         sigsuspend(&wait_mask);
     view_stats st;
-    view_server_stats(v, &st);
-    view_server_stop(v);
+    view_server_stop(v, &st);
     fprintf(stderr, "omnisim view: stopped (%s); http requests=%llu\n", stopped == SIGINT ? "SIGINT" : "SIGTERM",
             (unsigned long long)st.requests);
     sigprocmask(SIG_SETMASK, &old, NULL);

@@ -2,7 +2,9 @@
 /* The live view's samples (feed.h). */
 #include "view/feed.h"
 
+#include <math.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "csv/numfmt.h"
 
@@ -13,7 +15,18 @@ int view_feed_init(view_feed *f, int wheels)
     f->path_count = 0;
     f->path_stride = 1;
     f->ended = 0;
-    if (pthread_mutex_init(&f->lock, NULL) != 0)
+    f->waiting = 0;
+    /* the realtime loop takes this lock: priority inheritance, so that a reader preempted while it
+     * holds it runs at the loop's priority until it lets go */
+    pthread_mutexattr_t attr;
+    if (pthread_mutexattr_init(&attr) != 0)
+        return -1;
+#if defined(_POSIX_THREAD_PRIO_INHERIT) && _POSIX_THREAD_PRIO_INHERIT > 0
+    pthread_mutexattr_setprotocol(&attr, PTHREAD_PRIO_INHERIT);
+#endif
+    int rc = pthread_mutex_init(&f->lock, &attr);
+    pthread_mutexattr_destroy(&attr);
+    if (rc != 0)
         return -1;
     if (pthread_cond_init(&f->changed, NULL) != 0) {
         pthread_mutex_destroy(&f->lock);
@@ -67,7 +80,8 @@ void view_feed_publish(view_feed *f, const view_sample *s)
         }
     }
     f->published++;
-    pthread_cond_broadcast(&f->changed);
+    if (f->waiting > 0) /* a wake-up (a futex call) only for a reader that waits */
+        pthread_cond_broadcast(&f->changed);
     pthread_mutex_unlock(&f->lock);
 }
 
@@ -86,9 +100,10 @@ static size_t put(char *buf, size_t at, const char *text)
     return at + len;
 }
 
+/* JSON has no nan or inf: null */
 static size_t put_number(char *buf, size_t at, double v)
 {
-    return at + format_g9(buf + at, v);
+    return isfinite(v) ? at + format_g9(buf + at, v) : put(buf, at, "null");
 }
 
 static size_t put_array(char *buf, size_t at, const char *name, const double *v, int n)

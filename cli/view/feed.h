@@ -35,6 +35,7 @@ typedef struct {
     size_t path_count;
     uint64_t path_stride;
     int ended;                     /* no more samples will come */
+    int waiting;                   /* readers waiting on changed: a publish wakes them only then */
 } view_feed;
 
 /* Returns 0, or -1 when the lock cannot be made. */

@@ -3,6 +3,7 @@
 #include "view/http.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,8 +20,7 @@
 extern const unsigned char view_page[];
 extern const size_t view_page_size;
 
-#define KEEPALIVE_SECONDS 5 /* a comment line on a quiet stream, so that a gone client is seen */
-#define BATCH 8             /* samples copied out of the feed at a time */
+#define BATCH 32 /* samples copied out of the feed at a time */
 
 struct view_server {
     struct MHD_Daemon *daemon;
@@ -37,6 +37,7 @@ typedef struct {
     uint64_t cursor;      /* the next sample to send */
     int started;          /* the path so far was sent */
     int caught_up;        /* "event: live" was sent: the backlog is out */
+    int end_sent;         /* "event: end" was sent */
     char *pending;        /* formatted text not yet taken by MHD */
     size_t pending_len, pending_off;
 } viewer;
@@ -48,25 +49,53 @@ static void count(view_server *v, uint64_t *counter, uint64_t by)
     pthread_mutex_unlock(&v->lock);
 }
 
-/* "event: path" with the path before sample `before` (the stream's first), then the samples. */
-static size_t format_path(view_feed *f, uint64_t before, char **out)
+/* w->pending := text (a copy); 0, or -1 when out of memory. */
+static int set_pending(viewer *w, char *text, size_t len)
 {
+    w->pending = text;
+    w->pending_len = len;
+    w->pending_off = 0;
+    return text == NULL ? -1 : 0;
+}
+
+static int pending_copy(viewer *w, const char *text)
+{
+    size_t len = strlen(text);
+    char *copy = malloc(len);
+    if (copy != NULL)
+        memcpy(copy, text, len);
+    return set_pending(w, copy, len);
+}
+
+/* "event: path" with the path before sample `before` (the stream's first), the points copied out
+ * under the lock and formatted after it, so that the simulation never waits for the formatting. */
+static int path_event(view_feed *f, uint64_t before, viewer *w)
+{
+    double(*points)[2] = malloc(sizeof f->path);
+    if (points == NULL)
+        return -1;
     pthread_mutex_lock(&f->lock);
     size_t n = 0;
     while (n < f->path_count && (uint64_t)n * f->path_stride < before)
         n++;
+    memcpy(points, f->path, n * sizeof points[0]);
+    pthread_mutex_unlock(&f->lock);
     char *text = malloc(64 + n * 2 * 34);
     if (text == NULL) {
-        pthread_mutex_unlock(&f->lock);
-        return 0;
+        free(points);
+        return -1;
     }
     size_t at = (size_t)sprintf(text, "retry: 1000\nevent: path\ndata: {\"xy\":[");
-    for (size_t k = 0; k < n; k++)
-        at += (size_t)sprintf(text + at, "%s%.6g,%.6g", k ? "," : "", f->path[k][0], f->path[k][1]);
-    pthread_mutex_unlock(&f->lock);
+    for (size_t k = 0; k < n; k++) {
+        for (int c = 0; c < 2; c++) {
+            const double v = points[k][c];
+            at += (size_t)(isfinite(v) ? sprintf(text + at, "%s%.6g", k || c ? "," : "", v)
+                                       : sprintf(text + at, "%snull", k || c ? "," : ""));
+        }
+    }
     at += (size_t)sprintf(text + at, "]}\n\n");
-    *out = text;
-    return at;
+    free(points);
+    return set_pending(w, text, at);
 }
 
 static ssize_t take_pending(viewer *w, char *buf, size_t max)
@@ -84,21 +113,18 @@ static ssize_t take_pending(viewer *w, char *buf, size_t max)
     return (ssize_t)n;
 }
 
-/* MHD's reader of an event stream, on the connection's own thread: waits for samples (never the
- * simulation for it), a reader a ring behind skipping to the newest. */
-static ssize_t read_events(void *cls, uint64_t pos, char *buf, size_t max)
+/* The next text of a stream into w->pending: the path so far first, then the samples as they come
+ * (waiting for them on this connection's thread, never the simulation for it; a reader a ring
+ * behind skips to the newest), "event: live" once caught up, a keepalive comment on a quiet
+ * stream (each second: a client gone is seen at the next write), "event: end" when the feed has
+ * ended. Returns 1 with text, 0 at the stream's end, -1 when out of memory. */
+static int next_text(viewer *w)
 {
-    (void)pos;
-    viewer *w = cls;
     view_server *v = w->server;
     view_feed *f = v->cfg.feed;
-    if (w->pending != NULL)
-        return take_pending(w, buf, max);
     if (!w->started) {
         w->started = 1;
-        w->pending_len = format_path(f, w->cursor, &w->pending);
-        if (w->pending != NULL)
-            return take_pending(w, buf, max);
+        return path_event(f, w->cursor, w) == 0 ? 1 : -1;
     }
     view_sample batch[BATCH];
     size_t got = 0;
@@ -106,40 +132,62 @@ static ssize_t read_events(void *cls, uint64_t pos, char *buf, size_t max)
     pthread_mutex_lock(&f->lock);
     struct timespec until;
     clock_gettime(CLOCK_REALTIME, &until);
-    until.tv_sec += KEEPALIVE_SECONDS;
+    until.tv_sec += 1;
+    f->waiting++;
     while (w->caught_up && w->cursor == f->published && !f->ended)
         if (pthread_cond_timedwait(&f->changed, &f->lock, &until) == ETIMEDOUT)
             break;
+    f->waiting--;
     if (f->published - w->cursor > VIEW_RING - BATCH) { /* fell behind: the newest from here */
         skipped = f->published - 1 - w->cursor;
         w->cursor = f->published - 1;
     }
-    while (got < BATCH && w->cursor < f->published && (got + 1) * VIEW_JSON_MAX <= max)
+    while (got < BATCH && w->cursor < f->published)
         batch[got++] = f->ring[w->cursor++ % VIEW_RING];
     const int ended = f->ended && w->cursor == f->published;
     const int wheels = f->wheels;
     const int now_caught_up = got == 0 && !w->caught_up && w->cursor == f->published;
     pthread_mutex_unlock(&f->lock);
-    if (now_caught_up) { /* the page knows it shows the present from here (?snapshot stops there) */
-        static const char live[] = "event: live\ndata: {}\n\n";
-        w->caught_up = 1;
-        memcpy(buf, live, sizeof live - 1);
-        return (ssize_t)(sizeof live - 1);
-    }
     if (skipped > 0)
         count(v, &v->stats.skipped, skipped);
-    if (got == 0 && ended)
-        return MHD_CONTENT_READER_END_OF_STREAM;
-    if (got == 0) {
-        static const char keepalive[] = ": keepalive\n\n";
-        memcpy(buf, keepalive, sizeof keepalive - 1);
-        return (ssize_t)(sizeof keepalive - 1);
+    if (now_caught_up) { /* the page knows it shows the present from here (?snapshot stops there) */
+        w->caught_up = 1;
+        return pending_copy(w, "event: live\ndata: {}\n\n") == 0 ? 1 : -1;
     }
+    if (got == 0 && ended) {
+        if (w->end_sent)
+            return 0;
+        w->end_sent = 1;
+        return pending_copy(w, "event: end\ndata: {}\n\n") == 0 ? 1 : -1;
+    }
+    if (got == 0)
+        return pending_copy(w, ": keepalive\n\n") == 0 ? 1 : -1;
+    char *text = malloc(got * VIEW_JSON_MAX);
+    if (text == NULL)
+        return -1;
     size_t at = 0;
     for (size_t k = 0; k < got; k++)
-        at += view_sample_event(&batch[k], wheels, buf + at);
+        at += view_sample_event(&batch[k], wheels, text + at);
     count(v, &v->stats.samples, got);
-    return (ssize_t)at;
+    return set_pending(w, text, at) == 0 ? 1 : -1;
+}
+
+/* MHD's reader of an event stream, on the connection's own thread: whatever room MHD has (its
+ * buffer shares the connection's memory with the request's headers) takes the text in parts. */
+static ssize_t read_events(void *cls, uint64_t pos, char *buf, size_t max)
+{
+    (void)pos;
+    viewer *w = cls;
+    if (max == 0)
+        return 0;
+    if (w->pending == NULL) {
+        int rc = next_text(w);
+        if (rc == 0)
+            return MHD_CONTENT_READER_END_OF_STREAM;
+        if (rc < 0)
+            return MHD_CONTENT_READER_END_WITH_ERROR;
+    }
+    return take_pending(w, buf, max);
 }
 
 static void end_events(void *cls)
@@ -196,7 +244,7 @@ static enum MHD_Result open_events(view_server *v, struct MHD_Connection *c)
                                                                                                       : VIEW_RING - BATCH;
     w->cursor = published > history ? published - history : 0;
     pthread_mutex_unlock(&v->cfg.feed->lock);
-    struct MHD_Response *r = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, BATCH * VIEW_JSON_MAX, read_events,
+    struct MHD_Response *r = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 16384, read_events,
                                                                w, end_events);
     if (r == NULL) {
         end_events(w);
@@ -296,7 +344,7 @@ void view_server_stats(view_server *v, view_stats *out)
     pthread_mutex_unlock(&v->lock);
 }
 
-void view_server_stop(view_server *v)
+void view_server_stop(view_server *v, view_stats *stats)
 {
     if (v == NULL)
         return;
@@ -313,6 +361,8 @@ void view_server_stop(view_server *v)
     }
     int fd = MHD_quiesce_daemon(v->daemon); /* no new connections */
     MHD_stop_daemon(v->daemon);
+    if (stats != NULL)
+        *stats = v->stats;
     if (fd >= 0)
         close(fd);
     pthread_mutex_destroy(&v->lock);

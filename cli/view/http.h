@@ -46,7 +46,8 @@ typedef struct {
 void view_server_stats(view_server *v, view_stats *out);
 
 /* Stops it: the event streams end (view_feed_end first, so that they send what is left),
- * every connection is closed and its thread joined. NULL is fine. */
-void view_server_stop(view_server *v);
+ * every connection is closed and its thread joined; then its counters into *stats (if not NULL).
+ * NULL is fine. */
+void view_server_stop(view_server *v, view_stats *stats);
 
 #endif

@@ -26,6 +26,23 @@ static void write_string(FILE *out, const char *text)
     fputc('"', out);
 }
 
+/* Whether text has a word that is a number (a command's values, not a unit). */
+static int has_number(const char *text)
+{
+    char word[64];
+    for (const char *p = text; *p != '\0';) {
+        size_t n = strcspn(p, " ");
+        double v;
+        snprintf(word, sizeof word, "%.*s", (int)(n < sizeof word ? n : sizeof word - 1), p);
+        if (n > 0 && parse_real(word, &v) == 0)
+            return 1;
+        p += n;
+        while (*p == ' ')
+            p++;
+    }
+    return 0;
+}
+
 /* One line of check's printout, "KEY = REST", as a member. */
 static void write_parameter(FILE *out, char *line, int *first)
 {
@@ -44,7 +61,7 @@ static void write_parameter(FILE *out, char *line, int *first)
     double v;
     snprintf(number, sizeof number, "%.*s", (int)(len < sizeof number ? len : sizeof number - 1), rest);
     const char *unit = rest[len] == ' ' ? rest + len + 1 : "";
-    if (len < sizeof number && parse_real(number, &v) == 0 && strchr(unit, ' ') == NULL) {
+    if (len < sizeof number && parse_real(number, &v) == 0 && !has_number(unit)) { /* "0.227 kg m^2" */
         fprintf(out, "{\"value\": %s, \"unit\": ", number);
         write_string(out, unit);
         fputc('}', out);
