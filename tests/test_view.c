@@ -247,6 +247,45 @@ START_TEST(hostile_clients_are_refused_or_time_out)
         status = get_status(port, "/info");
     ck_assert_int_eq(status, 200);
 
+    /* a stream whose request's headers nearly fill the connection's memory still gets its samples */
+    int padded = connect_to(port);
+    char *pad = malloc(VIEW_REQUEST_BYTES);
+    ck_assert_ptr_nonnull(pad);
+    int used = sprintf(pad, "GET /events HTTP/1.1\r\nHost: x\r\nX-Pad: ");
+    memset(pad + used, 'p', VIEW_REQUEST_BYTES - 1500 - (size_t)used);
+    strcpy(pad + VIEW_REQUEST_BYTES - 1500, "\r\n\r\n");
+    send_text(padded, pad, strlen(pad));
+    free(pad);
+    syncs_answered(&c, &k, 10);
+    char stream[65536];
+    size_t have = 0;
+    const double until = now_s() + 5;
+    while (now_s() < until && have < sizeof stream - 1) {
+        ssize_t n = recv(padded, stream + have, sizeof stream - 1 - have, 0);
+        if (n <= 0)
+            break;
+        have += (size_t)n;
+        stream[have] = '\0';
+        if (strstr(stream, "data: {\"t\"") != NULL)
+            break;
+    }
+    stream[have] = '\0';
+    ck_assert_msg(strstr(stream, "data: {\"t\"") != NULL, "no sample on a stream with long headers: %.300s", stream);
+    close(padded);
+
+    /* /scenario: numbers with their units, a unit with spaces too */
+    int sc = connect_to(port);
+    send_literal(sc, "GET /scenario HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    char doc[65536];
+    size_t doc_len = 0;
+    for (ssize_t n; (n = recv(sc, doc + doc_len, sizeof doc - 1 - doc_len, 0)) > 0;)
+        doc_len += (size_t)n;
+    doc[doc_len] = '\0';
+    close(sc);
+    ck_assert_msg(strstr(doc, "\"robot.inertia\": {\"value\": 0.227, \"unit\": \"kg m^2\"}") != NULL &&
+                      strstr(doc, "\"friction.model\": {\"text\": \"atan\"}") != NULL,
+                  "/scenario: %.600s", doc);
+
     /* viewers past --max-viewers: 503 */
     int viewers[VIEW_MAX_VIEWERS_DEFAULT];
     for (int i = 0; i < VIEW_MAX_VIEWERS_DEFAULT; i++) {
