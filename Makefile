@@ -142,20 +142,26 @@ $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 # qemu against the host builds of their number types (test-mcu), then the
 # Debian packages (test-deb).
 #
-# Which run covers what. Every run has every suite, with one exception: the
+# Which run covers what. Every run has every suite, with two exceptions. The
 # test case tagged vm (serve/socketcan: the SocketCAN backend on vcan0 in a qemu
 # VM, 4 to 5 minutes under TCG, most of a run) is in test-unit (double) and
 # test-sanitize (double, gcc's ASan and UBSan) only. The others leave it out with
 # CK_EXCLUDE_TAGS=vm (TEST_EXCLUDE_TAGS): Check then neither runs nor counts it, so
-# it is no skip, and CI=true, where a skip fails, stays as strict. What the VM adds
+# it is no skip, and CI=true, where a skip fails, stays as strict (the second, tag http, is
+# below). What the VM adds
 # is transport_socketcan.c and the kernel's vcan, the same code whatever the number
 # type; each number type's frames are checked in every run by the C socketcand
 # clients (serve/tcp), python-can over TCP (serve/python_can) and the codec and DBC
 # suites (can), and clang's extra checks and the fixed build's UBSan see the
 # server's code through those. So:
 #   test-unit, test-sanitize                          everything, the VM included
-#   test-sanitize-clang, test-float, test-fixed,
-#   test-sanitize-fixed                               everything but the VM
+#   test-sanitize-clang                               everything but the VM
+#   test-float, test-fixed, test-sanitize-fixed       everything but the VM and the live view's
+#                                                     HTTP cases (tag http: python-can, Chromium and
+#                                                     hostile clients against the HTTP server, whose
+#                                                     code is the same whatever the number type; the
+#                                                     samples it serves are the CSV's, which those runs
+#                                                     check)
 #
 # The parts run TEST_JOBS at a time (default 2, the cores CI has): each builds in
 # a folder of its own, the servers under test take free ports (port 0), the
@@ -209,18 +215,18 @@ float-build:
 	$(MAKE) --no-print-directory NUM=float BUILD=build-float build-float/omnisim build-float/tests/run-tests
 
 test-float: float-build
-	$(MAKE) --no-print-directory NUM=float BUILD=build-float TEST_EXCLUDE_TAGS=vm test-unit
+	$(MAKE) --no-print-directory NUM=float BUILD=build-float TEST_EXCLUDE_TAGS="vm http" test-unit
 
 # The fixed-point build under UBSan too: its integer arithmetic must never
 # overflow (q32.h keeps 3 bits of headroom; a wrap would be undefined).
 test-sanitize-fixed:
-	$(MAKE) --no-print-directory NUM=fixed TEST_EXCLUDE_TAGS=vm test-sanitize
+	$(MAKE) --no-print-directory NUM=fixed TEST_EXCLUDE_TAGS="vm http" test-sanitize
 
 fixed-build:
 	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed build-fixed/omnisim build-fixed/tests/run-tests
 
 test-fixed: fixed-build
-	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed TEST_EXCLUDE_TAGS=vm test-unit
+	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed TEST_EXCLUDE_TAGS="vm http" test-unit
 
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini

@@ -4,7 +4,8 @@
  * Tags (tcase_set_tags): "vm" marks the test case that boots the qemu VM
  * (serve/socketcan, minutes under TCG); "fmu" the FMU's binary in a C host
  * (the double builds only) and "fmpy" the FMU in FMPy (the plain double build
- * only); "fit_coverage" the 20 fits of the intervals' statistics (not the sanitizer builds).
+ * only); "fit_coverage" the 20 fits of the intervals' statistics (not the sanitizer builds); "http"
+ * the live view's server against real clients (the double builds only).
  * CK_EXCLUDE_TAGS leaves them out of a run: not run and not counted, so
  * not a skip either; the Makefile's test comment says which runs do that and
  * why. */

@@ -336,6 +336,7 @@ Suite *suite_view(void)
     Suite *s = suite_create("view");
     TCase *tc = tcase_create("view");
     tcase_set_timeout(tc, 600);
+    tcase_set_tags(tc, "http");
     tcase_add_test(tc, events_equal_the_csv_in_lockstep);
     tcase_add_test(tc, events_rate_in_realtime);
     tcase_add_test(tc, chromium_shows_the_robot_where_the_csv_has_it);
