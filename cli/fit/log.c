@@ -458,7 +458,7 @@ static int read_candump_log(fit_log *log, FILE *file, const scenario *sc, char *
         if (origin < 0.0)
             origin = stamp > EPOCH_STAMP ? stamp : 0.0;
         const double t = stamp - origin;
-        if (t < last - 1e-7) {
+        if (t < last) {
             set_error(err, err_size, "%s:%ld: time goes backwards (%.6f after %.6f)", log->path, number, t, last);
             rc = -1;
             break;
