@@ -129,8 +129,11 @@ static void on_frame(void *ctx, const omni_can_frame *f, int source)
     uint64_t steps = ops->receive(x->profile.impl, &x->plant, f, bus_now_us(x), emit, x);
     if (steps == 0)
         return;
-    if (x->clock == SERVE_CLOCK_LOCKSTEP)
+    if (x->clock == SERVE_CLOCK_LOCKSTEP) {
         run_steps(x, steps);
+        if (x->feed != NULL) /* idle until the next Sync: the live view gets what it has */
+            view_feed_flush(x->feed);
+    }
     if (ops->after_sync != NULL && x->failed == 0)
         ops->after_sync(x->profile.impl, &x->plant, bus_now_us(x), emit, x);
 }

@@ -4,7 +4,6 @@
 
 #include <math.h>
 #include <string.h>
-#include <unistd.h>
 
 #include "csv/numfmt.h"
 
@@ -16,17 +15,8 @@ int view_feed_init(view_feed *f, int wheels)
     f->path_stride = 1;
     f->ended = 0;
     f->waiting = 0;
-    /* the realtime loop takes this lock: priority inheritance, so that a reader preempted while it
-     * holds it runs at the loop's priority until it lets go */
-    pthread_mutexattr_t attr;
-    if (pthread_mutexattr_init(&attr) != 0)
-        return -1;
-#if defined(_POSIX_THREAD_PRIO_INHERIT) && _POSIX_THREAD_PRIO_INHERIT > 0
-    pthread_mutexattr_setprotocol(&attr, PTHREAD_PRIO_INHERIT);
-#endif
-    int rc = pthread_mutex_init(&f->lock, &attr);
-    pthread_mutexattr_destroy(&attr);
-    if (rc != 0)
+    f->staged_count = 0;
+    if (pthread_mutex_init(&f->lock, NULL) != 0)
         return -1;
     if (pthread_cond_init(&f->changed, NULL) != 0) {
         pthread_mutex_destroy(&f->lock);
@@ -60,9 +50,9 @@ void view_sample_of(view_sample *s, double t, const omni_outputs *out, int wheel
     }
 }
 
-void view_feed_publish(view_feed *f, const view_sample *s)
+/* One sample into the ring and the path (the lock held). */
+static void add_locked(view_feed *f, const view_sample *s)
 {
-    pthread_mutex_lock(&f->lock);
     f->ring[f->published % VIEW_RING] = *s;
     if (f->published % f->path_stride == 0) {
         if (f->path_count == VIEW_PATH_MAX) { /* full: keep every other point, and half as many from now */
@@ -80,14 +70,44 @@ void view_feed_publish(view_feed *f, const view_sample *s)
         }
     }
     f->published++;
+}
+
+/* What is staged into the ring, and the waiting readers woken (the lock held). */
+static void flush_locked(view_feed *f)
+{
+    for (size_t k = 0; k < f->staged_count; k++)
+        add_locked(f, &f->staged[k]);
+    f->staged_count = 0;
     if (f->waiting > 0) /* a wake-up (a futex call) only for a reader that waits */
         pthread_cond_broadcast(&f->changed);
+}
+
+void view_feed_publish(view_feed *f, const view_sample *s)
+{
+    f->staged[f->staged_count++] = *s;
+    if (f->staged_count < VIEW_STAGED) {
+        if (pthread_mutex_trylock(&f->lock) != 0)
+            return; /* a reader has it: the next sample takes these along */
+    } else {
+        pthread_mutex_lock(&f->lock); /* a second of samples staged: a reader stuck with the lock */
+    }
+    flush_locked(f);
+    pthread_mutex_unlock(&f->lock);
+}
+
+void view_feed_flush(view_feed *f)
+{
+    if (f->staged_count == 0)
+        return;
+    pthread_mutex_lock(&f->lock);
+    flush_locked(f);
     pthread_mutex_unlock(&f->lock);
 }
 
 void view_feed_end(view_feed *f)
 {
     pthread_mutex_lock(&f->lock);
+    flush_locked(f);
     f->ended = 1;
     pthread_cond_broadcast(&f->changed);
     pthread_mutex_unlock(&f->lock);

@@ -1,9 +1,11 @@
 /* SPDX-License-Identifier: MIT */
 /* The samples a live view shows (docs/view.md): the simulation publishes one at each CSV row's
- * step (output.interval), the HTTP threads read them. Publishing takes a mutex for a copy into a
- * ring and never waits for a reader: a reader that falls a ring behind skips to the newest
- * samples (its pace), and the path so far is kept apart, thinned to at most VIEW_PATH_MAX points,
- * for a page that opens late. */
+ * step (output.interval), the HTTP threads read them. Publishing never waits for a reader: it
+ * stages the sample in the publisher's own buffer and moves what is staged into the ring only
+ * when it gets the mutex at once (trylock), so a reader that holds it and is preempted (the
+ * machine busy with browsers) delays a sample by a step or so, never the loop. A reader that falls
+ * a ring behind skips to the newest samples (its pace), and the path so far is kept apart, thinned
+ * to at most VIEW_PATH_MAX points, for a page that opens late. */
 #ifndef OMNISIM_CLI_VIEW_FEED_H
 #define OMNISIM_CLI_VIEW_FEED_H
 
@@ -16,6 +18,7 @@
 #define VIEW_RING 16384    /* samples kept for the readers (16 s at 1 ms, the default output.interval) */
 #define VIEW_PATH_MAX 4096 /* points of the path so far */
 #define VIEW_JSON_MAX 2048 /* bytes of one sample's "data: {...}\n\n" */
+#define VIEW_STAGED 1024   /* samples the publisher holds while a reader has the lock; then it waits */
 
 /* One sample: the CSV row's values (the same numbers, the same units). */
 typedef struct {
@@ -36,6 +39,9 @@ typedef struct {
     uint64_t path_stride;
     int ended;                     /* no more samples will come */
     int waiting;                   /* readers waiting on changed: a publish wakes them only then */
+    /* the publisher's own: samples not yet in the ring (it did not get the lock at once) */
+    view_sample staged[VIEW_STAGED];
+    size_t staged_count;
 } view_feed;
 
 /* Returns 0, or -1 when the lock cannot be made. */
@@ -48,7 +54,11 @@ void view_sample_of(view_sample *s, double t, const omni_outputs *out, int wheel
 /* Adds a sample and wakes the readers. */
 void view_feed_publish(view_feed *f, const view_sample *s);
 
-/* No more samples: the readers send what is left and end. */
+/* What is staged into the ring, waiting for the lock if need be: for a loop about to idle (a
+ * lockstep run between Syncs), so that a paused run's last samples reach the readers. */
+void view_feed_flush(view_feed *f);
+
+/* No more samples (what is staged goes into the ring): the readers send what is left and end. */
 void view_feed_end(view_feed *f);
 
 /* The sample as a server-sent event, "data: {JSON}\n\n", into buf (VIEW_JSON_MAX bytes);
