@@ -145,7 +145,7 @@ static size_t count_entries(const char *path)
 }
 
 /* The whole file, NUL-terminated; *size its length. */
-static char *read_all(const char *path, size_t *size)
+static char *file_bytes(const char *path, size_t *size)
 {
     FILE *file = fopen(path, "rb");
     ck_assert_ptr_nonnull(file);
@@ -319,7 +319,7 @@ START_TEST(csv_writer_and_reader_agree)
 
     path_in(csv_path, sizeof csv_path, "agree.csv");
     size_t size;
-    char *text = read_all(csv_path, &size);
+    char *text = file_bytes(csv_path, &size);
     const char *header = "t,x,y,heading,vx,vy,omega,w1,w1_set,slip1,force1,normal1,current1,voltage1,"
                          "w2,w2_set,slip2,force2,normal2,current2,voltage2,";
     ck_assert_msg(strncmp(text, header, strlen(header)) == 0, "%.120s", text);
@@ -508,7 +508,7 @@ START_TEST(figure_is_a_png_of_the_expected_size)
     free(figure.rgb);
 
     size_t size;
-    char *script = read_all(gp, &size);
+    char *script = file_bytes(gp, &size);
     ck_assert_msg(strstr(script, "datafile = 'run.csv'") != NULL, "the script reads run.csv by a relative path");
     ck_assert_ptr_nonnull(strstr(script, "pngcairo"));
     ck_assert_ptr_nonnull(strstr(script, "wheels = 3"));
@@ -533,7 +533,7 @@ START_TEST(figure_of_a_csv_with_a_byte_order_mark)
     snprintf(bom, sizeof bom, "%s/run.csv", bom_dir);
     write_run_csv(plain, 3, 401, 0.005, ROUTE_ARC);
     size_t size;
-    char *text = read_all(plain, &size);
+    char *text = file_bytes(plain, &size);
     FILE *file = fopen(bom, "wb");
     ck_assert_ptr_nonnull(file);
     fputs("\xef\xbb\xbf", file);
@@ -544,15 +544,15 @@ START_TEST(figure_of_a_csv_with_a_byte_order_mark)
     ck_assert_msg(plot_figure_file(bom, bom_dir, "run", err, sizeof err) == PLOT_OK, "%s", err);
     char path[1200];
     snprintf(path, sizeof path, "%s/run.gp", bom_dir);
-    char *script = read_all(path, &size);
+    char *script = file_bytes(path, &size);
     ck_assert_ptr_null(strstr(script, "using 't'"));
     ck_assert_ptr_nonnull(strstr(script, "using 1:'vx'"));
     free(script);
     size_t plain_size, bom_size;
     snprintf(path, sizeof path, "%s/run.png", plain_dir);
-    char *plain_png = read_all(path, &plain_size);
+    char *plain_png = file_bytes(path, &plain_size);
     snprintf(path, sizeof path, "%s/run.png", bom_dir);
-    char *bom_png = read_all(path, &bom_size);
+    char *bom_png = file_bytes(path, &bom_size);
     ck_assert_msg(plain_size == bom_size && memcmp(plain_png, bom_png, plain_size) == 0,
                   "the figure of the CSV with a byte-order mark differs from the one without");
     free(plain_png);
@@ -590,7 +590,7 @@ START_TEST(figure_reads_a_csv_elsewhere_relatively)
     write_run_csv(csv, 3, 201, 0.05, ROUTE_ARC);
     ck_assert_msg(plot_figure_file(csv, out, "it's", err, sizeof err) == PLOT_OK, "%s", err);
     size_t size;
-    char *script = read_all(gp, &size);
+    char *script = file_bytes(gp, &size);
     ck_assert_msg(strstr(script, "datafile = '../data/it''s.csv'") != NULL, "%s", script);
     free(script);
 
@@ -769,9 +769,9 @@ START_TEST(pictures_from_one_load)
     plot_csv_free(&csv);
     path_in(png, sizeof png, "once-field.png");
     size_t first_size, second_size;
-    char *first = read_all(png, &first_size);
+    char *first = file_bytes(png, &first_size);
     ck_assert_msg(plot_field_file(csv_path, temp_dir, "once", NULL, err, sizeof err) == PLOT_OK, "%s", err);
-    char *second = read_all(png, &second_size);
+    char *second = file_bytes(png, &second_size);
     ck_assert_uint_eq(first_size, second_size);
     ck_assert_msg(memcmp(first, second, first_size) == 0, "the two field views differ");
     free(first);
@@ -789,9 +789,9 @@ START_TEST(field_is_deterministic)
     write_run_csv(csv, 3, 2001, 0.005, ROUTE_ARC);
     ck_assert_msg(plot_field_file(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
     size_t first_size, second_size;
-    char *first = read_all(png, &first_size);
+    char *first = file_bytes(png, &first_size);
     ck_assert_msg(plot_field_file(csv, temp_dir, "same", NULL, err, sizeof err) == PLOT_OK, "%s", err);
-    char *second = read_all(png, &second_size);
+    char *second = file_bytes(png, &second_size);
     ck_assert_uint_eq(first_size, second_size);
     ck_assert_msg(memcmp(first, second, first_size) == 0, "two renders differ");
     free(first);

@@ -128,40 +128,6 @@ static int parse_args(fit_args *a, int argc, char **argv)
     return -1;
 }
 
-/* The whole scenario file, read once. */
-static int read_text(const char *path, char **text, size_t *size)
-{
-    FILE *file = fopen(path, "rb");
-    if (file == NULL)
-        return fail(EXIT_BAD_INPUT, "%s: cannot open: %s", path, strerror(errno));
-    size_t capacity = 4096, used = 0;
-    char *buf = malloc(capacity);
-    for (;;) {
-        if (buf == NULL)
-            break;
-        used += fread(buf + used, 1, capacity - used, file);
-        if (used < capacity)
-            break;
-        char *grown = capacity < ((size_t)1 << 26) ? realloc(buf, 2 * capacity) : NULL;
-        if (grown == NULL) {
-            free(buf);
-            buf = NULL;
-            break;
-        }
-        buf = grown;
-        capacity *= 2;
-    }
-    int bad = ferror(file);
-    fclose(file);
-    if (buf == NULL || bad) {
-        free(buf);
-        return fail(EXIT_BAD_INPUT, "%s: cannot read it (or it is larger than 64 MiB)", path);
-    }
-    *text = buf;
-    *size = used;
-    return 0;
-}
-
 /* The table's entry of a --free key (SECTION.KEY, or wheel.N.KEY with *wheel = N - 1). */
 static const omni_param_info *free_key_info(const char *key, int *wheel)
 {
@@ -318,8 +284,9 @@ static int write_outputs(const fit_problem *pb, const fit_result *res, const sce
 static int fit_main(fit_problem *pb, scenario *sc, const fit_args *a)
 {
     char err[FIT_ERR_MAX + CLI_PATH_MAX];
-    if (read_text(a->path, &pb->scenario_text, &pb->scenario_size) != 0)
-        return EXIT_BAD_INPUT;
+    pb->scenario_text = read_whole(a->path, (size_t)1 << 26, &pb->scenario_size);
+    if (pb->scenario_text == NULL)
+        return fail(EXIT_BAD_INPUT, "%s: cannot read: %s", a->path, strerror(errno));
     pb->scenario_path = a->path;
     if (scenario_load_text(sc, a->path, pb->scenario_text, pb->scenario_size, a->sets, a->set_count, err,
                            sizeof err) != 0)

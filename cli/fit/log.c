@@ -11,6 +11,7 @@
 
 #include "csv/csv_read.h"
 #include "util/message.h"
+#include "util/parse.h"
 
 #define STEP_TOLERANCE 1e-9 /* s: a time within this of a step is that step's (as the schedule's) */
 
@@ -278,17 +279,6 @@ done:
 
 /* ---- candump logs ------------------------------------------------------------ */
 
-static int hex_value(char c)
-{
-    if (c >= '0' && c <= '9')
-        return c - '0';
-    if (c >= 'a' && c <= 'f')
-        return c - 'a' + 10;
-    if (c >= 'A' && c <= 'F')
-        return c - 'A' + 10;
-    return -1;
-}
-
 /* "(SECONDS.MICROSECONDS) IFACE ID#DATA" (or ID#R, ID#R8 for a remote frame), as candump -l
  * and serve --log write it. Returns 0, or -1 with the reason in why. */
 static int parse_candump_line(const char *line, double *stamp, omni_can_frame *f, const char **why)
@@ -324,8 +314,8 @@ static int parse_candump_line(const char *line, double *stamp, omni_can_frame *f
         p++;
     uint32_t id = 0;
     int id_digits = 0;
-    for (; hex_value(*p) >= 0 && id_digits < 9; p++, id_digits++)
-        id = id * 16u + (uint32_t)hex_value(*p);
+    for (; hex_digit(*p) >= 0 && id_digits < 9; p++, id_digits++)
+        id = id * 16u + (uint32_t)hex_digit(*p);
     if (*p != '#' || (id_digits != 3 && id_digits != 8) || (id_digits == 3 && id > 0x7FFu) || id > 0x1FFFFFFFu) {
         *why = "expected an identifier of 3 or 8 hex digits and '#'";
         return -1;
@@ -343,12 +333,12 @@ static int parse_candump_line(const char *line, double *stamp, omni_can_frame *f
         if (*p >= '0' && *p <= '8')
             f->dlc = (uint8_t)(*p++ - '0');
     } else {
-        while (hex_value(p[0]) >= 0 && hex_value(p[1]) >= 0) {
+        while (hex_digit(p[0]) >= 0 && hex_digit(p[1]) >= 0) {
             if (f->dlc == 8) {
                 *why = "more than 8 data bytes";
                 return -1;
             }
-            f->data[f->dlc++] = (uint8_t)(hex_value(p[0]) * 16 + hex_value(p[1]));
+            f->data[f->dlc++] = (uint8_t)(hex_digit(p[0]) * 16 + hex_digit(p[1]));
             p += 2;
         }
     }

@@ -21,21 +21,6 @@ typedef struct {
     char why[FIT_ERR_MAX];
 } reply_head;
 
-static int read_full(int fd, void *buf, size_t size)
-{
-    char *p = buf;
-    while (size > 0) {
-        ssize_t got = read(fd, p, size);
-        if (got < 0 && errno == EINTR)
-            continue;
-        if (got <= 0)
-            return -1;
-        p += got;
-        size -= (size_t)got;
-    }
-    return 0;
-}
-
 static void worker_loop(const fit_pool *pool, int in, int out)
 {
     const size_t n = pool->n, m = pool->m;
@@ -44,7 +29,7 @@ static void worker_loop(const fit_pool *pool, int in, int out)
     char *request = malloc(request_size), *reply = malloc(reply_size);
     if (request == NULL || reply == NULL)
         _exit(3);
-    while (read_full(in, request, request_size) == 0) {
+    while (read_all(in, request, request_size) == 0) {
         reply_head head;
         memset(&head, 0, sizeof head);
         memcpy(&head.index, request, sizeof head.index);
@@ -152,8 +137,8 @@ int fit_pool_eval(fit_pool *pool, size_t count, const double *points, double *re
                 continue;
             const int w = which[j];
             reply_head head;
-            if (read_full(pool->from[w], &head, sizeof head) != 0 || head.index >= count ||
-                read_full(pool->from[w], results + (size_t)head.index * m, m * sizeof(double)) != 0) {
+            if (read_all(pool->from[w], &head, sizeof head) != 0 || head.index >= count ||
+                read_all(pool->from[w], results + (size_t)head.index * m, m * sizeof(double)) != 0) {
                 set_error(err, err_size, "a worker died (process %ld)", (long)pool->pid[w]);
                 return -1;
             }

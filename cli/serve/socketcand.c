@@ -5,16 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static int hexval(char ch)
-{
-    if (ch >= '0' && ch <= '9')
-        return ch - '0';
-    if (ch >= 'a' && ch <= 'f')
-        return ch - 'a' + 10;
-    if (ch >= 'A' && ch <= 'F')
-        return ch - 'A' + 10;
-    return -1;
-}
+#include "util/parse.h"
 
 /* Parses 1..maxdigits hex digits; -1 if not that. */
 static long parse_hex(const char *s, size_t maxdigits)
@@ -24,7 +15,7 @@ static long parse_hex(const char *s, size_t maxdigits)
         return -1;
     long v = 0;
     for (size_t i = 0; i < len; i++) {
-        int d = hexval(s[i]);
+        int d = hex_digit(s[i]);
         if (d < 0)
             return -1;
         v = v * 16 + d;

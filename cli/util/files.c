@@ -146,6 +146,57 @@ int write_all(int fd, const void *data, size_t size)
     return 0;
 }
 
+int read_all(int fd, void *data, size_t size)
+{
+    char *p = data;
+    while (size > 0) {
+        ssize_t n = read(fd, p, size);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            return -1;
+        p += n;
+        size -= (size_t)n;
+    }
+    return 0;
+}
+
+char *read_whole(const char *path, size_t max, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL)
+        return NULL;
+    size_t capacity = 4096, used = 0;
+    char *buf = malloc(capacity + 1);
+    while (buf != NULL) {
+        used += fread(buf + used, 1, capacity - used, f);
+        if (used < capacity || capacity >= max)
+            break;
+        char *grown = realloc(buf, 2 * capacity + 1);
+        if (grown == NULL) {
+            free(buf);
+            buf = NULL;
+            break;
+        }
+        buf = grown;
+        capacity *= 2;
+    }
+    int saved = ferror(f) ? EIO : ENOMEM;
+    if (buf != NULL && (ferror(f) || (used == capacity && capacity >= max && fgetc(f) != EOF))) {
+        saved = ferror(f) ? EIO : EFBIG;
+        free(buf);
+        buf = NULL;
+    }
+    fclose(f);
+    if (buf == NULL) {
+        errno = saved;
+        return NULL;
+    }
+    buf[used] = '\0';
+    *size = used;
+    return buf;
+}
+
 /* ---- the temporary files alive, removed on a fatal signal -------------------------------- */
 
 /* Each slot: a temporary path of process owner, valid while used is 1. A slot is filled

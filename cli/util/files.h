@@ -34,6 +34,14 @@ int path_relative(const char *dir, const char *file, char *out, size_t out_size)
  * Returns 0, or -1 with errno set. */
 int write_all(int fd, const void *data, size_t size);
 
+/* Reads exactly size bytes from fd (a pipe), retrying after a signal. Returns 0, or -1 at
+ * the end of the input or on an error. */
+int read_all(int fd, void *data, size_t size);
+
+/* The whole of the file at path, malloc'ed (a NUL after its size bytes), at most max bytes.
+ * Returns it, or NULL with errno set (EFBIG when it is larger). */
+char *read_whole(const char *path, size_t max, size_t *size);
+
 /* Creates a new, empty temporary file beside final_path, with the permissions
  * a plain new file would get. Returns an open descriptor and its name in
  * temp_path, or -1 with errno set. For outputs that a child process writes. */

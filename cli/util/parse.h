@@ -11,4 +11,16 @@ int parse_real(const char *text, double *out);
 /* A decimal integer in [lo, hi]. Returns 0, or -1 (and *out unchanged). */
 int parse_long(const char *text, long lo, long hi, long *out);
 
+/* The value of a hex digit, or -1. */
+static inline int hex_digit(char c)
+{
+    if (c >= '0' && c <= '9')
+        return c - '0';
+    if (c >= 'a' && c <= 'f')
+        return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F')
+        return c - 'A' + 10;
+    return -1;
+}
+
 #endif

@@ -42,28 +42,6 @@ static void on_signal(int sig)
     stopped = sig;
 }
 
-/* The file's bytes (the page fetches them as they are). */
-static char *read_bytes(const char *path, size_t *size)
-{
-    size_t length = 0;
-    FILE *f = fopen(path, "rb");
-    if (f == NULL)
-        return NULL;
-    char *buf = NULL;
-    if (fseek(f, 0, SEEK_END) == 0) {
-        long end = ftell(f);
-        if (end >= 0 && fseek(f, 0, SEEK_SET) == 0 && (buf = malloc((size_t)end + 1)) != NULL)
-            length = fread(buf, 1, (size_t)end, f);
-        if (buf != NULL && length != (size_t)end) {
-            free(buf);
-            buf = NULL;
-        }
-    }
-    fclose(f);
-    *size = length;
-    return buf;
-}
-
 int cmd_view(int argc, char **argv)
 {
     option_reader r;
@@ -100,7 +78,7 @@ int cmd_view(int argc, char **argv)
                                 plot_slip_scale(&csv.table, &csv.layout));
     plot_csv_free(&csv);
     size_t size = 0;
-    char *bytes = read_bytes(csv_path, &size);
+    char *bytes = read_whole(csv_path, (size_t)1 << 30, &size); /* the page fetches it as it is */
     if (info == NULL || bytes == NULL) {
         free(info), free(bytes);
         return fail(EXIT_BAD_INPUT, "%s: %s", csv_path, bytes == NULL ? strerror(errno) : "out of memory");
