@@ -44,7 +44,7 @@ HARDEN_LDFLAGS_yes := -pie -Wl,-z,relro,-z,now
 CPPFLAGS_ALL += $(HARDEN_CPPFLAGS_$(HARDEN))
 # -ffp-contract=off: no fused multiply-adds, so that every build and every
 # instantiation of a kernel rounds the same way (bit-identical runs).
-CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
+CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -fopenmp-simd -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(HARDEN_LDFLAGS_$(HARDEN)) $(SANITIZE) $(LDFLAGS)
 
 PKGS_CLI := inih libpng cminpack
@@ -55,7 +55,7 @@ CLI_SRC := $(sort $(shell find cli -name '*.c'))
 CLI_MAIN := cli/main.c
 CLI_CORE := $(filter-out $(CLI_MAIN),$(CLI_SRC))
 TEST_SRC := $(wildcard tests/*.c) $(wildcard tests/harness/*.c)
-BENCH_SRC := $(wildcard bench/*.c)
+BENCH_SRC := bench/bench_model.c
 
 LIB_OBJ := $(LIB_SRC:%.c=$(BUILD)/%.o)
 # The live view's page is compiled in (cli/view/page.html as view_page[], scripts/embed.py).
@@ -69,6 +69,8 @@ CLI := $(BUILD)/omnisim
 CLI_LIBS = $(shell pkg-config --libs $(PKGS_CLI)) -pthread -ldl -lm
 TEST_RUNNER := $(BUILD)/tests/run-tests
 BENCH := $(BUILD)/bench/omnisim-bench
+# The sweep's yardstick: a bare fixed-step RK4 loop over the same equations (bench/rk4_yardstick.c).
+YARDSTICK := $(BUILD)/bench/omnisim-rk4-yardstick
 
 .PHONY: all test test-unit test-sanitize test-float float-build test-fixed fixed-build test-sanitize-fixed bench \
         install uninstall clean deps
@@ -132,6 +134,10 @@ $(TEST_RUNNER): $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) $(shell pkg-config --libs $(PKGS_TEST)) -o $@
 
 $(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
+
+$(YARDSTICK): $(BUILD)/bench/rk4_yardstick.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
@@ -346,7 +352,7 @@ MCU_OPT_m4f := -O2
 MCU_OPT_m0plus := -Os
 MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
-MCU_CFLAGS := $(WARN) -fno-math-errno -ffp-contract=off -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
+MCU_CFLAGS := $(WARN) -fno-math-errno -ffp-contract=off -fopenmp-simd -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 
 define MCU_RULES
@@ -412,8 +418,8 @@ bench: bench-fmu
 
 # `omnisim sweep` throughput: runs per second on one job and on two (bench/sweep.sh).
 .PHONY: bench-sweep
-bench-sweep: $(CLI)
-	bench/sweep.sh $(abspath $(CLI)) scenarios/paper_fig5.ini
+bench-sweep: $(CLI) $(YARDSTICK)
+	YARDSTICK=$(abspath $(YARDSTICK)) bench/sweep.sh $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-sweep
 
 .PHONY: bench-fit

@@ -29,7 +29,7 @@ static double now(void)
 }
 
 typedef struct {
-    double pose[3], vel[3];
+    double pose[3], vel[3], wheel[OMNI_MAX_WHEELS];
 } sample;
 
 /* Runs the scenario with the given integrator and step; stores a sample every
@@ -63,6 +63,8 @@ static long simulate(const scenario *sc, int integrator, double dt, long every, 
                 o->pose[j] = omni_to_double(s.pose[j]);
                 o->vel[j] = omni_to_double(s.vel[j]);
             }
+            for (int i = 0; i < OMNI_MAX_WHEELS; i++)
+                o->wheel[i] = i < m.n ? omni_to_double(s.wheel[i]) : 0.0;
         }
         if (k == steps)
             return steps;
@@ -149,8 +151,15 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
     }
     double worst_pos = 0, worst_head = 0, conv = 0;
     double worst_vel[2] = {0, 0}, worst_vel_t[2] = {0, 0}; /* linear (vx or vy, m/s); omega (rad/s) */
-    int worst_lin_j = 0;
+    int worst_lin_j = 0, worst_wheel_i = 0;
+    double worst_wheel = 0, worst_wheel_t = 0; /* rad/s */
     for (long k = 0; k < rows; k++) {
+        for (int i = 0; i < OMNI_MAX_WHEELS; i++)
+            if (fabs(def[k].wheel[i] - ref[k].wheel[i]) > worst_wheel) {
+                worst_wheel = fabs(def[k].wheel[i] - ref[k].wheel[i]);
+                worst_wheel_t = (double)k * dt;
+                worst_wheel_i = i;
+            }
         worst_pos = fmax(worst_pos, hypot(def[k].pose[0] - ref[k].pose[0], def[k].pose[1] - ref[k].pose[1]));
         worst_head = fmax(worst_head, fabs(def[k].pose[2] - ref[k].pose[2]));
         for (int j = 0; j < 3; j++) {
@@ -175,10 +184,12 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
     printf("  worst over the run: position %.3g m, heading %.3g rad, velocity %.3g m/s (%s at t = %.3f s), "
            "omega %.3g rad/s (at t = %.3f s)\n",
            worst_pos, worst_head, worst_vel[0], names[worst_lin_j], worst_vel_t[0], worst_vel[1], worst_vel_t[1]);
+    printf("  worst wheel speed %.3g rad/s (wheel %d at t = %.3f s)\n", worst_wheel, worst_wheel_i + 1, worst_wheel_t);
     free(ref);
     free(fine);
     free(def);
-    return worst_pos <= 1e-3 && worst_head <= 1e-3 && worst_vel[0] <= 1e-3 && worst_vel[1] <= 1e-3;
+    return worst_pos <= 1e-3 && worst_head <= 1e-3 && worst_vel[0] <= 1e-3 && worst_vel[1] <= 1e-3 &&
+           worst_wheel <= 2e-2;
 }
 
 int main(int argc, char **argv)

@@ -2,6 +2,8 @@
 /* Reset, the discrete controller tick, the step, and the observed signals. */
 #include <omnisim/model.h>
 
+#include <string.h>
+
 #include "contact.h"
 #include "integrate.h"
 
@@ -376,4 +378,181 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
         omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
     }
     fill_outputs(m, s, &aux, out, m->n);
+}
+
+/* ---- the batch (omnisim/batch.h) ------------------------------------------------ */
+
+/* The models whose step the batch's kernel takes: the shape it is written
+ * for (integrate.c), in floating point (the fixed-point step saturates, and
+ * gains nothing from lanes). */
+static int batch_shape(const omni_model *m)
+{
+    const omni_params *p = &m->p;
+    return !OMNI_SATURATING && m->n == 3 && !(p->inductance > OMNI_R(0.0)) &&
+           p->friction_model == OMNI_FRICTION_ATAN && p->integrator == OMNI_INTEGRATOR_DEFAULT &&
+           p->load_mode != OMNI_LOAD_DYNAMIC && !(p->current_limit > OMNI_R(0.0));
+}
+
+int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
+{
+    static const omni_batch zero;
+    if (count < 1 || count > OMNI_BATCH_LANES)
+        return OMNI_ERR_PARAM;
+    *b = zero;
+    b->count = count;
+    int together = 0;
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        /* lanes beyond count get lane 0's constants: finite numbers to compute on */
+        const omni_model *m = models[l < count ? l : 0];
+        const omni_params *p = &m->p;
+        b->model[l] = l < count ? m : NULL;
+        if (l < count && batch_shape(m)) {
+            b->together |= 1u << l;
+            together++;
+        }
+        for (int i = 0; i < 3; i++) {
+            const omni_wheel_derived *d = &m->wd[i];
+            for (int a = 0; a < 3; a++)
+                b->dir[i][a][l] = d->dir[a];
+            b->roll[i][0][l] = d->roll[0];
+            b->roll[i][1][l] = d->roll[1];
+            b->radius[i][l] = p->wheel[i].radius;
+            b->fric_c[i][l] = d->fric_c;
+            b->slipping_mu[i][l] = d->slipping_mu;
+            b->dw_di[i][l] = d->dw_di;
+            b->dw_df[i][l] = d->dw_df;
+            b->dw_dw[i][l] = d->dw_dw;
+            b->damping[i][l] = p->wheel[i].damping;
+            b->normal[i][l] = m->load_static[i];
+        }
+        b->friction_k[l] = p->friction_k;
+        b->roller_damping[l] = p->roller_damping;
+        b->resistance[l] = p->resistance;
+        b->inv_resistance[l] = m->inv_resistance;
+        b->supply[l] = p->supply;
+        b->emf_k[l] = m->emf_per_wheel;
+        b->gear_ratio[l] = p->gear_ratio;
+        b->gear_loss[l] = m->gear_loss_per_amp_speed;
+        b->inv_mass[l] = m->inv_mass;
+        b->inv_inertia[l] = m->inv_inertia;
+        b->knee_slip[l] = m->knee_slip;
+        b->dt[l] = p->dt;
+    }
+    return together;
+}
+
+#if !OMNI_SATURATING
+/* fill_outputs for lane l of the batch's signals, field by field (the
+ * scalar one's struct copy of zeros costs as much as the rest). */
+static void lane_outputs(const omni_model *m, const omni_state *s, const omni_lane_eval *f, int l, omni_outputs *out)
+{
+    out->t = omni_time(m, s);
+    for (int k = 0; k < 3; k++) {
+        out->pose[k] = s->pose[k];
+        out->vel[k] = s->vel[k];
+        out->accel[k] = f->accel[k][l];
+    }
+    const omni_real inv_gear = m->inv_gear_ratio;
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
+        const int on = i < 3;
+        out->wheel[i] = on ? s->wheel[i] : OMNI_R(0.0);
+        out->slip[i] = on ? f->slip[i % 3][l] : OMNI_R(0.0);
+        out->mu[i] = on ? f->mu[i % 3][l] : OMNI_R(0.0);
+        out->force[i] = on ? f->force[i % 3][l] : OMNI_R(0.0);
+        out->roller_force[i] = on ? f->roller[i % 3][l] : OMNI_R(0.0);
+        out->normal[i] = on ? m->load_static[i] : OMNI_R(0.0);
+        out->current[i] = on ? f->current[i % 3][l] : OMNI_R(0.0);
+        out->voltage[i] = on ? f->voltage[i % 3][l] : OMNI_R(0.0);
+        out->torque[i] = on ? OMNI_MUL(m->p.kt, f->current[i % 3][l]) : OMNI_R(0.0);
+        out->wheel_set[i] = on ? OMNI_MUL(s->motor_set[i], inv_gear) : OMNI_R(0.0);
+        out->wheel_meas[i] = on ? OMNI_MUL(s->motor_meas[i], inv_gear) : OMNI_R(0.0);
+    }
+    out->power = f->power[l];
+    out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | f->flags[l];
+}
+#endif
+
+/* The inputs the batch's kernel takes: finite, every wheel driven in speed mode. */
+static int batch_inputs(const omni_model *m, const omni_inputs *in)
+{
+    int speed = in->enabled;
+    for (int i = 0; i < 3; i++)
+        speed &= omni_drive_of(in, i) == OMNI_DRIVE_SPEED;
+    return speed && inputs_finite(m, in);
+}
+
+void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
+                                 omni_outputs *out, int *rc, unsigned active)
+{
+    unsigned lanes = 0u;
+    for (int l = 0; l < b->count; l++) {
+        if (!(active & (1u << l)))
+            continue;
+        if ((b->together & (1u << l)) && batch_inputs(b->model[l], in[l]))
+            lanes |= 1u << l;
+        else
+            rc[l] = omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
+    }
+    if (lanes == 0u)
+        return;
+#if !OMNI_SATURATING
+
+    omni_lanes y[LANE_ROWS], u[3], ext[3], hc, hs;
+    omni_lane_eval first;
+    int substeps[OMNI_BATCH_LANES];
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        if (!(lanes & (1u << l))) { /* an idle lane: finite numbers to compute on */
+            for (int k = 0; k < LANE_ROWS; k++)
+                y[k][l] = OMNI_R(0.0);
+            for (int k = 0; k < 3; k++)
+                u[k][l] = ext[k][l] = OMNI_R(0.0);
+            hc[l] = OMNI_R(1.0);
+            hs[l] = OMNI_R(0.0);
+            continue;
+        }
+        const omni_state *st = s[l];
+        omni_real y_l[LANE_ROWS];
+        pack(st, y_l, 3);
+        for (int k = 0; k < LANE_ROWS; k++)
+            y[k][l] = y_l[k];
+        for (int i = 0; i < 3; i++)
+            u[i][l] = st->voltage_cmd[i];
+        ext[0][l] = in[l]->force[0];
+        ext[1][l] = in[l]->force[1];
+        ext[2][l] = in[l]->torque;
+        const omni_heading_trig t = omni_state_trig(st);
+        hc[l] = t.c;
+        hs[l] = t.s;
+    }
+    omni_integrate_ros2_lanes(b, y, u, ext, in, s, lanes, &first, hc, hs, substeps);
+    /* Back to each lane's own y: a row at a time (a whole row read at once
+     * after the kernel's stores of whole rows, not a lane's element). */
+    omni_real y_of[OMNI_BATCH_LANES][Y_MAX];
+    for (int k = 0; k < LANE_ROWS; k++) {
+        omni_lanes row;
+        memcpy(row, y[k], sizeof row);
+        for (int l = 0; l < OMNI_BATCH_LANES; l++)
+            y_of[l][k] = row[l];
+    }
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        if (!(lanes & (1u << l)))
+            continue;
+        const omni_model *m = b->model[l];
+        omni_state *st = s[l];
+        st->substeps += (uint64_t)substeps[l];
+        if (out != NULL)
+            lane_outputs(m, st, &first, l, &out[l]);
+        const omni_real *y_l = y_of[l];
+        if (!sane(y_l, 3)) {
+            rc[l] = OMNI_ERR_DIVERGED;
+            continue;
+        }
+        unpack(m, st, y_l, 3);
+        st->trig.heading = y_l[Y_POSE + 2];
+        st->trig.c = hc[l];
+        st->trig.s = hs[l];
+        st->step++;
+        rc[l] = OMNI_OK;
+    }
+#endif
 }

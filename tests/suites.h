@@ -25,6 +25,7 @@
     X(fixed)                   \
     X(q32)                     \
     X(integrate)               \
+    X(batch)                   \
     X(validation)              \
     X(metrics)                 \
     X(scenario)                \

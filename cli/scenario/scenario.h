@@ -103,6 +103,13 @@ uint64_t scenario_output_every(const scenario *sc, const omni_model *m);
  * (r->last) no step is taken and r->s is the state at t. */
 int scenario_run_sample(scenario_run *r, omni_outputs *out);
 
+/* The first half of scenario_run_sample, for a caller that takes the step
+ * itself (several runs in one omni_batch): the next sample's time and inputs
+ * and the controller tick. Returns OMNI_OK, or OMNI_ERR_INPUT as
+ * scenario_run_sample does. Then, as scenario_run_sample: after the final
+ * sample (r->last) omni_observe, otherwise the step with its signals. */
+int scenario_run_tick(scenario_run *r);
+
 /* Writes every resolved parameter with its unit, one "section.key = value unit" a line. */
 void scenario_print(const scenario *sc, FILE *stream);
 

@@ -145,7 +145,7 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
     r->next_event = -(double)INFINITY;
 }
 
-int scenario_run_sample(scenario_run *r, omni_outputs *out)
+int scenario_run_tick(scenario_run *r)
 {
     r->k = r->next++;
     r->t = (double)r->k * r->dt;
@@ -154,7 +154,13 @@ int scenario_run_sample(scenario_run *r, omni_outputs *out)
         scenario_inputs_at(r->sc, r->t, &r->in);
         r->next_event = scenario_next_event(r->sc, r->t);
     }
-    if (omni_control(r->m, &r->s, &r->in) != OMNI_OK) /* the loader admits finite numbers only */
+    /* (the loader admits finite numbers only) */
+    return omni_control(r->m, &r->s, &r->in) != OMNI_OK ? OMNI_ERR_INPUT : OMNI_OK;
+}
+
+int scenario_run_sample(scenario_run *r, omni_outputs *out)
+{
+    if (scenario_run_tick(r) != OMNI_OK)
         return OMNI_ERR_INPUT;
     if (r->last) {
         omni_observe(r->m, &r->s, &r->in, out);

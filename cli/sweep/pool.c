@@ -23,12 +23,16 @@
 #include "util/message.h"
 #include "util/status.h"
 
+/* Runs in flight per worker: a batch to work on and one queued behind it. */
+#define IN_FLIGHT (2 * POINTS_AT_ONCE)
+
 typedef struct {
     pid_t pid;     /* 0: none (not started, or reaped) */
     int task_fd;   /* parent writes "RUN\n"; -1 once closed */
     int result_fd; /* worker writes "RUN\tROW\n" */
-    long inflight[2];
+    long inflight[IN_FLIGHT]; /* oldest first: the rows come back in this order */
     int inflight_count;
+    int solo; /* runs one point at a time (after a worker died with several in flight) */
     char buf[2 * SWEEP_ROW_MAX + 64];
     size_t used;
 } worker;
@@ -73,22 +77,38 @@ static int read_task(int fd, char *in, size_t in_size, size_t *have, long *run)
     }
 }
 
-static void worker_main(const study *st, int task_fd, int result_fd)
+/* Whether the task pipe has more to read right now. */
+static int task_waiting(int fd)
+{
+    struct pollfd pfd = {fd, POLLIN, 0};
+    return poll(&pfd, 1, 0) > 0 && (pfd.revents & POLLIN);
+}
+
+static void worker_main(const study *st, int task_fd, int result_fd, int solo)
 {
     point_runner w;
     if (point_runner_init(&w, st) != 0)
         _exit(3);
-    char in[64];
+    char in[32 * IN_FLIGHT];
     size_t have = 0;
-    long run;
+    long runs[POINTS_AT_ONCE];
+    static char rows[POINTS_AT_ONCE][SWEEP_ROW_MAX];
     static char msg[SWEEP_ROW_MAX + 64];
-    while (read_task(task_fd, in, sizeof in, &have, &run) == 0) {
-        int len = snprintf(msg, sizeof msg, "%ld\t", run);
-        run_point(st, &w, run, msg + len, sizeof msg - (size_t)len - 1);
-        size_t total = strlen(msg);
-        msg[total++] = '\n';
-        if (write_all(result_fd, msg, total) != 0)
-            break;
+    const int most = solo ? 1 : POINTS_AT_ONCE;
+    while (read_task(task_fd, in, sizeof in, &have, &runs[0]) == 0) {
+        /* the runs already sent join the first: a batch (the results do not depend on it) */
+        int count = 1;
+        while (count < most && (memchr(in, '\n', have) != NULL || task_waiting(task_fd)) &&
+               read_task(task_fd, in, sizeof in, &have, &runs[count]) == 0)
+            count++;
+        run_points(st, &w, runs, count, &rows[0][0], sizeof rows[0]);
+        for (int p = 0; p < count; p++) {
+            int len = snprintf(msg, sizeof msg, "%ld\t%s\n", runs[p], rows[p]);
+            if (len < 0 || (size_t)len >= sizeof msg || write_all(result_fd, msg, (size_t)len) != 0) {
+                point_runner_free(&w);
+                _exit(0);
+            }
+        }
     }
     point_runner_free(&w);
     _exit(0);
@@ -125,7 +145,7 @@ static int spawn(pool *p, int index)
         close(task[1]);
         close(result[0]);
         signal(SIGPIPE, SIG_DFL);
-        worker_main(p->st, task[0], result[1]);
+        worker_main(p->st, task[0], result[1], p->ws[index].solo);
     }
     close(task[0]);
     close(result[1]);
@@ -152,11 +172,11 @@ static int send_task(worker *w, long run)
 static void feed(pool *p, worker *w, int count)
 {
     for (int q = 0; q < count && p->next < p->todo; q++)
-        if (send_task(w, p->queue[p->next]) == 0)
+        if (w->inflight_count < (w->solo ? 2 : IN_FLIGHT) && send_task(w, p->queue[p->next]) == 0)
             p->next++;
 }
 
-/* Every worker started, and two runs in flight per worker (one to work on, one queued),
+/* Every worker started, and IN_FLIGHT runs per worker (a batch to work on, one queued),
  * dealt round the workers. */
 static void start_workers(pool *p)
 {
@@ -167,7 +187,7 @@ static void start_workers(pool *p)
             break;
         }
     }
-    for (int q = 0; q < 2; q++)
+    for (int q = 0; q < IN_FLIGHT; q++)
         for (int k = 0; k < p->jobs; k++)
             if (p->ws[k].pid > 0)
                 feed(p, &p->ws[k], 1);
@@ -193,7 +213,7 @@ static void take_rows(pool *p, worker *w)
                 p->journal_failed = 1;
             }
             p->done++;
-            w->inflight[0] = w->inflight[1];
+            memmove(&w->inflight[0], &w->inflight[1], (size_t)(w->inflight_count - 1) * sizeof w->inflight[0]);
             w->inflight_count--;
             feed(p, w, 1);
         }
@@ -203,8 +223,10 @@ static void take_rows(pool *p, worker *w)
     }
 }
 
-/* Worker k is gone: reaped; a run it died in is a row with that error, the run queued
- * behind it is handed out again, and while runs remain a new worker takes its place. */
+/* Worker k is gone: reaped. Alone in a run, the run it died in is a row with that
+ * error; with several runs in flight (a batch) the culprit is not known: they are handed
+ * out again and its replacement runs one point at a time, so that a run that kills the
+ * worker again is found. While runs remain a new worker takes its place. */
 static void reap(pool *p, int k)
 {
     worker *w = &p->ws[k];
@@ -215,7 +237,12 @@ static void reap(pool *p, int k)
     waitpid(w->pid, &wstatus, 0);
     w->pid = 0;
     p->alive--;
-    if (w->inflight_count > 0) {
+    if (w->inflight_count > 0 && !w->solo) {
+        for (int q = w->inflight_count - 1; q >= 0; q--)
+            p->queue[--p->next] = w->inflight[q]; /* hand them out again, in order */
+        w->inflight_count = 0;
+        w->solo = 1;
+    } else if (w->inflight_count > 0) {
         long run = w->inflight[0];
         point_sets ps;
         char row[SWEEP_ROW_MAX], why[128];
@@ -228,14 +255,14 @@ static void reap(pool *p, int k)
         columns_format_row(p->st, run, &ps, NULL, why, row, sizeof row);
         p->rows[run] = strdup(row); /* not journaled: a rerun tries it again */
         p->done++;
-        if (w->inflight_count > 1)
-            p->queue[--p->next] = w->inflight[1]; /* hand it out again */
+        for (int q = w->inflight_count - 1; q >= 1; q--)
+            p->queue[--p->next] = w->inflight[q]; /* hand them out again */
         w->inflight_count = 0;
     }
     if (p->next < p->todo) {
         if (spawn(p, k) == 0) {
             p->alive++;
-            feed(p, w, 2);
+            feed(p, w, w->solo ? 2 : IN_FLIGHT);
         } else {
             fprintf(stderr, "omnisim: cannot restart a worker process: %s\n", strerror(errno));
             p->status = EXIT_SIM_FAILED;

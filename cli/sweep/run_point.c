@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Running one point of a sweep (run_point.h). */
+/* Running points of a sweep (run_point.h). */
 #include "sweep/run_point.h"
 
 #include <stdint.h>
@@ -16,9 +16,13 @@
 int point_runner_init(point_runner *w, const study *st)
 {
     memset(w, 0, sizeof *w);
-    w->sc = malloc(sizeof *w->sc);
-    if (w->sc == NULL)
-        return -1;
+    for (int p = 0; p < POINTS_AT_ONCE; p++) {
+        w->sc[p] = malloc(sizeof *w->sc[p]);
+        if (w->sc[p] == NULL) {
+            point_runner_free(w);
+            return -1;
+        }
+    }
     snprintf(w->runs_dir, sizeof w->runs_dir, "%s/runs", st->dir);
     char digits[32];
     w->digits = snprintf(digits, sizeof digits, "%ld", st->runs > 1 ? st->runs - 1 : 1);
@@ -27,80 +31,143 @@ int point_runner_init(point_runner *w, const study *st)
 
 void point_runner_free(point_runner *w)
 {
-    free(w->sc);
-    w->sc = NULL;
+    for (int p = 0; p < POINTS_AT_ONCE; p++) {
+        free(w->sc[p]);
+        w->sc[p] = NULL;
+    }
 }
 
 /* The scenario of the point loaded and its model made; 0, or -1 with the reason in err. */
-static int load_point(const study *st, point_runner *w, const point_sets *ps, char *err, size_t err_size)
+static int load_point(const study *st, scenario *sc, omni_model *m, const point_sets *ps, char *err,
+                      size_t err_size)
 {
-    if (scenario_load(w->sc, st->path, ps->sets, ps->count, err, err_size) != 0)
+    if (scenario_load(sc, st->path, ps->sets, ps->count, err, err_size) != 0)
         return -1;
     omni_error perr;
-    if (omni_model_init(&w->model, &w->sc->params, &perr) != OMNI_OK) {
+    if (omni_model_init(m, &sc->params, &perr) != OMNI_OK) {
         snprintf(err, err_size, "%s.%s %s", perr.section, perr.key, perr.message);
         return -1;
     }
     return 0;
 }
 
-void run_point(const study *st, point_runner *w, long run, char *row, size_t size)
-{
+/* One point in the batch: its run, and what it ended with. */
+typedef struct {
+    long run;
     point_sets ps;
-    char err[SWEEP_ERR_MAX];
-    point_build(st, run, &ps);
-    if (load_point(st, w, &ps, err, sizeof err) != 0) {
-        columns_format_row(st, run, &ps, NULL, err, row, size);
-        return;
-    }
-    const scenario *sc = w->sc;
-    omni_model *m = &w->model;
-    csv_writer *csv = NULL;
-    static csv_writer writer; /* worker process only: large, one at a time */
-    if (st->keep_runs) {
-        char name[300];
-        snprintf(name, sizeof name, "%s-%0*ld", st->name, w->digits, run);
-        if (csv_open(&writer, w->runs_dir, name, m->n, err, sizeof err) != 0) {
-            columns_format_row(st, run, &ps, NULL, err, row, size);
-            return;
-        }
-        csv = &writer;
-    }
-    const uint64_t every = scenario_output_every(sc, m);
-    omni_outputs out = {0};
-    omni_metrics_acc acc;
-    omni_metrics_init(&acc, m, omni_from_double(sc->duration));
     scenario_run sr;
-    scenario_run_start(&sr, sc, m);
-    for (;;) {
-        int rc = scenario_run_sample(&sr, &out);
-        if (rc == OMNI_ERR_INPUT) {
-            snprintf(err, sizeof err, "inputs rejected at t = %.6g s", sr.t);
-            break;
-        }
-        omni_metrics_step(&acc, m, &sr.in, &out);
-        if (csv != NULL && (sr.k % every == 0 || sr.last))
-            csv_row(csv, sr.t, &out);
-        if (sr.last) {
-            err[0] = '\0';
-            break;
-        }
-        if (rc != OMNI_OK) {
-            snprintf(err, sizeof err, "diverged at t = %.6g s", sr.t);
-            break;
-        }
-    }
-    if (err[0] != '\0') {
-        if (csv != NULL)
-            csv_discard(csv);
-        columns_format_row(st, run, &ps, NULL, err, row, size);
+    omni_metrics_acc acc;
+    csv_writer *csv; /* NULL without --keep-runs */
+    uint64_t every;
+    int going;
+    char err[SWEEP_ERR_MAX];
+} lane;
+
+/* The sample just produced: into the metrics and the run's CSV. */
+static void lane_record(lane *ln, const omni_model *m, const omni_outputs *out)
+{
+    omni_metrics_step(&ln->acc, m, &ln->sr.in, out);
+    if (ln->csv != NULL && (ln->sr.k % ln->every == 0 || ln->sr.last))
+        csv_row(ln->csv, ln->sr.t, out);
+}
+
+static void lane_row(const study *st, lane *ln, const omni_model *m, char *row, size_t size)
+{
+    if (ln->err[0] == '\0' && ln->csv != NULL && csv_commit(ln->csv, ln->err, sizeof ln->err) != 0) {
+        columns_format_row(st, ln->run, &ln->ps, NULL, ln->err, row, size);
         return;
     }
-    if (csv != NULL && csv_commit(csv, err, sizeof err) != 0) {
-        columns_format_row(st, run, &ps, NULL, err, row, size);
+    if (ln->err[0] != '\0') {
+        if (ln->csv != NULL)
+            csv_discard(ln->csv);
+        columns_format_row(st, ln->run, &ln->ps, NULL, ln->err, row, size);
         return;
     }
     omni_metrics r;
-    omni_metrics_finish(&acc, m, &sr.s, &r);
-    columns_format_row(st, run, &ps, &r, NULL, row, size);
+    omni_metrics_finish(&ln->acc, m, &ln->sr.s, &r);
+    columns_format_row(st, ln->run, &ln->ps, &r, NULL, row, size);
+}
+
+void run_points(const study *st, point_runner *w, const long *runs, int count, char *rows, size_t row_size)
+{
+    static lane lanes[POINTS_AT_ONCE];          /* worker process only: large */
+    static csv_writer writers[POINTS_AT_ONCE];
+    const omni_model *models[POINTS_AT_ONCE];
+    omni_state *states[POINTS_AT_ONCE];
+    const omni_inputs *inputs[POINTS_AT_ONCE];
+    unsigned going = 0u;
+    int loaded = 0;
+    for (int p = 0; p < count; p++) {
+        lane *ln = &lanes[p];
+        ln->run = runs[p];
+        ln->csv = NULL;
+        ln->going = 0;
+        point_build(st, ln->run, &ln->ps);
+        models[p] = &w->model[p];
+        if (load_point(st, w->sc[p], &w->model[p], &ln->ps, ln->err, sizeof ln->err) != 0)
+            continue;
+        loaded++;
+        const omni_model *m = &w->model[p];
+        if (st->keep_runs) {
+            char name[300];
+            snprintf(name, sizeof name, "%s-%0*ld", st->name, w->digits, ln->run);
+            if (csv_open(&writers[p], w->runs_dir, name, m->n, ln->err, sizeof ln->err) != 0)
+                continue;
+            ln->csv = &writers[p];
+        }
+        ln->err[0] = '\0';
+        ln->every = scenario_output_every(w->sc[p], m);
+        omni_metrics_init(&ln->acc, m, omni_from_double(w->sc[p]->duration));
+        scenario_run_start(&ln->sr, w->sc[p], m);
+        states[p] = &ln->sr.s;
+        inputs[p] = &ln->sr.in;
+        ln->going = 1;
+        going |= 1u << p;
+    }
+    omni_batch batch;
+    if (loaded > 0) {
+        int first = 0;
+        while (!(going & (1u << first)))
+            first++;
+        for (int p = 0; p < count; p++) /* (a point that failed to load: a loaded one's model, not stepped) */
+            if (!(going & (1u << p)))
+                models[p] = models[first];
+        omni_batch_init(&batch, models, count);
+    }
+    while (going != 0u) {
+        /* Each lane's sample: inputs and controller; the last sample observed. */
+        unsigned stepping = 0u;
+        omni_outputs out[POINTS_AT_ONCE];
+        int rc[POINTS_AT_ONCE];
+        for (int p = 0; p < count; p++) {
+            if (!(going & (1u << p)))
+                continue;
+            lane *ln = &lanes[p];
+            if (scenario_run_tick(&ln->sr) != OMNI_OK) {
+                snprintf(ln->err, sizeof ln->err, "inputs rejected at t = %.6g s", ln->sr.t);
+                going &= ~(1u << p);
+            } else if (ln->sr.last) {
+                omni_observe(&w->model[p], &ln->sr.s, &ln->sr.in, &out[p]);
+                lane_record(ln, &w->model[p], &out[p]);
+                going &= ~(1u << p);
+            } else {
+                stepping |= 1u << p;
+            }
+        }
+        if (stepping == 0u)
+            break;
+        omni_batch_advance_observed(&batch, states, inputs, out, rc, stepping);
+        for (int p = 0; p < count; p++) {
+            if (!(stepping & (1u << p)))
+                continue;
+            lane *ln = &lanes[p];
+            lane_record(ln, &w->model[p], &out[p]); /* the signals at t, also of a step that failed */
+            if (rc[p] != OMNI_OK) {
+                snprintf(ln->err, sizeof ln->err, "diverged at t = %.6g s", ln->sr.t);
+                going &= ~(1u << p);
+            }
+        }
+    }
+    for (int p = 0; p < count; p++)
+        lane_row(st, &lanes[p], &w->model[p], rows + (size_t)p * row_size, row_size);
 }

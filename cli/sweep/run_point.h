@@ -1,21 +1,26 @@
 /* SPDX-License-Identifier: MIT */
-/* Running one point of a sweep in a worker process: the scenario loaded with the point's
- * --set strings, the model run to the end with the metrics accumulator fed at every step
- * (and with --keep-runs the run's CSV written), and the point's row formatted. */
+/* Running points of a sweep in a worker process: each point's scenario loaded with its
+ * --set strings, the models run to the end together in one omni_batch (each lane its own
+ * point, every lane's numbers those of a run alone), the metrics accumulator fed at every
+ * step (and with --keep-runs each run's CSV written), and each point's row formatted. */
 #ifndef OMNISIM_CLI_SWEEP_RUN_POINT_H
 #define OMNISIM_CLI_SWEEP_RUN_POINT_H
 
 #include <stddef.h>
 
+#include <omnisim/batch.h>
 #include <omnisim/omnisim.h>
 
 #include "scenario/scenario.h"
 #include "sweep/study.h"
 
-/* What a worker keeps from one point to the next. */
+/* Points run together: a batch's lanes. */
+#define POINTS_AT_ONCE OMNI_BATCH_LANES
+
+/* What a worker keeps from one batch of points to the next. */
 typedef struct {
-    scenario *sc;
-    omni_model model;
+    scenario *sc[POINTS_AT_ONCE];
+    omni_model model[POINTS_AT_ONCE];
     char runs_dir[4200]; /* DIR/runs, for --keep-runs */
     int digits;          /* of the largest run number, for the runs' file names */
 } point_runner;
@@ -25,8 +30,9 @@ int point_runner_init(point_runner *w, const study *st);
 
 void point_runner_free(point_runner *w);
 
-/* Runs point run and formats its row into row: its metrics, or nan and the reason it failed
- * (a scenario error, inputs rejected, diverged, its CSV not written). */
-void run_point(const study *st, point_runner *w, long run, char *row, size_t size);
+/* Runs points runs[0..count) (count <= POINTS_AT_ONCE) and formats the row of runs[p]
+ * into rows + p * row_size: its metrics, or nan and the reason it failed (a scenario
+ * error, inputs rejected, diverged, its CSV not written). */
+void run_points(const study *st, point_runner *w, const long *runs, int count, char *rows, size_t row_size);
 
 #endif

@@ -10,5 +10,6 @@
 #include "params.h"
 #include "can.h"
 #include "metrics.h"
+#include "batch.h"
 
 #endif

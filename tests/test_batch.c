@@ -1,0 +1,191 @@
+/* SPDX-License-Identifier: MIT */
+/* The batch (omnisim/batch.h): every lane steps exactly as the scalar step,
+ * bit for bit, whatever the other lanes hold: robots of other parameters,
+ * robots outside the batch's shape, drive modes that send a lane to the
+ * scalar step for a while, lanes left out of a step, a lane that diverges. */
+#include <stddef.h>
+#include <string.h>
+
+#include <omnisim/batch.h>
+
+#include "suites.h"
+#include "test_util.h"
+
+enum { LANES = OMNI_BATCH_LANES };
+
+/* The fixed-point build steps every lane alone (batch.h). */
+#if defined(OMNI_NUM_FIXED)
+#define OMNI_NUM_IS_FIXED 1
+#else
+#define OMNI_NUM_IS_FIXED 0
+#endif
+
+/* The lanes' robots: the paper's, and variants in and out of the batch's shape. */
+static void lane_params(int lane, omni_params *p)
+{
+    paper_params(p);
+    p->cpr = 2000;
+    switch (lane % 8) {
+    case 1: /* a softer carpet, lighter, an ideal encoder */
+        p->wheel[0].mu_max = p->wheel[1].mu_max = p->wheel[2].mu_max = OMNI_R(0.6);
+        p->mass = OMNI_R(11.0);
+        p->cpr = 0;
+        break;
+    case 2: /* a steep curve, the loads from the centre of gravity */
+        p->friction_k = OMNI_R(400.0);
+        p->load_mode = OMNI_LOAD_COG;
+        p->cog_x = OMNI_R(0.02);
+        break;
+    case 3: /* outside the shape: an inductive armature */
+        p->inductance = OMNI_R(0.002);
+        break;
+    case 4: /* outside the shape: four wheels */
+        omni_default_params(p, 4);
+        break;
+    case 5: /* a half step */
+        p->dt = OMNI_R(0.0005);
+        p->period = OMNI_R(0.001);
+        break;
+    default:
+        break;
+    }
+}
+
+/* The inputs of lane l at step k: set-points that change, and for lanes 1
+ * and 2 a while with a wheel off or in current mode (the scalar step's). */
+static void lane_inputs(int lane, long k, omni_inputs *in)
+{
+    const double phase = (double)(k / 400 + lane);
+    in->setpoint[0] = omni_from_double(1.5 * ((long)phase % 3 == 0 ? 1.0 : -0.5));
+    in->setpoint[1] = omni_from_double((long)phase % 2 == 0 ? 0.8 : 0.0);
+    in->setpoint[2] = omni_from_double((long)phase % 4 == 1 ? 2.5 : -0.3);
+    in->drive[1] = (unsigned char)(lane == 1 && k >= 600 && k < 700 ? OMNI_DRIVE_OFF : OMNI_DRIVE_SPEED);
+    in->drive[2] = (unsigned char)(lane == 2 && k >= 900 && k < 950 ? OMNI_DRIVE_CURRENT : OMNI_DRIVE_SPEED);
+    in->current_set[2] = OMNI_R(1.5);
+    in->enabled = !(lane == 0 && k >= 1200 && k < 1250);
+}
+
+static int outputs_equal(const omni_outputs *a, const omni_outputs *b)
+{
+    /* field by field: the padding after flags is not part of the value */
+    return memcmp(a, b, offsetof(omni_outputs, flags)) == 0 && a->flags == b->flags;
+}
+
+START_TEST(batch_lanes_equal_the_scalar_step)
+{
+    omni_model models[LANES];
+    const omni_model *mp[LANES];
+    omni_state batched[LANES], alone[LANES];
+    omni_inputs in[LANES];
+    omni_state *sp[LANES];
+    const omni_inputs *ip[LANES];
+    int in_shape = 0;
+    for (int l = 0; l < LANES; l++) {
+        omni_params p;
+        lane_params(l, &p);
+        make_model(&models[l], &p);
+        mp[l] = &models[l];
+        omni_reset(&models[l], &batched[l]);
+        alone[l] = batched[l];
+        omni_inputs_init(&models[l], &in[l]);
+        sp[l] = &batched[l];
+        ip[l] = &in[l];
+        in_shape += l % 8 != 3 && l % 8 != 4;
+    }
+    omni_batch b;
+    ck_assert_int_eq(omni_batch_init(&b, mp, LANES), OMNI_NUM_IS_FIXED ? 0 : in_shape);
+    long compared = 0;
+    for (long k = 0; k < 2000; k++) {
+        unsigned active = 0u;
+        for (int l = 0; l < LANES; l++) {
+            lane_inputs(l, k, &in[l]);
+            ck_assert_int_eq(omni_control(&models[l], &batched[l], &in[l]), OMNI_OK);
+            ck_assert_int_eq(omni_control(&models[l], &alone[l], &in[l]), OMNI_OK);
+            if (!(l == 3 && k % 7 == 0)) /* lane 3 sits some steps out */
+                active |= 1u << l;
+        }
+        omni_outputs out_b[LANES], out_a;
+        int rc[LANES];
+        omni_batch_advance_observed(&b, sp, ip, out_b, rc, active);
+        for (int l = 0; l < LANES; l++) {
+            if (!(active & (1u << l)))
+                continue;
+            const int rc_a = omni_advance_observed(&models[l], &alone[l], &in[l], &out_a);
+            ck_assert_msg(rc[l] == rc_a, "lane %d step %ld: rc %d, alone %d", l, k, rc[l], rc_a);
+            ck_assert_msg(memcmp(&batched[l], &alone[l], sizeof alone[l]) == 0, "lane %d step %ld: the state differs",
+                          l, k);
+            ck_assert_msg(outputs_equal(&out_b[l], &out_a), "lane %d step %ld: the outputs differ", l, k);
+            compared++;
+        }
+    }
+    ck_assert_int_gt(compared, 2000 * (LANES - 1));
+    /* the lanes went somewhere: a run that did nothing would compare trivially */
+    ck_assert(omni_to_double(batched[0].pose[0]) != 0.0 && batched[0].substeps > 1000u);
+}
+END_TEST
+
+START_TEST(batch_lane_that_diverges_stops_as_alone)
+{
+    omni_model models[LANES];
+    const omni_model *mp[LANES];
+    omni_state batched[LANES], alone;
+    omni_inputs in;
+    omni_state *sp[LANES];
+    const omni_inputs *ip[LANES];
+    for (int l = 0; l < LANES; l++) {
+        omni_params p;
+        paper_params(&p);
+        make_model(&models[l], &p);
+        mp[l] = &models[l];
+        omni_reset(&models[l], &batched[l]);
+        sp[l] = &batched[l];
+        ip[l] = &in;
+    }
+    omni_inputs_init(&models[0], &in);
+    in.setpoint[0] = OMNI_R(2.0);
+    omni_batch b;
+    omni_batch_init(&b, mp, LANES);
+    /* lane 2 is handed a state far beyond any robot: diverged at once, as alone */
+    batched[2].vel[0] = OMNI_R(5e3);
+    alone = batched[2];
+    omni_outputs out[LANES], out_a;
+    int rc[LANES];
+    for (int l = 0; l < LANES; l++)
+        omni_control(&models[l], &batched[l], &in);
+    omni_control(&models[2], &alone, &in);
+    omni_batch_advance_observed(&b, sp, ip, out, rc, (1u << LANES) - 1u);
+    ck_assert_int_eq(rc[2], omni_advance_observed(&models[2], &alone, &in, &out_a));
+    ck_assert_int_eq(rc[2], OMNI_ERR_DIVERGED);
+    ck_assert(memcmp(&batched[2], &alone, sizeof alone) == 0);
+    ck_assert_int_eq(rc[0], OMNI_OK);
+    ck_assert_int_eq(rc[1], OMNI_OK);
+}
+END_TEST
+
+START_TEST(batch_init_refuses_a_bad_count)
+{
+    omni_model m;
+    omni_params p;
+    paper_params(&p);
+    make_model(&m, &p);
+    const omni_model *mp[LANES + 1];
+    for (int l = 0; l <= LANES; l++)
+        mp[l] = &m;
+    omni_batch b;
+    ck_assert_int_eq(omni_batch_init(&b, mp, 0), OMNI_ERR_PARAM);
+    ck_assert_int_eq(omni_batch_init(&b, mp, LANES + 1), OMNI_ERR_PARAM);
+    ck_assert_int_eq(omni_batch_init(&b, mp, 1), OMNI_NUM_IS_FIXED ? 0 : 1);
+}
+END_TEST
+
+Suite *suite_batch(void)
+{
+    Suite *s = suite_create("batch");
+    TCase *tc = tcase_create("batch");
+    tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, batch_lanes_equal_the_scalar_step);
+    tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
+    tcase_add_test(tc, batch_init_refuses_a_bad_count);
+    suite_add_tcase(s, tc);
+    return s;
+}
