@@ -236,6 +236,7 @@ test-fixed: fixed-build
 
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini
+	$(BENCH) scenarios/hard_stop.ini --accuracy
 
 deps:
 	scripts/install-deps.sh

@@ -195,6 +195,7 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
 int main(int argc, char **argv)
 {
     const char *path = argc > 1 ? argv[1] : "scenarios/paper_fig5.ini";
+    const int accuracy_only = argc > 2 && strcmp(argv[2], "--accuracy") == 0; /* the table alone */
     const char *cli = getenv("OMNISIM_CLI") != NULL ? getenv("OMNISIM_CLI") : "build/omnisim";
     scenario *sc = malloc(sizeof *sc);
     char err[4096];
@@ -206,10 +207,12 @@ int main(int argc, char **argv)
     printf("omnisim benchmark: %s, %.3g s simulated, dt = %g s, %s build\n\n", path, sc->duration, dt,
            OMNI_NUM_NAME);
 
+    double med_default = 0, med_rk4 = 0, sps_default = 0, sps_rk4 = 0, wall = 0;
+    if (accuracy_only)
+        goto accuracy_table;
     /* Speed, model alone. */
-    double med_default, med_rk4;
-    double sps_default = steps_per_second(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1.5, &med_default);
-    double sps_rk4 = steps_per_second(sc, OMNI_INTEGRATOR_RK4, dt, 1.5, &med_rk4);
+    sps_default = steps_per_second(sc, OMNI_INTEGRATOR_DEFAULT, dt, 1.5, &med_default);
+    sps_rk4 = steps_per_second(sc, OMNI_INTEGRATOR_RK4, dt, 1.5, &med_rk4);
     printf("model alone (schedule + controller + integrator, one core; fastest of the runs in 1.5 s, median):\n");
     printf("  %-28s %12.0f steps/s  %8.0fx real time  (median %.0fx)\n", "default (ROS2, substeps)", sps_default,
            sps_default * dt, med_default * dt);
@@ -218,7 +221,7 @@ int main(int argc, char **argv)
     printf("  ratio default / rk4: %.2f (medians %.2f)\n\n", sps_default / sps_rk4, med_default / med_rk4);
 
     /* Speed through the CLI, CSV every step. */
-    double wall = cli_seconds(cli, path, 5);
+    wall = cli_seconds(cli, path, 5);
     if (wall > 0.0)
         printf("omnisim run --no-plots (CSV every %g s, whole process, best of 5): %.4f s wall, %.0fx real time\n\n",
                sc->output_interval, wall, sc->duration / wall);
@@ -229,6 +232,7 @@ int main(int argc, char **argv)
      * encoder (cpr = 0), which separates integration error from the effect of
      * counts that move to a neighbouring tick. RK4 at the same step, for
      * scale: it shows how much of the error any 1 ms integrator makes. */
+accuracy_table:;
     int ok_as_is = 1, ok_ideal = 1, rk4_as_is = 1;
     for (int pass = 0; pass < 2; pass++) {
         if (pass == 1 && sc->params.cpr == 0)
@@ -249,13 +253,17 @@ int main(int argc, char **argv)
         printf("\n");
         free(variant);
     }
-    printf("accuracy target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, worst over the run):\n"
+    printf("accuracy target (1 mm, 1e-3 rad, 1e-3 m/s or rad/s, 2e-2 rad/s on a wheel, worst over the run):\n"
            "  integration error (ideal encoder): %s\n",
            (sc->params.cpr == 0 ? ok_as_is : ok_ideal) ? "met" : "NOT met");
     if (sc->params.cpr != 0)
         printf("  with the scenario's %d-count encoder: %s (RK4 at the same step: %s; counts that move to the\n"
                "  neighbouring tick kick the controller, whatever the integrator: docs/model.md)\n",
                (int)sc->params.cpr, ok_as_is ? "met" : "NOT met", rk4_as_is ? "met" : "NOT met");
+    if (accuracy_only) {
+        free(sc);
+        return 0;
+    }
     printf("\ntargets: model alone >= 5000x: %s; CLI with CSV >= 300x: %s\n",
            sps_default * dt >= 5000 ? "met" : "NOT met", wall > 0 && sc->duration / wall >= 300 ? "met" : "NOT met");
     free(sc);
