@@ -541,7 +541,7 @@ OMNI_KERNEL void lane_w_solve(const lane_w *restrict w, omni_lanes *restrict z)
 OMNI_KERNEL void lane_trig_turned(omni_lanes c, omni_lanes sn, const omni_lanes theta_new, const omni_lanes delta)
 {
     omni_lanes nc, ns;
-    int large = 0;
+    int large_l[OMNI_BATCH_LANES], large = 0;
     LANES(l)
     {
         const omni_real d = delta[l], d2 = OMNI_MUL(d, d);
@@ -552,8 +552,9 @@ OMNI_KERNEL void lane_trig_turned(omni_lanes c, omni_lanes sn, const omni_lanes 
         const omni_real f = OMNI_R(1.5) - OMNI_MUL(OMNI_R(0.5), OMNI_MUL(cc, cc) + OMNI_MUL(ss, ss));
         nc[l] = OMNI_MUL(cc, f);
         ns[l] = OMNI_MUL(ss, f);
-        large |= !(omni_fabs(d) < OMNI_R(0.005));
+        large_l[l] = !(omni_fabs(d) < OMNI_R(0.005));
     }
+    EACH_LANE(l) large |= large_l[l];
     if (large)
         EACH_LANE(l) if (!(omni_fabs(delta[l]) < OMNI_R(0.005)))
         {
@@ -594,7 +595,7 @@ OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, 
         if (anchor == NULL) {
             EACH_LANE(l) angle[l] = omni_atan(ks[l]);
         } else { /* atan_near: its series, and libm where it does not hold */
-            int far = 0;
+            int far_l[OMNI_BATCH_LANES], far = 0;
             LANES(l)
             {
                 const omni_real x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
@@ -605,8 +606,9 @@ OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, 
                     OMNI_R(1.0 / 5.0) -
                     OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
                 angle[l] = anchor->curve_angle[i][l] + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
-                far |= !(p > OMNI_R(0.5) && omni_fabs(z) < OMNI_R(0.05));
+                far_l[l] = !(p > OMNI_R(0.5) && omni_fabs(z) < OMNI_R(0.05));
             }
+            EACH_LANE(l) far |= far_l[l];
             if (far)
                 EACH_LANE(l)
                 {
@@ -792,10 +794,10 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     for (int i = 0; i < 3; i++)
         LANES(l)
         {
-            const omni_real v1[3] = {y[Y_VEL][l] + incr[Y_VEL][l], y[Y_VEL + 1][l] + incr[Y_VEL + 1][l],
-                                     y[Y_VEL + 2][l] + incr[Y_VEL + 2][l]};
-            const omni_real s1 = OMNI_MUL(b->dir[i][0][l], v1[0]) + OMNI_MUL(b->dir[i][1][l], v1[1]) +
-                                 OMNI_MUL(b->dir[i][2][l], v1[2]) -
+            const omni_real v0 = y[Y_VEL][l] + incr[Y_VEL][l], v1 = y[Y_VEL + 1][l] + incr[Y_VEL + 1][l];
+            const omni_real v2 = y[Y_VEL + 2][l] + incr[Y_VEL + 2][l];
+            const omni_real s1 = OMNI_MUL(b->dir[i][0][l], v0) + OMNI_MUL(b->dir[i][1][l], v1) +
+                                 OMNI_MUL(b->dir[i][2][l], v2) -
                                  OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l] + incr[Y_WHEEL + i][l]);
             const omni_real a0 = omni_fabs(aux->slip[i][l]) + b->knee_slip[l], a1 = omni_fabs(s1) + b->knee_slip[l];
             const omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
@@ -851,9 +853,11 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
             if (err[l] <= OMNI_R(1.0) || h[l] <= OMNI_MUL(h_min[l], OMNI_R(1.0) + OMNI_R(1e-6)))
                 accepted |= 1u << l;
         }
+        int take[OMNI_BATCH_LANES];
+        EACH_LANE(l) take[l] = (accepted >> l) & 1u;
         LANES(l) before[l] = y[Y_POSE + 2][l];
         for (int k = 0; k < LANE_ROWS; k++)
-            LANES(l) y[k][l] = accepted & (1u << l) ? y[k][l] + incr[k][l] : y[k][l];
+            LANES(l) y[k][l] = take[l] ? y[k][l] + incr[k][l] : y[k][l];
         LANES(l)
         {
             th[l] = y[Y_POSE + 2][l];
@@ -864,8 +868,8 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         lane_trig_turned(c1, s1, th, turn);
         LANES(l)
         {
-            hc[l] = accepted & (1u << l) ? c1[l] : hc[l];
-            hs[l] = accepted & (1u << l) ? s1[l] : hs[l];
+            hc[l] = take[l] ? c1[l] : hc[l];
+            hs[l] = take[l] ? s1[l] : hs[l];
         }
         EACH_LANE(l) if (going & (1u << l))
         {
