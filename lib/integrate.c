@@ -456,8 +456,12 @@ int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, co
 /* (GCC unrolls a loop of four before it would vectorise it, unless told; clang
  * vectorises the plain loop, and warns where a loop it was told of cannot be) */
 #define LANES(l) _Pragma("omp simd") EACH_LANE(l)
+/* a loop over the wheels inside a lane's body: unrolled, so that the body is
+ * straight-line code to vectorise */
+#define WHEELS(i) _Pragma("GCC unroll 3") for (int i = 0; i < 3; i++)
 #else
 #define LANES(l) EACH_LANE(l)
+#define WHEELS(i) for (int i = 0; i < 3; i++)
 #endif
 
 /* W's factors of the three-wheel shape without inductance, and what
@@ -510,29 +514,40 @@ OMNI_KERNEL void lane_w_gather(lane_w *restrict w, const omni_batch *b, omni_sta
  * whose W is invertible; the others keep z. */
 OMNI_KERNEL void lane_w_solve(const lane_w *restrict w, omni_lanes *restrict z)
 {
-    omni_lanes tw[3], rb[3], out[6];
+    omni_lanes out[6];
     LANES(l)
     {
-        rb[0][l] = z[0][l];
-        rb[1][l] = z[1][l];
-        rb[2][l] = z[2][l];
+        const omni_real tw0 = OMNI_MUL(w->d00[0][l], z[3][l]), tw1 = OMNI_MUL(w->d00[1][l], z[4][l]);
+        const omni_real tw2 = OMNI_MUL(w->d00[2][l], z[5][l]);
+        omni_real rb0 = z[0][l], rb1 = z[1][l], rb2 = z[2][l];
+        rb0 -= OMNI_MUL(w->b[0][0][l], tw0);
+        rb1 -= OMNI_MUL(w->b[1][0][l], tw0);
+        rb2 -= OMNI_MUL(w->b[2][0][l], tw0);
+        rb0 -= OMNI_MUL(w->b[0][1][l], tw1);
+        rb1 -= OMNI_MUL(w->b[1][1][l], tw1);
+        rb2 -= OMNI_MUL(w->b[2][1][l], tw1);
+        rb0 -= OMNI_MUL(w->b[0][2][l], tw2);
+        rb1 -= OMNI_MUL(w->b[1][2][l], tw2);
+        rb2 -= OMNI_MUL(w->b[2][2][l], tw2);
+        const omni_real x0 = OMNI_MUL(w->s_inv[0][0][l], rb0) + OMNI_MUL(w->s_inv[0][1][l], rb1) +
+                             OMNI_MUL(w->s_inv[0][2][l], rb2);
+        const omni_real x1 = OMNI_MUL(w->s_inv[1][0][l], rb0) + OMNI_MUL(w->s_inv[1][1][l], rb1) +
+                             OMNI_MUL(w->s_inv[1][2][l], rb2);
+        const omni_real x2 = OMNI_MUL(w->s_inv[2][0][l], rb0) + OMNI_MUL(w->s_inv[2][1][l], rb1) +
+                             OMNI_MUL(w->s_inv[2][2][l], rb2);
+        const omni_real w0 = tw0 - OMNI_MUL(w->d00[0][l], OMNI_MUL(w->c[0][0][l], x0) + OMNI_MUL(w->c[0][1][l], x1) +
+                                                              OMNI_MUL(w->c[0][2][l], x2));
+        const omni_real w1 = tw1 - OMNI_MUL(w->d00[1][l], OMNI_MUL(w->c[1][0][l], x0) + OMNI_MUL(w->c[1][1][l], x1) +
+                                                              OMNI_MUL(w->c[1][2][l], x2));
+        const omni_real w2 = tw2 - OMNI_MUL(w->d00[2][l], OMNI_MUL(w->c[2][0][l], x0) + OMNI_MUL(w->c[2][1][l], x1) +
+                                                              OMNI_MUL(w->c[2][2][l], x2));
+        out[0][l] = x0;
+        out[1][l] = x1;
+        out[2][l] = x2;
+        out[3][l] = w0;
+        out[4][l] = w1;
+        out[5][l] = w2;
     }
-    for (int i = 0; i < 3; i++) {
-        LANES(l) tw[i][l] = OMNI_MUL(w->d00[i][l], z[3 + i][l]);
-        for (int a = 0; a < 3; a++)
-            LANES(l) rb[a][l] -= OMNI_MUL(w->b[a][i][l], tw[i][l]);
-    }
-    for (int a = 0; a < 3; a++)
-        LANES(l)
-        out[a][l] = OMNI_MUL(w->s_inv[a][0][l], rb[0][l]) + OMNI_MUL(w->s_inv[a][1][l], rb[1][l]) +
-                    OMNI_MUL(w->s_inv[a][2][l], rb[2][l]);
-    for (int i = 0; i < 3; i++)
-        LANES(l)
-        {
-            const omni_real cy = OMNI_MUL(w->c[i][0][l], out[0][l]) + OMNI_MUL(w->c[i][1][l], out[1][l]) +
-                                 OMNI_MUL(w->c[i][2][l], out[2][l]);
-            out[3 + i][l] = tw[i][l] - OMNI_MUL(w->d00[i][l], cy);
-        }
     for (int k = 0; k < 6; k++)
         LANES(l) z[k][l] = w->invertible[l] ? out[k][l] : z[k][l];
 }
@@ -569,82 +584,84 @@ OMNI_KERNEL void lane_trig_turned(omni_lanes c, omni_lanes sn, const omni_lanes 
 }
 
 /* rhs_kernel of the batch's shape, lane by lane (anchor: atan_near from its
- * angles, or NULL: libm's atan). */
+ * angles, or NULL: libm's atan). Three passes over the lanes, each one loop
+ * whose body is a lane's whole computation, so that the vectorised body keeps
+ * its values in registers: the slips, the curve's angles (libm lane by lane,
+ * or the series of atan_near and libm where it does not hold), then the
+ * forces, the drive train and the rigid body. */
 OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
-                     const omni_lanes hs, omni_lanes *restrict u, omni_lanes *restrict ext,
-                     omni_lanes *restrict dy, omni_lane_eval *restrict aux, const omni_lane_eval *restrict anchor)
+                          const omni_lanes hs, omni_lanes *restrict u, omni_lanes *restrict ext,
+                          omni_lanes *restrict dy, omni_lane_eval *restrict aux, const omni_lane_eval *restrict anchor)
 {
-    omni_lanes q0, q1, q2, p_slip, p_el, p_cu, p_gear, p_bear;
-    unsigned flags[OMNI_BATCH_LANES];
+    omni_lanes ks[3], angle[3];
+    int far[OMNI_BATCH_LANES];
     LANES(l)
     {
-        q0[l] = ext[0][l];
-        q1[l] = ext[1][l];
-        q2[l] = ext[2][l];
-        p_slip[l] = p_el[l] = p_cu[l] = p_gear[l] = p_bear[l] = OMNI_R(0.0);
-        flags[l] = 0u;
+        const omni_real v0 = y[Y_VEL][l], v1 = y[Y_VEL + 1][l], v2 = y[Y_VEL + 2][l], k = b->friction_k[l];
+        WHEELS(i) {
+            const omni_real s = OMNI_MUL(b->dir[i][0][l], v0) + OMNI_MUL(b->dir[i][1][l], v1) +
+                                OMNI_MUL(b->dir[i][2][l], v2) - OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l]);
+            aux->slip[i][l] = s;
+            ks[i][l] = OMNI_MUL(k, s);
+        }
     }
-    for (int i = 0; i < 3; i++) {
-        omni_lanes s, ks, angle;
+    if (anchor == NULL) {
+        EACH_LANE(l) for (int i = 0; i < 3; i++) angle[i][l] = omni_atan(ks[i][l]);
+    } else { /* atan_near: its series, and libm where it does not hold */
         LANES(l)
         {
-            s[l] = OMNI_MUL(b->dir[i][0][l], y[Y_VEL][l]) + OMNI_MUL(b->dir[i][1][l], y[Y_VEL + 1][l]) +
-                   OMNI_MUL(b->dir[i][2][l], y[Y_VEL + 2][l]) - OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l]);
-            ks[l] = OMNI_MUL(b->friction_k[l], s[l]);
-        }
-        if (anchor == NULL) {
-            EACH_LANE(l) angle[l] = omni_atan(ks[l]);
-        } else { /* atan_near: its series, and libm where it does not hold */
-            int far_l[OMNI_BATCH_LANES], far = 0;
-            LANES(l)
-            {
-                const omni_real x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
-                const omni_real p = OMNI_R(1.0) + OMNI_MUL(ks[l], x0);
-                const omni_real z = OMNI_DIV(ks[l] - x0, p);
+            int out = 0;
+            WHEELS(i) {
+                const omni_real x = ks[i][l], x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
+                const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);
+                const omni_real z = OMNI_DIV(x - x0, p);
                 const omni_real z2 = OMNI_MUL(z, z);
                 const omni_real tail =
                     OMNI_R(1.0 / 5.0) -
                     OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
-                angle[l] = anchor->curve_angle[i][l] + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
-                far_l[l] = !(p > OMNI_R(0.5) && omni_fabs(z) < OMNI_R(0.05));
+                angle[i][l] =
+                    anchor->curve_angle[i][l] + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
+                out |= (((p > OMNI_R(0.5)) & (omni_fabs(z) < OMNI_R(0.05))) ^ 1) << i;
             }
-            EACH_LANE(l) far |= far_l[l];
-            if (far)
-                EACH_LANE(l)
-                {
-                    const omni_real x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
-                    const omni_real p = OMNI_R(1.0) + OMNI_MUL(ks[l], x0);
-                    if (!(p > OMNI_R(0.5) && omni_fabs(OMNI_DIV(ks[l] - x0, p)) < OMNI_R(0.05)))
-                        angle[l] = omni_atan(ks[l]);
-                }
+            far[l] = out;
         }
-        LANES(l)
+        EACH_LANE(l) if (far[l])
         {
-            const omni_real mu = OMNI_MUL(b->fric_c[i][l], angle[l]);
-            aux->curve_angle[i][l] = angle[l];
-            aux->slip[i][l] = s[l];
-            aux->mu[i][l] = mu;
-            aux->dmu[i][l] = OMNI_DIV(OMNI_MUL(b->fric_c[i][l], b->friction_k[l]), OMNI_R(1.0) + OMNI_MUL(ks[l], ks[l]));
-            flags[l] |= omni_fabs(mu) >= b->slipping_mu[i][l] && b->slipping_mu[i][l] > OMNI_R(0.0) ? OMNI_FLAG_SLIPPING
-                                                                                                     : 0u;
-            const omni_real v_r = OMNI_MUL(b->roll[i][0][l], y[Y_VEL][l]) + OMNI_MUL(b->roll[i][1][l], y[Y_VEL + 1][l]);
-            const omni_real roller = OMNI_MUL(-b->roller_damping[l], v_r);
-            aux->roller[i][l] = roller;
-            q0[l] += OMNI_MUL(roller, b->roll[i][0][l]);
-            q1[l] += OMNI_MUL(roller, b->roll[i][1][l]);
-            p_slip[l] -= OMNI_MUL(roller, v_r);
+            for (int i = 0; i < 3; i++)
+                if (far[l] & (1 << i))
+                    angle[i][l] = omni_atan(ks[i][l]);
         }
     }
-    for (int i = 0; i < 3; i++)
-        LANES(l)
-        {
+    LANES(l)
+    {
+        const omni_real v0 = y[Y_VEL][l], v1 = y[Y_VEL + 1][l], v2 = y[Y_VEL + 2][l];
+        omni_real q0 = ext[0][l], q1 = ext[1][l], q2 = ext[2][l];
+        omni_real p_slip = OMNI_R(0.0), p_el = OMNI_R(0.0), p_cu = OMNI_R(0.0), p_gear = OMNI_R(0.0);
+        omni_real p_bear = OMNI_R(0.0);
+        unsigned flags = 0u;
+        WHEELS(i) { /* contact and friction */
+            const omni_real c = b->fric_c[i][l], k = b->friction_k[l], x = ks[i][l];
+            const omni_real mu = OMNI_MUL(c, angle[i][l]);
+            aux->curve_angle[i][l] = angle[i][l];
+            aux->mu[i][l] = mu;
+            aux->dmu[i][l] = OMNI_DIV(OMNI_MUL(c, k), OMNI_R(1.0) + OMNI_MUL(x, x));
+            flags |= (unsigned)((omni_fabs(mu) >= b->slipping_mu[i][l]) & (b->slipping_mu[i][l] > OMNI_R(0.0))) *
+                     OMNI_FLAG_SLIPPING;
+            const omni_real v_r = OMNI_MUL(b->roll[i][0][l], v0) + OMNI_MUL(b->roll[i][1][l], v1);
+            const omni_real roller = OMNI_MUL(-b->roller_damping[l], v_r);
+            aux->roller[i][l] = roller;
+            q0 += OMNI_MUL(roller, b->roll[i][0][l]);
+            q1 += OMNI_MUL(roller, b->roll[i][1][l]);
+            p_slip -= OMNI_MUL(roller, v_r);
+        }
+        WHEELS(i) {
             /* traction */
             const omni_real F = OMNI_MUL(-aux->mu[i][l], b->normal[i][l]);
             aux->force[i][l] = F;
-            q0[l] += OMNI_MUL(F, b->dir[i][0][l]);
-            q1[l] += OMNI_MUL(F, b->dir[i][1][l]);
-            q2[l] += OMNI_MUL(F, b->dir[i][2][l]);
-            p_slip[l] -= OMNI_MUL(F, aux->slip[i][l]);
+            q0 += OMNI_MUL(F, b->dir[i][0][l]);
+            q1 += OMNI_MUL(F, b->dir[i][1][l]);
+            q2 += OMNI_MUL(F, b->dir[i][2][l]);
+            p_slip -= OMNI_MUL(F, aux->slip[i][l]);
             /* the drive train in speed mode without a current limit */
             const omni_real wheel = y[Y_WHEEL + i][l], emf = OMNI_MUL(b->emf_k[l], wheel);
             const omni_real U = omni_clamp(u[i][l], -b->supply[l], b->supply[l]);
@@ -655,32 +672,32 @@ OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, 
                 OMNI_MUL(b->dw_di[i][l], I) - OMNI_MUL(b->dw_df[i][l], F) - OMNI_MUL(b->dw_dw[i][l], wheel);
             dy[Y_CURRENT(3) + i][l] = OMNI_R(0.0);
             dy[Y_ANGLE(3) + i][l] = OMNI_MUL(b->gear_ratio[l], wheel);
-            p_el[l] += OMNI_MUL(U, I);
-            p_cu[l] += OMNI_MUL(OMNI_MUL(b->resistance[l], I), I);
-            p_gear[l] += OMNI_MUL(OMNI_MUL(b->gear_loss[l], I), wheel);
-            p_bear[l] += OMNI_MUL(OMNI_MUL(b->damping[i][l], wheel), wheel);
+            p_el += OMNI_MUL(U, I);
+            p_cu += OMNI_MUL(OMNI_MUL(b->resistance[l], I), I);
+            p_gear += OMNI_MUL(OMNI_MUL(b->gear_loss[l], I), wheel);
+            p_bear += OMNI_MUL(OMNI_MUL(b->damping[i][l], wheel), wheel);
         }
-    LANES(l)
-    {
-        const omni_real v0 = y[Y_VEL][l], v1 = y[Y_VEL + 1][l], v2 = y[Y_VEL + 2][l];
-        aux->accel[0][l] = OMNI_MUL(q0[l], b->inv_mass[l]);
-        aux->accel[1][l] = OMNI_MUL(q1[l], b->inv_mass[l]);
-        aux->accel[2][l] = OMNI_MUL(q2[l], b->inv_inertia[l]);
+        /* rigid body and energy rates */
+        const omni_real a0 = OMNI_MUL(q0, b->inv_mass[l]), a1 = OMNI_MUL(q1, b->inv_mass[l]);
+        const omni_real a2 = OMNI_MUL(q2, b->inv_inertia[l]);
+        aux->accel[0][l] = a0;
+        aux->accel[1][l] = a1;
+        aux->accel[2][l] = a2;
         dy[Y_POSE][l] = OMNI_MUL(v0, hc[l]) - OMNI_MUL(v1, hs[l]);
         dy[Y_POSE + 1][l] = OMNI_MUL(v0, hs[l]) + OMNI_MUL(v1, hc[l]);
         dy[Y_POSE + 2][l] = v2;
-        dy[Y_VEL][l] = aux->accel[0][l] + OMNI_MUL(v2, v1);
-        dy[Y_VEL + 1][l] = aux->accel[1][l] - OMNI_MUL(v2, v0);
-        dy[Y_VEL + 2][l] = aux->accel[2][l];
+        dy[Y_VEL][l] = a0 + OMNI_MUL(v2, v1);
+        dy[Y_VEL + 1][l] = a1 - OMNI_MUL(v2, v0);
+        dy[Y_VEL + 2][l] = a2;
         omni_lanes *e = &dy[Y_ENERGY(3)];
-        e[E_electrical][l] = p_el[l];
-        e[E_copper][l] = p_cu[l];
-        e[E_gear][l] = p_gear[l];
-        e[E_bearing][l] = p_bear[l];
-        e[E_slip][l] = p_slip[l];
+        e[E_electrical][l] = p_el;
+        e[E_copper][l] = p_cu;
+        e[E_gear][l] = p_gear;
+        e[E_bearing][l] = p_bear;
+        e[E_slip][l] = p_slip;
         e[E_external][l] = OMNI_MUL(ext[0][l], v0) + OMNI_MUL(ext[1][l], v1) + OMNI_MUL(ext[2][l], v2);
-        aux->power[l] = p_el[l];
-        aux->flags[l] = flags[l];
+        aux->power[l] = p_el;
+        aux->flags[l] = flags;
     }
 }
 
@@ -856,8 +873,11 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         int take[OMNI_BATCH_LANES];
         EACH_LANE(l) take[l] = (accepted >> l) & 1u;
         LANES(l) before[l] = y[Y_POSE + 2][l];
-        for (int k = 0; k < LANE_ROWS; k++)
-            LANES(l) y[k][l] = take[l] ? y[k][l] + incr[k][l] : y[k][l];
+        for (int k = 0; k < LANE_ROWS; k++) {
+            omni_lanes sum; /* (the sum apart: the select of two loads vectorises) */
+            LANES(l) sum[l] = y[k][l] + incr[k][l];
+            LANES(l) y[k][l] = take[l] ? sum[l] : y[k][l];
+        }
         LANES(l)
         {
             th[l] = y[Y_POSE + 2][l];
