@@ -74,25 +74,52 @@ static void write_preamble(FILE *file, const char *name, const char *data_path, 
         fprintf(file, "set linetype %d lc rgb '%s' lw 2\n", i + 1, figure_colours[i]);
 }
 
-/* The four panels on one time axis. */
 /* text, with the time column named 't' or, where the CSV's header starts with
  * a byte-order mark (gnuplot would read the first name as "\xef\xbb\xbft"),
  * numbered 1. */
-static void put_panels(FILE *file, const char *text, int time_by_number)
+static void put_timed(FILE *file, const char *text, int time_by_number)
 {
     for (const char *p = text; *p != '\0';) {
-        const char *at = time_by_number ? strstr(p, "'t':") : NULL;
+        const char *at = time_by_number ? strstr(p, "('t')") : NULL;
         if (at == NULL) {
             fputs(p, file);
             return;
         }
         fwrite(p, 1, (size_t)(at - p), file);
-        fputs("1:", file);
-        p = at + 4;
+        fputs("(1)", file);
+        p = at + 5;
     }
 }
 
-static void write_panels(FILE *file, const char *name, int time_by_number)
+/* The tables the panels are drawn from: reading the CSV for each of the 15 curves (three
+ * wheels) was most of gnuplot's time. */
+static void write_tables(FILE *file, int time_by_number)
+{
+    put_timed(file,
+              "\n# Each panel's columns, read from the CSV once into a table (gnuplot reads a file\n"
+              "# again for every curve). strcol() copies the CSV's text: no digit is lost.\n"
+              "#   $slip   t, slip1 .. slipN        $force  t, force1 .. forceN\n"
+              "#   $body   t, vx, vy, omega         $speed  t, w1, w1_set, .. wN, wN_set\n"
+              "slip_columns = force_columns = speed_columns = ''\n"
+              "do for [i=1:wheels] {\n"
+              "    slip_columns = slip_columns . sprintf(\":(strcol('slip%d'))\", i)\n"
+              "    force_columns = force_columns . sprintf(\":(strcol('force%d'))\", i)\n"
+              "    speed_columns = speed_columns . sprintf(\":(strcol('w%d')):(strcol('w%d_set'))\", i, i)\n"
+              "}\n"
+              "set table $slip separator comma\n"
+              "plot datafile using (strcol('t'))@slip_columns with table\n"
+              "set table $force separator comma\n"
+              "plot datafile using (strcol('t'))@force_columns with table\n"
+              "set table $body separator comma\n"
+              "plot datafile using (strcol('t')):(strcol('vx')):(strcol('vy')):(strcol('omega')) with table\n"
+              "set table $speed separator comma\n"
+              "plot datafile using (strcol('t'))@speed_columns with table\n"
+              "unset table\n",
+              time_by_number);
+}
+
+/* The four panels on one time axis, from the tables. */
+static void write_panels(FILE *file, const char *name)
 {
     fputs("\n# Four panels on one time axis: equal plot areas, time labels on the last only.\n"
           "set grid\n"
@@ -106,38 +133,39 @@ static void write_panels(FILE *file, const char *name, int time_by_number)
     write_quoted(file, title);
     fputs(" noenhanced font ',18'\n\n", file);
 
-    put_panels(file, "set title '(a) slip velocity of each wheel'\n"
+    fputs("set title '(a) slip velocity of each wheel'\n"
           "set ylabel 'slip s_i [m/s]'\n"
           "set format x ''\n"
-          "plot for [i=1:wheels] datafile using 't':(column(sprintf('slip%d', i))) \\\n"
+          "plot for [i=1:wheels] $slip using 1:i+1 \\\n"
           "     with lines lt i title sprintf('wheel %d', i)\n\n"
           "set title '(b) traction force of each wheel'\n"
           "set ylabel 'force F_i [N]'\n"
-          "plot for [i=1:wheels] datafile using 't':(column(sprintf('force%d', i))) \\\n"
+          "plot for [i=1:wheels] $force using 1:i+1 \\\n"
           "     with lines lt i title sprintf('wheel %d', i)\n\n"
           "set title '(c) body velocity in the local frame'\n"
           "set ylabel 'v_x, v_y [m/s];  ω [rad/s]'\n"
-          "plot datafile using 't':'vx' with lines lt 7 title 'v_x [m/s]', \\\n"
-          "     datafile using 't':'vy' with lines lt 8 title 'v_y [m/s]', \\\n"
-          "     datafile using 't':'omega' with lines lt 9 title 'ω [rad/s]'\n\n"
+          "plot $body using 1:2 with lines lt 7 title 'v_x [m/s]', \\\n"
+          "     $body using 1:3 with lines lt 8 title 'v_y [m/s]', \\\n"
+          "     $body using 1:4 with lines lt 9 title 'ω [rad/s]'\n\n"
           "set title '(d) wheel speeds (solid) and their set-points (dashed)'\n"
           "set ylabel 'wheel speed w_i [rad/s]'\n"
           "set format x '%g'\n"
           "set xlabel 'time t [s]'\n"
-          "plot for [i=1:wheels] datafile using 't':(column(sprintf('w%d', i))) \\\n"
+          "plot for [i=1:wheels] $speed using 1:2*i \\\n"
           "     with lines lt i title sprintf('wheel %d', i), \\\n"
-          "     for [i=1:wheels] datafile using 't':(column(sprintf('w%d_set', i))) \\\n"
+          "     for [i=1:wheels] $speed using 1:2*i+1 \\\n"
           "     with lines lt i dt 2 title sprintf('wheel %d set-point', i)\n\n"
           "unset multiplot\n"
           "set output\n",
-          time_by_number);
+          file);
 }
 
 static void write_script(FILE *file, const char *name, const char *data_path, int wheel_count,
                          int time_by_number)
 {
     write_preamble(file, name, data_path, wheel_count);
-    write_panels(file, name, time_by_number);
+    write_tables(file, time_by_number);
+    write_panels(file, name);
 }
 
 /* The files of one figure: final names and the temporary ones they are written under. */
