@@ -48,6 +48,11 @@ static int write_png(FILE *file, const unsigned char *rgb, int width, int height
         return -1;
     }
     png_init_io(png, file);
+    /* Speed over the last bytes: libpng's default (zlib level 6, each row's best of five
+     * filters) took 70 ms for a field view, most of its time; zlib's fastest matcher (level 3)
+     * with the Up filter takes 17 ms and the file grows by a fifth to a third (64 to 89 KB). */
+    png_set_compression_level(png, 3);
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
     png_set_IHDR(png, info, (png_uint_32)width, (png_uint_32)height, 8, PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
