@@ -47,7 +47,7 @@ CPPFLAGS_ALL += $(HARDEN_CPPFLAGS_$(HARDEN))
 CFLAGS_ALL := $(WARN) $(OPT) -fno-math-errno -ffp-contract=off -fopenmp-simd -g $(HARDEN_CFLAGS_$(HARDEN)) $(SANITIZE) $(CFLAGS)
 LDFLAGS_ALL := $(HARDEN_LDFLAGS_$(HARDEN)) $(SANITIZE) $(LDFLAGS)
 
-PKGS_CLI := inih libpng cminpack
+PKGS_CLI := inih libpng cminpack freetype2
 PKGS_TEST := check
 
 LIB_SRC := $(wildcard lib/*.c)
@@ -93,6 +93,8 @@ $(BUILD)/gen/view_page.o: $(BUILD)/gen/view_page.c
 # MINPACK's header lives in its own folder (cminpack.pc says where); libmicrohttpd's too, on some systems
 $(BUILD)/cli/fit/%.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I cminpack 2>/dev/null)
 $(BUILD)/cli/view/%.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I libmicrohttpd 2>/dev/null)
+# FreeType's headers live in their own folder (freetype2.pc says where)
+$(BUILD)/cli/plot/text.o: INCLUDES := -Iinclude -Icli $(shell pkg-config --cflags-only-I freetype2)
 
 -include $(shell find $(BUILD) -name '*.d' 2>/dev/null)
 

@@ -4,7 +4,7 @@
 # Installs only what is missing; safe to run repeatedly. Needs root (or sudo).
 set -eu
 
-packages="build-essential pkg-config check clang libclang-rt-14-dev man-db bash-completion debhelper dpkg-dev fakeroot lintian libinih-dev libcminpack-dev libmicrohttpd-dev chromium gnuplot-nox libosmesa6-dev libpng-dev locales qemu-system-x86 busybox-static can-utils cpio python3 python3-can python3-canmatrix python3-venv parallel gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm devscripts"
+packages="build-essential pkg-config check clang libclang-rt-14-dev man-db bash-completion debhelper dpkg-dev fakeroot lintian libinih-dev libcminpack-dev libmicrohttpd-dev chromium gnuplot-nox libosmesa6-dev libpng-dev libfreetype-dev fonts-dejavu-core locales qemu-system-x86 busybox-static can-utils cpio python3 python3-can python3-canmatrix python3-venv parallel gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm devscripts"
 
 missing=""
 for p in $packages; do

@@ -319,6 +319,16 @@ START_TEST(missing_renderers_still_write_the_csv)
     char *csv = tmp_file("out/motor_step.csv");
     ck_assert_ptr_nonnull(csv);
     free(csv);
+
+    /* Without the labels' font: a notice that names its package, no field view, exit 0. */
+    snprintf(args, sizeof args, "run scenarios/motor_step.ini -o '%s/font' --set output.plots=no", tmp);
+    ck_assert_int_eq(omnisim("OMNISIM_FONT=/nonexistent/DejaVuSans.ttf", args), 0);
+    err = tmp_file("err.txt");
+    ck_assert_msg(strstr(err, "fonts-dejavu-core") != NULL && strstr(err, "the field view is not") != NULL,
+                  MSG_TEXT, err);
+    free(err);
+    snprintf(path, sizeof path, "%s/font", tmp);
+    ck_assert_int_eq(count_files(path), 1);
 }
 END_TEST
 

@@ -786,6 +786,8 @@ START_TEST(pictures_from_one_load)
 }
 END_TEST
 
+/* Two renders give the same bytes, and so does a third in another process (the CLI's `omnisim
+ * plot`, when the runner is given it), whose FreeType and OSMesa start afresh. */
 START_TEST(field_is_deterministic)
 {
     char csv[1024], png[1024], err[1024] = "";
@@ -799,8 +801,72 @@ START_TEST(field_is_deterministic)
     char *second = file_bytes(png, &second_size);
     ck_assert_uint_eq(first_size, second_size);
     ck_assert_msg(memcmp(first, second, first_size) == 0, "two renders differ");
-    free(first);
     free(second);
+
+    const char *cli = getenv("OMNISIM_CLI");
+    if (cli != NULL && access(cli, X_OK) == 0) {
+        char *program = strdup(cli);
+        char arg1[] = "plot", arg2[] = "same.csv", arg3[] = "-o", arg4[] = "cli";
+        char *argv[] = {program, arg1, arg2, arg3, arg4, NULL};
+        ck_assert_int_eq(run_in(temp_dir, argv), 0);
+        free(program);
+        path_in(png, sizeof png, "cli/same-field.png");
+        char *third = file_bytes(png, &second_size);
+        ck_assert_msg(second_size == first_size && memcmp(first, third, first_size) == 0,
+                      "the CLI's render differs from this process's");
+        free(third);
+    }
+    free(first);
+}
+END_TEST
+
+/* The labels are type, anti-aliased: in the legend's first column, where there is nothing but
+ * text on the white panel, every pixel is a blend of the text colour and white, many of them
+ * part-way (the edges of the glyphs), and the stems are solid. (The 5x8 bitmap font scaled up
+ * before had no part-way pixel at all.) */
+START_TEST(field_labels_are_antialiased)
+{
+    plot_field_view view;
+    picture field = draw_field("labels", 3, 1001, 0.01, ROUTE_ARC, &view);
+    const unsigned text = 0x20, panel = 0xff; /* field_view.h's TEXT_RGB, PLOT_FIELD_PANEL_RGB */
+    ck_assert_uint_eq(PLOT_FIELD_PANEL_RGB, 0xffffffu);
+    size_t solid = 0, part = 0, levels_seen = 0;
+    int level_seen[256] = {0};
+    for (int line = view.map_top + view.map_height + 2; line < view.height; line++)
+        for (int column = 0; column < 400; column++) {
+            unsigned colour = pixel_at(&field, column, line);
+            unsigned grey = colour & 0xffu;
+            if (colour != grey * 0x010101u || grey < text)
+                ck_abort_msg("(%d, %d) px: %06x, not between the text colour and the panel", column,
+                             line, colour);
+            if (grey == panel)
+                continue;
+            if (grey <= text + 8)
+                solid++;
+            else
+                part++;
+            levels_seen += !level_seen[grey];
+            level_seen[grey] = 1;
+        }
+    ck_assert_msg(solid > 300, "%zu solid text pixels", solid);
+    ck_assert_msg(part > solid / 2, "%zu part-way pixels against %zu solid ones", part, solid);
+    ck_assert_msg(levels_seen > 64, "%zu grey levels", levels_seen);
+    free(field.rgb);
+}
+END_TEST
+
+/* Without DejaVu Sans, the field view says which package it needs and writes nothing. */
+START_TEST(field_without_its_font_is_unavailable)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 101, 0.01, ROUTE_ARC);
+    ck_assert_int_eq(setenv("OMNISIM_FONT", "/nonexistent/DejaVuSans.ttf", 1), 0);
+    int rc = plot_field_file(csv, temp_dir, "run", NULL, err, sizeof err);
+    unsetenv("OMNISIM_FONT");
+    ck_assert_int_eq(rc, PLOT_UNAVAILABLE);
+    ck_assert_msg(strstr(err, "fonts-dejavu-core") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 1); /* only the CSV */
 }
 END_TEST
 
@@ -1066,7 +1132,8 @@ Suite *suite_plot(void)
                     figure_bad_csv_names_the_line, figure_cut_short_is_an_error, figure_whole_png_is_taken,
                     figure_on_a_full_disk_is_an_error, figure_forgets_its_temporary_names,
                     figure_of_a_csv_with_a_byte_order_mark, NULL}},
-        {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic,
+        {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic, field_labels_are_antialiased,
+                   field_without_its_font_is_unavailable,
                    field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,
                    field_lines_on_a_robocup_field, field_takes_the_robot_geometry,
                    field_of_a_10_s_run_is_quick, pictures_from_one_load, NULL}},

@@ -4,9 +4,7 @@
 #include "plot/draw.h"
 
 #include <math.h>
-#include <string.h>
 
-#include "plot/font.h"
 #include "plot/gl_loader.h"
 
 #define DRAW_PI 3.14159265358979323846
@@ -97,40 +95,6 @@ void fill_convex(const double *points, size_t count)
     for (size_t i = 0; i < count; i++)
         glVertex2d(points[2 * i], points[2 * i + 1]);
     glEnd();
-}
-
-/* Text with its baseline at y, starting at x; size = px per font pixel. */
-void draw_text(double x, double y, double size, const char *text)
-{
-    double top = y - (PLOT_FONT_ROWS - 1) * size;
-    double left = x;
-    for (; *text != '\0'; text++, left += PLOT_FONT_ADVANCE * size) {
-        const unsigned char *glyph = plot_font_glyph(*text);
-        for (int row = 0; row < PLOT_FONT_ROWS; row++) {
-            /* One rectangle per run of set pixels in the row. */
-            int column = 0;
-            while (column < PLOT_FONT_COLUMNS) {
-                unsigned bit = 1u << (PLOT_FONT_COLUMNS - 1 - column);
-                if ((glyph[row] & bit) == 0) {
-                    column++;
-                    continue;
-                }
-                int start = column;
-                while (column < PLOT_FONT_COLUMNS &&
-                       (glyph[row] & (1u << (PLOT_FONT_COLUMNS - 1 - column))) != 0)
-                    column++;
-                fill_rect(left + start * size, top + row * size, left + column * size,
-                          top + (row + 1) * size);
-            }
-        }
-    }
-}
-
-/* The width of text as draw_text draws it, px. */
-double text_width(const char *text, double size)
-{
-    size_t length = strlen(text);
-    return length == 0 ? 0.0 : (double)length * PLOT_FONT_ADVANCE * size - size;
 }
 
 void draw_clip(int left, int top, int width, int height, int picture_height)

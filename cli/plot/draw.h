@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: MIT */
-/* Drawing primitives for the field view: fills, strokes and text in picture pixels (origin
+/* Drawing primitives for the field view: fills and strokes in picture pixels (origin
  * top-left, y down), on the current OSMesa context. Colours are 0xRRGGBB. */
 #ifndef OMNISIM_CLI_PLOT_DRAW_H
 #define OMNISIM_CLI_PLOT_DRAW_H
@@ -27,13 +27,6 @@ void stroke_segment(double x0, double y0, double x1, double y1, double width);
 /* A stroke through count points (x, y pairs) with round joins and ends; closed joins the
  * last point to the first. */
 void stroke_polyline(const double *points, size_t count, double width, int closed);
-
-/* Text (the 5x8 font of font.h) with its baseline at y, starting at x; size = px per font
- * pixel. */
-void draw_text(double x, double y, double size, const char *text);
-
-/* The width of text as draw_text draws it, px. */
-double text_width(const char *text, double size);
 
 /* Drawing only inside the rectangle (left, top, width, height) of a picture this tall, until
  * draw_unclip. */

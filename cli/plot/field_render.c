@@ -4,8 +4,9 @@
  *
  * Everything is drawn in picture pixels (origin top-left, y down) and rendered at
  * DRAW_SUPERSAMPLE times the picture's size; averaging each DRAW_SUPERSAMPLE x DRAW_SUPERSAMPLE
- * block is the anti-aliasing. The same CSV gives the same bytes: nothing depends on the time,
- * the locale or the display. */
+ * block is the anti-aliasing. The labels are then blended onto the averaged picture by FreeType
+ * (text.h). The same CSV gives the same bytes: nothing depends on the time, the locale or the
+ * display. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -103,6 +104,10 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
             result = PLOT_ERROR;
         } else {
             downsample(buffer, width, height, rgb);
+            if (text_render(scene->text, rgb, width, height) != 0) {
+                set_error(err, err_size, "more labels than the field view has room for");
+                result = PLOT_ERROR;
+            }
         }
     }
     if (context != NULL)
@@ -141,22 +146,26 @@ int plot_field(const plot_csv *csv, const char *out_dir, const char *name,
     }
     field_scene scene;
     field_scene_init(&scene, &csv->table, &csv->layout, geometry, name);
+    int result = text_open(&scene.text, err, err_size);
+    if (result != PLOT_OK)
+        return result;
 
     char png_path[PLOT_PATH_MAX], file_name[PLOT_PATH_MAX];
     snprintf(file_name, sizeof file_name, "%s-field.png", name);
+    unsigned char *rgb = NULL;
     if (path_join(png_path, sizeof png_path, out_dir, file_name) != 0) {
         set_error(err, err_size, "%s: output path too long", out_dir);
-        return PLOT_ERROR;
-    }
-    unsigned char *rgb = malloc((size_t)scene.view.width * (size_t)scene.view.height * 3);
-    if (rgb == NULL) {
+        result = PLOT_ERROR;
+    } else if ((rgb = malloc((size_t)scene.view.width * (size_t)scene.view.height * 3)) == NULL) {
         set_error(err, err_size, "out of memory");
-        return PLOT_ERROR;
+        result = PLOT_ERROR;
+    } else {
+        result = render(&scene, rgb, err, err_size);
     }
-    int result = render(&scene, rgb, err, err_size);
     if (result == PLOT_OK &&
         png_write_file(png_path, rgb, scene.view.width, scene.view.height, err, err_size) != 0)
         result = PLOT_ERROR;
     free(rgb);
+    text_close(scene.text);
     return result;
 }

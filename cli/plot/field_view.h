@@ -7,6 +7,7 @@
 #include <stddef.h>
 
 #include "plot/plot.h"
+#include "plot/text.h"
 
 #define PATH_WIDTH_PX 4.0
 #define OUTLINE_RGB 0x3a3a3au
@@ -24,6 +25,7 @@ typedef struct {
     double body_radius; /* m: the robot's outline */
     double slip_scale;  /* m/s: the top of the colour scale */
     const char *name;
+    plot_text *text;    /* the labels, put on the picture after the rest */
 } field_scene;
 
 /* --- field_frame.c: numbers, scales and the framing ----------------------------------------- */

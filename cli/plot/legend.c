@@ -7,6 +7,10 @@
 
 #include "plot/draw.h"
 #include "plot/field_view.h"
+#include "plot/text.h"
+
+#define LABEL_PX 19.0 /* the em: capitals 14 px tall */
+#define TITLE_PX 29.0
 
 /* The first and the last row's time. */
 static double first_time(const field_scene *scene)
@@ -17,6 +21,17 @@ static double first_time(const field_scene *scene)
 static double last_time(const field_scene *scene)
 {
     return csv_value(scene->table, scene->table->row_count - 1, scene->layout->t);
+}
+
+/* A label in the text colour, its baseline at y, starting at x or centred on it. */
+static void label(const field_scene *scene, double x, double y, const char *text)
+{
+    text_label(scene->text, x, y, LABEL_PX, TEXT_RGB, text);
+}
+
+static void label_centred(const field_scene *scene, double x, double y, const char *text)
+{
+    label(scene, x - 0.5 * text_width(scene->text, text, LABEL_PX), y, text);
 }
 
 static void grey_wheels(unsigned *rgb)
@@ -31,19 +46,18 @@ static void legend_run(const field_scene *scene, double top)
     const plot_field_view *view = &scene->view;
     char text[512], number[32], other[32];
     double x = 24.0;
-    set_colour(TEXT_RGB, 1.0);
     snprintf(text, sizeof text, "%.21s%s", scene->name, strlen(scene->name) > 21 ? ".." : "");
-    draw_text(x, top + 42.0, 3.0, text);
+    text_label(scene->text, x, top + 42.0, TITLE_PX, TEXT_RGB, text);
     format_number(number, sizeof number, first_time(scene));
     format_number(other, sizeof other, last_time(scene));
     snprintf(text, sizeof text, "t = %s to %s s", number, other);
-    draw_text(x, top + 76.0, 2.0, text);
+    label(scene, x, top + 76.0, text);
     format_number(number, sizeof number, view->grid_step);
     snprintf(text, sizeof text, "grid: %s m squares", number);
-    draw_text(x, top + 104.0, 2.0, text);
-    draw_text(x, top + 132.0, 2.0, "floor frame: x right, y up");
+    label(scene, x, top + 104.0, text);
+    label(scene, x, top + 132.0, "floor frame: x right, y up");
     if (view->field_lines)
-        draw_text(x, top + 160.0, 2.0, "RoboCup mid-size field lines");
+        label(scene, x, top + 160.0, "RoboCup mid-size field lines");
 }
 
 /* Column 2: the symbols. */
@@ -60,17 +74,16 @@ static void legend_symbols(const field_scene *scene, double top)
                15.0 / scene->body_radius, grey);
     draw_start_marker(x + 22.0, row_y[2]);
     draw_end_marker(x + 22.0, row_y[3]);
-    set_colour(TEXT_RGB, 1.0);
-    draw_text(x + 64.0, row_y[0] + 7.0, 2.0, "path of the robot's centre");
+    label(scene, x + 64.0, row_y[0] + 7.0, "path of the robot's centre");
     format_number(number, sizeof number, scene->view.snapshot_interval);
     snprintf(text, sizeof text, "robot every %s s, arrow: heading", number);
-    draw_text(x + 64.0, row_y[1] + 7.0, 2.0, text);
+    label(scene, x + 64.0, row_y[1] + 7.0, text);
     format_number(number, sizeof number, first_time(scene));
     snprintf(text, sizeof text, "start (t = %s s)", number);
-    draw_text(x + 64.0, row_y[2] + 7.0, 2.0, text);
+    label(scene, x + 64.0, row_y[2] + 7.0, text);
     format_number(number, sizeof number, last_time(scene));
     snprintf(text, sizeof text, "end (t = %s s)", number);
-    draw_text(x + 64.0, row_y[3] + 7.0, 2.0, text);
+    label(scene, x + 64.0, row_y[3] + 7.0, text);
 }
 
 /* Column 3: the slip colour scale. */
@@ -79,8 +92,7 @@ static void legend_slip_scale(const field_scene *scene, double top)
     char number[32];
     double x = 900.0;
     double bar_width = 300.0, bar_top = top + 58.0, bar_bottom = top + 84.0;
-    set_colour(TEXT_RGB, 1.0);
-    draw_text(x, top + 40.0, 2.0, "wheel slip |s_i| [m/s]");
+    label(scene, x, top + 40.0, "wheel slip |s_i| [m/s]");
     const int steps = 150;
     for (int i = 0; i < steps; i++) {
         set_colour(slip_colour((i + 0.5) / steps), 1.0);
@@ -93,9 +105,9 @@ static void legend_slip_scale(const field_scene *scene, double top)
         double tick_x = x + bar_width * i / 2.0;
         fill_rect(tick_x - 0.5, bar_bottom, tick_x + 0.5, bar_bottom + 6.0);
         format_number(number, sizeof number, scene->slip_scale * i / 2.0);
-        draw_text(tick_x - 0.5 * text_width(number, 2.0), bar_bottom + 26.0, 2.0, number);
+        label_centred(scene, tick_x, bar_bottom + 26.0, number);
     }
-    draw_text(x, top + 160.0, 2.0, "0 = rolling without slip");
+    label(scene, x, top + 160.0, "0 = rolling without slip");
 }
 
 /* Column 4: the scale bar, a round length 64 to 160 px long. */
@@ -106,14 +118,14 @@ static void legend_scale_bar(const field_scene *scene, double top)
     double length = nice_floor(160.0 / scene->view.scale);
     double length_px = length * scene->view.scale;
     double bar_y = top + 92.0;
-    set_colour(TEXT_RGB, 1.0);
     format_number(number, sizeof number, length);
     snprintf(text, sizeof text, "%s m", number);
-    draw_text(x + 0.5 * length_px - 0.5 * text_width(text, 2.0), bar_y - 16.0, 2.0, text);
+    label_centred(scene, x + 0.5 * length_px, bar_y - 16.0, text);
+    set_colour(TEXT_RGB, 1.0);
     fill_rect(x, bar_y, x + length_px, bar_y + 5.0);
     fill_rect(x, bar_y - 8.0, x + 2.0, bar_y + 13.0);
     fill_rect(x + length_px - 2.0, bar_y - 8.0, x + length_px, bar_y + 13.0);
-    draw_text(x, top + 40.0, 2.0, "scale");
+    label(scene, x, top + 40.0, "scale");
 }
 
 /* Column 5: the wheel numbers, on a large robot heading right (+x). */
@@ -124,14 +136,13 @@ static void legend_wheels(const field_scene *scene, double top)
     grey_wheels(grey);
     double cx = 1520.0, cy = top + 96.0, px_per_m = 48.0 / scene->body_radius;
     draw_robot(scene->geometry, scene->body_radius, cx, cy, 0.0, px_per_m, grey);
-    set_colour(TEXT_RGB, 1.0);
-    draw_text(cx - 0.5 * text_width("wheels", 2.0), top + 26.0, 2.0, "wheels");
+    label_centred(scene, cx, top + 26.0, "wheels");
     for (int i = 0; i < scene->geometry->wheel_count; i++) {
         double angle = scene->geometry->angle_deg[i] * PI / 180.0;
         double reach = (scene->body_radius * px_per_m) + 13.0;
         snprintf(number, sizeof number, "%d", i + 1);
         double label_x = cx + reach * cos(angle), label_y = cy - reach * sin(angle);
-        draw_text(label_x - 0.5 * text_width(number, 2.0), label_y + 7.0, 2.0, number);
+        label_centred(scene, label_x, label_y + 7.0, number);
     }
 }
 
