@@ -4,8 +4,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include "commands.h"
 #include "csv/csv_write.h"
@@ -87,11 +85,12 @@ static int parse_run_options(run_options_t *o, int argc, char **argv, int is_che
     return -1;
 }
 
-/* The figure: 0, or -1 after printing why. */
-static int draw_figure(const scenario *sc, const char *dir, const plot_csv *csv)
+/* The figure that gnuplot, started before the run, has been drawing: 0, or -1 after printing
+ * why. */
+static int end_figure(plot_figure_job *figure)
 {
     char err[4600];
-    int rc = plot_figure(csv, dir, sc->name, err, sizeof err);
+    int rc = plot_figure_end(figure, err, sizeof err);
     if (rc == PLOT_UNAVAILABLE)
         fprintf(stderr, "omnisim: notice: %s; the CSV is written, the figure is not\n", err);
     else if (rc != PLOT_OK)
@@ -117,38 +116,37 @@ static int draw_field(const scenario *sc, const char *dir, const plot_csv *csv)
     return 0;
 }
 
-/* Renders the pictures from the CSV just written, read once; a missing
- * renderer is a notice, not a failure. The figure (gnuplot, a few tenths of a
- * second) is drawn in a child process while this one renders the field view,
- * so a run waits for the slower of the two. */
-static int draw_pictures(const scenario *sc, const char *dir, const char *csv_path)
+/* gnuplot, started for a run that failed, ends at the end of its input; nothing is drawn. */
+static void cancel_figure(const scenario *sc, plot_figure_job *figure)
 {
-    if (!sc->plots && !sc->field)
-        return 0;
-    char err[4600];
-    plot_csv csv;
-    if (plot_csv_load(&csv, csv_path, err, sizeof err) != PLOT_OK)
-        return fprintf(stderr, "omnisim: %s\n", err), -1;
-    pid_t child = -1;
+    char ignored[4600];
+    if (sc->plots)
+        plot_figure_end(figure, ignored, sizeof ignored);
+}
+
+/* Renders the pictures from the CSV just written; a missing renderer is a
+ * notice, not a failure. gnuplot (a few tenths of a second), started before the
+ * run, draws the figure while this process renders the field view, so a run
+ * waits for the slower of the two. */
+static int draw_pictures(const scenario *sc, const omni_model *m, const char *dir, const char *csv_path,
+                         plot_figure_job *figure)
+{
     int failed = 0;
-    if (sc->plots && sc->field) {
-        fflush(NULL);
-        child = fork();
-        if (child == 0)
-            _exit(draw_figure(sc, dir, &csv) == 0 ? 0 : 1);
+    if (sc->plots)
+        plot_figure_draw(figure, csv_path, m->n, 0); /* our CSV has no byte-order mark */
+    if (sc->field) {
+        char err[4600];
+        plot_csv csv;
+        if (plot_csv_load(&csv, csv_path, err, sizeof err) != PLOT_OK) {
+            fprintf(stderr, "omnisim: %s\n", err);
+            failed = 1;
+        } else {
+            failed |= draw_field(sc, dir, &csv) != 0;
+            plot_csv_free(&csv);
+        }
     }
-    if (sc->plots && child < 0) /* no field view, or no fork: in turn */
-        failed |= draw_figure(sc, dir, &csv) != 0;
-    if (sc->field)
-        failed |= draw_field(sc, dir, &csv) != 0;
-    if (child > 0) {
-        int status = 0;
-        pid_t got;
-        while ((got = waitpid(child, &status, 0)) < 0 && errno == EINTR)
-            ;
-        failed |= got != child || !WIFEXITED(status) || WEXITSTATUS(status) != 0;
-    }
-    plot_csv_free(&csv);
+    if (sc->plots)
+        failed |= end_figure(figure) != 0;
     return failed ? -1 : 0;
 }
 
@@ -230,21 +228,29 @@ static int run_scenario(const run_options_t *o, scenario *sc, omni_model *m)
         return fprintf(stderr, "%s: %s.%s %s\n", o->path, perr.section, perr.key, perr.message), EXIT_BAD_INPUT;
     if (make_dirs(o->dir) != 0)
         return fail(EXIT_SIM_FAILED, "%s: cannot create the output folder: %s", o->dir, strerror(errno));
+    /* gnuplot starts up (tens of ms) while the model runs; it is told what to draw once the
+     * CSV is complete. */
+    plot_figure_job *figure = sc->plots ? plot_figure_start(o->dir, sc->name) : NULL;
     csv_writer csv;
-    if (csv_open(&csv, o->dir, sc->name, m->n, err, sizeof err) != 0)
+    if (csv_open(&csv, o->dir, sc->name, m->n, err, sizeof err) != 0) {
+        cancel_figure(sc, figure);
         return fail(EXIT_SIM_FAILED, "%s", err);
+    }
     double started = monotonic_seconds();
     double peak_slip[OMNI_MAX_WHEELS] = {0};
     omni_state final;
     int status = simulate_to_csv(sc, m, &csv, peak_slip, &final);
     if (status != 0) {
         csv_discard(&csv);
+        cancel_figure(sc, figure);
         return status;
     }
     double sim_wall = monotonic_seconds() - started;
-    if (csv_commit(&csv, err, sizeof err) != 0)
+    if (csv_commit(&csv, err, sizeof err) != 0) {
+        cancel_figure(sc, figure);
         return fail(EXIT_SIM_FAILED, "%s", err);
-    if (draw_pictures(sc, o->dir, csv.final_path) != 0) {
+    }
+    if (draw_pictures(sc, m, o->dir, csv.final_path, figure) != 0) {
         remove_outputs(o->dir, sc->name);
         return EXIT_SIM_FAILED;
     }

@@ -221,12 +221,14 @@ static void install_fake_gnuplot(const char *message)
     ck_assert_int_eq(setenv("PATH", bin, 1), 0);
 }
 
-/* A stand-in "gnuplot" on PATH that writes the picture it is given ("-e outfile='NAME'", a
- * shell assignment too) as the bytes of printf format png_bytes, then exits 0. */
+/* A stand-in "gnuplot" on PATH that writes the picture it is given (the first command on its
+ * standard input, "outfile='NAME'", is a shell assignment too) as the bytes of printf format
+ * png_bytes, then exits 0. */
 static void install_gnuplot_writing(const char *png_bytes)
 {
     char bin[1024], body[1024];
-    snprintf(body, sizeof body, "eval \"$2\"\nprintf '%s' > \"$outfile\"\nexit 0\n", png_bytes);
+    snprintf(body, sizeof body, "read -r assignment\neval \"$assignment\"\nprintf '%s' > \"$outfile\"\nexit 0\n",
+             png_bytes);
     install_fake_program(temp_dir, "gnuplot", body, bin, sizeof bin);
     ck_assert_int_eq(setenv("PATH", bin, 1), 0);
 }
@@ -630,6 +632,30 @@ START_TEST(figure_gnuplot_failure_leaves_nothing)
     write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
     install_fake_gnuplot("out of ink");
     ck_assert_int_eq(plot_figure_file(csv, temp_dir, "run", err, sizeof err), PLOT_ERROR);
+    ck_assert_msg(strstr(err, "out of ink") != NULL, "got '%s'", err);
+    ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and bin/ */
+}
+END_TEST
+
+/* gnuplot is started before its CSV exists (omnisim run starts it before the model runs): a run
+ * that fails ends it without a picture, and one that is gone before its commands come is an
+ * error that says why, not a SIGPIPE. */
+START_TEST(figure_started_early)
+{
+    char csv[1024], err[1024] = "";
+    path_in(csv, sizeof csv, "run.csv");
+    write_run_csv(csv, 3, 11, 0.1, ROUTE_ARC);
+    plot_figure_job *job = plot_figure_start(temp_dir, "run");
+    ck_assert_ptr_nonnull(job);
+    ck_assert_int_eq(plot_figure_end(job, err, sizeof err), PLOT_OK); /* never told to draw */
+    ck_assert_uint_eq(count_entries(temp_dir), 1);
+
+    install_fake_gnuplot("out of ink");
+    job = plot_figure_start(temp_dir, "run");
+    struct timespec pause = {0, 300000000}; /* it has exited by then */
+    nanosleep(&pause, NULL);
+    plot_figure_draw(job, csv, 3, 0);
+    ck_assert_int_eq(plot_figure_end(job, err, sizeof err), PLOT_ERROR);
     ck_assert_msg(strstr(err, "out of ink") != NULL, "got '%s'", err);
     ck_assert_uint_eq(count_entries(temp_dir), 2); /* the CSV and bin/ */
 }
@@ -1131,7 +1157,7 @@ Suite *suite_plot(void)
                     figure_gnuplot_failure_leaves_nothing, figure_gnuplot_without_pngcairo_is_unavailable,
                     figure_bad_csv_names_the_line, figure_cut_short_is_an_error, figure_whole_png_is_taken,
                     figure_on_a_full_disk_is_an_error, figure_forgets_its_temporary_names,
-                    figure_of_a_csv_with_a_byte_order_mark, NULL}},
+                    figure_of_a_csv_with_a_byte_order_mark, figure_started_early, NULL}},
         {"field", {field_is_a_png_of_the_expected_size, field_is_deterministic, field_labels_are_antialiased,
                    field_without_its_font_is_unavailable,
                    field_shows_the_path_where_the_robot_went, field_shows_the_floor_elsewhere,

@@ -91,18 +91,20 @@ static int report(int result, const char *err, const char *dir, const char *file
     return result == PLOT_BAD_CSV ? EXIT_BAD_INPUT : EXIT_SIM_FAILED;
 }
 
-/* Both pictures of one CSV into out_dir; the worse status. */
+/* Both pictures of one CSV into out_dir, gnuplot drawing the figure while this process renders
+ * the field view; the worse status. */
 static int draw_both(const plot_csv *csv, const char *out_dir, const char *name)
 {
-    char err[1024] = "", files[3 * 256];
-    int figure = plot_figure(csv, out_dir, name, err, sizeof err);
+    char err[1024] = "", field_err[1024] = "", files[3 * 256];
+    plot_figure_job *job = plot_figure_start(out_dir, name);
+    plot_figure_draw(job, csv->path, csv->layout.wheel_count, csv->table.starts_with_bom && csv->layout.t == 0);
+    int field = plot_field(csv, out_dir, name, NULL, field_err, sizeof field_err);
+    int figure = plot_figure_end(job, err, sizeof err);
     snprintf(files, sizeof files, "%s.png and %s.gp", name, name);
     int status = report(figure, err, out_dir, files);
 
-    err[0] = '\0';
-    int field = plot_field(csv, out_dir, name, NULL, err, sizeof err);
     snprintf(files, sizeof files, "%s-field.png", name);
-    int field_status = report(field, err, out_dir, files);
+    int field_status = report(field, field_err, out_dir, files);
     return status > field_status ? status : field_status;
 }
 

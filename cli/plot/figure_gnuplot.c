@@ -3,6 +3,7 @@
  * The script reads the CSV itself, by its header names, so that it can be rerun and restyled. */
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
@@ -176,6 +177,16 @@ typedef struct {
     char script_temp[PLOT_PATH_MAX], png_temp[PLOT_PATH_MAX];
 } figure_files;
 
+struct plot_figure_job {
+    figure_files files;
+    char out_dir[PLOT_PATH_MAX], name[256]; /* NAME: a file's base name */
+    child_process child;
+    int started; /* gnuplot is running */
+    int drawn;   /* and told to draw the script, whose temporary files exist */
+    int result;  /* PLOT_OK so far, or the first step's failure, message saying why */
+    char message[PLOT_PATH_MAX + 512];
+};
+
 /* The final paths. Returns PLOT_OK or PLOT_ERROR. */
 static int figure_paths(figure_files *files, const char *csv_path, const char *out_dir,
                         const char *name, char *err, size_t err_size)
@@ -237,19 +248,11 @@ static int figure_script(figure_files *files, const char *name, int wheel_count,
     return PLOT_ERROR;
 }
 
-/* Runs gnuplot on the script in out_dir, drawing the temporary picture. Returns PLOT_OK,
+/* What gnuplot's exit status and messages say about the temporary picture. Returns PLOT_OK,
  * PLOT_UNAVAILABLE (no pngcairo terminal) or PLOT_ERROR. */
-static int figure_draw(figure_files *files, const char *out_dir, const char *name, char *err,
-                       size_t err_size)
+static int figure_drawn(const figure_files *files, const char *name, int status, const char *messages,
+                        char *err, size_t err_size)
 {
-    char out_assignment[2 * PLOT_PATH_MAX + 16];
-    memcpy(out_assignment, "outfile=", 8);
-    gnuplot_quote(out_assignment + 8, sizeof out_assignment - 8, path_base(files->png_temp));
-    char arg0[] = "gnuplot", arg1[] = "-e", script[PLOT_PATH_MAX];
-    snprintf(script, sizeof script, "%s", path_base(files->script_temp));
-    char *argv[] = {arg0, arg1, out_assignment, script, NULL};
-    char messages[2048];
-    int status = child_run(files->gnuplot, argv, out_dir, messages, sizeof messages);
     if (status == 0)
         return PLOT_OK;
     char line[512];
@@ -294,27 +297,94 @@ static int figure_commit(const figure_files *files, char *err, size_t err_size)
     return PLOT_OK;
 }
 
+plot_figure_job *plot_figure_start(const char *out_dir, const char *name)
+{
+    plot_figure_job *job = calloc(1, sizeof *job);
+    if (job == NULL)
+        return NULL;
+    if (strlen(out_dir) >= sizeof job->out_dir || strlen(name) >= sizeof job->name) {
+        job->result = PLOT_ERROR;
+        set_error(job->message, sizeof job->message, "%s: output path too long", out_dir);
+        return job;
+    }
+    memcpy(job->out_dir, out_dir, strlen(out_dir) + 1);
+    memcpy(job->name, name, strlen(name) + 1);
+    if (child_find_program("gnuplot", job->files.gnuplot, sizeof job->files.gnuplot) != 0) {
+        job->result = PLOT_UNAVAILABLE; /* said by plot_figure_draw, which knows the CSV */
+        return job;
+    }
+    /* Its commands come later, on its standard input: no arguments. */
+    char arg0[] = "gnuplot";
+    char *argv[] = {arg0, NULL};
+    job->started = child_start(&job->child, job->files.gnuplot, argv, out_dir) == 0;
+    if (!job->started) {
+        job->result = PLOT_ERROR;
+        set_error(job->message, sizeof job->message, "%s.png: could not run %s", name,
+                  job->files.gnuplot);
+    }
+    return job;
+}
+
+void plot_figure_draw(plot_figure_job *job, const char *csv_path, int wheel_count, int time_by_number)
+{
+    if (job == NULL)
+        return;
+    if (job->result == PLOT_UNAVAILABLE)
+        set_error(job->message, sizeof job->message, "gnuplot not found on PATH: %s.png and %s.gp not "
+                  "drawn (install gnuplot, then run 'omnisim plot %s')", job->name, job->name, csv_path);
+    if (job->result != PLOT_OK)
+        return;
+    figure_files *files = &job->files;
+    job->result = figure_paths(files, csv_path, job->out_dir, job->name, job->message,
+                               sizeof job->message);
+    if (job->result == PLOT_OK)
+        job->result = figure_script(files, job->name, wheel_count, time_by_number, job->message,
+                                    sizeof job->message);
+    if (job->result != PLOT_OK)
+        return;
+    job->drawn = 1;
+    /* The picture's name as -e outfile='...' would set it, then the script. A gnuplot that has
+     * gone does not read them: its exit status and messages say why, in plot_figure_end. */
+    char quoted[2 * PLOT_PATH_MAX + 3], commands[4 * PLOT_PATH_MAX + 32];
+    gnuplot_quote(quoted, sizeof quoted, path_base(files->png_temp));
+    int length = snprintf(commands, sizeof commands, "outfile=%s\nload ", quoted);
+    gnuplot_quote(quoted, sizeof quoted, path_base(files->script_temp));
+    snprintf(commands + length, sizeof commands - (size_t)length, "%s\n", quoted);
+    child_send(&job->child, commands);
+}
+
+int plot_figure_end(plot_figure_job *job, char *err, size_t err_size)
+{
+    if (job == NULL) {
+        set_error(err, err_size, "out of memory for the figure");
+        return PLOT_ERROR;
+    }
+    int result = job->result;
+    if (job->started) {
+        char messages[2048];
+        int status = child_finish(&job->child, messages, sizeof messages); /* undrawn: it ends at EOF */
+        if (job->drawn) {
+            result = figure_drawn(&job->files, job->name, status, messages, job->message,
+                                  sizeof job->message);
+            if (result == PLOT_OK)
+                result = figure_commit(&job->files, job->message, sizeof job->message);
+            if (result != PLOT_OK) {
+                temp_remove(job->files.script_temp);
+                temp_remove(job->files.png_temp);
+            }
+        }
+    }
+    if (result != PLOT_OK)
+        set_error(err, err_size, "%s", job->message);
+    free(job);
+    return result;
+}
+
 int plot_figure(const plot_csv *csv, const char *out_dir, const char *name, char *err,
                 size_t err_size)
 {
-    figure_files files;
-    if (child_find_program("gnuplot", files.gnuplot, sizeof files.gnuplot) != 0) {
-        set_error(err, err_size, "gnuplot not found on PATH: %s.png and %s.gp not drawn "
-                  "(install gnuplot, then run 'omnisim plot %s')", name, name, csv->path);
-        return PLOT_UNAVAILABLE;
-    }
-    int result = figure_paths(&files, csv->path, out_dir, name, err, err_size);
-    if (result == PLOT_OK)
-        result = figure_script(&files, name, csv->layout.wheel_count,
-                               csv->table.starts_with_bom && csv->layout.t == 0, err, err_size);
-    if (result != PLOT_OK)
-        return result;
-    result = figure_draw(&files, out_dir, name, err, err_size);
-    if (result == PLOT_OK)
-        result = figure_commit(&files, err, err_size);
-    if (result != PLOT_OK) {
-        temp_remove(files.script_temp);
-        temp_remove(files.png_temp);
-    }
-    return result;
+    plot_figure_job *job = plot_figure_start(out_dir, name);
+    plot_figure_draw(job, csv->path, csv->layout.wheel_count,
+                     csv->table.starts_with_bom && csv->layout.t == 0);
+    return plot_figure_end(job, err, err_size);
 }

@@ -103,6 +103,18 @@ void plot_csv_free(plot_csv *csv);
 int plot_figure(const plot_csv *csv, const char *out_dir, const char *name, char *err,
                 size_t err_size);
 
+/* The figure in steps, so that gnuplot starts up while the run is still being computed:
+ * plot_figure_start runs gnuplot in out_dir (which must exist), reading its commands from a
+ * pipe; plot_figure_draw writes NAME.gp for the complete CSV at csv_path (time_by_number: its
+ * header starts with a byte-order mark) and has gnuplot draw it, without waiting;
+ * plot_figure_end waits, renames the picture and the script into place and frees the job.
+ * Without plot_figure_draw (the run failed), gnuplot ends at the end of its input and nothing is
+ * written. plot_figure_end returns as plot_figure does. */
+typedef struct plot_figure_job plot_figure_job;
+plot_figure_job *plot_figure_start(const char *out_dir, const char *name); /* NULL: no memory */
+void plot_figure_draw(plot_figure_job *job, const char *csv_path, int wheel_count, int time_by_number);
+int plot_figure_end(plot_figure_job *job, char *err, size_t err_size);
+
 /* Renders out_dir/NAME-field.png off-screen. geometry may be NULL for the default layout of
  * the CSV's wheel count; otherwise its wheel count must match the CSV's. The same CSV gives
  * the same bytes. Returns PLOT_OK, PLOT_UNAVAILABLE (no OSMesa context could be created;

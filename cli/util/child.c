@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/types.h>
 #include <sys/wait.h>
@@ -58,13 +59,14 @@ void last_line(const char *text, char *line, size_t line_size)
     snprintf(line, line_size, "%.*s", (int)(end - start), start);
 }
 
-/* In the child: only async-signal-safe calls between fork and exec. */
-static void exec_child(const char *program, char *const argv[], const char *dir, int err_fd)
+/* In the child: only async-signal-safe calls between fork and exec. Standard input is in_fd, or
+ * /dev/null when it is -1. */
+static void exec_child(const char *program, char *const argv[], const char *dir, int in_fd, int err_fd)
 {
     static const char exec_failed[] = "cannot start the program\n";
     int null_fd = open("/dev/null", O_RDWR);
     if (null_fd >= 0) {
-        dup2(null_fd, STDIN_FILENO);
+        dup2(in_fd >= 0 ? in_fd : null_fd, STDIN_FILENO);
         dup2(null_fd, STDOUT_FILENO);
     }
     dup2(err_fd, STDERR_FILENO);
@@ -110,7 +112,7 @@ int child_run(const char *program, char *const argv[], const char *dir, char *me
     }
     if (child == 0) {
         close(pipe_fds[0]);
-        exec_child(program, argv, dir, pipe_fds[1]);
+        exec_child(program, argv, dir, -1, pipe_fds[1]);
     }
     close(pipe_fds[1]);
     read_tail(pipe_fds[0], messages, messages_size);
@@ -119,5 +121,67 @@ int child_run(const char *program, char *const argv[], const char *dir, char *me
     while (waitpid(child, &status, 0) < 0)
         if (errno != EINTR)
             return -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+int child_start(child_process *child, const char *program, char *const argv[], const char *dir)
+{
+    int input[2], errors[2];
+    child->pid = -1;
+    child->input = child->errors = -1;
+    if (socketpair(AF_UNIX, SOCK_STREAM, 0, input) != 0)
+        return -1;
+    if (pipe(errors) != 0) {
+        close(input[0]);
+        close(input[1]);
+        return -1;
+    }
+    fflush(NULL); /* nothing buffered is written twice */
+    pid_t pid = fork();
+    if (pid == 0) {
+        close(input[0]);
+        close(errors[0]);
+        exec_child(program, argv, dir, input[1], errors[1]);
+    }
+    close(input[1]);
+    close(errors[1]);
+    if (pid < 0) {
+        close(input[0]);
+        close(errors[0]);
+        return -1;
+    }
+    child->pid = pid;
+    child->input = input[0];
+    child->errors = errors[0];
+    return 0;
+}
+
+int child_send(child_process *child, const char *text)
+{
+    size_t length = strlen(text), sent = 0;
+    while (child->input >= 0 && sent < length) {
+        ssize_t n = send(child->input, text + sent, length - sent, MSG_NOSIGNAL);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n <= 0)
+            return -1;
+        sent += (size_t)n;
+    }
+    return sent == length ? 0 : -1;
+}
+
+int child_finish(child_process *child, char *messages, size_t messages_size)
+{
+    if (child->input >= 0)
+        close(child->input);
+    child->input = -1;
+    read_tail(child->errors, messages, messages_size);
+    close(child->errors);
+    child->errors = -1;
+    int status = 0;
+    while (waitpid(child->pid, &status, 0) < 0)
+        if (errno != EINTR)
+            return -1;
+    child->pid = -1;
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
