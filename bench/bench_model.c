@@ -6,11 +6,14 @@
  *     alone (set-point schedule, controller, integrator), for both integrators;
  *   - the same through the CLI (`omnisim run --no-plots`, CSV at every step),
  *     which is the model plus CSV output plus process start;
+ *   - the whole `omnisim run` with its pictures (the figure by gnuplot, the
+ *     field view by OSMesa), as a user waits for it;
  *   - the default integrator's error against a converged RK4 reference, at
  *     the end and worst over the run.
  * Targets (issue "The model library and omnisim run"): the default within
  * 1 mm, 1e-3 rad and 1e-3 m/s of the reference over the whole run; the model
- * alone >= 5000x real time; a CLI run writing CSV at 1 ms >= 300x. */
+ * alone >= 5000x real time; a CLI run writing CSV at 1 ms >= 300x; the run
+ * with its pictures under 0.4 s wall. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -103,13 +106,14 @@ static double steps_per_second(const scenario *sc, int integrator, double dt, do
     return rates[runs - 1];
 }
 
-/* Wall time of one `omnisim run --no-plots`, the best of reps. */
-static double cli_seconds(const char *cli, const char *path, int reps)
+/* Wall time of one `omnisim run` (--no-plots unless plots), the best of reps (at most 32); the
+ * median too in *median, if not NULL. */
+static double cli_seconds(const char *cli, const char *path, int reps, int plots, double *median)
 {
+    double times[32];
     char dir[] = "/tmp/omnisim-bench-XXXXXX";
-    if (mkdtemp(dir) == NULL)
+    if (reps < 1 || reps > 32 || mkdtemp(dir) == NULL)
         return -1.0;
-    double best = 1e30;
     for (int r = 0; r < reps; r++) {
         double start = now();
         fflush(stdout);
@@ -117,20 +121,25 @@ static double cli_seconds(const char *cli, const char *path, int reps)
         if (pid == 0) {
             if (freopen("/dev/null", "w", stdout) == NULL)
                 _exit(127);
-            execl(cli, cli, "run", path, "-o", dir, "--no-plots", (char *)NULL);
+            if (plots)
+                execl(cli, cli, "run", path, "-o", dir, (char *)NULL);
+            else
+                execl(cli, cli, "run", path, "-o", dir, "--no-plots", (char *)NULL);
             _exit(127);
         }
         int status;
         if (pid < 0 || waitpid(pid, &status, 0) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
             return -1.0;
-        double t = now() - start;
-        best = t < best ? t : best;
+        times[r] = now() - start;
     }
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0)
         return -1.0;
-    return best;
+    qsort(times, (size_t)reps, sizeof times[0], compare_doubles);
+    if (median != NULL)
+        *median = times[reps / 2];
+    return times[0];
 }
 
 /* Prints an integrator's error at dt against RK4 at 1e-5 s; returns 1 if
@@ -207,7 +216,8 @@ int main(int argc, char **argv)
     printf("omnisim benchmark: %s, %.3g s simulated, dt = %g s, %s build\n\n", path, sc->duration, dt,
            OMNI_NUM_NAME);
 
-    double med_default = 0, med_rk4 = 0, sps_default = 0, sps_rk4 = 0, wall = 0;
+    double med_default = 0, med_rk4 = 0, sps_default = 0, sps_rk4 = 0, wall = 0, pictures = 0,
+           pictures_median = -1.0;
     if (accuracy_only)
         goto accuracy_table;
     /* Speed, model alone. */
@@ -221,12 +231,21 @@ int main(int argc, char **argv)
     printf("  ratio default / rk4: %.2f (medians %.2f)\n\n", sps_default / sps_rk4, med_default / med_rk4);
 
     /* Speed through the CLI, CSV every step. */
-    wall = cli_seconds(cli, path, 5);
+    wall = cli_seconds(cli, path, 5, 0, NULL);
     if (wall > 0.0)
-        printf("omnisim run --no-plots (CSV every %g s, whole process, best of 5): %.4f s wall, %.0fx real time\n\n",
+        printf("omnisim run --no-plots (CSV every %g s, whole process, best of 5): %.4f s wall, %.0fx real time\n",
                sc->output_interval, wall, sc->duration / wall);
     else
-        printf("omnisim run: could not run %s\n\n", cli);
+        printf("omnisim run: could not run %s\n", cli);
+
+    /* The same with its pictures, as a user waits for them: gnuplot draws the figure while the
+     * CLI renders the field view, so the slower of the two sets the time. */
+    pictures = cli_seconds(cli, path, 7, 1, &pictures_median);
+    if (pictures > 0.0)
+        printf("omnisim run with its pictures (figure and field view, whole process, best of 7): %.3f s wall "
+               "(median %.3f s)\n\n", pictures, pictures_median);
+    else
+        printf("omnisim run with its pictures: could not run %s (or a picture failed)\n\n", cli);
 
     /* Accuracy against converged RK4: as the scenario says, and with an ideal
      * encoder (cpr = 0), which separates integration error from the effect of
@@ -264,8 +283,10 @@ accuracy_table:;
         free(sc);
         return 0;
     }
-    printf("\ntargets: model alone >= 5000x: %s; CLI with CSV >= 300x: %s\n",
-           sps_default * dt >= 5000 ? "met" : "NOT met", wall > 0 && sc->duration / wall >= 300 ? "met" : "NOT met");
+    printf("\ntargets: model alone >= 5000x: %s; CLI with CSV >= 300x: %s; run with its pictures < 0.4 s "
+           "(median): %s\n",
+           sps_default * dt >= 5000 ? "met" : "NOT met", wall > 0 && sc->duration / wall >= 300 ? "met" : "NOT met",
+           pictures_median > 0.0 && pictures_median < 0.4 ? "met" : "NOT met");
     free(sc);
     return 0;
 }
