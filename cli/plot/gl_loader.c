@@ -82,9 +82,14 @@ const char *__lsan_default_suppressions(void)
 {
     return "leak:libOSMesa.so\n";
 }
+/* intercept_tls_get_addr=0: LeakSanitizer guesses the layout of glibc's dynamic TLS blocks (those
+ * of the libraries OSMesa opens) from their address, and a block that happens to sit 16 bytes
+ * into a page is taken for the wrong layout: a bogus range, and its tracer dies of signal 11 at
+ * exit (google/sanitizers issue 1322). With FreeType's allocations before OSMesa's, one field
+ * view of the plot suite did so on every run under LP_NUM_THREADS=0. */
 const char *__lsan_default_options(void);
 const char *__lsan_default_options(void)
 {
-    return "print_suppressions=0";
+    return "print_suppressions=0:intercept_tls_get_addr=0";
 }
 #endif
