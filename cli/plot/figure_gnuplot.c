@@ -107,15 +107,18 @@ static void write_tables(FILE *file, int time_by_number)
               "    force_columns = force_columns . sprintf(\":(strcol('force%d'))\", i)\n"
               "    speed_columns = speed_columns . sprintf(\":(strcol('w%d')):(strcol('w%d_set'))\", i, i)\n"
               "}\n"
-              "set table $slip separator comma\n"
+              "set table $slip\n"
               "plot datafile using (strcol('t'))@slip_columns with table\n"
-              "set table $force separator comma\n"
+              "set table $force\n"
               "plot datafile using (strcol('t'))@force_columns with table\n"
-              "set table $body separator comma\n"
+              "set table $body\n"
               "plot datafile using (strcol('t')):(strcol('vx')):(strcol('vy')):(strcol('omega')) with table\n"
-              "set table $speed separator comma\n"
+              "set table $speed\n"
               "plot datafile using (strcol('t'))@speed_columns with table\n"
-              "unset table\n",
+              "unset table\n"
+              "# The tables are read with gnuplot's own separator, faster than commas; plot datafile\n"
+              "# itself after 'set datafile separator comma'.\n"
+              "set datafile separator whitespace\n",
               time_by_number);
 }
 
