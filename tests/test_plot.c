@@ -227,8 +227,8 @@ static void install_fake_gnuplot(const char *message)
 static void install_gnuplot_writing(const char *png_bytes)
 {
     char bin[1024], body[1024];
-    snprintf(body, sizeof body, "read -r assignment\neval \"$assignment\"\nprintf '%s' > \"$outfile\"\nexit 0\n",
-             png_bytes);
+    snprintf(body, sizeof body,
+             "read -r assignment\neval \"$assignment\"\nprintf '%s' > \"$outfile\"\nexit 0\n", png_bytes);
     install_fake_program(temp_dir, "gnuplot", body, bin, sizeof bin);
     ck_assert_int_eq(setenv("PATH", bin, 1), 0);
 }

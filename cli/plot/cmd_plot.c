@@ -97,7 +97,8 @@ static int draw_both(const plot_csv *csv, const char *out_dir, const char *name)
 {
     char err[1024] = "", field_err[1024] = "", files[3 * 256];
     plot_figure_job *job = plot_figure_start(out_dir, name);
-    plot_figure_draw(job, csv->path, csv->layout.wheel_count, csv->table.starts_with_bom && csv->layout.t == 0);
+    plot_figure_draw(job, csv->path, csv->layout.wheel_count,
+                     csv->table.starts_with_bom && csv->layout.t == 0);
     int field = plot_field(csv, out_dir, name, NULL, field_err, sizeof field_err);
     int figure = plot_figure_end(job, err, sizeof err);
     snprintf(files, sizeof files, "%s.png and %s.gp", name, name);

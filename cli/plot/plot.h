@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* The pictures of a run, drawn from its CSV (docs/plots.md):
  *   NAME.png + NAME.gp   the paper's Fig. 5 as four panels, by gnuplot (pngcairo) in a child process;
- *   NAME-field.png       a top view of the floor with the robot's path, by OSMesa, written with libpng.
+ *   NAME-field.png       a top view of the floor with the robot's path, by OSMesa, labelled by
+ *                        FreeType, written with libpng.
  * Every output is written to a hidden temporary name in the output folder and renamed at the
  * end, so a failure leaves no half-written file behind. */
 #ifndef OMNISIM_CLI_PLOT_PLOT_H
@@ -117,8 +118,9 @@ int plot_figure_end(plot_figure_job *job, char *err, size_t err_size);
 
 /* Renders out_dir/NAME-field.png off-screen. geometry may be NULL for the default layout of
  * the CSV's wheel count; otherwise its wheel count must match the CSV's. The same CSV gives
- * the same bytes. Returns PLOT_OK, PLOT_UNAVAILABLE (no OSMesa context could be created;
- * nothing written) or PLOT_ERROR, with a message in err for all but PLOT_OK. */
+ * the same bytes. Returns PLOT_OK, PLOT_UNAVAILABLE (no OSMesa context could be created, or no
+ * DejaVu Sans for the labels; nothing written) or PLOT_ERROR, with a message in err for all but
+ * PLOT_OK. */
 int plot_field(const plot_csv *csv, const char *out_dir, const char *name,
                const plot_geometry *geometry, char *err, size_t err_size);
 

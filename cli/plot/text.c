@@ -48,9 +48,9 @@ static FT_Face open_face(FT_Library library, const char *path, int must_be_dejav
     FT_Face face;
     if (path[0] == '\0' || FT_New_Face(library, path, 0, &face) != 0)
         return NULL;
-    int fits = FT_IS_SCALABLE(face) &&
-               (!must_be_dejavu || (face->family_name != NULL && strcmp(face->family_name, FONT_FAMILY) == 0 &&
-                                    face->style_name != NULL && strcmp(face->style_name, FONT_STYLE) == 0));
+    int dejavu = face->family_name != NULL && strcmp(face->family_name, FONT_FAMILY) == 0 &&
+                 face->style_name != NULL && strcmp(face->style_name, FONT_STYLE) == 0;
+    int fits = FT_IS_SCALABLE(face) && (dejavu || !must_be_dejavu);
     if (!fits) {
         FT_Done_Face(face);
         return NULL;
