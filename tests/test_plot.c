@@ -515,11 +515,11 @@ START_TEST(figure_is_a_png_of_the_expected_size)
     ck_assert_ptr_nonnull(strstr(script, "pngcairo"));
     ck_assert_ptr_nonnull(strstr(script, "wheels = 3"));
     ck_assert_ptr_null(strstr(script, temp_dir)); /* nothing absolute */
-    /* The CSV is read once per panel, not once per curve: that was most of gnuplot's time. */
+    /* The CSV is read once, not once per curve: that was most of gnuplot's time. */
     size_t reads = 0;
     for (const char *p = script; (p = strstr(p, "datafile using")) != NULL; p++)
         reads++;
-    ck_assert_uint_eq(reads, 4);
+    ck_assert_uint_eq(reads, 1);
     free(script);
     ck_assert_uint_eq(count_entries(temp_dir), 3); /* the CSV, the PNG, the script: no leftovers */
 }
@@ -553,7 +553,7 @@ START_TEST(figure_of_a_csv_with_a_byte_order_mark)
     snprintf(path, sizeof path, "%s/run.gp", bom_dir);
     char *script = file_bytes(path, &size);
     ck_assert_ptr_null(strstr(script, "'t'"));
-    ck_assert_ptr_nonnull(strstr(script, "using (strcol(1)):(strcol('vx'))"));
+    ck_assert_ptr_nonnull(strstr(script, "plot datafile using (strcol(1)):"));
     free(script);
     size_t plain_size, bom_size;
     snprintf(path, sizeof path, "%s/run.png", plain_dir);

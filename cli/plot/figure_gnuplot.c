@@ -92,37 +92,39 @@ static void put_timed(FILE *file, const char *text, int time_by_number)
     }
 }
 
-/* The tables the panels are drawn from: reading the CSV for each of the 15 curves (three
- * wheels) was most of gnuplot's time. */
-static void write_tables(FILE *file, int time_by_number)
+/* The table the panels are drawn from: reading the CSV for each of the 15 curves (three wheels)
+ * was most of gnuplot's time, and once per panel still a sixth. */
+static void write_table(FILE *file, int time_by_number)
 {
     put_timed(file,
-              "\n# Each panel's columns, read from the CSV once into a table (gnuplot reads a file\n"
-              "# again for every curve). strcol() copies the CSV's text: no digit is lost.\n"
-              "#   $slip   t, slip1 .. slipN        $force  t, force1 .. forceN\n"
-              "#   $body   t, vx, vy, omega         $speed  t, w1, w1_set, .. wN, wN_set\n"
-              "slip_columns = force_columns = speed_columns = ''\n"
+              "\n# The columns the figure draws, read from the CSV once into the table $run (gnuplot\n"
+              "# reads a file again for every curve) as the CSV's text, so that no digit is lost:\n"
+              "# t, slip1 .. slipN, force1 .. forceN, vx, vy, omega, w1, w1_set, .. wN, wN_set.\n"
+              "# Each string column of the table holds several of them.\n"
+              "slips = forces = speeds = ''\n"
               "do for [i=1:wheels] {\n"
-              "    slip_columns = slip_columns . sprintf(\":(strcol('slip%d'))\", i)\n"
-              "    force_columns = force_columns . sprintf(\":(strcol('force%d'))\", i)\n"
-              "    speed_columns = speed_columns . sprintf(\":(strcol('w%d')):(strcol('w%d_set'))\", i, i)\n"
+              "    slips = slips . sprintf(\".' '.strcol('slip%d')\", i)\n"
+              "    forces = forces . sprintf(\".' '.strcol('force%d')\", i)\n"
+              "    speeds = speeds . sprintf(\".' '.strcol('w%d').' '.strcol('w%d_set')\", i, i)\n"
               "}\n"
-              "set table $slip\n"
-              "plot datafile using (strcol('t'))@slip_columns with table\n"
-              "set table $force\n"
-              "plot datafile using (strcol('t'))@force_columns with table\n"
-              "set table $body\n"
-              "plot datafile using (strcol('t')):(strcol('vx')):(strcol('vy')):(strcol('omega')) with table\n"
-              "set table $speed\n"
-              "plot datafile using (strcol('t'))@speed_columns with table\n"
+              "set table $run\n"
+              "plot datafile using (strcol('t')):(''@slips):(''@forces):"
+              "(strcol('vx').' '.strcol('vy').' '.strcol('omega')):(''@speeds) with table\n"
               "unset table\n"
-              "# The tables are read with gnuplot's own separator, faster than commas; plot datafile\n"
-              "# itself after 'set datafile separator comma'.\n"
+              "# Their column numbers in $run. It is read with gnuplot's own separator, faster than\n"
+              "# commas: plot datafile itself after 'set datafile separator comma'.\n"
+              "slip(i) = 1 + i\n"
+              "force(i) = 1 + wheels + i\n"
+              "vx = 2 + 2 * wheels\n"
+              "vy = vx + 1\n"
+              "omega = vx + 2\n"
+              "w(i) = 3 + 2 * wheels + 2 * i\n"
+              "w_set(i) = w(i) + 1\n"
               "set datafile separator whitespace\n",
               time_by_number);
 }
 
-/* The four panels on one time axis, from the tables. */
+/* The four panels on one time axis, from the table. */
 static void write_panels(FILE *file, const char *name)
 {
     fputs("\n# Four panels on one time axis: equal plot areas, time labels on the last only.\n"
@@ -140,24 +142,24 @@ static void write_panels(FILE *file, const char *name)
     fputs("set title '(a) slip velocity of each wheel'\n"
           "set ylabel 'slip s_i [m/s]'\n"
           "set format x ''\n"
-          "plot for [i=1:wheels] $slip using 1:i+1 \\\n"
+          "plot for [i=1:wheels] $run using 1:slip(i) \\\n"
           "     with lines lt i title sprintf('wheel %d', i)\n\n"
           "set title '(b) traction force of each wheel'\n"
           "set ylabel 'force F_i [N]'\n"
-          "plot for [i=1:wheels] $force using 1:i+1 \\\n"
+          "plot for [i=1:wheels] $run using 1:force(i) \\\n"
           "     with lines lt i title sprintf('wheel %d', i)\n\n"
           "set title '(c) body velocity in the local frame'\n"
           "set ylabel 'v_x, v_y [m/s];  ω [rad/s]'\n"
-          "plot $body using 1:2 with lines lt 7 title 'v_x [m/s]', \\\n"
-          "     $body using 1:3 with lines lt 8 title 'v_y [m/s]', \\\n"
-          "     $body using 1:4 with lines lt 9 title 'ω [rad/s]'\n\n"
+          "plot $run using 1:vx with lines lt 7 title 'v_x [m/s]', \\\n"
+          "     $run using 1:vy with lines lt 8 title 'v_y [m/s]', \\\n"
+          "     $run using 1:omega with lines lt 9 title 'ω [rad/s]'\n\n"
           "set title '(d) wheel speeds (solid) and their set-points (dashed)'\n"
           "set ylabel 'wheel speed w_i [rad/s]'\n"
           "set format x '%g'\n"
           "set xlabel 'time t [s]'\n"
-          "plot for [i=1:wheels] $speed using 1:2*i \\\n"
+          "plot for [i=1:wheels] $run using 1:w(i) \\\n"
           "     with lines lt i title sprintf('wheel %d', i), \\\n"
-          "     for [i=1:wheels] $speed using 1:2*i+1 \\\n"
+          "     for [i=1:wheels] $run using 1:w_set(i) \\\n"
           "     with lines lt i dt 2 title sprintf('wheel %d set-point', i)\n\n"
           "unset multiplot\n"
           "set output\n",
@@ -168,7 +170,7 @@ static void write_script(FILE *file, const char *name, const char *data_path, in
                          int time_by_number)
 {
     write_preamble(file, name, data_path, wheel_count);
-    write_tables(file, time_by_number);
+    write_table(file, time_by_number);
     write_panels(file, name);
 }
 
