@@ -24,9 +24,11 @@
 /* The batch's kernel (integrate.c), built for the baseline and, on x86-64,
  * for AVX2 too (four doubles a vector), the processor's chosen when the
  * program starts. Both round alike: no fused multiply-adds (-ffp-contract=off,
- * and the avx2 target has none), the same IEEE operations in the same order. */
-#if defined(__x86_64__) && defined(__ELF__) && defined(__GNUC__) && defined(__OPTIMIZE__) && \
-    !defined(__OPTIMIZE_SIZE__) && defined(__has_attribute)
+ * and the avx2 target has none), the same IEEE operations in the same order.
+ * GCC only: with clang 14 a caller in another file is left with an undefined
+ * reference to the function's plain name. */
+#if defined(__x86_64__) && defined(__ELF__) && defined(__GNUC__) && !defined(__clang__) && \
+    defined(__OPTIMIZE__) && !defined(__OPTIMIZE_SIZE__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
 #define OMNI_LANE_TARGETS __attribute__((target_clones("avx2", "default")))
 #endif
