@@ -16,8 +16,10 @@
  * speed mode; a lane outside that shape, or at a step where a wheel is off or
  * in current mode, takes the scalar step on its own (docs/sweep.md).
  *
- * Memory: the batch is owned by the caller (about 8 kB); nothing here
- * allocates, keeps static mutable data, does I/O or reads a clock.
+ * Memory: the batch is owned by the caller (under 2 kB); a step takes about
+ * 13 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
+ * is meant for a host, not a motor controller. Nothing here allocates, keeps
+ * static mutable data, does I/O or reads a clock.
  */
 #ifndef OMNISIM_BATCH_H
 #define OMNISIM_BATCH_H
