@@ -493,6 +493,13 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
         else
             rc[l] = omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
     }
+    if (lanes != 0u && (lanes & (lanes - 1u)) == 0u) { /* one lane: the scalar step is the cheaper */
+        int l = 0;
+        while (!(lanes & (1u << l)))
+            l++;
+        rc[l] = omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
+        return;
+    }
     if (lanes == 0u)
         return;
 #if !OMNI_SATURATING

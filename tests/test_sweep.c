@@ -203,6 +203,22 @@ START_TEST(shards_merged_equal_the_whole)
 }
 END_TEST
 
+/* A worker steps up to four points together (omni_batch): points of other shapes in one batch
+ * (an inductive armature takes the scalar step inside it) give the rows they give alone, in
+ * their order. Alone: eight shards of one point each, which the scalar step runs. (The rows'
+ * 9 digits would not show a last bit: tests/test_batch.c compares the states' bytes.) */
+START_TEST(points_stepped_together_equal_points_alone)
+{
+#define MIXED " --vary motor.inductance=0,0.002 --vary friction.mu_max=0.2,0.6 --vary encoder.cpr=0,2000 "
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT MIXED "-j 1 -o $TMP/together"), 0);
+    for (int k = 1; k <= 8; k++)
+        ck_assert_int_eq(sh("$OMNISIM sweep " SHORT MIXED "--shard %d/8 -j 1 -o $TMP/alone", k), 0);
+    ck_assert_int_eq(sh("$OMNISIM merge $TMP/alone -o $TMP/merged"), 0);
+    assert_same_file("together/paper_fig5-sweep.csv", "merged/paper_fig5-sweep.csv");
+#undef MIXED
+}
+END_TEST
+
 /* merge of shards a (1/2) and b (2/2) after edit, an awk program applied to line 2 of shard 1,
  * must fail with exit 2 and "SHARD1:2: bad row: " then fragment. */
 static void expect_merge_refuses(const char *edit, const char *fragment)
@@ -484,6 +500,7 @@ Suite *suite_sweep(void)
     tcase_add_test(tc, sample_expansion);
     tcase_add_test(tc, jobs_do_not_change_the_results);
     tcase_add_test(tc, shards_merged_equal_the_whole);
+    tcase_add_test(tc, points_stepped_together_equal_points_alone);
     tcase_add_test(tc, merge_checks_every_row);
     tcase_add_test(tc, resume_reruns_a_corrupt_journal_row);
     tcase_add_test(tc, journal_write_failure_exits_1);
