@@ -7,6 +7,14 @@
 
 #include "rhs.h"
 
+/* Error tolerance per substep of the default integrator, on the velocity block. */
+#define ROS2_ATOL_BODY OMNI_R(3e-4)    /* m/s, rad/s */
+#define ROS2_ATOL_WHEEL OMNI_R(3e-2)   /* rad/s */
+#define ROS2_ATOL_CURRENT OMNI_R(3e-2) /* A */
+#define ROS2_RTOL OMNI_R(3e-3)
+#define ROS2_CHORD_RATIO OMNI_R(2.0)  /* largest change of a friction chord slope per substep */
+#define ROS2_MIN_FRACTION OMNI_R(1.0 / 4096.0) /* smallest substep, of dt */
+
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
  * substep to try first, updated; returns the substeps taken), or RK4 in one.
  * *first gets the signals of the evaluation at the step's start; *trig
@@ -32,6 +40,11 @@ int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, co
 /* Returns 0 if W is singular (then f is unusable). */
 int omni_w_factor(const omni_model *restrict m, const omni_jacobian *restrict jac, omni_real g,
                   omni_w_factors *restrict f);
+/* W factored anew at g = gamma h for y with the signals aux there, and what it
+ * was factored for recorded in c (integrate.c). */
+void omni_w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const omni_real *y, const omni_inputs *in,
+                     uint32_t drives, const omni_eval *aux);
+
 /* Solves W z = r in place; z is the velocity block (vx, vy, omega, w_1..n, I_1..n). */
 void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z);
 

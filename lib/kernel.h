@@ -21,7 +21,7 @@
 #define OMNI_INLINE static inline
 #endif
 
-/* The batch's kernel (integrate.c), built for the baseline and, on x86-64,
+/* The batch's kernel (integrate_lanes.c), built for the baseline and, on x86-64,
  * for AVX2 too (four doubles a vector), the processor's chosen when the
  * program starts. Both round alike: no fused multiply-adds (-ffp-contract=off,
  * and the avx2 target has none), the same IEEE operations in the same order.

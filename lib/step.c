@@ -2,8 +2,6 @@
 /* Reset, the discrete controller tick, the step, and the observed signals. */
 #include <omnisim/model.h>
 
-#include <string.h>
-
 #include "contact.h"
 #include "integrate.h"
 
@@ -250,8 +248,8 @@ OMNI_KERNEL void unpack(const omni_model *m, omni_state *s, const omni_real *y, 
 OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const omni_eval *aux, omni_outputs *out,
                               const int n)
 {
-    static const omni_outputs zero;
-    *out = zero; /* wheels beyond n read 0 */
+    /* Every field written, wheels beyond n as 0 (a struct copy of zeros, rep movs,
+     * cost as much as the rest) */
     out->t = omni_time(m, s);
     for (int k = 0; k < 3; k++) {
         out->pose[k] = s->pose[k];
@@ -272,6 +270,10 @@ OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const om
         out->wheel_set[i] = OMNI_MUL(s->motor_set[i], inv_gear);
         out->wheel_meas[i] = OMNI_MUL(s->motor_meas[i], inv_gear);
     }
+    for (int i = n; i < OMNI_MAX_WHEELS; i++)
+        out->wheel[i] = out->slip[i] = out->mu[i] = out->force[i] = out->roller_force[i] = out->normal[i] =
+            out->current[i] = out->voltage[i] = out->torque[i] = out->wheel_set[i] = out->wheel_meas[i] =
+                OMNI_R(0.0);
     out->power = aux->power;
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
 }
@@ -441,36 +443,6 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
     return together;
 }
 
-#if !OMNI_SATURATING
-/* fill_outputs for lane l of the batch's signals, field by field (the
- * scalar one's struct copy of zeros costs as much as the rest). */
-static void lane_outputs(const omni_model *m, const omni_state *s, const omni_lane_eval *f, int l, omni_outputs *out)
-{
-    out->t = omni_time(m, s);
-    for (int k = 0; k < 3; k++) {
-        out->pose[k] = s->pose[k];
-        out->vel[k] = s->vel[k];
-        out->accel[k] = f->accel[k][l];
-    }
-    const omni_real inv_gear = m->inv_gear_ratio;
-    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
-        const int on = i < 3;
-        out->wheel[i] = on ? s->wheel[i] : OMNI_R(0.0);
-        out->slip[i] = on ? f->slip[i % 3][l] : OMNI_R(0.0);
-        out->mu[i] = on ? f->mu[i % 3][l] : OMNI_R(0.0);
-        out->force[i] = on ? f->force[i % 3][l] : OMNI_R(0.0);
-        out->roller_force[i] = on ? f->roller[i % 3][l] : OMNI_R(0.0);
-        out->normal[i] = on ? m->load_static[i] : OMNI_R(0.0);
-        out->current[i] = on ? f->current[i % 3][l] : OMNI_R(0.0);
-        out->voltage[i] = on ? f->voltage[i % 3][l] : OMNI_R(0.0);
-        out->torque[i] = on ? OMNI_MUL(m->p.kt, f->current[i % 3][l]) : OMNI_R(0.0);
-        out->wheel_set[i] = on ? OMNI_MUL(s->motor_set[i], inv_gear) : OMNI_R(0.0);
-        out->wheel_meas[i] = on ? OMNI_MUL(s->motor_meas[i], inv_gear) : OMNI_R(0.0);
-    }
-    out->power = f->power[l];
-    out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | f->flags[l];
-}
-#endif
 
 /* The inputs the batch's kernel takes: finite, every wheel driven in speed mode. */
 static int batch_inputs(const omni_model *m, const omni_inputs *in)
@@ -532,24 +504,31 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
         hs[l] = t.s;
     }
     omni_integrate_ros2_lanes(b, y, u, ext, in, s, lanes, &first, hc, hs, substeps);
-    /* Back to each lane's own y: a row at a time (a whole row read at once
-     * after the kernel's stores of whole rows, not a lane's element). */
-    omni_real y_of[OMNI_BATCH_LANES][Y_MAX];
-    for (int k = 0; k < LANE_ROWS; k++) {
-        omni_lanes row;
-        memcpy(row, y[k], sizeof row);
-        for (int l = 0; l < OMNI_BATCH_LANES; l++)
-            y_of[l][k] = row[l];
-    }
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         if (!(lanes & (1u << l)))
             continue;
         const omni_model *m = b->model[l];
         omni_state *st = s[l];
         st->substeps += (uint64_t)substeps[l];
-        if (out != NULL)
-            lane_outputs(m, st, &first, l, &out[l]);
-        const omni_real *y_l = y_of[l];
+        if (out != NULL) {
+            omni_eval f;
+            for (int i = 0; i < 3; i++) {
+                f.slip[i] = first.slip[i][l];
+                f.mu[i] = first.mu[i][l];
+                f.force[i] = first.force[i][l];
+                f.roller[i] = first.roller[i][l];
+                f.normal[i] = m->load_static[i];
+                f.current[i] = first.current[i][l];
+                f.voltage[i] = first.voltage[i][l];
+                f.accel[i] = first.accel[i][l];
+            }
+            f.power = first.power[l];
+            f.flags = first.flags[l];
+            fill_outputs(m, st, &f, &out[l], 3); /* (reads no other field of f) */
+        }
+        omni_real y_l[LANE_ROWS];
+        for (int k = 0; k < LANE_ROWS; k++)
+            y_l[k] = y[k][l];
         if (!sane(y_l, 3)) {
             rc[l] = OMNI_ERR_DIVERGED;
             continue;

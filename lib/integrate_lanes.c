@@ -1,0 +1,500 @@
+/* SPDX-License-Identifier: MIT */
+/* The default integrator over a batch's lanes (omnisim/batch.h): the scheme of
+ * integrate.c, ROS2 with its substep control, written once more as loops over
+ * the lanes for the compiler to vectorise. */
+#include <omnisim/model.h>
+
+#include "integrate.h"
+
+#if !OMNI_SATURATING /* (the fixed-point build steps a batch's lanes alone: batch.h) */
+
+/* ---- the batch: the same scheme over OMNI_BATCH_LANES robots at once ----------
+ *
+ * Each statement below is the scalar kernel's for the common shape (three
+ * wheels, quasi-static armature, the atan curve, speed mode without a current
+ * limit), written as a loop over the lanes so that the compiler vectorises it;
+ * the operations and their order are the scalar ones, so every lane rounds as
+ * omni_integrate_ros2 does. libm (atan, and cos and sin for a large turn) is
+ * called lane by lane, as the scalar step calls it. What is decided per lane
+ * (a substep accepted or rejected, W factored again) is decided per lane: the
+ * lanes run the same number of tries, and a lane that has finished its step
+ * idles while the others end theirs. */
+
+/* LANES: a statement over every lane, for the compiler to vectorise;
+ * EACH_LANE: work lane by lane (libm, a lane's own decisions). */
+#define EACH_LANE(l) for (int l = 0; l < OMNI_BATCH_LANES; l++)
+#if defined(__GNUC__) && !defined(__clang__)
+/* (GCC unrolls a loop of four before it would vectorise it, unless told; clang
+ * vectorises the plain loop, and warns where a loop it was told of cannot be) */
+#define LANES(l) _Pragma("omp simd") EACH_LANE(l)
+/* a loop over the wheels inside a lane's body: unrolled, so that the body is
+ * straight-line code to vectorise */
+#define WHEELS(i) _Pragma("GCC unroll 3") for (int i = 0; i < 3; i++)
+#else
+#define LANES(l) EACH_LANE(l)
+#define WHEELS(i) for (int i = 0; i < 3; i++)
+#endif
+
+/* W's factors of the three-wheel shape without inductance, and what
+ * w_still_serves checks, lane by lane: gathered from the states once a step
+ * and again for a lane whose W is factored anew. */
+typedef struct {
+    omni_lanes s_inv[3][3], b[3][3], c[3][3], d00[3];
+    omni_lanes g, vel[3], vel_drift, stiffness[3], stiffness_drift[3], du_dw[3];
+    int invertible[OMNI_BATCH_LANES];
+    int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
+} lane_w;
+
+OMNI_KERNEL void lane_w_gather_one(lane_w *restrict w, const omni_w_cache *restrict c, const omni_model *m,
+                                   const omni_inputs *in, int l)
+{
+    for (int a = 0; a < 3; a++)
+        for (int k = 0; k < 3; k++) {
+            w->s_inv[a][k][l] = c->w.s_inv[a][k];
+            w->b[a][k][l] = c->w.b[a][k];
+            w->c[a][k][l] = c->w.c[a][k];
+        }
+    for (int i = 0; i < 3; i++) {
+        w->d00[i][l] = c->w.d_inv[i][0][0];
+        w->stiffness[i][l] = c->stiffness[i];
+        w->stiffness_drift[i][l] = c->stiffness_drift[i];
+        w->du_dw[i][l] = c->du_dw[i];
+        w->vel[i][l] = c->vel[i];
+    }
+    w->g[l] = c->g;
+    w->vel_drift[l] = c->vel_drift;
+    w->invertible[l] = c->invertible;
+    w->same_model[l] = c->drives == omni_drive_key(in, 3) && c->model_key == m->jacobian_key;
+}
+
+OMNI_KERNEL void lane_w_gather(lane_w *restrict w, const omni_batch *b, omni_state *const *s,
+                               const omni_inputs *const *in, unsigned active)
+{
+    static const omni_w_cache idle; /* for the lanes not stepping: any finite W */
+    static const omni_inputs idle_inputs;
+    EACH_LANE(l)
+    {
+        if (active & (1u << l))
+            lane_w_gather_one(w, &s[l]->w_cache, b->model[l], in[l], l);
+        else
+            lane_w_gather_one(w, &idle, b->model[0], &idle_inputs, l);
+    }
+}
+
+/* w_solve_kernel over the rows z[0..5] (vx, vy, omega, w_1..3) of each lane
+ * whose W is invertible; the others keep z. */
+OMNI_KERNEL void lane_w_solve(const lane_w *restrict w, omni_lanes *restrict z)
+{
+    omni_lanes out[6];
+    LANES(l)
+    {
+        const omni_real tw0 = OMNI_MUL(w->d00[0][l], z[3][l]), tw1 = OMNI_MUL(w->d00[1][l], z[4][l]);
+        const omni_real tw2 = OMNI_MUL(w->d00[2][l], z[5][l]);
+        omni_real rb0 = z[0][l], rb1 = z[1][l], rb2 = z[2][l];
+        rb0 -= OMNI_MUL(w->b[0][0][l], tw0);
+        rb1 -= OMNI_MUL(w->b[1][0][l], tw0);
+        rb2 -= OMNI_MUL(w->b[2][0][l], tw0);
+        rb0 -= OMNI_MUL(w->b[0][1][l], tw1);
+        rb1 -= OMNI_MUL(w->b[1][1][l], tw1);
+        rb2 -= OMNI_MUL(w->b[2][1][l], tw1);
+        rb0 -= OMNI_MUL(w->b[0][2][l], tw2);
+        rb1 -= OMNI_MUL(w->b[1][2][l], tw2);
+        rb2 -= OMNI_MUL(w->b[2][2][l], tw2);
+        const omni_real x0 = OMNI_MUL(w->s_inv[0][0][l], rb0) + OMNI_MUL(w->s_inv[0][1][l], rb1) +
+                             OMNI_MUL(w->s_inv[0][2][l], rb2);
+        const omni_real x1 = OMNI_MUL(w->s_inv[1][0][l], rb0) + OMNI_MUL(w->s_inv[1][1][l], rb1) +
+                             OMNI_MUL(w->s_inv[1][2][l], rb2);
+        const omni_real x2 = OMNI_MUL(w->s_inv[2][0][l], rb0) + OMNI_MUL(w->s_inv[2][1][l], rb1) +
+                             OMNI_MUL(w->s_inv[2][2][l], rb2);
+        const omni_real w0 = tw0 - OMNI_MUL(w->d00[0][l], OMNI_MUL(w->c[0][0][l], x0) + OMNI_MUL(w->c[0][1][l], x1) +
+                                                              OMNI_MUL(w->c[0][2][l], x2));
+        const omni_real w1 = tw1 - OMNI_MUL(w->d00[1][l], OMNI_MUL(w->c[1][0][l], x0) + OMNI_MUL(w->c[1][1][l], x1) +
+                                                              OMNI_MUL(w->c[1][2][l], x2));
+        const omni_real w2 = tw2 - OMNI_MUL(w->d00[2][l], OMNI_MUL(w->c[2][0][l], x0) + OMNI_MUL(w->c[2][1][l], x1) +
+                                                              OMNI_MUL(w->c[2][2][l], x2));
+        out[0][l] = x0;
+        out[1][l] = x1;
+        out[2][l] = x2;
+        out[3][l] = w0;
+        out[4][l] = w1;
+        out[5][l] = w2;
+    }
+    for (int k = 0; k < 6; k++)
+        LANES(l) z[k][l] = w->invertible[l] ? out[k][l] : z[k][l];
+}
+
+/* trig_turned lane by lane: the series where the turn is small, libm where not. */
+OMNI_KERNEL void lane_trig_turned(omni_lanes c, omni_lanes sn, const omni_lanes theta_new, const omni_lanes delta)
+{
+    omni_lanes nc, ns;
+    int large_l[OMNI_BATCH_LANES], large = 0;
+    LANES(l)
+    {
+        const omni_real d = delta[l], d2 = OMNI_MUL(d, d);
+        const omni_real sd = d - OMNI_MUL(OMNI_MUL(d, d2), OMNI_R(1.0 / 6.0) - OMNI_MUL(d2, OMNI_R(1.0 / 120.0)));
+        const omni_real cd = OMNI_R(1.0) -
+                             OMNI_MUL(d2, OMNI_R(0.5) - OMNI_MUL(d2, OMNI_R(1.0 / 24.0) - OMNI_MUL(d2, OMNI_R(1.0 / 720.0))));
+        const omni_real cc = OMNI_MUL(c[l], cd) - OMNI_MUL(sn[l], sd), ss = OMNI_MUL(sn[l], cd) + OMNI_MUL(c[l], sd);
+        const omni_real f = OMNI_R(1.5) - OMNI_MUL(OMNI_R(0.5), OMNI_MUL(cc, cc) + OMNI_MUL(ss, ss));
+        nc[l] = OMNI_MUL(cc, f);
+        ns[l] = OMNI_MUL(ss, f);
+        large_l[l] = !(omni_fabs(d) < OMNI_R(0.005));
+    }
+    EACH_LANE(l) large |= large_l[l];
+    if (large)
+        EACH_LANE(l) if (!(omni_fabs(delta[l]) < OMNI_R(0.005)))
+        {
+            nc[l] = omni_cos(theta_new[l]);
+            ns[l] = omni_sin(theta_new[l]);
+        }
+    LANES(l)
+    {
+        c[l] = nc[l];
+        sn[l] = ns[l];
+    }
+}
+
+/* The atan curve's angles atan(ks) of the three wheels, lane by lane: libm's
+ * (anchor NULL), or atan_near's series from the anchor's angles and libm
+ * where the series does not hold. */
+OMNI_KERNEL void lane_curve_angles(const omni_batch *restrict b, omni_lanes *restrict ks,
+                                   const omni_lane_eval *restrict anchor, omni_lanes *restrict angle)
+{
+    int far[OMNI_BATCH_LANES];
+    if (anchor == NULL) {
+        EACH_LANE(l) for (int i = 0; i < 3; i++) angle[i][l] = omni_atan(ks[i][l]);
+    } else { /* atan_near: its series, and libm where it does not hold */
+        LANES(l)
+        {
+            int out = 0;
+            WHEELS(i) {
+                const omni_real x = ks[i][l], x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
+                const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);
+                const omni_real z = OMNI_DIV(x - x0, p);
+                const omni_real z2 = OMNI_MUL(z, z);
+                const omni_real tail =
+                    OMNI_R(1.0 / 5.0) -
+                    OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
+                angle[i][l] =
+                    anchor->curve_angle[i][l] + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
+                out |= (((p > OMNI_R(0.5)) & (omni_fabs(z) < OMNI_R(0.05))) ^ 1) << i;
+            }
+            far[l] = out;
+        }
+        EACH_LANE(l) if (far[l])
+        {
+            for (int i = 0; i < 3; i++)
+                if (far[l] & (1 << i))
+                    angle[i][l] = omni_atan(ks[i][l]);
+        }
+    }
+}
+
+/* rhs_kernel of the batch's shape, lane by lane (anchor: atan_near from its
+ * angles, or NULL: libm's atan). Three passes over the lanes, each one loop
+ * whose body is a lane's whole computation, so that the vectorised body keeps
+ * its values in registers: the slips, the curve's angles (libm lane by lane,
+ * or the series of atan_near and libm where it does not hold), then the
+ * forces, the drive train and the rigid body. */
+OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
+                          const omni_lanes hs, omni_lanes *restrict u, omni_lanes *restrict ext,
+                          omni_lanes *restrict dy, omni_lane_eval *restrict aux, const omni_lane_eval *restrict anchor)
+{
+    omni_lanes ks[3], angle[3];
+    LANES(l)
+    {
+        const omni_real v0 = y[Y_VEL][l], v1 = y[Y_VEL + 1][l], v2 = y[Y_VEL + 2][l], k = b->friction_k[l];
+        WHEELS(i) {
+            const omni_real s = OMNI_MUL(b->dir[i][0][l], v0) + OMNI_MUL(b->dir[i][1][l], v1) +
+                                OMNI_MUL(b->dir[i][2][l], v2) - OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l]);
+            aux->slip[i][l] = s;
+            ks[i][l] = OMNI_MUL(k, s);
+        }
+    }
+    lane_curve_angles(b, ks, anchor, angle);
+    LANES(l)
+    {
+        const omni_real v0 = y[Y_VEL][l], v1 = y[Y_VEL + 1][l], v2 = y[Y_VEL + 2][l];
+        omni_real q0 = ext[0][l], q1 = ext[1][l], q2 = ext[2][l];
+        omni_real p_slip = OMNI_R(0.0), p_el = OMNI_R(0.0), p_cu = OMNI_R(0.0), p_gear = OMNI_R(0.0);
+        omni_real p_bear = OMNI_R(0.0);
+        unsigned flags = 0u;
+        WHEELS(i) { /* contact and friction */
+            const omni_real c = b->fric_c[i][l], k = b->friction_k[l], x = ks[i][l];
+            const omni_real mu = OMNI_MUL(c, angle[i][l]);
+            aux->curve_angle[i][l] = angle[i][l];
+            aux->mu[i][l] = mu;
+            aux->dmu[i][l] = OMNI_DIV(OMNI_MUL(c, k), OMNI_R(1.0) + OMNI_MUL(x, x));
+            flags |= (unsigned)((omni_fabs(mu) >= b->slipping_mu[i][l]) & (b->slipping_mu[i][l] > OMNI_R(0.0))) *
+                     OMNI_FLAG_SLIPPING;
+            const omni_real v_r = OMNI_MUL(b->roll[i][0][l], v0) + OMNI_MUL(b->roll[i][1][l], v1);
+            const omni_real roller = OMNI_MUL(-b->roller_damping[l], v_r);
+            aux->roller[i][l] = roller;
+            q0 += OMNI_MUL(roller, b->roll[i][0][l]);
+            q1 += OMNI_MUL(roller, b->roll[i][1][l]);
+            p_slip -= OMNI_MUL(roller, v_r);
+        }
+        WHEELS(i) {
+            /* traction */
+            const omni_real F = OMNI_MUL(-aux->mu[i][l], b->normal[i][l]);
+            aux->force[i][l] = F;
+            q0 += OMNI_MUL(F, b->dir[i][0][l]);
+            q1 += OMNI_MUL(F, b->dir[i][1][l]);
+            q2 += OMNI_MUL(F, b->dir[i][2][l]);
+            p_slip -= OMNI_MUL(F, aux->slip[i][l]);
+            /* the drive train in speed mode without a current limit */
+            const omni_real wheel = y[Y_WHEEL + i][l], emf = OMNI_MUL(b->emf_k[l], wheel);
+            const omni_real U = omni_clamp(u[i][l], -b->supply[l], b->supply[l]);
+            const omni_real I = OMNI_MUL(U - emf, b->inv_resistance[l]);
+            aux->voltage[i][l] = U;
+            aux->current[i][l] = I;
+            dy[Y_WHEEL + i][l] =
+                OMNI_MUL(b->dw_di[i][l], I) - OMNI_MUL(b->dw_df[i][l], F) - OMNI_MUL(b->dw_dw[i][l], wheel);
+            dy[Y_CURRENT(3) + i][l] = OMNI_R(0.0);
+            dy[Y_ANGLE(3) + i][l] = OMNI_MUL(b->gear_ratio[l], wheel);
+            p_el += OMNI_MUL(U, I);
+            p_cu += OMNI_MUL(OMNI_MUL(b->resistance[l], I), I);
+            p_gear += OMNI_MUL(OMNI_MUL(b->gear_loss[l], I), wheel);
+            p_bear += OMNI_MUL(OMNI_MUL(b->damping[i][l], wheel), wheel);
+        }
+        /* rigid body and energy rates */
+        const omni_real a0 = OMNI_MUL(q0, b->inv_mass[l]), a1 = OMNI_MUL(q1, b->inv_mass[l]);
+        const omni_real a2 = OMNI_MUL(q2, b->inv_inertia[l]);
+        aux->accel[0][l] = a0;
+        aux->accel[1][l] = a1;
+        aux->accel[2][l] = a2;
+        dy[Y_POSE][l] = OMNI_MUL(v0, hc[l]) - OMNI_MUL(v1, hs[l]);
+        dy[Y_POSE + 1][l] = OMNI_MUL(v0, hs[l]) + OMNI_MUL(v1, hc[l]);
+        dy[Y_POSE + 2][l] = v2;
+        dy[Y_VEL][l] = a0 + OMNI_MUL(v2, v1);
+        dy[Y_VEL + 1][l] = a1 - OMNI_MUL(v2, v0);
+        dy[Y_VEL + 2][l] = a2;
+        omni_lanes *e = &dy[Y_ENERGY(3)];
+        e[E_electrical][l] = p_el;
+        e[E_copper][l] = p_cu;
+        e[E_gear][l] = p_gear;
+        e[E_bearing][l] = p_bear;
+        e[E_slip][l] = p_slip;
+        e[E_external][l] = OMNI_MUL(ext[0][l], v0) + OMNI_MUL(ext[1][l], v1) + OMNI_MUL(ext[2][l], v2);
+        aux->power[l] = p_el;
+        aux->flags[l] = flags;
+    }
+}
+
+/* Lane l's y and signals as the scalar code holds them (for w_refactor). */
+OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *restrict aux, const omni_batch *b,
+                          int l, omni_real *restrict y_l, omni_eval *restrict aux_l)
+{
+    for (int k = 0; k < LANE_ROWS; k++)
+        y_l[k] = y[k][l];
+    for (int i = 0; i < 3; i++) {
+        aux_l->slip[i] = aux->slip[i][l];
+        aux_l->mu[i] = aux->mu[i][l];
+        aux_l->dmu[i] = aux->dmu[i][l];
+        aux_l->curve_angle[i] = aux->curve_angle[i][l];
+        aux_l->force[i] = aux->force[i][l];
+        aux_l->roller[i] = aux->roller[i][l];
+        aux_l->normal[i] = b->normal[i][l];
+        aux_l->current[i] = aux->current[i][l];
+        aux_l->voltage[i] = aux->voltage[i][l];
+        aux_l->du_dw[i] = OMNI_R(0.0);
+        aux_l->accel[i] = aux->accel[i][l];
+    }
+    aux_l->power = aux->power[l];
+    aux_l->flags = aux->flags[l];
+}
+
+/* ros2_try for every lane: incr and the error norm err per lane, aux the
+ * signals at y; W (in w) is checked and factored again for the lanes in
+ * active only. */
+OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
+                          const omni_lanes hs, omni_lanes *restrict incr, omni_lanes *restrict u,
+                          omni_lanes *restrict ext, const omni_inputs *const *in, const omni_lanes h,
+                          omni_state *const *s, unsigned active, lane_w *restrict w,
+                          omni_lane_eval *restrict aux, omni_lanes err)
+{
+    const omni_real gamma = OMNI_R(1.7071067811865475);
+    omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, c2, s2, th2, dth, poison;
+    omni_lane_eval aux2;
+    int serves[OMNI_BATCH_LANES];
+
+    lane_rhs(b, y, hc, hs, u, ext, k1, aux, NULL);
+    /* w_still_serves, lane by lane */
+    LANES(l)
+    {
+        g[l] = OMNI_MUL(gamma, h[l]);
+        int ok = omni_fabs(w->g[l] - g[l]) <= OMNI_MUL(OMNI_R(1e-12), g[l]);
+        for (int a = 0; a < 3; a++)
+            ok &= !(omni_fabs(y[Y_VEL + a][l] - w->vel[a][l]) > w->vel_drift[l]);
+        for (int i = 0; i < 3; i++) {
+            const omni_real D = OMNI_MUL(-aux->dmu[i][l], b->normal[i][l]);
+            ok &= !(omni_fabs(D - w->stiffness[i][l]) > w->stiffness_drift[i][l]);
+            ok &= !(omni_fabs(OMNI_R(0.0) - w->du_dw[i][l]) > OMNI_R(0.0));
+        }
+        serves[l] = ok;
+    }
+    EACH_LANE(l) if ((active & (1u << l)) && !(serves[l] && w->same_model[l]))
+    {
+        omni_eval aux_l;
+        omni_real y_l[LANE_ROWS];
+        omni_w_cache *cache = &s[l]->w_cache;
+        lane_unstripe(y, aux, b, l, y_l, &aux_l);
+        omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
+        lane_w_gather_one(w, cache, b->model[l], in[l], l);
+    }
+    lane_w_solve(w, &k1[Y_VEL]);
+
+    LANES(l)
+    {
+        th2[l] = y[Y_POSE + 2][l] + OMNI_MUL(h[l], k1[Y_POSE + 2][l]);
+        dth[l] = th2[l] - y[Y_POSE + 2][l];
+        y2[Y_POSE + 2][l] = th2[l];
+        c2[l] = hc[l];
+        s2[l] = hs[l];
+    }
+    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
+        LANES(l) y2[k][l] = y[k][l] + OMNI_MUL(h[l], k1[k][l]);
+    lane_trig_turned(c2, s2, th2, dth);
+    lane_rhs(b, y2, c2, s2, u, ext, k2, &aux2, aux);
+    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
+        LANES(l) k2[k][l] -= OMNI_MUL(OMNI_R(2.0), k1[k][l]);
+    lane_w_solve(w, &k2[Y_VEL]);
+
+    for (int k = 0; k < Y_VEL; k++)
+        LANES(l) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
+    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
+        LANES(l) incr[k][l] = OMNI_MUL(h[l], OMNI_MUL(OMNI_R(1.5), k1[k][l]) + OMNI_MUL(OMNI_R(0.5), k2[k][l]));
+    for (int k = Y_CURRENT(3); k < Y_ANGLE(3); k++)
+        LANES(l) incr[k][l] = OMNI_R(0.0);
+    for (int k = Y_ANGLE(3); k < LANE_ROWS; k++)
+        LANES(l) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
+
+    /* ros2_error_norm */
+    omni_lanes e[6];
+    for (int k = 0; k < 6; k++)
+        LANES(l) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
+    lane_w_solve(w, e);
+    LANES(l)
+    {
+        err[l] = OMNI_R(0.0);
+        poison[l] = OMNI_R(0.0);
+    }
+    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
+        LANES(l)
+        {
+            const omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : ROS2_ATOL_WHEEL;
+            const omni_real r = OMNI_DIV(omni_fabs(e[k - Y_VEL][l]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k][l])));
+            err[l] = r > err[l] ? r : err[l];
+            poison[l] = omni_poison(poison[l], r);
+        }
+    /* knee_change */
+    for (int i = 0; i < 3; i++)
+        LANES(l)
+        {
+            const omni_real v0 = y[Y_VEL][l] + incr[Y_VEL][l], v1 = y[Y_VEL + 1][l] + incr[Y_VEL + 1][l];
+            const omni_real v2 = y[Y_VEL + 2][l] + incr[Y_VEL + 2][l];
+            const omni_real s1 = OMNI_MUL(b->dir[i][0][l], v0) + OMNI_MUL(b->dir[i][1][l], v1) +
+                                 OMNI_MUL(b->dir[i][2][l], v2) -
+                                 OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l] + incr[Y_WHEEL + i][l]);
+            const omni_real a0 = omni_fabs(aux->slip[i][l]) + b->knee_slip[l], a1 = omni_fabs(s1) + b->knee_slip[l];
+            const omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
+            omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
+            change = b->normal[i][l] > OMNI_R(0.0) ? change : OMNI_R(0.0);
+            err[l] = change > err[l] ? change : err[l];
+            poison[l] = omni_poison(poison[l], change);
+        }
+    LANES(l) err[l] = omni_poisoned(poison[l]) ? OMNI_NAN : (w->invertible[l] ? err[l] : OMNI_R(1e30));
+}
+
+OMNI_LANE_TARGETS
+void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict u,
+                               omni_lanes *restrict ext, const omni_inputs *const *in, omni_state *const *s,
+                               unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,
+                               int *substeps)
+{
+    omni_lanes done, h, h_min, err, incr[LANE_ROWS];
+    omni_lane_eval aux;
+    lane_w w;
+    int last[OMNI_BATCH_LANES], tries = 0;
+    lane_w_gather(&w, b, s, in, active);
+    EACH_LANE(l)
+    {
+        const omni_real dt = b->dt[l], h_next = active & (1u << l) ? s[l]->substep : dt;
+        h_min[l] = OMNI_MUL(dt, ROS2_MIN_FRACTION);
+        done[l] = OMNI_R(0.0);
+        h[l] = h_next > OMNI_R(0.0) && h_next < dt ? h_next : dt;
+        substeps[l] = 0;
+    }
+    unsigned going = active;
+    while (going != 0u) {
+        LANES(l)
+        {
+            last[l] = done[l] + h[l] >= OMNI_MUL(b->dt[l], OMNI_R(1.0) - OMNI_R(1e-9));
+            h[l] = last[l] ? b->dt[l] - done[l] : h[l];
+        }
+        /* The first try's signals are at every lane's y at the step's start;
+         * a lane that retries with substeps 0 evaluates there again, to the
+         * same numbers. */
+        lane_try(b, y, hc, hs, incr, u, ext, in, h, s, going, &w, tries == 0 ? first : &aux, err);
+        tries++;
+        unsigned accepted = 0u, broken = 0u;
+        omni_lanes before, th, turn, c1, s1;
+        EACH_LANE(l) if (going & (1u << l))
+        {
+            /* NaN: reject and shrink, and at h_min give up */
+            if (!(err[l] >= OMNI_R(0.0) && err[l] <= OMNI_R(1e30))) {
+                err[l] = OMNI_R(1e30);
+                s[l]->nonfinite_substeps++;
+                broken |= 1u << l;
+            }
+            if (err[l] <= OMNI_R(1.0) || h[l] <= OMNI_MUL(h_min[l], OMNI_R(1.0) + OMNI_R(1e-6)))
+                accepted |= 1u << l;
+        }
+        int take[OMNI_BATCH_LANES];
+        EACH_LANE(l) take[l] = (accepted >> l) & 1u;
+        LANES(l) before[l] = y[Y_POSE + 2][l];
+        for (int k = 0; k < LANE_ROWS; k++) {
+            omni_lanes sum; /* (the sum apart: the select of two loads vectorises) */
+            LANES(l) sum[l] = y[k][l] + incr[k][l];
+            LANES(l) y[k][l] = take[l] ? sum[l] : y[k][l];
+        }
+        LANES(l)
+        {
+            th[l] = y[Y_POSE + 2][l];
+            turn[l] = th[l] - before[l];
+            c1[l] = hc[l];
+            s1[l] = hs[l];
+        }
+        lane_trig_turned(c1, s1, th, turn);
+        LANES(l)
+        {
+            hc[l] = take[l] ? c1[l] : hc[l];
+            hs[l] = take[l] ? s1[l] : hs[l];
+        }
+        EACH_LANE(l) if (going & (1u << l))
+        {
+            const omni_real e = err[l];
+            if (accepted & (1u << l)) {
+                done[l] = last[l] ? b->dt[l] : done[l] + h[l];
+                substeps[l]++;
+            }
+            /* the usual controller for an order-1 estimate: h ~ err^-1/2 */
+            omni_real factor = e > OMNI_R(1e-8) ? OMNI_DIV(OMNI_R(0.9), omni_sqrt(e)) : OMNI_R(4.0);
+            factor = omni_clamp(factor, OMNI_R(0.2), OMNI_R(4.0));
+            const omni_real proposal = OMNI_MUL(h[l], factor);
+            if (!last[l] || e > OMNI_R(1.0))
+                h[l] = proposal;
+            else
+                s[l]->substep = proposal;
+            if (h[l] < h_min[l])
+                h[l] = h_min[l];
+            if ((broken & accepted & (1u << l)) || !(done[l] < b->dt[l])) {
+                going &= ~(1u << l);
+                if (s[l]->substep > b->dt[l])
+                    s[l]->substep = b->dt[l];
+            }
+        }
+    }
+}
+
+#endif
