@@ -385,7 +385,7 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
 /* ---- the batch (omnisim/batch.h) ------------------------------------------------ */
 
 /* The models whose step the batch's kernel takes: the shape it is written
- * for (integrate.c), in floating point (the fixed-point step saturates, and
+ * for (integrate_lanes.c), in floating point (the fixed-point step saturates, and
  * gains nothing from lanes). */
 static int batch_shape(const omni_model *m)
 {
