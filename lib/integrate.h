@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
-/* The integrators and the structured solve of W (integrate.c; over a batch's lanes, integrate_lanes.c); not part of the API. */
+/* The integrators and the structured solve of W (integrate.c; over a batch's
+ * lanes, integrate_lanes.c); not part of the API. */
 #ifndef OMNISIM_LIB_INTEGRATE_H
 #define OMNISIM_LIB_INTEGRATE_H
 
