@@ -12,6 +12,15 @@
 
 #include "kernel.h"
 
+/* The inputs press an extra load on the wheels (omni_inputs.load): a
+ * comparison, not a float equality. */
+OMNI_INLINE int has_extra_load(const omni_inputs *in)
+{
+    const omni_real *l = in->load;
+    return l[0] < OMNI_R(0.0) || l[0] > OMNI_R(0.0) || l[1] < OMNI_R(0.0) || l[1] > OMNI_R(0.0) ||
+           l[2] < OMNI_R(0.0) || l[2] > OMNI_R(0.0);
+}
+
 /* ---- kinematics of the contact point ---------------------------------------- */
 
 /* Ground speed of the contact point along the wheel (m/s):

@@ -37,17 +37,40 @@ typedef struct {
     omni_real slip;       /* sum -F s, and the rollers' losses */
 } power_sums;
 
+/* The wheel loads without load transfer: the static ones plus the share of
+ * the inputs' extra load (omni_inputs.load), the robot's own weight plus
+ * that load's into *weight. A wheel the extra load would lift carries 0. */
+static void base_loads(const omni_model *m, const omni_inputs *in, omni_real *normal, omni_real *weight, int n)
+{
+    const omni_real *load = in->load;
+    *weight = OMNI_MUL(m->p.mass, m->p.gravity);
+    if (!has_extra_load(in)) {
+        for (int i = 0; i < n; i++)
+            normal[i] = m->load_static[i];
+        return;
+    }
+    *weight += load[0];
+    for (int i = 0; i < n; i++) {
+        normal[i] = m->load_static[i] + OMNI_MUL(m->load_share[i], load[0]) -
+                    OMNI_MUL(m->load_transfer[0][i], load[1]) - OMNI_MUL(m->load_transfer[1][i], load[2]);
+        if (normal[i] < OMNI_R(0.0))
+            normal[i] = OMNI_R(0.0);
+    }
+}
+
 /* Wheel loads in load mode "dynamic" ("Wheel loads"): the loads depend on
  * the body's acceleration and the acceleration on the loads' traction, a
  * linear 2x2 problem once the friction coefficients are known. Solved
  * exactly; then a wheel that would pull the floor is clamped to 0 and the
  * others scaled so that they still carry the weight. */
-static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real rest_x, omni_real rest_y,
-                          omni_real *normal)
+static void dynamic_loads(const omni_model *m, const omni_inputs *in, const omni_real *mu, omni_real rest_x,
+                          omni_real rest_y, omni_real *normal)
 {
     const omni_params *p = &m->p;
     const int n = m->n;
     const omni_real mh = OMNI_MUL(p->mass, p->cog_height);
+    omni_real base[OMNI_MAX_WHEELS], weight;
+    base_loads(m, in, base, &weight, n);
     /* m a = sum_i c_i N_i + rest, N = N0 + mh (T_x a_x + T_y a_y); c_i the force per unit load. */
     omni_real a00 = p->mass, a01 = OMNI_R(0.0), a10 = OMNI_R(0.0), a11 = p->mass;
     omni_real b0 = rest_x, b1 = rest_y;
@@ -58,8 +81,8 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
         a01 -= OMNI_MUL(OMNI_MUL(cx, mh), m->load_transfer[1][i]);
         a10 -= OMNI_MUL(OMNI_MUL(cy, mh), m->load_transfer[0][i]);
         a11 -= OMNI_MUL(OMNI_MUL(cy, mh), m->load_transfer[1][i]);
-        b0 += OMNI_MUL(cx, m->load_static[i]);
-        b1 += OMNI_MUL(cy, m->load_static[i]);
+        b0 += OMNI_MUL(cx, base[i]);
+        b1 += OMNI_MUL(cy, base[i]);
     }
     omni_real det = OMNI_MUL(a00, a11) - OMNI_MUL(a01, a10);
     omni_real ax = OMNI_R(0.0), ay = OMNI_R(0.0);
@@ -67,10 +90,10 @@ static void dynamic_loads(const omni_model *m, const omni_real *mu, omni_real re
         ax = OMNI_DIV(OMNI_MUL(b0, a11) - OMNI_MUL(a01, b1), det);
         ay = OMNI_DIV(OMNI_MUL(a00, b1) - OMNI_MUL(a10, b0), det);
     }
-    omni_real weight = OMNI_MUL(p->mass, p->gravity), total = OMNI_R(0.0);
+    omni_real total = OMNI_R(0.0);
     int clamped = 0;
     for (int i = 0; i < n; i++) {
-        normal[i] = m->load_static[i] +
+        normal[i] = base[i] +
                     OMNI_MUL(mh, OMNI_MUL(m->load_transfer[0][i], ax) + OMNI_MUL(m->load_transfer[1][i], ay));
         if (normal[i] < OMNI_R(0.0)) {
             normal[i] = OMNI_R(0.0);
@@ -142,16 +165,19 @@ OMNI_KERNEL void contact_friction(const omni_model *restrict m, int i, const omn
 }
 
 /* Wheel loads ("Wheel loads"): the static ones of load modes given and
- * cog as the model's set-up derived them, or in mode dynamic those with the
- * load transfer of the acceleration that the force Q (all but traction) and
- * the traction at the friction coefficients aux->mu give. */
-OMNI_KERNEL void wheel_loads(const omni_model *restrict m, const omni_real Q[3], omni_eval *restrict aux, int n)
+ * cog as the model's set-up derived them, with the inputs' extra load, or
+ * in mode dynamic those with the load transfer of the acceleration that the
+ * force Q (all but traction) and the traction at the friction coefficients
+ * aux->mu give. */
+OMNI_KERNEL void wheel_loads(const omni_model *restrict m, const omni_inputs *restrict in, const omni_real Q[3],
+                             omni_eval *restrict aux, int n)
 {
-    if (m->p.load_mode == OMNI_LOAD_DYNAMIC)
-        dynamic_loads(m, aux->mu, Q[0], Q[1], aux->normal);
-    else
-        for (int i = 0; i < n; i++)
-            aux->normal[i] = m->load_static[i];
+    if (m->p.load_mode == OMNI_LOAD_DYNAMIC) {
+        dynamic_loads(m, in, aux->mu, Q[0], Q[1], aux->normal);
+    } else {
+        omni_real weight;
+        base_loads(m, in, aux->normal, &weight, n);
+    }
 }
 
 /* Traction ("Contact and friction"), wheel i: F = -mu N along the wheel, added to the
@@ -295,7 +321,7 @@ OMNI_KERNEL void rhs_kernel(const omni_model *restrict m, const omni_real *restr
 
     for (int i = 0; i < n; i++)
         contact_friction(m, i, v, y, anchor, shape.atan_curve, aux, k, c_roll, Q, &pw.slip, &flags);
-    wheel_loads(m, Q, aux, n); /* (may depend on the friction coefficients) */
+    wheel_loads(m, in, Q, aux, n); /* (may depend on the friction coefficients) */
     const omni_real emf_k = m->emf_per_wheel;
     for (int i = 0; i < n; i++) {
         const omni_real F = traction_force(m, i, aux, Q, &pw.slip);

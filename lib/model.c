@@ -210,6 +210,7 @@ static int static_loads(omni_model *m, const omni_params *p, omni_real pos[OMNI_
         else
             m->load_static[i] =
                 OMNI_MUL(weight, pinv[0][i] + OMNI_MUL(pinv[1][i], p->cog_x) + OMNI_MUL(pinv[2][i], p->cog_y));
+        m->load_share[i] = pinv[0][i];
         m->load_transfer[0][i] = -pinv[1][i];
         m->load_transfer[1][i] = -pinv[2][i];
         if (p->load_mode != OMNI_LOAD_GIVEN && m->load_static[i] < OMNI_MUL(-OMNI_R(1e-9), weight))

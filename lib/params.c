@@ -260,15 +260,24 @@ const omni_param_info *omni_param_find(const char *section, const char *key)
 
 double omni_param_get(const omni_param_info *info, const omni_params *p, int wheel)
 {
+    return omni_param_load(info, field_of(info, p, wheel));
+}
+
+const char *omni_param_set(const omni_param_info *info, omni_params *p, int wheel, double value)
+{
+    return omni_param_store(info, omni_param_field(info, p, wheel), value);
+}
+
+double omni_param_load(const omni_param_info *info, const void *field)
+{
     if (info->kind == OMNI_PARAM_TABLE)
         return (double)NAN;
-    const void *field = field_of(info, p, wheel);
     if (info->kind == OMNI_PARAM_ENUM)
         return (double)*(const int *)field;
     return stored_to_file(info, field);
 }
 
-const char *omni_param_set(const omni_param_info *info, omni_params *p, int wheel, double value)
+const char *omni_param_store(const omni_param_info *info, void *field, double value)
 {
     if (info->kind == OMNI_PARAM_TABLE)
         return "is a table, not a number";
@@ -280,7 +289,7 @@ const char *omni_param_set(const omni_param_info *info, omni_params *p, int whee
             count++;
         if (floor(value) < value || value < 0.0 || value >= (double)count)
             return "is not one of its names";
-        *(int *)omni_param_field(info, p, wheel) = (int)value;
+        *(int *)field = (int)value;
         return NULL;
     }
     const char *why = omni_param_range_error(info, value);
@@ -288,6 +297,6 @@ const char *omni_param_set(const omni_param_info *info, omni_params *p, int whee
         return why;
     if (info->kind == OMNI_PARAM_INT && (floor(value) < value || floor(value) > value))
         return "must be a whole number";
-    set_from_file(info, omni_param_field(info, p, wheel), value);
+    set_from_file(info, field, value);
     return NULL;
 }

@@ -3,6 +3,7 @@
 #include <omnisim/model.h>
 
 #include "contact.h"
+#include "inputs.h"
 #include "integrate.h"
 
 /* Limits beyond which a state is taken as diverged: far beyond any robot. */
@@ -61,6 +62,7 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
     /* One poison accumulator, not a branch per value (the branch on it is
      * predicted). */
     omni_real bad = omni_poison(omni_poison(omni_poison(OMNI_R(0.0), in->force[0]), in->force[1]), in->torque);
+    bad = omni_poison(omni_poison(omni_poison(bad, in->load[0]), in->load[1]), in->load[2]);
     int unknown_drive = 0;
     const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++) {
@@ -68,6 +70,11 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
         unknown_drive |= in->drive[i] > OMNI_DRIVE_CURRENT;
     }
     return !omni_poisoned(bad) && !unknown_drive;
+}
+
+int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
+{
+    return inputs_finite(m, in);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -444,13 +451,13 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
 }
 
 
-/* The inputs the batch's kernel takes: finite, every wheel driven in speed mode. */
+/* The inputs the batch's kernel takes: finite, every wheel driven in speed mode, no extra load. */
 static int batch_inputs(const omni_model *m, const omni_inputs *in)
 {
     int speed = in->enabled;
     for (int i = 0; i < 3; i++)
         speed &= omni_drive_of(in, i) == OMNI_DRIVE_SPEED;
-    return speed && inputs_finite(m, in);
+    return speed && !has_extra_load(in) && inputs_finite(m, in);
 }
 
 void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,

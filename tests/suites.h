@@ -26,6 +26,7 @@
     X(q32)                     \
     X(integrate)               \
     X(batch)                   \
+    X(team)                    \
     X(validation)              \
     X(metrics)                 \
     X(scenario)                \

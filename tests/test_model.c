@@ -74,6 +74,47 @@ static void evaluate(const omni_model *m, const double vel[3], const double slip
     omni_rhs(m, y, volts, in, dy, aux, jac);
 }
 
+/* omni_inputs.load: a vertical load Fz at (x, y) and a horizontal force at
+ * height z are shared among the wheels as the robot's own weight is: the
+ * loads sum to m g + Fz and balance the moments; in load mode dynamic too. */
+START_TEST(extra_load_is_shared_like_the_weight)
+{
+    for (int mode = OMNI_LOAD_COG; mode <= OMNI_LOAD_DYNAMIC; mode++) {
+        omni_params p;
+        omni_model m;
+        omni_default_params(&p, 3);
+        p.load_mode = mode;
+        p.cog_height = OMNI_R(0.1);
+        make_model(&m, &p);
+        omni_inputs in;
+        omni_inputs_init(&m, &in);
+        omni_real y[Y_MAX], dy[Y_MAX];
+        omni_eval plain, loaded;
+        const double rest[3] = {0.0, 0.0, 0.0}, no_slip[3] = {0.0, 0.0, 0.0}, no_volts[3] = {0.0, 0.0, 0.0};
+        evaluate(&m, rest, no_slip, no_volts, &in, y, dy, &plain, NULL);
+        const double fz = 5.0, px = 0.15, py = -0.04, fx = -3.0, z = 0.11;
+        in.load[0] = omni_from_double(fz);
+        in.load[1] = omni_from_double(fz * px - fx * z);
+        in.load[2] = omni_from_double(fz * py);
+        evaluate(&m, rest, no_slip, no_volts, &in, y, dy, &loaded, NULL);
+        double sum = 0, mx = 0, my = 0;
+        for (int i = 0; i < 3; i++) {
+            const double dn = omni_to_double(loaded.normal[i]) - omni_to_double(plain.normal[i]);
+            const double a = omni_to_double(p.wheel[i].angle), r = omni_to_double(p.wheel[i].distance);
+            sum += dn;
+            mx += dn * r * cos(a);
+            my += dn * r * sin(a);
+        }
+        ck_assert_near(sum, fz, TOL(1e-9, 1e-4));
+        ck_assert_near(mx, fz * px - fx * z, TOL(1e-9, 1e-4));
+        ck_assert_near(my, fz * py, TOL(1e-9, 1e-4));
+        /* the front wheels (60 and 300 degrees) carry the load at the front */
+        ck_assert(omni_to_double(loaded.normal[0]) > omni_to_double(plain.normal[0]));
+        ck_assert(omni_to_double(loaded.normal[2]) < omni_to_double(plain.normal[2]));
+    }
+}
+END_TEST
+
 START_TEST(dynamic_loads_shift_backwards_when_accelerating)
 {
     omni_params p;
@@ -335,6 +376,7 @@ Suite *suite_model(void)
     Suite *s = suite_create("model");
     TCase *tc = tcase_create("loads");
     tcase_add_test(tc, cog_loads_balance_weight_and_moment);
+    tcase_add_test(tc, extra_load_is_shared_like_the_weight);
     tcase_add_test(tc, time_and_encoder_within_the_number_range);
     tcase_add_test(tc, dynamic_loads_shift_backwards_when_accelerating);
     tcase_add_test(tc, lifted_wheel_keeps_total_load);

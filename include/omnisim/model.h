@@ -209,7 +209,9 @@ typedef struct {
     omni_real j_eff[OMNI_MAX_WHEELS];    /* kg m^2, wheel side: J_wheel + G^2 J_rotor */
     omni_real fk[3][OMNI_MAX_WHEELS];    /* forward kinematics: body velocity from rim speeds */
     omni_real load_static[OMNI_MAX_WHEELS]; /* N, normal forces at rest */
-    omni_real load_transfer[2][OMNI_MAX_WHEELS]; /* dN_i/d(m h a_x), dN_i/d(m h a_y) */
+    omni_real load_share[OMNI_MAX_WHEELS];  /* dN_i / d(omni_inputs.load[0]) at the centre */
+    omni_real load_transfer[2][OMNI_MAX_WHEELS]; /* dN_i/d(m h a_x), dN_i/d(m h a_y); minus
+                                                    dN_i/d(omni_inputs.load[1], [2]) */
     omni_real table_peak;                /* largest table mu, for scaling by mu_max */
     /* constants of the hot loop */
     omni_real inv_j[OMNI_MAX_WHEELS];    /* 1/kg m^2, 1 / j_eff */
@@ -360,12 +362,19 @@ typedef struct {
                                                the wheel forward, as omni_outputs.current) */
     omni_real force[2];  /* N, external force on the body, in L */
     omni_real torque;    /* N m, external torque about the vertical axis */
+    omni_real load[3];   /* an extra load on the wheels, shared among them as the
+                            robot's weight is: load[0] N pressing the robot down,
+                            load[1] and load[2] N m the moments sum N_i x_i and
+                            sum N_i y_i it adds (in L). A vertical load Fz at (x, y)
+                            adds (Fz, Fz x, Fz y); a horizontal force (Fx, Fy) on the
+                            robot at height z adds (0, -Fx z, -Fy z). Every load mode
+                            takes it; the body force is force[] alone. */
     int enabled;         /* 0: every driver off, motors coast (open terminals) */
     unsigned char drive[OMNI_MAX_WHEELS]; /* enum omni_drive of each wheel */
 } omni_inputs;
 
-/* Zero set-point in the local frame, zero voltages, current set-points and
- * forces, drives enabled, every wheel in OMNI_DRIVE_SPEED. */
+/* Zero set-point in the local frame, zero voltages, current set-points,
+ * forces and loads, drives enabled, every wheel in OMNI_DRIVE_SPEED. */
 #define omni_inputs_init OMNI_ABI(omni_inputs_init)
 void omni_inputs_init(const omni_model *m, omni_inputs *in);
 

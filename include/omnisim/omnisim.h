@@ -11,5 +11,6 @@
 #include "can.h"
 #include "metrics.h"
 #include "batch.h"
+#include "team.h"
 
 #endif
