@@ -409,6 +409,16 @@ bench-cia402: $(BENCH_CIA402) $(CLI)
 	$(BENCH_CIA402) $(abspath $(CLI)) scenarios/paper_fig5.ini
 bench: bench-cia402
 
+# Six robots and a ball on one field, the model alone, against one robot (its own program).
+BENCH_TEAM := $(BUILD)/bench/omnisim-bench-team
+.PHONY: bench-team
+$(BENCH_TEAM): bench/bench_team.c $(LIBA)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) -Iinclude $(CPPFLAGS) $(CFLAGS_ALL) $< $(LIBA) $(LDFLAGS_ALL) -lm -o $@
+bench-team: $(BENCH_TEAM)
+	$(BENCH_TEAM)
+bench: bench-team
+
 # The FMU against the library it wraps: steps per second from a C host (its own program).
 BENCH_FMU := $(BUILD)/bench/omnisim-bench-fmu
 .PHONY: bench-fmu

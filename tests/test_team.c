@@ -280,6 +280,37 @@ START_TEST(robot_driven_at_wall_stops_and_never_passes)
 }
 END_TEST
 
+/* A ball shot into the goal at 12 m/s with a step of 10 ms (12 cm a step,
+ * more than its radius) never passes the net: its step is cut into parts. */
+START_TEST(fast_ball_does_not_pass_through_the_net)
+{
+    /* from twelve starts a centimetre apart, so that some step would
+     * straddle the net if the step were not cut */
+    for (int start = 0; start < 12; start++) {
+        team *t = team_new(1);
+        t->p.robot[0].model.dt = OMNI_R(0.01);
+        t->p.robot[0].model.period = OMNI_R(0.01);
+        t->p.robot[0].start[1] = OMNI_R(-4.0);
+        t->p.ball_params.pos[0] = omni_from_double(7.0 + 0.01 * start);
+        t->p.ball_params.vel[0] = OMNI_R(12.0);
+        team_start(t);
+        const double back = d(t->p.field.length) / 2 + d(t->p.field.goal_depth), r = d(t->p.ball_params.radius);
+        double furthest = -1e9, slowest = 1e9;
+        for (int i = 0; i < 100; i++) {
+            team_steps(t, 1);
+            if (d(t->s.ball.pos[0]) > furthest)
+                furthest = d(t->s.ball.pos[0]);
+            if (d(t->s.ball.vel[0]) < slowest)
+                slowest = d(t->s.ball.vel[0]);
+        }
+        ck_assert_msg(furthest <= back - r + 1e-3, "start %d: the ball reached x = %.4f m, the net is at %.4f m",
+                      start, furthest, back);
+        ck_assert_msg(slowest < -1.0, "start %d: the ball did not bounce back (%.3f m/s)", start, slowest);
+        free(t);
+    }
+}
+END_TEST
+
 /* A held ball at rest presses load_share of its weight onto the robot at
  * the hold point: the wheels' normal forces change by that load's share,
  * the front wheels' up and the back one's down. */
@@ -524,6 +555,7 @@ Suite *suite_team(void)
     tcase_add_test(contacts, head_on_elastic_collision_keeps_momentum_and_energy);
     tcase_add_test(contacts, off_centre_elastic_collision_keeps_momentum_and_energy);
     tcase_add_test(contacts, robot_driven_at_wall_stops_and_never_passes);
+    tcase_add_test(contacts, fast_ball_does_not_pass_through_the_net);
     tcase_add_test(contacts, mirrored_robots_stay_mirrored);
     suite_add_tcase(s, contacts);
     TCase *team_case = tcase_create("team");
