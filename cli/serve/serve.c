@@ -275,8 +275,8 @@ static int open_bus(serve_session *x, const serve_options *o)
     tcp_limits lim = {(int)o->max_clients, (size_t)o->queue_bytes,
                       (int64_t)(o->open_timeout * 1e9), (int64_t)(o->message_timeout * 1e9)};
     rc = o->tcp_spec != NULL
-                 ? serve_transport_tcp(&x->transport, o->tcp_spec, bus, &lim, err, sizeof err)
-                 : serve_transport_socketcan(&x->transport, o->iface, err, sizeof err);
+                 ? serve_transport_tcp(&x->transport, o->tcp_spec, &bus, 1, &lim, err, sizeof err)
+                 : serve_transport_socketcan(&x->transport, &o->iface, 1, err, sizeof err);
     if (rc != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
     x->fds = calloc(x->transport.ops->max_fds(x->transport.impl), sizeof *x->fds);

@@ -62,7 +62,7 @@ static void emit(void *ctx, const omni_can_frame *f)
     serve_session *x = ctx;
     uint64_t us = serve_plant_stamp_us(&x->plant);
     candump_log_frame(&x->log, f, us);
-    x->transport.ops->send(x->transport.impl, f, us, -1);
+    x->transport.ops->send(x->transport.impl, 0, f, us, -1);
 }
 
 /* What comes before a step from the state at time t: the [external] forces,
@@ -118,13 +118,14 @@ static void run_steps(serve_session *x, uint64_t n)
 /* A frame from the bus: logged, relayed to the other peers, given to the
  * profile. A Sync: in lockstep the steps it asks for, then (in every clock)
  * the profile's answer to it. */
-static void on_frame(void *ctx, const omni_can_frame *f, int source)
+static void on_frame(void *ctx, const omni_can_frame *f, int bus, int source)
 {
     serve_session *x = ctx;
+    (void)bus; /* the one robot's */
     uint64_t us = serve_plant_stamp_us(&x->plant);
     candump_log_frame(&x->log, f, us);
     if (x->transport.ops->relay != NULL)
-        x->transport.ops->relay(x->transport.impl, f, us, source);
+        x->transport.ops->relay(x->transport.impl, bus, f, us, source);
     const serve_profile_ops *ops = x->profile.ops;
     uint64_t steps = ops->receive(x->profile.impl, &x->plant, f, bus_now_us(x), emit, x);
     if (steps == 0)

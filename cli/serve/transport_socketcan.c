@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
-/* A CAN_RAW socket on a SocketCAN interface (vcan or real hardware). */
+/* A CAN_RAW socket on a SocketCAN interface (vcan or real hardware); as a
+ * serve transport, one such socket per bus. */
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -96,7 +97,7 @@ socketcan *socketcan_open(const char *iface, char *err, size_t err_size)
 
 int socketcan_fd(const socketcan *c) { return c->fd; }
 
-void socketcan_handle(socketcan *c, short revents, serve_rx_fn fn, void *ctx)
+void socketcan_handle(socketcan *c, short revents, int bus, serve_rx_fn fn, void *ctx)
 {
     if (!(revents & (POLLIN | POLLERR | POLLHUP)))
         return;
@@ -131,7 +132,7 @@ void socketcan_handle(socketcan *c, short revents, serve_rx_fn fn, void *ctx)
             memcpy(f.data, cf.data, f.dlc);
         }
         c->st.frames_in++;
-        fn(ctx, &f, -1);
+        fn(ctx, &f, bus, -1);
     }
 }
 
@@ -176,57 +177,86 @@ void socketcan_close(socketcan *c)
 
 /* ---- as a serve transport ------------------------------------------------- */
 
-static size_t can_max_fds(const void *impl)
-{
-    (void)impl;
-    return 1;
-}
+/* Bus k on interface k. */
+typedef struct {
+    int count;
+    socketcan *bus[SOCKETCAN_MAX_BUSES];
+} socketcan_set;
+
+static size_t can_max_fds(const void *impl) { return (size_t)((const socketcan_set *)impl)->count; }
 
 static size_t can_pollfds(void *impl, struct pollfd *fds, int64_t now_ns, int64_t *wake_ns)
 {
     (void)now_ns;
-    fds[0].fd = socketcan_fd(impl);
-    fds[0].events = POLLIN;
-    fds[0].revents = 0;
+    const socketcan_set *set = impl;
+    for (int k = 0; k < set->count; k++) {
+        fds[k].fd = socketcan_fd(set->bus[k]);
+        fds[k].events = POLLIN;
+        fds[k].revents = 0;
+    }
     *wake_ns = -1;
-    return 1;
+    return (size_t)set->count;
 }
 
 static void can_handle(void *impl, const struct pollfd *fds, size_t n, int64_t now_ns,
                        serve_rx_fn fn, void *ctx)
 {
     (void)now_ns;
-    if (n > 0)
-        socketcan_handle(impl, fds[0].revents, fn, ctx);
+    socketcan_set *set = impl;
+    for (int k = 0; k < set->count && (size_t)k < n; k++)
+        socketcan_handle(set->bus[k], fds[k].revents, k, fn, ctx);
 }
 
-static void can_send(void *impl, const omni_can_frame *f, uint64_t stamp_us, int except)
+static void can_send(void *impl, int bus, const omni_can_frame *f, uint64_t stamp_us, int except)
 {
     (void)stamp_us;
     (void)except;
-    socketcan_send(impl, f);
+    socketcan_set *set = impl;
+    if (bus >= 0 && bus < set->count)
+        socketcan_send(set->bus[bus], f);
 }
 
 static void can_describe(const void *impl, char *buf, size_t size)
 {
-    snprintf(buf, size, "on SocketCAN %s", ((const socketcan *)impl)->iface);
+    const socketcan_set *set = impl;
+    int n = snprintf(buf, size, "on SocketCAN %s", set->bus[0]->iface);
+    for (int k = 1; k < set->count && n >= 0 && (size_t)n < size; k++)
+        n += snprintf(buf + n, size - (size_t)n, ",%s", set->bus[k]->iface);
 }
 
+/* One line per interface; with one, as it always was (no name). */
 static void can_print_stats(const void *impl, FILE *out)
 {
-    const socketcan_stats *c = socketcan_get_stats(impl);
-    fprintf(out,
-            "omnisim serve: socketcan frames_in=%llu rtr_in=%llu frames_out=%llu "
-            "dropped=%llu read_errors=%llu ignored=%llu link_downs=%llu\n",
-            (unsigned long long)c->frames_in, (unsigned long long)c->rtr_in,
-            (unsigned long long)c->frames_out, (unsigned long long)c->dropped,
-            (unsigned long long)c->read_errors, (unsigned long long)c->ignored,
-            (unsigned long long)c->link_downs);
+    const socketcan_set *set = impl;
+    for (int k = 0; k < set->count; k++) {
+        const socketcan_stats *c = socketcan_get_stats(set->bus[k]);
+        fprintf(out,
+                "omnisim serve: socketcan%s%s frames_in=%llu rtr_in=%llu frames_out=%llu "
+                "dropped=%llu read_errors=%llu ignored=%llu link_downs=%llu\n",
+                set->count > 1 ? " iface=" : "", set->count > 1 ? set->bus[k]->iface : "",
+                (unsigned long long)c->frames_in, (unsigned long long)c->rtr_in,
+                (unsigned long long)c->frames_out, (unsigned long long)c->dropped,
+                (unsigned long long)c->read_errors, (unsigned long long)c->ignored,
+                (unsigned long long)c->link_downs);
+    }
 }
 
-static int can_lost(const void *impl) { return socketcan_lost(impl); }
+static int can_lost(const void *impl)
+{
+    const socketcan_set *set = impl;
+    for (int k = 0; k < set->count; k++)
+        if (socketcan_lost(set->bus[k]))
+            return 1;
+    return 0;
+}
 
-static void can_close(void *impl) { socketcan_close(impl); }
+static void can_close(void *impl)
+{
+    socketcan_set *set = impl;
+    for (int k = 0; k < set->count; k++)
+        socketcan_close(set->bus[k]);
+    free(set);
+}
 
 static const serve_transport_ops socketcan_ops = {
     .name = "socketcan",
@@ -243,9 +273,35 @@ static const serve_transport_ops socketcan_ops = {
     .close = can_close,
 };
 
-int serve_transport_socketcan(serve_transport *t, const char *iface, char *err, size_t err_size)
+int serve_transport_socketcan(serve_transport *t, const char *const *ifaces, int count, char *err,
+                              size_t err_size)
 {
-    t->impl = socketcan_open(iface, err, err_size);
-    t->ops = t->impl != NULL ? &socketcan_ops : NULL;
-    return t->impl != NULL ? 0 : -1;
+    t->ops = NULL;
+    t->impl = NULL;
+    if (count < 1 || count > SOCKETCAN_MAX_BUSES) {
+        snprintf(err, err_size, "--can: %d interfaces: 1 to %d can be served", count, SOCKETCAN_MAX_BUSES);
+        return -1;
+    }
+    for (int k = 0; k < count; k++)
+        for (int j = 0; j < k; j++)
+            if (strcmp(ifaces[j], ifaces[k]) == 0) {
+                snprintf(err, err_size, "--can: interface %s given twice (each robot needs a bus of its own)",
+                         ifaces[k]);
+                return -1;
+            }
+    socketcan_set *set = calloc(1, sizeof *set);
+    if (set == NULL) {
+        snprintf(err, err_size, "out of memory");
+        return -1;
+    }
+    for (set->count = 0; set->count < count; set->count++) {
+        set->bus[set->count] = socketcan_open(ifaces[set->count], err, err_size);
+        if (set->bus[set->count] == NULL) {
+            can_close(set);
+            return -1;
+        }
+    }
+    t->impl = set;
+    t->ops = &socketcan_ops;
+    return 0;
 }

@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /*
  * The socketcand rawmode subset over TCP: many clients on one poll() loop,
- * each with a bounded output queue, all of them nodes on one simulated bus.
+ * each with a bounded output queue, each of them a node on the simulated bus
+ * it opened (one, or a team's several on one port).
  */
 #include <errno.h>
 #include <fcntl.h>
@@ -31,6 +32,7 @@ enum { C_FREE = 0, C_HELLO, C_OPEN, C_RAW };
 typedef struct {
     int fd;
     int state;
+    int bus;                  /* the bus opened (C_OPEN, C_RAW), 0-based */
     int dead;                 /* close at the end of this round */
     int hung_up;              /* the peer is gone: drop output, but read what it sent before */
     int blocked;              /* the last send() would have blocked */
@@ -47,7 +49,8 @@ typedef struct {
 
 struct tcp_server {
     int listen_fd;
-    char bus[64];
+    int bus_count;
+    char bus[TCP_MAX_BUSES][TCP_BUS_NAME_MAX];
     char address[160];
     int max_clients;
     size_t queue_bytes;
@@ -84,9 +87,26 @@ static int loopback_only(int fd)
     return 0;
 }
 
-tcp_server *tcp_server_open(const char *spec, const char *bus, const tcp_limits *lim,
-                            char *err, size_t err_size)
+tcp_server *tcp_server_open(const char *spec, const char *const *buses, int bus_count,
+                            const tcp_limits *lim, char *err, size_t err_size)
 {
+    if (bus_count < 1 || bus_count > TCP_MAX_BUSES) {
+        snprintf(err, err_size, "%d buses: 1 to %d can be served", bus_count, TCP_MAX_BUSES);
+        return NULL;
+    }
+    for (int b = 0; b < bus_count; b++) {
+        if (buses[b][0] == '\0' || strlen(buses[b]) >= TCP_BUS_NAME_MAX ||
+            strpbrk(buses[b], " \t\r\n<>") != NULL) {
+            snprintf(err, err_size, "bus name \"%.80s\": 1 to %d characters, no spaces or < >", buses[b],
+                     TCP_BUS_NAME_MAX - 1);
+            return NULL;
+        }
+        for (int a = 0; a < b; a++)
+            if (strcmp(buses[a], buses[b]) == 0) {
+                snprintf(err, err_size, "bus name %s given twice", buses[b]);
+                return NULL;
+            }
+    }
     int max_clients = lim->max_clients;
     size_t queue_bytes = lim->queue_bytes;
     char host[256];
@@ -124,7 +144,9 @@ tcp_server *tcp_server_open(const char *spec, const char *bus, const tcp_limits 
     t->open_timeout_ns = lim->open_timeout_ns;
     t->message_timeout_ns = lim->message_timeout_ns;
     t->exposed = !loopback_only(fd);
-    snprintf(t->bus, sizeof t->bus, "%s", bus);
+    t->bus_count = bus_count;
+    for (int b = 0; b < bus_count; b++)
+        snprintf(t->bus[b], sizeof t->bus[b], "%s", buses[b]);
     tcp_bound_address(fd, t->address, sizeof t->address);
     return t;
 }
@@ -336,10 +358,15 @@ static void handle_message(tcp_server *t, int slot, int64_t now, serve_rx_fn fn,
             return;
         }
         t->st.frames_in++;
-        fn(ctx, &f, slot);
+        fn(ctx, &f, c->bus, slot);
     } else if (strcmp(tok[0], "open") == 0 && ntok == 2) {
-        if (c->state == C_HELLO && strcmp(tok[1], t->bus) == 0) {
+        int bus = -1;
+        for (int b = 0; b < t->bus_count && bus < 0; b++)
+            if (strcmp(tok[1], t->bus[b]) == 0)
+                bus = b;
+        if (c->state == C_HELLO && bus >= 0) {
             c->state = C_OPEN;
+            c->bus = bus;
             c->open_by = 0;
             reply_alone(t, c, "< ok >", now);
         } else {
@@ -507,7 +534,7 @@ void tcp_server_handle(tcp_server *t, const struct pollfd *fds, size_t n, int64_
             client_close(t, &t->clients[i]);
 }
 
-void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, int except)
+void tcp_server_send(tcp_server *t, int bus, const omni_can_frame *f, uint64_t stamp_us, int except)
 {
     char text[SOCKETCAND_FRAME_MAX];
     size_t len = socketcand_format_frame(text, sizeof text, f, stamp_us);
@@ -516,7 +543,7 @@ void tcp_server_send(tcp_server *t, const omni_can_frame *f, uint64_t stamp_us, 
     int64_t now = monotonic_ns();
     for (int i = 0; i < t->max_clients; i++) {
         tcp_client *c = &t->clients[i];
-        if (c->fd < 0 || c->dead || c->state != C_RAW || i == except)
+        if (c->fd < 0 || c->dead || c->state != C_RAW || c->bus != bus || i == except)
             continue;
         if (except >= 0 ? client_push_relayed(t, c, text, len, now) : client_push(t, c, text, len, now))
             t->st.frames_queued++;
@@ -558,6 +585,14 @@ int tcp_server_pending(const tcp_server *t)
     return 0;
 }
 
+int tcp_server_client_bus(const tcp_server *t, int slot)
+{
+    if (slot < 0 || slot >= t->max_clients)
+        return -1;
+    const tcp_client *c = &t->clients[slot];
+    return c->fd >= 0 && (c->state == C_OPEN || c->state == C_RAW) ? c->bus : -1;
+}
+
 const tcp_stats *tcp_server_stats(const tcp_server *t) { return &t->st; }
 
 void tcp_server_close(tcp_server *t)
@@ -592,9 +627,9 @@ static void tcp_handle(void *impl, const struct pollfd *fds, size_t n, int64_t n
     tcp_server_flush(impl, now_ns); /* replies and relayed frames go out at once */
 }
 
-static void tcp_send(void *impl, const omni_can_frame *f, uint64_t stamp_us, int except)
+static void tcp_send(void *impl, int bus, const omni_can_frame *f, uint64_t stamp_us, int except)
 {
-    tcp_server_send(impl, f, stamp_us, except);
+    tcp_server_send(impl, bus, f, stamp_us, except);
 }
 
 static void tcp_flush(void *impl, int64_t now_ns) { tcp_server_flush(impl, now_ns); }
@@ -604,7 +639,10 @@ static int tcp_pending(const void *impl) { return tcp_server_pending(impl); }
 static void tcp_describe(const void *impl, char *buf, size_t size)
 {
     const tcp_server *t = impl;
-    snprintf(buf, size, "listening on tcp %s bus %s", t->address, t->bus);
+    int n = snprintf(buf, size, "listening on tcp %s bus%s %s", t->address, t->bus_count > 1 ? "es" : "",
+                     t->bus[0]);
+    for (int b = 1; b < t->bus_count && n >= 0 && (size_t)n < size; b++)
+        n += snprintf(buf + n, size - (size_t)n, ",%s", t->bus[b]);
 }
 
 static void tcp_print_stats(const void *impl, FILE *out)
@@ -635,7 +673,7 @@ static const serve_transport_ops tcp_ops = {
     .pollfds = tcp_pollfds,
     .handle = tcp_handle,
     .send = tcp_send,
-    .relay = tcp_send, /* to every client but the sender: they are the other nodes */
+    .relay = tcp_send, /* to every client of the bus but the sender: they are the other nodes */
     .flush = tcp_flush,
     .pending = tcp_pending,
     .describe = tcp_describe,
@@ -644,10 +682,10 @@ static const serve_transport_ops tcp_ops = {
     .close = tcp_close,
 };
 
-int serve_transport_tcp(serve_transport *t, const char *spec, const char *bus,
+int serve_transport_tcp(serve_transport *t, const char *spec, const char *const *buses, int bus_count,
                         const tcp_limits *lim, char *err, size_t err_size)
 {
-    t->impl = tcp_server_open(spec, bus, lim, err, err_size);
+    t->impl = tcp_server_open(spec, buses, bus_count, lim, err, err_size);
     if (t->impl != NULL && tcp_server_exposed(t->impl))
         fprintf(stderr,
                 "omnisim serve: warning: --tcp %s listens on %s: the simulator is reachable "

@@ -22,14 +22,14 @@ static tcp_server *server;
 static struct sockaddr_in address;
 static uint64_t frames;
 
-static void on_frame(void *ctx, const omni_can_frame *f, int source)
+static void on_frame(void *ctx, const omni_can_frame *f, int bus, int source)
 {
     tcp_server *t = ctx;
     if (f->dlc > 8)
         abort();
     frames++;
-    tcp_server_send(t, f, frames, source); /* to the others */
-    tcp_server_send(t, f, frames, -1);     /* and a node's answer to all */
+    tcp_server_send(t, bus, f, frames, source); /* to the others */
+    tcp_server_send(t, bus, f, frames, -1);     /* and a node's answer to all */
 }
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
@@ -39,7 +39,8 @@ int LLVMFuzzerInitialize(int *argc, char ***argv)
     char err[256];
     /* no time limits: an input is one burst, and wall time must not decide what happens */
     const tcp_limits limits = {MAX_CLIENTS, QUEUE_BYTES, 0, 0};
-    server = tcp_server_open("127.0.0.1:0", "can0", &limits, err, sizeof err);
+    static const char *const buses[2] = {"can0", "can1"};
+    server = tcp_server_open("127.0.0.1:0", buses, 2, &limits, err, sizeof err);
     if (server == NULL)
         return 1;
     const char *a = tcp_server_address(server); /* "127.0.0.1:PORT" */
