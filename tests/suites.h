@@ -38,6 +38,7 @@
     X(canopen)                 \
     X(serve)                   \
     X(serve_csv)               \
+    X(serve_bus)               \
     X(cia402_serve)            \
     X(cia402_python)           \
     X(fmu)                     \
