@@ -64,7 +64,16 @@ const omni_can_msg_info omni_can_msgs[OMNI_CAN_MSG_COUNT] = {
         .name = "Status", .base = 0x1A0, .per_node = 1, .to_sim = 0, .length = 6, .signal_count = 3,
         .signal = {{"SimTime", "s", 0, 32, 0, OMNI_R(0.001)}, {"Flags", "", 32, 8, 0, OMNI_R(1)},
                    {"RxErrors", "", 40, 8, 0, OMNI_R(1)}},
-        .comment = "Flags: bit0 enabled, bit1 voltage saturated, bit2 slipping, bit3 current limited"},
+        .comment = "Flags: bit0 enabled, bit1 voltage saturated, bit2 slipping, bit3 current limited, "
+                   "bit4 holding the ball, bit5 kicker recharging"},
+    [OMNI_CAN_DRIBBLER_CMD] = {
+        .name = "DribblerCmd", .base = 0x1B0, .per_node = 1, .to_sim = 1, .length = 1, .signal_count = 1,
+        .signal = {{"On", "", 0, 8, 0, OMNI_R(1)}},
+        .comment = "A team's robot: 0 dribbler off, 1 on"},
+    [OMNI_CAN_KICK_CMD] = {
+        .name = "KickCmd", .base = 0x1C0, .per_node = 1, .to_sim = 1, .length = 2, .signal_count = 1,
+        .signal = {{"Impulse", "N s", 0, 16, 0, OMNI_R(0.001)}},
+        .comment = "A team's robot: fire the kicker once with this impulse along the heading (> 0)"},
 };
 
 static int valid_msg(int msg) { return msg >= 0 && msg < OMNI_CAN_MSG_COUNT; }
@@ -215,7 +224,7 @@ void omni_can_telemetry(const omni_model *m, const omni_state *s, const omni_out
 /* The telemetry message whose ID for node has low byte `low`, or -1. */
 static int telemetry_of_low_byte(unsigned low, unsigned node)
 {
-    for (int msg = OMNI_CAN_TELEMETRY_FIRST; msg < OMNI_CAN_MSG_COUNT; msg++)
+    for (int msg = OMNI_CAN_TELEMETRY_FIRST; msg < OMNI_CAN_TELEMETRY_FIRST + OMNI_CAN_TELEMETRY_COUNT; msg++)
         if ((omni_can_id(msg, node) & 0xFFu) == low)
             return msg;
     return -1;
@@ -265,6 +274,12 @@ int omni_can_decode(const omni_can_frame *f, unsigned node, omni_can_rx *rx)
         if (rx->request < 0)
             return rx->kind = OMNI_CAN_RX_ERR_VALUE;
         return rx->kind = OMNI_CAN_RX_REQUEST;
+    case OMNI_CAN_DRIBBLER_CMD:
+        rx->command = f->data[0];
+        return rx->kind = rx->command > 1u ? OMNI_CAN_RX_ERR_VALUE : OMNI_CAN_RX_DRIBBLER;
+    case OMNI_CAN_KICK_CMD:
+        omni_can_unpack(msg, f, rx->value);
+        return rx->kind = f->data[0] == 0u && f->data[1] == 0u ? OMNI_CAN_RX_ERR_VALUE : OMNI_CAN_RX_KICK;
     default: /* OMNI_CAN_SYNC */
         return rx->kind = OMNI_CAN_RX_SYNC;
     }
@@ -337,6 +352,8 @@ int omni_can_node_receive(omni_can_node *n, const omni_model *m, omni_state *s, 
         break;
     case OMNI_CAN_RX_REQUEST: bump(&n->requests); break;
     case OMNI_CAN_RX_SYNC: bump(&n->syncs); break;
+    case OMNI_CAN_RX_DRIBBLER: /* the caller's: a team's inputs */
+    case OMNI_CAN_RX_KICK: break;
     case OMNI_CAN_RX_FOREIGN: bump(&n->foreign); break;
     case OMNI_CAN_RX_ERR_UNKNOWN: bump(&n->err_unknown); bump(&n->rx_errors); break;
     case OMNI_CAN_RX_ERR_LENGTH: bump(&n->err_length); bump(&n->rx_errors); break;

@@ -64,11 +64,13 @@ START_TEST(test_ids)
     ck_assert_str_eq(omni_can_msgs[OMNI_CAN_STATUS].signal[2].name, "RxErrors");
     ck_assert_int_eq(omni_can_msgs[OMNI_CAN_STATUS].length, 6);
     /* every entry of the table filled in, its signals within its length, and
-     * the direction the enum's order promises (received first, then telemetry) */
+     * the direction the enum's order promises (received first, then
+     * telemetry, then the team's commands) */
     for (int msg = 0; msg < OMNI_CAN_MSG_COUNT; msg++) {
         const omni_can_msg_info *mi = &omni_can_msgs[msg];
         ck_assert_msg(mi->name != NULL && mi->comment != NULL, "message %d has no table entry", msg);
-        ck_assert_int_eq(mi->to_sim, msg < OMNI_CAN_TELEMETRY_FIRST);
+        ck_assert_int_eq(mi->to_sim, msg < OMNI_CAN_TELEMETRY_FIRST ||
+                                         msg >= OMNI_CAN_TELEMETRY_FIRST + OMNI_CAN_TELEMETRY_COUNT);
         for (int k = 0; k < mi->signal_count; k++)
             ck_assert_int_le(mi->signal[k].start + mi->signal[k].bits, 8 * mi->length);
     }
@@ -304,6 +306,29 @@ START_TEST(test_decode)
     ck_assert_int_eq(omni_can_decode(&f, 9, &rx), OMNI_CAN_RX_SYNC);
     f = frame(0x080, 2, 0, NULL);
     ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_ERR_LENGTH);
+
+    /* a team's dribbler and kicker */
+    const uint8_t on[2] = {1, 0}, two[1] = {2};
+    f = frame(0x1B1, 1, 0, on);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_DRIBBLER);
+    ck_assert_uint_eq(rx.command, 1);
+    f = frame(0x1B1, 1, 0, two);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_ERR_VALUE);
+    f = frame(0x1B1, 2, 0, on);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_ERR_LENGTH);
+    f = frame(0x1B2, 1, 0, on);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_FOREIGN);
+    const uint8_t kick[2] = {0xDC, 0x05}, none[2] = {0, 0}; /* 1500 mN s */
+    f = frame(0x1C1, 2, 0, kick);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_KICK);
+    ck_assert_double_eq_tol(omni_to_double(rx.value[0]), 1.5, TOL(1e-12, 1e-6));
+    f = frame(0x1C1, 2, 0, none);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_ERR_VALUE);
+    f = frame(0x1C1, 0, OMNI_CAN_FLAG_RTR, NULL); /* a command: no RTR */
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_ERR_UNKNOWN);
+    const uint8_t req_kick[1] = {0xC1}; /* a command, not telemetry */
+    f = frame(0x1F1, 1, 0, req_kick);
+    ck_assert_int_eq(omni_can_decode(&f, 1, &rx), OMNI_CAN_RX_ERR_VALUE);
 }
 END_TEST
 
@@ -324,7 +349,7 @@ START_TEST(test_decode_fuzz)
         memcpy(f.data, &d, 8);
         omni_can_rx rx;
         int kind = omni_can_decode(&f, (unsigned)(r >> 50) & 15u, &rx);
-        ck_assert(kind >= OMNI_CAN_RX_ERR_VALUE && kind <= OMNI_CAN_RX_SYNC);
+        ck_assert(kind >= OMNI_CAN_RX_ERR_VALUE && kind <= OMNI_CAN_RX_KICK);
         for (int i = 0; i < 4; i++)
             ck_assert(isfinite(omni_to_double(rx.value[i])));
     }

@@ -71,4 +71,5 @@ void can_dbc_write(FILE *out, unsigned node)
                 omni_can_msgs[msg].comment);
     fprintf(out, "VAL_ %u Command 0 \"Disable\" 1 \"Enable\" 2 \"ResetPose\" ;\n",
             (unsigned)omni_can_id(OMNI_CAN_DRIVE_CONTROL, node));
+    fprintf(out, "VAL_ %u On 0 \"Off\" 1 \"On\" ;\n", (unsigned)omni_can_id(OMNI_CAN_DRIBBLER_CMD, node));
 }

@@ -80,13 +80,18 @@ void candump_format(char *buf, size_t size, const omni_can_frame *f)
 
 void candump_log_frame(candump_log *log, const omni_can_frame *f, uint64_t stamp_us)
 {
+    candump_log_frame_on(log, log->iface, f, stamp_us);
+}
+
+void candump_log_frame_on(candump_log *log, const char *iface, const omni_can_frame *f, uint64_t stamp_us)
+{
     if (!log->opened || log->fd < 0) /* a zeroed log is not open */
         return;
     char text[40];
     candump_format(text, sizeof text, f);
     char line[160];
     int n = snprintf(line, sizeof line, "(%llu.%06llu) %s %s\n", (unsigned long long)(stamp_us / 1000000u),
-                     (unsigned long long)(stamp_us % 1000000u), log->iface, text);
+                     (unsigned long long)(stamp_us % 1000000u), iface, text);
     if (n <= 0 || (size_t)n >= sizeof line)
         return;
     if (log->used + (size_t)n > sizeof log->buf && log_flush(log) != 0)

@@ -33,6 +33,8 @@ int candump_log_open(candump_log *log, const char *path, const char *iface, char
 /* One line: "(SECONDS.MICROSECONDS) IFACE ID#DATA", stamp in microseconds.
  * Does nothing when the log is not open (or stopped). */
 void candump_log_frame(candump_log *log, const omni_can_frame *f, uint64_t stamp_us);
+/* The same line with another interface's name (a team's buses in one log). */
+void candump_log_frame_on(candump_log *log, const char *iface, const omni_can_frame *f, uint64_t stamp_us);
 /* Formats "ID#DATA" (candump's compact form) into buf (at least 32 bytes). */
 void candump_format(char *buf, size_t size, const omni_can_frame *f);
 /* Writes what is gathered and closes; returns 0, or -1 if a write failed (now or before:

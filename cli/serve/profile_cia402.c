@@ -21,6 +21,7 @@ typedef struct {
     /* frames from the bus: all, for no drive, malformed for some drive */
     uint64_t frames_in, foreign, rx_errors;
     uint64_t frames_out;
+    char label[16];          /* the plant's */
 } cia402_profile;
 
 /* Calls one drive's hook with an empty tx, then puts what it sent on the bus. */
@@ -150,20 +151,20 @@ static void cia402_print_stats(const void *impl, FILE *out)
     }
     /* the bus's counts, then the drives' summed (an NMT to all counts once per drive) */
     fprintf(out,
-            "omnisim serve: can frames_in=%llu foreign=%llu rx_errors=%llu nmt_commands=%lu "
+            "omnisim serve: %scan frames_in=%llu foreign=%llu rx_errors=%llu nmt_commands=%lu "
             "sdo_requests=%lu sdo_aborts=%lu rpdos=%lu syncs=%lu heartbeats_in=%lu "
             "wrong_length=%lu bad_value=%lu emcys=%lu faults=%lu frames_out=%llu\n",
-            (unsigned long long)cp->frames_in, (unsigned long long)cp->foreign,
+            cp->label, (unsigned long long)cp->frames_in, (unsigned long long)cp->foreign,
             (unsigned long long)cp->rx_errors, nmt, sdo, aborts, rpdos, syncs, hb, length, value,
             emcys, faults, (unsigned long long)cp->frames_out);
     for (int i = 0; i < cp->count; i++) {
         const omni_co_drive *d = &cp->drive[i];
         fprintf(out,
-                "omnisim serve: node %u wheel=%d nmt=%s state=\"%s\" statusword=0x%04X mode=%d "
+                "omnisim serve: %snode %u wheel=%d nmt=%s state=\"%s\" statusword=0x%04X mode=%d "
                 "nmt_commands=%lu sdo_requests=%lu sdo_aborts=%lu rpdos=%lu syncs=%lu "
                 "heartbeats_in=%lu wrong_length=%lu bad_value=%lu emcys=%lu faults=%lu "
                 "frames_out=%lu\n",
-                (unsigned)d->node_id, d->wheel + 1, nmt_name(d->nmt), omni_co_state_name(d->state),
+                cp->label, (unsigned)d->node_id, d->wheel + 1, nmt_name(d->nmt), omni_co_state_name(d->state),
                 (unsigned)d->statusword, (int)d->mode_display, (unsigned long)d->nmt_commands,
                 (unsigned long)d->sdo_requests, (unsigned long)d->sdo_aborts,
                 (unsigned long)d->rpdos, (unsigned long)d->syncs, (unsigned long)d->heartbeats_in,
@@ -218,6 +219,7 @@ int serve_profile_cia402(serve_profile *pr, serve_plant *p, unsigned first_node,
     }
     cp->count = n;
     cp->first_node = first_node;
+    snprintf(cp->label, sizeof cp->label, "%s", p->label);
     cp->period_steps = steps < 1.0 ? 1u : (uint64_t)steps;
     for (int i = 0; i < n; i++) {
         omni_co_config cfg = {first_node + (unsigned)i, i, (uint64_t)(timeout * 1e6 + 0.5)};

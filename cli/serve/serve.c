@@ -246,6 +246,7 @@ static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
     }
     p->sc = sc;
     p->dt = scenario_step_seconds(&p->m.p);
+    p->team_robot = -1;
     omni_reset(&p->m, &p->s);
     omni_inputs_init(&p->m, &p->in);
     omni_inputs_init(&p->m, &p->ext);
@@ -261,14 +262,14 @@ static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
 /* The profile, the transport and the log around the plant. Returns 0 or the exit status. */
 static int open_bus(serve_session *x, const serve_options *o)
 {
-    const scenario *sc = x->plant.sc;
+    const scenario *sc = x->plant[0].sc;
     char err[1024];
     unsigned node = o->node_id >= 0 ? (unsigned)o->node_id : (unsigned)sc->can_node;
     double period = o->period > 0.0 ? o->period : sc->can_period;
     double timeout = o->timeout >= 0.0 ? o->timeout : sc->can_timeout;
     int rc = o->profile == PROFILE_CIA402
-                 ? serve_profile_cia402(&x->profile, &x->plant, node, period, timeout, err, sizeof err)
-                 : serve_profile_omnisim(&x->profile, &x->plant, node, period, timeout, err, sizeof err);
+                 ? serve_profile_cia402(&x->profile[0], &x->plant[0], node, period, timeout, err, sizeof err)
+                 : serve_profile_omnisim(&x->profile[0], &x->plant[0], node, period, timeout, err, sizeof err);
     if (rc != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
     const char *bus = o->bus != NULL ? o->bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
@@ -282,15 +283,15 @@ static int open_bus(serve_session *x, const serve_options *o)
     x->fds = calloc(x->transport.ops->max_fds(x->transport.impl), sizeof *x->fds);
     if (x->fds == NULL)
         return fputs("omnisim serve: out of memory\n", stderr), EXIT_BAD_INPUT;
-    if (o->log_path != NULL && candump_log_open(&x->log, o->log_path, o->iface != NULL ? o->iface : bus,
-                                                err, sizeof err) != 0)
+    x->bus_name[0] = o->iface != NULL ? o->iface : bus;
+    if (o->log_path != NULL && candump_log_open(&x->log, o->log_path, x->bus_name[0], err, sizeof err) != 0)
         return fprintf(stderr, "omnisim serve: --log %s\n", err), EXIT_BAD_INPUT;
     return 0;
 }
 
 static void print_summary(const serve_session *x, int64_t wall_ns)
 {
-    const serve_plant *p = &x->plant;
+    const serve_plant *p = &x->plant[0];
     const char *why = x->failed ? "the simulation failed"
                       : x->lost ? "the interface is gone"
                       : x->done ? "duration reached"
@@ -303,7 +304,7 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
             "omnisim serve: final x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
             omni_to_double(p->s.pose[0]), omni_to_double(p->s.pose[1]), omni_to_double(p->s.pose[2]),
             omni_to_double(p->s.vel[0]), omni_to_double(p->s.vel[1]), omni_to_double(p->s.vel[2]));
-    x->profile.ops->print_stats(x->profile.impl, stderr);
+    x->profile[0].ops->print_stats(x->profile[0].impl, stderr);
     x->transport.ops->print_stats(x->transport.impl, stderr);
     if (x->clock == SERVE_CLOCK_REALTIME)
         fprintf(stderr,
@@ -329,7 +330,7 @@ static int open_record(serve_session *x, const serve_options *o)
     char err[CLI_PATH_MAX + 128];
     if (o->csv_path == NULL)
         return 0;
-    if (serve_record_open(&x->record, o->csv_path, &x->plant, err, sizeof err) != 0)
+    if (serve_record_open(&x->record, o->csv_path, &x->plant[0], err, sizeof err) != 0)
         return fprintf(stderr, "omnisim serve: --csv %s\n", err), EXIT_SIM_FAILED;
     return 0;
 }
@@ -362,19 +363,19 @@ static view_server *open_view(serve_session *x, const serve_options *o, view_fee
 {
     if (o->http_spec == NULL)
         return NULL;
-    const scenario *sc = x->plant.sc;
+    const scenario *sc = x->plant[0].sc;
     char err[1024];
     plot_geometry geometry;
     view_geometry_of(&geometry, &sc->params);
     *info = view_info_json("live", serve_clock_names[x->clock], sc->name, "", x->speed, &geometry, 1.0);
     *scenario_json = view_scenario_json(sc);
-    if (*info == NULL || *scenario_json == NULL || view_feed_init(feed, x->plant.m.n) != 0) {
+    if (*info == NULL || *scenario_json == NULL || view_feed_init(feed, x->plant[0].m.n) != 0) {
         *status = fail(EXIT_SIM_FAILED, "omnisim serve: --http: out of memory");
         return NULL;
     }
     /* a page that opens late gets the last 12 s of samples (its charts show 10) */
-    const uint64_t every = scenario_output_every(sc, &x->plant.m);
-    const uint64_t history = (uint64_t)(12.0 / ((double)every * x->plant.dt)) + 1;
+    const uint64_t every = scenario_output_every(sc, &x->plant[0].m);
+    const uint64_t history = (uint64_t)(12.0 / ((double)every * x->plant[0].dt)) + 1;
     view_config cfg = {"--http", o->http_spec, (int)o->max_viewers, *info, *scenario_json, NULL, 0, feed, history};
     view_server *v = view_server_start(&cfg, err, sizeof err);
     if (v == NULL) {
@@ -423,7 +424,7 @@ static int serve_until_stopped(serve_session *x, const serve_options *o)
         x->rt_priority = realtime_scheduling() ? SERVE_PRIORITY_FIFO : SERVE_PRIORITY_NORMAL;
     char where[256], who[128];
     x->transport.ops->describe(x->transport.impl, where, sizeof where);
-    x->profile.ops->describe(x->profile.impl, who, sizeof who);
+    x->profile[0].ops->describe(x->profile[0].impl, who, sizeof who);
     fprintf(stderr, "omnisim serve: %s %s clock %s\n", where, who, serve_clock_names[x->clock]);
     fflush(stderr);
 
@@ -461,16 +462,17 @@ int cmd_serve(int argc, char **argv)
         fputs("omnisim serve: out of memory\n", stderr);
         return EXIT_BAD_INPUT;
     }
+    x->robots = 1;
     x->clock = o.clock;
     x->speed = o.speed;
     x->stop_signal = &stop_signal;
-    status = open_plant(&x->plant, sc, &o);
-    if (status == 0 && o.duration > 0.0 && !(o.duration / x->plant.dt <= SCENARIO_MAX_STEPS))
+    status = open_plant(&x->plant[0], sc, &o);
+    if (status == 0 && o.duration > 0.0 && !(o.duration / x->plant[0].dt <= SCENARIO_MAX_STEPS))
         status = fail(EXIT_BAD_INPUT, "serve: --duration %g s over sim.dt = %g s is more than %g steps",
-                      o.duration, x->plant.dt, SCENARIO_MAX_STEPS);
+                      o.duration, x->plant[0].dt, SCENARIO_MAX_STEPS);
     if (status == 0 && o.duration > 0.0) {
         x->has_end = 1;
-        x->end_step = (uint64_t)ceil(o.duration / x->plant.dt - 1e-9);
+        x->end_step = (uint64_t)ceil(o.duration / x->plant[0].dt - 1e-9);
     }
     if (status == 0)
         status = open_record(x, &o);
@@ -481,7 +483,7 @@ int cmd_serve(int argc, char **argv)
     candump_log_close(&x->log);
     serve_record_discard(&x->record);
     serve_transport_close(&x->transport);
-    serve_profile_close(&x->profile);
+    serve_profile_close(&x->profile[0]);
     free(x->fds);
     free(x);
     free(sc);

@@ -43,7 +43,7 @@ static int running(serve_session *x)
 static uint64_t bus_now_us(const serve_session *x)
 {
     if (x->clock == SERVE_CLOCK_LOCKSTEP)
-        return serve_plant_stamp_us(&x->plant);
+        return serve_plant_stamp_us(&x->plant[0]);
     int64_t ns = monotonic_ns() - x->start_ns;
     return ns > 0 ? (uint64_t)ns / 1000u : 0u;
 }
@@ -52,37 +52,101 @@ static uint64_t bus_now_us(const serve_session *x)
 static void publish(serve_session *x, double t, const omni_outputs *out)
 {
     view_sample sample;
-    view_sample_of(&sample, t, out, x->plant.m.n);
+    view_sample_of(&sample, t, out, x->plant[0].m.n);
     view_feed_publish(x->feed, &sample);
 }
 
-/* The profile's frames: to the log and the bus. */
+/* A profile's frames: to the log and its robot's bus. */
 static void emit(void *ctx, const omni_can_frame *f)
 {
-    serve_session *x = ctx;
-    uint64_t us = serve_plant_stamp_us(&x->plant);
-    candump_log_frame(&x->log, f, us);
-    x->transport.ops->send(x->transport.impl, 0, f, us, -1);
+    serve_robot *r = ctx;
+    serve_session *x = r->x;
+    uint64_t us = serve_plant_stamp_us(&x->plant[r->k]);
+    candump_log_frame_on(&x->log, x->bus_name[r->k], f, us);
+    x->transport.ops->send(x->transport.impl, r->k, f, us, -1);
 }
 
 /* What comes before a step from the state at time t: the [external] forces,
  * the profile's before_step, the controller tick. Returns an omni_* code. */
 static int begin_step(serve_session *x, double t)
 {
-    serve_plant *p = &x->plant;
+    serve_plant *p = &x->plant[0];
     if (p->sc->external_count > 0) {
         scenario_inputs_at(p->sc, t, &p->ext);
         p->in.force[0] = p->ext.force[0];
         p->in.force[1] = p->ext.force[1];
         p->in.torque = p->ext.torque;
     }
-    x->profile.ops->before_step(x->profile.impl, p, bus_now_us(x));
+    x->profile[0].ops->before_step(x->profile[0].impl, p, bus_now_us(x));
     return omni_control(&p->m, &p->s, &p->in);
+}
+
+/* Every profile's failed: their last words go out before the session stops. */
+static void tell_failed(serve_session *x)
+{
+    for (int k = 0; k < x->robots; k++) {
+        const serve_profile_ops *ops = x->profile[k].ops;
+        if (ops->failed != NULL)
+            ops->failed(x->profile[k].impl, &x->plant[k], bus_now_us(x), emit, &x->robot[k]);
+    }
+}
+
+/* One team step: the plants' states and inputs into the team's, the step,
+ * the states back; each robot's dribbler and kick from its plant (a kick is
+ * taken once). Returns an omni_* code. */
+static int team_step(serve_session *x)
+{
+    serve_team *tm = x->team;
+    for (int k = 0; k < x->robots; k++) {
+        serve_plant *p = &x->plant[k];
+        tm->s.robot[k] = p->s;
+        tm->in.robot[k] = p->in;
+        tm->in.dribble[k] = p->dribble;
+        tm->in.kick[k] = p->kick;
+        p->kick = OMNI_R(0);
+    }
+    int rc = omni_team_step(tm->tm, &tm->s, &tm->in, &tm->out, &tm->culprit);
+    for (int k = 0; k < x->robots; k++) {
+        serve_plant *p = &x->plant[k];
+        p->s = tm->s.robot[k];
+        p->team_flags = (tm->s.ball.holder == k ? OMNI_CAN_STATUS_HOLDING : 0u) |
+                        (tm->s.kick_ready[k] > tm->s.step ? OMNI_CAN_STATUS_RECHARGING : 0u);
+        if (rc != OMNI_ERR_INPUT && tm->out.kick[k] < 4)
+            tm->kicks[k][tm->out.kick[k]]++;
+    }
+    return rc;
+}
+
+static void run_team_steps(serve_session *x, uint64_t n)
+{
+    for (uint64_t i = 0; i < n && x->failed == 0 && !x->done; i++) {
+        if (x->has_end && x->plant[0].s.step >= x->end_step) {
+            x->done = 1;
+            break;
+        }
+        for (int k = 0; k < x->robots; k++)
+            x->profile[k].ops->before_step(x->profile[k].impl, &x->plant[k], bus_now_us(x));
+        int rc = team_step(x);
+        if (rc != OMNI_OK) {
+            x->failed = rc;
+            tell_failed(x);
+            break;
+        }
+        for (int k = 0; k < x->robots; k++)
+            x->profile[k].ops->after_step(x->profile[k].impl, &x->plant[k], bus_now_us(x), emit,
+                                          &x->robot[k]);
+    }
+    if (x->has_end && x->plant[0].s.step >= x->end_step)
+        x->done = 1;
 }
 
 static void run_steps(serve_session *x, uint64_t n)
 {
-    serve_plant *p = &x->plant;
+    if (x->team != NULL) {
+        run_team_steps(x, n);
+        return;
+    }
+    serve_plant *p = &x->plant[0];
     for (uint64_t i = 0; i < n && x->failed == 0 && !x->done; i++) {
         if (x->has_end && p->s.step >= x->end_step) {
             x->done = 1;
@@ -102,32 +166,32 @@ static void run_steps(serve_session *x, uint64_t n)
         } else if (rc == OMNI_OK) {
             rc = omni_advance(&p->m, &p->s, &p->in);
         }
-        const serve_profile_ops *ops = x->profile.ops;
         if (rc != OMNI_OK) {
             x->failed = rc;
-            if (ops->failed != NULL) /* its last words go out before the session stops */
-                ops->failed(x->profile.impl, p, bus_now_us(x), emit, x);
+            tell_failed(x);
             break;
         }
-        ops->after_step(x->profile.impl, p, bus_now_us(x), emit, x);
+        x->profile[0].ops->after_step(x->profile[0].impl, p, bus_now_us(x), emit, &x->robot[0]);
     }
     if (x->has_end && p->s.step >= x->end_step)
         x->done = 1;
 }
 
-/* A frame from the bus: logged, relayed to the other peers, given to the
- * profile. A Sync: in lockstep the steps it asks for, then (in every clock)
- * the profile's answer to it. */
+/* A frame from bus k: logged, relayed to the bus's other peers, given to
+ * robot k's profile. A Sync: in lockstep the steps it asks for (the whole
+ * team's), then (in every clock) the profile's answer to it. */
 static void on_frame(void *ctx, const omni_can_frame *f, int bus, int source)
 {
     serve_session *x = ctx;
-    (void)bus; /* the one robot's */
-    uint64_t us = serve_plant_stamp_us(&x->plant);
-    candump_log_frame(&x->log, f, us);
+    if (bus < 0 || bus >= x->robots)
+        return;
+    const int k = bus;
+    uint64_t us = serve_plant_stamp_us(&x->plant[k]);
+    candump_log_frame_on(&x->log, x->bus_name[k], f, us);
     if (x->transport.ops->relay != NULL)
         x->transport.ops->relay(x->transport.impl, bus, f, us, source);
-    const serve_profile_ops *ops = x->profile.ops;
-    uint64_t steps = ops->receive(x->profile.impl, &x->plant, f, bus_now_us(x), emit, x);
+    const serve_profile_ops *ops = x->profile[k].ops;
+    uint64_t steps = ops->receive(x->profile[k].impl, &x->plant[k], f, bus_now_us(x), emit, &x->robot[k]);
     if (steps == 0)
         return;
     if (x->clock == SERVE_CLOCK_LOCKSTEP) {
@@ -136,7 +200,7 @@ static void on_frame(void *ctx, const omni_can_frame *f, int bus, int source)
             view_feed_flush(x->feed);
     }
     if (ops->after_sync != NULL && x->failed == 0)
-        ops->after_sync(x->profile.impl, &x->plant, bus_now_us(x), emit, x);
+        ops->after_sync(x->profile[k].impl, &x->plant[k], bus_now_us(x), emit, &x->robot[k]);
 }
 
 static struct timespec timespec_of(int64_t ns)
@@ -170,7 +234,7 @@ static void flush_io(serve_session *x)
 
 static int64_t wall_of_step(const serve_session *x, uint64_t step)
 {
-    return (int64_t)((double)step * x->plant.dt / x->speed * 1e9);
+    return (int64_t)((double)step * x->plant[0].dt / x->speed * 1e9);
 }
 
 static void record_lateness(serve_session *x, int64_t late)
@@ -210,22 +274,22 @@ static void give_up_fifo(serve_session *x, int64_t late)
             "omnisim serve: realtime: %.1f ms behind the clock at t=%.3f s (simulated): the "
             "real-time priority (SCHED_FIFO) is given up, not to starve this machine's other "
             "programs\n",
-            (double)late / 1e6, (double)x->plant.s.step * x->plant.dt);
+            (double)late / 1e6, (double)x->plant[0].s.step * x->plant[0].dt);
 }
 
 /* Absolute deadlines on CLOCK_MONOTONIC; a batch of steps per tick of at
  * least MIN_TICK_WALL_S; far behind, the clock is re-anchored. */
 static void loop_realtime(serve_session *x)
 {
-    uint64_t batch = (uint64_t)floor(MIN_TICK_WALL_S * x->speed / x->plant.dt);
+    uint64_t batch = (uint64_t)floor(MIN_TICK_WALL_S * x->speed / x->plant[0].dt);
     if (batch < 1)
         batch = 1;
     int64_t tick_ns = wall_of_step(x, batch);
     int64_t start = monotonic_ns(), window_start = start;
     uint64_t window_ticks = 0, window_overruns = 0;
-    int64_t t0 = start - wall_of_step(x, x->plant.s.step);
+    int64_t t0 = start - wall_of_step(x, x->plant[0].s.step);
     while (running(x)) {
-        int64_t deadline = t0 + wall_of_step(x, x->plant.s.step + batch);
+        int64_t deadline = t0 + wall_of_step(x, x->plant[0].s.step + batch);
         int64_t now = monotonic_ns();
         if (now >= deadline)
             poll_io(x, 0); /* late, the bus is still read: once per tick */
@@ -263,7 +327,7 @@ static void loop_realtime(serve_session *x)
 
 static void loop_fast(serve_session *x)
 {
-    const omni_model *m = &x->plant.m;
+    const omni_model *m = &x->plant[0].m;
     uint64_t batch = m->steps_per_tick > 0 ? (uint64_t)m->steps_per_tick : 1u;
     while (running(x)) {
         poll_io(x, 0);
@@ -305,7 +369,7 @@ static void drain(serve_session *x)
  * last: the controller tick at that time, then the signals. */
 static void record_last_row(serve_session *x)
 {
-    serve_plant *p = &x->plant;
+    serve_plant *p = &x->plant[0];
     const double t = (double)p->s.step * p->dt;
     int rc = begin_step(x, t);
     if (rc != OMNI_OK) {
@@ -322,10 +386,13 @@ static void record_last_row(serve_session *x)
 void serve_session_run(serve_session *x)
 {
     x->start_ns = monotonic_ns();
-    if (x->profile.ops->start != NULL) {
-        x->profile.ops->start(x->profile.impl, &x->plant, bus_now_us(x), emit, x);
-        flush_io(x);
-    }
+    for (int k = 0; k < x->robots; k++)
+        x->robot[k] = (serve_robot){x, k};
+    for (int k = 0; k < x->robots; k++)
+        if (x->profile[k].ops->start != NULL) {
+            x->profile[k].ops->start(x->profile[k].impl, &x->plant[k], bus_now_us(x), emit, &x->robot[k]);
+            flush_io(x);
+        }
     if (x->clock == SERVE_CLOCK_REALTIME)
         loop_realtime(x);
     else if (x->clock == SERVE_CLOCK_FAST)

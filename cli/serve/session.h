@@ -1,6 +1,8 @@
 /* SPDX-License-Identifier: MIT */
 /* One `omnisim serve` run: a plant, a profile and a transport, driven by one
- * of three clocks in one ppoll() loop on one thread.
+ * of three clocks in one ppoll() loop on one thread; or a team's robots, each
+ * a plant with its own profile on a bus of its own (robot k on the
+ * transport's bus k), stepped together by omni_team_step.
  *
  * At the start the profile's start (boot-up frames). Per model step: the
  * profile's before_step (watchdog, set-points), omni_control(),
@@ -13,13 +15,24 @@
  * With --csv a step whose start is due for a row takes its signals from
  * omni_advance_observed(), as `omnisim run` does, and the end state gets its
  * row after the loop. With --http the same samples go to the live view's feed
- * (view/feed.h), which never makes the loop wait. */
+ * (view/feed.h), which never makes the loop wait.
+ *
+ * A team: per model step every robot's profile's before_step, then one
+ * omni_team_step for all (each robot's controller tick and step, the
+ * dribblers, kicks, the ball and contacts), then every profile's after_step.
+ * Between steps each plant holds its robot's state and inputs, as it would
+ * alone (its profile reads and changes them there); the step takes them into
+ * the team's state and inputs and gives the states back. A Sync on any bus
+ * runs the team's steps in lockstep (one clock for all), and is answered by
+ * that bus's profile. --csv and --http take one robot: a team refuses them. */
 #ifndef OMNISIM_CLI_SERVE_SESSION_H
 #define OMNISIM_CLI_SERVE_SESSION_H
 
 #include <poll.h>
 #include <signal.h>
 #include <stdint.h>
+
+#include <omnisim/team.h>
 
 #include "serve/candump_log.h"
 #include "serve/plant.h"
@@ -33,9 +46,31 @@ extern const char *const serve_clock_names[3];
 
 #define SERVE_LATE_BINS_US 20000 /* lateness histogram: 1 us bins up to 20 ms */
 
+typedef struct serve_session serve_session;
+
+/* A robot's end of the session: the context its profile emits through. */
 typedef struct {
-    serve_plant plant;
-    serve_profile profile;
+    serve_session *x;
+    int k; /* 0-based: its plant, its profile, its bus */
+} serve_robot;
+
+/* The team behind the buses. */
+typedef struct {
+    const omni_team_model *tm;
+    omni_team_state s;   /* the ball and the kickers; the robots' states between steps are the plants' */
+    omni_team_inputs in; /* the last step's */
+    omni_team_outputs out;
+    uint64_t kicks[OMNI_TEAM_MAX_ROBOTS][4]; /* per robot, steps by enum omni_kick_result */
+    int culprit;         /* 0-based robot of a failed step */
+} serve_team;
+
+struct serve_session {
+    int robots;                                  /* 1 alone; a team's count */
+    serve_team *team;                            /* NULL: one robot, stepped as it always was */
+    serve_plant plant[OMNI_TEAM_MAX_ROBOTS];     /* [0] alone */
+    serve_profile profile[OMNI_TEAM_MAX_ROBOTS];
+    serve_robot robot[OMNI_TEAM_MAX_ROBOTS];
+    const char *bus_name[OMNI_TEAM_MAX_ROBOTS];  /* robot k's bus or interface, as --log names it */
     serve_transport transport;
     candump_log log;
     serve_record record; /* --csv */
@@ -58,7 +93,7 @@ typedef struct {
     int rt_priority; /* enum serve_priority */
     int64_t late_max_ns;
     uint32_t late_hist[SERVE_LATE_BINS_US + 1]; /* the last bin for >= 20 ms */
-} serve_session;
+};
 
 enum serve_priority {
     SERVE_PRIORITY_NORMAL = 0,

@@ -42,7 +42,9 @@ typedef struct {
 } omni_can_frame;
 
 /* The messages, in table order. Received by the simulator first, then the
- * telemetry in the order a periodic burst sends it. */
+ * telemetry in the order a periodic burst sends it, then the commands of a
+ * team's dribbler and kicker (received; after the telemetry so that the
+ * earlier values stay what they were). */
 enum omni_can_msg {
     OMNI_CAN_WHEEL_SPEED_CMD = 0, /* 0x110+n: Wheel1..Wheel4, rad/s */
     OMNI_CAN_VELOCITY_CMD = 1,    /* 0x120+n: Vx, Vy (m/s), Omega (rad/s) in L */
@@ -56,10 +58,16 @@ enum omni_can_msg {
     OMNI_CAN_TWIST = 9,           /* 0x180+n: Vx, Vy (m/s), Omega (rad/s) */
     OMNI_CAN_WHEEL_SLIP = 10,     /* 0x190+n: Wheel1..Wheel4, m/s */
     OMNI_CAN_STATUS = 11,         /* 0x1A0+n: SimTime (s), Flags, RxErrors */
-    OMNI_CAN_MSG_COUNT = 12
+    OMNI_CAN_DRIBBLER_CMD = 12,   /* 0x1B0+n: On (0 off, 1 on) */
+    OMNI_CAN_KICK_CMD = 13,       /* 0x1C0+n: Impulse (N s, > 0): fire the kicker once */
+    OMNI_CAN_MSG_COUNT = 14
 };
 #define OMNI_CAN_TELEMETRY_FIRST OMNI_CAN_WHEEL_SPEED
 #define OMNI_CAN_TELEMETRY_COUNT 7
+
+/* Status.Flags bits past the model's OMNI_FLAG_* (bits 0..3): a team's robot's. */
+#define OMNI_CAN_STATUS_HOLDING 0x10u    /* its dribbler holds the ball */
+#define OMNI_CAN_STATUS_RECHARGING 0x20u /* its kicker fired and cannot fire again yet */
 
 /* DriveControl.Command values. */
 #define OMNI_CAN_DRIVE_DISABLE 0u
@@ -130,6 +138,8 @@ enum omni_can_rx_kind {
     OMNI_CAN_RX_DRIVE_CONTROL = 3,   /* command: OMNI_CAN_DRIVE_* */
     OMNI_CAN_RX_REQUEST = 4,         /* request: telemetry msg index (a Request or an RTR) */
     OMNI_CAN_RX_SYNC = 5,
+    OMNI_CAN_RX_DRIBBLER = 6,        /* command: 0 off, 1 on */
+    OMNI_CAN_RX_KICK = 7,            /* value[0]: the kick's impulse, N s */
     OMNI_CAN_RX_FOREIGN = 0,         /* not for this node: a command to another node of the
                                         profile, or another node's telemetry; not an error */
     OMNI_CAN_RX_ERR_UNKNOWN = -1,    /* unknown 11-bit ID (also RTR of a non-telemetry ID,
@@ -137,14 +147,15 @@ enum omni_can_rx_kind {
     OMNI_CAN_RX_ERR_LENGTH = -2,     /* known ID, wrong DLC */
     OMNI_CAN_RX_ERR_EXTENDED = -3,   /* 29-bit ID: the profile has none */
     OMNI_CAN_RX_ERR_VALUE = -4       /* known ID and length, value out of its range
-                                        (Command > 2, Request for no telemetry message) */
+                                        (Command > 2, Request for no telemetry message,
+                                        On > 1, Impulse 0) */
 };
 
 typedef struct {
     int kind;                            /* enum omni_can_rx_kind */
     int msg;                             /* enum omni_can_msg of the ID, -1 if none */
     omni_real value[OMNI_CAN_MAX_SIGNALS]; /* set-points, physical units */
-    unsigned command;                    /* DriveControl.Command */
+    unsigned command;                    /* DriveControl.Command, DribblerCmd.On */
     int request;                         /* telemetry msg index to send now */
 } omni_can_rx;
 
@@ -205,7 +216,8 @@ int omni_can_node_init(omni_can_node *n, const omni_model *m, unsigned node, omn
  * in->frame and in->setpoint (WheelSpeedCmd: wheels past the fourth get 0)
  * and feeds the watchdog; DriveControl disables (coast, set-point zeroed),
  * enables, or resets the pose in *s to the origin; Request, RTR and Sync are
- * only reported (the caller sends or steps). Bad frames are counted. Returns
+ * only reported (the caller sends or steps), and so are DribblerCmd and
+ * KickCmd (the caller holds the team's inputs). Bad frames are counted. Returns
  * the kind, with the details in *rx (rx may not be NULL). */
 #define omni_can_node_receive OMNI_ABI(omni_can_node_receive)
 int omni_can_node_receive(omni_can_node *n, const omni_model *m, omni_state *s, omni_inputs *in,
