@@ -194,6 +194,10 @@ static const entry table[] = {
     TMAP(1, "2", 2, M_STATUSWORD, 0x60610008u),
     TMAP(2, "3", 2, M_STATUSWORD, 0x60640020u),
     TMAP(3, "4", 2, M_STATUSWORD, 0x606C0020u),
+    /* manufacturer-specific: a team's robot's dribbler and kicker (the
+     * first drive's act; serve takes a kick and sets 0x2101 back to 0) */
+    VAR(0x2100, "Dribbler on", UNSIGNED8, RW, RX, "", 0, 1, 0, dribbler_on, H_NONE),
+    VAR(0x2101, "Kick impulse", UNSIGNED16, RW, RX, "mN s", 0, U16_MAX_, 0, kick_impulse, H_NONE),
     VAR(0x603F, "Error code", UNSIGNED16, RO, TX, "", 0, U16_MAX_, 0, error_code, H_NONE),
     VAR(0x6040, "Controlword", UNSIGNED16, RW, RX, "", 0, U16_MAX_, 0, controlword,
         H_CONTROLWORD),

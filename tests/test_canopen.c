@@ -508,6 +508,35 @@ START_TEST(test_pdo_mapping)
 }
 END_TEST
 
+/* A team's robot's dribbler (0x2100) and kick (0x2101): SDO-writable within
+ * their ranges, mappable into an RPDO, cleared by a reset of the node and
+ * kept by a reset of communication. */
+START_TEST(test_dribbler_kicker_objects)
+{
+    bench b;
+    bench_init(&b, 0);
+    ck_assert_uint_eq(download(&b, 0x2100, 0, 1, 1), 0);
+    ck_assert_uint_eq(b.d.dribbler_on, 1);
+    ck_assert_uint_eq(download(&b, 0x2100, 0, 2, 1), OMNI_CO_ABORT_RANGE);
+    ck_assert_uint_eq(download(&b, 0x2101, 0, 1500, 4), OMNI_CO_ABORT_LENGTH);
+    ck_assert_uint_eq(download(&b, 0x2101, 0, 1500, 2), 0);
+    ck_assert_uint_eq(upload(&b, 0x2101, 0), 1500);
+    nmt(&b, 0x82, 0); /* reset communication */
+    ck_assert_uint_eq(upload(&b, 0x2100, 0), 1);
+    ck_assert_uint_eq(upload(&b, 0x2101, 0), 1500);
+    const uint32_t dribble_kick[2] = {0x21000008u, 0x21010010u};
+    ck_assert_uint_eq(remap(&b, 0x1400, dribble_kick, 2), 0);
+    nmt(&b, 0x01, 0);
+    const uint8_t pdo[3] = {0, 0xE8, 0x03}; /* off, 1000 mN s */
+    ck_assert_int_eq(send_frame(&b, 0x200 + NODE, 3, pdo), OMNI_CO_RX_RPDO);
+    ck_assert_uint_eq(b.d.dribbler_on, 0);
+    ck_assert_uint_eq(b.d.kick_impulse, 1000);
+    nmt(&b, 0x81, 0); /* reset node */
+    ck_assert_uint_eq(upload(&b, 0x2100, 0), 0);
+    ck_assert_uint_eq(upload(&b, 0x2101, 0), 0);
+}
+END_TEST
+
 /* CiA 301's restricted CAN-IDs are refused for every configurable COB-ID
  * while it is to be valid (found by fuzzing: a TPDO could be put on 0x581,
  * the node's own SDO answers); a disabled PDO keeps any, as masters write
@@ -683,6 +712,7 @@ Suite *suite_canopen(void)
     TCase *tc = tcase_create("protocol");
     tcase_add_test(tc, test_table);
     tcase_add_test(tc, test_boot);
+    tcase_add_test(tc, test_dribbler_kicker_objects);
     tcase_add_test(tc, test_sdo_segmented);
     tcase_add_test(tc, test_sdo_aborts);
     tcase_add_test(tc, test_nmt);

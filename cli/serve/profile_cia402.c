@@ -87,6 +87,16 @@ static void cia402_before_step(void *impl, serve_plant *p, uint64_t now_us)
     p->in.frame = OMNI_FRAME_WHEELS;
     for (int i = 0; i < cp->count; i++)
         omni_co_drive_inputs(&cp->drive[i], &p->in);
+    /* a team's robot: the first drive's 0x2100 is its dribbler, a kick
+     * written to its 0x2101 fires at this step once (0x2101 reads 0 after) */
+    omni_co_drive *first = &cp->drive[0];
+    if (p->team_robot >= 0) {
+        p->dribble = first->dribbler_on;
+        if (first->kick_impulse > 0) {
+            p->kick = omni_from_double((double)first->kick_impulse * 1e-3);
+            first->kick_impulse = 0;
+        }
+    }
 }
 
 static void cia402_after_step(void *impl, serve_plant *p, uint64_t now_us, serve_emit_fn emit,

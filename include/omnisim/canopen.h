@@ -168,6 +168,9 @@ typedef struct {
     uint32_t sdo_rx_cob, sdo_tx_cob;            /* 0x1200 */
     omni_co_pdo rpdo[OMNI_CO_PDOS]; /* 0x1400.., 0x1600.. */
     omni_co_pdo tpdo[OMNI_CO_PDOS]; /* 0x1800.., 0x1A00.. */
+    uint8_t dribbler_on;           /* 0x2100, a team's robot's dribbler: 0 off, 1 on */
+    uint16_t kick_impulse;         /* 0x2101, mN s: a kick to fire (the caller takes it and
+                                      sets it back to 0); 0 none */
     uint16_t error_code;           /* 0x603F */
     uint16_t controlword;          /* 0x6040 */
     uint16_t statusword;           /* 0x6041 */
