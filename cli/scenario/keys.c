@@ -102,9 +102,8 @@ static int in_range(const scenario_key_info *k, double v)
            (k->kind != KEY_WHOLE || !(floor(v) < v));
 }
 
-static int apply_value(loader *ld, entry *e, const scenario_key_info *k, scenario *sc)
+static int apply_value(loader *ld, entry *e, const scenario_key_info *k, void *field)
 {
-    void *field = field_of(k, sc);
     double v;
     switch (k->kind) {
     case KEY_BOOL:
@@ -116,7 +115,7 @@ static int apply_value(loader *ld, entry *e, const scenario_key_info *k, scenari
         return failf(ld, e, "%s = '%s': %s", k->key, e->value, k->range);
     case KEY_NAME: {
         size_t len = strlen(e->value);
-        if (len == 0 || len >= sizeof sc->can_bus || strpbrk(e->value, " \t<>") != NULL)
+        if (len == 0 || len >= sizeof ((scenario *)NULL)->can_bus || strpbrk(e->value, " \t<>") != NULL)
             return failf(ld, e, "%s = '%s': %s", k->key, e->value, k->range);
         memcpy(field, e->value, len + 1); /* fits: checked above */
         return 0;
@@ -134,16 +133,32 @@ static int apply_value(loader *ld, entry *e, const scenario_key_info *k, scenari
     }
 }
 
+static const scenario_key_info *key_info(const char *section, const char *key)
+{
+    for (size_t i = 0; i < KEY_COUNT; i++)
+        if (strcmp(scenario_keys[i].section, section) == 0 && strcmp(scenario_keys[i].key, key) == 0)
+            return &scenario_keys[i];
+    return NULL;
+}
+
+int scenario_key_apply_as(loader *ld, entry *e, const char *section, void *field)
+{
+    const scenario_key_info *k = key_info(section, e->key);
+    if (k == NULL)
+        return failf(ld, e, "unknown key '%s' in [%s]", e->key, e->section);
+    e->used = 1;
+    return apply_value(ld, e, k, field);
+}
+
 int scenario_keys_apply(loader *ld, entry *e, scenario *sc)
 {
-    for (size_t i = 0; i < KEY_COUNT; i++) {
-        const scenario_key_info *k = &scenario_keys[i];
-        if (strcmp(k->section, e->section) == 0 && strcmp(k->key, e->key) == 0) {
-            e->used = 1;
-            return apply_value(ld, e, k, sc);
-        }
-    }
-    return failf(ld, e, "unknown key '%s' in [%s]", e->key, e->section);
+    const scenario_key_info *k = key_info(e->section, e->key);
+    return scenario_key_apply_as(ld, e, e->section, k != NULL ? field_of(k, sc) : NULL);
+}
+
+const char *scenario_frame_name(int frame)
+{
+    return frame_names[frame];
 }
 
 void scenario_keys_print(const scenario *sc, const char *section, FILE *out)

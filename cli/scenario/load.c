@@ -146,7 +146,31 @@ static int on_key(void *user, const char *section, const char *name, const char 
     return add_entry(ld, section, name, value, ld->line, NULL) == 0;
 }
 
-/* "section.key=value" (wheel.2.normal=48, command.1.5=2 0 0) into its parts. */
+/* After "NAME." at p: the end of "N." (wheel.N., robot.N.), or NULL. */
+static const char *after_number(const char *p, const char *eq)
+{
+    if (!isdigit((unsigned char)*p))
+        return NULL;
+    while (isdigit((unsigned char)*p))
+        p++;
+    return *p == '.' && p < eq ? p + 1 : NULL;
+}
+
+/* The key of a --set of robot K's sections at p, after "robot.K.": past
+ * "wheel.N." or one of robot K's own sections' names and its dot. */
+static const char *robot_key_start(const char *p, const char *eq)
+{
+    static const char *const own[] = {"command.", "external.", "dribble.", "kick.", "dribbler.", "kicker.", NULL};
+    if (strncmp(p, "wheel.", 6) == 0 && after_number(p + 6, eq) != NULL)
+        return after_number(p + 6, eq);
+    for (size_t k = 0; own[k] != NULL; k++)
+        if (strncmp(p, own[k], strlen(own[k])) == 0 && p + strlen(own[k]) < eq)
+            return p + strlen(own[k]);
+    return p;
+}
+
+/* "section.key=value" (wheel.2.normal=48, command.1.5=2 0 0, robot.2.x=1.5,
+ * robot.2.wheel.1.radius=0.06, robot.2.command.0.5=1 0 0) into its parts. */
 static int split_set(const char *arg, char *section, char *key, const char **value)
 {
     const char *eq = strchr(arg, '=');
@@ -155,12 +179,13 @@ static int split_set(const char *arg, char *section, char *key, const char **val
         return 0;
     size_t slen = (size_t)(dot - arg);
     const char *key_start = dot + 1;
-    if (slen == 5 && strncmp(arg, "wheel", 5) == 0 && isdigit((unsigned char)*key_start)) {
-        const char *dot2 = strchr(key_start, '.');
-        if (dot2 == NULL || dot2 > eq)
+    if (slen == 5 && (strncmp(arg, "wheel", 5) == 0 || strncmp(arg, "robot", 5) == 0) &&
+        isdigit((unsigned char)*key_start)) {
+        const char *after = after_number(key_start, eq);
+        if (after == NULL)
             return 0;
-        slen = (size_t)(dot2 - arg);
-        key_start = dot2 + 1;
+        key_start = arg[0] == 'r' ? robot_key_start(after, eq) : after;
+        slen = (size_t)(key_start - 1 - arg);
     }
     size_t klen = (size_t)(eq - key_start);
     if (slen >= SECTION_SIZE || klen == 0 || klen >= KEY_SIZE)
@@ -178,9 +203,10 @@ static int split_set(const char *arg, char *section, char *key, const char **val
     return 1;
 }
 
-/* Reads the open file (closed here) and the --set strings into sc. */
-static int load_from(scenario *sc, const char *path, FILE *file, const char *const *sets, size_t set_count,
-                     char *err, size_t err_size)
+/* Reads the open file (closed here) and the --set strings into sc, or a team
+ * into ts (NULL: the caller takes one robot, and a team is an error). */
+static int load_from(scenario *sc, team_scenario *ts, const char *path, FILE *file, const char *const *sets,
+                     size_t set_count, char *err, size_t err_size)
 {
     static const loader empty;
     loader ld = empty;
@@ -206,7 +232,12 @@ static int load_from(scenario *sc, const char *path, FILE *file, const char *con
         else
             add_entry(&ld, section, key, value, 0, sets[k]);
     }
-    if (!ld.failed)
+    ld.team = !ld.failed && section_given(&ld, "team");
+    if (!ld.failed && ld.team && ts == NULL)
+        refuse_team(&ld);
+    else if (!ld.failed && ld.team)
+        resolve_team(&ld, ts);
+    else if (!ld.failed)
         resolve(&ld, sc);
     free(ld.entries);
     free(ld.slots);
@@ -222,19 +253,44 @@ static void start_scenario(scenario *sc, const char *path, char *err)
     scenario_keys_default(sc);
 }
 
-int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count, char *err,
-                  size_t err_size)
+/* The file at path opened for reading, or NULL with the reason in err. */
+static FILE *open_scenario(const char *path, char *err, size_t err_size)
 {
-    start_scenario(sc, path, err);
     struct stat st;
     FILE *file = fopen(path, "r");
     if (file == NULL || fstat(fileno(file), &st) != 0 || !S_ISREG(st.st_mode)) {
         snprintf(err, err_size, "%s: cannot open: %s", path, file == NULL ? strerror(errno) : "not a regular file");
         if (file != NULL)
             fclose(file);
-        return -1;
+        return NULL;
     }
-    return load_from(sc, path, file, sets, set_count, err, err_size);
+    return file;
+}
+
+int scenario_load(scenario *sc, const char *path, const char *const *sets, size_t set_count, char *err,
+                  size_t err_size)
+{
+    start_scenario(sc, path, err);
+    FILE *file = open_scenario(path, err, err_size);
+    return file == NULL ? -1 : load_from(sc, NULL, path, file, sets, set_count, err, err_size);
+}
+
+int team_scenario_load(team_scenario *ts, const char *path, const char *const *sets, size_t set_count, char *err,
+                       size_t err_size)
+{
+    start_scenario(&ts->sc, path, err);
+    memset(&ts->robots, 0, sizeof *ts - offsetof(team_scenario, robots));
+    FILE *file = open_scenario(path, err, err_size);
+    return file == NULL ? -1 : load_from(&ts->sc, ts, path, file, sets, set_count, err, err_size);
+}
+
+void team_scenario_free(team_scenario *ts)
+{
+    for (size_t k = 0; k < OMNI_TEAM_MAX_ROBOTS + 1; k++)
+        for (size_t kind = 0; kind < SCHEDULE_KINDS; kind++) {
+            free(ts->list[k][kind].event);
+            ts->list[k][kind].event = NULL;
+        }
 }
 
 int scenario_load_text(scenario *sc, const char *path, const char *text, size_t size, const char *const *sets,
@@ -250,5 +306,5 @@ int scenario_load_text(scenario *sc, const char *path, const char *text, size_t 
     }
     if (size == 0)
         (void)getc(file);
-    return load_from(sc, path, file, sets, set_count, err, err_size);
+    return load_from(sc, NULL, path, file, sets, set_count, err, err_size);
 }

@@ -26,16 +26,18 @@ static int parse_table(loader *ld, entry *e, omni_params *p)
     return why == NULL ? 0 : failf(ld, e, "friction.table: item %d %s", item, why);
 }
 
-/* Sets one parameter of the library's table from an entry, range-checked by the table. */
-static int apply_param(loader *ld, entry *e, const omni_param_info *info, omni_params *p, int wheel)
+static const char *set_model_param(const omni_param_info *info, void *target, int index, double value)
+{
+    return omni_param_set(info, target, index, value);
+}
+
+int apply_table_param(loader *ld, entry *e, const omni_param_info *info, param_setter set, void *target, int index)
 {
     e->used = 1;
-    if (info->kind == OMNI_PARAM_TABLE)
-        return parse_table(ld, e, p);
     if (info->kind == OMNI_PARAM_ENUM) {
         for (int k = 0; info->names[k] != NULL; k++)
             if (strcmp(e->value, info->names[k]) == 0)
-                return omni_param_set(info, p, wheel < 0 ? 0 : wheel, (double)k) == NULL ? 0 : -1;
+                return set(info, target, index, (double)k) == NULL ? 0 : -1;
         char names[256];
         join_names(info->names, names, sizeof names);
         return failf(ld, e, "%s.%s = '%s': must be one of %s", info->section, info->key, e->value, names);
@@ -43,13 +45,21 @@ static int apply_param(loader *ld, entry *e, const omni_param_info *info, omni_p
     double v;
     if (!is_real(e->value, &v))
         return failf(ld, e, "%s: '%s' is not a finite number", e->key, e->value);
-    const char *why = omni_param_set(info, p, wheel < 0 ? 0 : wheel, v);
+    const char *why = set(info, target, index, v);
     if (why != NULL && omni_param_range_error(info, v) != NULL)
         return failf(ld, e, "%s = %s: %s (range %g to %g %s)", e->key, e->value, why, info->min, info->max,
                      info->unit);
     if (why != NULL)
         return failf(ld, e, "%s = %s: %s", e->key, e->value, why);
     return 0;
+}
+
+/* Sets one parameter of the library's table from an entry, range-checked by the table. */
+static int apply_param(loader *ld, entry *e, const omni_param_info *info, omni_params *p, int wheel)
+{
+    if (info->kind == OMNI_PARAM_TABLE)
+        return e->used = 1, parse_table(ld, e, p);
+    return apply_table_param(ld, e, info, set_model_param, p, wheel < 0 ? 0 : wheel);
 }
 
 /* [wheel.N] -> N (1-based), 0 if the section is not of that form. */
@@ -64,31 +74,54 @@ int wheel_section_number(const char *section)
     return (int)n;
 }
 
-static entry *entry_of(loader *ld, const char *section, const char *key, int wheel)
+/* Robot robot's wheel section (0: the file's [wheel.N]). */
+static entry *wheel_entry(loader *ld, int robot, int wheel, const char *key)
 {
     char name[SECTION_SIZE];
-    if (wheel > 0) {
-        snprintf(name, sizeof name, "wheel.%d", wheel);
-        entry *e = find(ld, name, key);
-        if (e != NULL)
-            return e;
+    entry *e = NULL;
+    if (robot > 0) {
+        snprintf(name, sizeof name, "robot.%d.wheel.%d", robot, wheel);
+        e = find(ld, name, key);
     }
-    return find(ld, section, key);
+    if (e == NULL) {
+        snprintf(name, sizeof name, "wheel.%d", wheel);
+        e = find(ld, name, key);
+    }
+    return e;
 }
 
-/* Is a multiple of dt, to a part in a million. */
-static int whole_multiple(double value, double dt)
+entry *robot_entry(loader *ld, int robot, const char *section, const char *key, int wheel)
+{
+    entry *e = wheel > 0 ? wheel_entry(ld, robot, wheel, key) : NULL;
+    char name[SECTION_SIZE];
+    if (e == NULL && robot > 0 && robot_section_name(robot, section, name, sizeof name))
+        e = find(ld, name, key);
+    return e != NULL ? e : find(ld, section, key);
+}
+
+int robot_section_name(int robot, const char *section, char *name, size_t size)
+{
+    static const char *const own[] = {"command", "external", "dribble", "kick", "dribbler", "kicker", NULL};
+    if (strcmp(section, "robot") == 0)
+        return snprintf(name, size, "robot.%d", robot), 1;
+    for (size_t k = 0; own[k] != NULL; k++)
+        if (strcmp(section, own[k]) == 0)
+            return snprintf(name, size, "robot.%d.%s", robot, section), 1;
+    return 0;
+}
+
+int whole_multiple(double value, double dt)
 {
     double ratio = value / dt;
     return ratio >= 1.0 - 1e-6 && fabs(ratio - floor(ratio + 0.5)) <= 1e-6 * ratio;
 }
 
-/* robot.wheels, before anything else: the layout's defaults depend on it.
- * Returns the count, or -1. */
-static int resolve_wheel_count(loader *ld)
+/* robot.wheels (robot K's, 0: the file's), before anything else: the layout's
+ * defaults depend on it. Returns the count, or -1. */
+int resolve_wheel_count(loader *ld, int robot)
 {
     int wheels = 3;
-    entry *we = find(ld, "robot", "wheels");
+    entry *we = robot_entry(ld, robot, "robot", "wheels", 0);
     if (we != NULL) {
         double v;
         we->used = 1;
@@ -115,6 +148,11 @@ static int check_sections(loader *ld, int wheels)
         } else {
             e = &ld->entries[k - ld->section_count];
         }
+        int team = team_check_section(ld, e);
+        if (team < 0)
+            return -1;
+        if (team > 0)
+            continue;
         int n = wheel_section_number(e->section);
         if (n < 0 || n > wheels)
             return failf(ld, e, "[%s]: the robot has wheels 1 to %d (robot.wheels)", e->section, wheels);
@@ -132,14 +170,16 @@ static int check_sections(loader *ld, int wheels)
 }
 
 /* Global parameters (except robot.wheels), then per-wheel ones: the section
- * default ([wheel], [friction] mu_max), then [wheel.N]. */
-static int apply_params(loader *ld, omni_params *p, int wheels)
+ * default ([wheel], [friction] mu_max), then [wheel.N]; for robot K of a team
+ * [robot.K] and [robot.K.command] before the file's sections, [robot.K.wheel.N]
+ * before [wheel.N]. */
+int apply_params(loader *ld, omni_params *p, int wheels, int robot)
 {
     for (size_t t = 0; t < omni_param_count; t++) {
         const omni_param_info *info = &omni_param_table[t];
         if (info->scope != OMNI_SCOPE_GLOBAL || info->offset == offsetof(omni_params, wheel_count))
             continue;
-        entry *e = find(ld, info->section, info->key);
+        entry *e = robot_entry(ld, robot, info->section, info->key, 0);
         if (e != NULL && apply_param(ld, e, info, p, -1) != 0)
             return -1;
     }
@@ -148,11 +188,8 @@ static int apply_params(loader *ld, omni_params *p, int wheels)
         if (info->scope == OMNI_SCOPE_GLOBAL)
             continue;
         for (int i = 1; i <= wheels; i++) {
-            entry *e = info->scope == OMNI_SCOPE_WHEEL ? entry_of(ld, info->section, info->key, i) : NULL;
-            char name[SECTION_SIZE];
-            snprintf(name, sizeof name, "wheel.%d", i);
-            if (info->scope == OMNI_SCOPE_WHEEL_ONLY)
-                e = find(ld, name, info->key);
+            entry *e = info->scope == OMNI_SCOPE_WHEEL ? robot_entry(ld, robot, info->section, info->key, i)
+                                                       : wheel_entry(ld, robot, i, info->key);
             if (e != NULL && apply_param(ld, e, info, p, i - 1) != 0)
                 return -1;
         }
@@ -161,23 +198,35 @@ static int apply_params(loader *ld, omni_params *p, int wheels)
 }
 
 /* Loads default to an even share of the weight, a table curve's peak to its own mu. */
-static void default_loads(loader *ld, omni_params *p, int wheels)
+void default_loads(loader *ld, omni_params *p, int wheels, int robot)
 {
     omni_real peak = OMNI_R(0.0);
     for (int k = 0; k < p->table_count; k++)
         peak = p->table_mu[k] > peak ? p->table_mu[k] : peak;
     for (int i = 1; i <= wheels; i++) {
-        char name[SECTION_SIZE];
-        snprintf(name, sizeof name, "wheel.%d", i);
-        if (find(ld, name, "normal") == NULL)
+        if (wheel_entry(ld, robot, i, "normal") == NULL)
             p->wheel[i - 1].normal = OMNI_DIV(OMNI_MUL(p->mass, p->gravity), omni_from_int(wheels));
-        if (p->friction_model == OMNI_FRICTION_TABLE && entry_of(ld, "friction", "mu_max", i) == NULL)
+        if (p->friction_model == OMNI_FRICTION_TABLE && robot_entry(ld, robot, "friction", "mu_max", i) == NULL)
             p->wheel[i - 1].mu_max = peak;
     }
 }
 
+int check_all_used(loader *ld)
+{
+    for (size_t k = 0; k < ld->count; k++) {
+        const entry *e = &ld->entries[k];
+        if (e->used)
+            continue;
+        if (!ld->team && omni_team_param_find(e->section, e->key) != NULL)
+            return failf(ld, e, "'%s' in [%s] is a team key: it needs a [team] section (docs/team.md)", e->key,
+                         e->section);
+        return failf(ld, e, "unknown key '%s' in [%s]", e->key, e->section);
+    }
+    return 0;
+}
+
 /* The CLI's keys and the schedule; [command] lines need the frame, so it goes
- * first. Every entry must have been used by now. */
+ * first. Every entry must have been used by now, but a team's (team.c). */
 static int apply_cli_entries(loader *ld, scenario *sc)
 {
     entry *frame = find(ld, "command", "frame");
@@ -185,23 +234,22 @@ static int apply_cli_entries(loader *ld, scenario *sc)
         return -1;
     for (size_t k = 0; k < ld->count; k++) {
         entry *e = &ld->entries[k];
-        if (e->used || wheel_section_number(e->section) != 0)
+        if (e->used || wheel_section_number(e->section) != 0 || team_entry(ld, e))
             continue;
         int rc;
         if (strcmp(e->section, "command") == 0 && strcmp(e->key, "accel_limit") != 0)
-            rc = schedule_add(ld, e, sc, 0);
+            rc = schedule_add_scenario(ld, e, sc, 0);
         else if (strcmp(e->section, "external") == 0)
-            rc = schedule_add(ld, e, sc, 1);
+            rc = schedule_add_scenario(ld, e, sc, 1);
         else
             rc = scenario_keys_apply(ld, e, sc);
         if (rc != 0)
             return -1;
     }
-    for (size_t k = 0; k < ld->count; k++)
-        if (!ld->entries[k].used)
-            return failf(ld, &ld->entries[k], "unknown key '%s' in [%s]", ld->entries[k].key,
-                         ld->entries[k].section);
-    if (schedule_sort(ld, sc, 0) != 0 || schedule_sort(ld, sc, 1) != 0)
+    if (!ld->team && check_all_used(ld) != 0)
+        return -1;
+    if (schedule_sort(ld, "command", sc->command, sc->command_count) != 0 ||
+        schedule_sort(ld, "external", sc->external, sc->external_count) != 0)
         return -1;
 
     return 0;
@@ -241,13 +289,21 @@ static int check_counts(loader *ld, const scenario *sc)
     return 0;
 }
 
-/* The library's cross-checks, then the CLI's. */
-static int cross_check(loader *ld, scenario *sc)
+/* The entry an omni_model_init error of robot robot names (0: the file's robot). */
+entry *model_error_entry(loader *ld, int robot, const omni_error *err)
 {
-    omni_params *p = &sc->params;
-    entry *frame = find(ld, "command", "frame");
-    if (check_counts(ld, sc) != 0)
-        return -1;
+    entry *e = robot_entry(ld, robot, err->section, err->key, err->wheel);
+    if (e == NULL && strcmp(err->section, "controller") == 0 && strcmp(err->key, "period") == 0)
+        e = find(ld, "sim", "dt"); /* the default period, and the step given */
+    return e;
+}
+
+int check_model(loader *ld, int robot, const omni_params *p, int command_frame)
+{
+    char who[32] = "";
+    if (robot > 0)
+        snprintf(who, sizeof who, "robot %d: ", robot);
+    entry *frame = robot_entry(ld, robot, "command", "frame", 0);
     omni_model *model = malloc(sizeof *model);
     if (model == NULL)
         return failf(ld, NULL, "out of memory");
@@ -255,33 +311,41 @@ static int cross_check(loader *ld, scenario *sc)
     int rc = omni_model_init(model, p, &err);
     free(model);
     if (rc != OMNI_OK) {
-        entry *e = entry_of(ld, err.section, err.key, err.wheel);
-        if (e == NULL && strcmp(err.section, "controller") == 0 && strcmp(err.key, "period") == 0)
-            e = find(ld, "sim", "dt"); /* the default period, and the step given */
+        entry *e = model_error_entry(ld, robot, &err);
         if (err.wheel > 0)
-            return failf(ld, e, "wheel %d %s: %s", err.wheel, err.key, err.message);
-        return failf(ld, e, "%s.%s %s", err.section, err.key, err.message);
+            return failf(ld, e, "%swheel %d %s: %s", who, err.wheel, err.key, err.message);
+        return failf(ld, e, "%s%s.%s %s", who, err.section, err.key, err.message);
     }
     entry *ctl = find(ld, "controller", "type");
-    if (p->controller_type == OMNI_CONTROLLER_NONE && sc->command_frame != SCENARIO_FRAME_VOLTAGE)
-        return failf(ld, ctl, "controller.type = none needs [command] frame = voltage (terminal volts per wheel)");
-    if (p->controller_type != OMNI_CONTROLLER_NONE && sc->command_frame == SCENARIO_FRAME_VOLTAGE)
-        return failf(ld, frame, "[command] frame = voltage needs controller.type = none");
+    if (p->controller_type == OMNI_CONTROLLER_NONE && command_frame != SCENARIO_FRAME_VOLTAGE)
+        return failf(ld, ctl, "%scontroller.type = none needs [command] frame = voltage (terminal volts per wheel)",
+                     who);
+    if (p->controller_type != OMNI_CONTROLLER_NONE && command_frame == SCENARIO_FRAME_VOLTAGE)
+        return failf(ld, frame, "%s[command] frame = voltage needs controller.type = none", who);
     return 0;
+}
+
+/* The library's cross-checks, then the CLI's. */
+static int cross_check(loader *ld, scenario *sc)
+{
+    if (check_counts(ld, sc) != 0)
+        return -1;
+    return check_model(ld, 0, &sc->params, sc->command_frame);
 }
 
 int resolve(loader *ld, scenario *sc)
 {
-    int wheels = resolve_wheel_count(ld);
+    int wheels = resolve_wheel_count(ld, 0);
     if (wheels < 0)
         return -1;
     omni_default_params(&sc->params, wheels);
-    if (check_sections(ld, wheels) != 0 || apply_params(ld, &sc->params, wheels) != 0)
+    if (check_sections(ld, wheels) != 0 || apply_params(ld, &sc->params, wheels, 0) != 0)
         return -1;
-    default_loads(ld, &sc->params, wheels);
+    default_loads(ld, &sc->params, wheels, 0);
     if (apply_cli_entries(ld, sc) != 0)
         return -1;
     if (find(ld, "sim", "duration") == NULL)
         return failf(ld, NULL, "[sim] duration is required (the simulated time, s)");
-    return cross_check(ld, sc);
+    /* (a team's robots are checked one by one: each may set what the file's does not) */
+    return ld->team ? check_counts(ld, sc) : cross_check(ld, sc);
 }

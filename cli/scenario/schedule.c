@@ -1,10 +1,11 @@
 /* SPDX-License-Identifier: MIT */
-/* The schedule of a scenario: [command] and [external] lines as they are
- * read, and as a run samples them. */
+/* The schedule of a scenario: [command] and [external] lines (and a team's
+ * [dribble] and [kick]) as they are read, and as a run samples them. */
 #include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "scenario/loader.h"
 
@@ -36,54 +37,98 @@ static int compare_events(const void *a, const void *b)
     return x->t < y->t ? -1 : (x->t > y->t ? 1 : x->line - y->line);
 }
 
-/* [command] TIME = V1 V2 ... and [external] TIME = FX FY TAU. */
-int schedule_add(loader *ld, entry *e, scenario *sc, int external)
+/* The values of a [dribble] line: on or off. */
+static int parse_dribble(loader *ld, entry *e, scenario_event *ev)
+{
+    if (strcmp(e->value, "on") != 0 && strcmp(e->value, "off") != 0)
+        return failf(ld, e, "[%s] %s = '%s': must be on or off", e->section, e->key, e->value);
+    ev->value[0] = strcmp(e->value, "on") == 0 ? 1.0 : 0.0;
+    return 0;
+}
+
+/* The values of a line of the other kinds: numbers, as many as the kind and frame take. */
+static int parse_values(loader *ld, entry *e, scenario_event *ev, int kind, int frame, int wheels)
+{
+    int got = parse_list(e->value, ev->value, OMNI_MAX_WHEELS);
+    int want = kind == SCHEDULE_KICK ? 1 : kind == SCHEDULE_EXTERNAL || frame == OMNI_FRAME_LOCAL ? 3 : wheels;
+    if (got < 0)
+        return failf(ld, e, "[%s] %s = '%s': values must be finite numbers separated by spaces", e->section,
+                     e->key, e->value);
+    if (got != want)
+        return failf(ld, e, "[%s] %s: expected %d value%s (%s), got %d", e->section, e->key, want,
+                     want == 1 ? "" : "s",
+                     kind == SCHEDULE_KICK ? "the impulse, N s" : kind == SCHEDULE_EXTERNAL ? "fx fy tau" :
+                     frame == OMNI_FRAME_LOCAL ? "vx vy omega" : "one per wheel", got);
+    for (int k = 0; k < got; k++)
+        if (!(fabs(ev->value[k]) <= SCENARIO_MAX_VALUE))
+            return failf(ld, e, "[%s] %s: value %d = %g is out of range (at most %g in magnitude)", e->section,
+                         e->key, k + 1, ev->value[k], SCENARIO_MAX_VALUE);
+    if (kind == SCHEDULE_KICK && !(ev->value[0] > 0.0))
+        return failf(ld, e, "[%s] %s = %s: a kick's impulse must be > 0 N s", e->section, e->key, e->value);
+    return 0;
+}
+
+/* A new event at the end of list: a scenario's array holds SCENARIO_MAX_EVENTS, a
+ * team's list grows to as many. NULL after failf. */
+static scenario_event *new_event(loader *ld, entry *e, scenario_list *list)
+{
+    if (list->count >= SCENARIO_MAX_EVENTS) {
+        failf(ld, e, "[%s] has more than %d lines", e->section, SCENARIO_MAX_EVENTS);
+        return NULL;
+    }
+    if (list->count == list->capacity && !list->fixed) {
+        size_t capacity = list->capacity ? 2 * list->capacity : 16;
+        scenario_event *grown = realloc(list->event, capacity * sizeof *grown);
+        if (grown == NULL) {
+            failf(ld, e, "out of memory");
+            return NULL;
+        }
+        list->event = grown;
+        list->capacity = capacity;
+    }
+    return &list->event[list->count++];
+}
+
+int schedule_add(loader *ld, entry *e, scenario_list *list, int kind, int frame, int wheels)
 {
     e->used = 1;
-    size_t *count = external ? &sc->external_count : &sc->command_count;
-    scenario_event *list = external ? sc->external : sc->command;
     double t;
     if (!is_real(e->key, &t))
         return failf(ld, e, "[%s] '%s': expected TIME = values, and '%s' is not a time", e->section, e->key,
                      e->key);
     if (t < 0.0)
         return failf(ld, e, "[%s] time %s is negative", e->section, e->key);
-    if (*count >= SCENARIO_MAX_EVENTS)
-        return failf(ld, e, "[%s] has more than %d lines", e->section, SCENARIO_MAX_EVENTS);
-    scenario_event *ev = &list[(*count)++];
+    scenario_event *ev = new_event(ld, e, list);
+    if (ev == NULL)
+        return -1;
     ev->t = t;
     ev->line = e->line;
-    int got = parse_list(e->value, ev->value, OMNI_MAX_WHEELS);
-    int want = external || sc->command_frame == OMNI_FRAME_LOCAL ? 3 : sc->params.wheel_count;
-    if (got < 0)
-        return failf(ld, e, "[%s] %s = '%s': values must be finite numbers separated by spaces", e->section,
-                     e->key, e->value);
-    if (got != want)
-        return failf(ld, e, "[%s] %s: expected %d values (%s), got %d", e->section, e->key, want,
-                     external ? "fx fy tau" :
-                     sc->command_frame == OMNI_FRAME_LOCAL ? "vx vy omega" : "one per wheel", got);
-    for (int k = 0; k < got; k++)
-        if (!(fabs(ev->value[k]) <= SCENARIO_MAX_VALUE))
-            return failf(ld, e, "[%s] %s: value %d = %g is out of range (at most %g in magnitude)", e->section,
-                         e->key, k + 1, ev->value[k], SCENARIO_MAX_VALUE);
-    return 0;
+    return kind == SCHEDULE_DRIBBLE ? parse_dribble(ld, e, ev) : parse_values(ld, e, ev, kind, frame, wheels);
 }
 
-int schedule_sort(loader *ld, scenario *sc, int external)
+int schedule_add_scenario(loader *ld, entry *e, scenario *sc, int external)
 {
-    size_t count = external ? sc->external_count : sc->command_count;
-    scenario_event *list = external ? sc->external : sc->command;
+    scenario_list list = {external ? sc->external : sc->command, external ? sc->external_count : sc->command_count,
+                          SCENARIO_MAX_EVENTS, 1};
+    int rc = schedule_add(ld, e, &list, external ? SCHEDULE_EXTERNAL : SCHEDULE_COMMAND, sc->command_frame,
+                          sc->params.wheel_count);
+    *(external ? &sc->external_count : &sc->command_count) = list.count;
+    return rc;
+}
+
+int schedule_sort(loader *ld, const char *section, scenario_event *list, size_t count)
+{
     qsort(list, count, sizeof *list, compare_events);
     for (size_t k = 1; k < count; k++)
         if (!(list[k].t > list[k - 1].t)) {
             entry probe = {{0}, {0}, {0}, list[k].line, NULL, 0};
-            return failf(ld, &probe, "[%s] time %g is given twice (also on line %d)",
-                         external ? "external" : "command", list[k].t, list[k - 1].line);
+            return failf(ld, &probe, "[%s] time %g is given twice (also on line %d)", section, list[k].t,
+                         list[k - 1].line);
         }
     return 0;
 }
 
-static size_t latest_at(const scenario_event *list, size_t count, double t)
+size_t schedule_count_at(const scenario_event *list, size_t count, double t)
 {
     /* The last event with time <= t (to a nanosecond: times are k * dt). */
     size_t lo = 0, hi = count;
@@ -97,16 +142,35 @@ static size_t latest_at(const scenario_event *list, size_t count, double t)
     return lo; /* number of events at or before t */
 }
 
+void scenario_schedule_of(const scenario *sc, scenario_schedule *out)
+{
+    static const scenario_schedule none;
+    *out = none;
+    out->command_frame = sc->command_frame;
+    out->wheels = sc->params.wheel_count;
+    out->command = sc->command;
+    out->command_count = sc->command_count;
+    out->external = sc->external;
+    out->external_count = sc->external_count;
+}
+
+double schedule_next_event(const scenario_schedule *sch, double t)
+{
+    size_t c = schedule_count_at(sch->command, sch->command_count, t);
+    size_t e = schedule_count_at(sch->external, sch->external_count, t);
+    double next = (double)INFINITY;
+    if (c < sch->command_count)
+        next = sch->command[c].t;
+    if (e < sch->external_count && sch->external[e].t < next)
+        next = sch->external[e].t;
+    return next;
+}
+
 double scenario_next_event(const scenario *sc, double t)
 {
-    size_t c = latest_at(sc->command, sc->command_count, t);
-    size_t e = latest_at(sc->external, sc->external_count, t);
-    double next = (double)INFINITY;
-    if (c < sc->command_count)
-        next = sc->command[c].t;
-    if (e < sc->external_count && sc->external[e].t < next)
-        next = sc->external[e].t;
-    return next;
+    scenario_schedule sch;
+    scenario_schedule_of(sc, &sch);
+    return schedule_next_event(&sch, t);
 }
 
 double scenario_step_seconds(const omni_params *p)
@@ -170,18 +234,25 @@ int scenario_run_sample(scenario_run *r, omni_outputs *out)
     return omni_advance_observed(r->m, &r->s, &r->in, out);
 }
 
-void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
+void schedule_inputs_at(const scenario_schedule *sch, double t, omni_inputs *in)
 {
-    size_t c = latest_at(sc->command, sc->command_count, t);
-    size_t e = latest_at(sc->external, sc->external_count, t);
-    const int n = sc->params.wheel_count;
-    in->frame = sc->command_frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
+    size_t c = schedule_count_at(sch->command, sch->command_count, t);
+    size_t e = schedule_count_at(sch->external, sch->external_count, t);
+    const int n = sch->wheels, frame = sch->command_frame;
+    in->frame = frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
     for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
-        double v = c > 0 && i < (sc->command_frame == OMNI_FRAME_LOCAL ? 3 : n) ? sc->command[c - 1].value[i] : 0.0;
-        in->setpoint[i] = sc->command_frame == SCENARIO_FRAME_VOLTAGE ? OMNI_R(0.0) : omni_from_double(v);
-        in->voltage[i] = sc->command_frame == SCENARIO_FRAME_VOLTAGE ? omni_from_double(v) : OMNI_R(0.0);
+        double v = c > 0 && i < (frame == OMNI_FRAME_LOCAL ? 3 : n) ? sch->command[c - 1].value[i] : 0.0;
+        in->setpoint[i] = frame == SCENARIO_FRAME_VOLTAGE ? OMNI_R(0.0) : omni_from_double(v);
+        in->voltage[i] = frame == SCENARIO_FRAME_VOLTAGE ? omni_from_double(v) : OMNI_R(0.0);
     }
     for (int k = 0; k < 2; k++)
-        in->force[k] = e > 0 ? omni_from_double(sc->external[e - 1].value[k]) : OMNI_R(0.0);
-    in->torque = e > 0 ? omni_from_double(sc->external[e - 1].value[2]) : OMNI_R(0.0);
+        in->force[k] = e > 0 ? omni_from_double(sch->external[e - 1].value[k]) : OMNI_R(0.0);
+    in->torque = e > 0 ? omni_from_double(sch->external[e - 1].value[2]) : OMNI_R(0.0);
+}
+
+void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in)
+{
+    scenario_schedule sch;
+    scenario_schedule_of(sc, &sch);
+    schedule_inputs_at(&sch, t, in);
 }
