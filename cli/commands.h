@@ -4,9 +4,13 @@
 #ifndef OMNISIM_CLI_COMMANDS_H
 #define OMNISIM_CLI_COMMANDS_H
 
+#include "scenario/scenario.h"
 #include "util/status.h"
 
 int cmd_run(int argc, char **argv);
 int cmd_check(int argc, char **argv);
+
+/* omnisim run of a loaded team scenario into dir (run_team.c); no_plots: --no-plots. */
+int run_team(const team_scenario *ts, const char *dir, int no_plots);
 
 #endif

@@ -19,14 +19,16 @@
 static const char run_usage[] =
     "usage: omnisim run SCENARIO.ini [-o DIR] [--set SECTION.KEY=VALUE]... [--no-plots]\n"
     "Runs the scenario and writes DIR/NAME.csv, the figure DIR/NAME.png (and its gnuplot\n"
-    "script NAME.gp) and the field view DIR/NAME-field.png; DIR defaults to out.\n"
+    "script NAME.gp) and the field view DIR/NAME-field.png; DIR defaults to out. A team\n"
+    "([team]) writes DIR/NAME-robotK.csv for each robot and DIR/NAME-ball.csv.\n"
     "  -o, --output DIR        the output folder (created if missing)\n"
     "  --set SECTION.KEY=VALUE overrides a scenario key, as if written in the file\n"
     "  --no-plots              the CSV only\n";
 
 static const char check_usage[] =
     "usage: omnisim check SCENARIO.ini [--set SECTION.KEY=VALUE]...\n"
-    "Validates the scenario and prints every resolved parameter with its unit.\n"
+    "Validates the scenario and prints every resolved parameter with its unit (a team's:\n"
+    "each robot's where it differs).\n"
     "  --set SECTION.KEY=VALUE overrides a scenario key, as if written in the file\n";
 
 enum { OPT_OUTPUT = 1, OPT_SET, OPT_NO_PLOTS };
@@ -215,12 +217,10 @@ static void print_run_summary(const scenario *sc, const omni_state *s, int wheel
     printf("  wrote %s\n", csv_path);
 }
 
-/* Loads, runs, writes the CSV and draws the pictures. Returns the exit status. */
+/* Runs the loaded scenario, writes the CSV and draws the pictures. Returns the exit status. */
 static int run_scenario(const run_options_t *o, scenario *sc, omni_model *m)
 {
     char err[8192];
-    if (scenario_load(sc, o->path, o->sets, o->set_count, err, sizeof err) != 0)
-        return fprintf(stderr, "%s\n", err), EXIT_BAD_INPUT;
     if (o->no_plots)
         sc->plots = sc->field = 0;
     omni_error perr;
@@ -265,10 +265,20 @@ int cmd_run(int argc, char **argv)
     int status = parse_run_options(&o, argc, argv, 0);
     if (status >= 0)
         return status;
-    scenario *sc = malloc(sizeof *sc);
+    team_scenario *ts = malloc(sizeof *ts);
     omni_model *m = malloc(sizeof *m);
-    status = sc == NULL || m == NULL ? fail(EXIT_SIM_FAILED, "out of memory") : run_scenario(&o, sc, m);
-    free(sc);
+    char err[8192];
+    if (ts == NULL || m == NULL)
+        status = fail(EXIT_SIM_FAILED, "out of memory");
+    else if (team_scenario_load(ts, o.path, o.sets, o.set_count, err, sizeof err) != 0)
+        status = (fprintf(stderr, "%s\n", err), EXIT_BAD_INPUT);
+    else if (ts->robots > 0)
+        status = run_team(ts, o.dir, o.no_plots);
+    else
+        status = run_scenario(&o, &ts->sc, m);
+    if (ts != NULL)
+        team_scenario_free(ts);
+    free(ts);
     free(m);
     return status;
 }
@@ -279,17 +289,20 @@ int cmd_check(int argc, char **argv)
     int status = parse_run_options(&o, argc, argv, 1);
     if (status >= 0)
         return status;
-    scenario *sc = malloc(sizeof *sc);
-    if (sc == NULL)
+    team_scenario *ts = malloc(sizeof *ts);
+    if (ts == NULL)
         return fail(EXIT_SIM_FAILED, "out of memory");
     char err[8192];
     status = EXIT_DONE;
-    if (scenario_load(sc, o.path, o.sets, o.set_count, err, sizeof err) != 0) {
+    if (team_scenario_load(ts, o.path, o.sets, o.set_count, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         status = EXIT_BAD_INPUT;
+    } else if (ts->robots > 0) {
+        team_scenario_print(ts, stdout);
     } else {
-        scenario_print(sc, stdout);
+        scenario_print(&ts->sc, stdout);
     }
-    free(sc);
+    team_scenario_free(ts);
+    free(ts);
     return status;
 }

@@ -17,8 +17,13 @@
 #define CSV_WHEEL_HEADER_(name, header, field, unit) "," header
 #define CSV_WHEEL_NUMBER_(name, header, field, unit) , i
 
+/* wheels < 0: the ball's CSV. */
 static void write_header(FILE *file, int wheels)
 {
+    if (wheels < 0) {
+        fputs(CSV_TIME_NAME ",x,y,vx,vy,spin,state\n", file);
+        return;
+    }
     fputs(CSV_TIME_NAME CSV_BODY_COLUMNS(CSV_BODY_HEADER_), file);
     for (int i = 1; i <= wheels; i++)
         fprintf(file, CSV_WHEEL_COLUMNS(CSV_WHEEL_HEADER_) CSV_WHEEL_COLUMNS(CSV_WHEEL_NUMBER_));
@@ -34,6 +39,11 @@ int csv_open(csv_writer *w, const char *dir, const char *name, int wheels, char 
         return -1;
     }
     return csv_open_path(w, path, wheels, err, err_size);
+}
+
+int csv_ball_open(csv_writer *w, const char *dir, const char *name, char *err, size_t err_size)
+{
+    return csv_open(w, dir, name, -1, err, err_size); /* (wheels < 0: the ball's header) */
 }
 
 int csv_open_path(csv_writer *w, const char *path, int wheels, char *err, size_t err_size)
@@ -66,6 +76,26 @@ int csv_row(csv_writer *w, double t, const omni_outputs *out)
     }
     char line[sizeof v / sizeof v[0] * FORMAT_G9_MAX + 1];
     fwrite(line, 1, format_g9_row(line, v, n), w->out.file);
+    return ferror(w->out.file) ? -1 : 0;
+}
+
+const char *csv_ball_state(int phase)
+{
+    static const char *const states[] = {"resting", "sliding", "rolling", "held"};
+    return phase >= 0 && phase <= OMNI_BALL_HELD ? states[phase] : "resting";
+}
+
+int csv_ball_row(csv_writer *w, double t, const omni_ball_state *ball)
+{
+    const double v[] = {t, omni_to_double(ball->pos[0]), omni_to_double(ball->pos[1]), omni_to_double(ball->vel[0]),
+                        omni_to_double(ball->vel[1]), omni_to_double(omni_ball_spin(ball))};
+    char line[sizeof v / sizeof v[0] * FORMAT_G9_MAX + 16];
+    size_t n = format_g9_row(line, v, sizeof v / sizeof v[0]);
+    const char *state = csv_ball_state(ball->phase);
+    line[n - 1] = ','; /* the numbers' '\n', then the state's */
+    fwrite(line, 1, n, w->out.file);
+    fputs(state, w->out.file);
+    fputc('\n', w->out.file);
     return ferror(w->out.file) ? -1 : 0;
 }
 

@@ -8,6 +8,7 @@
 #include <stddef.h>
 
 #include <omnisim/omnisim.h>
+#include <omnisim/team.h>
 
 #include "util/files.h"
 
@@ -30,6 +31,16 @@ int csv_open_path(csv_writer *w, const char *path, int wheels, char *err, size_t
  * buffered, so a failure shows when a bufferful is written); csv_commit then
  * fails too. */
 int csv_row(csv_writer *w, double t, const omni_outputs *out);
+
+/* The ball's CSV of a team run, dir/NAME.csv: t,x,y,vx,vy,spin,state
+ * (docs/team.md), written and committed as the robots' are. */
+int csv_ball_open(csv_writer *w, const char *dir, const char *name, char *err, size_t err_size);
+
+/* The state column's name of an enum omni_ball_phase: resting, sliding, rolling, held. */
+const char *csv_ball_state(int phase);
+
+/* One row of the ball's CSV: the ball at t. Returns as csv_row. */
+int csv_ball_row(csv_writer *w, double t, const omni_ball_state *ball);
 
 /* Flushes, closes and renames into place; on error removes the temporary file. */
 int csv_commit(csv_writer *w, char *err, size_t err_size);
