@@ -29,6 +29,7 @@
     X(validation)              \
     X(metrics)                 \
     X(scenario)                \
+    X(team_scenario)           \
     X(plot)                    \
     X(cli)                     \
     X(sweep)                   \
