@@ -76,7 +76,7 @@ static double real(omni_real v)
 
 START_TEST(team_sections_resolve)
 {
-    expect_ok(HEAD "[robot]\nmass = 18\nradius = 0.09\n"
+    expect_ok(HEAD "[robot]\nmass = 18\nradius = 0.2\n"
                    "[robot.2]\nmass = 20\nx = 1.5\ny = -0.5\nheading_deg = 90\n"
                    "[robot.2.wheel.1]\nradius = 0.06\n"
                    "[ball]\nx = 0.3\nvx = 1\nmass = 0.45\n"
@@ -101,8 +101,8 @@ START_TEST(team_sections_resolve)
     ck_assert_near(real(p->robot[1].start[0]), 1.5, TOL(1e-15, 1e-7));
     ck_assert_near(real(p->robot[1].start[1]), -0.5, TOL(1e-15, 1e-7));
     ck_assert_near(real(p->robot[1].start[2]), TEST_PI / 2.0, TOL(1e-12, 1e-6));
-    ck_assert_near(real(p->robot[0].shape.radius), 0.09, TOL(1e-15, 1e-7));
-    ck_assert_near(real(p->robot[1].shape.radius), 0.09, TOL(1e-15, 1e-7));
+    ck_assert_near(real(p->robot[0].shape.radius), 0.2, TOL(1e-15, 1e-7));
+    ck_assert_near(real(p->robot[1].shape.radius), 0.2, TOL(1e-15, 1e-7));
     ck_assert_int_eq(p->ball, 1);
     ck_assert_near(real(p->ball_params.pos[0]), 0.3, TOL(1e-15, 1e-7));
     ck_assert_near(real(p->ball_params.vel[0]), 1.0, 0.0);
