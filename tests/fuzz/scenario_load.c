@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: MIT */
 /* The scenario loader with --set: the input up to a line "--set" is the
  * scenario file; each line after it is one --set argument. A scenario it
- * accepts then runs as omnisim run starts it: the model built, the run
- * started, its first samples (what the loader admits must run). */
+ * accepts then runs as omnisim run starts it: the model built (a team's by
+ * omni_team_init), the run started, its first samples (what the loader admits
+ * must run). */
 #include <stdlib.h>
 #include <string.h>
 
@@ -14,16 +15,19 @@
 #define MAX_SETS 16
 #define MAX_SAMPLES 20
 
-static scenario *sc;
+static team_scenario *ts;
 static omni_model model;
 static scenario_run run;
+static omni_team_model team_model;
+static team_run team;
+static omni_team_outputs team_out;
 
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
     (void)argc;
     (void)argv;
-    sc = malloc(sizeof *sc);
-    return sc != NULL ? 0 : 1;
+    ts = malloc(sizeof *ts);
+    return ts != NULL ? 0 : 1;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
@@ -62,13 +66,26 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     char err[1024];
     err[0] = '\0';
-    int loaded = scenario_load(sc, path, sets, set_count, err, sizeof err);
+    int loaded = team_scenario_load(ts, path, sets, set_count, err, sizeof err);
     free(text);
     if (loaded != 0) {
+        team_scenario_free(ts);
         if (err[0] == '\0')
             abort(); /* a refusal always says why */
         return 0;
     }
+    if (ts->robots > 0) {
+        if (omni_team_init(&team_model, &ts->team, NULL) != OMNI_OK)
+            abort(); /* the loader checked the team */
+        team_run_start(&team, ts, &team_model);
+        for (int i = 0; i < MAX_SAMPLES && !team.last; i++)
+            if (team_run_sample(&team, &team_out) != OMNI_OK)
+                break;
+        team_scenario_free(ts);
+        return 0;
+    }
+    team_scenario_free(ts);
+    const scenario *sc = &ts->sc;
     omni_error e;
     if (omni_model_init(&model, &sc->params, &e) != OMNI_OK)
         abort(); /* the loader checked the parameters */
