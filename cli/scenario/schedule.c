@@ -118,7 +118,8 @@ int schedule_add_scenario(loader *ld, entry *e, scenario *sc, int external)
 
 int schedule_sort(loader *ld, const char *section, scenario_event *list, size_t count)
 {
-    qsort(list, count, sizeof *list, compare_events);
+    if (count > 1) /* (an empty team list has no array) */
+        qsort(list, count, sizeof *list, compare_events);
     for (size_t k = 1; k < count; k++)
         if (!(list[k].t > list[k - 1].t)) {
             entry probe = {{0}, {0}, {0}, list[k].line, NULL, 0};
