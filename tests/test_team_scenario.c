@@ -492,12 +492,16 @@ START_TEST(check_prints_the_team)
         "team.robots = 2\n",   "robot.2.x = 1.5 m\n", "ball.x = 0.5 m\n",
         "ball.mass = 0.43 kg\n", "field.walls = yes\n",
         "robot.2.mass = 20 kg\n", "robot.2.wheel.1.radius = 0.06 m\n",
-        "robot.2.wheel.1.normal = 65.4 N\n", "robot.2.command.frame = local\n",
+        "robot.2.command.frame = local\n",
         "robot.2.command.0 = 0 1 0 m/s m/s rad/s\n", "kick.0.5 = 2 N s\n", "robot.1.dribble.0 = on\n",
         "# robot 1 follows the file's [command], [external], [kick]\n",
         "# robot 2 follows the file's [external], [dribble], [kick]\n"};
     for (size_t k = 0; k < sizeof lines / sizeof lines[0]; k++)
         ck_assert_msg(strstr(out, lines[k]) != NULL, "check output lacks '%s':\n" MSG_TEXT, lines[k], out);
+    /* robot 2's loads follow its own mass */
+    const char *normal = strstr(out, "robot.2.wheel.1.normal = ");
+    ck_assert_msg(normal != NULL, "check output lacks robot 2's loads:\n" MSG_TEXT, out);
+    ck_assert_near(strtod(normal + strlen("robot.2.wheel.1.normal = "), NULL), 20.0 * 9.81 / 3.0, TOL(1e-9, 1e-4));
     ck_assert_msg(strstr(out, "robot.1.mass") == NULL, "robot 1's mass is the file's");
     ck_assert_msg(strstr(out, "robot.2.wheel.2.radius") == NULL, "robot 2's wheel 2 is the file's");
     /* every key of the team's table, once or robot by robot */
