@@ -456,6 +456,49 @@ START_TEST(run_rolls_the_ball_and_writes_no_ball_csv_without_one)
 }
 END_TEST
 
+/* The state column of the row at time t (to the CSV's 9 digits) of a ball CSV, into state. */
+static void ball_state_at(const char *csv, double t, char *state, size_t size, double *x)
+{
+    for (const char *line = strchr(csv, '\n') + 1; *line; line = strchr(line, '\n') + 1) {
+        char *end;
+        if (fabs(strtod(line, &end) - t) > 1e-6)
+            continue;
+        *x = strtod(end + 1, NULL);
+        const char *last = strchr(line, '\n');
+        const char *comma = last;
+        while (comma > line && comma[-1] != ',')
+            comma--;
+        snprintf(state, size, "%.*s", (int)(last - comma), comma);
+        return;
+    }
+    ck_abort_msg("no row at t = %g", t);
+}
+
+/* The shipped pass (scenarios/team_pass.ini) does what its comment says. */
+START_TEST(the_shipped_pass_reaches_robot_2)
+{
+    char args[4200];
+    snprintf(args, sizeof args, "run '%s/scenarios/team_pass.ini' -o out --no-plots", source_root());
+    ck_assert_int_eq(omnisim(args), 0);
+    char *ball = read_file_in(dir, "out/team_pass-ball.csv");
+    ck_assert_ptr_nonnull(ball);
+    static const struct {
+        double t;
+        const char *state;
+    } expect[] = {{1.0, "resting"}, {1.3, "held"}, {1.55, "sliding"}, {2.0, "rolling"}, {3.0, "rolling"},
+                  {3.5, "held"}, {4.0, "held"}};
+    char state[16];
+    double x;
+    for (size_t k = 0; k < sizeof expect / sizeof expect[0]; k++) {
+        ball_state_at(ball, expect[k].t, state, sizeof state, &x);
+        ck_assert_msg(strcmp(state, expect[k].state) == 0, "t = %g: the ball is %s, not %s", expect[k].t, state,
+                      expect[k].state);
+    }
+    ck_assert_near(x, 2.737, 0.01); /* in robot 2's mouth */
+    free(ball);
+}
+END_TEST
+
 START_TEST(failed_team_runs_write_nothing)
 {
     /* bad input: exit 2, the place named */
@@ -537,6 +580,7 @@ Suite *suite_team_scenario(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, run_writes_a_csv_per_robot_and_the_ball);
     tcase_add_test(tc, run_rolls_the_ball_and_writes_no_ball_csv_without_one);
+    tcase_add_test(tc, the_shipped_pass_reaches_robot_2);
     tcase_add_test(tc, failed_team_runs_write_nothing);
     tcase_add_test(tc, check_prints_the_team);
     suite_add_tcase(s, tc);
