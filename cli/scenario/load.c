@@ -160,12 +160,13 @@ static const char *after_number(const char *p, const char *eq)
  * "wheel.N." or one of robot K's own sections' names and its dot. */
 static const char *robot_key_start(const char *p, const char *eq)
 {
-    static const char *const own[] = {"command.", "external.", "dribble.", "kick.", "dribbler.", "kicker.", NULL};
     if (strncmp(p, "wheel.", 6) == 0 && after_number(p + 6, eq) != NULL)
         return after_number(p + 6, eq);
-    for (size_t k = 0; own[k] != NULL; k++)
-        if (strncmp(p, own[k], strlen(own[k])) == 0 && p + strlen(own[k]) < eq)
-            return p + strlen(own[k]);
+    for (size_t k = 0; team_robot_sections[k] != NULL; k++) {
+        size_t len = strlen(team_robot_sections[k]);
+        if (strncmp(p, team_robot_sections[k], len) == 0 && p[len] == '.' && p + len + 1 < eq)
+            return p + len + 1;
+    }
     return p;
 }
 

@@ -113,6 +113,10 @@ int check_all_used(loader *ld);
 
 /* ---- teams (team.c) --------------------------------------------------------- */
 
+/* Robot K's own sections, [robot.K.NAME]: command, external, dribble, kick
+ * (indexed by enum scenario_list_kind), dribbler, kicker; NULL-terminated. */
+extern const char *const team_robot_sections[];
+
 /* The error for a team given to a command that takes one robot. */
 int refuse_team(loader *ld);
 

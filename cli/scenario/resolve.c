@@ -99,17 +99,6 @@ entry *robot_entry(loader *ld, int robot, const char *section, const char *key, 
     return e != NULL ? e : find(ld, section, key);
 }
 
-int robot_section_name(int robot, const char *section, char *name, size_t size)
-{
-    static const char *const own[] = {"command", "external", "dribble", "kick", "dribbler", "kicker", NULL};
-    if (strcmp(section, "robot") == 0)
-        return snprintf(name, size, "robot.%d", robot), 1;
-    for (size_t k = 0; own[k] != NULL; k++)
-        if (strcmp(section, own[k]) == 0)
-            return snprintf(name, size, "robot.%d.%s", robot, section), 1;
-    return 0;
-}
-
 int whole_multiple(double value, double dt)
 {
     double ratio = value / dt;

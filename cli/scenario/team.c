@@ -14,8 +14,7 @@
 static const char *const team_sections[] = {"team", "field", "ball", "contact", "dribbler", "kicker", "dribble",
                                             "kick", NULL};
 
-/* Robot K's own sections, [robot.K.NAME], indexed by enum scenario_list_kind first. */
-static const char *const robot_sections[] = {"command", "external", "dribble", "kick", "dribbler", "kicker", NULL};
+const char *const team_robot_sections[] = {"command", "external", "dribble", "kick", "dribbler", "kicker", NULL};
 
 static int is_team_section(const char *section)
 {
@@ -39,6 +38,16 @@ static int robot_number(const char *section, const char **rest)
         return -1;
     *rest = end;
     return n >= 1 && n <= OMNI_TEAM_MAX_ROBOTS ? (int)n : OMNI_TEAM_MAX_ROBOTS + 1;
+}
+
+int robot_section_name(int robot, const char *section, char *name, size_t size)
+{
+    if (strcmp(section, "robot") == 0)
+        return snprintf(name, size, "robot.%d", robot), 1;
+    for (size_t k = 0; team_robot_sections[k] != NULL; k++)
+        if (strcmp(section, team_robot_sections[k]) == 0)
+            return snprintf(name, size, "robot.%d.%s", robot, section), 1;
+    return 0;
 }
 
 int section_given(const loader *ld, const char *section)
@@ -96,8 +105,8 @@ int team_check_section(loader *ld, const entry *e)
         return failf(ld, e, "[%s]: robot %d has wheels 1 to %d (robot.wheels)", e->section, n, ld->wheels[n - 1]);
     if (wheel > 0)
         return 1;
-    for (size_t k = 0; robot_sections[k] != NULL; k++)
-        if (strcmp(rest + 1, robot_sections[k]) == 0)
+    for (size_t k = 0; team_robot_sections[k] != NULL; k++)
+        if (strcmp(rest + 1, team_robot_sections[k]) == 0)
             return 1;
     return failf(ld, e, "unknown section [%s]", e->section);
 }
@@ -150,9 +159,9 @@ static int apply_team_params(loader *ld, omni_team_params *p, int scope, int rob
 static void list_section(int robot, int kind, char *name, size_t size)
 {
     if (robot == 0)
-        snprintf(name, size, "%s", robot_sections[kind]);
+        snprintf(name, size, "%s", team_robot_sections[kind]);
     else
-        snprintf(name, size, "robot.%d.%s", robot, robot_sections[kind]);
+        snprintf(name, size, "robot.%d.%s", robot, team_robot_sections[kind]);
 }
 
 /* The kind of list an entry's section is (robot: 1-based, 0 the file's), or -1. */
@@ -162,7 +171,7 @@ static int list_of(const entry *e, int *robot)
     *robot = robot_number(e->section, &rest);
     const char *name = *robot > 0 && *rest == '.' ? rest + 1 : *robot == 0 ? e->section : "";
     for (int kind = *robot > 0 ? SCHEDULE_COMMAND : SCHEDULE_DRIBBLE; kind < SCHEDULE_KINDS; kind++)
-        if (strcmp(name, robot_sections[kind]) == 0)
+        if (strcmp(name, team_robot_sections[kind]) == 0)
             return kind;
     return -1;
 }
