@@ -357,12 +357,14 @@ MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
 MCU_CFLAGS := $(WARN) -fno-math-errno -ffp-contract=off -fopenmp-simd -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
+# The plant a motor controller's firmware simulates: not the team of robots on a field.
+MCU_LIB_SRC := $(filter-out lib/team%.c,$(LIB_SRC))
 
 define MCU_RULES
 build-mcu/$(1)/%.o: %.c Makefile
 	@mkdir -p $$(dir $$@)
 	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -MMD -MP -c $$< -o $$@
-build-mcu/$(1)/libomnisim.a: $(LIB_SRC:%.c=build-mcu/$(1)/%.o)
+build-mcu/$(1)/libomnisim.a: $(MCU_LIB_SRC:%.c=build-mcu/$(1)/%.o)
 	rm -f $$@
 	arm-none-eabi-ar rcs $$@ $$^
 build-mcu/$(1)/fig5.elf: $(MCU_FW_SRC:%.c=build-mcu/$(1)/%.o) build-mcu/$(1)/libomnisim.a mcu/$(1).ld mcu/sections.ld

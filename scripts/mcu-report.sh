@@ -11,8 +11,7 @@ shift 4
 only=
 [ "$num" = fixed ] && only=--integer-only
 echo "== $label"
-# shellcheck disable=SC2046
-arm-none-eabi-size -t $(ls "$dir"/lib/*.o) | tail -n 1 | {
+arm-none-eabi-size -t "$dir/libomnisim.a" | tail -n 1 | {
     read -r text data bss _
     echo "  library: text $text B, data $data B, bss $bss B"
     if [ "$data" != 0 ] || [ "$bss" != 0 ]; then
