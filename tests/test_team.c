@@ -3,11 +3,13 @@
  * the dribbler's load on the wheels, contacts that keep momentum and energy
  * when they should and walls that stop a robot, symmetry, determinism, and
  * a robot that meets nothing stepping exactly as it would alone. */
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <omnisim/team.h>
 
+#include "../lib/team_parts.h"
 #include "suites.h"
 #include "test_util.h"
 
@@ -423,6 +425,104 @@ START_TEST(mirrored_robots_stay_mirrored)
 }
 END_TEST
 
+/* A deterministic generator for the random teams. */
+static double uniform(uint32_t *state)
+{
+    *state = *state * 1664525u + 1013904223u;
+    return (double)(*state >> 8) / 16777216.0;
+}
+
+/* How far robots j and k overlap, as the contacts measure it: each one's
+ * circle against the other's outline, the shallower. */
+static double robots_overlap(const team *t, int j, int k)
+{
+    body b[2];
+    const int who[2] = {j, k};
+    for (int i = 0; i < 2; i++) {
+        const omni_state *st = &t->s.robot[who[i]];
+        memset(&b[i], 0, sizeof b[i]);
+        b[i].pos = v2(st->pose[0], st->pose[1]);
+        b[i].c = omni_cos(st->pose[2]);
+        b[i].s = omni_sin(st->pose[2]);
+    }
+    hit on_j[3], on_k[3];
+    const int nj = team_disk_on_robot(&t->tm, j, &b[0], b[1].pos, t->p.robot[k].shape.radius, on_j);
+    const int nk = team_disk_on_robot(&t->tm, k, &b[1], b[0].pos, t->p.robot[j].shape.radius, on_k);
+    if (nj == 0 || nk == 0)
+        return 0.0;
+    const double dj = d(on_j[team_deepest_hit(on_j, nj)].depth), dk = d(on_k[team_deepest_hit(on_k, nk)].depth);
+    return dj < dk ? dj : dk;
+}
+
+/* Random teams of two to eight robots on a small walled field, driving
+ * random commands, dribbling and kicking at random: every step, everything
+ * stays finite, inside the walls, and nothing sinks into anything else by
+ * more than a centimetre. */
+START_TEST(random_teams_keep_their_invariants)
+{
+    uint32_t seed = 12345u;
+    unsigned long contacts = 0, kicked = 0, held = 0;
+    /* (fewer in the fixed-point build, whose step is ten times slower) */
+    const int trials = (int)TOL3(12, 12, 4);
+    for (int trial = 0; trial < trials; trial++) {
+        const int robots = 2 + trial % 7;
+        team *t = team_new(robots);
+        t->p.field.length = OMNI_R(6.0);
+        t->p.field.width = OMNI_R(4.0);
+        t->p.field.margin = OMNI_R(0.6);
+        t->p.field.goal_width = OMNI_R(1.0);
+        t->p.field.goal_depth = OMNI_R(0.4);
+        for (int k = 0; k < robots; k++) {
+            t->p.robot[k].start[0] = omni_from_double(-2.6 + 0.75 * k);
+            t->p.robot[k].start[1] = omni_from_double(k % 2 ? 1.0 : -1.0);
+            t->p.robot[k].start[2] = omni_from_double(6.28 * uniform(&seed));
+        }
+        ball_in_mouth(t, 0); /* robot 1 starts with the ball */
+        t->p.field.walls = 1;
+        team_start(t);
+        const double wall_x = d(t->tm.wall_x), wall_y = d(t->tm.wall_y), r = d(t->p.ball_params.radius);
+        for (int step = 0; step < 5000; step++) {
+            if (step % 500 == 0)
+                for (int k = 0; k < robots; k++) {
+                    t->in.robot[k].setpoint[0] = omni_from_double(4.0 * uniform(&seed) - 2.0);
+                    t->in.robot[k].setpoint[1] = omni_from_double(2.0 * uniform(&seed) - 1.0);
+                    t->in.robot[k].setpoint[2] = omni_from_double(6.0 * uniform(&seed) - 3.0);
+                    t->in.dribble[k] = step == 0 || uniform(&seed) < 0.5;
+                    t->in.kick[k] = uniform(&seed) < 0.3 ? omni_from_double(4.0 * uniform(&seed)) : OMNI_R(0.0);
+                }
+            team_steps(t, 1);
+            contacts += t->out.contacts;
+            for (int k = 0; k < robots; k++) {
+                kicked += t->out.kick[k] == OMNI_KICK_BALL;
+                held += t->out.ball.phase == OMNI_BALL_HELD && k == 0;
+                t->in.kick[k] = OMNI_R(0.0);
+            }
+            const double bx = d(t->s.ball.pos[0]), by = d(t->s.ball.pos[1]);
+            ck_assert_msg(isfinite(bx) && isfinite(by) && fabs(bx) + r <= wall_x + 0.01 && fabs(by) + r <= wall_y + 0.01,
+                          "trial %d step %d: the ball at (%g, %g)", trial, step, bx, by);
+            for (int k = 0; k < robots; k++) {
+                const omni_state *a = &t->s.robot[k];
+                /* (its least extent: the mouth's corners) */
+                const double front = d(t->tm.mouth[k].front);
+                const double x = d(a->pose[0]), y = d(a->pose[1]);
+                ck_assert_msg(isfinite(x) && isfinite(y) && fabs(x) + front <= wall_x + 0.01 &&
+                                  fabs(y) + front <= wall_y + 0.01,
+                              "trial %d step %d: robot %d at (%g, %g)", trial, step, k + 1, x, y);
+                for (int j = 0; j < k; j++) {
+                    const double sink = robots_overlap(t, j, k);
+                    ck_assert_msg(sink < 0.01, "trial %d step %d: robots %d and %d overlap by %.4f m", trial, step,
+                                  j + 1, k + 1, sink);
+                }
+            }
+        }
+        free(t);
+    }
+    printf("random teams: %lu contacts, %lu kicks, %lu steps with the ball held\n", contacts, kicked, held);
+    ck_assert_msg(contacts > 1000 && kicked > 0 && held > 100, "the teams met too little: %lu contacts, %lu kicks, %lu steps held",
+                  contacts, kicked, held);
+}
+END_TEST
+
 /* A busy run twice: the same bytes. */
 START_TEST(runs_are_byte_identical)
 {
@@ -552,11 +652,13 @@ Suite *suite_team(void)
     tcase_add_test(ball, held_ball_changes_the_robots_acceleration);
     suite_add_tcase(s, ball);
     TCase *contacts = tcase_create("contacts");
+    tcase_set_timeout(contacts, 120); /* the random teams under the sanitizers */
     tcase_add_test(contacts, head_on_elastic_collision_keeps_momentum_and_energy);
     tcase_add_test(contacts, off_centre_elastic_collision_keeps_momentum_and_energy);
     tcase_add_test(contacts, robot_driven_at_wall_stops_and_never_passes);
     tcase_add_test(contacts, fast_ball_does_not_pass_through_the_net);
     tcase_add_test(contacts, mirrored_robots_stay_mirrored);
+    tcase_add_test(contacts, random_teams_keep_their_invariants);
     suite_add_tcase(s, contacts);
     TCase *team_case = tcase_create("team");
     tcase_add_test(team_case, runs_are_byte_identical);
