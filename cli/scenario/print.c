@@ -87,7 +87,7 @@ static int same_value(const omni_param_info *info, const void *a, const void *b,
 }
 
 /* Every wheel key of p as "PREFIXwheel.N.key = value unit"; with base, only
- * those that differ from base's (a wheel base has not, all of them). */
+ * those that differ from base's (and every key of a wheel base does not have). */
 static void print_wheels(FILE *out, const char *prefix, const omni_params *p, const omni_params *base)
 {
     omni_model *m, *bm = NULL;
