@@ -30,6 +30,7 @@
     X(validation)              \
     X(metrics)                 \
     X(scenario)                \
+    X(team_scenario)           \
     X(plot)                    \
     X(cli)                     \
     X(sweep)                   \
