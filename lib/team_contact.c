@@ -271,7 +271,7 @@ void team_ball_contacts(const omni_team_model *tm, const body *bodies, int ball,
     for (int i = 0; i < tm->segment_count; i++) {
         hit h;
         if (disk_on_segment(q, r, &tm->segment[i], &h))
-            add_contact(list, NO_BODY, ball, h.point, h.normal, h.depth, e, mu, 1);
+            add_contact(list, NO_BODY, ball, h.point, h.normal, h.depth, tm->p.field.net_restitution, mu, 1);
     }
 }
 

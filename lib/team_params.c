@@ -86,6 +86,8 @@ const omni_param_info omni_team_param_table[] = {
          0.5, 0.0, 10.0, OPEN_MIN),
     REAL("field", "post_radius", "m", "radius of the goal posts", TEAM, T_OFF(field.post_radius), 0.0625, 0.0,
          1.0, OPEN_MIN),
+    REAL("field", "net_restitution", "", "of the ball against a goal's net", TEAM, T_OFF(field.net_restitution),
+         0.1, 0.0, 1.0, 0u),
 
     REAL("contact", "restitution", "", "robot-robot, robot-wall and robot-post", TEAM,
          T_OFF(contact.restitution), 0.3, 0.0, 1.0, 0u),

@@ -499,6 +499,75 @@ START_TEST(the_shipped_pass_reaches_robot_2)
 }
 END_TEST
 
+/* The value of column col in the row at time t of a CSV. */
+static double value_at(const char *csv, double t, int col)
+{
+    for (const char *line = strchr(csv, '\n') + 1; *line; line = strchr(line, '\n') + 1) {
+        char *end;
+        if (fabs(strtod(line, &end) - t) > 1e-6)
+            continue;
+        for (int c = 1; c <= col; c++)
+            end = strchr(end, ',') + 1;
+        return strtod(end, NULL);
+    }
+    ck_abort_msg("no row at t = %g", t);
+    return NAN;
+}
+
+/* The ball's states at the given times, as a shipped scenario's comment says. */
+static void expect_ball_states(const char *ball, const double *t, const char *const *states, size_t count)
+{
+    char state[16];
+    double x;
+    for (size_t k = 0; k < count; k++) {
+        ball_state_at(ball, t[k], state, sizeof state, &x);
+        ck_assert_msg(strcmp(state, states[k]) == 0, "t = %g: the ball is %s, not %s", t[k], state, states[k]);
+    }
+}
+
+/* The shipped dribble and turn (scenarios/dribble_turn.ini) does what its comment says. */
+START_TEST(the_shipped_dribble_turn_keeps_the_ball)
+{
+    char args[4200];
+    snprintf(args, sizeof args, "run '%s/scenarios/dribble_turn.ini' -o out --no-plots", source_root());
+    ck_assert_int_eq(omnisim(args), 0);
+    char *ball = read_file_in(dir, "out/dribble_turn-ball.csv"), *robot = read_file_in(dir, "out/dribble_turn-robot1.csv");
+    ck_assert_ptr_nonnull(ball);
+    ck_assert_ptr_nonnull(robot);
+    static const double t[] = {1.0, 1.08, 2.0, 3.0, 4.0, 5.0, 6.0};
+    static const char *const states[] = {"resting", "held", "held", "held", "held", "held", "held"};
+    expect_ball_states(ball, t, states, sizeof t / sizeof t[0]);
+    /* columns: normal1, normal2, normal3 are 11, 18, 25 (0-based) */
+    const double front = value_at(robot, 1.5, 11) - value_at(robot, 0.5, 11);
+    const double front2 = value_at(robot, 1.5, 18) - value_at(robot, 0.5, 18);
+    const double back = value_at(robot, 1.5, 25) - value_at(robot, 0.5, 25);
+    ck_assert_msg(fabs(front - 0.99) < 0.02 && fabs(front2 - 0.99) < 0.02 && fabs(back + 0.70) < 0.02,
+                  "loads changed by %.4f, %.4f, %.4f N", front, front2, back);
+    ck_assert_near(front + front2 + back, 0.3 * 0.43 * 9.81, 0.01);
+    ck_assert_near(last_value(robot, 3), 3.143, 0.005);
+    free(ball);
+    free(robot);
+}
+END_TEST
+
+/* The shipped kick (scenarios/kick_at_goal.ini) ends in the net. */
+START_TEST(the_shipped_kick_ends_in_the_net)
+{
+    char args[4200];
+    snprintf(args, sizeof args, "run '%s/scenarios/kick_at_goal.ini' -o out --no-plots", source_root());
+    ck_assert_int_eq(omnisim(args), 0);
+    char *ball = read_file_in(dir, "out/kick_at_goal-ball.csv");
+    ck_assert_ptr_nonnull(ball);
+    static const double t[] = {1.0, 1.02, 1.99, 2.01, 2.45, 3.41, 5.0};
+    static const char *const states[] = {"resting", "held", "held", "sliding", "sliding", "resting", "resting"};
+    expect_ball_states(ball, t, states, sizeof t / sizeof t[0]);
+    ck_assert_msg(value_at(ball, 2.48, 1) < 9.0 && value_at(ball, 2.49, 1) >= 9.0, "crosses the line at 2.49 s");
+    ck_assert_near(last_value(ball, 1), 9.39, 0.001);
+    ck_assert(fabs(last_value(ball, 2)) < 0.002);
+    free(ball);
+}
+END_TEST
+
 START_TEST(failed_team_runs_write_nothing)
 {
     /* bad input: exit 2, the place named */
@@ -581,6 +650,8 @@ Suite *suite_team_scenario(void)
     tcase_add_test(tc, run_writes_a_csv_per_robot_and_the_ball);
     tcase_add_test(tc, run_rolls_the_ball_and_writes_no_ball_csv_without_one);
     tcase_add_test(tc, the_shipped_pass_reaches_robot_2);
+    tcase_add_test(tc, the_shipped_dribble_turn_keeps_the_ball);
+    tcase_add_test(tc, the_shipped_kick_ends_in_the_net);
     tcase_add_test(tc, failed_team_runs_write_nothing);
     tcase_add_test(tc, check_prints_the_team);
     suite_add_tcase(s, tc);

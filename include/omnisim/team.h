@@ -95,6 +95,7 @@ typedef struct {
     omni_real goal_width;    /* m, between the posts' centres; 0: no goals */
     omni_real goal_depth;    /* m, the net box behind the goal line */
     omni_real post_radius;   /* m */
+    omni_real net_restitution; /* 1, of the ball against a net (a net gives) */
 } omni_field_params;
 
 /* Between bodies other than the ball's own restitution. */
