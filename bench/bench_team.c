@@ -1,11 +1,12 @@
 /* SPDX-License-Identifier: MIT */
 /* `make bench-team`: six robots and a ball on one field, the model alone
  * (omni_team_step, no files), in simulated seconds per wall second on one
- * core; and, measured in the same run, one robot alone through omni_step
- * with the same commands, so that the team's cost per robot compares with
- * the single robot's. The robots drive curves, two of them meet head on,
- * robot 1 dribbles the ball and kicks it. Target (issue "Robots, a ball, a
- * dribbler and a kicker on one field"): at least 500x real time. */
+ * core; and, measured in the same run, in pairs, the same six robots each
+ * alone through omni_step with the same commands, so that the ratio is
+ * what the team adds: the ball, the contacts, the dribbler. The robots
+ * drive curves, two of them meet head on, robot 1 dribbles the ball and
+ * kicks it. Target (issue "Robots, a ball, a dribbler and a kicker on one
+ * field"): at least 500x real time. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -95,22 +96,26 @@ static double team_run(const omni_team_model *tm, unsigned long *contacts)
     return now() - start;
 }
 
-static double robot_run(const omni_model *m)
+/* The robots one after the other, each alone on an empty floor. */
+static double robots_alone(const omni_team_model *tm)
 {
-    omni_state s;
-    omni_inputs in;
-    omni_outputs out;
-    omni_reset(m, &s);
-    omni_inputs_init(m, &in);
-    const double dt = m->p.dt;
-    const long steps = lround(SECONDS / dt);
     double start = now();
-    for (long i = 0; i < steps; i++) {
-        if (i % 10 == 0)
-            commands(3, (double)i * dt, &in);
-        if (omni_control(m, &s, &in) != OMNI_OK || omni_advance_observed(m, &s, &in, &out) != OMNI_OK) {
-            fprintf(stderr, "bench-team: the single robot failed\n");
-            exit(1);
+    for (int k = 0; k < ROBOTS; k++) {
+        const omni_model *m = &tm->model[k];
+        omni_state s;
+        omni_inputs in;
+        omni_outputs out;
+        omni_reset(m, &s);
+        omni_inputs_init(m, &in);
+        const double dt = m->p.dt;
+        const long steps = lround(SECONDS / dt);
+        for (long i = 0; i < steps; i++) {
+            if (i % 10 == 0)
+                commands(k, (double)i * dt, &in);
+            if (omni_control(m, &s, &in) != OMNI_OK || omni_advance_observed(m, &s, &in, &out) != OMNI_OK) {
+                fprintf(stderr, "bench-team: robot %d alone failed\n", k + 1);
+                exit(1);
+            }
         }
     }
     return now() - start;
@@ -138,7 +143,7 @@ int main(void)
     unsigned long contacts = 0;
     for (int i = 0; i < PAIRS; i++) { /* in pairs, so that the ratio compares like with like */
         team_wall[i] = team_run(&tm, &contacts);
-        robot_wall[i] = robot_run(&tm.model[0]);
+        robot_wall[i] = robots_alone(&tm);
         ratio[i] = team_wall[i] / robot_wall[i];
     }
     qsort(team_wall, PAIRS, sizeof team_wall[0], compare);
@@ -149,10 +154,10 @@ int main(void)
            ROBOTS, SECONDS, (double)p.robot[0].model.dt, OMNI_NUM_NAME);
     printf("  team (omni_team_step):  %.4f s wall (median of %d; best %.4f): %.0fx real time (target >= 500x)\n",
            median, PAIRS, team_wall[0], SECONDS / median);
-    printf("  one robot (omni_step):  %.4f s wall (median): %.0fx real time\n", robot_wall[PAIRS / 2],
-           SECONDS / robot_wall[PAIRS / 2]);
-    printf("  team / one robot: %.2f (median of the pairs; %d robots alone would be %d)\n", ratio[PAIRS / 2],
-           ROBOTS, ROBOTS);
+    printf("  the %d robots each alone (omni_step): %.4f s wall (median): %.0fx real time, one robot %.0fx\n", ROBOTS,
+           robot_wall[PAIRS / 2], SECONDS / robot_wall[PAIRS / 2], ROBOTS * SECONDS / robot_wall[PAIRS / 2]);
+    printf("  team / robots alone: %.2f (median of the pairs): what the ball, contacts and dribbler add\n",
+           ratio[PAIRS / 2]);
     printf("  contacts resolved per run: %lu\n", contacts);
     if (SECONDS / median < 500.0)
         printf("  below the target of 500x real time\n");

@@ -69,8 +69,11 @@ static void derive_field(omni_team_model *tm)
     tm->wall_x = half_l + f->margin;
     tm->wall_y = OMNI_MUL(OMNI_R(0.5), f->width) + f->margin;
     tm->segment_count = tm->post_count = 0;
-    if (!(f->goal_width > OMNI_R(0.0)))
+    tm->goal_reach = half_l - f->post_radius;
+    if (!(f->goal_width > OMNI_R(0.0))) {
+        tm->goal_reach = OMNI_R(1e6); /* (no goals: nothing to reach) */
         return;
+    }
     for (int side = -1; side <= 1; side += 2) {
         const omni_real line = side < 0 ? -half_l : half_l, back = side < 0 ? line - f->goal_depth : line + f->goal_depth;
         for (int end = -1; end <= 1; end += 2) {

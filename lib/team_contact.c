@@ -196,6 +196,9 @@ static void robot_on_field(const omni_team_model *tm, int k, const body *rb, con
         if (depth > OMNI_R(0.0))
             add_contact(list, NO_BODY, k, point, v_scale(normal[w], OMNI_R(-1.0)), depth, e, mu, 1);
     }
+    /* (the goals' posts and nets lie beyond the goal lines less a post) */
+    if (omni_fabs(rb->pos.x) + R < tm->goal_reach)
+        return;
     for (int i = 0; i < tm->post_count; i++) {
         hit h[3];
         const int n = team_disk_on_robot(tm, k, rb, v2(tm->post[i][0], tm->post[i][1]), tm->p.field.post_radius, h);
@@ -331,7 +334,10 @@ void team_resolve(body *bodies, contact_list *list)
         c->mass_n = effective_mass(bodies, c, c->normal);
         c->mass_t = effective_mass(bodies, c, v_perp(c->normal));
     }
+    /* until a pass changes the impulses by no more than a nano-newton-second
+     * (a single contact is exact after one), at most SOLVER_PASSES */
     for (int pass = 0; pass < SOLVER_PASSES; pass++) {
+        omni_real change = OMNI_R(0.0);
         for (int i = 0; i < list->count; i++) {
             contact *c = &list->c[i];
             const vec2 t = v_perp(c->normal);
@@ -340,13 +346,17 @@ void team_resolve(body *bodies, contact_list *list)
             if (jn < OMNI_R(0.0))
                 jn = OMNI_R(0.0);
             apply_impulse(bodies, c, v_scale(c->normal, jn - c->jn));
+            change += omni_fabs(jn - c->jn);
             c->jn = jn;
             v = relative_velocity(bodies, c);
             const omni_real limit = OMNI_MUL(c->friction, c->jn);
             const omni_real jt = omni_clamp(c->jt - OMNI_MUL(c->mass_t, v_dot(v, t)), -limit, limit);
             apply_impulse(bodies, c, v_scale(t, jt - c->jt));
+            change += omni_fabs(jt - c->jt);
             c->jt = jt;
         }
+        if (pass > 0 && !(change > SETTLED))
+            break;
     }
     for (int i = 0; i < list->count; i++) {
         const contact *c = &list->c[i];

@@ -18,6 +18,7 @@
 #define SLOP OMNI_R(1e-4)         /* m: overlap left after the bodies are moved apart */
 #define STILL OMNI_R(1e-6)        /* m/s: a ball slower than this rests; a contact point slower rolls */
 #define NO_BODY (-1)
+#define SETTLED OMNI_R(1e-9)      /* N s: a solver pass that changes the impulses less is the last */
 
 /* ---- plane vectors ------------------------------------------------------------ */
 

@@ -149,6 +149,7 @@ typedef struct {
     omni_mouth mouth[OMNI_TEAM_MAX_ROBOTS];
     omni_real ball_inertia;   /* kg m^2 */
     omni_real wall_x, wall_y; /* m, the walls' faces at |x| = wall_x, |y| = wall_y (walls) */
+    omni_real goal_reach;     /* m, |x| from which the goals' posts and nets can be touched */
     int segment_count, post_count;
     omni_segment segment[OMNI_TEAM_MAX_SEGMENTS]; /* the goals' nets */
     omni_real post[OMNI_TEAM_MAX_POSTS][2];      /* posts' centres */
