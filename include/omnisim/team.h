@@ -95,6 +95,7 @@ typedef struct {
     omni_real goal_width;    /* m, between the posts' centres; 0: no goals */
     omni_real goal_depth;    /* m, the net box behind the goal line */
     omni_real post_radius;   /* m */
+    omni_real net_restitution; /* 1, of the ball against a net (a net gives) */
 } omni_field_params;
 
 /* Between bodies other than the ball's own restitution. */
@@ -148,6 +149,7 @@ typedef struct {
     omni_mouth mouth[OMNI_TEAM_MAX_ROBOTS];
     omni_real ball_inertia;   /* kg m^2 */
     omni_real wall_x, wall_y; /* m, the walls' faces at |x| = wall_x, |y| = wall_y (walls) */
+    omni_real goal_reach;     /* m, |x| from which the goals' posts and nets can be touched */
     int segment_count, post_count;
     omni_segment segment[OMNI_TEAM_MAX_SEGMENTS]; /* the goals' nets */
     omni_real post[OMNI_TEAM_MAX_POSTS][2];      /* posts' centres */
