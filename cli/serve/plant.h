@@ -20,6 +20,8 @@ typedef struct {
     double dt;        /* s, scenario_step_seconds() */
     /* a team's robot: its profile's commands for the team's next step */
     int team_robot;        /* 0-based; -1 alone (no dribbler, no kicker) */
+    const scenario_schedule *schedule; /* a team's robot's lines: its [external] applies
+                                          (its [command], [dribble], [kick]: CAN's instead) */
     unsigned char dribble; /* 1: the dribbler is on */
     omni_real kick;        /* N s, a kick for the next step (taken then); 0 none */
     unsigned team_flags;   /* OMNI_CAN_STATUS_HOLDING, _RECHARGING after the last step */

@@ -49,6 +49,8 @@ static const char serve_usage[] =
     "       omnisim serve --eds [--node N]\n"
     "Serves the simulated robot as a CAN node (docs/serve.md), or each wheel as a\n"
     "CiA 402 drive, node N + i - 1 for wheel i (--profile cia402, docs/cia402.md).\n"
+    "A team scenario's robot K is on bus can{K-1} over TCP (--bus NAME,... names\n"
+    "them) or on the K-th of --can IFACE,IFACE,..., each with that node and profile.\n"
     "Set-points come from CAN; runs until SIGINT/SIGTERM or --duration S of\n"
     "simulated time. --log FILE records the bus; --csv FILE the simulated truth as\n"
     "`omnisim run` writes its CSV, put in place when the server stops normally.\n"
@@ -230,14 +232,70 @@ static int realtime_scheduling(void)
 #endif
 }
 
-/* The scenario, the model and its initial state. Returns 0 or the exit status. */
-static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
+static void warn_no_controller(const serve_options *o)
+{
+    if (o->profile == PROFILE_OMNISIM)
+        fprintf(stderr, "omnisim serve: warning: controller.type = none: CAN set-points have "
+                        "no effect (terminal voltages stay 0)\n");
+    else
+        fprintf(stderr, "omnisim serve: warning: controller.type = none: the drives' velocity "
+                        "modes (PV, CSV) have no effect\n");
+}
+
+/* A team: its model, its initial state, robot k's plant as it would be
+ * alone (the team's model k, state and inputs). Returns 0 or the exit status. */
+static int open_team(serve_session *x, const team_scenario *ts, const serve_options *o)
+{
+    if (o->csv_path != NULL || o->http_spec != NULL)
+        return fail(EXIT_BAD_INPUT,
+                    "serve: %s: a team of %d robots: --%s takes one robot (`omnisim run` writes a "
+                    "team's CSVs)",
+                    o->scenario_path, ts->robots, o->csv_path != NULL ? "csv" : "http");
+    serve_team *team = calloc(1, sizeof *team);
+    if (team == NULL)
+        return fail(EXIT_BAD_INPUT, "serve: out of memory");
+    x->team = team;
+    omni_team_error e;
+    if (omni_team_init(&team->m, &ts->team, &e) != OMNI_OK) /* team_scenario_load checked it */
+        return fail(EXIT_BAD_INPUT, "serve: %s: robot %d: [%s] %s: %s", o->scenario_path, e.robot,
+                    e.error.section != NULL ? e.error.section : "?", e.error.key != NULL ? e.error.key : "?",
+                    e.error.message != NULL ? e.error.message : "bad parameter");
+    omni_team_reset(&team->m, &team->s);
+    omni_team_inputs_init(&team->m, &team->in);
+    x->robots = ts->robots;
+    int warned = 0;
+    for (int k = 0; k < ts->robots; k++) {
+        serve_plant *p = &x->plant[k];
+        p->sc = &ts->sc;
+        p->m = team->m.model[k];
+        p->dt = scenario_step_seconds(&p->m.p);
+        p->s = team->s.robot[k];
+        p->in = team->in.robot[k];
+        omni_inputs_init(&p->m, &p->ext);
+        p->team_robot = k;
+        p->schedule = &ts->schedule[k];
+        snprintf(p->label, sizeof p->label, "robot%d ", k + 1);
+        if (p->m.p.controller_type == OMNI_CONTROLLER_NONE && !warned) {
+            warn_no_controller(o);
+            warned = 1;
+        }
+    }
+    return 0;
+}
+
+/* The scenario, the model and its initial state (a team's: open_team).
+ * Returns 0 or the exit status. */
+static int open_plant(serve_session *x, team_scenario *ts, const serve_options *o)
 {
     char err[1024];
-    if (scenario_load(sc, o->scenario_path, o->sets, o->set_count, err, sizeof err) != 0) {
+    if (team_scenario_load(ts, o->scenario_path, o->sets, o->set_count, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return EXIT_BAD_INPUT;
     }
+    if (ts->robots > 0)
+        return open_team(x, ts, o);
+    serve_plant *p = &x->plant[0];
+    const scenario *sc = &ts->sc;
     omni_error e;
     if (omni_model_init(&p->m, &sc->params, &e) != OMNI_OK) {
         fprintf(stderr, "%s: [%s] %s: %s\n", o->scenario_path, e.section != NULL ? e.section : "?",
@@ -250,12 +308,49 @@ static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
     omni_reset(&p->m, &p->s);
     omni_inputs_init(&p->m, &p->in);
     omni_inputs_init(&p->m, &p->ext);
-    if (sc->params.controller_type == OMNI_CONTROLLER_NONE && o->profile == PROFILE_OMNISIM)
-        fprintf(stderr, "omnisim serve: warning: controller.type = none: CAN set-points have "
-                        "no effect (terminal voltages stay 0)\n");
-    else if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
-        fprintf(stderr, "omnisim serve: warning: controller.type = none: the drives' velocity "
-                        "modes (PV, CSV) have no effect\n");
+    if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
+        warn_no_controller(o);
+    return 0;
+}
+
+/* Splits a comma-separated list into x->bus_text. Returns the count, or -1
+ * with a message when it has more than OMNI_TEAM_MAX_ROBOTS names or an
+ * empty or too long one. */
+static int split_names(serve_session *x, const char *option, const char *list)
+{
+    int n = 0;
+    for (const char *p = list;; n++) {
+        const char *end = strchr(p, ',');
+        size_t len = end != NULL ? (size_t)(end - p) : strlen(p);
+        if (n == OMNI_TEAM_MAX_ROBOTS || len == 0 || len >= sizeof x->bus_text[0])
+            return fail(-1, "serve: %s %s: 1 to %d names of 1 to %d characters, comma-separated",
+                        option, list, OMNI_TEAM_MAX_ROBOTS, (int)sizeof x->bus_text[0] - 1);
+        memcpy(x->bus_text[n], p, len);
+        x->bus_text[n][len] = '\0';
+        if (end == NULL)
+            return n + 1;
+        p = end + 1;
+    }
+}
+
+/* A team's buses: robot k's name in x->bus_name[k], from --can's list
+ * (interfaces), --bus's (TCP) or can0, can1, ... ([can] bus names one
+ * robot's bus: a team does not use it). Returns 0 or the exit status. */
+static int team_buses(serve_session *x, const serve_options *o)
+{
+    const char *option = o->iface != NULL ? "--can" : "--bus", *list = o->iface != NULL ? o->iface : o->bus;
+    int n = x->robots;
+    if (list == NULL)
+        for (int k = 0; k < n; k++)
+            snprintf(x->bus_text[k], sizeof x->bus_text[k], "can%d", k);
+    else if ((n = split_names(x, option, list)) < 0)
+        return EXIT_BAD_INPUT;
+    if (n != x->robots)
+        return fail(EXIT_BAD_INPUT, "serve: %s %s: %d %s for a team of %d robots: one per robot, robot K's the K-th",
+                    option, list, n, o->iface != NULL ? (n == 1 ? "interface" : "interfaces") : (n == 1 ? "bus" : "buses"),
+                    x->robots);
+    for (int k = 0; k < n; k++)
+        x->bus_name[k] = x->bus_text[k];
     return 0;
 }
 
@@ -267,23 +362,36 @@ static int open_bus(serve_session *x, const serve_options *o)
     unsigned node = o->node_id >= 0 ? (unsigned)o->node_id : (unsigned)sc->can_node;
     double period = o->period > 0.0 ? o->period : sc->can_period;
     double timeout = o->timeout >= 0.0 ? o->timeout : sc->can_timeout;
-    int rc = o->profile == PROFILE_CIA402
-                 ? serve_profile_cia402(&x->profile[0], &x->plant[0], node, period, timeout, err, sizeof err)
-                 : serve_profile_omnisim(&x->profile[0], &x->plant[0], node, period, timeout, err, sizeof err);
-    if (rc != 0)
-        return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
-    const char *bus = o->bus != NULL ? o->bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
+    for (int k = 0; k < x->robots; k++) {
+        int rc = o->profile == PROFILE_CIA402
+                     ? serve_profile_cia402(&x->profile[k], &x->plant[k], node, period, timeout, err, sizeof err)
+                     : serve_profile_omnisim(&x->profile[k], &x->plant[k], node, period, timeout, err, sizeof err);
+        if (rc != 0)
+            return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
+    }
+    if (x->team != NULL) {
+        int status = team_buses(x, o);
+        if (status != 0)
+            return status;
+    } else if (o->iface != NULL && strchr(o->iface, ',') != NULL) {
+        return fail(EXIT_BAD_INPUT, "serve: --can %s: a list of interfaces is for a team scenario; %s "
+                    "has one robot", o->iface, o->scenario_path);
+    } else {
+        x->bus_name[0] = o->iface != NULL ? o->iface
+                         : o->bus != NULL ? o->bus
+                         : sc->can_bus[0] != '\0' ? sc->can_bus
+                                                   : "can0";
+    }
     tcp_limits lim = {(int)o->max_clients, (size_t)o->queue_bytes,
                       (int64_t)(o->open_timeout * 1e9), (int64_t)(o->message_timeout * 1e9)};
-    rc = o->tcp_spec != NULL
-                 ? serve_transport_tcp(&x->transport, o->tcp_spec, &bus, 1, &lim, err, sizeof err)
-                 : serve_transport_socketcan(&x->transport, &o->iface, 1, err, sizeof err);
+    int rc = o->tcp_spec != NULL
+                 ? serve_transport_tcp(&x->transport, o->tcp_spec, x->bus_name, x->robots, &lim, err, sizeof err)
+                 : serve_transport_socketcan(&x->transport, x->bus_name, x->robots, err, sizeof err);
     if (rc != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
     x->fds = calloc(x->transport.ops->max_fds(x->transport.impl), sizeof *x->fds);
     if (x->fds == NULL)
         return fputs("omnisim serve: out of memory\n", stderr), EXIT_BAD_INPUT;
-    x->bus_name[0] = o->iface != NULL ? o->iface : bus;
     if (o->log_path != NULL && candump_log_open(&x->log, o->log_path, x->bus_name[0], err, sizeof err) != 0)
         return fprintf(stderr, "omnisim serve: --log %s\n", err), EXIT_BAD_INPUT;
     return 0;
@@ -300,11 +408,29 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
                                                : "stopped";
     fprintf(stderr, "omnisim serve: stopped (%s) at t=%.6f s (simulated) after %.3f s (wall)\n",
             why, (double)p->s.step * p->dt, (double)wall_ns / 1e9);
-    fprintf(stderr,
-            "omnisim serve: final x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
-            omni_to_double(p->s.pose[0]), omni_to_double(p->s.pose[1]), omni_to_double(p->s.pose[2]),
-            omni_to_double(p->s.vel[0]), omni_to_double(p->s.vel[1]), omni_to_double(p->s.vel[2]));
-    x->profile[0].ops->print_stats(x->profile[0].impl, stderr);
+    for (int k = 0; k < x->robots; k++) {
+        p = &x->plant[k];
+        fprintf(stderr,
+                "omnisim serve: %sfinal x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
+                p->label, omni_to_double(p->s.pose[0]), omni_to_double(p->s.pose[1]),
+                omni_to_double(p->s.pose[2]), omni_to_double(p->s.vel[0]), omni_to_double(p->s.vel[1]),
+                omni_to_double(p->s.vel[2]));
+        x->profile[k].ops->print_stats(x->profile[k].impl, stderr);
+        if (x->team != NULL) {
+            const uint64_t *kicks = x->team->kicks[k];
+            fprintf(stderr, "omnisim serve: %skicker kicked=%llu no_ball=%llu charging=%llu\n", p->label,
+                    (unsigned long long)kicks[OMNI_KICK_BALL], (unsigned long long)kicks[OMNI_KICK_NO_BALL],
+                    (unsigned long long)kicks[OMNI_KICK_CHARGING]);
+        }
+    }
+    if (x->team != NULL && x->team->m.p.ball) {
+        static const char *const phases[4] = {"resting", "sliding", "rolling", "held"};
+        const omni_ball_state *b = &x->team->s.ball;
+        fprintf(stderr, "omnisim serve: ball x=%.9g y=%.9g vx=%.9g vy=%.9g phase=%s holder=%d\n",
+                omni_to_double(b->pos[0]), omni_to_double(b->pos[1]), omni_to_double(b->vel[0]),
+                omni_to_double(b->vel[1]), b->phase >= 0 && b->phase < 4 ? phases[b->phase] : "?",
+                b->holder + 1);
+    }
     x->transport.ops->print_stats(x->transport.impl, stderr);
     if (x->clock == SERVE_CLOCK_REALTIME)
         fprintf(stderr,
@@ -319,7 +445,10 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
     if (x->log.opened)
         fprintf(stderr, "omnisim serve: log lines=%llu%s\n", (unsigned long long)x->log.lines,
                 x->log.failed ? " (stopped by a failed write)" : "");
-    if (x->failed)
+    if (x->failed && x->team != NULL)
+        fprintf(stderr, "omnisim serve: the simulation failed: robot %d: %s\n", x->team->culprit + 1,
+                x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
+    else if (x->failed)
         fprintf(stderr, "omnisim serve: the simulation failed: %s\n",
                 x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
 }
@@ -425,7 +554,11 @@ static int serve_until_stopped(serve_session *x, const serve_options *o)
     char where[256], who[128];
     x->transport.ops->describe(x->transport.impl, where, sizeof where);
     x->profile[0].ops->describe(x->profile[0].impl, who, sizeof who);
-    fprintf(stderr, "omnisim serve: %s %s clock %s\n", where, who, serve_clock_names[x->clock]);
+    if (x->team != NULL)
+        fprintf(stderr, "omnisim serve: %s team of %d robots, each %s, clock %s\n", where, x->robots, who,
+                serve_clock_names[x->clock]);
+    else
+        fprintf(stderr, "omnisim serve: %s %s clock %s\n", where, who, serve_clock_names[x->clock]);
     fflush(stderr);
 
     int64_t start = monotonic_ns();
@@ -455,10 +588,10 @@ int cmd_serve(int argc, char **argv)
         return fflush(stdout) == 0 ? EXIT_DONE : EXIT_BAD_INPUT;
     }
     serve_session *x = calloc(1, sizeof *x);
-    scenario *sc = calloc(1, sizeof *sc);
-    if (x == NULL || sc == NULL) {
+    team_scenario *ts = calloc(1, sizeof *ts);
+    if (x == NULL || ts == NULL) {
         free(x);
-        free(sc);
+        free(ts);
         fputs("omnisim serve: out of memory\n", stderr);
         return EXIT_BAD_INPUT;
     }
@@ -466,7 +599,7 @@ int cmd_serve(int argc, char **argv)
     x->clock = o.clock;
     x->speed = o.speed;
     x->stop_signal = &stop_signal;
-    status = open_plant(&x->plant[0], sc, &o);
+    status = open_plant(x, ts, &o);
     if (status == 0 && o.duration > 0.0 && !(o.duration / x->plant[0].dt <= SCENARIO_MAX_STEPS))
         status = fail(EXIT_BAD_INPUT, "serve: --duration %g s over sim.dt = %g s is more than %g steps",
                       o.duration, x->plant[0].dt, SCENARIO_MAX_STEPS);
@@ -483,9 +616,12 @@ int cmd_serve(int argc, char **argv)
     candump_log_close(&x->log);
     serve_record_discard(&x->record);
     serve_transport_close(&x->transport);
-    serve_profile_close(&x->profile[0]);
+    for (int k = 0; k < x->robots; k++)
+        serve_profile_close(&x->profile[k]);
     free(x->fds);
+    free(x->team);
     free(x);
-    free(sc);
+    team_scenario_free(ts);
+    free(ts);
     return status;
 }

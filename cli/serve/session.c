@@ -105,7 +105,7 @@ static int team_step(serve_session *x)
         tm->in.kick[k] = p->kick;
         p->kick = OMNI_R(0);
     }
-    int rc = omni_team_step(tm->tm, &tm->s, &tm->in, &tm->out, &tm->culprit);
+    int rc = omni_team_step(&tm->m, &tm->s, &tm->in, &tm->out, &tm->culprit);
     for (int k = 0; k < x->robots; k++) {
         serve_plant *p = &x->plant[k];
         p->s = tm->s.robot[k];
@@ -117,6 +117,18 @@ static int team_step(serve_session *x)
     return rc;
 }
 
+/* Robot k's [external] forces at t (its own lines, or the file's). */
+static void team_external(serve_plant *p, double t)
+{
+    const scenario_schedule *sch = p->schedule;
+    if (sch == NULL || sch->external_count == 0)
+        return;
+    schedule_inputs_at(sch, t, &p->ext);
+    p->in.force[0] = p->ext.force[0];
+    p->in.force[1] = p->ext.force[1];
+    p->in.torque = p->ext.torque;
+}
+
 static void run_team_steps(serve_session *x, uint64_t n)
 {
     for (uint64_t i = 0; i < n && x->failed == 0 && !x->done; i++) {
@@ -124,8 +136,11 @@ static void run_team_steps(serve_session *x, uint64_t n)
             x->done = 1;
             break;
         }
-        for (int k = 0; k < x->robots; k++)
+        const double t = (double)x->plant[0].s.step * x->plant[0].dt;
+        for (int k = 0; k < x->robots; k++) {
+            team_external(&x->plant[k], t);
             x->profile[k].ops->before_step(x->profile[k].impl, &x->plant[k], bus_now_us(x));
+        }
         int rc = team_step(x);
         if (rc != OMNI_OK) {
             x->failed = rc;

@@ -56,7 +56,7 @@ typedef struct {
 
 /* The team behind the buses. */
 typedef struct {
-    const omni_team_model *tm;
+    omni_team_model m;
     omni_team_state s;   /* the ball and the kickers; the robots' states between steps are the plants' */
     omni_team_inputs in; /* the last step's */
     omni_team_outputs out;
@@ -71,6 +71,7 @@ struct serve_session {
     serve_profile profile[OMNI_TEAM_MAX_ROBOTS];
     serve_robot robot[OMNI_TEAM_MAX_ROBOTS];
     const char *bus_name[OMNI_TEAM_MAX_ROBOTS];  /* robot k's bus or interface, as --log names it */
+    char bus_text[OMNI_TEAM_MAX_ROBOTS][64];     /* a team's names, split from a list or made */
     serve_transport transport;
     candump_log log;
     serve_record record; /* --csv */
