@@ -9,10 +9,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 
 #include "serve/transport.h"
 #include "suites.h"
 #include "serve_client.h"
+#include "test_util.h"
 #include "util/clock.h"
 
 #define MAX_CLIENTS 8
@@ -224,6 +226,76 @@ START_TEST(test_bus_list_checked)
 }
 END_TEST
 
+static int exit_status(const char *cmd)
+{
+    int rc = system(cmd);
+    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+/* A team's buses on the command line: one per robot, and what takes one
+ * robot refused, each with its reason (exit 2); --bus names a team's TCP buses. */
+START_TEST(test_team_command_line)
+{
+    static const struct {
+        const char *args, *says;
+    } bad[] = {
+        {"--can vcan0", "--can vcan0: 1 interface for a team of 2 robots"},
+        {"--can vcan0,vcan1,vcan2", "3 interfaces for a team of 2 robots"},
+        {"--can vcan0,,vcan1", "1 to 8 names"},
+        {"--tcp 127.0.0.1:0 --bus can0", "--bus can0: 1 bus for a team of 2 robots"},
+        {"--tcp 127.0.0.1:0 --bus a,a", "bus name a given twice"},
+        {"--tcp 127.0.0.1:0 --csv x.csv", "--csv takes one robot"},
+        {"--tcp 127.0.0.1:0 --http 127.0.0.1:0", "--http takes one robot"},
+    };
+    char cmd[4096];
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' %s --duration 0.1 2>&1 | grep -qF -- '%s'",
+                 cli_path(), source_root(), bad[i].args, bad[i].says);
+        ck_assert_msg(exit_status(cmd) == 0, "serve %s does not say \"%s\"", bad[i].args, bad[i].says);
+        snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' %s --duration 0.1 2>/dev/null",
+                 cli_path(), source_root(), bad[i].args);
+        ck_assert_msg(exit_status(cmd) == 2, "exit status of serve %s", bad[i].args);
+    }
+    /* one robot: a list of interfaces is a team's */
+    snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/paper_fig5.ini' --can vcan0,vcan1 2>&1 | "
+             "grep -qF 'a list of interfaces is for a team scenario'", cli_path(), source_root());
+    ck_assert_int_eq(exit_status(cmd), 0);
+    /* named buses, a lockstep run of no Syncs that ends at once on SIGTERM */
+    snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' --tcp 127.0.0.1:0 --bus left,right "
+             "--clock lockstep 2>&1 & pid=$!; sleep 0.5; kill -TERM $pid; wait $pid",
+             cli_path(), source_root());
+    FILE *f = popen(cmd, "r");
+    ck_assert(f != NULL);
+    char out[8192];
+    size_t n = fread(out, 1, sizeof out - 1, f);
+    out[n] = '\0';
+    ck_assert_int_eq(pclose(f), 0);
+    ck_assert_msg(strstr(out, " buses left,right team of 2 robots, each profile omnisim node 1, clock lockstep") != NULL,
+                  "%s", out);
+    ck_assert_msg(strstr(out, "omnisim serve: robot2 final x=3 y=0 ") != NULL, "%s", out);
+    ck_assert_msg(strstr(out, "omnisim serve: ball x=0 y=0 vx=0 vy=0 phase=resting holder=0") != NULL, "%s", out);
+}
+END_TEST
+
+/* python-can (the venv's, tests/python/requirements.txt) drives a team of
+ * two on can0 and can1 through `omnisim serve` (tests/python/pycan_team.py). */
+START_TEST(test_python_can_team)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
+             "timeout 120 \"$py\" '%s/tests/python/pycan_team.py' '%s' '%s'",
+             source_root(), source_root(), source_root(), cli_path(), source_root());
+    int rc = system(cmd);
+    int code = rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+    if (code == 77) {
+        skip_test("python-can team over socketcand (the reason is in its output above)");
+        return;
+    }
+    ck_assert_msg(code == 0, "python-can team over socketcand failed (exit %d)", code);
+}
+END_TEST
+
 Suite *suite_serve_bus(void)
 {
     Suite *s = suite_create("serve_bus");
@@ -232,6 +304,11 @@ Suite *suite_serve_bus(void)
     tcase_add_test(tc, test_bus_isolation);
     tcase_add_test(tc, test_bad_bus_names);
     tcase_add_test(tc, test_bus_list_checked);
+    tcase_add_test(tc, test_team_command_line);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("python_can");
+    tcase_set_timeout(tc, 240);
+    tcase_add_test(tc, test_python_can_team);
     suite_add_tcase(s, tc);
     return s;
 }
