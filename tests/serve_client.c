@@ -37,12 +37,17 @@ void sleep_ms(int ms)
  * its "listening" line. */
 void server_start(server *s, const char *const *extra)
 {
+    server_start_scenario(s, "paper_fig5.ini", extra);
+}
+
+void server_start_scenario(server *s, const char *name, const char *const *extra)
+{
     memset(s, 0, sizeof *s);
     snprintf(s->err_path, sizeof s->err_path, "/tmp/omnisim-serve-XXXXXX");
     int fd = mkstemp(s->err_path);
     ck_assert_int_ge(fd, 0);
     char ini[4096];
-    snprintf(ini, sizeof ini, "%s/scenarios/paper_fig5.ini", source_root());
+    snprintf(ini, sizeof ini, "%s/scenarios/%s", source_root(), name);
     const char *argv[40] = {cli_path(), "serve", ini, "--tcp", "127.0.0.1:0"};
     int argc = 5;
     for (int i = 0; extra != NULL && extra[i] != NULL && argc < 39; i++)

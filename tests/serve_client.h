@@ -24,6 +24,8 @@ typedef struct {
 /* Starts `omnisim serve paper_fig5.ini --tcp 127.0.0.1:0 EXTRA...` (extra: NULL-terminated,
  * or NULL) and waits for its "listening" line; the port it took in s->port. */
 void server_start(server *s, const char *const *extra);
+/* The same with scenarios/NAME. */
+void server_start_scenario(server *s, const char *name, const char *const *extra);
 
 /* Waits for the server to exit (after sig, if not 0), reads its summary. */
 void server_stop(server *s, int sig);

@@ -6,6 +6,7 @@
  * clients on the test's thread. */
 #include <check.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -277,6 +278,46 @@ START_TEST(test_team_command_line)
 }
 END_TEST
 
+/* CiA 402 in a team: the first drive's 0x2101 on can1 fires robot 2's kicker
+ * once at the next step (no ball within its reach) and reads 0 after; its
+ * 0x2100 turns the dribbler on; robot 1 on can0 hears none of it. */
+START_TEST(test_cia402_team_kick)
+{
+    server s;
+    const char *extra[] = {"--clock", "lockstep", "--profile", "cia402", NULL};
+    server_start_scenario(&s, "team_pass.ini", extra);
+    open_bus(&a0, s.port, "can0");
+    open_bus(&a1, s.port, "can1");
+    sleep_ms(80);
+    client_send(&a1, "< send 601 8 2F 00 21 00 01 00 00 00 >"); /* 0x2100 = 1 */
+    ck_assert(client_expect(&a1, "< frame 581 0.000000 6000210000000000 >", 5.0));
+    client_send(&a1, "< send 601 8 2B 01 21 00 90 01 00 00 >"); /* 0x2101 = 400 mN s */
+    ck_assert(client_expect(&a1, "< frame 581 0.000000 6001210000000000 >", 5.0));
+    client_send(&a1, "< send 601 8 40 01 21 00 00 00 00 00 >");
+    ck_assert(client_expect(&a1, "< frame 581 0.000000 4B01210090010000 >", 5.0));
+    client_send(&a1, "< send 80 0 >"); /* one can.period: the kick is taken */
+    client_send(&a1, "< send 601 8 40 01 21 00 00 00 00 00 >");
+    ck_assert(client_expect(&a1, "< frame 581 0.010000 4B01210000000000 >", 5.0));
+    client_send(&a1, "< send 601 8 40 00 21 00 00 00 00 00 >");
+    ck_assert(client_expect(&a1, "< frame 581 0.010000 4F00210001000000 >", 5.0));
+    /* robot 1's dribbler is off, and its bus got none of can1's SDO answers */
+    client_send(&a0, "< send 601 8 40 00 21 00 00 00 00 00 >");
+    ck_assert_msg(expect_without(&a0, "< frame 581 0.010000 4F00210000000000 >", "6000210000000000", 5.0),
+                  "can0 heard can1's SDO, or robot 1's dribbler is on");
+    ck_assert_msg(strstr(a0.buf, "4B0121") == NULL, "%s", a0.buf);
+    client_close(&a0);
+    client_close(&a1);
+    server_stop(&s, SIGTERM);
+    ck_assert_int_eq(s.status, 0);
+    ck_assert_msg(strstr(s.summary, "omnisim serve: robot2 kicker kicked=0 no_ball=1 charging=0") != NULL,
+                  "%s", s.summary);
+    ck_assert_msg(strstr(s.summary, "omnisim serve: robot1 kicker kicked=0 no_ball=0 charging=0") != NULL,
+                  "%s", s.summary);
+    ck_assert_int_eq((int)summary_value(&s, "robot2 can", "sdo_requests"), 5);
+    ck_assert_int_eq((int)summary_value(&s, "robot1 can", "sdo_requests"), 1);
+}
+END_TEST
+
 /* python-can (the venv's, tests/python/requirements.txt) drives a team of
  * two on can0 and can1 through `omnisim serve` (tests/python/pycan_team.py). */
 START_TEST(test_python_can_team)
@@ -305,6 +346,7 @@ Suite *suite_serve_bus(void)
     tcase_add_test(tc, test_bad_bus_names);
     tcase_add_test(tc, test_bus_list_checked);
     tcase_add_test(tc, test_team_command_line);
+    tcase_add_test(tc, test_cia402_team_kick);
     suite_add_tcase(s, tc);
     tc = tcase_create("python_can");
     tcase_set_timeout(tc, 240);
