@@ -10,7 +10,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 
 #include "serve/transport.h"
 #include "suites.h"
@@ -227,12 +226,6 @@ START_TEST(test_bus_list_checked)
 }
 END_TEST
 
-static int exit_status(const char *cmd)
-{
-    int rc = system(cmd);
-    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-}
-
 /* A team's buses on the command line: one per robot, and what takes one
  * robot refused, each with its reason (exit 2); --bus names a team's TCP buses. */
 START_TEST(test_team_command_line)
@@ -252,15 +245,15 @@ START_TEST(test_team_command_line)
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' %s --duration 0.1 2>&1 | grep -qF -- '%s'",
                  cli_path(), source_root(), bad[i].args, bad[i].says);
-        ck_assert_msg(exit_status(cmd) == 0, "serve %s does not say \"%s\"", bad[i].args, bad[i].says);
+        ck_assert_msg(run_shell(cmd) == 0, "serve %s does not say \"%s\"", bad[i].args, bad[i].says);
         snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' %s --duration 0.1 2>/dev/null",
                  cli_path(), source_root(), bad[i].args);
-        ck_assert_msg(exit_status(cmd) == 2, "exit status of serve %s", bad[i].args);
+        ck_assert_msg(run_shell(cmd) == 2, "exit status of serve %s", bad[i].args);
     }
     /* one robot: a list of interfaces is a team's */
     snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/paper_fig5.ini' --can vcan0,vcan1 2>&1 | "
              "grep -qF 'a list of interfaces is for a team scenario'", cli_path(), source_root());
-    ck_assert_int_eq(exit_status(cmd), 0);
+    ck_assert_int_eq(run_shell(cmd), 0);
     /* named buses, a lockstep run of no Syncs that ends at once on SIGTERM */
     snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' --tcp 127.0.0.1:0 --bus left,right "
              "--clock lockstep 2>&1 & pid=$!; sleep 0.5; kill -TERM $pid; wait $pid",
@@ -327,8 +320,7 @@ START_TEST(test_python_can_team)
              "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
              "timeout 120 \"$py\" '%s/tests/python/pycan_team.py' '%s' '%s'",
              source_root(), source_root(), source_root(), cli_path(), source_root());
-    int rc = system(cmd);
-    int code = rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+    int code = run_shell(cmd);
     if (code == 77) {
         skip_test("python-can team over socketcand (the reason is in its output above)");
         return;

@@ -1,8 +1,8 @@
 #!/bin/sh
 # SPDX-License-Identifier: MIT
-# `omnisim serve --can vcan0` against can-utils and python-can, and the CiA 402
-# profile against python canopen (from the venv of tests/python/venv.sh, made
-# on the host first). Runs where vcan0 exists: inside the VM of
+# `omnisim serve --can vcan0` against can-utils and python-can, a team on
+# vcan0 and vcan1, and the CiA 402 profile against python canopen (from the
+# venv of tests/python/venv.sh, made on the host first). Runs where vcan0 exists: inside the VM of
 # tests/vcan/vm-run, from the source tree:
 #
 #   tests/python/venv.sh . && tests/vcan/vm-run -- sh tests/python/serve_vcan.sh build/omnisim
@@ -17,13 +17,14 @@ fail() { echo "FAIL: $*"; fails=$((fails + 1)); }
 [ -d /sys/class/net/vcan0 ] || { echo "SKIP: no vcan0 here"; exit 77; }
 
 # candump in the background, started only once its socket is bound.
-receivers() { cat /proc/net/can/rcvlist_* 2>/dev/null | grep -v 'no entry' | grep -c vcan0; }
-dump() { # dump FILE COUNT FILTER
-    before=$(receivers)
-    timeout 20 candump -n "$2" -L "vcan0,$3" >"$1" 2>&1 &
+receivers() { cat /proc/net/can/rcvlist_* 2>/dev/null | grep -v 'no entry' | grep -c "${1:-vcan0}"; }
+dump() { # dump FILE COUNT FILTER [IFACE]
+    iface=${4:-vcan0}
+    before=$(receivers "$iface")
+    timeout 20 candump -n "$2" -L "$iface,$3" >"$1" 2>&1 &
     dump_pid=$!
     i=0
-    while [ $i -lt 100 ] && [ "$(receivers)" -le "$before" ]; do
+    while [ $i -lt 100 ] && [ "$(receivers "$iface")" -le "$before" ]; do
         sleep 0.05
         i=$((i + 1))
     done
@@ -165,6 +166,42 @@ else
     echo "SKIP: python canopen on vcan0: no venv with canopen in build/venv-can (tests/python/venv.sh makes it on the host)"
     skips=$((skips + 1))
 fi
+
+# 6. A team of two on vcan0 and vcan1 (lockstep): robot 2's commands on vcan1,
+#    the Sync on vcan0 steps both, each interface gets its robot's telemetry,
+#    a KickCmd on vcan1 fires robot 2's kicker (no ball in reach).
+team=scenarios/team_pass.ini
+ip link add dev vcan1 type vcan 2>/dev/null
+ip link set up vcan1
+"$cli" serve "$team" --can vcan0,vcan1 --clock lockstep --timeout 0 2>"$tmp/team.err" &
+srv=$!
+if started "$tmp/team.err"; then
+    dump "$tmp/team1" 10 000:000 vcan1
+    dump1=$dump_pid
+    dump "$tmp/team0" 8 000:000
+    cansend vcan1 131#01
+    cansend vcan1 121#00000000F401
+    cansend vcan1 1C1#9001
+    cansend vcan0 080#
+    if wait "$dump_pid" && wait "$dump1" && grep -Eq ' 1A1#0A0000000[0-9A-F]{3}$' "$tmp/team0" &&
+        grep -Eq 'vcan1 1A1#0A00000021[0-9A-F]{2}$' "$tmp/team1" && ! grep -q ' 1C1#' "$tmp/team0"; then
+        pass "team: the Sync on vcan0 brought both robots' telemetry (robot 2's kicker recharging), vcan0 without vcan1's frames"
+    else
+        fail "team telemetry: vcan0 $(cat "$tmp/team0") vcan1 $(cat "$tmp/team1")"
+    fi
+    kill -TERM "$srv"
+    if wait "$srv" && grep -q "omnisim serve: robot2 kicker kicked=0 no_ball=1 charging=0" "$tmp/team.err" &&
+        grep -q "socketcan iface=vcan1 frames_in=3 " "$tmp/team.err" &&
+        grep -q "on SocketCAN vcan0,vcan1 team of 2 robots" "$tmp/team.err"; then
+        pass "team on vcan0,vcan1 stopped cleanly, robot 2's kick counted"
+    else
+        fail "team server: $(cat "$tmp/team.err")"
+    fi
+else
+    fail "serve --can vcan0,vcan1 did not start: $(cat "$tmp/team.err")"
+    kill "$srv" 2>/dev/null
+fi
+ip link delete vcan1 2>/dev/null
 
 rm -rf "$tmp"
 if [ "$fails" -ne 0 ]; then
