@@ -25,7 +25,7 @@ typedef struct {
     unsigned char dribble; /* 1: the dribbler is on */
     omni_real kick;        /* N s, a kick for the next step (taken then); 0 none */
     unsigned team_flags;   /* OMNI_CAN_STATUS_HOLDING, _RECHARGING after the last step */
-    char label[16];        /* "robotK " in a team's summary lines, "" alone */
+    char label[24];        /* "robotK " in a team's summary lines, "" alone */
 } serve_plant;
 
 /* The simulated time of the state in microseconds, the stamp of its frames. */

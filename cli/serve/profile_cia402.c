@@ -21,7 +21,7 @@ typedef struct {
     /* frames from the bus: all, for no drive, malformed for some drive */
     uint64_t frames_in, foreign, rx_errors;
     uint64_t frames_out;
-    char label[16];          /* the plant's */
+    char label[24];          /* the plant's */
 } cia402_profile;
 
 /* Calls one drive's hook with an empty tx, then puts what it sent on the bus. */

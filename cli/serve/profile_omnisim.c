@@ -15,7 +15,7 @@ typedef struct {
     uint64_t dribbler_cmds, kick_cmds; /* a team's robot's */
     uint64_t team_only;                /* those sent to a robot served alone: no effect */
     int team;                          /* the plant is a team's robot */
-    char label[16];                    /* the plant's */
+    char label[24];                    /* the plant's */
 } omnisim_profile;
 
 static void send_telemetry(omnisim_profile *op, serve_plant *p, int msg, serve_emit_fn emit,

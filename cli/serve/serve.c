@@ -39,9 +39,9 @@
 #define MAX_SETS 256
 
 static const char serve_usage[] =
-    "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE)\n"
+    "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE[,IFACE...])\n"
     "           [--profile omnisim|cia402] [--clock realtime|fast|lockstep] [--speed X]\n"
-    "           [--node N] [--period S] [--timeout S] [--bus NAME] [--duration S]\n"
+    "           [--node N] [--period S] [--timeout S] [--bus NAME[,NAME...]] [--duration S]\n"
     "           [--log FILE] [--csv FILE] [--set SECTION.KEY=VALUE]... [--max-clients N]\n"
     "           [--queue BYTES] [--open-timeout S] [--message-timeout S]\n"
     "           [--http [HOST:]PORT] [--max-viewers N]\n"
