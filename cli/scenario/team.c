@@ -79,8 +79,8 @@ static entry section_place(const loader *ld, const char *section)
 int refuse_team(loader *ld)
 {
     entry place = section_place(ld, "team");
-    return failf(ld, &place, "[team]: a team scenario (docs/team.md); omnisim run and check take one, this command "
-                 "takes a single robot");
+    return failf(ld, &place, "[team]: a team scenario (docs/team.md); omnisim run, check and serve take one, this "
+                 "command takes a single robot");
 }
 
 int team_check_section(loader *ld, const entry *e)
