@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "serve/transport.h"
 #include "suites.h"
@@ -227,7 +228,9 @@ START_TEST(test_bus_list_checked)
 END_TEST
 
 /* A team's buses on the command line: one per robot, and what takes one
- * robot refused, each with its reason (exit 2); --bus names a team's TCP buses. */
+ * robot refused, each with its reason (exit 2); --bus names a team's TCP
+ * buses; --csv DIR writes the files `omnisim run -o DIR` writes, with the
+ * same headers. */
 START_TEST(test_team_command_line)
 {
     static const struct {
@@ -238,7 +241,6 @@ START_TEST(test_team_command_line)
         {"--can vcan0,,vcan1", "1 to 8 names"},
         {"--tcp 127.0.0.1:0 --bus can0", "--bus can0: 1 bus for a team of 2 robots"},
         {"--tcp 127.0.0.1:0 --bus a,a", "bus name a given twice"},
-        {"--tcp 127.0.0.1:0 --csv x.csv", "--csv takes one robot"},
         {"--tcp 127.0.0.1:0 --http 127.0.0.1:0", "--http takes one robot"},
     };
     char cmd[4096];
@@ -255,9 +257,11 @@ START_TEST(test_team_command_line)
              "grep -qF 'a list of interfaces is for a team scenario'", cli_path(), source_root());
     ck_assert_int_eq(run_shell(cmd), 0);
     /* named buses, a lockstep run of no Syncs that ends at once on SIGTERM */
+    char dir[] = "/tmp/omnisim-team-csv-XXXXXX";
+    ck_assert_ptr_nonnull(mkdtemp(dir));
     snprintf(cmd, sizeof cmd, "'%s' serve '%s/scenarios/team_pass.ini' --tcp 127.0.0.1:0 --bus left,right "
-             "--clock lockstep 2>&1 & pid=$!; sleep 0.5; kill -TERM $pid; wait $pid",
-             cli_path(), source_root());
+             "--clock lockstep --csv '%s/serve' 2>&1 & pid=$!; sleep 0.5; kill -TERM $pid; wait $pid",
+             cli_path(), source_root(), dir);
     FILE *f = popen(cmd, "r");
     ck_assert(f != NULL);
     char out[8192];
@@ -268,6 +272,14 @@ START_TEST(test_team_command_line)
                   "%s", out);
     ck_assert_msg(strstr(out, "omnisim serve: robot2 final x=3 y=0 ") != NULL, "%s", out);
     ck_assert_msg(strstr(out, "omnisim serve: ball x=0 y=0 vx=0 vy=0 phase=resting holder=0") != NULL, "%s", out);
+    ck_assert_msg(strstr(out, "/serve/team_pass-ball.csv (1 rows)") != NULL, "%s", out);
+    snprintf(cmd, sizeof cmd, "cd '%s' && '%s' run '%s/scenarios/team_pass.ini' -o run --no-plots >/dev/null && "
+             "for f in robot1 robot2 ball; do [ \"$(head -1 run/team_pass-$f.csv)\" = \"$(head -1 serve/team_pass-$f.csv)\" ] "
+             "|| exit 1; done; [ $(wc -l <serve/team_pass-robot2.csv) -eq 2 ] && "
+             "head -2 run/team_pass-robot2.csv | cmp -s - serve/team_pass-robot2.csv && rm -r run serve",
+             dir, cli_path(), source_root());
+    ck_assert_msg(run_shell(cmd) == 0, "serve --csv DIR is not what omnisim run writes at t = 0 (%s)", dir);
+    rmdir(dir);
 }
 END_TEST
 

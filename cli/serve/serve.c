@@ -50,7 +50,8 @@ static const char serve_usage[] =
     "Serves the simulated robot as a CAN node (docs/serve.md), or each wheel as a\n"
     "CiA 402 drive, node N + i - 1 for wheel i (--profile cia402, docs/cia402.md).\n"
     "A team scenario's robot K is on bus can{K-1} over TCP (--bus NAME,... names\n"
-    "them) or on the K-th of --can IFACE,IFACE,..., each with that node and profile.\n"
+    "them) or on the K-th of --can IFACE,IFACE,..., each with that node and profile;\n"
+    "a team's --csv DIR writes the files `omnisim run -o DIR` writes.\n"
     "Set-points come from CAN; runs until SIGINT/SIGTERM or --duration S of\n"
     "simulated time. --log FILE records the bus; --csv FILE the simulated truth as\n"
     "`omnisim run` writes its CSV, put in place when the server stops normally.\n"
@@ -246,11 +247,9 @@ static void warn_no_controller(const serve_options *o)
  * alone (the team's model k, state and inputs). Returns 0 or the exit status. */
 static int open_team(serve_session *x, const team_scenario *ts, const serve_options *o)
 {
-    if (o->csv_path != NULL || o->http_spec != NULL)
-        return fail(EXIT_BAD_INPUT,
-                    "serve: %s: a team of %d robots: --%s takes one robot (`omnisim run` writes a "
-                    "team's CSVs)",
-                    o->scenario_path, ts->robots, o->csv_path != NULL ? "csv" : "http");
+    if (o->http_spec != NULL)
+        return fail(EXIT_BAD_INPUT, "serve: %s: a team of %d robots: --http takes one robot", o->scenario_path,
+                    ts->robots);
     serve_team *team = calloc(1, sizeof *team);
     if (team == NULL)
         return fail(EXIT_BAD_INPUT, "serve: out of memory");
@@ -453,13 +452,17 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
                 x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
 }
 
-/* --csv FILE: its temporary file, before the server starts. Returns 0 or the exit status. */
+/* --csv FILE (a team's --csv DIR): the temporary files, before the server
+ * starts. Returns 0 or the exit status. */
 static int open_record(serve_session *x, const serve_options *o)
 {
     char err[CLI_PATH_MAX + 128];
     if (o->csv_path == NULL)
         return 0;
-    if (serve_record_open(&x->record, o->csv_path, &x->plant[0], err, sizeof err) != 0)
+    int rc = x->team != NULL ? serve_record_open_team(&x->record, o->csv_path, x->plant[0].sc->name, x->plant,
+                                                      x->robots, x->team->m.p.ball, err, sizeof err)
+                             : serve_record_open(&x->record, o->csv_path, &x->plant[0], err, sizeof err);
+    if (rc != 0)
         return fprintf(stderr, "omnisim serve: --csv %s\n", err), EXIT_SIM_FAILED;
     return 0;
 }
@@ -473,14 +476,16 @@ static int close_record(serve_session *x, int status)
         return status;
     if (status != EXIT_DONE) {
         serve_record_discard(r);
-        fprintf(stderr, "omnisim serve: --csv %s: not written (the session failed)\n",
-                r->csv.final_path);
+        for (int k = 0; k < r->files; k++)
+            fprintf(stderr, "omnisim serve: --csv %s: not written (the session failed)\n",
+                    r->csv[k].final_path);
         return status;
     }
     if (serve_record_commit(r) != 0)
         return EXIT_SIM_FAILED;
-    fprintf(stderr, "omnisim serve: wrote %s (%llu rows)\n", r->csv.final_path,
-            (unsigned long long)r->rows);
+    for (int k = 0; k < r->files; k++)
+        fprintf(stderr, "omnisim serve: wrote %s (%llu rows)\n", r->csv[k].final_path,
+                (unsigned long long)r->rows);
     return status;
 }
 

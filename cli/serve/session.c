@@ -141,7 +141,10 @@ static void run_team_steps(serve_session *x, uint64_t n)
             team_external(&x->plant[k], t);
             x->profile[k].ops->before_step(x->profile[k].impl, &x->plant[k], bus_now_us(x));
         }
+        const uint64_t step = x->plant[0].s.step;
         int rc = team_step(x);
+        if (rc == OMNI_OK && serve_record_due(&x->record, step))
+            serve_record_team_row(&x->record, t, &x->team->out);
         if (rc != OMNI_OK) {
             x->failed = rc;
             tell_failed(x);
@@ -380,10 +383,38 @@ static void drain(serve_session *x)
     }
 }
 
+/* A team's rows of the state it stopped at, as `omnisim run` writes its
+ * last: the signals of a step from it, taken on a copy. */
+static void record_last_team_rows(serve_session *x)
+{
+    serve_team *tm = x->team;
+    const double t = (double)x->plant[0].s.step * x->plant[0].dt;
+    omni_team_state scratch = tm->s;
+    for (int k = 0; k < x->robots; k++) {
+        serve_plant *p = &x->plant[k];
+        team_external(p, t);
+        x->profile[k].ops->before_step(x->profile[k].impl, p, bus_now_us(x));
+        scratch.robot[k] = p->s;
+        tm->in.robot[k] = p->in;
+        tm->in.dribble[k] = p->dribble;
+        tm->in.kick[k] = OMNI_R(0);
+    }
+    int rc = omni_team_step(&tm->m, &scratch, &tm->in, &tm->out, &tm->culprit);
+    if (rc == OMNI_ERR_INPUT) {
+        x->failed = rc;
+        return;
+    }
+    serve_record_team_row(&x->record, t, &tm->out);
+}
+
 /* The row of the state the session stopped at, as `omnisim run` writes its
  * last: the controller tick at that time, then the signals. */
 static void record_last_row(serve_session *x)
 {
+    if (x->team != NULL) {
+        record_last_team_rows(x);
+        return;
+    }
     serve_plant *p = &x->plant[0];
     const double t = (double)p->s.step * p->dt;
     int rc = begin_step(x, t);

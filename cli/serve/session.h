@@ -24,7 +24,9 @@
  * alone (its profile reads and changes them there); the step takes them into
  * the team's state and inputs and gives the states back. A Sync on any bus
  * runs the team's steps in lockstep (one clock for all), and is answered by
- * that bus's profile. --csv and --http take one robot: a team refuses them. */
+ * that bus's profile. A team's --csv DIR writes the files `omnisim run -o
+ * DIR` writes, each robot's rows and the ball's from the team step's outputs;
+ * --http takes one robot: a team refuses it. */
 #ifndef OMNISIM_CLI_SERVE_SESSION_H
 #define OMNISIM_CLI_SERVE_SESSION_H
 

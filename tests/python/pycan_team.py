@@ -5,7 +5,7 @@
 usage: pycan_team.py OMNISIM ROOT
 
 Starts `omnisim serve scenarios/team_pass.ini --tcp 127.0.0.1:0 --clock
-lockstep` (two robots and a ball; robot 1 on bus can0, robot 2 on can1, both
+lockstep --csv DIR` (two robots and a ball; robot 1 on bus can0, robot 2 on can1, both
 node 1) and connects three python-can buses: a controller on can0, one on
 can1 and a listener on can0. The can0 controller sends the Syncs (one clock
 for the team), drives robot 1 forward at 1 m/s with its dribbler on onto the
@@ -18,15 +18,20 @@ ball, stops at t = 1.5 s and kicks (0.4 N s); the can1 controller turns robot
   controller's frames (bus semantics);
 - robot 1's Status says it holds the ball before the kick and recharges
   after it (flags bits 4, 5), and the summary's ball has left robot 1's
-  mouth, moving away along +x at more than 1 m/s.
+  mouth, moving away along +x at more than 1 m/s;
+- --csv DIR wrote what `omnisim run -o DIR` writes for a team: each robot's
+  CSV shows its command, the ball's CSV the ball held, then kicked away.
 Exit 0 pass, 1 fail, 77 skip (no python-can).
 """
+import csv
 import logging
 import os
 import re
+import shutil
 import struct
 import subprocess
 import sys
+import tempfile
 import time
 
 try:
@@ -102,7 +107,9 @@ class Robot:
 def main():
     cli, root = sys.argv[1], sys.argv[2]
     ini = os.path.join(root, "scenarios", "team_pass.ini")
-    srv = subprocess.Popen([cli, "serve", ini, "--tcp", "127.0.0.1:0", "--clock", "lockstep", "--timeout", "0"],
+    out = tempfile.mkdtemp(prefix="omnisim-pycan-team-")
+    srv = subprocess.Popen([cli, "serve", ini, "--tcp", "127.0.0.1:0", "--clock", "lockstep", "--timeout", "0",
+                            "--csv", out],
                            stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
     try:
         line = srv.stderr.readline()
@@ -185,6 +192,28 @@ def main():
     bx, bvx, phase, holder = float(m.group(1)), float(m.group(2)), m.group(3), int(m.group(4))
     check(holder != 1 and bx > 0.8 and bvx > 1.0,
           "the kicked ball left robot 1 along +x: x = %.3f m, vx = %.3f m/s, %s (holder %d)" % (bx, bvx, phase, holder))
+    rows = {}
+    for name in ("team_pass-robot1", "team_pass-robot2", "team_pass-ball"):
+        path = os.path.join(out, name + ".csv")
+        if not os.path.exists(path):
+            fail("serve --csv %s did not write %s.csv:\n%s" % (out, name, summary))
+        with open(path) as f:
+            rows[name] = {round(float(r["t"]), 6): r for r in csv.DictReader(f)}
+    shutil.rmtree(out)
+    robot1, robot2, ball = rows["team_pass-robot1"], rows["team_pass-robot2"], rows["team_pass-ball"]
+    check(len(robot1) == len(robot2) == len(ball) == 301 and max(ball) == 3.0,
+          "--csv wrote each robot's and the ball's rows, t = 0 to 3 s every 10 ms (%d, %d, %d rows)"
+          % (len(robot1), len(robot2), len(ball)))
+    check(abs(float(robot1[1.2]["vx"]) - 1.0) < 0.01 and abs(float(robot2[1.2]["omega"]) - 0.5) < 0.01,
+          "the CSVs: robot 1 at 1 m/s, robot 2 turning at 0.5 rad/s at t = 1.2 s (%s, %s)"
+          % (robot1[1.2]["vx"], robot2[1.2]["omega"]))
+    check(ball[1.4]["state"] == "held" and ball[1.6]["state"] in ("sliding", "rolling")
+          and float(ball[3.0]["x"]) > float(ball[1.6]["x"]) + 1.0,
+          "the ball's CSV: held at t = 1.4 s, %s at 1.6 s, then more than 1 m on (x %s to %s)"
+          % (ball[1.6]["state"], ball[1.6]["x"], ball[3.0]["x"]))
+    m = re.search(r"omnisim serve: ball x=(\S+) ", summary)
+    check(abs(float(ball[3.0]["x"]) - bx) < 1e-6, "the ball's last row is the summary's ball (%s, %s)"
+          % (ball[3.0]["x"], m.group(1)))
     if not ok:
         print(summary)
         return 1
