@@ -57,14 +57,8 @@ static void discard_files(team_job *job)
 static int commit_files(team_job *job)
 {
     char err[8192];
-    for (int k = 0; k < job->files; k++)
-        if (csv_commit(&job->csv[k], err, sizeof err) != 0) {
-            for (int i = 0; i < k; i++)
-                remove(job->csv[i].final_path);
-            for (int i = k + 1; i < job->files; i++)
-                csv_discard(&job->csv[i]);
-            return fprintf(stderr, "omnisim: %s\n", err), -1;
-        }
+    if (csv_commit_all(job->csv, job->files, err, sizeof err) != 0)
+        return fprintf(stderr, "omnisim: %s\n", err), -1;
     return 0;
 }
 

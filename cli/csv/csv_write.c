@@ -108,3 +108,16 @@ void csv_discard(csv_writer *w)
 {
     atomic_discard(&w->out);
 }
+
+int csv_commit_all(csv_writer *w, int count, char *err, size_t err_size)
+{
+    for (int k = 0; k < count; k++)
+        if (csv_commit(&w[k], err, err_size) != 0) {
+            for (int i = 0; i < k; i++)
+                remove(w[i].final_path);
+            for (int i = k + 1; i < count; i++)
+                csv_discard(&w[i]);
+            return -1;
+        }
+    return 0;
+}

@@ -48,4 +48,8 @@ int csv_commit(csv_writer *w, char *err, size_t err_size);
 /* Closes and removes the temporary file (a failed run leaves nothing behind). */
 void csv_discard(csv_writer *w);
 
+/* csv_commit of w[0..count-1], all or none: if one fails, the ones already in
+ * place are removed and the rest discarded. Returns 0, or -1 with err. */
+int csv_commit_all(csv_writer *w, int count, char *err, size_t err_size);
+
 #endif

@@ -102,16 +102,10 @@ int serve_record_commit(serve_record *r)
     if (r->failed)
         return -1;
     char err[CLI_PATH_MAX + 128];
-    for (int k = 0; k < r->files; k++)
-        if (csv_commit(&r->csv[k], err, sizeof err) != 0) {
-            /* all or none: the ones in place go, the rest are discarded */
-            for (int i = 0; i < k; i++)
-                remove(r->csv[i].final_path);
-            for (int i = k + 1; i < r->files; i++)
-                csv_discard(&r->csv[i]);
-            fprintf(stderr, "omnisim serve: --csv %s\n", err);
-            return -1;
-        }
+    if (csv_commit_all(r->csv, r->files, err, sizeof err) != 0) {
+        fprintf(stderr, "omnisim serve: --csv %s\n", err);
+        return -1;
+    }
     return 0;
 }
 
