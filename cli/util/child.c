@@ -136,6 +136,10 @@ int child_start(child_process *child, const char *program, char *const argv[], c
         close(input[1]);
         return -1;
     }
+    /* Not inherited by children started later: one holding this child's input open would keep it
+     * from ever reading the end of it. */
+    fcntl(input[0], F_SETFD, FD_CLOEXEC);
+    fcntl(errors[0], F_SETFD, FD_CLOEXEC);
     fflush(NULL); /* nothing buffered is written twice */
     pid_t pid = fork();
     if (pid == 0) {
