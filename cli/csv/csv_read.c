@@ -188,14 +188,38 @@ static int grow_rows(csv_table *table, size_t *row_capacity)
     return 0;
 }
 
-static int read_rows(csv_table *table, FILE *file, char **fields, unsigned flags, const char *path,
-                     char *err, size_t err_size)
+/* A cell of the word column: the word's index in words->word[]. */
+static int parse_word(const char *text, const csv_words *words, double *value)
+{
+    for (size_t k = 0; k < words->count; k++)
+        if (strcmp(text, words->word[k]) == 0) {
+            *value = (double)k;
+            return 0;
+        }
+    return -1;
+}
+
+/* "'flying' is not one of sliding, rolling, ...". */
+static void word_error(char *err, size_t err_size, const char *path, long line_number,
+                       const csv_words *words, const char *text)
+{
+    char list[256] = "";
+    size_t used = 0;
+    for (size_t k = 0; k < words->count && used < sizeof list; k++)
+        used += (size_t)snprintf(list + used, sizeof list - used, "%s%s", k > 0 ? ", " : "", words->word[k]);
+    set_error(err, err_size, "%s:%ld: column '%s': '%s' is not one of %s", path, line_number, words->column,
+              text, list);
+}
+
+static int read_rows(csv_table *table, FILE *file, char **fields, unsigned flags, const csv_words *words,
+                     const char *path, char *err, size_t err_size)
 {
     char *line = NULL;
     size_t line_size = 0;
     size_t row_capacity = 0;
     long line_number = 1;
     long time_column = csv_column(table, "t");
+    long word_column = words != NULL ? csv_column(table, words->column) : -1;
     int result = 0;
     ssize_t length;
     while ((length = getline(&line, &line_size, file)) >= 0) {
@@ -226,7 +250,12 @@ static int read_rows(csv_table *table, FILE *file, char **fields, unsigned flags
         }
         double *row = table->values + table->row_count * table->column_count;
         for (size_t i = 0; i < count && result == 0; i++)
-            if (parse_number(fields[i], &row[i], (long)i == time_column ? 0u : flags) != 0) {
+            if ((long)i == word_column) {
+                if (parse_word(fields[i], words, &row[i]) != 0) {
+                    word_error(err, err_size, path, line_number, words, fields[i]);
+                    result = -1;
+                }
+            } else if (parse_number(fields[i], &row[i], (long)i == time_column ? 0u : flags) != 0) {
                 set_error(err, err_size, "%s:%ld: column '%s': '%s' is not a finite number", path,
                           line_number, table->names[i], fields[i]);
                 result = -1;
@@ -263,6 +292,12 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size)
 }
 
 int csv_read_with(const char *path, csv_table *table, unsigned flags, char *err, size_t err_size)
+{
+    return csv_read_words(path, table, flags, NULL, err, err_size);
+}
+
+int csv_read_words(const char *path, csv_table *table, unsigned flags, const csv_words *words, char *err,
+                   size_t err_size)
 {
     table->column_count = 0;
     table->names = NULL;
@@ -306,7 +341,7 @@ int csv_read_with(const char *path, csv_table *table, unsigned flags, char *err,
     }
     if (read_header(table, line, fields, path, err, err_size) != 0)
         goto done;
-    result = read_rows(table, file, fields, flags, path, err, err_size);
+    result = read_rows(table, file, fields, flags, words, path, err, err_size);
 done:
     free(fields);
     free(line);
@@ -329,8 +364,8 @@ double csv_value(const csv_table *table, size_t row, size_t column)
     return table->values[row * table->column_count + column];
 }
 
-static int find_column(const csv_table *table, const char *name, size_t *index, const char *file,
-                       char *err, size_t err_size)
+int csv_column_find(const csv_table *table, const char *name, size_t *index, const char *file, char *err,
+                    size_t err_size)
 {
     long found = csv_column(table, name);
     if (found < 0) {
@@ -357,7 +392,7 @@ static int find_body(const csv_table *table, const char *file, csv_layout *layou
     } body[] = {{CSV_TIME_NAME, &layout->t}, CSV_BODY_COLUMNS(CSV_BODY_ENTRY_)};
 #undef CSV_BODY_ENTRY_
     for (size_t i = 0; i < sizeof body / sizeof body[0]; i++)
-        if (find_column(table, body[i].name, body[i].index, file, err, err_size) != 0)
+        if (csv_column_find(table, body[i].name, body[i].index, file, err, err_size) != 0)
             return -1;
     return 0;
 }
@@ -372,7 +407,7 @@ static int find_wheel(const csv_table *table, const char *file, int i, csv_layou
     char name[32];
     for (size_t k = 0; k < sizeof index / sizeof index[0]; k++) {
         snprintf(name, sizeof name, wheel_headers[k], i + 1);
-        if (find_column(table, name, index[k], file, err, err_size) != 0)
+        if (csv_column_find(table, name, index[k], file, err, err_size) != 0)
             return -1;
     }
     return 0;

@@ -48,6 +48,19 @@ int csv_read(const char *path, csv_table *table, char *err, size_t err_size);
 /* csv_read with flags (CSV_*). */
 int csv_read_with(const char *path, csv_table *table, unsigned flags, char *err, size_t err_size);
 
+/* A column of words rather than numbers (the ball's state): each cell must be one of word[0]
+ * .. word[count - 1] and is read as that word's index. */
+typedef struct {
+    const char *column; /* its header name */
+    const char *const *word;
+    size_t count;
+} csv_words;
+
+/* csv_read_with, the column words->column (if the header has it; words may be NULL) read as
+ * words: a cell that is none of them is "FILE:LINE: column 'NAME': 'CELL' is not one of ...". */
+int csv_read_words(const char *path, csv_table *table, unsigned flags, const csv_words *words, char *err,
+                   size_t err_size);
+
 /* Releases what csv_read allocated; the table is then empty. Safe on an empty table. */
 void csv_free(csv_table *table);
 
@@ -56,6 +69,11 @@ long csv_column(const csv_table *table, const char *name);
 
 /* The value at (row, column); both must be in range. */
 double csv_value(const csv_table *table, size_t row, size_t column);
+
+/* The index of the column with this header name in *index. Returns 0, or -1 with
+ * "FILE:1: no column 'NAME' in the header" in err (file is only used in the message). */
+int csv_column_find(const csv_table *table, const char *name, size_t *index, const char *file, char *err,
+                    size_t err_size);
 
 /* Finds the omnisim columns (csv/columns.h): t and the body's, then each wheel's
  * for wheels 1..n, n being the number of consecutive w{i} columns. Returns 0, or -1 with "FILE:1: message" in err

@@ -1,8 +1,11 @@
 /* SPDX-License-Identifier: MIT */
-/* `omnisim plot NAME.csv [-o DIR]`: draws the pictures of a run again from its CSV. */
+/* `omnisim plot NAME.csv [-o DIR]`: draws the pictures of a run again from its CSV; and a team's,
+ * from NAME-robot1.csv ... and NAME-ball.csv. */
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "plot/plot.h"
 #include "util/files.h"
@@ -11,9 +14,15 @@
 
 static const char plot_usage[] =
     "usage: omnisim plot NAME.csv [-o DIR]\n"
+    "       omnisim plot NAME-robot1.csv [NAME-robot2.csv ...] [NAME-ball.csv] [-o DIR]\n"
     "Draws DIR/NAME.png and DIR/NAME.gp (the paper's Fig. 5, by gnuplot) and DIR/NAME-field.png\n"
-    "(the top view, by OSMesa) from the CSV of a run.\n"
+    "(the top view, by OSMesa) from the CSV of a run. From a team's CSVs, each robot's\n"
+    "DIR/NAME-robotK.png and .gp and the team's DIR/NAME-field.png; one of them alone finds the\n"
+    "others beside it by NAME.\n"
     "  -o, --output DIR        the output folder (default: the CSV's; created if missing)\n";
+
+/* At most a team's files: its robots' and the ball's. */
+#define PLOT_MAX_FILES (PLOT_TEAM_MAX_ROBOTS + 1)
 
 enum { OPTION_OUT_DIR = 1 };
 
@@ -22,13 +31,14 @@ static const cli_option plot_options[] = {
     {NULL, NULL, 0, 0},
 };
 
-/* The CSV and the output folder (NULL: not given). Returns -1 to go on, or the exit status. */
-static int read_arguments(int argc, char **argv, const char **csv_path, const char **out_dir)
+/* The CSVs (*count of them) and the output folder (NULL: not given). Returns -1 to go on, or the
+ * exit status. */
+static int read_arguments(int argc, char **argv, const char **csv_path, size_t *count, const char **out_dir)
 {
     option_reader reader;
     option_reader_init(&reader, argc, argv, "plot", plot_usage);
     const char *value;
-    *csv_path = NULL;
+    *count = 0;
     *out_dir = NULL;
     for (;;) {
         int option = option_next(&reader, plot_options, &value);
@@ -42,13 +52,15 @@ static int read_arguments(int argc, char **argv, const char **csv_path, const ch
             return option_usage_error(&reader, "plot: -o needs a folder");
         if (option == OPTION_OUT_DIR)
             *out_dir = value;
-        else if (*csv_path != NULL)
-            return option_usage_error(&reader, "plot: one CSV at a time ('%s' and '%s')", *csv_path,
-                                      value);
+        else if (*count == PLOT_MAX_FILES)
+            return option_usage_error(&reader, "plot: at most %d CSVs (a team's robots and its ball)",
+                                      PLOT_MAX_FILES);
+        else if (value[0] == '\0')
+            return option_usage_error(&reader, "plot: an empty CSV name");
         else
-            *csv_path = value;
+            csv_path[(*count)++] = value;
     }
-    if (*csv_path == NULL || (*csv_path)[0] == '\0')
+    if (*count == 0)
         return option_usage_error(&reader, "plot: which CSV?");
     return -1;
 }
@@ -109,12 +121,186 @@ static int draw_both(const plot_csv *csv, const char *out_dir, const char *name)
     return status > field_status ? status : field_status;
 }
 
+/* A team's file: PREFIX + NAME-robotK.csv (robot K, 1..PLOT_TEAM_MAX_ROBOTS) or NAME-ball.csv. */
+typedef struct {
+    const char *path;
+    size_t prefix;  /* the folder's part of path, up to its base name */
+    char name[256]; /* NAME */
+    int robot;      /* K; 0: the ball's */
+} team_file;
+
+/* Whether path is a team's file name (1, *file filled) or not (0). */
+static int team_file_of(const char *path, team_file *file)
+{
+    const char *base = path_base(path);
+    size_t length = strlen(base);
+    if (length < 4 || strcmp(base + length - 4, ".csv") != 0)
+        return 0;
+    length -= 4;
+    const char *dash = NULL;
+    for (const char *p = base; p < base + length; p++)
+        if (*p == '-')
+            dash = p;
+    if (dash == NULL || dash == base || (size_t)(dash - base) >= sizeof file->name)
+        return 0;
+    const char *suffix = dash + 1;
+    size_t suffix_length = length - (size_t)(suffix - base);
+    if (suffix_length == 4 && strncmp(suffix, "ball", 4) == 0) {
+        file->robot = 0;
+    } else if (suffix_length == 6 && strncmp(suffix, "robot", 5) == 0 && suffix[5] >= '1' &&
+               suffix[5] <= '0' + PLOT_TEAM_MAX_ROBOTS) {
+        file->robot = suffix[5] - '0';
+    } else {
+        return 0;
+    }
+    file->path = path;
+    file->prefix = (size_t)(base - path);
+    memcpy(file->name, base, (size_t)(dash - base));
+    file->name[dash - base] = '\0';
+    return 1;
+}
+
+/* The team's CSVs: robots[k] robot k + 1's, ball the ball's or "" for none. */
+typedef struct {
+    char robot[PLOT_TEAM_MAX_ROBOTS][PLOT_PATH_MAX];
+    int robots;
+    char ball[PLOT_PATH_MAX];
+} team_paths;
+
+/* The team of one of its files: robots 1, 2, ... as long as they are there, and the ball's if it is.
+ * Returns 0, or -1 after saying which is missing. */
+static int find_siblings(const team_file *given, team_paths *paths)
+{
+    paths->robots = 0;
+    for (int k = 1; k <= PLOT_TEAM_MAX_ROBOTS; k++) {
+        char *path = paths->robot[k - 1];
+        snprintf(path, PLOT_PATH_MAX, "%.*s%s-robot%d.csv", (int)given->prefix, given->path, given->name, k);
+        if (access(path, F_OK) != 0) {
+            if (k <= given->robot || k == 1) {
+                fprintf(stderr, "omnisim plot: %s: %s (robot %d of the team of %s)\n", path, strerror(errno), k,
+                        given->path);
+                return -1;
+            }
+            break;
+        }
+        paths->robots = k;
+    }
+    snprintf(paths->ball, sizeof paths->ball, "%.*s%s-ball.csv", (int)given->prefix, given->path, given->name);
+    if (access(paths->ball, F_OK) != 0)
+        paths->ball[0] = '\0';
+    return 0;
+}
+
+/* The team of the files given: robots 1 to N without a gap, the ball's at most once. Returns 0, or
+ * -1 after saying what is wrong. */
+static int given_team(const team_file *files, size_t count, team_paths *paths)
+{
+    memset(paths->robot, 0, sizeof paths->robot);
+    paths->robots = 0;
+    paths->ball[0] = '\0';
+    for (size_t i = 0; i < count; i++) {
+        const team_file *file = &files[i];
+        if (strcmp(file->name, files[0].name) != 0) {
+            fprintf(stderr, "omnisim plot: %s and %s are not one team's: %s-... and %s-...\n", files[0].path,
+                    file->path, files[0].name, file->name);
+            return -1;
+        }
+        char *slot = file->robot > 0 ? paths->robot[file->robot - 1] : paths->ball;
+        if (slot[0] != '\0') {
+            fprintf(stderr, "omnisim plot: %s and %s: the team's %s given twice\n", slot, file->path,
+                    file->robot > 0 ? "robot" : "ball");
+            return -1;
+        }
+        snprintf(slot, PLOT_PATH_MAX, "%s", file->path);
+        if (file->robot > paths->robots)
+            paths->robots = file->robot;
+    }
+    for (int k = 0; k < paths->robots; k++)
+        if (paths->robot[k][0] == '\0') {
+            fprintf(stderr, "omnisim plot: %.*s%s-robot%d.csv: not given (robots 1 to %d of the team %s: give "
+                    "all of them, or one to draw its siblings)\n", (int)files[0].prefix, files[0].path,
+                    files[0].name, k + 1, paths->robots, files[0].name);
+            return -1;
+        }
+    if (paths->robots == 0) {
+        fprintf(stderr, "omnisim plot: %s: a ball without its robots: give NAME-robot1.csv too\n", paths->ball);
+        return -1;
+    }
+    return 0;
+}
+
+typedef struct {
+    const char *out_dir;
+    int status;
+} team_report;
+
+static void report_team_picture(void *context, int result, const char *err, const char *files)
+{
+    team_report *r = context;
+    int status = report(result, err, r->out_dir, files);
+    if (status > r->status)
+        r->status = status;
+}
+
+/* `omnisim plot` of a team's files. */
+static int plot_team_files(const char *const *csv_path, size_t count, const char *out_dir)
+{
+    team_file files[PLOT_MAX_FILES];
+    for (size_t i = 0; i < count; i++)
+        if (!team_file_of(csv_path[i], &files[i])) {
+            fprintf(stderr, "omnisim plot: %s: not a team's CSV (NAME-robotK.csv or NAME-ball.csv); other CSVs "
+                    "one at a time\n", csv_path[i]);
+            return EXIT_BAD_INPUT;
+        }
+    team_paths paths;
+    if ((count == 1 ? find_siblings(&files[0], &paths) : given_team(files, count, &paths)) != 0)
+        return EXIT_BAD_INPUT;
+    char name[256], csv_dir[PLOT_PATH_MAX];
+    if (name_and_folder(csv_path[0], name, sizeof name, csv_dir, sizeof csv_dir) != 0) {
+        fprintf(stderr, "omnisim plot: %s: not a CSV file name\n", csv_path[0]);
+        return EXIT_BAD_INPUT;
+    }
+    if (out_dir == NULL)
+        out_dir = csv_dir;
+
+    const char *robot_paths[PLOT_TEAM_MAX_ROBOTS];
+    for (int k = 0; k < paths.robots; k++)
+        robot_paths[k] = paths.robot[k];
+    char err[PLOT_PATH_MAX + 1024] = "";
+    plot_team_csv *team = malloc(sizeof *team);
+    if (team == NULL) {
+        fprintf(stderr, "omnisim plot: out of memory\n");
+        return EXIT_SIM_FAILED;
+    }
+    if (plot_team_load(team, paths.robots, robot_paths, paths.ball[0] != '\0' ? paths.ball : NULL, err,
+                       sizeof err) != PLOT_OK) {
+        fprintf(stderr, "omnisim plot: %s\n", err);
+        free(team);
+        return EXIT_BAD_INPUT;
+    }
+    team_report r = {out_dir, EXIT_DONE};
+    if (make_dirs(out_dir) != 0) {
+        fprintf(stderr, "omnisim plot: %s: %s\n", out_dir, strerror(errno));
+        r.status = EXIT_SIM_FAILED;
+    } else {
+        plot_team(team, NULL, out_dir, files[0].name, 1, 1, report_team_picture, &r);
+    }
+    plot_team_free(team);
+    free(team);
+    return r.status;
+}
+
 int cmd_plot(int argc, char **argv)
 {
-    const char *csv_path, *out_dir;
-    int status = read_arguments(argc, argv, &csv_path, &out_dir);
+    const char *csv_paths[PLOT_MAX_FILES], *out_dir;
+    size_t count;
+    int status = read_arguments(argc, argv, csv_paths, &count, &out_dir);
     if (status >= 0)
         return status;
+    team_file file;
+    if (count > 1 || team_file_of(csv_paths[0], &file))
+        return plot_team_files(csv_paths, count, out_dir);
+    const char *csv_path = csv_paths[0];
     char name[256], csv_dir[PLOT_PATH_MAX];
     if (name_and_folder(csv_path, name, sizeof name, csv_dir, sizeof csv_dir) != 0) {
         fprintf(stderr, "omnisim plot: %s: not a CSV file name\n", csv_path);

@@ -89,6 +89,30 @@ void stroke_polyline(const double *points, size_t count, double width, int close
         fill_disc(points[2 * i], points[2 * i + 1], 0.5 * width);
 }
 
+void stroke_dashed(const double *points, size_t count, double width, double on, double off)
+{
+    double phase = 0.0; /* how far into a dash and its gap */
+    for (size_t i = 0; i + 1 < count; i++) {
+        double x0 = points[2 * i], y0 = points[2 * i + 1];
+        double dx = points[2 * i + 2] - x0, dy = points[2 * i + 3] - y0, length = hypot(dx, dy);
+        if (!(length > 0.0))
+            continue;
+        double done = 0.0, left = length;
+        while (left > 0.0) {
+            int dash = phase < on;
+            double step = fmin((dash ? on : on + off) - phase, left);
+            if (dash)
+                stroke_segment(x0 + dx * done / length, y0 + dy * done / length, x0 + dx * (done + step) / length,
+                               y0 + dy * (done + step) / length, width);
+            done += step;
+            left -= step;
+            phase += step;
+            if (phase >= on + off)
+                phase = 0.0;
+        }
+    }
+}
+
 void fill_convex(const double *points, size_t count)
 {
     glBegin(GL_POLYGON);

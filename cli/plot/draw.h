@@ -28,6 +28,10 @@ void stroke_segment(double x0, double y0, double x1, double y1, double width);
  * last point to the first. */
 void stroke_polyline(const double *points, size_t count, double width, int closed);
 
+/* A dashed stroke through count points (x, y pairs): dashes on px long with square ends, gaps off
+ * px, running on across the points. */
+void stroke_dashed(const double *points, size_t count, double width, double on, double off);
+
 /* Drawing only inside the rectangle (left, top, width, height) of a picture this tall, until
  * draw_unclip. */
 void draw_clip(int left, int top, int width, int height, int picture_height);

@@ -85,6 +85,38 @@ static double body_radius_of(const plot_geometry *geometry)
     return radius;
 }
 
+void field_view_frame(plot_field_view *view, double x_min, double x_max, double y_min, double y_max,
+                      double robot, double duration)
+{
+    memset(view, 0, sizeof *view);
+    view->width = PLOT_FIELD_WIDTH;
+    view->height = PLOT_FIELD_HEIGHT;
+    view->map_left = 0;
+    view->map_top = 0;
+    view->map_width = PLOT_FIELD_WIDTH;
+    view->map_height = MAP_HEIGHT;
+
+    /* The path's box, at least MIN_SPAN wide, grown by the robot's outline on every side. */
+    double span_x = fmax(x_max - x_min, MIN_SPAN) + 2.0 * robot;
+    double span_y = fmax(y_max - y_min, MIN_SPAN) + 2.0 * robot;
+    view->scale = fmin((view->map_width - 2.0 * FRAME_MARGIN_PX) / span_x,
+                       (view->map_height - 2.0 * FRAME_MARGIN_PX) / span_y);
+    view->centre_x = 0.5 * (x_min + x_max);
+    view->centre_y = 0.5 * (y_min + y_max);
+    view->grid_step = nice_ceil(GRID_MIN_PX / view->scale);
+    view->snapshot_interval = duration > 0.0 ? nice_ceil(duration / SNAPSHOT_TARGET) : 1.0;
+}
+
+void path_box(const csv_table *table, size_t x, size_t y, double box[4])
+{
+    for (size_t row = 0; row < table->row_count; row++) {
+        box[0] = fmin(box[0], csv_value(table, row, x));
+        box[1] = fmax(box[1], csv_value(table, row, x));
+        box[2] = fmin(box[2], csv_value(table, row, y));
+        box[3] = fmax(box[3], csv_value(table, row, y));
+    }
+}
+
 void plot_field_frame(const csv_table *table, const csv_layout *layout,
                       const plot_geometry *geometry, plot_field_view *view)
 {
@@ -93,36 +125,12 @@ void plot_field_frame(const csv_table *table, const csv_layout *layout,
         plot_geometry_default(&fallback, layout->wheel_count);
         geometry = &fallback;
     }
-    double x_min = HUGE_VAL, x_max = -HUGE_VAL, y_min = HUGE_VAL, y_max = -HUGE_VAL;
-    for (size_t row = 0; row < table->row_count; row++) {
-        double x = csv_value(table, row, layout->x), y = csv_value(table, row, layout->y);
-        x_min = fmin(x_min, x);
-        x_max = fmax(x_max, x);
-        y_min = fmin(y_min, y);
-        y_max = fmax(y_max, y);
-    }
-    memset(view, 0, sizeof *view);
-    view->width = PLOT_FIELD_WIDTH;
-    view->height = PLOT_FIELD_HEIGHT;
-    view->map_left = 0;
-    view->map_top = 0;
-    view->map_width = PLOT_FIELD_WIDTH;
-    view->map_height = MAP_HEIGHT;
-    view->field_lines = x_min >= -PLOT_MSL_LENGTH / 2 && x_max <= PLOT_MSL_LENGTH / 2 &&
-                        y_min >= -PLOT_MSL_WIDTH / 2 && y_max <= PLOT_MSL_WIDTH / 2;
-
-    /* The path's box, at least MIN_SPAN wide, grown by the robot's outline on every side. */
-    double robot = body_radius_of(geometry);
-    double span_x = fmax(x_max - x_min, MIN_SPAN) + 2.0 * robot;
-    double span_y = fmax(y_max - y_min, MIN_SPAN) + 2.0 * robot;
-    view->scale = fmin((view->map_width - 2.0 * FRAME_MARGIN_PX) / span_x,
-                       (view->map_height - 2.0 * FRAME_MARGIN_PX) / span_y);
-    view->centre_x = 0.5 * (x_min + x_max);
-    view->centre_y = 0.5 * (y_min + y_max);
-    view->grid_step = nice_ceil(GRID_MIN_PX / view->scale);
-
+    double box[4] = {HUGE_VAL, -HUGE_VAL, HUGE_VAL, -HUGE_VAL};
+    path_box(table, layout->x, layout->y, box);
     double duration = csv_value(table, table->row_count - 1, layout->t) - csv_value(table, 0, layout->t);
-    view->snapshot_interval = duration > 0.0 ? nice_ceil(duration / SNAPSHOT_TARGET) : 1.0;
+    field_view_frame(view, box[0], box[1], box[2], box[3], body_radius_of(geometry), duration);
+    view->field_lines = box[0] >= -PLOT_MSL_LENGTH / 2 && box[1] <= PLOT_MSL_LENGTH / 2 &&
+                        box[2] >= -PLOT_MSL_WIDTH / 2 && box[3] <= PLOT_MSL_WIDTH / 2;
 }
 
 void plot_field_to_pixel(const plot_field_view *view, double x, double y, double *column,

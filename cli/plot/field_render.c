@@ -83,10 +83,10 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
     const int render_width = width * DRAW_SUPERSAMPLE, render_height = height * DRAW_SUPERSAMPLE;
 
     size_t path_count = 0;
-    double *path = path_points(scene, &path_count);
+    double *path = scene->team == NULL ? path_points(scene, &path_count) : NULL;
     /* Zeroed, so that no pixel could ever carry leftover bytes into the picture. */
     unsigned char *buffer = calloc((size_t)render_width * (size_t)render_height, 4);
-    if (path == NULL || buffer == NULL) {
+    if ((scene->team == NULL && path == NULL) || buffer == NULL) {
         free(path);
         free(buffer);
         set_error(err, err_size, "out of memory for a %dx%d picture", render_width, render_height);
@@ -95,11 +95,18 @@ static int render(const field_scene *scene, unsigned char *rgb, char *err, size_
     OSMesaContext context;
     int result = render_begin(&scene->view, buffer, &context, err, err_size);
     if (result == PLOT_OK) {
-        draw_map(scene, path, path_count);
+        int drawn = 0;
+        if (scene->team != NULL)
+            drawn = draw_team_map(scene);
+        else
+            draw_map(scene, path, path_count);
         draw_legend(scene);
         glFinish();
         GLenum gl_error = glGetError();
-        if (gl_error != GL_NO_ERROR) {
+        if (drawn != 0) {
+            set_error(err, err_size, "out of memory for the team's paths");
+            result = PLOT_ERROR;
+        } else if (gl_error != GL_NO_ERROR) {
             set_error(err, err_size, "OpenGL error 0x%x while drawing", (unsigned)gl_error);
             result = PLOT_ERROR;
         } else {
@@ -146,7 +153,12 @@ int plot_field(const plot_csv *csv, const char *out_dir, const char *name,
     }
     field_scene scene;
     field_scene_init(&scene, &csv->table, &csv->layout, geometry, name);
-    int result = text_open(&scene.text, err, err_size);
+    return field_write(&scene, out_dir, name, err, err_size);
+}
+
+int field_write(field_scene *scene, const char *out_dir, const char *name, char *err, size_t err_size)
+{
+    int result = text_open(&scene->text, err, err_size);
     if (result != PLOT_OK)
         return result;
 
@@ -156,16 +168,16 @@ int plot_field(const plot_csv *csv, const char *out_dir, const char *name,
     if (path_join(png_path, sizeof png_path, out_dir, file_name) != 0) {
         set_error(err, err_size, "%s: output path too long", out_dir);
         result = PLOT_ERROR;
-    } else if ((rgb = malloc((size_t)scene.view.width * (size_t)scene.view.height * 3)) == NULL) {
+    } else if ((rgb = malloc((size_t)scene->view.width * (size_t)scene->view.height * 3)) == NULL) {
         set_error(err, err_size, "out of memory");
         result = PLOT_ERROR;
     } else {
-        result = render(&scene, rgb, err, err_size);
+        result = render(scene, rgb, err, err_size);
     }
     if (result == PLOT_OK &&
-        png_write_file(png_path, rgb, scene.view.width, scene.view.height, err, err_size) != 0)
+        png_write_file(png_path, rgb, scene->view.width, scene->view.height, err, err_size) != 0)
         result = PLOT_ERROR;
     free(rgb);
-    text_close(scene.text);
+    text_close(scene->text);
     return result;
 }

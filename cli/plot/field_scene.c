@@ -7,13 +7,13 @@
 #include "plot/draw.h"
 #include "plot/field_view.h"
 
-#define ROBOT_MIN_RADIUS_PX 14.0   /* a small-scale robot is enlarged to stay recognisable */
 #define MSL_LINE_WIDTH 0.125       /* m */
 #define MSL_CIRCLE_RADIUS 2.0      /* m */
 #define MSL_GOAL_AREA_DEPTH 0.75   /* m */
 #define MSL_GOAL_AREA_WIDTH 3.5    /* m */
 #define MSL_PENALTY_DEPTH 2.25     /* m */
 #define MSL_PENALTY_WIDTH 6.5      /* m */
+#define SNAPSHOT_MAX 64            /* outlines at most (about ten are drawn) */
 
 void draw_robot(const plot_geometry *geometry, double body_radius, double x, double y,
                        double heading, double px_per_m, const unsigned *wheel_rgb)
@@ -59,12 +59,12 @@ void draw_robot(const plot_geometry *geometry, double body_radius, double x, dou
 #undef ROBOT_Y
 }
 
-static void world_to_px(const field_scene *scene, double x, double y, double *px, double *py)
+void world_to_px(const field_scene *scene, double x, double y, double *px, double *py)
 {
     plot_field_to_pixel(&scene->view, x, y, px, py);
 }
 
-static void draw_grid(const field_scene *scene)
+void draw_grid(const field_scene *scene)
 {
     const plot_field_view *view = &scene->view;
     double half_w = 0.5 * view->map_width / view->scale, half_h = 0.5 * view->map_height / view->scale;
@@ -85,8 +85,7 @@ static void draw_grid(const field_scene *scene)
     }
 }
 
-/* A polyline given in floor metres. */
-static void stroke_world(const field_scene *scene, const double *points, size_t count, double width,
+void stroke_world(const field_scene *scene, const double *points, size_t count, double width,
                          int closed)
 {
     double px[16];
@@ -95,52 +94,49 @@ static void stroke_world(const field_scene *scene, const double *points, size_t 
     stroke_polyline(px, count < 8 ? count : 8, width, closed);
 }
 
-/* The RoboCup mid-size field: carpet, outer boundary, centre line, circle and spot, goal and
- * penalty areas (docs/plots.md gives the dimensions). */
-static void draw_field_lines(const field_scene *scene)
+void draw_field_lines(const field_scene *scene, const double carpet[4], double length, double width)
 {
-    const double half_l = PLOT_MSL_LENGTH / 2, half_w = PLOT_MSL_WIDTH / 2;
+    const double half_l = length / 2, half_w = width / 2;
     double left, top, right, bottom;
-    world_to_px(scene, -half_l, half_w, &left, &top);
-    world_to_px(scene, half_l, -half_w, &right, &bottom);
+    world_to_px(scene, carpet[0], carpet[1], &left, &top);
+    world_to_px(scene, carpet[2], carpet[3], &right, &bottom);
     set_colour(PLOT_FIELD_CARPET_RGB, 1.0);
     fill_rect(left, top, right, bottom);
     draw_grid(scene);
 
-    double width = fmax(MSL_LINE_WIDTH * scene->view.scale, 1.5);
+    double line_width = fmax(MSL_LINE_WIDTH * scene->view.scale, 1.5);
     set_colour(PLOT_FIELD_LINE_RGB, 1.0);
     const double boundary[8] = {-half_l, -half_w, half_l, -half_w, half_l, half_w, -half_l, half_w};
-    stroke_world(scene, boundary, 4, width, 1);
+    stroke_world(scene, boundary, 4, line_width, 1);
     const double centre_line[4] = {0.0, -half_w, 0.0, half_w};
-    stroke_world(scene, centre_line, 2, width, 0);
+    stroke_world(scene, centre_line, 2, line_width, 0);
     double cx, cy;
     world_to_px(scene, 0.0, 0.0, &cx, &cy);
-    stroke_circle(cx, cy, MSL_CIRCLE_RADIUS * scene->view.scale, width);
-    fill_disc(cx, cy, fmax(0.1 * scene->view.scale, 1.5 * width));
+    stroke_circle(cx, cy, fmin(MSL_CIRCLE_RADIUS, 0.25 * width) * scene->view.scale, line_width);
+    fill_disc(cx, cy, fmax(0.1 * scene->view.scale, 1.5 * line_width));
     for (int side = -1; side <= 1; side += 2) {
         const double depths[2] = {MSL_GOAL_AREA_DEPTH, MSL_PENALTY_DEPTH};
         const double widths[2] = {MSL_GOAL_AREA_WIDTH, MSL_PENALTY_WIDTH};
         for (int k = 0; k < 2; k++) {
+            if (!(widths[k] < width && depths[k] < half_l))
+                continue;
             double goal_x = side * half_l, inner_x = side * (half_l - depths[k]), w = widths[k] / 2;
             const double area[8] = {goal_x, w, inner_x, w, inner_x, -w, goal_x, -w};
-            stroke_world(scene, area, 4, width, 0);
+            stroke_world(scene, area, 4, line_width, 0);
         }
     }
 }
 
-/* A robot outline every snapshot_interval from the first row's time, and one at the last row. */
-static void draw_snapshots(const field_scene *scene)
+size_t snapshot_rows(const field_scene *scene, size_t *rows, size_t max)
 {
     const csv_table *table = scene->table;
     const csv_layout *layout = scene->layout;
-    const plot_field_view *view = &scene->view;
-    double px_per_m = fmax(view->scale, ROBOT_MIN_RADIUS_PX / scene->body_radius);
     double t0 = csv_value(table, 0, layout->t);
     double t_end = csv_value(table, table->row_count - 1, layout->t);
-    double interval = view->snapshot_interval;
-    size_t row = 0;
+    double interval = scene->view.snapshot_interval;
+    size_t row = 0, count = 0;
     double last_drawn = -HUGE_VAL;
-    for (long k = 0;; k++) {
+    for (long k = 0; count < max; k++) {
         double target = t0 + (double)k * interval;
         int final = target > t_end - 0.25 * interval;
         if (final)
@@ -150,17 +146,32 @@ static void draw_snapshots(const field_scene *scene)
                 row++;
         double t = csv_value(table, row, layout->t);
         if (t > last_drawn) {
-            unsigned wheel_rgb[PLOT_MAX_WHEELS];
-            for (int i = 0; i < layout->wheel_count; i++)
-                wheel_rgb[i] = slip_colour(fabs(csv_value(table, row, layout->slip[i])) / scene->slip_scale);
-            double x, y;
-            world_to_px(scene, csv_value(table, row, layout->x), csv_value(table, row, layout->y), &x, &y);
-            draw_robot(scene->geometry, scene->body_radius, x, y,
-                       csv_value(table, row, layout->heading), px_per_m, wheel_rgb);
+            rows[count++] = row;
             last_drawn = t;
         }
         if (final)
             break;
+    }
+    return count;
+}
+
+/* A robot outline at each snapshot row. */
+static void draw_snapshots(const field_scene *scene)
+{
+    const csv_table *table = scene->table;
+    const csv_layout *layout = scene->layout;
+    double px_per_m = fmax(scene->view.scale, ROBOT_MIN_RADIUS_PX / scene->body_radius);
+    size_t rows[SNAPSHOT_MAX];
+    size_t count = snapshot_rows(scene, rows, SNAPSHOT_MAX);
+    for (size_t n = 0; n < count; n++) {
+        size_t row = rows[n];
+        unsigned wheel_rgb[PLOT_MAX_WHEELS];
+        for (int i = 0; i < layout->wheel_count; i++)
+            wheel_rgb[i] = slip_colour(fabs(csv_value(table, row, layout->slip[i])) / scene->slip_scale);
+        double x, y;
+        world_to_px(scene, csv_value(table, row, layout->x), csv_value(table, row, layout->y), &x, &y);
+        draw_robot(scene->geometry, scene->body_radius, x, y, csv_value(table, row, layout->heading), px_per_m,
+                   wheel_rgb);
     }
 }
 
@@ -186,16 +197,26 @@ double *path_points(const field_scene *scene, size_t *count)
     return points;
 }
 
+void draw_start_marker_in(double x, double y, unsigned rgb)
+{
+    set_colour(rgb, 1.0);
+    stroke_circle(x, y, 9.0, 3.0);
+}
+
+void draw_end_marker_in(double x, double y, unsigned rgb)
+{
+    set_colour(rgb, 1.0);
+    fill_rect(x - 7.0, y - 7.0, x + 7.0, y + 7.0);
+}
+
 void draw_start_marker(double x, double y)
 {
-    set_colour(MARKER_RGB, 1.0);
-    stroke_circle(x, y, 9.0, 3.0);
+    draw_start_marker_in(x, y, MARKER_RGB);
 }
 
 void draw_end_marker(double x, double y)
 {
-    set_colour(MARKER_RGB, 1.0);
-    fill_rect(x - 7.0, y - 7.0, x + 7.0, y + 7.0);
+    draw_end_marker_in(x, y, MARKER_RGB);
 }
 
 void draw_map(const field_scene *scene, const double *path, size_t path_count)
@@ -203,9 +224,11 @@ void draw_map(const field_scene *scene, const double *path, size_t path_count)
     const plot_field_view *view = &scene->view;
     draw_clip(view->map_left, view->map_top, view->map_width, view->map_height, view->height);
     draw_clear(PLOT_FIELD_FLOOR_RGB);
-    if (view->field_lines)
-        draw_field_lines(scene);
-    else
+    if (view->field_lines) {
+        const double carpet[4] = {-PLOT_MSL_LENGTH / 2, PLOT_MSL_WIDTH / 2, PLOT_MSL_LENGTH / 2,
+                                  -PLOT_MSL_WIDTH / 2};
+        draw_field_lines(scene, carpet, PLOT_MSL_LENGTH, PLOT_MSL_WIDTH);
+    } else
         draw_grid(scene);
     draw_snapshots(scene);
     draw_start_marker(path[0], path[1]);

@@ -56,8 +56,16 @@ static void legend_run(const field_scene *scene, double top)
     snprintf(text, sizeof text, "grid: %s m squares", number);
     label(scene, x, top + 104.0, text);
     label(scene, x, top + 132.0, "floor frame: x right, y up");
-    if (view->field_lines)
+    if (scene->team != NULL && scene->team->field) {
+        const team_scene *team = scene->team;
+        format_number(number, sizeof number, team->length);
+        format_number(other, sizeof other, team->width);
+        snprintf(text, sizeof text, "field %s m x %s m%s%s", number, other, team->walls ? ", walls" : "",
+                 team->post_count > 0 ? ", goals" : "");
+        label(scene, x, top + 160.0, text);
+    } else if (scene->team == NULL && view->field_lines) {
         label(scene, x, top + 160.0, "RoboCup mid-size field lines");
+    }
 }
 
 /* Column 2: the symbols. */
@@ -146,6 +154,57 @@ static void legend_wheels(const field_scene *scene, double top)
     }
 }
 
+/* A team's second column: each robot's colour; then what the outlines and markers are. */
+static void legend_robots(const field_scene *scene, double top)
+{
+    char text[512], number[32];
+    for (int k = 0; k < scene->team->csv->robots; k++) {
+        double x = 420.0 + (k / 4) * 124.0, y = top + 34.0 + (k % 4) * 36.0;
+        set_colour(plot_team_colour(k), 1.0);
+        stroke_segment(x, y, x + 36.0, y, PATH_WIDTH_PX);
+        snprintf(text, sizeof text, "robot %d", k + 1);
+        label(scene, x + 46.0, y + 7.0, text);
+    }
+    double x = 680.0, row_y[3] = {top + 40.0, top + 96.0, top + 140.0};
+    draw_team_robot(scene->team, 0, x + 22.0, row_y[0], 0.0, 17.0 / scene->team->radius[0], OUTLINE_RGB);
+    draw_start_marker_in(x + 22.0, row_y[1], OUTLINE_RGB);
+    draw_end_marker_in(x + 22.0, row_y[2], OUTLINE_RGB);
+    format_number(number, sizeof number, scene->view.snapshot_interval);
+    snprintf(text, sizeof text, "robot every %s s,", number);
+    label(scene, x + 50.0, row_y[0] - 3.0, text);
+    label(scene, x + 50.0, row_y[0] + 19.0, "its mouth at the front");
+    format_number(number, sizeof number, first_time(scene));
+    snprintf(text, sizeof text, "start (t = %s s)", number);
+    label(scene, x + 50.0, row_y[1] + 7.0, text);
+    format_number(number, sizeof number, last_time(scene));
+    snprintf(text, sizeof text, "end (t = %s s)", number);
+    label(scene, x + 50.0, row_y[2] + 7.0, text);
+}
+
+/* A team's third column: the ball's path by state, and its outline. */
+static void legend_ball(const field_scene *scene, double top)
+{
+    char text[512], number[32];
+    double x = 1000.0, y[5];
+    for (int i = 0; i < 5; i++)
+        y[i] = top + 28.0 + 30.0 * i;
+    const double dashed[4] = {x, y[1], x + 40.0, y[1]};
+    set_colour(PLOT_BALL_RGB, 1.0);
+    stroke_segment(x, y[0], x + 40.0, y[0], 3.0);
+    stroke_dashed(dashed, 2, 3.0, 12.0, 8.0);
+    fill_disc(x + 20.0, y[3], 5.5);
+    set_colour(PLOT_BALL_HELD_RGB, 1.0);
+    stroke_segment(x, y[2], x + 40.0, y[2], 3.0);
+    draw_ball(x + 20.0, y[4], 8.0);
+    label(scene, x + 52.0, y[0] + 7.0, "ball rolling");
+    label(scene, x + 52.0, y[1] + 7.0, "ball sliding");
+    label(scene, x + 52.0, y[2] + 7.0, "ball held");
+    label(scene, x + 52.0, y[3] + 7.0, "ball resting");
+    format_number(number, sizeof number, scene->view.snapshot_interval);
+    snprintf(text, sizeof text, "ball every %s s", number);
+    label(scene, x + 52.0, y[4] + 7.0, text);
+}
+
 void draw_legend(const field_scene *scene)
 {
     const plot_field_view *view = &scene->view;
@@ -158,6 +217,13 @@ void draw_legend(const field_scene *scene)
     fill_rect(0.0, top, view->width, top + 1.0);
 
     legend_run(scene, top);
+    if (scene->team != NULL) {
+        legend_robots(scene, top);
+        if (scene->team->csv->ball)
+            legend_ball(scene, top);
+        legend_scale_bar(scene, top);
+        return;
+    }
     legend_symbols(scene, top);
     legend_slip_scale(scene, top);
     legend_scale_bar(scene, top);

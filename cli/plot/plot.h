@@ -3,12 +3,16 @@
  *   NAME.png + NAME.gp   the paper's Fig. 5 as four panels, by gnuplot (pngcairo) in a child process;
  *   NAME-field.png       a top view of the floor with the robot's path, by OSMesa, labelled by
  *                        FreeType, written with libpng.
+ * A team's (docs/team.md): NAME-robotK.png + .gp for each robot, from NAME-robotK.csv as above, and
+ * one NAME-field.png with every robot and the ball (NAME-ball.csv).
  * Every output is written to a hidden temporary name in the output folder and renamed at the
  * end, so a failure leaves no half-written file behind. */
 #ifndef OMNISIM_CLI_PLOT_PLOT_H
 #define OMNISIM_CLI_PLOT_PLOT_H
 
 #include <stddef.h>
+
+#include <omnisim/team.h>
 
 #include "csv/csv_read.h"
 #include "util/files.h"
@@ -34,6 +38,13 @@
 #define PLOT_FIELD_CARPET_RGB 0xd9ead3u /* the floor inside a RoboCup field's boundary */
 #define PLOT_FIELD_LINE_RGB 0xffffffu   /* RoboCup field lines */
 #define PLOT_FIELD_PANEL_RGB 0xffffffu  /* the legend panel */
+
+/* A team's field view: robot K's path in plot_team_colour(K - 1); the ball's path by its state. */
+#define PLOT_BALL_RGB 0x111111u      /* rolling (solid), sliding (dashed), its markers */
+#define PLOT_BALL_HELD_RGB 0x8c8c8cu /* held in a dribbler (solid) */
+#define PLOT_FIELD_WALL_RGB 0x5a5a5au
+#define PLOT_FIELD_NET_RGB 0x7a7a7au
+#define PLOT_FIELD_POST_RGB 0x2b2b2bu
 
 /* RoboCup mid-size field (docs/plots.md): 18 m x 12 m, centred at the origin. */
 #define PLOT_MSL_LENGTH 18.0
@@ -131,9 +142,62 @@ int plot_figure_file(const char *csv_path, const char *out_dir, const char *name
 int plot_field_file(const char *csv_path, const char *out_dir, const char *name,
                     const plot_geometry *geometry, char *err, size_t err_size);
 
+/* ---- teams ------------------------------------------------------------------------------- */
+
+#define PLOT_TEAM_MAX_ROBOTS OMNI_TEAM_MAX_ROBOTS
+
+/* Robot k's colour (0-based) in the team's field view, 0xRRGGBB: the colour-blind-safe palette of
+ * Okabe and Ito without its yellow (faint on the floor) and black (the ball's), then two of Paul
+ * Tol's muted colours (wine, olive). */
+unsigned plot_team_colour(int k);
+
+/* The ball's state column, as the team run writes it: the words in the order of enum
+ * omni_ball_phase (resting, sliding, rolling, held). */
+extern const char *const plot_ball_states[4];
+
+/* A team's CSVs, read once and checked together: every robot's (as plot_csv_load reads one) and
+ * the ball's (t,x,y,vx,vy,spin,state, the state read as its omni_ball_phase), all on one time grid. */
+typedef struct {
+    int robots;                              /* 1..PLOT_TEAM_MAX_ROBOTS */
+    plot_csv robot[PLOT_TEAM_MAX_ROBOTS];
+    int ball;                                /* 1: there is a ball CSV */
+    const char *ball_path;
+    csv_table ball_table;
+    size_t ball_t, ball_x, ball_y, ball_state; /* its columns */
+} plot_team_csv;
+
+/* Reads robot_paths[0 .. robots - 1] and ball_path (NULL: none; every path kept by pointer).
+ * Returns PLOT_OK, or PLOT_BAD_CSV with "FILE:LINE: ..." in err and nothing to free: a bad file,
+ * a ball CSV without those columns or with another state word, or a file whose rows are not at
+ * robot 1's times. */
+int plot_team_load(plot_team_csv *team, int robots, const char *const *robot_paths, const char *ball_path,
+                   char *err, size_t err_size);
+
+void plot_team_free(plot_team_csv *team);
+
+/* Renders out_dir/NAME-field.png of a team: every robot's path and outline (its circle and the
+ * mouth at its front), the ball's path by state, the field's lines, walls and goals. tm gives the
+ * outlines and the field; NULL: those of omni_team_default_params for the CSVs' number of robots,
+ * the field then drawn only if every path lies within its walls. Returns as plot_field. */
+int plot_team_field(const plot_team_csv *team, const omni_team_model *tm, const char *out_dir,
+                    const char *name, char *err, size_t err_size);
+
+/* How one of a team's pictures went: result PLOT_OK, PLOT_UNAVAILABLE or PLOT_ERROR (err says why),
+ * files the files it is ("NAME-robot1.png and NAME-robot1.gp"). */
+typedef void plot_team_report(void *context, int result, const char *err, const char *files);
+
+/* A team's pictures from its complete CSVs, into out_dir (which must exist): with figures each
+ * robot's NAME-robotK.png and .gp (plot_figure of its CSV; the gnuplots run side by side), with
+ * field the field view (plot_team_field, tm as there). report is called once per picture, the
+ * figures' first. Returns the worst result: PLOT_ERROR, else PLOT_UNAVAILABLE, else PLOT_OK.
+ * `omnisim plot` and a team's `omnisim run` both draw by it. */
+int plot_team(const plot_team_csv *team, const omni_team_model *tm, const char *out_dir, const char *name,
+              int figures, int field, plot_team_report *report, void *context);
+
 /* `omnisim plot NAME.csv [-o DIR]` (argv[0] is "plot"; options as util/options.h reads them):
  * reads the CSV once and draws both pictures again into DIR (default: the CSV's folder;
- * created if missing). Prints a notice and carries on when a renderer is unavailable. Returns
+ * created if missing). A team's files (NAME-robotK.csv, NAME-ball.csv: all of them, or one, its
+ * siblings then found by NAME) draw the team's pictures (plot_team). Prints a notice and carries on when a renderer is unavailable. Returns
  * the exit status (util/status.h): EXIT_DONE, EXIT_SIM_FAILED when a picture could not be
  * written, EXIT_BAD_INPUT for bad usage or a bad CSV. */
 int cmd_plot(int argc, char **argv);
