@@ -1056,6 +1056,378 @@ START_TEST(field_of_a_10_s_run_is_quick)
 }
 END_TEST
 
+/* --- a team's pictures ----------------------------------------------------------------------- */
+
+#define TEAM_ROWS 401
+#define TEAM_DT 0.01
+
+/* Robot k (0-based) of the synthetic team at time t: robot 1 drives along y = -1 from x = -3 to 1
+ * facing +x, robot 2 along y = 1 from x = 3 to -1 facing -x. */
+static void team_pose(int k, double t, double *x, double *y, double *heading)
+{
+    *x = k == 0 ? -3.0 + t : 3.0 - t;
+    *y = k == 0 ? -1.0 : 1.0;
+    *heading = k == 0 ? 0.0 : 3.14159265358979323846;
+}
+
+/* The ball along y = 0: resting at x = -2 until 0.5 s, sliding to x = -1 at 1.5 s, rolling to x = 1
+ * at 3 s, held on to x = 2 at 4 s. */
+static const char *team_ball(double t, double *x)
+{
+    if (t < 0.5) {
+        *x = -2.0;
+        return "resting";
+    }
+    if (t < 1.5) {
+        *x = -2.0 + (t - 0.5);
+        return "sliding";
+    }
+    if (t < 3.0) {
+        *x = -1.0 + (t - 1.5) * 2.0 / 1.5;
+        return "rolling";
+    }
+    *x = 1.0 + (t - 3.0);
+    return "held";
+}
+
+/* NAME-robot1.csv, NAME-robot2.csv (rows of them, dt apart) and NAME-ball.csv in temp_dir. */
+static void write_team(const char *name, size_t rows, double dt)
+{
+    char path[1024], file[300];
+    for (int k = 0; k < 2; k++) {
+        snprintf(file, sizeof file, "%s-robot%d.csv", name, k + 1);
+        path_in(path, sizeof path, file);
+        FILE *out = fopen(path, "w");
+        ck_assert_ptr_nonnull(out);
+        fputs("t,x,y,heading,vx,vy,omega", out);
+        for (int i = 1; i <= 3; i++)
+            fprintf(out, ",w%d,w%d_set,slip%d,force%d,normal%d,current%d,voltage%d", i, i, i, i, i, i, i);
+        fputc('\n', out);
+        for (size_t row = 0; row < rows; row++) {
+            double t = (double)row * dt, x, y, heading;
+            team_pose(k, t, &x, &y, &heading);
+            fprintf(out, "%.9g,%.9g,%.9g,%.9g,1,0,0", t, x, y, heading);
+            for (int i = 0; i < 3; i++)
+                fprintf(out, ",10,10,%.9g,1,50,1,12", -0.01 * (i + 1));
+            fputc('\n', out);
+        }
+        ck_assert_int_eq(fclose(out), 0);
+    }
+    snprintf(file, sizeof file, "%s-ball.csv", name);
+    path_in(path, sizeof path, file);
+    FILE *out = fopen(path, "w");
+    ck_assert_ptr_nonnull(out);
+    fputs("t,x,y,vx,vy,spin,state\n", out);
+    for (size_t row = 0; row < rows; row++) {
+        double t = (double)row * dt, x;
+        const char *state = team_ball(t, &x);
+        fprintf(out, "%.9g,%.9g,0,1,0,9,%s\n", t, x, state);
+    }
+    ck_assert_int_eq(fclose(out), 0);
+}
+
+/* The team's files in temp_dir as plot_team_load takes them. */
+typedef struct {
+    char robot[2][1024], ball[1024];
+    const char *robots[2];
+} team_files;
+
+static void team_files_of(team_files *files, const char *name)
+{
+    char file[300];
+    for (int k = 0; k < 2; k++) {
+        snprintf(file, sizeof file, "%s-robot%d.csv", name, k + 1);
+        path_in(files->robot[k], sizeof files->robot[k], file);
+        files->robots[k] = files->robot[k];
+    }
+    snprintf(file, sizeof file, "%s-ball.csv", name);
+    path_in(files->ball, sizeof files->ball, file);
+}
+
+/* The team's field view NAME-field.png in temp_dir, and its framing. */
+static picture draw_team_field(const char *name, plot_field_view *view)
+{
+    char err[1024] = "", png[1024], file[300];
+    team_files files;
+    write_team(name, TEAM_ROWS, TEAM_DT);
+    team_files_of(&files, name);
+    plot_team_csv team;
+    ck_assert_msg(plot_team_load(&team, 2, files.robots, files.ball, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_team_field(&team, NULL, temp_dir, name, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_int_eq(plot_team_frame(&team, NULL, view), PLOT_OK);
+    plot_team_free(&team);
+    snprintf(file, sizeof file, "%s-field.png", name);
+    path_in(png, sizeof png, file);
+    return read_png(png);
+}
+
+/* Two renders give the same bytes, and so does `omnisim plot` of the team's files in another
+ * process, whose FreeType and OSMesa start afresh. */
+START_TEST(team_field_is_deterministic)
+{
+    char png[1024], err[1024] = "";
+    plot_field_view view;
+    picture field = draw_team_field("same", &view);
+    ck_assert_uint_eq(field.width, PLOT_FIELD_WIDTH);
+    ck_assert_uint_eq(field.height, PLOT_FIELD_HEIGHT);
+    free(field.rgb);
+    path_in(png, sizeof png, "same-field.png");
+    size_t first_size, second_size;
+    char *first = file_bytes(png, &first_size);
+    team_files files;
+    team_files_of(&files, "same");
+    plot_team_csv team;
+    ck_assert_msg(plot_team_load(&team, 2, files.robots, files.ball, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_msg(plot_team_field(&team, NULL, temp_dir, "same", err, sizeof err) == PLOT_OK, "%s", err);
+    plot_team_free(&team);
+    char *second = file_bytes(png, &second_size);
+    ck_assert_msg(second_size == first_size && memcmp(first, second, first_size) == 0, "two renders differ");
+    free(second);
+    ck_assert_uint_eq(count_entries(temp_dir), 4); /* three CSVs and the picture: no leftovers */
+
+    const char *cli = getenv("OMNISIM_CLI");
+    if (cli != NULL && access(cli, X_OK) == 0) {
+        char *program = strdup(cli);
+        char arg1[] = "plot", arg2[] = "same-robot1.csv", arg3[] = "same-robot2.csv", arg4[] = "same-ball.csv";
+        char arg5[] = "-o", arg6[] = "cli";
+        char *argv[] = {program, arg1, arg2, arg3, arg4, arg5, arg6, NULL};
+        ck_assert_int_eq(run_in(temp_dir, argv), 0);
+        free(program);
+        path_in(png, sizeof png, "cli/same-field.png");
+        char *third = file_bytes(png, &second_size);
+        ck_assert_msg(second_size == first_size && memcmp(first, third, first_size) == 0,
+                      "the CLI's render differs from this process's");
+        free(third);
+        const char *made[] = {"cli/same-robot1.png", "cli/same-robot1.gp", "cli/same-robot2.png",
+                              "cli/same-robot2.gp"};
+        for (size_t i = 0; i < sizeof made / sizeof made[0]; i++) {
+            path_in(png, sizeof png, made[i]);
+            ck_assert_msg(file_exists(png), "%s missing", made[i]);
+        }
+        path_in(png, sizeof png, "cli");
+        ck_assert_uint_eq(count_entries(png), 5);
+    }
+    free(first);
+}
+END_TEST
+
+/* The share of the points every 0.5 px along the floor segment (x0, y) to (x1, y) whose pixel is rgb. */
+static double share_along(const picture *field, const plot_field_view *view, double x0, double x1, double y,
+                          unsigned rgb)
+{
+    double c0, c1, line;
+    plot_field_to_pixel(view, x0, y, &c0, &line);
+    plot_field_to_pixel(view, x1, y, &c1, &line);
+    size_t seen = 0, hits = 0;
+    for (double column = fmin(c0, c1); column <= fmax(c0, c1); column += 0.5, seen++)
+        hits += pixel_at(field, lround(floor(column)), lround(floor(line))) == rgb;
+    return seen > 0 ? (double)hits / (double)seen : 0.0;
+}
+
+/* Each robot's path is in its colour where the CSV says it went, the ball's in its state's: solid
+ * where it rolls or is held, dashed where it slides; the field is drawn (the paths are on it). */
+START_TEST(team_field_shows_every_robot_and_the_ball)
+{
+    plot_field_view view;
+    picture field = draw_team_field("team", &view);
+    ck_assert_int_eq(view.field_lines, 1);
+    ck_assert_uint_ne(plot_team_colour(0), plot_team_colour(1));
+    /* Every path inside the map. */
+    for (int k = 0; k < 3; k++)
+        for (size_t row = 0; row < TEAM_ROWS; row++) {
+            double t = (double)row * TEAM_DT, x, y = 0.0, heading, column, line;
+            if (k < 2)
+                team_pose(k, t, &x, &y, &heading);
+            else
+                team_ball(t, &x);
+            plot_field_to_pixel(&view, x, y, &column, &line);
+            if (!(column > view.map_left + 20 && column < view.map_left + view.map_width - 20 &&
+                  line > view.map_top + 20 && line < view.map_top + view.map_height - 20))
+                ck_abort_msg("path %d row %zu outside the map at (%.1f, %.1f) px", k, row, column, line);
+        }
+    /* The robots' paths away from their ends (their markers and numbers). */
+    for (int k = 0; k < 2; k++)
+        for (size_t row = 40; row < TEAM_ROWS - 40; row += 20) {
+            double x, y, heading, column, line;
+            team_pose(k, (double)row * TEAM_DT, &x, &y, &heading);
+            plot_field_to_pixel(&view, x, y, &column, &line);
+            unsigned colour = pixel_at(&field, lround(floor(column)), lround(floor(line)));
+            ck_assert_msg(colour == plot_team_colour(k), "robot %d row %zu at (%.1f, %.1f) px: %06x", k + 1, row,
+                          column, line, colour);
+        }
+    /* The ball: rolling from x = -1 to 1, held from 1 to 2, solid; sliding from -2 to -1, dashed. */
+    ck_assert_double_eq(share_along(&field, &view, -0.9, 0.9, 0.0, PLOT_BALL_RGB), 1.0);
+    ck_assert_double_eq(share_along(&field, &view, 1.1, 1.8, 0.0, PLOT_BALL_HELD_RGB), 1.0);
+    double dashed = share_along(&field, &view, -1.8, -1.2, 0.0, PLOT_BALL_RGB);
+    ck_assert_msg(dashed > 0.4 && dashed < 0.8, "%.2f of the sliding stretch in the ball's colour", dashed);
+    /* No robot's colour on the ball's path, nor the ball's between the robots' paths and it. */
+    ck_assert_double_eq(share_along(&field, &view, -1.8, 1.8, 0.0, plot_team_colour(0)), 0.0);
+    ck_assert_double_eq(share_along(&field, &view, -1.8, 1.8, 0.0, plot_team_colour(1)), 0.0);
+    ck_assert_double_eq(share_along(&field, &view, -1.8, 1.8, 0.5, PLOT_BALL_RGB), 0.0);
+    ck_assert_double_eq(share_along(&field, &view, -1.8, 1.8, -0.5, PLOT_BALL_HELD_RGB), 0.0);
+    free(field.rgb);
+}
+END_TEST
+
+/* Each robot's figure is the one its CSV draws alone: the same script. */
+START_TEST(team_figures_are_the_robots_own)
+{
+    char err[1024] = "", alone[1024], file[1200];
+    write_team("fig", 101, 0.01);
+    team_files files;
+    team_files_of(&files, "fig");
+    plot_team_csv team;
+    ck_assert_msg(plot_team_load(&team, 2, files.robots, files.ball, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_int_eq(plot_team(&team, NULL, temp_dir, "fig", 1, 0, NULL, NULL), PLOT_OK);
+    plot_team_free(&team);
+    ck_assert_uint_eq(count_entries(temp_dir), 3 + 4); /* no field view */
+    path_in(alone, sizeof alone, "alone");
+    ck_assert_int_eq(mkdir(alone, 0777), 0);
+    ck_assert_msg(plot_figure_file(files.robot[1], alone, "fig-robot2", err, sizeof err) == PLOT_OK, "%s", err);
+    size_t team_size, alone_size;
+    path_in(file, sizeof file, "fig-robot2.gp");
+    char *script = file_bytes(file, &team_size);
+    path_in(file, sizeof file, "alone/fig-robot2.gp");
+    char *own = file_bytes(file, &alone_size);
+    /* The scripts name the CSV relative to their folder: ../fig-robot2.csv from alone/. */
+    ck_assert_ptr_nonnull(strstr(own, "'../fig-robot2.csv'"));
+    ck_assert_ptr_nonnull(strstr(script, "'fig-robot2.csv'"));
+    ck_assert_uint_eq(alone_size, team_size + 3);
+    free(script);
+    free(own);
+    path_in(file, sizeof file, "fig-robot1.png");
+    picture p = read_png(file);
+    ck_assert_uint_eq(p.width, PLOT_FIGURE_WIDTH);
+    free(p.rgb);
+}
+END_TEST
+
+/* `omnisim plot` of all the team's files, of the ball's alone and of one robot's: the same
+ * pictures (one of them finds its siblings by NAME). */
+START_TEST(plot_command_draws_a_team)
+{
+    char out[1024], file[1200];
+    team_files files;
+    write_team("cmd", 201, 0.01);
+    team_files_of(&files, "cmd");
+    path_in(out, sizeof out, "all");
+    char arg0[] = "plot", opt_o[] = "-o";
+    char *all[] = {arg0, files.robot[0], files.robot[1], files.ball, opt_o, out, NULL};
+    ck_assert_int_eq(quietly(cmd_plot, 6, all), 0);
+    ck_assert_uint_eq(count_entries(out), 5);
+    const char *made[] = {"cmd-robot1.png", "cmd-robot1.gp", "cmd-robot2.png", "cmd-robot2.gp", "cmd-field.png"};
+    for (size_t i = 0; i < sizeof made / sizeof made[0]; i++) {
+        snprintf(file, sizeof file, "%s/%s", out, made[i]);
+        ck_assert_msg(file_exists(file), "%s missing", file);
+    }
+    snprintf(file, sizeof file, "%s/cmd-field.png", out);
+    size_t size, other_size;
+    char *bytes = file_bytes(file, &size);
+
+    for (int k = 0; k < 2; k++) {
+        char *one[] = {arg0, k == 0 ? files.ball : files.robot[1], opt_o, out, NULL};
+        path_in(out, sizeof out, k == 0 ? "ball" : "robot2");
+        ck_assert_int_eq(quietly(cmd_plot, 4, one), 0);
+        ck_assert_uint_eq(count_entries(out), 5);
+        snprintf(file, sizeof file, "%s/cmd-field.png", out);
+        char *other = file_bytes(file, &other_size);
+        ck_assert_msg(other_size == size && memcmp(bytes, other, size) == 0, "run %d: another field view", k);
+        free(other);
+    }
+    free(bytes);
+
+    /* Without -o: beside the CSVs. */
+    char *beside[] = {arg0, files.robot[0], NULL};
+    ck_assert_int_eq(quietly(cmd_plot, 2, beside), 0);
+    ck_assert_uint_eq(count_entries(temp_dir), 3 + 3 + 5);
+}
+END_TEST
+
+/* plot_team_load's error, which must contain want. */
+static void assert_team_error(int robots, const team_files *files, const char *ball, const char *want)
+{
+    char err[4096] = "";
+    plot_team_csv team;
+    ck_assert_int_eq(plot_team_load(&team, robots, files->robots, ball, err, sizeof err), PLOT_BAD_CSV);
+    ck_assert_msg(strstr(err, want) != NULL, "got '%s', want '%s'", err, want);
+}
+
+/* A team's files that do not fit together, or a bad ball CSV: "FILE:LINE: what", nothing drawn. */
+START_TEST(team_bad_files_name_the_line)
+{
+    char path[1024], want[2400];
+    team_files files;
+    write_team("bad", 101, 0.01);
+    team_files_of(&files, "bad");
+    /* Another length; another time grid. */
+    path_in(path, sizeof path, "short-robot2.csv");
+    write_run_csv(path, 3, 60, 0.01, ROUTE_ARC);
+    files.robots[1] = path;
+    snprintf(want, sizeof want, "%s:61: ends after 60 rows at t = 0.59, but %s has 101 rows", path, files.robot[0]);
+    assert_team_error(2, &files, NULL, want);
+    write_run_csv(path, 3, 120, 0.01, ROUTE_ARC);
+    snprintf(want, sizeof want, "%s:103: a row at t = 1.01 after %s's last", path, files.robot[0]);
+    assert_team_error(2, &files, NULL, want);
+    write_run_csv(path, 3, 101, 0.02, ROUTE_ARC);
+    snprintf(want, sizeof want, "%s:3: t = 0.02, but %s has t = 0.01 on its line 3", path, files.robot[0]);
+    assert_team_error(2, &files, NULL, want);
+    files.robots[1] = files.robot[1];
+
+    /* The ball's columns, its state words. */
+    path_in(path, sizeof path, "odd-ball.csv");
+    write_text(path, "t,x,y,vx,vy,state\n0,0,0,0,0,resting\n");
+    snprintf(want, sizeof want, "%s:1: no column 'spin' in the header", path);
+    assert_team_error(2, &files, path, want);
+    write_text(path, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,resting\n0.01,0,0,0,0,0,rolling\n"
+                     "0.02,0,0,0,0,0,flying\n");
+    snprintf(want, sizeof want, "%s:4: column 'state': 'flying' is not one of resting, sliding, rolling, held",
+             path);
+    assert_team_error(2, &files, path, want);
+    write_text(path, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,1\n");
+    snprintf(want, sizeof want, "%s:2: column 'state': '1' is not one of", path);
+    assert_team_error(2, &files, path, want);
+    write_text(path, "t,x,y,vx,vy,spin,state\n0,0,x,0,0,0,held\n");
+    snprintf(want, sizeof want, "%s:2: column 'y': 'x' is not a finite number", path);
+    assert_team_error(2, &files, path, want);
+    write_text(path, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,held\n");
+    snprintf(want, sizeof want, "%s:2: ends after 1 rows at t = 0", path);
+    assert_team_error(2, &files, path, want);
+    /* A robot's CSV given as the ball's. */
+    snprintf(want, sizeof want, "%s:1: no column 'spin' in the header", files.robot[1]);
+    assert_team_error(1, &files, files.robot[1], want);
+    /* A missing file. */
+    path_in(path, sizeof path, "gone-robot1.csv");
+    files.robots[0] = path;
+    snprintf(want, sizeof want, "%s: No such file or directory", path);
+    assert_team_error(2, &files, NULL, want);
+
+    /* The command: exit status 2 and nothing written. */
+    char arg0[] = "plot", other[1024], third[1024], lone_ball[1024], plain[1024], odd[1024];
+    path_in(other, sizeof other, "other-robot2.csv");
+    write_run_csv(other, 3, 101, 0.01, ROUTE_ARC);
+    path_in(plain, sizeof plain, "plain.csv");
+    write_run_csv(plain, 3, 101, 0.01, ROUTE_ARC);
+    path_in(third, sizeof third, "bad-robot3.csv");
+    path_in(lone_ball, sizeof lone_ball, "lone-ball.csv");
+    write_text(lone_ball, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,held\n");
+    write_team("odd", 101, 0.01);
+    path_in(odd, sizeof odd, "odd-ball.csv");
+    write_text(odd, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,resting\n0.01,0,0,0,0,0,flying\n");
+    size_t before = count_entries(temp_dir);
+    char *gap[] = {arg0, files.robot[0], third, NULL};   /* robot 2 not given */
+    char *mixed[] = {arg0, files.robot[0], other, NULL}; /* two teams */
+    char *twice[] = {arg0, files.robot[0], files.robot[0], NULL};
+    char *not_team[] = {arg0, files.robot[0], plain, NULL};
+    char *missing[] = {arg0, third, NULL};    /* robot 3 alone: there is no robot 3 */
+    char *orphan[] = {arg0, lone_ball, NULL}; /* no lone-robot1.csv */
+    char *bad_ball[] = {arg0, odd, NULL};     /* its siblings found, the ball's state unknown */
+    char **cases[] = {gap, mixed, twice, not_team, missing, orphan, bad_ball};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+        ck_assert_msg(quietly(cmd_plot, i < 4 ? 3 : 2, cases[i]) == 2, "case %zu", i);
+    ck_assert_uint_eq(count_entries(temp_dir), before);
+}
+END_TEST
+
 /* --- omnisim plot --------------------------------------------------------------------------- */
 
 START_TEST(plot_command_draws_all_pictures)
@@ -1165,6 +1537,9 @@ Suite *suite_plot(void)
                    field_of_a_10_s_run_is_quick, pictures_from_one_load, NULL}},
         {"command", {plot_command_draws_all_pictures, plot_command_rejects_bad_usage,
                      plot_command_end_to_end, NULL}},
+        {"team", {team_field_is_deterministic, team_field_shows_every_robot_and_the_ball,
+                  team_figures_are_the_robots_own, plot_command_draws_a_team, team_bad_files_name_the_line,
+                  NULL}},
     };
     for (size_t g = 0; g < sizeof groups / sizeof groups[0]; g++) {
         TCase *tc = tcase_create(groups[g].name);

@@ -182,14 +182,19 @@ void plot_team_free(plot_team_csv *team);
 int plot_team_field(const plot_team_csv *team, const omni_team_model *tm, const char *out_dir,
                     const char *name, char *err, size_t err_size);
 
+/* The framing plot_team_field chooses (tm as there): the box of every robot's and the ball's
+ * path, grown by the largest outline, as plot_field_frame frames one robot's; field_lines 1 when
+ * the field is drawn. Returns PLOT_OK, or PLOT_ERROR (out of memory). */
+int plot_team_frame(const plot_team_csv *team, const omni_team_model *tm, plot_field_view *view);
+
 /* How one of a team's pictures went: result PLOT_OK, PLOT_UNAVAILABLE or PLOT_ERROR (err says why),
  * files the files it is ("NAME-robot1.png and NAME-robot1.gp"). */
 typedef void plot_team_report(void *context, int result, const char *err, const char *files);
 
 /* A team's pictures from its complete CSVs, into out_dir (which must exist): with figures each
  * robot's NAME-robotK.png and .gp (plot_figure of its CSV; the gnuplots run side by side), with
- * field the field view (plot_team_field, tm as there). report is called once per picture, the
- * figures' first. Returns the worst result: PLOT_ERROR, else PLOT_UNAVAILABLE, else PLOT_OK.
+ * field the field view (plot_team_field, tm as there). report (may be NULL) is called once per
+ * picture, the figures' first. Returns the worst result: PLOT_ERROR, else PLOT_UNAVAILABLE, else PLOT_OK.
  * `omnisim plot` and a team's `omnisim run` both draw by it. */
 int plot_team(const plot_team_csv *team, const omni_team_model *tm, const char *out_dir, const char *name,
               int figures, int field, plot_team_report *report, void *context);

@@ -144,36 +144,57 @@ static int paths_on_field(const team_scene *team)
     return box[0] >= -reach_x && box[1] <= reach_x && box[2] >= -reach_y && box[3] <= reach_y;
 }
 
+/* The scene of the team's CSVs with tm's outlines and field, or the defaults' (NULL). Returns
+ * PLOT_OK, or PLOT_ERROR with err saying why. */
+static int team_scene_init(team_scene *team, const plot_team_csv *csv, const omni_team_model *tm, char *err,
+                           size_t err_size)
+{
+    if (tm != NULL) {
+        team_scene_of(team, csv, tm);
+        return PLOT_OK;
+    }
+    omni_team_params *p = malloc(sizeof *p);
+    omni_team_model *fallback = malloc(sizeof *fallback);
+    if (p == NULL || fallback == NULL) {
+        free(p);
+        free(fallback);
+        set_error(err, err_size, "out of memory");
+        return PLOT_ERROR;
+    }
+    omni_team_default_params(p, csv->robots, csv->robot[0].layout.wheel_count);
+    omni_team_error e;
+    int rc = omni_team_init(fallback, p, &e);
+    if (rc == OMNI_OK) {
+        team_scene_of(team, csv, fallback);
+        team->field = paths_on_field(team);
+    } else {
+        set_error(err, err_size, "the team's default outlines: %s.%s %s", e.error.section, e.error.key,
+                  e.error.message);
+    }
+    free(p);
+    free(fallback);
+    return rc == OMNI_OK ? PLOT_OK : PLOT_ERROR;
+}
+
+int plot_team_frame(const plot_team_csv *csv, const omni_team_model *tm, plot_field_view *view)
+{
+    team_scene team;
+    char ignored[256];
+    if (team_scene_init(&team, csv, tm, ignored, sizeof ignored) != PLOT_OK)
+        return PLOT_ERROR;
+    field_scene scene;
+    team_scene_frame(&scene, &team, "");
+    *view = scene.view;
+    return PLOT_OK;
+}
+
 int plot_team_field(const plot_team_csv *csv, const omni_team_model *tm, const char *out_dir, const char *name,
                     char *err, size_t err_size)
 {
-    omni_team_model *fallback = NULL;
-    if (tm == NULL) {
-        omni_team_params *p = malloc(sizeof *p);
-        fallback = malloc(sizeof *fallback);
-        if (p == NULL || fallback == NULL) {
-            free(p);
-            free(fallback);
-            set_error(err, err_size, "out of memory");
-            return PLOT_ERROR;
-        }
-        omni_team_default_params(p, csv->robots, csv->robot[0].layout.wheel_count);
-        omni_team_error e;
-        int rc = omni_team_init(fallback, p, &e);
-        free(p);
-        if (rc != OMNI_OK) {
-            set_error(err, err_size, "the team's default outlines: %s.%s %s", e.error.section, e.error.key,
-                      e.error.message);
-            free(fallback);
-            return PLOT_ERROR;
-        }
-        tm = fallback;
-    }
     team_scene team;
-    team_scene_of(&team, csv, tm);
-    if (fallback != NULL)
-        team.field = paths_on_field(&team);
-    free(fallback);
+    int result = team_scene_init(&team, csv, tm, err, err_size);
+    if (result != PLOT_OK)
+        return result;
     field_scene scene;
     team_scene_frame(&scene, &team, name);
     return field_write(&scene, out_dir, name, err, err_size);
@@ -206,12 +227,14 @@ int plot_team(const plot_team_csv *team, const omni_team_model *tm, const char *
     for (int k = 0; figures && k < team->robots; k++) {
         int figure = plot_figure_end(job[k], err, sizeof err);
         snprintf(files, sizeof files, "%.299s.png and %.299s.gp", figure_name[k], figure_name[k]);
-        report(context, figure, err, files);
+        if (report != NULL)
+            report(context, figure, err, files);
         result = worse(result, figure);
     }
     if (field) {
         snprintf(files, sizeof files, "%.900s-field.png", name);
-        report(context, field_result, field_err, files);
+        if (report != NULL)
+            report(context, field_result, field_err, files);
         result = worse(result, field_result);
     }
     return result;
