@@ -212,6 +212,28 @@ static int run_in(const char *dir, char *const argv[])
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+/* Runs `omnisim ARGS...` (args NULL-terminated) in temp_dir when the runner is given the CLI
+ * (OMNISIM_CLI) and checks that it exits 0 and writes temp_dir/png with the size bytes expected.
+ * Returns 1, or 0 when there is no CLI to run. */
+static int cli_draws_the_same(char *const *args, const char *png, const char *expected, size_t size)
+{
+    const char *cli = getenv("OMNISIM_CLI");
+    if (cli == NULL || access(cli, X_OK) != 0)
+        return 0;
+    char *argv[16] = {strdup(cli)};
+    for (size_t i = 0; args[i] != NULL && i + 2 < sizeof argv / sizeof argv[0]; i++)
+        argv[i + 1] = args[i];
+    ck_assert_int_eq(run_in(temp_dir, argv), 0);
+    free(argv[0]);
+    char path[1024];
+    path_in(path, sizeof path, png);
+    size_t got_size;
+    char *got = file_bytes(path, &got_size);
+    ck_assert_msg(got_size == size && memcmp(expected, got, size) == 0, "the CLI's render differs from this process's");
+    free(got);
+    return 1;
+}
+
 /* A stand-in "gnuplot" on PATH: a shell script that prints message and exits 1. */
 static void install_fake_gnuplot(const char *message)
 {
@@ -829,19 +851,9 @@ START_TEST(field_is_deterministic)
     ck_assert_msg(memcmp(first, second, first_size) == 0, "two renders differ");
     free(second);
 
-    const char *cli = getenv("OMNISIM_CLI");
-    if (cli != NULL && access(cli, X_OK) == 0) {
-        char *program = strdup(cli);
-        char arg1[] = "plot", arg2[] = "same.csv", arg3[] = "-o", arg4[] = "cli";
-        char *argv[] = {program, arg1, arg2, arg3, arg4, NULL};
-        ck_assert_int_eq(run_in(temp_dir, argv), 0);
-        free(program);
-        path_in(png, sizeof png, "cli/same-field.png");
-        char *third = file_bytes(png, &second_size);
-        ck_assert_msg(second_size == first_size && memcmp(first, third, first_size) == 0,
-                      "the CLI's render differs from this process's");
-        free(third);
-    }
+    char arg1[] = "plot", arg2[] = "same.csv", arg3[] = "-o", arg4[] = "cli";
+    char *args[] = {arg1, arg2, arg3, arg4, NULL};
+    cli_draws_the_same(args, "cli/same-field.png", first, first_size);
     free(first);
 }
 END_TEST
@@ -1090,9 +1102,29 @@ static const char *team_ball(double t, double *x)
     return "held";
 }
 
-/* NAME-robot1.csv, NAME-robot2.csv (rows of them, dt apart) and NAME-ball.csv in temp_dir. */
-static void write_team(const char *name, size_t rows, double dt)
+/* The team's files in temp_dir as plot_team_load takes them. */
+typedef struct {
+    char robot[2][1024], ball[1024];
+    const char *robots[2];
+} team_files;
+
+static void team_files_of(team_files *files, const char *name)
 {
+    char file[300];
+    for (int k = 0; k < 2; k++) {
+        snprintf(file, sizeof file, "%s-robot%d.csv", name, k + 1);
+        path_in(files->robot[k], sizeof files->robot[k], file);
+        files->robots[k] = files->robot[k];
+    }
+    snprintf(file, sizeof file, "%s-ball.csv", name);
+    path_in(files->ball, sizeof files->ball, file);
+}
+
+/* NAME-robot1.csv, NAME-robot2.csv (rows of them, dt apart) and NAME-ball.csv in temp_dir, their
+ * paths in *files. */
+static void write_team(const char *name, size_t rows, double dt, team_files *files)
+{
+    team_files_of(files, name);
     char path[1024], file[300];
     for (int k = 0; k < 2; k++) {
         snprintf(file, sizeof file, "%s-robot%d.csv", name, k + 1);
@@ -1126,31 +1158,12 @@ static void write_team(const char *name, size_t rows, double dt)
     ck_assert_int_eq(fclose(out), 0);
 }
 
-/* The team's files in temp_dir as plot_team_load takes them. */
-typedef struct {
-    char robot[2][1024], ball[1024];
-    const char *robots[2];
-} team_files;
-
-static void team_files_of(team_files *files, const char *name)
-{
-    char file[300];
-    for (int k = 0; k < 2; k++) {
-        snprintf(file, sizeof file, "%s-robot%d.csv", name, k + 1);
-        path_in(files->robot[k], sizeof files->robot[k], file);
-        files->robots[k] = files->robot[k];
-    }
-    snprintf(file, sizeof file, "%s-ball.csv", name);
-    path_in(files->ball, sizeof files->ball, file);
-}
-
 /* The team's field view NAME-field.png in temp_dir, and its framing. */
 static picture draw_team_field(const char *name, plot_field_view *view)
 {
     char err[1024] = "", png[1024], file[300];
     team_files files;
-    write_team(name, TEAM_ROWS, TEAM_DT);
-    team_files_of(&files, name);
+    write_team(name, TEAM_ROWS, TEAM_DT, &files);
     plot_team_csv team;
     ck_assert_msg(plot_team_load(&team, 2, files.robots, files.ball, err, sizeof err) == PLOT_OK, "%s", err);
     ck_assert_msg(plot_team_field(&team, NULL, temp_dir, name, err, sizeof err) == PLOT_OK, "%s", err);
@@ -1185,19 +1198,10 @@ START_TEST(team_field_is_deterministic)
     free(second);
     ck_assert_uint_eq(count_entries(temp_dir), 4); /* three CSVs and the picture: no leftovers */
 
-    const char *cli = getenv("OMNISIM_CLI");
-    if (cli != NULL && access(cli, X_OK) == 0) {
-        char *program = strdup(cli);
-        char arg1[] = "plot", arg2[] = "same-robot1.csv", arg3[] = "same-robot2.csv", arg4[] = "same-ball.csv";
-        char arg5[] = "-o", arg6[] = "cli";
-        char *argv[] = {program, arg1, arg2, arg3, arg4, arg5, arg6, NULL};
-        ck_assert_int_eq(run_in(temp_dir, argv), 0);
-        free(program);
-        path_in(png, sizeof png, "cli/same-field.png");
-        char *third = file_bytes(png, &second_size);
-        ck_assert_msg(second_size == first_size && memcmp(first, third, first_size) == 0,
-                      "the CLI's render differs from this process's");
-        free(third);
+    char arg1[] = "plot", arg2[] = "same-robot1.csv", arg3[] = "same-robot2.csv", arg4[] = "same-ball.csv";
+    char arg5[] = "-o", arg6[] = "cli";
+    char *args[] = {arg1, arg2, arg3, arg4, arg5, arg6, NULL};
+    if (cli_draws_the_same(args, "cli/same-field.png", first, first_size)) {
         const char *made[] = {"cli/same-robot1.png", "cli/same-robot1.gp", "cli/same-robot2.png",
                               "cli/same-robot2.gp"};
         for (size_t i = 0; i < sizeof made / sizeof made[0]; i++) {
@@ -1273,9 +1277,8 @@ END_TEST
 START_TEST(team_figures_are_the_robots_own)
 {
     char err[1024] = "", alone[1024], file[1200];
-    write_team("fig", 101, 0.01);
     team_files files;
-    team_files_of(&files, "fig");
+    write_team("fig", 101, 0.01, &files);
     plot_team_csv team;
     ck_assert_msg(plot_team_load(&team, 2, files.robots, files.ball, err, sizeof err) == PLOT_OK, "%s", err);
     ck_assert_int_eq(plot_team(&team, NULL, temp_dir, "fig", 1, 0, NULL, NULL), PLOT_OK);
@@ -1308,8 +1311,7 @@ START_TEST(plot_command_draws_a_team)
 {
     char out[1024], file[1200];
     team_files files;
-    write_team("cmd", 201, 0.01);
-    team_files_of(&files, "cmd");
+    write_team("cmd", 201, 0.01, &files);
     path_in(out, sizeof out, "all");
     char arg0[] = "plot", opt_o[] = "-o";
     char *all[] = {arg0, files.robot[0], files.robot[1], files.ball, opt_o, out, NULL};
@@ -1357,8 +1359,7 @@ START_TEST(team_bad_files_name_the_line)
 {
     char path[1024], want[2400];
     team_files files;
-    write_team("bad", 101, 0.01);
-    team_files_of(&files, "bad");
+    write_team("bad", 101, 0.01, &files);
     /* Another length; another time grid. */
     path_in(path, sizeof path, "short-robot2.csv");
     write_run_csv(path, 3, 60, 0.01, ROUTE_ARC);
@@ -1402,7 +1403,7 @@ START_TEST(team_bad_files_name_the_line)
     assert_team_error(2, &files, NULL, want);
 
     /* The command: exit status 2 and nothing written. */
-    char arg0[] = "plot", other[1024], third[1024], lone_ball[1024], plain[1024], odd[1024];
+    char arg0[] = "plot", other[1024], third[1024], lone_ball[1024], plain[1024];
     path_in(other, sizeof other, "other-robot2.csv");
     write_run_csv(other, 3, 101, 0.01, ROUTE_ARC);
     path_in(plain, sizeof plain, "plain.csv");
@@ -1410,9 +1411,9 @@ START_TEST(team_bad_files_name_the_line)
     path_in(third, sizeof third, "bad-robot3.csv");
     path_in(lone_ball, sizeof lone_ball, "lone-ball.csv");
     write_text(lone_ball, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,held\n");
-    write_team("odd", 101, 0.01);
-    path_in(odd, sizeof odd, "odd-ball.csv");
-    write_text(odd, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,resting\n0.01,0,0,0,0,0,flying\n");
+    team_files odd;
+    write_team("odd", 101, 0.01, &odd);
+    write_text(odd.ball, "t,x,y,vx,vy,spin,state\n0,0,0,0,0,0,resting\n0.01,0,0,0,0,0,flying\n");
     size_t before = count_entries(temp_dir);
     char *gap[] = {arg0, files.robot[0], third, NULL};   /* robot 2 not given */
     char *mixed[] = {arg0, files.robot[0], other, NULL}; /* two teams */
@@ -1420,7 +1421,7 @@ START_TEST(team_bad_files_name_the_line)
     char *not_team[] = {arg0, files.robot[0], plain, NULL};
     char *missing[] = {arg0, third, NULL};    /* robot 3 alone: there is no robot 3 */
     char *orphan[] = {arg0, lone_ball, NULL}; /* no lone-robot1.csv */
-    char *bad_ball[] = {arg0, odd, NULL};     /* its siblings found, the ball's state unknown */
+    char *bad_ball[] = {arg0, odd.ball, NULL};     /* its siblings found, the ball's state unknown */
     char **cases[] = {gap, mixed, twice, not_team, missing, orphan, bad_ball};
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
         ck_assert_msg(quietly(cmd_plot, i < 4 ? 3 : 2, cases[i]) == 2, "case %zu", i);

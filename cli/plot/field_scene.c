@@ -13,7 +13,6 @@
 #define MSL_GOAL_AREA_WIDTH 3.5    /* m */
 #define MSL_PENALTY_DEPTH 2.25     /* m */
 #define MSL_PENALTY_WIDTH 6.5      /* m */
-#define SNAPSHOT_MAX 64            /* outlines at most (about ten are drawn) */
 
 void draw_robot(const plot_geometry *geometry, double body_radius, double x, double y,
                        double heading, double px_per_m, const unsigned *wheel_rgb)

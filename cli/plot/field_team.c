@@ -11,14 +11,9 @@
 #include "plot/field_view.h"
 
 #define BALL_MIN_RADIUS_PX 5.0 /* a small-scale ball is enlarged to stay visible */
-#define BALL_PATH_PX 3.0
-#define DASH_PX 12.0           /* the sliding ball's dashes and gaps */
-#define GAP_PX 8.0
-#define RESTING_DOT_PX 5.5
 #define WALL_THICKNESS 0.1     /* m, drawn outside the walls' faces */
 #define NET_WIDTH 0.04         /* m */
 #define NUMBER_PX 24.0         /* the robots' numbers on the map */
-#define SNAPSHOT_MAX 64
 #define ARC_STEP_PX 3.0        /* between an outline's points */
 
 unsigned plot_team_colour(int k)

@@ -14,6 +14,11 @@
 #define MARKER_RGB 0x1b5e20u
 #define TEXT_RGB 0x202020u
 #define ROBOT_MIN_RADIUS_PX 14.0 /* a small-scale robot is enlarged to stay recognisable */
+#define SNAPSHOT_MAX 64          /* robot outlines at most (about ten are drawn) */
+#define BALL_PATH_PX 3.0         /* a team's ball: its path's width, */
+#define DASH_PX 12.0             /* the sliding ball's dashes and gaps, */
+#define GAP_PX 8.0
+#define RESTING_DOT_PX 5.5       /* the dot where it comes to rest */
 
 #define PI 3.14159265358979323846
 

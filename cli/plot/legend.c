@@ -40,6 +40,18 @@ static void grey_wheels(unsigned *rgb)
         rgb[i] = 0x8a8a8au;
 }
 
+/* "start (t = T0 s)" and "end (t = T1 s)" with their baselines at start_y, end_y. */
+static void label_start_end(const field_scene *scene, double x, double start_y, double end_y)
+{
+    char text[512], number[32];
+    format_number(number, sizeof number, first_time(scene));
+    snprintf(text, sizeof text, "start (t = %s s)", number);
+    label(scene, x, start_y, text);
+    format_number(number, sizeof number, last_time(scene));
+    snprintf(text, sizeof text, "end (t = %s s)", number);
+    label(scene, x, end_y, text);
+}
+
 /* Column 1: what and when. */
 static void legend_run(const field_scene *scene, double top)
 {
@@ -86,12 +98,7 @@ static void legend_symbols(const field_scene *scene, double top)
     format_number(number, sizeof number, scene->view.snapshot_interval);
     snprintf(text, sizeof text, "robot every %s s, arrow: heading", number);
     label(scene, x + 64.0, row_y[1] + 7.0, text);
-    format_number(number, sizeof number, first_time(scene));
-    snprintf(text, sizeof text, "start (t = %s s)", number);
-    label(scene, x + 64.0, row_y[2] + 7.0, text);
-    format_number(number, sizeof number, last_time(scene));
-    snprintf(text, sizeof text, "end (t = %s s)", number);
-    label(scene, x + 64.0, row_y[3] + 7.0, text);
+    label_start_end(scene, x + 64.0, row_y[2] + 7.0, row_y[3] + 7.0);
 }
 
 /* Column 3: the slip colour scale. */
@@ -173,12 +180,7 @@ static void legend_robots(const field_scene *scene, double top)
     snprintf(text, sizeof text, "robot every %s s,", number);
     label(scene, x + 50.0, row_y[0] - 3.0, text);
     label(scene, x + 50.0, row_y[0] + 19.0, "its mouth at the front");
-    format_number(number, sizeof number, first_time(scene));
-    snprintf(text, sizeof text, "start (t = %s s)", number);
-    label(scene, x + 50.0, row_y[1] + 7.0, text);
-    format_number(number, sizeof number, last_time(scene));
-    snprintf(text, sizeof text, "end (t = %s s)", number);
-    label(scene, x + 50.0, row_y[2] + 7.0, text);
+    label_start_end(scene, x + 50.0, row_y[1] + 7.0, row_y[2] + 7.0);
 }
 
 /* A team's third column: the ball's path by state, and its outline. */
@@ -190,11 +192,11 @@ static void legend_ball(const field_scene *scene, double top)
         y[i] = top + 28.0 + 30.0 * i;
     const double dashed[4] = {x, y[1], x + 40.0, y[1]};
     set_colour(PLOT_BALL_RGB, 1.0);
-    stroke_segment(x, y[0], x + 40.0, y[0], 3.0);
-    stroke_dashed(dashed, 2, 3.0, 12.0, 8.0);
-    fill_disc(x + 20.0, y[3], 5.5);
+    stroke_segment(x, y[0], x + 40.0, y[0], BALL_PATH_PX);
+    stroke_dashed(dashed, 2, BALL_PATH_PX, DASH_PX, GAP_PX);
+    fill_disc(x + 20.0, y[3], RESTING_DOT_PX);
     set_colour(PLOT_BALL_HELD_RGB, 1.0);
-    stroke_segment(x, y[2], x + 40.0, y[2], 3.0);
+    stroke_segment(x, y[2], x + 40.0, y[2], BALL_PATH_PX);
     draw_ball(x + 20.0, y[4], 8.0);
     label(scene, x + 52.0, y[0] + 7.0, "ball rolling");
     label(scene, x + 52.0, y[1] + 7.0, "ball sliding");
