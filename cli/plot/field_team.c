@@ -15,6 +15,8 @@
 #define NET_WIDTH 0.04         /* m */
 #define NUMBER_PX 24.0         /* the robots' numbers on the map */
 #define ARC_STEP_PX 3.0        /* between an outline's points */
+#define FILL_SHARE 0.3         /* of the robot's colour in its outline's fill, the rest white */
+#define FILL_ALPHA 0.6
 
 unsigned plot_team_colour(int k)
 {
@@ -76,6 +78,15 @@ static void robot_point(double *points, size_t *count, double x, double y, doubl
     (*count)++;
 }
 
+/* rgb mixed with white, share of it rgb's. */
+static unsigned tint(unsigned rgb, double share)
+{
+    unsigned mixed = 0;
+    for (int shift = 16; shift >= 0; shift -= 8)
+        mixed |= (unsigned)lround(255.0 - (255.0 - (double)((rgb >> shift) & 0xffu)) * share) << shift;
+    return mixed;
+}
+
 void draw_team_robot(const team_scene *team, int k, double x, double y, double heading, double px_per_m,
                      unsigned rgb)
 {
@@ -83,8 +94,10 @@ void draw_team_robot(const team_scene *team, int k, double x, double y, double h
     const double c = cos(heading), s = sin(heading), r_px = R * px_per_m;
     double points[2 * 2 * 190];
     size_t count = 0;
+    /* Filled with a pale tint, so that however many outlines overlap the path stays apart. */
+    const unsigned fill = tint(rgb, FILL_SHARE);
     if (!(hw > 0.0)) {
-        set_colour(rgb, 0.3);
+        set_colour(fill, FILL_ALPHA);
         fill_disc(x, y, r_px);
         set_colour(rgb, 1.0);
         stroke_circle(x, y, r_px, 2.0);
@@ -93,7 +106,7 @@ void draw_team_robot(const team_scene *team, int k, double x, double y, double h
     /* Three convex pieces, as lib/team.c cuts the outline: behind the mouth's back, and the two
      * horns beside the mouth. */
     const double behind = acos(back / R), corner = atan2(hw, front);
-    set_colour(rgb, 0.3);
+    set_colour(fill, FILL_ALPHA);
     arc_points(points, &count, x, y, r_px, heading, behind, 2.0 * PI - behind);
     fill_convex(points, count);
     for (int sign = -1; sign <= 1; sign += 2) {
