@@ -20,7 +20,8 @@ static const char run_usage[] =
     "usage: omnisim run SCENARIO.ini [-o DIR] [--set SECTION.KEY=VALUE]... [--no-plots]\n"
     "Runs the scenario and writes DIR/NAME.csv, the figure DIR/NAME.png (and its gnuplot\n"
     "script NAME.gp) and the field view DIR/NAME-field.png; DIR defaults to out. A team\n"
-    "([team]) writes DIR/NAME-robotK.csv for each robot and DIR/NAME-ball.csv.\n"
+    "([team]) writes DIR/NAME-robotK.csv for each robot and DIR/NAME-ball.csv, each robot's\n"
+    "figure DIR/NAME-robotK.png (and .gp) and the team's field view DIR/NAME-field.png.\n"
     "  -o, --output DIR        the output folder (created if missing)\n"
     "  --set SECTION.KEY=VALUE overrides a scenario key, as if written in the file\n"
     "  --no-plots              the CSV only\n";

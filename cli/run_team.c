@@ -10,6 +10,7 @@
 
 #include "commands.h"
 #include "csv/csv_write.h"
+#include "plot/plot.h"
 #include "util/clock.h"
 #include "util/files.h"
 #include "util/message.h"
@@ -143,6 +144,54 @@ static void print_team_summary(const team_job *job, const team_scenario *ts, dou
         printf("  wrote %s\n", job->csv[k].final_path);
 }
 
+/* A picture of the team as the run reports it: a missing renderer is a notice, not a failure. */
+static void report_picture(void *context, int result, const char *err, const char *files)
+{
+    (void)context;
+    if (result == PLOT_UNAVAILABLE)
+        fprintf(stderr, "omnisim: notice: %s; the CSVs are written, not %s\n", err, files);
+    else if (result != PLOT_OK)
+        fprintf(stderr, "omnisim: %s\n", err);
+}
+
+/* The pictures of the complete CSVs ([output] plots: each robot's figure, field: the team's field
+ * view), with the scenario's outlines and field. Returns 0, or -1 after printing why. */
+static int draw_pictures(const team_job *job, const team_scenario *ts, const char *dir, int plots, int field)
+{
+    const char *robot_paths[OMNI_TEAM_MAX_ROBOTS];
+    for (int k = 0; k < ts->robots; k++)
+        robot_paths[k] = job->csv[k].final_path;
+    const char *ball_path = ts->team.ball ? job->csv[ts->robots].final_path : NULL;
+    char err[8192];
+    plot_team_csv *csv = malloc(sizeof *csv);
+    if (csv == NULL)
+        return fprintf(stderr, "omnisim: out of memory for the pictures\n"), -1;
+    int rc = plot_team_load(csv, ts->robots, robot_paths, ball_path, err, sizeof err);
+    if (rc != PLOT_OK) {
+        fprintf(stderr, "omnisim: %s\n", err);
+    } else {
+        rc = plot_team(csv, &job->tm, dir, ts->sc.name, plots, field, report_picture, NULL);
+        plot_team_free(csv);
+    }
+    free(csv);
+    return rc == PLOT_OK || rc == PLOT_UNAVAILABLE ? 0 : -1;
+}
+
+/* Every output of the run, after its pictures failed: the CSVs and the pictures drawn. */
+static void remove_outputs(const team_job *job, const team_scenario *ts, const char *dir)
+{
+    char path[CLI_PATH_MAX + 300];
+    for (int k = 0; k < job->files; k++)
+        remove(job->csv[k].final_path);
+    for (int k = 0; k < ts->robots; k++)
+        for (int gp = 0; gp < 2; gp++) {
+            snprintf(path, sizeof path, "%s/%s-robot%d.%s", dir, ts->sc.name, k + 1, gp ? "gp" : "png");
+            remove(path);
+        }
+    snprintf(path, sizeof path, "%s/%s-field.png", dir, ts->sc.name);
+    remove(path);
+}
+
 /* Runs the loaded team into dir. Returns the exit status. */
 static int run_team_job(team_job *job, const team_scenario *ts, const char *dir, int no_plots)
 {
@@ -167,9 +216,11 @@ static int run_team_job(team_job *job, const team_scenario *ts, const char *dir,
     double sim_wall = monotonic_seconds() - started;
     if (commit_files(job) != 0)
         return EXIT_SIM_FAILED;
-    if (!no_plots && (ts->sc.plots || ts->sc.field))
-        fprintf(stderr, "omnisim: notice: a team's figures are not drawn yet (output.plots, output.field); the "
-                "CSVs are written\n");
+    const int plots = !no_plots && ts->sc.plots, field = !no_plots && ts->sc.field;
+    if ((plots || field) && draw_pictures(job, ts, dir, plots, field) != 0) {
+        remove_outputs(job, ts, dir);
+        return EXIT_SIM_FAILED;
+    }
     print_team_summary(job, ts, monotonic_seconds() - started, sim_wall);
     return EXIT_DONE;
 }

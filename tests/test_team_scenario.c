@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "scenario/scenario.h"
 #include "suites.h"
@@ -367,7 +368,7 @@ START_TEST(run_writes_a_csv_per_robot_and_the_ball)
     write_case(team_ini);
     ck_assert_int_eq(omnisim("run case.ini -o out"), 0);
     char *err = read_file_in(dir, "err.txt"), *out = read_file_in(dir, "out.txt");
-    ck_assert_msg(strstr(err, "team's figures are not drawn") != NULL, MSG_TEXT, err);
+    ck_assert_msg(err[0] == '\0', MSG_TEXT, err);
     ck_assert_msg(strstr(out, "2 robots and a ball") && strstr(out, "robot 2 final pose") &&
                       strstr(out, "out/case-ball.csv"),
                   MSG_TEXT, out);
@@ -375,7 +376,15 @@ START_TEST(run_writes_a_csv_per_robot_and_the_ball)
     free(out);
     char path[512];
     snprintf(path, sizeof path, "%s/out", dir);
-    ck_assert_int_eq(count_files(path), 3); /* the three CSVs, no temporary, no figure */
+    /* the three CSVs, each robot's figure and script, the field view; no temporary */
+    ck_assert_int_eq(count_files(path), 3 + 2 * 2 + 1);
+    static const char *const pictures[] = {"case-robot1.png", "case-robot1.gp", "case-robot2.png",
+                                           "case-robot2.gp", "case-field.png"};
+    for (size_t i = 0; i < sizeof pictures / sizeof pictures[0]; i++) {
+        char picture[600];
+        snprintf(picture, sizeof picture, "%s/out/%s", dir, pictures[i]);
+        ck_assert_msg(access(picture, F_OK) == 0, "%s missing", picture);
+    }
 
     static const char header3[] = "t,x,y,heading,vx,vy,omega,"
                                   "w1,w1_set,slip1,force1,normal1,current1,voltage1,"
@@ -453,6 +462,47 @@ START_TEST(run_rolls_the_ball_and_writes_no_ball_csv_without_one)
     char path[512];
     snprintf(path, sizeof path, "%s/noball", dir);
     ck_assert_int_eq(count_files(path), 2);
+}
+END_TEST
+
+/* The team's pictures as [output] and --no-plots ask, from the scenario; a picture that cannot be
+ * drawn fails the run and leaves no output. */
+START_TEST(run_draws_the_team_pictures_as_asked)
+{
+    static const char base[] = "[sim]\nduration = 0.5\n[team]\nrobots = 2\n[ball]\nx = 3\n[command]\n0 = 1 0 0\n"
+                               "[output]\ninterval = 0.01\n";
+    char text[512], path[512];
+    snprintf(text, sizeof text, "%splots = no\n", base);
+    write_case(text);
+    ck_assert_int_eq(omnisim("run case.ini -o field"), 0);
+    snprintf(path, sizeof path, "%s/field", dir);
+    ck_assert_int_eq(count_files(path), 3 + 1);
+    char *picture = read_file_in(dir, "field/case-field.png");
+    ck_assert_msg(picture != NULL && memcmp(picture, "\x89PNG", 4) == 0, "no field view");
+    free(picture);
+
+    snprintf(text, sizeof text, "%sfield = no\n", base);
+    write_case(text);
+    ck_assert_int_eq(omnisim("run case.ini -o figures"), 0);
+    snprintf(path, sizeof path, "%s/figures", dir);
+    ck_assert_int_eq(count_files(path), 3 + 4);
+    ck_assert_int_eq(omnisim("run case.ini -o none --no-plots"), 0);
+    snprintf(path, sizeof path, "%s/none", dir);
+    ck_assert_int_eq(count_files(path), 3);
+
+    /* A gnuplot that fails: exit status 1, no CSV and no picture left. */
+    char bin[600];
+    install_fake_program(dir, "gnuplot", "cat > /dev/null\necho 'broken' >&2\nexit 1\n", bin, sizeof bin);
+    write_case(base);
+    char cmd[2400];
+    snprintf(cmd, sizeof cmd, "cd '%s' && PATH='%s' '%s' run case.ini -o failed > out.txt 2> err.txt", dir, bin,
+             cli_path());
+    ck_assert_int_eq(run_shell(cmd), 1);
+    char *err = read_file_in(dir, "err.txt");
+    ck_assert_msg(strstr(err, "gnuplot failed") != NULL, MSG_TEXT, err);
+    free(err);
+    snprintf(path, sizeof path, "%s/failed", dir);
+    ck_assert_int_eq(count_files(path), 0);
 }
 END_TEST
 
@@ -580,6 +630,7 @@ Suite *suite_team_scenario(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, run_writes_a_csv_per_robot_and_the_ball);
     tcase_add_test(tc, run_rolls_the_ball_and_writes_no_ball_csv_without_one);
+    tcase_add_test(tc, run_draws_the_team_pictures_as_asked);
     tcase_add_test(tc, the_shipped_pass_reaches_robot_2);
     tcase_add_test(tc, failed_team_runs_write_nothing);
     tcase_add_test(tc, check_prints_the_team);
