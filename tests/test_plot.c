@@ -1215,6 +1215,34 @@ START_TEST(team_field_is_deterministic)
 }
 END_TEST
 
+/* Without a ball, and with paths that leave the default field (omnisim plot knows no other): the
+ * robots on the plain floor. */
+START_TEST(team_field_off_the_field_and_without_a_ball)
+{
+    char err[1024] = "", robot[2][1024];
+    const char *robots[2] = {robot[0], robot[1]};
+    for (int k = 0; k < 2; k++) {
+        path_in(robot[k], sizeof robot[k], k == 0 ? "far-robot1.csv" : "far-robot2.csv");
+        write_run_csv(robot[k], 3 + k, 1001, 0.01, k == 0 ? ROUTE_LONG : ROUTE_ARC);
+    }
+    plot_team_csv team;
+    ck_assert_msg(plot_team_load(&team, 2, robots, NULL, err, sizeof err) == PLOT_OK, "%s", err);
+    ck_assert_int_eq(team.ball, 0);
+    plot_field_view view;
+    ck_assert_int_eq(plot_team_frame(&team, NULL, &view), PLOT_OK);
+    ck_assert_int_eq(view.field_lines, 0); /* robot 1 drives to x = 20 m, beyond the walls at 10 m */
+    ck_assert_msg(plot_team_field(&team, NULL, temp_dir, "far", err, sizeof err) == PLOT_OK, "%s", err);
+    plot_team_free(&team);
+    char png[1024];
+    path_in(png, sizeof png, "far-field.png");
+    picture field = read_png(png);
+    double column, line;
+    plot_field_to_pixel(&view, 10.0, 0.5 * sin(5.0), &column, &line); /* robot 1 at t = 5 s */
+    ck_assert_uint_eq(pixel_at(&field, lround(floor(column)), lround(floor(line))), plot_team_colour(0));
+    free(field.rgb);
+}
+END_TEST
+
 /* The share of the points every 0.5 px along the floor segment (x0, y) to (x1, y) whose pixel is rgb. */
 static double share_along(const picture *field, const plot_field_view *view, double x0, double x1, double y,
                           unsigned rgb)
@@ -1539,6 +1567,7 @@ Suite *suite_plot(void)
         {"command", {plot_command_draws_all_pictures, plot_command_rejects_bad_usage,
                      plot_command_end_to_end, NULL}},
         {"team", {team_field_is_deterministic, team_field_shows_every_robot_and_the_ball,
+                  team_field_off_the_field_and_without_a_ball,
                   team_figures_are_the_robots_own, plot_command_draws_a_team, team_bad_files_name_the_line,
                   NULL}},
     };
