@@ -1370,6 +1370,17 @@ START_TEST(plot_command_draws_a_team)
     char *beside[] = {arg0, files.robot[0], NULL};
     ck_assert_int_eq(quietly(cmd_plot, 2, beside), 0);
     ck_assert_uint_eq(count_entries(temp_dir), 3 + 3 + 5);
+
+    /* A single run's CSV called NAME-ball.csv, without NAME-robot1.csv beside it: one robot's. */
+    char solo[1024];
+    path_in(solo, sizeof solo, "solo-ball.csv");
+    write_run_csv(solo, 3, 101, 0.01, ROUTE_ARC);
+    path_in(out, sizeof out, "solo");
+    char *single[] = {arg0, solo, opt_o, out, NULL};
+    ck_assert_int_eq(quietly(cmd_plot, 4, single), 0);
+    snprintf(file, sizeof file, "%s/solo-ball-field.png", out);
+    ck_assert_msg(file_exists(file), "%s missing", file);
+    ck_assert_uint_eq(count_entries(out), 3);
 }
 END_TEST
 

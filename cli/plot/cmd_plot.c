@@ -160,6 +160,14 @@ static int team_file_of(const char *path, team_file *file)
     return 1;
 }
 
+/* Whether NAME-robot1.csv is beside the file. */
+static int robot1_beside(const team_file *file)
+{
+    char path[PLOT_PATH_MAX];
+    snprintf(path, sizeof path, "%.*s%s-robot1.csv", (int)file->prefix, file->path, file->name);
+    return access(path, F_OK) == 0;
+}
+
 /* The team's CSVs: robots[k] robot k + 1's, ball the ball's or "" for none. */
 typedef struct {
     char robot[PLOT_TEAM_MAX_ROBOTS][PLOT_PATH_MAX];
@@ -297,8 +305,12 @@ int cmd_plot(int argc, char **argv)
     int status = read_arguments(argc, argv, csv_paths, &count, &out_dir);
     if (status >= 0)
         return status;
+    /* One file: a team's when it is named NAME-robotK.csv, or NAME-ball.csv with NAME-robot1.csv
+     * beside it; else (a single run's CSV may be called NAME-ball.csv) one robot's. */
     team_file file;
-    if (count > 1 || team_file_of(csv_paths[0], &file))
+    int team = count > 1 || team_file_of(csv_paths[0], &file);
+    int lone_ball = team && count == 1 && file.robot == 0 && !robot1_beside(&file);
+    if (team && !lone_ball)
         return plot_team_files(csv_paths, count, out_dir);
     const char *csv_path = csv_paths[0];
     char name[256], csv_dir[PLOT_PATH_MAX];
@@ -314,6 +326,9 @@ int cmd_plot(int argc, char **argv)
     plot_csv csv;
     if (plot_csv_load(&csv, csv_path, err, sizeof err) != PLOT_OK) {
         fprintf(stderr, "omnisim plot: %s\n", err);
+        if (lone_ball)
+            fprintf(stderr, "omnisim plot: (a team's ball CSV is drawn with its robots: %.*s%s-robot1.csv, ... "
+                    "beside it)\n", (int)file.prefix, file.path, file.name);
         return EXIT_BAD_INPUT;
     }
     if (make_dirs(out_dir) != 0) {
