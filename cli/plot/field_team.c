@@ -103,7 +103,7 @@ void draw_team_robot(const team_scene *team, int k, double x, double y, double h
         stroke_circle(x, y, r_px, 2.0);
         return;
     }
-    /* Three convex pieces, as lib/team.c cuts the outline: behind the mouth's back, and the two
+    /* Three convex pieces, as lib/team_contact.c cuts the outline: behind the mouth's back, and the two
      * horns beside the mouth. */
     const double behind = acos(back / R), corner = atan2(hw, front);
     set_colour(fill, FILL_ALPHA);
