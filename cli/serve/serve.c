@@ -39,9 +39,9 @@
 #define MAX_SETS 256
 
 static const char serve_usage[] =
-    "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE)\n"
+    "usage: omnisim serve SCENARIO.ini (--tcp [HOST:]PORT | --can IFACE[,IFACE...])\n"
     "           [--profile omnisim|cia402] [--clock realtime|fast|lockstep] [--speed X]\n"
-    "           [--node N] [--period S] [--timeout S] [--bus NAME] [--duration S]\n"
+    "           [--node N] [--period S] [--timeout S] [--bus NAME[,NAME...]] [--duration S]\n"
     "           [--log FILE] [--csv FILE] [--set SECTION.KEY=VALUE]... [--max-clients N]\n"
     "           [--queue BYTES] [--open-timeout S] [--message-timeout S]\n"
     "           [--http [HOST:]PORT] [--max-viewers N]\n"
@@ -49,6 +49,9 @@ static const char serve_usage[] =
     "       omnisim serve --eds [--node N]\n"
     "Serves the simulated robot as a CAN node (docs/serve.md), or each wheel as a\n"
     "CiA 402 drive, node N + i - 1 for wheel i (--profile cia402, docs/cia402.md).\n"
+    "A team scenario's robot K is on bus can{K-1} over TCP (--bus NAME,... names\n"
+    "them) or on the K-th of --can IFACE,IFACE,..., each with that node and profile;\n"
+    "a team's --csv DIR writes the files `omnisim run -o DIR` writes.\n"
     "Set-points come from CAN; runs until SIGINT/SIGTERM or --duration S of\n"
     "simulated time. --log FILE records the bus; --csv FILE the simulated truth as\n"
     "`omnisim run` writes its CSV, put in place when the server stops normally.\n"
@@ -230,14 +233,68 @@ static int realtime_scheduling(void)
 #endif
 }
 
-/* The scenario, the model and its initial state. Returns 0 or the exit status. */
-static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
+static void warn_no_controller(const serve_options *o)
+{
+    if (o->profile == PROFILE_OMNISIM)
+        fprintf(stderr, "omnisim serve: warning: controller.type = none: CAN set-points have "
+                        "no effect (terminal voltages stay 0)\n");
+    else
+        fprintf(stderr, "omnisim serve: warning: controller.type = none: the drives' velocity "
+                        "modes (PV, CSV) have no effect\n");
+}
+
+/* A team: its model, its initial state, robot k's plant as it would be
+ * alone (the team's model k, state and inputs). Returns 0 or the exit status. */
+static int open_team(serve_session *x, const team_scenario *ts, const serve_options *o)
+{
+    if (o->http_spec != NULL)
+        return fail(EXIT_BAD_INPUT, "serve: %s: a team of %d robots: --http takes one robot", o->scenario_path,
+                    ts->robots);
+    serve_team *team = calloc(1, sizeof *team);
+    if (team == NULL)
+        return fail(EXIT_BAD_INPUT, "serve: out of memory");
+    x->team = team;
+    omni_team_error e;
+    if (omni_team_init(&team->m, &ts->team, &e) != OMNI_OK) /* team_scenario_load checked it */
+        return fail(EXIT_BAD_INPUT, "serve: %s: robot %d: [%s] %s: %s", o->scenario_path, e.robot,
+                    e.error.section != NULL ? e.error.section : "?", e.error.key != NULL ? e.error.key : "?",
+                    e.error.message != NULL ? e.error.message : "bad parameter");
+    omni_team_reset(&team->m, &team->s);
+    omni_team_inputs_init(&team->m, &team->in);
+    x->robots = ts->robots;
+    int warned = 0;
+    for (int k = 0; k < ts->robots; k++) {
+        serve_plant *p = &x->plant[k];
+        p->sc = &ts->sc;
+        p->m = team->m.model[k];
+        p->dt = scenario_step_seconds(&p->m.p);
+        p->s = team->s.robot[k];
+        p->in = team->in.robot[k];
+        omni_inputs_init(&p->m, &p->ext);
+        p->team_robot = k;
+        p->schedule = &ts->schedule[k];
+        snprintf(p->label, sizeof p->label, "robot%d ", k + 1);
+        if (p->m.p.controller_type == OMNI_CONTROLLER_NONE && !warned) {
+            warn_no_controller(o);
+            warned = 1;
+        }
+    }
+    return 0;
+}
+
+/* The scenario, the model and its initial state (a team's: open_team).
+ * Returns 0 or the exit status. */
+static int open_plant(serve_session *x, team_scenario *ts, const serve_options *o)
 {
     char err[1024];
-    if (scenario_load(sc, o->scenario_path, o->sets, o->set_count, err, sizeof err) != 0) {
+    if (team_scenario_load(ts, o->scenario_path, o->sets, o->set_count, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return EXIT_BAD_INPUT;
     }
+    if (ts->robots > 0)
+        return open_team(x, ts, o);
+    serve_plant *p = &x->plant[0];
+    const scenario *sc = &ts->sc;
     omni_error e;
     if (omni_model_init(&p->m, &sc->params, &e) != OMNI_OK) {
         fprintf(stderr, "%s: [%s] %s: %s\n", o->scenario_path, e.section != NULL ? e.section : "?",
@@ -246,51 +303,102 @@ static int open_plant(serve_plant *p, scenario *sc, const serve_options *o)
     }
     p->sc = sc;
     p->dt = scenario_step_seconds(&p->m.p);
+    p->team_robot = -1;
     omni_reset(&p->m, &p->s);
     omni_inputs_init(&p->m, &p->in);
     omni_inputs_init(&p->m, &p->ext);
-    if (sc->params.controller_type == OMNI_CONTROLLER_NONE && o->profile == PROFILE_OMNISIM)
-        fprintf(stderr, "omnisim serve: warning: controller.type = none: CAN set-points have "
-                        "no effect (terminal voltages stay 0)\n");
-    else if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
-        fprintf(stderr, "omnisim serve: warning: controller.type = none: the drives' velocity "
-                        "modes (PV, CSV) have no effect\n");
+    if (sc->params.controller_type == OMNI_CONTROLLER_NONE)
+        warn_no_controller(o);
+    return 0;
+}
+
+/* Splits a comma-separated list into x->bus_text. Returns the count, or -1
+ * with a message when it has more than OMNI_TEAM_MAX_ROBOTS names or an
+ * empty or too long one. */
+static int split_names(serve_session *x, const char *option, const char *list)
+{
+    int n = 0;
+    for (const char *p = list;; n++) {
+        const char *end = strchr(p, ',');
+        size_t len = end != NULL ? (size_t)(end - p) : strlen(p);
+        if (n == OMNI_TEAM_MAX_ROBOTS || len == 0 || len >= sizeof x->bus_text[0])
+            return fail(-1, "serve: %s %s: 1 to %d names of 1 to %d characters, comma-separated",
+                        option, list, OMNI_TEAM_MAX_ROBOTS, (int)sizeof x->bus_text[0] - 1);
+        memcpy(x->bus_text[n], p, len);
+        x->bus_text[n][len] = '\0';
+        if (end == NULL)
+            return n + 1;
+        p = end + 1;
+    }
+}
+
+/* A team's buses: robot k's name in x->bus_name[k], from --can's list
+ * (interfaces), --bus's (TCP) or can0, can1, ... ([can] bus names one
+ * robot's bus: a team does not use it). Returns 0 or the exit status. */
+static int team_buses(serve_session *x, const serve_options *o)
+{
+    const char *option = o->iface != NULL ? "--can" : "--bus", *list = o->iface != NULL ? o->iface : o->bus;
+    int n = x->robots;
+    if (list == NULL)
+        for (int k = 0; k < n; k++)
+            snprintf(x->bus_text[k], sizeof x->bus_text[k], "can%d", k);
+    else if ((n = split_names(x, option, list)) < 0)
+        return EXIT_BAD_INPUT;
+    if (n != x->robots)
+        return fail(EXIT_BAD_INPUT, "serve: %s %s: %d %s for a team of %d robots: one per robot, robot K's the K-th",
+                    option, list, n, o->iface != NULL ? (n == 1 ? "interface" : "interfaces") : (n == 1 ? "bus" : "buses"),
+                    x->robots);
+    for (int k = 0; k < n; k++)
+        x->bus_name[k] = x->bus_text[k];
     return 0;
 }
 
 /* The profile, the transport and the log around the plant. Returns 0 or the exit status. */
 static int open_bus(serve_session *x, const serve_options *o)
 {
-    const scenario *sc = x->plant.sc;
+    const scenario *sc = x->plant[0].sc;
     char err[1024];
     unsigned node = o->node_id >= 0 ? (unsigned)o->node_id : (unsigned)sc->can_node;
     double period = o->period > 0.0 ? o->period : sc->can_period;
     double timeout = o->timeout >= 0.0 ? o->timeout : sc->can_timeout;
-    int rc = o->profile == PROFILE_CIA402
-                 ? serve_profile_cia402(&x->profile, &x->plant, node, period, timeout, err, sizeof err)
-                 : serve_profile_omnisim(&x->profile, &x->plant, node, period, timeout, err, sizeof err);
-    if (rc != 0)
-        return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
-    const char *bus = o->bus != NULL ? o->bus : (sc->can_bus[0] != '\0' ? sc->can_bus : "can0");
+    for (int k = 0; k < x->robots; k++) {
+        int rc = o->profile == PROFILE_CIA402
+                     ? serve_profile_cia402(&x->profile[k], &x->plant[k], node, period, timeout, err, sizeof err)
+                     : serve_profile_omnisim(&x->profile[k], &x->plant[k], node, period, timeout, err, sizeof err);
+        if (rc != 0)
+            return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
+    }
+    if (x->team != NULL) {
+        int status = team_buses(x, o);
+        if (status != 0)
+            return status;
+    } else if (o->iface != NULL && strchr(o->iface, ',') != NULL) {
+        return fail(EXIT_BAD_INPUT, "serve: --can %s: a list of interfaces is for a team scenario; %s "
+                    "has one robot", o->iface, o->scenario_path);
+    } else {
+        x->bus_name[0] = o->iface != NULL ? o->iface
+                         : o->bus != NULL ? o->bus
+                         : sc->can_bus[0] != '\0' ? sc->can_bus
+                                                   : "can0";
+    }
     tcp_limits lim = {(int)o->max_clients, (size_t)o->queue_bytes,
                       (int64_t)(o->open_timeout * 1e9), (int64_t)(o->message_timeout * 1e9)};
-    rc = o->tcp_spec != NULL
-                 ? serve_transport_tcp(&x->transport, o->tcp_spec, bus, &lim, err, sizeof err)
-                 : serve_transport_socketcan(&x->transport, o->iface, err, sizeof err);
+    int rc = o->tcp_spec != NULL
+                 ? serve_transport_tcp(&x->transport, o->tcp_spec, x->bus_name, x->robots, &lim, err, sizeof err)
+                 : serve_transport_socketcan(&x->transport, x->bus_name, x->robots, err, sizeof err);
     if (rc != 0)
         return fprintf(stderr, "omnisim serve: %s\n", err), EXIT_BAD_INPUT;
     x->fds = calloc(x->transport.ops->max_fds(x->transport.impl), sizeof *x->fds);
     if (x->fds == NULL)
         return fputs("omnisim serve: out of memory\n", stderr), EXIT_BAD_INPUT;
-    if (o->log_path != NULL && candump_log_open(&x->log, o->log_path, o->iface != NULL ? o->iface : bus,
-                                                err, sizeof err) != 0)
+    if (o->log_path != NULL && candump_log_open(&x->log, o->log_path, x->bus_name[0], err, sizeof err) != 0)
         return fprintf(stderr, "omnisim serve: --log %s\n", err), EXIT_BAD_INPUT;
     return 0;
 }
 
 static void print_summary(const serve_session *x, int64_t wall_ns)
 {
-    const serve_plant *p = &x->plant;
+    const serve_plant *p = &x->plant[0];
     const char *why = x->failed ? "the simulation failed"
                       : x->lost ? "the interface is gone"
                       : x->done ? "duration reached"
@@ -299,11 +407,29 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
                                                : "stopped";
     fprintf(stderr, "omnisim serve: stopped (%s) at t=%.6f s (simulated) after %.3f s (wall)\n",
             why, (double)p->s.step * p->dt, (double)wall_ns / 1e9);
-    fprintf(stderr,
-            "omnisim serve: final x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
-            omni_to_double(p->s.pose[0]), omni_to_double(p->s.pose[1]), omni_to_double(p->s.pose[2]),
-            omni_to_double(p->s.vel[0]), omni_to_double(p->s.vel[1]), omni_to_double(p->s.vel[2]));
-    x->profile.ops->print_stats(x->profile.impl, stderr);
+    for (int k = 0; k < x->robots; k++) {
+        p = &x->plant[k];
+        fprintf(stderr,
+                "omnisim serve: %sfinal x=%.9g y=%.9g heading=%.9g vx=%.9g vy=%.9g omega=%.9g\n",
+                p->label, omni_to_double(p->s.pose[0]), omni_to_double(p->s.pose[1]),
+                omni_to_double(p->s.pose[2]), omni_to_double(p->s.vel[0]), omni_to_double(p->s.vel[1]),
+                omni_to_double(p->s.vel[2]));
+        x->profile[k].ops->print_stats(x->profile[k].impl, stderr);
+        if (x->team != NULL) {
+            const uint64_t *kicks = x->team->kicks[k];
+            fprintf(stderr, "omnisim serve: %skicker kicked=%llu no_ball=%llu charging=%llu\n", p->label,
+                    (unsigned long long)kicks[OMNI_KICK_BALL], (unsigned long long)kicks[OMNI_KICK_NO_BALL],
+                    (unsigned long long)kicks[OMNI_KICK_CHARGING]);
+        }
+    }
+    if (x->team != NULL && x->team->m.p.ball) {
+        static const char *const phases[4] = {"resting", "sliding", "rolling", "held"};
+        const omni_ball_state *b = &x->team->s.ball;
+        fprintf(stderr, "omnisim serve: ball x=%.9g y=%.9g vx=%.9g vy=%.9g phase=%s holder=%d\n",
+                omni_to_double(b->pos[0]), omni_to_double(b->pos[1]), omni_to_double(b->vel[0]),
+                omni_to_double(b->vel[1]), b->phase >= 0 && b->phase < 4 ? phases[b->phase] : "?",
+                b->holder + 1);
+    }
     x->transport.ops->print_stats(x->transport.impl, stderr);
     if (x->clock == SERVE_CLOCK_REALTIME)
         fprintf(stderr,
@@ -318,18 +444,25 @@ static void print_summary(const serve_session *x, int64_t wall_ns)
     if (x->log.opened)
         fprintf(stderr, "omnisim serve: log lines=%llu%s\n", (unsigned long long)x->log.lines,
                 x->log.failed ? " (stopped by a failed write)" : "");
-    if (x->failed)
+    if (x->failed && x->team != NULL)
+        fprintf(stderr, "omnisim serve: the simulation failed: robot %d: %s\n", x->team->culprit + 1,
+                x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
+    else if (x->failed)
         fprintf(stderr, "omnisim serve: the simulation failed: %s\n",
                 x->failed == OMNI_ERR_DIVERGED ? "the state diverged" : "bad input");
 }
 
-/* --csv FILE: its temporary file, before the server starts. Returns 0 or the exit status. */
+/* --csv FILE (a team's --csv DIR): the temporary files, before the server
+ * starts. Returns 0 or the exit status. */
 static int open_record(serve_session *x, const serve_options *o)
 {
     char err[CLI_PATH_MAX + 128];
     if (o->csv_path == NULL)
         return 0;
-    if (serve_record_open(&x->record, o->csv_path, &x->plant, err, sizeof err) != 0)
+    int rc = x->team != NULL ? serve_record_open_team(&x->record, o->csv_path, x->plant[0].sc->name, x->plant,
+                                                      x->robots, x->team->m.p.ball, err, sizeof err)
+                             : serve_record_open(&x->record, o->csv_path, &x->plant[0], err, sizeof err);
+    if (rc != 0)
         return fprintf(stderr, "omnisim serve: --csv %s\n", err), EXIT_SIM_FAILED;
     return 0;
 }
@@ -343,14 +476,16 @@ static int close_record(serve_session *x, int status)
         return status;
     if (status != EXIT_DONE) {
         serve_record_discard(r);
-        fprintf(stderr, "omnisim serve: --csv %s: not written (the session failed)\n",
-                r->csv.final_path);
+        for (int k = 0; k < r->files; k++)
+            fprintf(stderr, "omnisim serve: --csv %s: not written (the session failed)\n",
+                    r->csv[k].final_path);
         return status;
     }
     if (serve_record_commit(r) != 0)
         return EXIT_SIM_FAILED;
-    fprintf(stderr, "omnisim serve: wrote %s (%llu rows)\n", r->csv.final_path,
-            (unsigned long long)r->rows);
+    for (int k = 0; k < r->files; k++)
+        fprintf(stderr, "omnisim serve: wrote %s (%llu rows)\n", r->csv[k].final_path,
+                (unsigned long long)r->rows);
     return status;
 }
 
@@ -362,19 +497,19 @@ static view_server *open_view(serve_session *x, const serve_options *o, view_fee
 {
     if (o->http_spec == NULL)
         return NULL;
-    const scenario *sc = x->plant.sc;
+    const scenario *sc = x->plant[0].sc;
     char err[1024];
     plot_geometry geometry;
     view_geometry_of(&geometry, &sc->params);
     *info = view_info_json("live", serve_clock_names[x->clock], sc->name, "", x->speed, &geometry, 1.0);
     *scenario_json = view_scenario_json(sc);
-    if (*info == NULL || *scenario_json == NULL || view_feed_init(feed, x->plant.m.n) != 0) {
+    if (*info == NULL || *scenario_json == NULL || view_feed_init(feed, x->plant[0].m.n) != 0) {
         *status = fail(EXIT_SIM_FAILED, "omnisim serve: --http: out of memory");
         return NULL;
     }
     /* a page that opens late gets the last 12 s of samples (its charts show 10) */
-    const uint64_t every = scenario_output_every(sc, &x->plant.m);
-    const uint64_t history = (uint64_t)(12.0 / ((double)every * x->plant.dt)) + 1;
+    const uint64_t every = scenario_output_every(sc, &x->plant[0].m);
+    const uint64_t history = (uint64_t)(12.0 / ((double)every * x->plant[0].dt)) + 1;
     view_config cfg = {"--http", o->http_spec, (int)o->max_viewers, *info, *scenario_json, NULL, 0, feed, history};
     view_server *v = view_server_start(&cfg, err, sizeof err);
     if (v == NULL) {
@@ -423,8 +558,12 @@ static int serve_until_stopped(serve_session *x, const serve_options *o)
         x->rt_priority = realtime_scheduling() ? SERVE_PRIORITY_FIFO : SERVE_PRIORITY_NORMAL;
     char where[256], who[128];
     x->transport.ops->describe(x->transport.impl, where, sizeof where);
-    x->profile.ops->describe(x->profile.impl, who, sizeof who);
-    fprintf(stderr, "omnisim serve: %s %s clock %s\n", where, who, serve_clock_names[x->clock]);
+    x->profile[0].ops->describe(x->profile[0].impl, who, sizeof who);
+    if (x->team != NULL)
+        fprintf(stderr, "omnisim serve: %s team of %d robots, each %s, clock %s\n", where, x->robots, who,
+                serve_clock_names[x->clock]);
+    else
+        fprintf(stderr, "omnisim serve: %s %s clock %s\n", where, who, serve_clock_names[x->clock]);
     fflush(stderr);
 
     int64_t start = monotonic_ns();
@@ -454,23 +593,24 @@ int cmd_serve(int argc, char **argv)
         return fflush(stdout) == 0 ? EXIT_DONE : EXIT_BAD_INPUT;
     }
     serve_session *x = calloc(1, sizeof *x);
-    scenario *sc = calloc(1, sizeof *sc);
-    if (x == NULL || sc == NULL) {
+    team_scenario *ts = calloc(1, sizeof *ts);
+    if (x == NULL || ts == NULL) {
         free(x);
-        free(sc);
+        free(ts);
         fputs("omnisim serve: out of memory\n", stderr);
         return EXIT_BAD_INPUT;
     }
+    x->robots = 1;
     x->clock = o.clock;
     x->speed = o.speed;
     x->stop_signal = &stop_signal;
-    status = open_plant(&x->plant, sc, &o);
-    if (status == 0 && o.duration > 0.0 && !(o.duration / x->plant.dt <= SCENARIO_MAX_STEPS))
+    status = open_plant(x, ts, &o);
+    if (status == 0 && o.duration > 0.0 && !(o.duration / x->plant[0].dt <= SCENARIO_MAX_STEPS))
         status = fail(EXIT_BAD_INPUT, "serve: --duration %g s over sim.dt = %g s is more than %g steps",
-                      o.duration, x->plant.dt, SCENARIO_MAX_STEPS);
+                      o.duration, x->plant[0].dt, SCENARIO_MAX_STEPS);
     if (status == 0 && o.duration > 0.0) {
         x->has_end = 1;
-        x->end_step = (uint64_t)ceil(o.duration / x->plant.dt - 1e-9);
+        x->end_step = (uint64_t)ceil(o.duration / x->plant[0].dt - 1e-9);
     }
     if (status == 0)
         status = open_record(x, &o);
@@ -481,9 +621,12 @@ int cmd_serve(int argc, char **argv)
     candump_log_close(&x->log);
     serve_record_discard(&x->record);
     serve_transport_close(&x->transport);
-    serve_profile_close(&x->profile);
+    for (int k = 0; k < x->robots; k++)
+        serve_profile_close(&x->profile[k]);
     free(x->fds);
+    free(x->team);
     free(x);
-    free(sc);
+    team_scenario_free(ts);
+    free(ts);
     return status;
 }
