@@ -55,7 +55,7 @@ static int bounded(omni_real x, omni_real bound)
 
 /* The inputs fit the model: a known frame, a known drive mode of every wheel
  * (whether or not the drivers are enabled), finite numbers. */
-static int inputs_finite(const omni_model *m, const omni_inputs *in)
+int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
@@ -70,11 +70,6 @@ static int inputs_finite(const omni_model *m, const omni_inputs *in)
         unknown_drive |= in->drive[i] > OMNI_DRIVE_CURRENT;
     }
     return !omni_poisoned(bad) && !unknown_drive;
-}
-
-int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
-{
-    return inputs_finite(m, in);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -182,7 +177,7 @@ OMNI_KERNEL void control_tick(const omni_model *m, omni_state *s, const omni_inp
 
 int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
 {
-    if (!inputs_finite(m, in))
+    if (!omni_inputs_fit(m, in))
         return OMNI_ERR_INPUT;
     /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
     if (m->steps_per_tick > 1 && s->step % (uint64_t)m->steps_per_tick != 0u)
@@ -290,7 +285,7 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
 {
     omni_real y[Y_MAX];
     omni_eval first;
-    if (!inputs_finite(m, in))
+    if (!omni_inputs_fit(m, in))
         return OMNI_ERR_INPUT;
     pack(s, y, n);
     omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(0.0), OMNI_R(0.0)}; /* none (RK4 keeps none) */
@@ -457,7 +452,7 @@ static int batch_inputs(const omni_model *m, const omni_inputs *in)
     int speed = in->enabled;
     for (int i = 0; i < 3; i++)
         speed &= omni_drive_of(in, i) == OMNI_DRIVE_SPEED;
-    return speed && !has_extra_load(in) && inputs_finite(m, in);
+    return speed && !has_extra_load(in) && omni_inputs_fit(m, in);
 }
 
 void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,

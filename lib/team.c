@@ -294,9 +294,9 @@ static uint32_t ball_and_contacts(const omni_team_model *tm, omni_team_state *s,
                 team_ball_free(tm, b, part);
             }
             ball_body(tm, b, &bodies[ball]);
+            const omni_real frac = OMNI_DIV(omni_from_int(j), omni_from_int(parts));
             if (j < parts) /* the robots where they are at this part's end */
                 for (int k = 0; k < n; k++) {
-                    const omni_real frac = OMNI_DIV(omni_from_int(j), omni_from_int(parts));
                     const vec2 end = v2(s->robot[k].pose[0], s->robot[k].pose[1]);
                     bodies[k].pos = v_add(v_add(start[k], v_scale(v_sub(end, start[k]), frac)), bodies[k].moved);
                 }

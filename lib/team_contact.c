@@ -202,9 +202,10 @@ static void robot_on_field(const omni_team_model *tm, int k, const body *rb, con
     for (int i = 0; i < tm->post_count; i++) {
         hit h[3];
         const int n = team_disk_on_robot(tm, k, rb, v2(tm->post[i][0], tm->post[i][1]), tm->p.field.post_radius, h);
+        const int deepest = team_deepest_hit(h, n);
         for (int j = 0; j < n; j++)
             add_contact(list, NO_BODY, k, h[j].point, v_scale(h[j].normal, OMNI_R(-1.0)), h[j].depth, e, mu,
-                        j == team_deepest_hit(h, n));
+                        j == deepest);
     }
     for (int i = 0; i < tm->segment_count; i++) {
         hit h;
@@ -251,8 +252,9 @@ void team_ball_contacts(const omni_team_model *tm, const body *bodies, int ball,
     for (int k = 0; k < tm->robots; k++) {
         hit h[3];
         const int n = team_disk_on_robot(tm, k, &bodies[k], q, r, h);
+        const int deepest = team_deepest_hit(h, n);
         for (int i = 0; i < n; i++)
-            add_contact(list, k, ball, h[i].point, h[i].normal, h[i].depth, e, mu, i == team_deepest_hit(h, n));
+            add_contact(list, k, ball, h[i].point, h[i].normal, h[i].depth, e, mu, i == deepest);
     }
     vec2 normal[4];
     omni_real at[4];
