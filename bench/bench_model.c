@@ -36,8 +36,10 @@ typedef struct {
 } sample;
 
 /* Runs the scenario with the given integrator and step; stores a sample every
- * `every` steps (if samples) and returns the number of steps, or -1 on divergence. */
-static long simulate(const scenario *sc, int integrator, double dt, long every, sample *samples)
+ * `every` steps (if samples) and returns the number of steps, or -1 on divergence;
+ * the integrator's substeps per step into *substeps_per_step if not NULL. */
+static long simulate_counting(const scenario *sc, int integrator, double dt, long every, sample *samples,
+                              double *substeps_per_step)
 {
     omni_params p = sc->params;
     p.integrator = integrator;
@@ -69,11 +71,19 @@ static long simulate(const scenario *sc, int integrator, double dt, long every, 
             for (int i = 0; i < OMNI_MAX_WHEELS; i++)
                 o->wheel[i] = i < m.n ? omni_to_double(s.wheel[i]) : 0.0;
         }
-        if (k == steps)
+        if (k == steps) {
+            if (substeps_per_step != NULL)
+                *substeps_per_step = steps > 0 ? (double)s.substeps / (double)steps : 0.0;
             return steps;
+        }
         if (omni_advance(&m, &s, &in) != OMNI_OK)
             return -1;
     }
+}
+
+static long simulate(const scenario *sc, int integrator, double dt, long every, sample *samples)
+{
+    return simulate_counting(sc, integrator, dt, every, samples, NULL);
 }
 
 /* Steps per second of the fastest of the runs made in at least min_wall
@@ -148,13 +158,14 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
 {
     const double dt_ref = 1e-5;
     const long ratio = lround(dt / dt_ref), rows = lround(sc->duration / dt) + 1;
+    double substeps = 0.0;
     sample *ref = calloc((size_t)rows, sizeof *ref), *fine = calloc((size_t)rows, sizeof *fine);
     sample *def = calloc((size_t)rows, sizeof *def);
     if (ref == NULL || fine == NULL || def == NULL)
         exit(1);
     if (simulate(sc, OMNI_INTEGRATOR_RK4, dt_ref, ratio, ref) < 0 ||
         simulate(sc, OMNI_INTEGRATOR_RK4, dt_ref / 2, 2 * ratio, fine) < 0 ||
-        simulate(sc, integrator, dt, 1, def) < 0) {
+        simulate_counting(sc, integrator, dt, 1, def, &substeps) < 0) {
         printf("accuracy: a run diverged\n");
         exit(1);
     }
@@ -187,6 +198,8 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
     printf("%s at %g s against RK4 at %g s, %s\n",
            integrator == OMNI_INTEGRATOR_RK4 ? "rk4 (for scale)" : "default integrator", dt, dt_ref, label);
     printf("  (the reference: halving its step moves the pose by %.2g)\n", conv);
+    if (integrator != OMNI_INTEGRATOR_RK4)
+        printf("  substeps per step: %.4f\n", substeps);
     printf("  final: position %.3g m, heading %.3g rad, velocity vx %.3g, vy %.3g m/s, omega %.3g rad/s\n",
            hypot(a->pose[0] - b->pose[0], a->pose[1] - b->pose[1]), fabs(a->pose[2] - b->pose[2]),
            a->vel[0] - b->vel[0], a->vel[1] - b->vel[1], a->vel[2] - b->vel[2]);

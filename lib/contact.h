@@ -53,6 +53,19 @@ OMNI_INLINE omni_real friction_atan_factor(omni_real mu_max)
     return OMNI_MUL(mu_max, OMNI_DIV(OMNI_R(2.0), OMNI_PI));
 }
 
+/* atan(z) for |z| < ATAN_SERIES_LIMIT by its series through z^11: the first
+ * term left out, z^13 / 13, is below 1e-18 there. (One copy for the scalar
+ * step and the batch's lanes, so that both give the same bits.) */
+#define ATAN_SERIES_LIMIT OMNI_R(0.05)
+OMNI_INLINE omni_real atan_series(omni_real z)
+{
+    const omni_real z2 = OMNI_MUL(z, z);
+    const omni_real tail =
+        OMNI_R(1.0 / 5.0) -
+        OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
+    return z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail));
+}
+
 /* The atan curve (the default): mu = c atan(k s), from ks = k s and
  * angle = atan(ks) (the caller has it: from libm, or in the right-hand side
  * from a nearby evaluation's by dynamics.h's atan_near). */

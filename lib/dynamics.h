@@ -107,20 +107,15 @@ static void dynamic_loads(const omni_model *m, const omni_inputs *in, const omni
 }
 
 /* atan(x) from a0 = atan(x0) for x0 near x: a0 + atan(z) with
- * z = (x - x0) / (1 + x x0), by its series to z^11 for |z| < 0.05
- * (truncation below 1e-17); libm's atan otherwise. */
+ * z = (x - x0) / (1 + x x0), by its series (atan_series) for |z| below
+ * ATAN_SERIES_LIMIT; libm's atan otherwise. */
 static omni_real atan_near(omni_real x, omni_real x0, omni_real a0)
 {
     const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);
     if (p > OMNI_R(0.5)) {
         const omni_real z = OMNI_DIV(x - x0, p);
-        if (omni_fabs(z) < OMNI_R(0.05)) {
-            const omni_real z2 = OMNI_MUL(z, z);
-            const omni_real tail =
-                OMNI_R(1.0 / 5.0) -
-                OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
-            return a0 + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
-        }
+        if (omni_fabs(z) < ATAN_SERIES_LIMIT)
+            return a0 + atan_series(z);
     }
     return omni_atan(x);
 }

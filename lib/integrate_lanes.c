@@ -4,6 +4,7 @@
  * the lanes for the compiler to vectorise. */
 #include <omnisim/model.h>
 
+#include "contact.h"
 #include "integrate.h"
 
 #if !OMNI_SATURATING /* (the fixed-point build steps a batch's lanes alone: batch.h) */
@@ -171,13 +172,8 @@ OMNI_KERNEL void lane_curve_angles(const omni_batch *restrict b, omni_lanes *res
                 const omni_real x = ks[i][l], x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
                 const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);
                 const omni_real z = OMNI_DIV(x - x0, p);
-                const omni_real z2 = OMNI_MUL(z, z);
-                const omni_real tail =
-                    OMNI_R(1.0 / 5.0) -
-                    OMNI_MUL(z2, OMNI_R(1.0 / 7.0) - OMNI_MUL(z2, OMNI_R(1.0 / 9.0) - OMNI_MUL(z2, OMNI_R(1.0 / 11.0))));
-                angle[i][l] =
-                    anchor->curve_angle[i][l] + (z - OMNI_MUL(OMNI_MUL(z, z2), OMNI_R(1.0 / 3.0) - OMNI_MUL(z2, tail)));
-                out |= (((p > OMNI_R(0.5)) & (omni_fabs(z) < OMNI_R(0.05))) ^ 1) << i;
+                angle[i][l] = anchor->curve_angle[i][l] + atan_series(z);
+                out |= (((p > OMNI_R(0.5)) & (omni_fabs(z) < ATAN_SERIES_LIMIT)) ^ 1) << i;
             }
             far[l] = out;
         }
