@@ -239,6 +239,7 @@ test-fixed: fixed-build
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini
 	$(BENCH) scenarios/hard_stop.ini --accuracy
+	$(BENCH) scenarios/hard_stop.ini --accuracy 0.00025
 
 deps:
 	scripts/install-deps.sh

@@ -9,7 +9,8 @@
  *   - the whole `omnisim run` with its pictures (the figure by gnuplot, the
  *     field view by OSMesa), as a user waits for it;
  *   - the default integrator's error against a converged RK4 reference, at
- *     the end and worst over the run.
+ *     the end and worst over the run (`SCENARIO --accuracy [DT]`: that table
+ *     alone, at the step DT).
  * Targets (issue "The model library and omnisim run"): the default within
  * 1 mm, 1e-3 rad and 1e-3 m/s of the reference over the whole run; the model
  * alone >= 5000x real time; a CLI run writing CSV at 1 ms >= 300x; the run
@@ -217,7 +218,8 @@ static int accuracy(const scenario *sc, int integrator, double dt, const char *l
 int main(int argc, char **argv)
 {
     const char *path = argc > 1 ? argv[1] : "scenarios/paper_fig5.ini";
-    const int accuracy_only = argc > 2 && strcmp(argv[2], "--accuracy") == 0; /* the table alone */
+    /* `--accuracy [DT]`: the table alone, at the step DT (s; default 1 ms) */
+    const int accuracy_only = argc > 2 && strcmp(argv[2], "--accuracy") == 0;
     const char *cli = getenv("OMNISIM_CLI") != NULL ? getenv("OMNISIM_CLI") : "build/omnisim";
     scenario *sc = malloc(sizeof *sc);
     char err[4096];
@@ -225,7 +227,11 @@ int main(int argc, char **argv)
         fprintf(stderr, "%s\n", sc ? err : "out of memory");
         return 2;
     }
-    const double dt = 1e-3;
+    const double dt = accuracy_only && argc > 3 ? strtod(argv[3], NULL) : 1e-3;
+    if (!(dt >= 1e-5 && dt <= 1e-2) || fabs(dt / 1e-5 - (double)lround(dt / 1e-5)) > 1e-6) {
+        fprintf(stderr, "bench: the step must be a multiple of the reference's 1e-5 s, up to 0.01 s\n");
+        return 2;
+    }
     printf("omnisim benchmark: %s, %.3g s simulated, dt = %g s, %s build\n\n", path, sc->duration, dt,
            OMNI_NUM_NAME);
 
