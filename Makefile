@@ -432,6 +432,16 @@ bench-fmu: $(BENCH_FMU) $(FMU)
 	$(BENCH_FMU) $(abspath $(FMU_DIR))
 bench: bench-fmu
 
+# The default integrator's local error step by step over the hard stop's grip passage
+# (docs/model.md, "Integrators"); not part of `make bench`.
+LOCAL_ERROR := $(BUILD)/bench/omnisim-local-error
+.PHONY: bench-local-error
+$(LOCAL_ERROR): $(BUILD)/bench/local_error.o $(BUILD)/libomnisim-cli.a $(LIBA)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
+bench-local-error: $(LOCAL_ERROR)
+	$(LOCAL_ERROR) scenarios/hard_stop.ini 4.515 4.56
+
 # `omnisim sweep` throughput: runs per second on one job and on two (bench/sweep.sh).
 .PHONY: bench-sweep
 bench-sweep: $(CLI) $(YARDSTICK)
