@@ -2,8 +2,11 @@
 /* The integrators: RK4's order, the default integrator against converged RK4,
  * stability at k = 1000, convergence under step halving, the reuse of W, and
  * the observation taken from the step's first evaluation. */
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
+#include "scenario/scenario.h"
 #include "suites.h"
 #include "test_util.h"
 
@@ -257,6 +260,99 @@ START_TEST(carried_heading_trig_keeps_unit_length_in_a_long_turn)
 }
 END_TEST
 
+/* omega, the wheel speeds and the slips every 1 ms of a scenario run with the
+ * given integrator and step, into the arrays (one entry a millisecond). */
+static void sample_scenario(const scenario *sc, int integrator, double dt, double *omega, double (*wheel)[3],
+                            double (*slip)[3])
+{
+    omni_params p = sc->params;
+    p.integrator = integrator;
+    p.dt = omni_from_double(dt);
+    omni_model m;
+    make_model(&m, &p);
+    omni_state s;
+    omni_inputs in;
+    omni_reset(&m, &s);
+    omni_inputs_init(&m, &in);
+    const long every = lround(1e-3 / dt), steps = lround(sc->duration / dt);
+    double next_event = -INFINITY;
+    for (long k = 0;; k++) {
+        const double t = (double)k * dt;
+        if (t + 1e-9 >= next_event) { /* as omnisim run does */
+            scenario_inputs_at(sc, t, &in);
+            next_event = scenario_next_event(sc, t);
+        }
+        ck_assert_int_eq(omni_control(&m, &s, &in), OMNI_OK);
+        if (k % every == 0) {
+            omni_outputs out;
+            omni_observe(&m, &s, &in, &out);
+            const long row = k / every;
+            omega[row] = omni_to_double(s.vel[2]);
+            for (int i = 0; i < 3; i++) {
+                wheel[row][i] = omni_to_double(s.wheel[i]);
+                slip[row][i] = omni_to_double(out.slip[i]);
+            }
+        }
+        if (k == steps)
+            return;
+        ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_OK);
+    }
+}
+
+START_TEST(hard_stop_within_the_targets_at_a_quarter_millisecond)
+{
+    /* scenarios/hard_stop.ini does what its comment says (in the converged
+     * reference, for 0.3 s after the stop: wheel 2 slides above 1 m/s and
+     * wheel 3 above 0.5 m/s while wheel 1 passes through grip; the robot
+     * spins up to 2.8 rad/s until wheel 3 catches the floor at about 4.93 s),
+     * and the default integrator at
+     * 0.25 ms, the step docs/model.md gives for it, stays within 1e-3 rad/s
+     * and 2e-2 rad/s on a wheel of the reference throughout (measured
+     * 5.3e-4 and 1.1e-2; float 8.5e-4 against its reference at 1e-4 s, given
+     * twice the room; Q31.32 6.6e-4). */
+    char path[4096], err[4096];
+    snprintf(path, sizeof path, "%s/scenarios/hard_stop.ini", source_root());
+    scenario *sc = malloc(sizeof *sc);
+    ck_assert_ptr_nonnull(sc);
+    ck_assert_msg(scenario_load(sc, path, NULL, 0, err, sizeof err) == 0, "%s", err);
+    const long rows = lround(sc->duration / 1e-3) + 1;
+    double *omega = malloc(2 * (size_t)rows * sizeof *omega);
+    double(*wheel)[3] = malloc(2 * (size_t)rows * sizeof *wheel), (*slip)[3] = malloc(2 * (size_t)rows * sizeof *slip);
+    ck_assert(omega != NULL && wheel != NULL && slip != NULL);
+    sample_scenario(sc, OMNI_INTEGRATOR_RK4, REF_DT, omega, wheel, slip);
+    sample_scenario(sc, OMNI_INTEGRATOR_DEFAULT, 2.5e-4, omega + rows, wheel + rows, slip + rows);
+
+    double worst_omega = 0.0, worst_wheel = 0.0, peak = 0.0, peak_t = 0.0, slide2 = 1e9, slide3 = 1e9;
+    int through_grip = 0;
+    for (long k = 0; k < rows; k++) {
+        worst_omega = fmax(worst_omega, fabs(omega[rows + k] - omega[k]));
+        for (int i = 0; i < 3; i++)
+            worst_wheel = fmax(worst_wheel, fabs(wheel[rows + k][i] - wheel[k][i]));
+        const double t = 1e-3 * (double)k;
+        if (t > 4.5 && omega[k] > peak) {
+            peak = omega[k];
+            peak_t = t;
+        }
+        if (t >= 4.51 && t <= 4.8) {
+            slide2 = fmin(slide2, fabs(slip[k][1]));
+            slide3 = fmin(slide3, fabs(slip[k][2]));
+        }
+        through_grip |= t > 4.5 && t < 4.6 && k > 0 && slip[k - 1][0] < 0.0 && slip[k][0] >= 0.0;
+    }
+    ck_assert_msg(slide2 > 1.0 && slide3 > 0.5, "after the stop wheels 2 and 3 slide at %.3f and %.3f m/s", slide2,
+                  slide3);
+    ck_assert_msg(through_grip, "wheel 1's slip does not pass through 0 after the stop");
+    ck_assert_msg(fabs(peak - 2.8) < 0.1 && fabs(peak_t - 4.94) < 0.02, "omega peaks at %.3f rad/s at %.3f s", peak,
+                  peak_t);
+    ck_assert_msg(worst_omega <= TOL3(1e-3, 2e-3, 1e-3), "omega within %.3g rad/s of the reference", worst_omega);
+    ck_assert_msg(worst_wheel <= 2e-2, "a wheel within %.3g rad/s of the reference", worst_wheel);
+    free(omega);
+    free(wheel);
+    free(slip);
+    free(sc);
+}
+END_TEST
+
 START_TEST(non_finite_state_ends_the_step_as_diverged)
 {
     /* A NaN in the state makes every error estimate NaN: the default
@@ -343,6 +439,7 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, w_is_factored_again_for_another_model);
     tcase_add_test(tc, w_is_factored_again_when_a_drive_changes_mode);
     tcase_add_test(tc, carried_heading_trig_keeps_unit_length_in_a_long_turn);
+    tcase_add_test(tc, hard_stop_within_the_targets_at_a_quarter_millisecond);
     suite_add_tcase(s, tc);
     return s;
 }
