@@ -10,48 +10,25 @@
  * tests/python/ros2_bus_check.py.
  */
 #include <stdio.h>
-#include <stdlib.h>
-#include <sys/wait.h>
 
 #include "suites.h"
 #include "test_util.h"
 
-static int run_status(const char *cmd)
-{
-    int rc = system(cmd);
-    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-}
-
 START_TEST(test_python_canopen_tcp)
 {
-    char cmd[9000];
-    snprintf(cmd, sizeof cmd,
-             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
-             "timeout 600 \"$py\" '%s/tests/python/cia402_client.py' '%s' '%s' tcp",
-             source_root(), source_root(), source_root(), cli_path(), source_root());
-    int code = run_status(cmd);
-    if (code == 77) {
-        skip_test("python canopen over socketcand (the reason is in its output above)");
-        return;
-    }
-    ck_assert_msg(code == 0, "python canopen against serve --profile cia402 over TCP failed (exit %d)", code);
+    char args[8400];
+    snprintf(args, sizeof args, "'%s' '%s' tcp", cli_path(), source_root());
+    expect_script_passed(run_venv_python("cia402_client.py", args, 600),
+                         "python canopen against serve --profile cia402 over socketcand");
 }
 END_TEST
 
 START_TEST(test_ros2_canopen_bus)
 {
-    char cmd[9000];
-    snprintf(cmd, sizeof cmd,
-             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
-             "timeout 120 \"$py\" '%s/tests/python/ros2_bus_check.py' '%s' '%s'",
-             source_root(), source_root(), source_root(), cli_path(), source_root());
-    int code = run_status(cmd);
-    if (code == 77) {
-        skip_test("ros2_canopen's bus.yml through dcfgen (the reason is in its output above)");
-        return;
-    }
-    ck_assert_msg(code == 0, "ros2_canopen's bus.yml through dcfgen against serve --profile cia402 failed (exit %d)",
-                  code);
+    char args[8400];
+    snprintf(args, sizeof args, "'%s' '%s'", cli_path(), source_root());
+    expect_script_passed(run_venv_python("ros2_bus_check.py", args, 120),
+                         "ros2_canopen's bus.yml through dcfgen against serve --profile cia402");
 }
 END_TEST
 

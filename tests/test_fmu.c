@@ -650,18 +650,11 @@ START_TEST(fmu_through_fmpy)
     ck_assert_msg(dir != NULL, "OMNISIM_FMU is not set");
     char tmp[] = "/tmp/omnisim-fmpy-XXXXXX";
     make_temp_dir(tmp);
-    char cmd[9000];
-    snprintf(cmd, sizeof cmd,
-             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
-             "timeout 600 \"$py\" '%s/tests/python/fmu_check.py' '%s' '%s' '%s/../omnisim.fmu' '%s'",
-             source_root(), source_root(), source_root(), source_root(), cli_path(), dir, tmp);
-    int code = run_shell(cmd);
+    char args[8400];
+    snprintf(args, sizeof args, "'%s' '%s' '%s/../omnisim.fmu' '%s'", source_root(), cli_path(), dir, tmp);
+    const int code = run_venv_python("fmu_check.py", args, 600);
     remove_temp_dir(tmp);
-    if (code == 77) {
-        skip_test("the FMU through FMPy (the reason is in its output above)");
-        return;
-    }
-    ck_assert_msg(code == 0, "FMPy against omnisim.fmu failed (exit %d, the first difference is above)", code);
+    expect_script_passed(code, "FMPy against omnisim.fmu (a failure prints the first difference above)");
 }
 END_TEST
 

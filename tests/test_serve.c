@@ -627,12 +627,6 @@ START_TEST(test_flood_leaves_room_for_the_nodes_frames)
 }
 END_TEST
 
-static int run_status(const char *cmd)
-{
-    int rc = system(cmd);
-    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
-}
-
 /* Waits up to timeout for the server to close c; the seconds it took, or -1. */
 static double closed_within(client *c, double timeout)
 {
@@ -804,35 +798,21 @@ START_TEST(test_dbc_generated)
 END_TEST
 
 /* Runs a script, passes on 0, reports SKIP on 77. */
-static void run_script(const char *cmd, const char *what)
-{
-    int code = run_status(cmd);
-    if (code == 77) {
-        char reason[512];
-        snprintf(reason, sizeof reason, "%s (the reason is in its output above)", what);
-        skip_test(reason);
-        return;
-    }
-    ck_assert_msg(code == 0, "%s failed (exit %d)", what, code);
-}
 
 START_TEST(test_python_can_debian)
 {
     char cmd[9000];
     snprintf(cmd, sizeof cmd, "timeout 120 /usr/bin/python3 '%s/tests/python/pycan_fig5.py' '%s' '%s'",
              source_root(), cli_path(), source_root());
-    run_script(cmd, "python-can 4.1 (Debian) over socketcand");
+    expect_script_passed(run_status(cmd), "python-can 4.1 (Debian) over socketcand");
 }
 END_TEST
 
 START_TEST(test_python_can_pypi)
 {
-    char cmd[9000];
-    snprintf(cmd, sizeof cmd,
-             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
-             "timeout 120 \"$py\" '%s/tests/python/pycan_fig5.py' '%s' '%s'",
-             source_root(), source_root(), source_root(), cli_path(), source_root());
-    run_script(cmd, "current python-can (PyPI venv) over socketcand");
+    char args[8400];
+    snprintf(args, sizeof args, "'%s' '%s'", cli_path(), source_root());
+    expect_script_passed(run_venv_python("pycan_fig5.py", args, 120), "current python-can (PyPI venv) over socketcand");
 }
 END_TEST
 
@@ -844,7 +824,7 @@ START_TEST(test_vcan_vm)
              "OMNISIM_CLI='%s' timeout 1800 tests/vcan/vm-run --timeout 800 -- "
              "sh tests/python/serve_vcan.sh '%s'",
              source_root(), cli_path(), cli_path());
-    run_script(cmd, "SocketCAN backend on vcan0 in a VM");
+    expect_script_passed(run_status(cmd), "SocketCAN backend on vcan0 in a VM");
 }
 END_TEST
 

@@ -327,17 +327,9 @@ END_TEST
  * two on can0 and can1 through `omnisim serve` (tests/python/pycan_team.py). */
 START_TEST(test_python_can_team)
 {
-    char cmd[9000];
-    snprintf(cmd, sizeof cmd,
-             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
-             "timeout 120 \"$py\" '%s/tests/python/pycan_team.py' '%s' '%s'",
-             source_root(), source_root(), source_root(), cli_path(), source_root());
-    int code = run_shell(cmd);
-    if (code == 77) {
-        skip_test("python-can team over socketcand (the reason is in its output above)");
-        return;
-    }
-    ck_assert_msg(code == 0, "python-can team over socketcand failed (exit %d)", code);
+    char args[8400];
+    snprintf(args, sizeof args, "'%s' '%s'", cli_path(), source_root());
+    expect_script_passed(run_venv_python("pycan_team.py", args, 120), "python-can team over socketcand");
 }
 END_TEST
 

@@ -140,6 +140,33 @@ int run_shell(const char *cmd)
     return WEXITSTATUS(rc);
 }
 
+int run_status(const char *cmd)
+{
+    int rc = system(cmd);
+    return rc == -1 ? -1 : WIFEXITED(rc) ? WEXITSTATUS(rc) : 128;
+}
+
+int run_venv_python(const char *script, const char *args, int timeout_s)
+{
+    char cmd[9000];
+    snprintf(cmd, sizeof cmd,
+             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
+             "timeout %d \"$py\" '%s/tests/python/%s' %s",
+             source_root(), source_root(), timeout_s, source_root(), script, args);
+    return run_status(cmd);
+}
+
+void expect_script_passed(int code, const char *what)
+{
+    if (code == 77) {
+        char reason[512];
+        snprintf(reason, sizeof reason, "%s (the reason is in its output above)", what);
+        skip_test(reason);
+        return;
+    }
+    ck_assert_msg(code == 0, "%s failed (exit %d)", what, code);
+}
+
 void install_fake_program(const char *dir, const char *name, const char *body, char *bin, size_t bin_size)
 {
     char script[4200];

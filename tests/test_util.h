@@ -71,6 +71,19 @@ void install_fake_program(const char *dir, const char *name, const char *body, c
  * returns its exit status. */
 int run_shell(const char *cmd);
 
+/* A script's exit status as the checks below take it: its exit code, -1 if
+ * it could not run, 128 if a signal killed it. */
+int run_status(const char *cmd);
+
+/* tests/python/SCRIPT ARGS (ARGS shell-quoted by the caller) with the test
+ * venv's Python (tests/python/venv.sh, which exits 77 without the venv),
+ * stopped after timeout_s; returns run_status's code. */
+int run_venv_python(const char *script, const char *args, int timeout_s);
+
+/* The verdict on a script's code: 77 skips the test (the reason is in the
+ * script's output), anything but 0 fails it; what names the script's check. */
+void expect_script_passed(int code, const char *what);
+
 /* xorshift64: the next of a reproducible sequence of random bits, from the
  * caller's nonzero state. */
 uint64_t xorshift64(uint64_t *state);

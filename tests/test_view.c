@@ -22,34 +22,26 @@
 /* view_check.py MODE in the test venv (tests/python/venv.sh). */
 static void python_check(const char *mode, const char *what)
 {
-    char cmd[8192];
-    snprintf(cmd, sizeof cmd,
-             "py=$('%s/tests/python/venv.sh' '%s') || { echo \"$py\"; exit 77; }; "
-             "timeout 600 \"$py\" '%s/tests/python/view_check.py' '%s' '%s' %s",
-             source_root(), source_root(), source_root(), cli_path(), source_root(), mode);
-    int code = run_shell(cmd);
-    if (code == 77) {
-        skip_test(what);
-        return;
-    }
-    ck_assert_msg(code == 0, "%s failed (exit %d)", what, code);
+    char args[8400];
+    snprintf(args, sizeof args, "'%s' '%s' %s", cli_path(), source_root(), mode);
+    expect_script_passed(run_venv_python("view_check.py", args, 600), what);
 }
 
 START_TEST(events_equal_the_csv_in_lockstep)
 {
-    python_check("lockstep", "/events against serve --csv with python-can (the reason is in its output above)");
+    python_check("lockstep", "/events against serve --csv with python-can");
 }
 END_TEST
 
 START_TEST(events_rate_in_realtime)
 {
-    python_check("rate", "the live view's rate in realtime (the reason is in its output above)");
+    python_check("rate", "the live view's rate in realtime");
 }
 END_TEST
 
 START_TEST(chromium_shows_the_robot_where_the_csv_has_it)
 {
-    python_check("browser", "headless Chromium on the live and replay pages (the reason is in its output above)");
+    python_check("browser", "headless Chromium on the live and replay pages");
 }
 END_TEST
 
