@@ -2,13 +2,16 @@
 /* The two integrators over the state vector y, and the structured solve of W.
  *
  * default: ROS2 (Verwer et al. 1999), a two-stage Rosenbrock W-method:
- *     W = I - gamma h J,  gamma = 1 + 1/sqrt(2)
+ *     W = I - gamma h J,  gamma = 1 - 1/sqrt(2) or 1 + 1/sqrt(2) (below)
  *     W k1 = f(y_n)
  *     W k2 = f(y_n + h k1) - 2 k1
  *     y_n+1 = y_n + h (3/2 k1 + 1/2 k2)
  * second order for any W (so the Jacobian may be approximate: loads frozen,
  * limits piecewise) and L-stable with the exact one, so the stiff slip and
- * armature modes are damped, not amplified, at a 1 ms step.
+ * armature modes are damped, not amplified, at a 1 ms step. Each substep
+ * takes the gamma that suits its stiffest mode (integrate.h: the small one,
+ * with a 34th of the local error, while h lambda is within 1 + sqrt(2);
+ * the large one, whose stability function stays positive, beyond).
  *
  * Each 1 ms step is taken in substeps chosen by two criteria: the embedded
  * first-order error estimate (filtered through W^-1, Shampine, so that the
@@ -209,21 +212,23 @@ void omni_w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const om
 
 /* The error of a substep from y with stages k1 and k2 (the non-skipped
  * rows, skip_from to skip_to left out): y_ros2 - (y_n + h k1) = h (k1 + k2)
- * / 2 on the velocity block, filtered through W^-1 (Shampine): the embedded
+ * / 2 on the velocity block (half: 1/2, scaled at the small gamma by
+ * ROS2_SMALL_ESTIMATE_SCALE), filtered through W^-1 (Shampine): the embedded
  * first-order solution is not L-stable, and unfiltered its stiff components
  * would force tiny substeps where the solution itself is smooth. Returns
  * the largest of the scaled errors |e| / (atol + rtol |y|): independent
  * quotients and a running maximum, no data-dependent branch. *poison
  * gathers the quotients and, where saturation can hide, the stages. */
 OMNI_KERNEL omni_real ros2_error_norm(const omni_real *restrict y, const omni_real *restrict k1,
-                                      const omni_real *restrict k2, omni_real h, const omni_w_factors *restrict w,
-                                      int invertible, int skip_from, int skip_to, omni_shape shape, omni_real *poison)
+                                      const omni_real *restrict k2, omni_real h, omni_real half,
+                                      const omni_w_factors *restrict w, int invertible, int skip_from, int skip_to,
+                                      omni_shape shape, omni_real *poison)
 {
     const int n = shape.n, size = Y_SIZE(n), d = shape.inductive ? 3 + 2 * n : 3 + n;
     const int block_end = Y_VEL + d;
     omni_real err[Z_MAX];
-    for (int k = 0; k < d; k++)
-        err[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[Y_VEL + k] + k2[Y_VEL + k]);
+    for (int k = 0; k < d; k++) /* (the currents' rows unscaled: see ros2_try) */
+        err[k] = OMNI_MUL(OMNI_MUL(h, k < 3 + n ? half : OMNI_R(0.5)), k1[Y_VEL + k] + k2[Y_VEL + k]);
     if (invertible)
         w_solve_kernel(w, err, shape);
 
@@ -275,7 +280,6 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
                                omni_real *restrict incr, const omni_real *restrict u, const omni_inputs *restrict in,
                                omni_real h, omni_w_cache *restrict cache, omni_eval *restrict first, omni_shape shape)
 {
-    const omni_real gamma = OMNI_R(1.7071067811865475), g = OMNI_MUL(gamma, h);
     const int n = shape.n, size = Y_SIZE(n), d = shape.inductive ? 3 + 2 * n : 3 + n;
     const int block_end = Y_VEL + d; /* the rows with a Jacobian: [Y_VEL, block_end) */
     omni_real k1[Y_MAX], k2[Y_MAX], y2[Y_MAX];
@@ -283,6 +287,21 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     omni_eval *aux = first != NULL ? first : &own; /* the caller's, when it wants them */
 
     rhs_kernel(m, y, t.c, t.s, u, in, k1, aux, NULL, shape);
+    /* the gamma of this substep, from the stiffest mode at its start */
+    omni_real stiffest = shape.inductive ? OMNI_MUL(OMNI_MUL(h, m->p.resistance), m->inv_inductance) : OMNI_R(0.0);
+    for (int i = 0; i < n; i++) {
+        const omni_real z = OMNI_MUL(OMNI_MUL(h, omni_fabs(OMNI_MUL(aux->dmu[i], aux->normal[i]))), m->wd[i].w_weight);
+        stiffest = z > stiffest ? z : stiffest;
+    }
+    const int small = ros2_small_gamma(stiffest, h, cache->g);
+    const omni_real g = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h);
+    /* The estimate's factor 1/2, scaled at the small gamma, except on the
+     * armature currents: after each controller tick their transient carries
+     * the copper loss, which the energy rows integrate from the stages, and
+     * the energy account needs it resolved as at the large gamma
+     * (validation case 8 with inductance: 0.14 J of 129 J off with the
+     * currents scaled too, 0.01 J without). */
+    const omni_real half = small ? OMNI_MUL(OMNI_R(0.5), ROS2_SMALL_ESTIMATE_SCALE) : OMNI_R(0.5);
     const uint32_t drives = omni_drive_key(in, n);
     if (!w_still_serves(m, cache, g, aux, &y[Y_VEL], drives, shape))
         omni_w_refactor(m, cache, g, y, in, drives, aux);
@@ -324,7 +343,7 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
         incr[k] = OMNI_MUL(OMNI_MUL(h, OMNI_R(0.5)), k1[k] + k2[k]);
 
     omni_real poison = OMNI_R(0.0);
-    omni_real norm = ros2_error_norm(y, k1, k2, h, w, invertible, skip_from, skip_to, shape, &poison);
+    omni_real norm = ros2_error_norm(y, k1, k2, h, half, w, invertible, skip_from, skip_to, shape, &poison);
     norm = knee_change(m, y, incr, aux, &aux2, norm, &poison, n);
     /* (a NaN anywhere: NaN; a singular W: 1e30, so the substep shrinks) */
     if (omni_poisoned(poison))

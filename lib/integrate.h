@@ -16,6 +16,38 @@
 #define ROS2_CHORD_RATIO OMNI_R(2.0)  /* largest change of a friction chord slope per substep */
 #define ROS2_MIN_FRACTION OMNI_R(1.0 / 4096.0) /* smallest substep, of dt */
 
+/* ROS2's two gammas, the roots of gamma^2 - 2 gamma + 1/2 = 0 that make it
+ * L-stable, and which a substep takes (ros2_gamma_small):
+ * - 1 + 1/sqrt(2): its stability function R(z) is positive for every
+ *   z <= 0 (Verwer's choice), so a stiff mode decays without changing sign;
+ * - 1 - 1/sqrt(2): its local error constant is a 34th of the other's (the
+ *   z^3 term of R - exp: 0.040 against 1.38), and where a wheel passes
+ *   through grip, at h times its slip rate of order 1, R is the closer to
+ *   exp; but past z = -(1 + sqrt(2)) its R turns negative, and a stiff mode
+ *   would flip sign from substep to substep.
+ * A substep takes the small gamma while the stiffest mode's h lambda stays
+ * within 1 + sqrt(2) (back from the large one below 2, so that W is not
+ * factored again at every step of a wheel near the bound). */
+#define ROS2_GAMMA_LARGE OMNI_R(1.7071067811865475)
+#define ROS2_GAMMA_SMALL OMNI_R(0.29289321881345254)
+#define ROS2_SMALL_UP_TO OMNI_R(2.4142135623730951)
+#define ROS2_SMALL_FROM OMNI_R(2.0)
+/* The error estimate at the small gamma, scaled by gamma_small / gamma_large
+ * = 3 - 2 sqrt(2): the embedded solution's difference, (1/2 - gamma) z^2 +
+ * ..., is that much smaller a multiple of the step's own local error at the
+ * large gamma, so scaled it stands in the same ratio to the local error at
+ * both, and the tolerances mean what they meant. */
+#define ROS2_SMALL_ESTIMATE_SCALE OMNI_R(0.17157287525381)
+
+/* Whether a substep of size h takes the small gamma, stiffest being its
+ * largest h lambda (each wheel's h |dF/ds| w_weight, and with inductance h
+ * R/L) and cached_g the gamma h the cached W was factored at (0.29 or 1.71
+ * times its substep: below h, it was the small one). */
+static inline int ros2_small_gamma(omni_real stiffest, omni_real h, omni_real cached_g)
+{
+    return stiffest < (cached_g < h ? ROS2_SMALL_UP_TO : ROS2_SMALL_FROM);
+}
+
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
  * substep to try first, updated; returns the substeps taken), or RK4 in one.
  * *first gets the signals of the evaluation at the step's start; *trig

@@ -307,18 +307,29 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
                           const omni_lanes hs, omni_lanes *restrict incr, omni_lanes *restrict u,
                           omni_lanes *restrict ext, const omni_inputs *const *in, const omni_lanes h,
                           omni_state *const *s, unsigned active, lane_w *restrict w,
-                          omni_lane_eval *restrict aux, omni_lanes err)
+                          omni_lanes *restrict w_weight, omni_lane_eval *restrict aux, omni_lanes err)
 {
-    const omni_real gamma = OMNI_R(1.7071067811865475);
-    omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, c2, s2, th2, dth, poison;
+    omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, half, c2, s2, th2, dth, poison;
     omni_lane_eval aux2;
     int serves[OMNI_BATCH_LANES];
 
     lane_rhs(b, y, hc, hs, u, ext, k1, aux, NULL);
+    /* the gamma of each lane's substep, from its stiffest mode (ros2_try) */
+    LANES(l)
+    {
+        omni_real stiffest = OMNI_R(0.0);
+        WHEELS(i) {
+            const omni_real z =
+                OMNI_MUL(OMNI_MUL(h[l], omni_fabs(OMNI_MUL(aux->dmu[i][l], b->normal[i][l]))), w_weight[i][l]);
+            stiffest = z > stiffest ? z : stiffest;
+        }
+        const int small = ros2_small_gamma(stiffest, h[l], w->g[l]);
+        g[l] = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h[l]);
+        half[l] = small ? OMNI_MUL(OMNI_R(0.5), ROS2_SMALL_ESTIMATE_SCALE) : OMNI_R(0.5);
+    }
     /* w_still_serves, lane by lane */
     LANES(l)
     {
-        g[l] = OMNI_MUL(gamma, h[l]);
         int ok = omni_fabs(w->g[l] - g[l]) <= OMNI_MUL(OMNI_R(1e-12), g[l]);
         for (int a = 0; a < 3; a++)
             ok &= !(omni_fabs(y[Y_VEL + a][l] - w->vel[a][l]) > w->vel_drift[l]);
@@ -368,7 +379,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     /* ros2_error_norm */
     omni_lanes e[6];
     for (int k = 0; k < 6; k++)
-        LANES(l) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
+        LANES(l) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
     lane_w_solve(w, e);
     LANES(l)
     {
@@ -411,8 +422,15 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
     omni_lanes done, h, h_min, err, incr[LANE_ROWS];
     omni_lane_eval aux;
     lane_w w;
+    omni_lanes w_weight[3];
     int last[OMNI_BATCH_LANES], tries = 0;
     lane_w_gather(&w, b, s, in, active);
+    EACH_LANE(l)
+    {
+        const omni_model *m = b->model[l] != NULL ? b->model[l] : b->model[0];
+        for (int i = 0; i < 3; i++)
+            w_weight[i][l] = m->wd[i].w_weight;
+    }
     EACH_LANE(l)
     {
         const omni_real dt = b->dt[l], h_next = active & (1u << l) ? s[l]->substep : dt;
@@ -431,7 +449,7 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         /* The first try's signals are at every lane's y at the step's start;
          * a lane that retries with substeps 0 evaluates there again, to the
          * same numbers. */
-        lane_try(b, y, hc, hs, incr, u, ext, in, h, s, going, &w, tries == 0 ? first : &aux, err);
+        lane_try(b, y, hc, hs, incr, u, ext, in, h, s, going, &w, w_weight, tries == 0 ? first : &aux, err);
         tries++;
         unsigned accepted = 0u, broken = 0u;
         omni_lanes before, th, turn, c1, s1;

@@ -342,7 +342,7 @@ int omni_state_check(const omni_model *m, const omni_state *s)
           all_finite(&w->w.c[0][0], 3 * OMNI_MAX_WHEELS) & all_finite(&w->w.d_inv[0][0][0], 4 * OMNI_MAX_WHEELS) &
           all_finite(w->stiffness, OMNI_MAX_WHEELS) & all_finite(w->stiffness_drift, OMNI_MAX_WHEELS) &
           all_finite(w->du_dw, OMNI_MAX_WHEELS) & all_finite(w->vel, 3) & omni_isfinite(w->vel_drift);
-    ok &= w->g >= OMNI_R(0.0) && w->g <= OMNI_MUL(OMNI_R(2.0), m->p.dt); /* gamma h, gamma 1.707 */
+    ok &= w->g >= OMNI_R(0.0) && w->g <= OMNI_MUL(OMNI_R(2.0), m->p.dt); /* gamma h (ROS2_GAMMA < 2) */
     ok &= s->substep >= OMNI_R(0.0) && s->substep <= m->p.dt;
     ok &= bounded(s->trig.heading, ABSURD_HEADING) & bounded(s->trig.c, OMNI_R(1.0)) &
           bounded(s->trig.s, OMNI_R(1.0));

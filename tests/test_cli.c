@@ -142,13 +142,15 @@ END_TEST
  * only: its straight run is unstable (the load transfer feeds a difference of
  * wheels 1 and 2 back into their traction), and the symmetry breaks from
  * rounding-level asymmetry within 0.1 s, at a time and to a side that depend
- * on the last bits. */
+ * on the last bits. There, in load mode dynamic, the normal forces follow the
+ * traction through the load transfer, and the count's kick moves them too:
+ * they get 1 N (measured 0.15 N in Q31.32 at 10 ms) instead of 1e-4 N. */
 #if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
 #define GOLDEN_REL 1e-3
 #else
 #define GOLDEN_REL 1e-6
 #endif
-static double golden_tolerance(const char *column)
+static double golden_tolerance(const char *column, int dynamic_loads)
 {
 #if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
     static const struct {
@@ -163,6 +165,8 @@ static double golden_tolerance(const char *column)
         if (*c < '0' || *c > '9')
             base[n++] = *c;
     base[n] = '\0';
+    if (dynamic_loads && strcmp(base, "normal") == 0)
+        return 1.0;
     for (size_t k = 0; k < sizeof cols / sizeof cols[0]; k++)
         if (strcmp(base, cols[k].name) == 0)
             return cols[k].tol;
@@ -170,6 +174,7 @@ static double golden_tolerance(const char *column)
     return 0.0;
 #else
     (void)column;
+    (void)dynamic_loads;
     return 1e-6;
 #endif
 }
@@ -193,7 +198,7 @@ static void compare_golden(const char *name, double until)
             ck_assert_str_eq(la, lb);
             int col = 0;
             for (char *c = strtok(lb, ","); c != NULL && col < 7 + 7 * OMNI_MAX_WHEELS; c = strtok(NULL, ","))
-                tol[col++] = golden_tolerance(c);
+                tol[col++] = golden_tolerance(c, strcmp(name, "dynamic_braking") == 0);
             continue;
         }
         char *pa = la, *pb = lb;

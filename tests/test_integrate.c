@@ -299,17 +299,17 @@ static void sample_scenario(const scenario *sc, int integrator, double dt, doubl
     }
 }
 
-START_TEST(hard_stop_within_the_targets_at_a_quarter_millisecond)
+START_TEST(hard_stop_within_the_targets)
 {
     /* scenarios/hard_stop.ini does what its comment says (in the converged
      * reference, for 0.3 s after the stop: wheel 2 slides above 1 m/s and
      * wheel 3 above 0.5 m/s while wheel 1 passes through grip; the robot
      * spins up to 2.8 rad/s until wheel 3 catches the floor at about 4.93 s),
-     * and the default integrator at
-     * 0.25 ms, the step docs/model.md gives for it, stays within 1e-3 rad/s
-     * and 2e-2 rad/s on a wheel of the reference throughout (measured
-     * 5.3e-4 and 1.1e-2; float 8.5e-4 against its reference at 1e-4 s, given
-     * twice the room; Q31.32 6.6e-4). */
+     * and the default integrator at the scenario's 1 ms stays within 1e-3
+     * rad/s and 2e-2 rad/s on a wheel of the reference throughout (measured
+     * 2.6e-4 and 6.1e-3; float 3.3e-4 against its reference at 1e-4 s,
+     * Q31.32 2.9e-4; with ROS2's large gamma at every substep it was 3.3e-3
+     * and 1.9e-2). */
     char path[4096], err[4096];
     snprintf(path, sizeof path, "%s/scenarios/hard_stop.ini", source_root());
     scenario *sc = malloc(sizeof *sc);
@@ -320,7 +320,7 @@ START_TEST(hard_stop_within_the_targets_at_a_quarter_millisecond)
     double(*wheel)[3] = malloc(2 * (size_t)rows * sizeof *wheel), (*slip)[3] = malloc(2 * (size_t)rows * sizeof *slip);
     ck_assert(omega != NULL && wheel != NULL && slip != NULL);
     sample_scenario(sc, OMNI_INTEGRATOR_RK4, REF_DT, omega, wheel, slip);
-    sample_scenario(sc, OMNI_INTEGRATOR_DEFAULT, 2.5e-4, omega + rows, wheel + rows, slip + rows);
+    sample_scenario(sc, OMNI_INTEGRATOR_DEFAULT, 1e-3, omega + rows, wheel + rows, slip + rows);
 
     double worst_omega = 0.0, worst_wheel = 0.0, peak = 0.0, peak_t = 0.0, slide2 = 1e9, slide3 = 1e9;
     int through_grip = 0;
@@ -344,7 +344,8 @@ START_TEST(hard_stop_within_the_targets_at_a_quarter_millisecond)
     ck_assert_msg(through_grip, "wheel 1's slip does not pass through 0 after the stop");
     ck_assert_msg(fabs(peak - 2.8) < 0.1 && fabs(peak_t - 4.94) < 0.02, "omega peaks at %.3f rad/s at %.3f s", peak,
                   peak_t);
-    ck_assert_msg(worst_omega <= TOL3(1e-3, 2e-3, 1e-3), "omega within %.3g rad/s of the reference", worst_omega);
+    fprintf(stderr, "hard stop at 1 ms: omega %.3g rad/s, wheel %.3g rad/s\n", worst_omega, worst_wheel);
+    ck_assert_msg(worst_omega <= 1e-3, "omega within %.3g rad/s of the reference", worst_omega);
     ck_assert_msg(worst_wheel <= 2e-2, "a wheel within %.3g rad/s of the reference", worst_wheel);
     free(omega);
     free(wheel);
@@ -439,7 +440,7 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, w_is_factored_again_for_another_model);
     tcase_add_test(tc, w_is_factored_again_when_a_drive_changes_mode);
     tcase_add_test(tc, carried_heading_trig_keeps_unit_length_in_a_long_turn);
-    tcase_add_test(tc, hard_stop_within_the_targets_at_a_quarter_millisecond);
+    tcase_add_test(tc, hard_stop_within_the_targets);
     suite_add_tcase(s, tc);
     return s;
 }
