@@ -288,11 +288,12 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
 
     rhs_kernel(m, y, t.c, t.s, u, in, k1, aux, NULL, shape);
     /* the gamma of this substep, from the stiffest mode at its start */
-    omni_real stiffest = shape.inductive ? OMNI_MUL(OMNI_MUL(h, m->p.resistance), m->inv_inductance) : OMNI_R(0.0);
-    for (int i = 0; i < n; i++) {
-        const omni_real z = OMNI_MUL(OMNI_MUL(h, omni_fabs(OMNI_MUL(aux->dmu[i], aux->normal[i]))), m->wd[i].w_weight);
-        stiffest = z > stiffest ? z : stiffest;
+    omni_real rate = shape.inductive ? OMNI_MUL(m->p.resistance, m->inv_inductance) : OMNI_R(0.0);
+    for (int i = 0; i < n; i++) { /* (-dmu N as w_still_serves has it) */
+        const omni_real r = OMNI_MUL(omni_fabs(OMNI_MUL(-aux->dmu[i], aux->normal[i])), m->wd[i].w_weight);
+        rate = r > rate ? r : rate;
     }
+    const omni_real stiffest = OMNI_MUL(h, rate);
     const int small = ros2_small_gamma(stiffest, h, cache->g);
     const omni_real g = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h);
     /* The estimate's factor 1/2, scaled at the small gamma, except on the
@@ -360,9 +361,9 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
     omni_real done = OMNI_R(0.0), h = *h_next > OMNI_R(0.0) && *h_next < dt ? *h_next : dt;
     omni_real incr[Y_MAX];
     omni_heading_trig t = *trig;
-    int substeps = 0;
+    int substeps = 0, retry = 0;
     while (done < dt) {
-        int last = done + h >= OMNI_MUL(dt, OMNI_R(1.0) - OMNI_R(1e-9));
+        int last = done + (retry ? h : OMNI_MUL(h, ROS2_STRETCH)) >= OMNI_MUL(dt, OMNI_R(1.0) - OMNI_R(1e-9));
         if (last)
             h = dt - done;
         omni_real err = ros2_try(m, y, t, incr, u, in, h, cache, substeps == 0 ? first : NULL, shape);
@@ -374,7 +375,8 @@ OMNI_KERNEL int ros2_kernel(const omni_model *m, omni_real *y, const omni_real *
             (*nonfinite)++;
         }
         /* (the last substep, dt - done, may exceed h_min by a rounding) */
-        if (err <= OMNI_R(1.0) || h <= OMNI_MUL(h_min, OMNI_R(1.0) + OMNI_R(1e-6))) {
+        retry = !(err <= OMNI_R(1.0) || h <= OMNI_MUL(h_min, OMNI_R(1.0) + OMNI_R(1e-6)));
+        if (!retry) {
             const omni_real heading_before = y[Y_POSE + 2];
             for (int k = 0; k < size; k++)
                 y[k] += incr[k];

@@ -15,6 +15,12 @@
 #define ROS2_RTOL OMNI_R(3e-3)
 #define ROS2_CHORD_RATIO OMNI_R(2.0)  /* largest change of a friction chord slope per substep */
 #define ROS2_MIN_FRACTION OMNI_R(1.0 / 4096.0) /* smallest substep, of dt */
+/* A substep that would leave less than a tenth of itself of the step is
+ * stretched to the step's end: a proposal just below the rest (the
+ * controller aims at 0.81 of the tolerance, and asks for 0.95 dt after a
+ * substep near it) would otherwise cost a whole substep for a sliver. Never
+ * on a retry, whose proposal is below 0.9 of the rejected substep. */
+#define ROS2_STRETCH OMNI_R(1.1)
 
 /* ROS2's two gammas, the roots of gamma^2 - 2 gamma + 1/2 = 0 that make it
  * L-stable, and which a substep takes (ros2_gamma_small):

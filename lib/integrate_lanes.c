@@ -317,13 +317,12 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     /* the gamma of each lane's substep, from its stiffest mode (ros2_try) */
     LANES(l)
     {
-        omni_real stiffest = OMNI_R(0.0);
+        omni_real rate = OMNI_R(0.0);
         WHEELS(i) {
-            const omni_real z =
-                OMNI_MUL(OMNI_MUL(h[l], omni_fabs(OMNI_MUL(aux->dmu[i][l], b->normal[i][l]))), w_weight[i][l]);
-            stiffest = z > stiffest ? z : stiffest;
+            const omni_real r = OMNI_MUL(omni_fabs(OMNI_MUL(-aux->dmu[i][l], b->normal[i][l])), w_weight[i][l]);
+            rate = r > rate ? r : rate;
         }
-        const int small = ros2_small_gamma(stiffest, h[l], w->g[l]);
+        const int small = ros2_small_gamma(OMNI_MUL(h[l], rate), h[l], w->g[l]);
         g[l] = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h[l]);
         half[l] = small ? OMNI_MUL(OMNI_R(0.5), ROS2_SMALL_ESTIMATE_SCALE) : OMNI_R(0.5);
     }
@@ -423,7 +422,7 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
     omni_lane_eval aux;
     lane_w w;
     omni_lanes w_weight[3];
-    int last[OMNI_BATCH_LANES], tries = 0;
+    int last[OMNI_BATCH_LANES], retry[OMNI_BATCH_LANES], tries = 0;
     lane_w_gather(&w, b, s, in, active);
     EACH_LANE(l)
     {
@@ -438,12 +437,14 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         done[l] = OMNI_R(0.0);
         h[l] = h_next > OMNI_R(0.0) && h_next < dt ? h_next : dt;
         substeps[l] = 0;
+        retry[l] = 0;
     }
     unsigned going = active;
     while (going != 0u) {
         LANES(l)
         {
-            last[l] = done[l] + h[l] >= OMNI_MUL(b->dt[l], OMNI_R(1.0) - OMNI_R(1e-9));
+            last[l] = done[l] + (retry[l] ? h[l] : OMNI_MUL(h[l], ROS2_STRETCH)) >=
+                      OMNI_MUL(b->dt[l], OMNI_R(1.0) - OMNI_R(1e-9));
             h[l] = last[l] ? b->dt[l] - done[l] : h[l];
         }
         /* The first try's signals are at every lane's y at the step's start;
@@ -465,7 +466,11 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
                 accepted |= 1u << l;
         }
         int take[OMNI_BATCH_LANES];
-        EACH_LANE(l) take[l] = (accepted >> l) & 1u;
+        EACH_LANE(l)
+        {
+            take[l] = (accepted >> l) & 1u;
+            retry[l] = !take[l];
+        }
         LANES(l) before[l] = y[Y_POSE + 2][l];
         for (int k = 0; k < LANE_ROWS; k++) {
             omni_lanes sum; /* (the sum apart: the select of two loads vectorises) */

@@ -138,13 +138,15 @@ END_TEST
  * one period (one count is 0.26 rad/s at the wheel). Force, current and
  * voltage are not compared sample by sample in float: the same kick moves them
  * by up to 4.5 N, 2.4 A and 0.7 V for one period, a quantisation event, not an
- * arithmetic error. dynamic_braking is compared in float for its first 80 ms
- * only: its straight run is unstable (the load transfer feeds a difference of
- * wheels 1 and 2 back into their traction), and the symmetry breaks from
- * rounding-level asymmetry within 0.1 s, at a time and to a side that depend
- * on the last bits. There, in load mode dynamic, the normal forces follow the
- * traction through the load transfer, and the count's kick moves them too:
- * they get 1 N (measured 0.15 N in Q31.32 at 10 ms) instead of 1e-4 N. */
+ * arithmetic error. dynamic_braking is compared in float and fixed point for
+ * its first 80 ms only: its straight run is unstable (the load transfer feeds
+ * a difference of wheels 1 and 2 back into their traction), and the symmetry
+ * breaks from rounding-level asymmetry within 0.1 s, at a time and to a side
+ * that depend on the last bits. In its load mode, dynamic, the normal forces
+ * follow the traction through the load transfer, and a count's kick moves
+ * them by up to 8 N for one period (46.8 N against 38.8 N at 40 ms in
+ * Q31.32, 31.7 N against 38.8 N at 80 ms in double): there they are not
+ * compared sample by sample either. */
 #if defined(OMNI_NUM_FLOAT) || defined(OMNI_NUM_FIXED)
 #define GOLDEN_REL 1e-3
 #else
@@ -166,7 +168,7 @@ static double golden_tolerance(const char *column, int dynamic_loads)
             base[n++] = *c;
     base[n] = '\0';
     if (dynamic_loads && strcmp(base, "normal") == 0)
-        return 1.0;
+        return -1.0;
     for (size_t k = 0; k < sizeof cols / sizeof cols[0]; k++)
         if (strcmp(base, cols[k].name) == 0)
             return cols[k].tol;

@@ -307,7 +307,7 @@ START_TEST(hard_stop_within_the_targets)
      * spins up to 2.8 rad/s until wheel 3 catches the floor at about 4.93 s),
      * and the default integrator at the scenario's 1 ms stays within 1e-3
      * rad/s and 2e-2 rad/s on a wheel of the reference throughout (measured
-     * 2.6e-4 and 6.1e-3; float 3.3e-4 against its reference at 1e-4 s,
+     * 2.6e-4 and 6.1e-3; float 3.2e-4 against its reference at 1e-4 s,
      * Q31.32 2.9e-4; with ROS2's large gamma at every substep it was 3.3e-3
      * and 1.9e-2). */
     char path[4096], err[4096];
