@@ -227,11 +227,11 @@ static void compare_golden(const char *name, double until)
     fclose(b);
     /* The issue's targets for the final state against the double build (golden):
      * float within 1 mm on the position and 1e-3 relative on the body velocity
-     * (measured on paper_fig5: 0.053 mm and 2.5e-5). */
+     * (measured on paper_fig5: 0.048 mm and 3.1e-5). */
     double dpos = hypot(last_a[1] - last_b[1], last_a[2] - last_b[2]);
     double dvel = hypot(last_a[4] - last_b[4], last_a[5] - last_b[5]) / fmax(hypot(last_b[4], last_b[5]), 1e-3);
     if (strcmp(name, "paper_fig5") == 0) {
-        /* fixed point: the 1 cm and 1 % (measured 0.015 mm, 2.3e-5) */
+        /* fixed point: the 1 cm and 1 % (measured 0.008 mm, 2.2e-5) */
         ck_assert_msg(dpos <= TOL3(1e-6, 1e-3, 1e-2), "%s: final position off by %.3g m", name, dpos);
         ck_assert_msg(dvel <= TOL3(1e-6, 1e-3, 1e-2), "%s: final velocity off by %.3g relative", name, dvel);
     }
