@@ -135,11 +135,11 @@ $(TEST_RUNNER): $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) $(shell pkg-config --libs $(PKGS_TEST)) -o $@
 
-$(BENCH): $(BENCH_OBJ) $(BUILD)/libomnisim-cli.a $(LIBA)
+$(BENCH): $(BENCH_OBJ) $(BUILD)/bench/bench_scenario.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
-$(YARDSTICK): $(BUILD)/bench/rk4_yardstick.o $(BUILD)/libomnisim-cli.a $(LIBA)
+$(YARDSTICK): $(BUILD)/bench/rk4_yardstick.o $(BUILD)/bench/bench_scenario.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 
@@ -436,7 +436,7 @@ bench: bench-fmu
 # (docs/model.md, "Integrators"); not part of `make bench`.
 LOCAL_ERROR := $(BUILD)/bench/omnisim-local-error
 .PHONY: bench-local-error
-$(LOCAL_ERROR): $(BUILD)/bench/local_error.o $(BUILD)/libomnisim-cli.a $(LIBA)
+$(LOCAL_ERROR): $(BUILD)/bench/local_error.o $(BUILD)/bench/bench_scenario.o $(BUILD)/libomnisim-cli.a $(LIBA)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) -o $@
 bench-local-error: $(LOCAL_ERROR)

@@ -23,7 +23,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "scenario/scenario.h"
+#include "bench_scenario.h"
 
 static double now(void)
 {
@@ -221,12 +221,7 @@ int main(int argc, char **argv)
     /* `--accuracy [DT]`: the table alone, at the step DT (s; default 1 ms) */
     const int accuracy_only = argc > 2 && strcmp(argv[2], "--accuracy") == 0;
     const char *cli = getenv("OMNISIM_CLI") != NULL ? getenv("OMNISIM_CLI") : "build/omnisim";
-    scenario *sc = malloc(sizeof *sc);
-    char err[4096];
-    if (sc == NULL || scenario_load(sc, path, NULL, 0, err, sizeof err) != 0) {
-        fprintf(stderr, "%s\n", sc ? err : "out of memory");
-        return 2;
-    }
+    scenario *sc = bench_scenario_load(path);
     const double dt = accuracy_only && argc > 3 ? strtod(argv[3], NULL) : 1e-3;
     if (!(dt >= 1e-5 && dt <= 1e-2) || fabs(dt / 1e-5 - (double)lround(dt / 1e-5)) > 1e-6) {
         fprintf(stderr, "bench: the step must be a multiple of the reference's 1e-5 s, up to 0.01 s\n");

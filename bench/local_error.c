@@ -11,7 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "scenario/scenario.h"
+#include "bench_scenario.h"
 
 static void model_at(const scenario *sc, int integrator, double dt, omni_model *m)
 {
@@ -42,12 +42,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: omnisim-local-error SCENARIO.ini T0 T1\n");
         return 2;
     }
-    scenario *sc = malloc(sizeof *sc);
-    char err[4096];
-    if (sc == NULL || scenario_load(sc, argv[1], NULL, 0, err, sizeof err) != 0) {
-        fprintf(stderr, "%s\n", sc != NULL ? err : "out of memory");
-        return 2;
-    }
+    scenario *sc = bench_scenario_load(argv[1]);
     const double t0 = strtod(argv[2], NULL), t1 = strtod(argv[3], NULL), dt = 1e-3, dt_ref = 1e-5;
     if (!(t0 >= 0.0 && t1 > t0 && t1 < sc->duration)) {
         fprintf(stderr, "local-error: the window must lie within the run (0 to %g s)\n", sc->duration);

@@ -18,7 +18,7 @@
 #include <stdlib.h>
 #include <time.h>
 
-#include "scenario/scenario.h"
+#include "bench_scenario.h"
 
 enum { WHEELS = 3, STATE = 6 + 2 * WHEELS }; /* pose, velocity, wheel speeds, wheel angles */
 
@@ -127,12 +127,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: %s SCENARIO.ini RUNS\n", argv[0]);
         return 2;
     }
-    scenario *sc = malloc(sizeof *sc);
-    char err[4096];
-    if (sc == NULL || scenario_load(sc, argv[1], NULL, 0, err, sizeof err) != 0) {
-        fprintf(stderr, "%s\n", sc != NULL ? err : "out of memory");
-        return 2;
-    }
+    scenario *sc = bench_scenario_load(argv[1]);
     const omni_params *p = &sc->params;
     omni_model m;
     omni_error perr;

@@ -289,8 +289,8 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
     rhs_kernel(m, y, t.c, t.s, u, in, k1, aux, NULL, shape);
     /* the gamma of this substep, from the stiffest mode at its start */
     omni_real rate = shape.inductive ? OMNI_MUL(m->p.resistance, m->inv_inductance) : OMNI_R(0.0);
-    for (int i = 0; i < n; i++) { /* (-dmu N as w_still_serves has it) */
-        const omni_real r = OMNI_MUL(omni_fabs(OMNI_MUL(-aux->dmu[i], aux->normal[i])), m->wd[i].w_weight);
+    for (int i = 0; i < n; i++) {
+        const omni_real r = ros2_wheel_rate(aux->dmu[i], aux->normal[i], m->wd[i].w_weight);
         rate = r > rate ? r : rate;
     }
     const omni_real stiffest = OMNI_MUL(h, rate);
@@ -302,7 +302,7 @@ OMNI_KERNEL omni_real ros2_try(const omni_model *restrict m, const omni_real *re
      * the energy account needs it resolved as at the large gamma
      * (validation case 8 with inductance: 0.14 J of 129 J off with the
      * currents scaled too, 0.01 J without). */
-    const omni_real half = small ? OMNI_MUL(OMNI_R(0.5), ROS2_SMALL_ESTIMATE_SCALE) : OMNI_R(0.5);
+    const omni_real half = ros2_estimate_half(small);
     const uint32_t drives = omni_drive_key(in, n);
     if (!w_still_serves(m, cache, g, aux, &y[Y_VEL], drives, shape))
         omni_w_refactor(m, cache, g, y, in, drives, aux);

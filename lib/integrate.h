@@ -54,6 +54,19 @@ static inline int ros2_small_gamma(omni_real stiffest, omni_real h, omni_real ca
     return stiffest < (cached_g < h ? ROS2_SMALL_UP_TO : ROS2_SMALL_FROM);
 }
 
+/* A wheel's slip rate |dF/ds| w_weight from its slope dmu and load (-dmu
+ * N, as w_still_serves has it), and the error estimate's factor 1/2 at the
+ * gamma taken: one expression for the scalar step and the lanes, which must
+ * round alike. */
+static inline omni_real ros2_wheel_rate(omni_real dmu, omni_real normal, omni_real w_weight)
+{
+    return OMNI_MUL(omni_fabs(OMNI_MUL(-dmu, normal)), w_weight);
+}
+static inline omni_real ros2_estimate_half(int small)
+{
+    return small ? OMNI_MUL(OMNI_R(0.5), ROS2_SMALL_ESTIMATE_SCALE) : OMNI_R(0.5);
+}
+
 /* Integrates y over one step: ROS2 in error-controlled substeps (h_next: the
  * substep to try first, updated; returns the substeps taken), or RK4 in one.
  * *first gets the signals of the evaluation at the step's start; *trig

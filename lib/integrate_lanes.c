@@ -42,6 +42,7 @@
 typedef struct {
     omni_lanes s_inv[3][3], b[3][3], c[3][3], d00[3];
     omni_lanes g, vel[3], vel_drift, stiffness[3], stiffness_drift[3], du_dw[3];
+    omni_lanes w_weight[3]; /* the lane's model's, for its slip rates */
     int invertible[OMNI_BATCH_LANES];
     int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
 } lane_w;
@@ -61,6 +62,7 @@ OMNI_KERNEL void lane_w_gather_one(lane_w *restrict w, const omni_w_cache *restr
         w->stiffness_drift[i][l] = c->stiffness_drift[i];
         w->du_dw[i][l] = c->du_dw[i];
         w->vel[i][l] = c->vel[i];
+        w->w_weight[i][l] = m->wd[i].w_weight;
     }
     w->g[l] = c->g;
     w->vel_drift[l] = c->vel_drift;
@@ -307,7 +309,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
                           const omni_lanes hs, omni_lanes *restrict incr, omni_lanes *restrict u,
                           omni_lanes *restrict ext, const omni_inputs *const *in, const omni_lanes h,
                           omni_state *const *s, unsigned active, lane_w *restrict w,
-                          omni_lanes *restrict w_weight, omni_lane_eval *restrict aux, omni_lanes err)
+                          omni_lane_eval *restrict aux, omni_lanes err)
 {
     omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, half, c2, s2, th2, dth, poison;
     omni_lane_eval aux2;
@@ -319,12 +321,12 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     {
         omni_real rate = OMNI_R(0.0);
         WHEELS(i) {
-            const omni_real r = OMNI_MUL(omni_fabs(OMNI_MUL(-aux->dmu[i][l], b->normal[i][l])), w_weight[i][l]);
+            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], b->normal[i][l], w->w_weight[i][l]);
             rate = r > rate ? r : rate;
         }
         const int small = ros2_small_gamma(OMNI_MUL(h[l], rate), h[l], w->g[l]);
         g[l] = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h[l]);
-        half[l] = small ? OMNI_MUL(OMNI_R(0.5), ROS2_SMALL_ESTIMATE_SCALE) : OMNI_R(0.5);
+        half[l] = ros2_estimate_half(small);
     }
     /* w_still_serves, lane by lane */
     LANES(l)
@@ -421,15 +423,8 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
     omni_lanes done, h, h_min, err, incr[LANE_ROWS];
     omni_lane_eval aux;
     lane_w w;
-    omni_lanes w_weight[3];
     int last[OMNI_BATCH_LANES], retry[OMNI_BATCH_LANES], tries = 0;
     lane_w_gather(&w, b, s, in, active);
-    EACH_LANE(l)
-    {
-        const omni_model *m = b->model[l] != NULL ? b->model[l] : b->model[0];
-        for (int i = 0; i < 3; i++)
-            w_weight[i][l] = m->wd[i].w_weight;
-    }
     EACH_LANE(l)
     {
         const omni_real dt = b->dt[l], h_next = active & (1u << l) ? s[l]->substep : dt;
@@ -450,7 +445,7 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         /* The first try's signals are at every lane's y at the step's start;
          * a lane that retries with substeps 0 evaluates there again, to the
          * same numbers. */
-        lane_try(b, y, hc, hs, incr, u, ext, in, h, s, going, &w, w_weight, tries == 0 ? first : &aux, err);
+        lane_try(b, y, hc, hs, incr, u, ext, in, h, s, going, &w, tries == 0 ? first : &aux, err);
         tries++;
         unsigned accepted = 0u, broken = 0u;
         omni_lanes before, th, turn, c1, s1;
