@@ -67,7 +67,7 @@ OMNI_INLINE omni_real atan_series(omni_real z)
 }
 
 /* The atan curve (the default): mu = c atan(k s), from ks = k s and
- * angle = atan(ks) (the caller has it: from libm, or in the right-hand side
+ * angle = atan(ks) (the caller has it: from omni_atan, or in the right-hand side
  * from a nearby evaluation's by dynamics.h's atan_near). */
 OMNI_INLINE omni_real friction_atan(omni_real c, omni_real k, omni_real ks, omni_real angle, omni_real *slope)
 {

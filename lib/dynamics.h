@@ -108,7 +108,7 @@ static void dynamic_loads(const omni_model *m, const omni_inputs *in, const omni
 
 /* atan(x) from a0 = atan(x0) for x0 near x: a0 + atan(z) with
  * z = (x - x0) / (1 + x x0), by its series (atan_series) for |z| below
- * ATAN_SERIES_LIMIT; libm's atan otherwise. */
+ * ATAN_SERIES_LIMIT; omni_atan otherwise. */
 static omni_real atan_near(omni_real x, omni_real x0, omni_real a0)
 {
     const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);

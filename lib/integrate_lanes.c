@@ -15,7 +15,8 @@
  * wheels, quasi-static armature, the atan curve, speed mode without a current
  * limit), written as a loop over the lanes so that the compiler vectorises it;
  * the operations and their order are the scalar ones, so every lane rounds as
- * omni_integrate_ros2 does. libm (atan, and cos and sin for a large turn) is
+ * omni_integrate_ros2 does. The arctangent is omnisim's own (scalar.h),
+ * evaluated for all lanes at once; libm (cos and sin for a large turn) is
  * called lane by lane, as the scalar step calls it. What is decided per lane
  * (a substep accepted or rejected, W factored again) is decided per lane: the
  * lanes run the same number of tries, and a lane that has finished its step
@@ -157,42 +158,37 @@ OMNI_KERNEL void lane_trig_turned(omni_lanes c, omni_lanes sn, const omni_lanes 
     }
 }
 
-/* The atan curve's angles atan(ks) of the three wheels, lane by lane: libm's
- * (anchor NULL), or atan_near's series from the anchor's angles and libm
- * where the series does not hold. */
+/* The atan curve's angles atan(ks) of the three wheels, for every lane at
+ * once: omnisim's own atan (anchor NULL), or atan_near's series from the
+ * anchor's angles where it holds and the own atan where not (both computed,
+ * one kept: the lane's value is the scalar step's). */
 OMNI_KERNEL void lane_curve_angles(const omni_batch *restrict b, omni_lanes *restrict ks,
                                    const omni_lane_eval *restrict anchor, omni_lanes *restrict angle)
 {
-    int far[OMNI_BATCH_LANES];
     if (anchor == NULL) {
-        EACH_LANE(l) for (int i = 0; i < 3; i++) angle[i][l] = omni_atan(ks[i][l]);
-    } else { /* atan_near: its series, and libm where it does not hold */
         LANES(l)
         {
-            int out = 0;
+            WHEELS(i) angle[i][l] = omni_atan(ks[i][l]);
+        }
+    } else {
+        LANES(l)
+        {
             WHEELS(i) {
                 const omni_real x = ks[i][l], x0 = OMNI_MUL(b->friction_k[l], anchor->slip[i][l]);
                 const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);
                 const omni_real z = OMNI_DIV(x - x0, p);
-                angle[i][l] = anchor->curve_angle[i][l] + atan_series(z);
-                out |= (((p > OMNI_R(0.5)) & (omni_fabs(z) < ATAN_SERIES_LIMIT)) ^ 1) << i;
+                const omni_real near = anchor->curve_angle[i][l] + atan_series(z), far = omni_atan(x);
+                angle[i][l] = (p > OMNI_R(0.5)) & (omni_fabs(z) < ATAN_SERIES_LIMIT) ? near : far;
             }
-            far[l] = out;
-        }
-        EACH_LANE(l) if (far[l])
-        {
-            for (int i = 0; i < 3; i++)
-                if (far[l] & (1 << i))
-                    angle[i][l] = omni_atan(ks[i][l]);
         }
     }
 }
 
 /* rhs_kernel of the batch's shape, lane by lane (anchor: atan_near from its
- * angles, or NULL: libm's atan). Three passes over the lanes, each one loop
+ * angles, or NULL: omni_atan). Three passes over the lanes, each one loop
  * whose body is a lane's whole computation, so that the vectorised body keeps
- * its values in registers: the slips, the curve's angles (libm lane by lane,
- * or the series of atan_near and libm where it does not hold), then the
+ * its values in registers: the slips, the curve's angles (omni_atan, or the
+ * series of atan_near and omni_atan where it does not hold), then the
  * forces, the drive train and the rigid body. */
 OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
                           const omni_lanes hs, omni_lanes *restrict u, omni_lanes *restrict ext,

@@ -77,7 +77,7 @@ typedef float omni_real;
 #define omni_sqrt sqrtf
 #define omni_sin sinf
 #define omni_cos cosf
-#define omni_atan atanf
+#define omni_atan omni_atan_float
 #define omni_atan2 atan2f
 #define omni_fabs fabsf
 #define omni_floor floorf
@@ -94,7 +94,7 @@ typedef double omni_real;
 #define omni_sqrt sqrt
 #define omni_sin sin
 #define omni_cos cos
-#define omni_atan atan
+#define omni_atan omni_atan_double
 #define omni_atan2 atan2
 #define omni_fabs fabs
 #define omni_floor floor
@@ -121,6 +121,47 @@ typedef double omni_real;
 #define omni_poison(acc, x) ((acc) + (x) * OMNI_R(0.0))
 #define omni_poisoned(acc) (!isfinite(acc))
 #define OMNI_SATURATING 0
+#endif
+
+/* omnisim's own arctangent for the floating types, instead of libm's: the
+ * same bits on every platform and libm (glibc's atan has changed its last
+ * bits between releases; newlib's atanf on the MCU is not the host's), and
+ * written without branches, so that the batch's lanes (batch.h) evaluate it
+ * four at a time with the very operations of the scalar step. Cephes'
+ * reduction and rational approximation (S. L. Moshier, the Cephes Math
+ * Library: atan.c and atanf.c): |x| reduced to at most tan(pi/8) or 0.66 by
+ * atan x = pi/4 + atan((x-1)/(x+1)) or pi/2 - atan(1/x). Against the
+ * correctly rounded value: under 1 ulp in double, under 3 in float (2.83
+ * over every float; tests/test_friction.c). */
+#if defined(OMNI_NUM_FLOAT)
+static inline float omni_atan_float(float x)
+{
+    const float ax = fabsf(x);
+    const int big = ax > 2.414213562373095f, mid = ax > 0.4142135623730950f;
+    const float num = big ? -1.0f : (mid ? ax - 1.0f : ax), den = big ? ax : (mid ? ax + 1.0f : 1.0f);
+    const float t = num / den, z = t * t;
+    const float base = big ? 1.5707963267948966f : (mid ? 0.7853981633974483f : 0.0f);
+    const float y = base + ((((8.05374449538e-2f * z - 1.38776856032e-1f) * z + 1.99777106478e-1f) * z -
+                             3.33329491539e-1f) * z * t + t);
+    return copysignf(y, x);
+}
+#elif !defined(OMNI_NUM_FIXED)
+static inline double omni_atan_double(double x)
+{
+    const double ax = fabs(x);
+    const int big = ax > 2.41421356237309504880, mid = ax > 0.66;
+    const double num = big ? -1.0 : (mid ? ax - 1.0 : ax), den = big ? ax : (mid ? ax + 1.0 : 1.0);
+    const double t = num / den, z = t * t;
+    const double base = big ? 1.57079632679489661923 : (mid ? 0.78539816339744830962 : 0.0);
+    /* the part of pi/2 and pi/4 beyond double's */
+    const double more = big ? 6.123233995736765886130e-17 : (mid ? 3.061616997868382943065e-17 : 0.0);
+    const double p = (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z -
+                       7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z - 6.485021904942025371773e1;
+    const double q = ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z +
+                       4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z + 1.945506571482613964425e2;
+    const double y = base + ((t * (z * p / q) + t) + more);
+    return copysign(y, x);
+}
 #endif
 
 /* Branch-free "is any of these not finite": acc = omni_poison(acc, x) over
