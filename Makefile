@@ -81,7 +81,13 @@ all: $(LIBA) $(CLI) $(BUILD)/omnisim.pc $(BUILD)/omnisim.1
 # rebuilds what includes it, and nothing else.
 $(BUILD)/%.o: %.c Makefile
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) -MMD -MP -c $< -o $@
+	$(CC) $(CPPFLAGS_ALL) $(INCLUDES) $(CPPFLAGS) $(CFLAGS_ALL) $(EXTRA_WARN) $(FILE_CFLAGS) -MMD -MP -c $< -o $@
+
+# The batch's lanes compute both arms of their selects (the arctangent's
+# reduction, series or arctangent) and keep one: GCC vectorises such code only
+# when it may evaluate a floating-point operation whose flags nobody reads. The
+# values are the same IEEE operations (tests/test_batch.c: bit for bit).
+$(BUILD)/lib/integrate_lanes.o: FILE_CFLAGS := -fno-trapping-math
 
 $(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o $(BUILD)/fmu/%.o: INCLUDES := -Iinclude -Icli
 $(BUILD)/gen/view_page.c: cli/view/page.html scripts/embed.py

@@ -32,9 +32,14 @@
 /* a loop over the wheels inside a lane's body: unrolled, so that the body is
  * straight-line code to vectorise */
 #define WHEELS(i) _Pragma("GCC unroll 3") for (int i = 0; i < 3; i++)
+/* rows from..to-1 of y inside a lane's body, likewise: GCC does not vectorise
+ * a loop over the lanes nested in one over the rows (a "complicated access
+ * pattern"), but does the lanes' loop with the rows unrolled inside */
+#define ROWS(k, from, to) _Pragma("GCC unroll 24") for (int k = (from); k < (to); k++)
 #else
 #define LANES(l) EACH_LANE(l)
 #define WHEELS(i) for (int i = 0; i < 3; i++)
+#define ROWS(k, from, to) for (int k = (from); k < (to); k++)
 #endif
 
 /* W's factors of the three-wheel shape without inductance, and what
@@ -123,8 +128,10 @@ OMNI_KERNEL void lane_w_solve(const lane_w *restrict w, omni_lanes *restrict z)
         out[4][l] = w1;
         out[5][l] = w2;
     }
-    for (int k = 0; k < 6; k++)
-        LANES(l) z[k][l] = w->invertible[l] ? out[k][l] : z[k][l];
+    LANES(l)
+    {
+        ROWS(k, 0, 6) z[k][l] = w->invertible[l] ? out[k][l] : z[k][l];
+    }
 }
 
 /* trig_turned lane by lane: the series where the turn is small, libm where not. */
@@ -356,41 +363,48 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         c2[l] = hc[l];
         s2[l] = hs[l];
     }
-    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
-        LANES(l) y2[k][l] = y[k][l] + OMNI_MUL(h[l], k1[k][l]);
+    LANES(l)
+    {
+        ROWS(k, Y_VEL, Y_CURRENT(3)) y2[k][l] = y[k][l] + OMNI_MUL(h[l], k1[k][l]);
+    }
     lane_trig_turned(c2, s2, th2, dth);
     lane_rhs(b, y2, c2, s2, u, ext, k2, &aux2, aux);
-    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
-        LANES(l) k2[k][l] -= OMNI_MUL(OMNI_R(2.0), k1[k][l]);
+    LANES(l)
+    {
+        ROWS(k, Y_VEL, Y_CURRENT(3)) k2[k][l] -= OMNI_MUL(OMNI_R(2.0), k1[k][l]);
+    }
     lane_w_solve(w, &k2[Y_VEL]);
 
-    for (int k = 0; k < Y_VEL; k++)
-        LANES(l) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
-    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
-        LANES(l) incr[k][l] = OMNI_MUL(h[l], OMNI_MUL(OMNI_R(1.5), k1[k][l]) + OMNI_MUL(OMNI_R(0.5), k2[k][l]));
-    for (int k = Y_CURRENT(3); k < Y_ANGLE(3); k++)
-        LANES(l) incr[k][l] = OMNI_R(0.0);
-    for (int k = Y_ANGLE(3); k < LANE_ROWS; k++)
-        LANES(l) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
+    LANES(l)
+    {
+        ROWS(k, 0, Y_VEL) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
+        ROWS(k, Y_VEL, Y_CURRENT(3))
+        incr[k][l] = OMNI_MUL(h[l], OMNI_MUL(OMNI_R(1.5), k1[k][l]) + OMNI_MUL(OMNI_R(0.5), k2[k][l]));
+        ROWS(k, Y_CURRENT(3), Y_ANGLE(3)) incr[k][l] = OMNI_R(0.0);
+        ROWS(k, Y_ANGLE(3), LANE_ROWS) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
+    }
 
     /* ros2_error_norm */
     omni_lanes e[6];
-    for (int k = 0; k < 6; k++)
-        LANES(l) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
+    LANES(l)
+    {
+        ROWS(k, 0, 6) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
+    }
     lane_w_solve(w, e);
     LANES(l)
     {
         err[l] = OMNI_R(0.0);
         poison[l] = OMNI_R(0.0);
     }
-    for (int k = Y_VEL; k < Y_CURRENT(3); k++)
-        LANES(l)
-        {
+    LANES(l)
+    {
+        ROWS(k, Y_VEL, Y_CURRENT(3)) {
             const omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : ROS2_ATOL_WHEEL;
             const omni_real r = OMNI_DIV(omni_fabs(e[k - Y_VEL][l]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k][l])));
             err[l] = r > err[l] ? r : err[l];
             poison[l] = omni_poison(poison[l], r);
         }
+    }
     /* knee_change */
     for (int i = 0; i < 3; i++)
         LANES(l)
@@ -463,10 +477,12 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
             retry[l] = !take[l];
         }
         LANES(l) before[l] = y[Y_POSE + 2][l];
-        for (int k = 0; k < LANE_ROWS; k++) {
-            omni_lanes sum; /* (the sum apart: the select of two loads vectorises) */
-            LANES(l) sum[l] = y[k][l] + incr[k][l];
-            LANES(l) y[k][l] = take[l] ? sum[l] : y[k][l];
+        LANES(l)
+        {
+            ROWS(k, 0, LANE_ROWS) {
+                const omni_real sum = y[k][l] + incr[k][l];
+                y[k][l] = take[l] ? sum : y[k][l];
+            }
         }
         LANES(l)
         {

@@ -191,48 +191,48 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
 
 /* pack, sane, unpack and fill_outputs take the wheel count n as a parameter
  * so that the step can be instantiated for three wheels (advance_kernel). */
-OMNI_KERNEL void pack(const omni_state *s, omni_real *y, const int n)
+OMNI_KERNEL void pack_strided(const omni_state *s, omni_real *y, const int n, const int stride)
 {
     for (int k = 0; k < 3; k++) {
-        y[Y_POSE + k] = s->pose[k];
-        y[Y_VEL + k] = s->vel[k];
+        y[(Y_POSE + k) * stride] = s->pose[k];
+        y[(Y_VEL + k) * stride] = s->vel[k];
     }
     for (int i = 0; i < n; i++) {
-        y[Y_WHEEL + i] = s->wheel[i];
-        y[Y_CURRENT(n) + i] = s->current[i];
-        y[Y_ANGLE(n) + i] = OMNI_R(0.0);
+        y[(Y_WHEEL + i) * stride] = s->wheel[i];
+        y[(Y_CURRENT(n) + i) * stride] = s->current[i];
+        y[(Y_ANGLE(n) + i) * stride] = OMNI_R(0.0);
     }
-    omni_real *e = &y[Y_ENERGY(n)];
-#define PACK_ENERGY(name) e[E_##name] = s->energy.name;
+    omni_real *e = &y[Y_ENERGY(n) * stride];
+#define PACK_ENERGY(name) e[E_##name * stride] = s->energy.name;
     OMNI_ENERGY_FIELDS(PACK_ENERGY)
 #undef PACK_ENERGY
 }
 
-OMNI_KERNEL int sane(const omni_real *y, const int n)
+OMNI_KERNEL int sane_strided(const omni_real *y, const int n, const int stride)
 {
-    int ok = bounded(y[Y_POSE], ABSURD_DISTANCE) & bounded(y[Y_POSE + 1], ABSURD_DISTANCE) &
-             bounded(y[Y_POSE + 2], ABSURD_HEADING) & bounded(y[Y_VEL], ABSURD_SPEED) &
-             bounded(y[Y_VEL + 1], ABSURD_SPEED) & bounded(y[Y_VEL + 2], ABSURD_SPIN);
+    int ok = bounded(y[Y_POSE * stride], ABSURD_DISTANCE) & bounded(y[(Y_POSE + 1) * stride], ABSURD_DISTANCE) &
+             bounded(y[(Y_POSE + 2) * stride], ABSURD_HEADING) & bounded(y[Y_VEL * stride], ABSURD_SPEED) &
+             bounded(y[(Y_VEL + 1) * stride], ABSURD_SPEED) & bounded(y[(Y_VEL + 2) * stride], ABSURD_SPIN);
     for (int i = 0; i < n; i++)
-        ok &= bounded(y[Y_WHEEL + i], ABSURD_SPIN) & bounded(y[Y_CURRENT(n) + i], ABSURD_CURRENT) &
-              bounded(y[Y_ANGLE(n) + i], ABSURD_SPIN);
+        ok &= bounded(y[(Y_WHEEL + i) * stride], ABSURD_SPIN) & bounded(y[(Y_CURRENT(n) + i) * stride], ABSURD_CURRENT) &
+              bounded(y[(Y_ANGLE(n) + i) * stride], ABSURD_SPIN);
     for (int k = Y_ENERGY(n); k < Y_SIZE(n); k++)
-        ok &= bounded(y[k], ABSURD_ENERGY);
+        ok &= bounded(y[k * stride], ABSURD_ENERGY);
     return ok;
 }
 
-OMNI_KERNEL void unpack(const omni_model *m, omni_state *s, const omni_real *y, const int n)
+OMNI_KERNEL void unpack_strided(const omni_model *m, omni_state *s, const omni_real *y, const int n, const int stride)
 {
     for (int k = 0; k < 3; k++) {
-        s->pose[k] = y[Y_POSE + k];
-        s->vel[k] = y[Y_VEL + k];
+        s->pose[k] = y[(Y_POSE + k) * stride];
+        s->vel[k] = y[(Y_VEL + k) * stride];
     }
     const omni_real counts_per_rad = m->counts_per_rad;
     for (int i = 0; i < n; i++) {
-        s->wheel[i] = y[Y_WHEEL + i];
-        s->current[i] = m->p.inductance > OMNI_R(0.0) ? y[Y_CURRENT(n) + i] : OMNI_R(0.0);
+        s->wheel[i] = y[(Y_WHEEL + i) * stride];
+        s->current[i] = m->p.inductance > OMNI_R(0.0) ? y[(Y_CURRENT(n) + i) * stride] : OMNI_R(0.0);
         if (m->p.cpr > 0) {
-            omni_real phase = s->enc_phase[i] + OMNI_MUL(y[Y_ANGLE(n) + i], counts_per_rad);
+            omni_real phase = s->enc_phase[i] + OMNI_MUL(y[(Y_ANGLE(n) + i) * stride], counts_per_rad);
             /* floor(phase) by truncation: |phase| is a step's counts, small */
             int64_t whole = (int64_t)omni_to_int(phase);
             whole -= omni_from_int(whole) > phase;
@@ -240,10 +240,27 @@ OMNI_KERNEL void unpack(const omni_model *m, omni_state *s, const omni_real *y, 
             s->enc_phase[i] = phase - omni_from_int(whole);
         }
     }
-    const omni_real *e = &y[Y_ENERGY(n)];
-#define UNPACK_ENERGY(name) s->energy.name = e[E_##name];
+    const omni_real *e = &y[Y_ENERGY(n) * stride];
+#define UNPACK_ENERGY(name) s->energy.name = e[E_##name * stride];
     OMNI_ENERGY_FIELDS(UNPACK_ENERGY)
 #undef UNPACK_ENERGY
+}
+
+/* y as the scalar step holds it, row after row (the batch's lanes hold each
+ * row's values OMNI_BATCH_LANES apart) */
+OMNI_INLINE void pack(const omni_state *s, omni_real *y, const int n)
+{
+    pack_strided(s, y, n, 1);
+}
+
+OMNI_INLINE int sane(const omni_real *y, const int n)
+{
+    return sane_strided(y, n, 1);
+}
+
+OMNI_INLINE void unpack(const omni_model *m, omni_state *s, const omni_real *y, const int n)
+{
+    unpack_strided(m, s, y, n, 1);
 }
 
 /* The outputs at s's time from the signals of an evaluation there. */
@@ -492,10 +509,7 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
             continue;
         }
         const omni_state *st = s[l];
-        omni_real y_l[LANE_ROWS];
-        pack(st, y_l, 3);
-        for (int k = 0; k < LANE_ROWS; k++)
-            y[k][l] = y_l[k];
+        pack_strided(st, &y[0][l], 3, OMNI_BATCH_LANES);
         for (int i = 0; i < 3; i++)
             u[i][l] = st->voltage_cmd[i];
         ext[0][l] = in[l]->force[0];
@@ -528,15 +542,12 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
             f.flags = first.flags[l];
             fill_outputs(m, st, &f, &out[l], 3); /* (reads no other field of f) */
         }
-        omni_real y_l[LANE_ROWS];
-        for (int k = 0; k < LANE_ROWS; k++)
-            y_l[k] = y[k][l];
-        if (!sane(y_l, 3)) {
+        if (!sane_strided(&y[0][l], 3, OMNI_BATCH_LANES)) {
             rc[l] = OMNI_ERR_DIVERGED;
             continue;
         }
-        unpack(m, st, y_l, 3);
-        st->trig.heading = y_l[Y_POSE + 2];
+        unpack_strided(m, st, &y[0][l], 3, OMNI_BATCH_LANES);
+        st->trig.heading = y[Y_POSE + 2][l];
         st->trig.c = hc[l];
         st->trig.s = hs[l];
         st->step++;

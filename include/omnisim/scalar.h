@@ -138,7 +138,8 @@ static inline float omni_atan_float(float x)
 {
     const float ax = fabsf(x);
     const int big = ax > 2.414213562373095f, mid = ax > 0.4142135623730950f;
-    const float num = big ? -1.0f : (mid ? ax - 1.0f : ax), den = big ? ax : (mid ? ax + 1.0f : 1.0f);
+    const float below = ax - 1.0f, above = ax + 1.0f; /* (both computed: selects, not branches) */
+    const float num = big ? -1.0f : (mid ? below : ax), den = big ? ax : (mid ? above : 1.0f);
     const float t = num / den, z = t * t;
     const float base = big ? 1.5707963267948966f : (mid ? 0.7853981633974483f : 0.0f);
     const float y = base + ((((8.05374449538e-2f * z - 1.38776856032e-1f) * z + 1.99777106478e-1f) * z -
@@ -150,7 +151,8 @@ static inline double omni_atan_double(double x)
 {
     const double ax = fabs(x);
     const int big = ax > 2.41421356237309504880, mid = ax > 0.66;
-    const double num = big ? -1.0 : (mid ? ax - 1.0 : ax), den = big ? ax : (mid ? ax + 1.0 : 1.0);
+    const double below = ax - 1.0, above = ax + 1.0; /* (both computed: selects, not branches) */
+    const double num = big ? -1.0 : (mid ? below : ax), den = big ? ax : (mid ? above : 1.0);
     const double t = num / den, z = t * t;
     const double base = big ? 1.57079632679489661923 : (mid ? 0.78539816339744830962 : 0.0);
     /* the part of pi/2 and pi/4 beyond double's */
