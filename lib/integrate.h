@@ -122,4 +122,8 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
                                unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,
                                int *substeps);
 
+/* sane() of every lane's y at once: bit l set where lane l's rows are all
+ * finite and within their limits (absurd_row). */
+unsigned omni_lanes_sane(const omni_lanes *restrict y);
+
 #endif

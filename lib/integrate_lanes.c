@@ -425,6 +425,21 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
 }
 
 OMNI_LANE_TARGETS
+unsigned omni_lanes_sane(const omni_lanes *restrict y)
+{
+    int ok[OMNI_BATCH_LANES];
+    LANES(l)
+    {
+        int all = 1;
+        ROWS(k, 0, LANE_ROWS) all &= omni_fabs(y[k][l]) <= absurd_row(k, 3);
+        ok[l] = all;
+    }
+    unsigned lanes = 0u;
+    EACH_LANE(l) lanes |= (unsigned)ok[l] << l;
+    return lanes;
+}
+
+OMNI_LANE_TARGETS
 void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict u,
                                omni_lanes *restrict ext, const omni_inputs *const *in, omni_state *const *s,
                                unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,

@@ -30,6 +30,25 @@ enum {
 #define Y_MAX Y_SIZE(OMNI_MAX_WHEELS)
 #define Z_MAX (3 + 2 * OMNI_MAX_WHEELS) /* velocity block: vel, wheels, currents */
 
+/* Limits beyond which a state is taken as diverged: far beyond any robot. */
+#define ABSURD_SPEED OMNI_R(1e3)    /* m/s */
+#define ABSURD_SPIN OMNI_R(1e5)     /* rad/s, body or wheel */
+#define ABSURD_CURRENT OMNI_R(1e6)  /* A */
+#define ABSURD_DISTANCE OMNI_R(1e7) /* m */
+#define ABSURD_HEADING OMNI_R(1e12) /* rad, unwrapped */
+#define ABSURD_ENERGY OMNI_R(1e15)  /* J */
+
+/* The limit of row k of an n-wheel y. */
+OMNI_INLINE omni_real absurd_row(int k, int n)
+{
+    return k < Y_POSE + 2 ? ABSURD_DISTANCE
+           : k == Y_POSE + 2 ? ABSURD_HEADING
+           : k < Y_VEL + 2 ? ABSURD_SPEED
+           : k >= Y_ENERGY(n) ? ABSURD_ENERGY
+           : k >= Y_CURRENT(n) && k < Y_ANGLE(n) ? ABSURD_CURRENT
+           : ABSURD_SPIN; /* omega, the wheels, the angles */
+}
+
 /* What the hot loops branch on, gathered so that they can be instantiated
  * with constants: the wheel count, the armature model, the friction curve. */
 typedef struct {

@@ -6,14 +6,7 @@
 #include "inputs.h"
 #include "integrate.h"
 
-/* Limits beyond which a state is taken as diverged: far beyond any robot. */
-#define ABSURD_SPEED OMNI_R(1e3)       /* m/s */
-#define ABSURD_SPIN OMNI_R(1e5)        /* rad/s, body or wheel */
-#define ABSURD_CURRENT OMNI_R(1e6)     /* A */
-#define ABSURD_DISTANCE OMNI_R(1e7)    /* m */
-#define ABSURD_HEADING OMNI_R(1e12)    /* rad, unwrapped */
-#define ABSURD_ENERGY OMNI_R(1e15)     /* J */
-#define ABSURD_CONTROL OMNI_R(1e9)     /* the controller's set-points, measures and terms */
+#define ABSURD_CONTROL OMNI_R(1e9) /* the controller's set-points, measures and terms */
 
 /* splitmix32-style hash: the seed's encoder phases, no global state. */
 static uint32_t mix(uint32_t x)
@@ -59,17 +52,20 @@ int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
-    /* One poison accumulator, not a branch per value (the branch on it is
-     * predicted). */
-    omni_real bad = omni_poison(omni_poison(omni_poison(OMNI_R(0.0), in->force[0]), in->force[1]), in->torque);
-    bad = omni_poison(omni_poison(omni_poison(bad, in->load[0]), in->load[1]), in->load[2]);
+    /* Poison accumulators, not a branch per value (the branch on them is
+     * predicted): four, so that the additions do not wait on each other. */
+    omni_real loads = omni_poison(omni_poison(omni_poison(OMNI_R(0.0), in->force[0]), in->force[1]), in->torque);
+    loads = omni_poison(omni_poison(omni_poison(loads, in->load[0]), in->load[1]), in->load[2]);
+    omni_real set = OMNI_R(0.0), volts = OMNI_R(0.0), amps = OMNI_R(0.0);
     int unknown_drive = 0;
     const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++) {
-        bad = omni_poison(omni_poison(omni_poison(bad, in->setpoint[i]), in->voltage[i]), in->current_set[i]);
+        set = omni_poison(set, in->setpoint[i]);
+        volts = omni_poison(volts, in->voltage[i]);
+        amps = omni_poison(amps, in->current_set[i]);
         unknown_drive |= in->drive[i] > OMNI_DRIVE_CURRENT;
     }
-    return !omni_poisoned(bad) && !unknown_drive;
+    return !omni_poisoned(omni_poison(omni_poison(omni_poison(loads, set), volts), amps)) && !unknown_drive;
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -208,16 +204,16 @@ OMNI_KERNEL void pack_strided(const omni_state *s, omni_real *y, const int n, co
 #undef PACK_ENERGY
 }
 
-OMNI_KERNEL int sane_strided(const omni_real *y, const int n, const int stride)
+OMNI_KERNEL int sane(const omni_real *y, const int n)
 {
-    int ok = bounded(y[Y_POSE * stride], ABSURD_DISTANCE) & bounded(y[(Y_POSE + 1) * stride], ABSURD_DISTANCE) &
-             bounded(y[(Y_POSE + 2) * stride], ABSURD_HEADING) & bounded(y[Y_VEL * stride], ABSURD_SPEED) &
-             bounded(y[(Y_VEL + 1) * stride], ABSURD_SPEED) & bounded(y[(Y_VEL + 2) * stride], ABSURD_SPIN);
+    int ok = bounded(y[Y_POSE], ABSURD_DISTANCE) & bounded(y[Y_POSE + 1], ABSURD_DISTANCE) &
+             bounded(y[Y_POSE + 2], ABSURD_HEADING) & bounded(y[Y_VEL], ABSURD_SPEED) &
+             bounded(y[Y_VEL + 1], ABSURD_SPEED) & bounded(y[Y_VEL + 2], ABSURD_SPIN);
     for (int i = 0; i < n; i++)
-        ok &= bounded(y[(Y_WHEEL + i) * stride], ABSURD_SPIN) & bounded(y[(Y_CURRENT(n) + i) * stride], ABSURD_CURRENT) &
-              bounded(y[(Y_ANGLE(n) + i) * stride], ABSURD_SPIN);
+        ok &= bounded(y[Y_WHEEL + i], ABSURD_SPIN) & bounded(y[Y_CURRENT(n) + i], ABSURD_CURRENT) &
+              bounded(y[Y_ANGLE(n) + i], ABSURD_SPIN);
     for (int k = Y_ENERGY(n); k < Y_SIZE(n); k++)
-        ok &= bounded(y[k * stride], ABSURD_ENERGY);
+        ok &= bounded(y[k], ABSURD_ENERGY);
     return ok;
 }
 
@@ -246,16 +242,11 @@ OMNI_KERNEL void unpack_strided(const omni_model *m, omni_state *s, const omni_r
 #undef UNPACK_ENERGY
 }
 
-/* y as the scalar step holds it, row after row (the batch's lanes hold each
- * row's values OMNI_BATCH_LANES apart) */
+/* pack and unpack of y as the scalar step holds it, row after row (the
+ * batch's lanes hold each row's values OMNI_BATCH_LANES apart) */
 OMNI_INLINE void pack(const omni_state *s, omni_real *y, const int n)
 {
     pack_strided(s, y, n, 1);
-}
-
-OMNI_INLINE int sane(const omni_real *y, const int n)
-{
-    return sane_strided(y, n, 1);
 }
 
 OMNI_INLINE void unpack(const omni_model *m, omni_state *s, const omni_real *y, const int n)
@@ -520,6 +511,7 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
         hs[l] = t.s;
     }
     omni_integrate_ros2_lanes(b, y, u, ext, in, s, lanes, &first, hc, hs, substeps);
+    const unsigned sane = omni_lanes_sane((const omni_lanes *)y);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         if (!(lanes & (1u << l)))
             continue;
@@ -542,7 +534,7 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
             f.flags = first.flags[l];
             fill_outputs(m, st, &f, &out[l], 3); /* (reads no other field of f) */
         }
-        if (!sane_strided(&y[0][l], 3, OMNI_BATCH_LANES)) {
+        if (!(sane & (1u << l))) {
             rc[l] = OMNI_ERR_DIVERGED;
             continue;
         }

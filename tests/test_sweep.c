@@ -203,7 +203,7 @@ START_TEST(shards_merged_equal_the_whole)
 }
 END_TEST
 
-/* A worker steps up to four points together (omni_batch): points of other shapes in one batch
+/* A worker steps up to eight points together (omni_batch): points of other shapes in one batch
  * (an inductive armature takes the scalar step inside it) give the rows they give alone, in
  * their order. Alone: eight shards of one point each, which the scalar step runs. (The rows'
  * 9 digits would not show a last bit: tests/test_batch.c compares the states' bytes.) */

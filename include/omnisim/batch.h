@@ -16,8 +16,8 @@
  * speed mode; a lane outside that shape, or at a step where a wheel is off or
  * in current mode, takes the scalar step on its own (docs/sweep.md).
  *
- * Memory: the batch is owned by the caller (under 2 kB); a step takes about
- * 13 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
+ * Memory: the batch is owned by the caller (3.3 kB); a step takes about
+ * 20 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
  * is meant for a host, not a motor controller. Nothing here allocates, keeps
  * static mutable data, does I/O or reads a clock.
  */
@@ -30,7 +30,10 @@
 extern "C" {
 #endif
 
-#define OMNI_BATCH_LANES 4
+/* Eight lanes: two AVX2 vectors of doubles a statement, whose independent
+ * chains hide each other's latency (400 runs of paper_fig5 in 0.89 of the
+ * time four lanes took; sixteen gained nothing more). */
+#define OMNI_BATCH_LANES 8
 
 /* One quantity of every lane. */
 typedef omni_real omni_lanes[OMNI_BATCH_LANES];

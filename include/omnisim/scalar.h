@@ -127,7 +127,7 @@ typedef double omni_real;
  * same bits on every platform and libm (glibc's atan has changed its last
  * bits between releases; newlib's atanf on the MCU is not the host's), and
  * written without branches, so that the batch's lanes (batch.h) evaluate it
- * four at a time with the very operations of the scalar step. Cephes'
+ * a vector at a time with the very operations of the scalar step. Cephes'
  * reduction and rational approximation (S. L. Moshier, the Cephes Math
  * Library: atan.c and atanf.c): |x| reduced to at most tan(pi/8) or 0.66 by
  * atan x = pi/4 + atan((x-1)/(x+1)) or pi/2 - atan(1/x). Against the
