@@ -2,8 +2,10 @@
 /* `make bench-team`: six robots and a ball on one field, the model alone
  * (omni_team_step, no files), in simulated seconds per wall second on one
  * core; and, measured in the same run, in pairs, the same six robots each
- * alone through omni_step with the same commands, so that the ratio is
- * what the team adds: the ball, the contacts, the dribbler. The robots
+ * alone through omni_step with the same commands, one after the other. The
+ * team steps its robots together in one batch (omnisim/batch.h), so the
+ * ratio is what the ball, the contacts and the dribbler add less what the
+ * batch saves. The robots
  * drive curves, two of them meet head on, robot 1 dribbles the ball and
  * kicks it. Target (issue "Robots, a ball, a dribbler and a kicker on one
  * field"): at least 500x real time. */
@@ -156,7 +158,7 @@ int main(void)
            median, PAIRS, team_wall[0], SECONDS / median);
     printf("  the %d robots each alone (omni_step): %.4f s wall (median): %.0fx real time, one robot %.0fx\n", ROBOTS,
            robot_wall[PAIRS / 2], SECONDS / robot_wall[PAIRS / 2], ROBOTS * SECONDS / robot_wall[PAIRS / 2]);
-    printf("  team / robots alone: %.2f (median of the pairs): what the ball, contacts and dribbler add\n",
+    printf("  team / robots alone: %.2f (median of the pairs): the ball, contacts and dribbler, less the batch's gain\n",
            ratio[PAIRS / 2]);
     printf("  contacts resolved per run: %lu\n", contacts);
     if (SECONDS / median < 500.0)

@@ -65,7 +65,7 @@ int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
         amps = omni_poison(amps, in->current_set[i]);
         unknown_drive |= in->drive[i] > OMNI_DRIVE_CURRENT;
     }
-    return !omni_poisoned(omni_poison(omni_poison(omni_poison(loads, set), volts), amps)) && !unknown_drive;
+    return !(omni_poisoned(loads) | omni_poisoned(set) | omni_poisoned(volts) | omni_poisoned(amps)) && !unknown_drive;
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */

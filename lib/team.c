@@ -162,6 +162,10 @@ int omni_team_init(omni_team_model *tm, const omni_team_params *p, omni_team_err
     tm->ball_inertia = OMNI_MUL(OMNI_MUL(p->ball_params.inertia_factor, p->ball_params.mass),
                                 OMNI_MUL(p->ball_params.radius, p->ball_params.radius));
     derive_field(tm);
+    const omni_model *models[OMNI_TEAM_MAX_ROBOTS];
+    for (int k = 0; k < tm->robots; k++)
+        models[k] = &tm->model[k];
+    omni_batch_init(&tm->batch, models, tm->robots);
     return check_start(tm, err);
 }
 
@@ -329,6 +333,9 @@ static uint32_t ball_and_contacts(const omni_team_model *tm, omni_team_state *s,
     return contacts;
 }
 
+/* (every robot of a team in the one batch) */
+typedef char team_fits_one_batch[OMNI_TEAM_MAX_ROBOTS <= OMNI_BATCH_LANES ? 1 : -1];
+
 int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_team_inputs *in,
                    omni_team_outputs *out, int *culprit)
 {
@@ -379,20 +386,41 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
         ball->holder = holder;
     }
 
+    /* Each robot's controller tick, then the robots' steps together in one
+     * batch (omnisim/batch.h: each robot's numbers are its omni_advance_observed's). */
+    omni_inputs robot_in[OMNI_TEAM_MAX_ROBOTS];
     for (int k = 0; k < n; k++) {
-        omni_inputs robot_in = in->robot[k];
+        robot_in[k] = in->robot[k];
         if (k == holder)
-            team_dribbler_reaction(tm, k, &bodies[k], pull, &robot_in);
-        int rc = omni_control(&tm->model[k], &s->robot[k], &robot_in);
-        if (rc == OMNI_OK) {
-            omni_outputs scratch;
-            rc = omni_advance_observed(&tm->model[k], &s->robot[k], &robot_in, out != NULL ? &out->robot[k] : &scratch);
-        }
+            team_dribbler_reaction(tm, k, &bodies[k], pull, &robot_in[k]);
+        const int rc = omni_control(&tm->model[k], &s->robot[k], &robot_in[k]);
         if (rc != OMNI_OK) {
             if (culprit != NULL)
                 *culprit = k;
             return rc;
         }
+    }
+    {
+        const omni_model *models[OMNI_BATCH_LANES];
+        omni_state *states[OMNI_BATCH_LANES];
+        const omni_inputs *inputs[OMNI_BATCH_LANES];
+        omni_outputs scratch[OMNI_BATCH_LANES];
+        int rc[OMNI_BATCH_LANES];
+        for (int k = 0; k < n; k++) {
+            models[k] = &tm->model[k];
+            states[k] = &s->robot[k];
+            inputs[k] = &robot_in[k];
+        }
+        omni_batch batch = tm->batch; /* (its models this struct's, wherever it lives now) */
+        for (int k = 0; k < n; k++)
+            batch.model[k] = models[k];
+        omni_batch_advance_observed(&batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
+        for (int k = 0; k < n; k++)
+            if (rc[k] != OMNI_OK) {
+                if (culprit != NULL)
+                    *culprit = k;
+                return rc[k];
+            }
     }
 
     const uint32_t contacts = ball_and_contacts(tm, s, bodies, start, holder, pull);

@@ -33,6 +33,7 @@
 #ifndef OMNISIM_TEAM_H
 #define OMNISIM_TEAM_H
 
+#include "batch.h"
 #include "model.h"
 #include "params.h"
 
@@ -153,6 +154,8 @@ typedef struct {
     int segment_count, post_count;
     omni_segment segment[OMNI_TEAM_MAX_SEGMENTS]; /* the goals' nets */
     omni_real post[OMNI_TEAM_MAX_POSTS][2];      /* posts' centres */
+    omni_batch batch; /* the robots' models as one batch (batch.h), which omni_team_step
+                         points at this struct's models: a copied team model steps too */
 } omni_team_model;
 
 /* Checks *p and derives every robot's model and the field. Returns OMNI_OK
