@@ -158,18 +158,45 @@ START_TEST(disabled_drive_coasts)
 }
 END_TEST
 
+/* Every numeric field of omni_inputs, one at a time, NaN or infinite: refused
+ * by each entry point, the state untouched (in every build: in fixed point
+ * the check's flags are combined differently from float's NaN sums). */
 START_TEST(non_finite_input_is_refused)
 {
     omni_params p;
     omni_model m;
     omni_default_params(&p, 3);
     omni_state s, before;
-    omni_inputs in;
-    start_at_rest(&m, &p, &s, &in);
-    in.setpoint[1] = omni_from_double((double)NAN);
-    before = s;
-    ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_ERR_INPUT);
-    ck_assert_int_eq(memcmp(&before, &s, sizeof s), 0);
+    omni_inputs good;
+    start_at_rest(&m, &p, &s, &good);
+    good.setpoint[0] = OMNI_R(0.5);
+    for (int k = 0; k < 20; k++)
+        ck_assert_int_eq(omni_step(&m, &s, &good), OMNI_OK);
+    enum { FIELDS = 6 + 3 * 3 };
+    for (int f = 0; f < 2 * FIELDS; f++) {
+        omni_inputs in = good;
+        const omni_real bad = omni_from_double(f < FIELDS ? (double)NAN : -(double)INFINITY);
+        const int field = f % FIELDS, wheel = (field - 6) % 3;
+        if (field < 2)
+            in.force[field] = bad;
+        else if (field == 2)
+            in.torque = bad;
+        else if (field < 6)
+            in.load[field - 3] = bad;
+        else if (field < 9)
+            in.setpoint[wheel] = bad;
+        else if (field < 12)
+            in.voltage[wheel] = bad;
+        else
+            in.current_set[wheel] = bad;
+        before = s;
+        ck_assert_msg(omni_step(&m, &s, &in) == OMNI_ERR_INPUT, "field %d (%s) not refused by omni_step", field,
+                      f < FIELDS ? "NaN" : "-inf");
+        ck_assert_int_eq(omni_control(&m, &s, &in), OMNI_ERR_INPUT);
+        ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_ERR_INPUT);
+        ck_assert_int_eq(memcmp(&before, &s, sizeof s), 0);
+    }
+    ck_assert_int_eq(omni_step(&m, &s, &good), OMNI_OK);
 }
 END_TEST
 
