@@ -407,11 +407,12 @@ static int batch_shape(const omni_model *m)
 
 int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
 {
-    static const omni_batch zero;
     if (count < 1 || count > OMNI_BATCH_LANES)
         return OMNI_ERR_PARAM;
-    *b = zero;
+    /* Every field is written below (not *b = a zero batch: a const one of its
+     * size would be as large again as the step's code on a small MCU). */
     b->count = count;
+    b->together = 0u;
     int together = 0;
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         /* lanes beyond count get lane 0's constants: finite numbers to compute on */
