@@ -185,7 +185,7 @@ OMNI_KERNEL void lane_curve_angles(const omni_batch *restrict b, omni_lanes *res
                 const omni_real p = OMNI_R(1.0) + OMNI_MUL(x, x0);
                 const omni_real z = OMNI_DIV(x - x0, p);
                 const omni_real near = anchor->curve_angle[i][l] + atan_series(z), far = omni_atan(x);
-                angle[i][l] = (p > OMNI_R(0.5)) & (omni_fabs(z) < ATAN_SERIES_LIMIT) ? near : far;
+                angle[i][l] = ((p > OMNI_R(0.5)) & (omni_fabs(z) < ATAN_SERIES_LIMIT)) ? near : far;
             }
         }
     }
