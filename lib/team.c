@@ -411,10 +411,17 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
             states[k] = &s->robot[k];
             inputs[k] = &robot_in[k];
         }
-        omni_batch batch = tm->batch; /* (its models this struct's, wherever it lives now) */
-        for (int k = 0; k < n; k++)
-            batch.model[k] = models[k];
-        omni_batch_advance_observed(&batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
+        /* The batch points at the models of the struct omni_team_init set up;
+         * a team model copied since then steps with a copy pointed at its own. */
+        const omni_batch *batch = &tm->batch;
+        omni_batch moved;
+        if (tm->batch.model[0] != &tm->model[0]) {
+            moved = tm->batch;
+            for (int k = 0; k < n; k++)
+                moved.model[k] = models[k];
+            batch = &moved;
+        }
+        omni_batch_advance_observed(batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
         for (int k = 0; k < n; k++)
             if (rc[k] != OMNI_OK) {
                 if (culprit != NULL)

@@ -599,6 +599,32 @@ START_TEST(bad_parameters_name_robot_and_key)
 }
 END_TEST
 
+/* A team model copied after omni_team_init (its batch points at the
+ * original's robots) steps as the original does, byte for byte, also once
+ * the original is gone. */
+START_TEST(copied_team_model_steps_as_the_original)
+{
+    team *t = team_new(3);
+    team_start(t);
+    for (int k = 0; k < 3; k++)
+        t->in.robot[k].setpoint[0] = OMNI_R(0.4) + OMNI_MUL(OMNI_R(0.2), omni_from_int(k));
+    team_steps(t, 50);
+    team *copy = malloc(sizeof *copy);
+    ck_assert_ptr_nonnull(copy);
+    *copy = *t;
+    team_steps(t, 200);
+    team *scribbled = malloc(sizeof *scribbled);
+    ck_assert_ptr_nonnull(scribbled);
+    *scribbled = *t;
+    memset(t, 0xa5, sizeof *t); /* the original's robots are garbage now */
+    team_steps(copy, 200);
+    ck_assert(memcmp(&copy->s, &scribbled->s, sizeof copy->s) == 0);
+    free(scribbled);
+    free(copy);
+    free(t);
+}
+END_TEST
+
 START_TEST(bad_inputs_leave_the_team_as_it_was)
 {
     team *t = team_new(2);
@@ -665,6 +691,7 @@ Suite *suite_team(void)
     tcase_add_test(team_case, robot_that_meets_nothing_steps_as_alone);
     tcase_add_test(team_case, bad_parameters_name_robot_and_key);
     tcase_add_test(team_case, bad_inputs_leave_the_team_as_it_was);
+    tcase_add_test(team_case, copied_team_model_steps_as_the_original);
     tcase_add_test(team_case, team_table_sets_and_checks);
     suite_add_tcase(s, team_case);
     return s;
