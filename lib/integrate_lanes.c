@@ -305,6 +305,53 @@ OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *res
     aux_l->flags = aux->flags[l];
 }
 
+/* ros2_error_norm and knee_change of lane_try's substep, lane by lane: err
+ * the largest scaled error or knee criterion, NaN where one is not finite,
+ * 1e30 where W is singular. */
+OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict k1,
+                            omni_lanes *restrict k2, omni_lanes *restrict incr, const omni_lanes h, const omni_lanes half,
+                            const lane_w *restrict w, const omni_lane_eval *restrict aux, omni_lanes err)
+{
+    /* ros2_error_norm */
+    omni_lanes e[6], poison;
+    LANES(l)
+    {
+        ROWS(k, 0, 6) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
+    }
+    lane_w_solve(w, e);
+    LANES(l)
+    {
+        err[l] = OMNI_R(0.0);
+        poison[l] = OMNI_R(0.0);
+    }
+    LANES(l)
+    {
+        ROWS(k, Y_VEL, Y_CURRENT(3)) {
+            const omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : ROS2_ATOL_WHEEL;
+            const omni_real r = OMNI_DIV(omni_fabs(e[k - Y_VEL][l]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k][l])));
+            err[l] = r > err[l] ? r : err[l];
+            poison[l] = omni_poison(poison[l], r);
+        }
+    }
+    /* knee_change */
+    for (int i = 0; i < 3; i++)
+        LANES(l)
+        {
+            const omni_real v0 = y[Y_VEL][l] + incr[Y_VEL][l], v1 = y[Y_VEL + 1][l] + incr[Y_VEL + 1][l];
+            const omni_real v2 = y[Y_VEL + 2][l] + incr[Y_VEL + 2][l];
+            const omni_real s1 = OMNI_MUL(b->dir[i][0][l], v0) + OMNI_MUL(b->dir[i][1][l], v1) +
+                                 OMNI_MUL(b->dir[i][2][l], v2) -
+                                 OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l] + incr[Y_WHEEL + i][l]);
+            const omni_real a0 = omni_fabs(aux->slip[i][l]) + b->knee_slip[l], a1 = omni_fabs(s1) + b->knee_slip[l];
+            const omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
+            omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
+            change = b->normal[i][l] > OMNI_R(0.0) ? change : OMNI_R(0.0);
+            err[l] = change > err[l] ? change : err[l];
+            poison[l] = omni_poison(poison[l], change);
+        }
+    LANES(l) err[l] = omni_poisoned(poison[l]) ? OMNI_NAN : (w->invertible[l] ? err[l] : OMNI_R(1e30));
+}
+
 /* ros2_try for every lane: incr and the error norm err per lane, aux the
  * signals at y; W (in w) is checked and factored again for the lanes in
  * active only. */
@@ -314,7 +361,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
                           omni_state *const *s, unsigned active, lane_w *restrict w,
                           omni_lane_eval *restrict aux, omni_lanes err)
 {
-    omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, half, c2, s2, th2, dth, poison;
+    omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, half, c2, s2, th2, dth;
     omni_lane_eval aux2;
     int serves[OMNI_BATCH_LANES];
 
@@ -384,44 +431,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         ROWS(k, Y_ANGLE(3), LANE_ROWS) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
     }
 
-    /* ros2_error_norm */
-    omni_lanes e[6];
-    LANES(l)
-    {
-        ROWS(k, 0, 6) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
-    }
-    lane_w_solve(w, e);
-    LANES(l)
-    {
-        err[l] = OMNI_R(0.0);
-        poison[l] = OMNI_R(0.0);
-    }
-    LANES(l)
-    {
-        ROWS(k, Y_VEL, Y_CURRENT(3)) {
-            const omni_real tol = k < Y_WHEEL ? ROS2_ATOL_BODY : ROS2_ATOL_WHEEL;
-            const omni_real r = OMNI_DIV(omni_fabs(e[k - Y_VEL][l]), tol + OMNI_MUL(ROS2_RTOL, omni_fabs(y[k][l])));
-            err[l] = r > err[l] ? r : err[l];
-            poison[l] = omni_poison(poison[l], r);
-        }
-    }
-    /* knee_change */
-    for (int i = 0; i < 3; i++)
-        LANES(l)
-        {
-            const omni_real v0 = y[Y_VEL][l] + incr[Y_VEL][l], v1 = y[Y_VEL + 1][l] + incr[Y_VEL + 1][l];
-            const omni_real v2 = y[Y_VEL + 2][l] + incr[Y_VEL + 2][l];
-            const omni_real s1 = OMNI_MUL(b->dir[i][0][l], v0) + OMNI_MUL(b->dir[i][1][l], v1) +
-                                 OMNI_MUL(b->dir[i][2][l], v2) -
-                                 OMNI_MUL(b->radius[i][l], y[Y_WHEEL + i][l] + incr[Y_WHEEL + i][l]);
-            const omni_real a0 = omni_fabs(aux->slip[i][l]) + b->knee_slip[l], a1 = omni_fabs(s1) + b->knee_slip[l];
-            const omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
-            omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
-            change = b->normal[i][l] > OMNI_R(0.0) ? change : OMNI_R(0.0);
-            err[l] = change > err[l] ? change : err[l];
-            poison[l] = omni_poison(poison[l], change);
-        }
-    LANES(l) err[l] = omni_poisoned(poison[l]) ? OMNI_NAN : (w->invertible[l] ? err[l] : OMNI_R(1e30));
+    lane_error(b, y, k1, k2, incr, h, half, w, aux, err);
 }
 
 OMNI_LANE_TARGETS

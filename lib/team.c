@@ -401,13 +401,11 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
         }
     }
     {
-        const omni_model *models[OMNI_BATCH_LANES];
         omni_state *states[OMNI_BATCH_LANES];
         const omni_inputs *inputs[OMNI_BATCH_LANES];
         omni_outputs scratch[OMNI_BATCH_LANES];
         int rc[OMNI_BATCH_LANES];
         for (int k = 0; k < n; k++) {
-            models[k] = &tm->model[k];
             states[k] = &s->robot[k];
             inputs[k] = &robot_in[k];
         }
@@ -418,7 +416,7 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
         if (tm->batch.model[0] != &tm->model[0]) {
             moved = tm->batch;
             for (int k = 0; k < n; k++)
-                moved.model[k] = models[k];
+                moved.model[k] = &tm->model[k];
             batch = &moved;
         }
         omni_batch_advance_observed(batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
