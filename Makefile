@@ -4,7 +4,7 @@
 # `make bench` the benchmarks, `make install` installs (PREFIX, DESTDIR).
 
 # One version, in include/omnisim/omnisim.h; the ABI version (part of every
-# exported name: omni_step_d6) in include/omnisim/scalar.h.
+# exported name: omni_step_d7) in include/omnisim/scalar.h.
 VERSION := $(shell sed -n 's/^\#define OMNISIM_VERSION "\(.*\)"/\1/p' include/omnisim/omnisim.h)
 ABI_VERSION := $(shell sed -n 's/^\#define OMNI_ABI_VERSION \([0-9]*\)/\1/p' include/omnisim/scalar.h)
 PREFIX ?= /usr/local

@@ -159,10 +159,6 @@ omni_heading_trig omni_state_trig(const omni_state *s)
     return trig_of(s->pose[2]);
 }
 
-/* Relative change of a wheel's stiffness gamma h dF/ds, in its diagonal
- * entry of W, beyond which W is factored again. */
-#define ROS2_W_DRIFT OMNI_R(0.02)
-
 /* Whether the cached W still serves at g = gamma h with the signals aux at
  * the substep's start: the same g, the same effective drive mode of every
  * wheel (drives: omni_drive_key) and driver regime, and no wheel's entry of

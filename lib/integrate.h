@@ -15,6 +15,9 @@
 #define ROS2_RTOL OMNI_R(3e-3)
 #define ROS2_CHORD_RATIO OMNI_R(2.0)  /* largest change of a friction chord slope per substep */
 #define ROS2_MIN_FRACTION OMNI_R(1.0 / 4096.0) /* smallest substep, of dt */
+/* Relative change of a wheel's stiffness gamma h dF/ds, in its diagonal
+ * entry of W, beyond which W is factored again (w_still_serves). */
+#define ROS2_W_DRIFT OMNI_R(0.02)
 /* A substep that would leave less than a tenth of itself of the step is
  * stretched to the step's end: a proposal just below the rest (the
  * controller aims at 0.81 of the tolerance, and asks for 0.95 dt after a

@@ -32,6 +32,7 @@
 /* a loop over the wheels inside a lane's body: unrolled, so that the body is
  * straight-line code to vectorise */
 #define WHEELS(i) _Pragma("GCC unroll 3") for (int i = 0; i < 3; i++)
+#define AXES(a) _Pragma("GCC unroll 3") for (int a = 0; a < 3; a++)
 /* rows from..to-1 of y inside a lane's body, likewise: GCC does not vectorise
  * a loop over the lanes nested in one over the rows (a "complicated access
  * pattern"), but does the lanes' loop with the rows unrolled inside */
@@ -39,6 +40,7 @@
 #else
 #define LANES(l) EACH_LANE(l)
 #define WHEELS(i) for (int i = 0; i < 3; i++)
+#define AXES(a) for (int a = 0; a < 3; a++)
 #define ROWS(k, from, to) for (int k = (from); k < (to); k++)
 #endif
 
@@ -132,6 +134,128 @@ OMNI_KERNEL void lane_w_solve(const lane_w *restrict w, omni_lanes *restrict z)
     {
         ROWS(k, 0, 6) z[k][l] = w->invertible[l] ? out[k][l] : z[k][l];
     }
+}
+
+/* omni_w_refactor of the batch's shape for every lane at once: the
+ * operations of omni_jacobian_eval (every wheel in speed mode, dU/dw 0),
+ * omni_w_factor and invert3, and the drifts, in their order, so that a lane's
+ * factors are the scalar ones bit for bit. regular[l]: lane l's blocks and
+ * Schur complement passed the scalar code's invertibility tests (a lane that
+ * fails them is factored by the scalar code, which leaves a singular W as it
+ * does). */
+typedef struct {
+    omni_lanes s_inv[3][3], b[3][3], c[3][3], d_inv[3][2][2], stiffness[3], stiffness_drift[3], vel_drift;
+    int regular[OMNI_BATCH_LANES];
+} lane_factors;
+
+OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restrict y,
+                               const omni_lane_eval *restrict aux, const omni_lanes g, lane_factors *restrict f)
+{
+    /* omni_jacobian_eval; one loop over the lanes per stage, each small
+     * enough for the vectoriser */
+    omni_lanes body[3][3], body_wheel[3][3], wheel_body[3][3], ww[3], schur[3][3];
+    LANES(l)
+    {
+        const omni_real v0 = y[Y_VEL][l], v1 = y[Y_VEL + 1][l], v2 = y[Y_VEL + 2][l];
+        AXES(a) AXES(c) body[a][c][l] = a < 2 && c < 2 ? bt->jac_roller[a][c][l] : OMNI_R(0.0);
+        body[0][1][l] += v2;
+        body[0][2][l] += v1;
+        body[1][0][l] -= v2;
+        body[1][2][l] -= v0;
+    }
+    LANES(l)
+    {
+        const omni_real gl = g[l];
+        WHEELS(i) {
+            const omni_real D = OMNI_MUL(-aux->dmu[i][l], bt->normal[i][l]);
+            AXES(a) {
+                AXES(c) body[a][c][l] += OMNI_MUL(D, bt->jb[i][a][c][l]);
+                body_wheel[a][i][l] = OMNI_MUL(D, bt->jbw[i][a][l]);
+                wheel_body[i][a][l] = OMNI_MUL(D, bt->jwb[i][a][l]);
+            }
+            const omni_real dU = OMNI_R(0.0) - bt->emf_k[l];
+            const omni_real wheel = OMNI_MUL(D, bt->jww[i][l]) - bt->dw_dw[i][l];
+            ww[i][l] = wheel + OMNI_MUL(OMNI_MUL(bt->dw_di[i][l], dU), bt->inv_resistance[l]);
+            /* omni_w_refactor's record of it */
+            const omni_real sigma = bt->w_weight[i][l];
+            f->stiffness[i][l] = D;
+            f->stiffness_drift[i][l] = OMNI_DIV(
+                OMNI_MUL(ROS2_W_DRIFT, OMNI_R(1.0) + OMNI_MUL(OMNI_MUL(gl, omni_fabs(D)), sigma)), OMNI_MUL(gl, sigma));
+        }
+        f->vel_drift[l] = OMNI_DIV(ROS2_W_DRIFT, gl);
+    }
+    /* omni_w_factor (wi = iw = ii = 0 without inductance) */
+    LANES(l)
+    {
+        const omni_real gl = g[l];
+        AXES(a) AXES(c) schur[a][c][l] = (a == c ? OMNI_R(1.0) : OMNI_R(0.0)) - OMNI_MUL(gl, body[a][c][l]);
+        int regular = 1;
+        WHEELS(i) {
+            const omni_real d00 = OMNI_R(1.0) - OMNI_MUL(gl, ww[i][l]), d01 = OMNI_MUL(-gl, OMNI_R(0.0));
+            const omni_real d10 = OMNI_MUL(-gl, OMNI_R(0.0)), d11 = OMNI_R(1.0) - OMNI_MUL(gl, OMNI_R(0.0));
+            const omni_real det = OMNI_MUL(d00, d11) - OMNI_MUL(d01, d10);
+            regular &= omni_fabs(det) > OMNI_R(0.0);
+            const omni_real inv00 = OMNI_DIV(d11, det);
+            f->d_inv[i][0][0][l] = inv00;
+            f->d_inv[i][0][1][l] = OMNI_DIV(-d01, det);
+            f->d_inv[i][1][0][l] = OMNI_DIV(-d10, det);
+            f->d_inv[i][1][1][l] = OMNI_DIV(d00, det);
+            AXES(a) {
+                f->b[a][i][l] = OMNI_MUL(-gl, body_wheel[a][i][l]);
+                f->c[i][a][l] = OMNI_MUL(-gl, wheel_body[i][a][l]);
+            }
+            AXES(a) AXES(c) schur[a][c][l] -= OMNI_MUL(OMNI_MUL(f->b[a][i][l], inv00), f->c[i][c][l]);
+        }
+        f->regular[l] = regular;
+    }
+    /* invert3 */
+    LANES(l)
+    {
+#define M(a, c) schur[a][c][l]
+        const omni_real c00 = OMNI_MUL(M(1, 1), M(2, 2)) - OMNI_MUL(M(1, 2), M(2, 1));
+        const omni_real c01 = OMNI_MUL(M(1, 2), M(2, 0)) - OMNI_MUL(M(1, 0), M(2, 2));
+        const omni_real c02 = OMNI_MUL(M(1, 0), M(2, 1)) - OMNI_MUL(M(1, 1), M(2, 0));
+        const omni_real det = OMNI_MUL(M(0, 0), c00) + OMNI_MUL(M(0, 1), c01) + OMNI_MUL(M(0, 2), c02);
+        f->regular[l] &= (omni_fabs(det) > OMNI_R(0.0)) & omni_isfinite(det);
+        const omni_real r = OMNI_DIV(OMNI_R(1.0), det);
+        f->s_inv[0][0][l] = OMNI_MUL(c00, r);
+        f->s_inv[1][0][l] = OMNI_MUL(c01, r);
+        f->s_inv[2][0][l] = OMNI_MUL(c02, r);
+        f->s_inv[0][1][l] = OMNI_MUL(OMNI_MUL(M(0, 2), M(2, 1)) - OMNI_MUL(M(0, 1), M(2, 2)), r);
+        f->s_inv[1][1][l] = OMNI_MUL(OMNI_MUL(M(0, 0), M(2, 2)) - OMNI_MUL(M(0, 2), M(2, 0)), r);
+        f->s_inv[2][1][l] = OMNI_MUL(OMNI_MUL(M(0, 1), M(2, 0)) - OMNI_MUL(M(0, 0), M(2, 1)), r);
+        f->s_inv[0][2][l] = OMNI_MUL(OMNI_MUL(M(0, 1), M(1, 2)) - OMNI_MUL(M(0, 2), M(1, 1)), r);
+        f->s_inv[1][2][l] = OMNI_MUL(OMNI_MUL(M(0, 2), M(1, 0)) - OMNI_MUL(M(0, 0), M(1, 2)), r);
+        f->s_inv[2][2][l] = OMNI_MUL(OMNI_MUL(M(0, 0), M(1, 1)) - OMNI_MUL(M(0, 1), M(1, 0)), r);
+#undef M
+    }
+}
+
+/* Lane l's fresh factors into its cache, as omni_w_refactor records them. */
+OMNI_KERNEL void lane_w_store(const lane_factors *restrict f, int l, const omni_model *m, omni_real g,
+                              omni_lanes *restrict y, const omni_inputs *in, omni_w_cache *restrict c)
+{
+    for (int a = 0; a < 3; a++)
+        for (int k = 0; k < 3; k++) {
+            c->w.s_inv[a][k] = f->s_inv[a][k][l];
+            c->w.b[a][k] = f->b[a][k][l];
+            c->w.c[a][k] = f->c[a][k][l];
+        }
+    for (int i = 0; i < 3; i++) {
+        for (int r = 0; r < 2; r++)
+            for (int k = 0; k < 2; k++)
+                c->w.d_inv[i][r][k] = f->d_inv[i][r][k][l];
+        c->stiffness[i] = f->stiffness[i][l];
+        c->stiffness_drift[i] = f->stiffness_drift[i][l];
+        c->du_dw[i] = OMNI_R(0.0);
+        c->vel[i] = y[Y_VEL + i][l];
+    }
+    c->invertible = 1;
+    c->factorizations++;
+    c->g = g;
+    c->model_key = m->jacobian_key;
+    c->drives = omni_drive_key(in, 3);
+    c->vel_drift = f->vel_drift[l];
 }
 
 /* trig_turned lane by lane: the series where the turn is small, libm where not. */
@@ -391,14 +515,25 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         }
         serves[l] = ok;
     }
-    EACH_LANE(l) if ((active & (1u << l)) && !(serves[l] && w->same_model[l]))
-    {
-        omni_eval aux_l;
-        omni_real y_l[LANE_ROWS];
-        omni_w_cache *cache = &s[l]->w_cache;
-        lane_unstripe(y, aux, b, l, y_l, &aux_l);
-        omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
-        lane_w_gather_one(w, cache, b->model[l], in[l], l);
+    unsigned stale = 0u;
+    EACH_LANE(l) stale |= (unsigned)(!(serves[l] && w->same_model[l])) << l;
+    stale &= active;
+    if (stale != 0u) { /* W factored anew for every lane, kept where it is stale */
+        lane_factors fresh;
+        lane_w_factor(b, y, aux, g, &fresh);
+        EACH_LANE(l) if (stale & (1u << l))
+        {
+            omni_w_cache *cache = &s[l]->w_cache;
+            if (fresh.regular[l]) {
+                lane_w_store(&fresh, l, b->model[l], g[l], y, in[l], cache);
+            } else {
+                omni_eval aux_l;
+                omni_real y_l[LANE_ROWS];
+                lane_unstripe(y, aux, b, l, y_l, &aux_l);
+                omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
+            }
+            lane_w_gather_one(w, cache, b->model[l], in[l], l);
+        }
     }
     lane_w_solve(w, &k1[Y_VEL]);
 

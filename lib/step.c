@@ -175,14 +175,19 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in)
 {
     if (!omni_inputs_fit(m, in))
         return OMNI_ERR_INPUT;
+    omni_control_fitted(m, s, in);
+    return OMNI_OK;
+}
+
+void omni_control_fitted(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
     /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
     if (m->steps_per_tick > 1 && s->step % (uint64_t)m->steps_per_tick != 0u)
-        return OMNI_OK;
+        return;
     if (m->n == 3)
         control_tick(m, s, in, 3);
     else
         control_tick(m, s, in, m->n);
-    return OMNI_OK;
 }
 
 /* pack, sane, unpack and fill_outputs take the wheel count n as a parameter
@@ -288,12 +293,13 @@ OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const om
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
 }
 
+/* check: the inputs are checked here (0: the caller has, omni_inputs_fit) */
 OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out,
-                               const int n)
+                               const int n, const int check)
 {
     omni_real y[Y_MAX];
     omni_eval first;
-    if (!omni_inputs_fit(m, in))
+    if (check && !omni_inputs_fit(m, in))
         return OMNI_ERR_INPUT;
     pack(s, y, n);
     omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(0.0), OMNI_R(0.0)}; /* none (RK4 keeps none) */
@@ -317,7 +323,12 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
 
 int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
 {
-    return m->n == 3 ? advance_kernel(m, s, in, out, 3) : advance_kernel(m, s, in, out, m->n);
+    return m->n == 3 ? advance_kernel(m, s, in, out, 3, 1) : advance_kernel(m, s, in, out, m->n, 1);
+}
+
+static int advance_fitted(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
+{
+    return m->n == 3 ? advance_kernel(m, s, in, out, 3, 0) : advance_kernel(m, s, in, out, m->n, 0);
 }
 
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
@@ -437,7 +448,18 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
             b->dw_dw[i][l] = d->dw_dw;
             b->damping[i][l] = p->wheel[i].damping;
             b->normal[i][l] = m->load_static[i];
+            for (int a = 0; a < 3; a++) {
+                for (int c = 0; c < 3; c++)
+                    b->jb[i][a][c][l] = d->jb[a][c];
+                b->jbw[i][a][l] = d->jbw[a];
+                b->jwb[i][a][l] = d->jwb[a];
+            }
+            b->jww[i][l] = d->jww;
+            b->w_weight[i][l] = d->w_weight;
         }
+        for (int a = 0; a < 2; a++)
+            for (int c = 0; c < 2; c++)
+                b->jac_roller[a][c][l] = m->jac_roller[a][c];
         b->friction_k[l] = p->friction_k;
         b->roller_damping[l] = p->roller_damping;
         b->resistance[l] = p->resistance;
@@ -455,32 +477,35 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
 }
 
 
-/* The inputs the batch's kernel takes: finite, every wheel driven in speed mode, no extra load. */
-static int batch_inputs(const omni_model *m, const omni_inputs *in)
+/* The inputs the batch's kernel takes: every wheel driven in speed mode, no
+ * extra load, and (check) finite. */
+static int batch_inputs(const omni_model *m, const omni_inputs *in, const int check)
 {
     int speed = in->enabled;
     for (int i = 0; i < 3; i++)
         speed &= omni_drive_of(in, i) == OMNI_DRIVE_SPEED;
-    return speed && !has_extra_load(in) && omni_inputs_fit(m, in);
+    return speed && !has_extra_load(in) && (!check || omni_inputs_fit(m, in));
 }
 
-void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
-                                 omni_outputs *out, int *rc, unsigned active)
+OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
+                               omni_outputs *out, int *rc, unsigned active, const int check)
 {
     unsigned lanes = 0u;
     for (int l = 0; l < b->count; l++) {
         if (!(active & (1u << l)))
             continue;
-        if ((b->together & (1u << l)) && batch_inputs(b->model[l], in[l]))
+        if ((b->together & (1u << l)) && batch_inputs(b->model[l], in[l], check))
             lanes |= 1u << l;
         else
-            rc[l] = omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
+            rc[l] = check ? omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL)
+                          : advance_fitted(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
     }
     if (lanes != 0u && (lanes & (lanes - 1u)) == 0u) { /* one lane: the scalar step is the cheaper */
         int l = 0;
         while (!(lanes & (1u << l)))
             l++;
-        rc[l] = omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
+        rc[l] = check ? omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL)
+                      : advance_fitted(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
         return;
     }
     if (lanes == 0u)
@@ -547,4 +572,16 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
         rc[l] = OMNI_OK;
     }
 #endif
+}
+
+void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
+                                 omni_outputs *out, int *rc, unsigned active)
+{
+    batch_advance(b, s, in, out, rc, active, 1);
+}
+
+void omni_batch_advance_fitted(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
+                               omni_outputs *out, int *rc, unsigned active)
+{
+    batch_advance(b, s, in, out, rc, active, 0);
 }

@@ -388,26 +388,28 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
 
     /* Each robot's controller tick, then the robots' steps together in one
      * batch (omnisim/batch.h: each robot's numbers are its omni_advance_observed's). */
-    omni_inputs robot_in[OMNI_TEAM_MAX_ROBOTS];
-    for (int k = 0; k < n; k++) {
-        robot_in[k] = in->robot[k];
-        if (k == holder)
-            team_dribbler_reaction(tm, k, &bodies[k], pull, &robot_in[k]);
-        const int rc = omni_control(&tm->model[k], &s->robot[k], &robot_in[k]);
-        if (rc != OMNI_OK) {
-            if (culprit != NULL)
-                *culprit = k;
-            return rc;
-        }
-    }
     {
+        /* (every robot's inputs were found fit above; the holder's loads, added
+         * here, are checked again) */
+        omni_inputs held;
         omni_state *states[OMNI_BATCH_LANES];
         const omni_inputs *inputs[OMNI_BATCH_LANES];
         omni_outputs scratch[OMNI_BATCH_LANES];
         int rc[OMNI_BATCH_LANES];
         for (int k = 0; k < n; k++) {
             states[k] = &s->robot[k];
-            inputs[k] = &robot_in[k];
+            inputs[k] = &in->robot[k];
+            if (k == holder) {
+                held = in->robot[k];
+                team_dribbler_reaction(tm, k, &bodies[k], pull, &held);
+                if (!omni_inputs_fit(&tm->model[k], &held)) {
+                    if (culprit != NULL)
+                        *culprit = k;
+                    return OMNI_ERR_INPUT;
+                }
+                inputs[k] = &held;
+            }
+            omni_control_fitted(&tm->model[k], &s->robot[k], inputs[k]);
         }
         /* The batch points at the models of the struct omni_team_init set up;
          * a team model copied since then steps with a copy pointed at its own. */
@@ -419,7 +421,7 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
                 moved.model[k] = &tm->model[k];
             batch = &moved;
         }
-        omni_batch_advance_observed(batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
+        omni_batch_advance_fitted(batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
         for (int k = 0; k < n; k++)
             if (rc[k] != OMNI_OK) {
                 if (culprit != NULL)

@@ -80,7 +80,7 @@ static vec2 piece_support(omni_real R, half_plane h, vec2 d)
     return v_dot(corner[0], d) >= v_dot(corner[1], d) ? corner[0] : corner[1];
 }
 
-int team_disk_on_robot(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3])
+int team_disk_near_robot(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3])
 {
     const omni_real R = tm->p.robot[k].shape.radius, reach = R + r;
     const vec2 rel = v_sub(q, rb->pos);
@@ -176,6 +176,11 @@ static void robot_on_field(const omni_team_model *tm, int k, const body *rb, con
 {
     const omni_real e = tm->p.contact.restitution, mu = tm->p.contact.friction;
     const omni_real R = tm->p.robot[k].shape.radius;
+    /* (a robot clear of the walls and the goals, as most are: nothing to find) */
+    const omni_real reach_x = omni_fabs(rb->pos.x) + R;
+    const int clear_of_walls = !tm->p.field.walls || (reach_x <= tm->wall_x && omni_fabs(rb->pos.y) + R <= tm->wall_y);
+    if (clear_of_walls && reach_x < tm->goal_reach)
+        return;
     vec2 normal[4];
     omni_real at[4];
     const int faces = wall_faces(tm, normal, at);

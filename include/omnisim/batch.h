@@ -16,7 +16,7 @@
  * speed mode; a lane outside that shape, or at a step where a wheel is off or
  * in current mode, takes the scalar step on its own (docs/sweep.md).
  *
- * Memory: the batch is owned by the caller (3.3 kB); a step takes about
+ * Memory: the batch is owned by the caller (6.7 kB); a step takes about
  * 20 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
  * is meant for a host, not a motor controller. Nothing here allocates, keeps
  * static mutable data, does I/O or reads a clock.
@@ -48,6 +48,8 @@ typedef struct {
     omni_lanes dw_di[3], dw_df[3], dw_dw[3], damping[3], normal[3];
     omni_lanes friction_k, roller_damping, resistance, inv_resistance, supply, emf_k, gear_ratio, gear_loss;
     omni_lanes inv_mass, inv_inertia, knee_slip, dt;
+    /* the Jacobian's constants (omni_wheel_derived's jb.. w_weight, the rollers') */
+    omni_lanes jb[3][3][3], jbw[3][3], jwb[3][3], jww[3], w_weight[3], jac_roller[2][2];
 } omni_batch;
 
 /* Sets up a batch of count (1..OMNI_BATCH_LANES) models, each initialised
