@@ -21,6 +21,16 @@ OMNI_INLINE int has_extra_load(const omni_inputs *in)
            l[2] < OMNI_R(0.0) || l[2] > OMNI_R(0.0);
 }
 
+/* Wheel i's load with the inputs' extra load (omni_inputs.load) on the
+ * static one; 0 where the extra load would lift the wheel. */
+OMNI_INLINE omni_real extra_loaded(const omni_model *m, const omni_inputs *in, int i)
+{
+    const omni_real *load = in->load;
+    const omni_real normal = m->load_static[i] + OMNI_MUL(m->load_share[i], load[0]) -
+                             OMNI_MUL(m->load_transfer[0][i], load[1]) - OMNI_MUL(m->load_transfer[1][i], load[2]);
+    return normal < OMNI_R(0.0) ? OMNI_R(0.0) : normal;
+}
+
 /* ---- kinematics of the contact point ---------------------------------------- */
 
 /* Ground speed of the contact point along the wheel (m/s):

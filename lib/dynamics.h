@@ -50,12 +50,8 @@ static void base_loads(const omni_model *m, const omni_inputs *in, omni_real *no
         return;
     }
     *weight += load[0];
-    for (int i = 0; i < n; i++) {
-        normal[i] = m->load_static[i] + OMNI_MUL(m->load_share[i], load[0]) -
-                    OMNI_MUL(m->load_transfer[0][i], load[1]) - OMNI_MUL(m->load_transfer[1][i], load[2]);
-        if (normal[i] < OMNI_R(0.0))
-            normal[i] = OMNI_R(0.0);
-    }
+    for (int i = 0; i < n; i++)
+        normal[i] = extra_loaded(m, in, i);
 }
 
 /* Wheel loads in load mode "dynamic" ("Wheel loads"): the loads depend on

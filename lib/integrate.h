@@ -104,7 +104,7 @@ void omni_w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const om
 void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z);
 
 /* The signals of an evaluation lane by lane, in the batch's shape (three
- * wheels; the loads are the static ones, dU/dw is 0). */
+ * wheels; the loads are the step's, given to the kernel; dU/dw is 0). */
 typedef struct {
     omni_lanes slip[3], mu[3], dmu[3], curve_angle[3], force[3], roller[3], current[3], voltage[3], accel[3];
     omni_lanes power;
@@ -115,13 +115,14 @@ typedef struct {
 #define LANE_ROWS Y_SIZE(3)
 
 /* omni_integrate_ros2 for each lane l in active, in step with the others: y
- * (LANE_ROWS rows), the held voltages u and the external force and torque
- * ext lane by lane; the substep, W and the rejected-substep count from and
+ * (LANE_ROWS rows), the held voltages u, the external force and torque ext
+ * and the wheel loads normal lane by lane; the substep, W and the rejected-substep count from and
  * into s[l]; *first the signals at the step's start; the heading's cos and
  * sin in hc and hs, on return the new y's; substeps[l] the substeps taken.
  * Each lane's numbers are omni_integrate_ros2's. */
 void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict u,
-                               omni_lanes *restrict ext, const omni_inputs *const *in, omni_state *const *s,
+                               omni_lanes *restrict ext, const omni_lanes *restrict normal,
+                               const omni_inputs *const *in, omni_state *const *s,
                                unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,
                                int *substeps);
 

@@ -148,7 +148,7 @@ typedef struct {
     int regular[OMNI_BATCH_LANES];
 } lane_factors;
 
-OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restrict y,
+OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restrict y, const omni_lanes *restrict normal,
                                const omni_lane_eval *restrict aux, const omni_lanes g, lane_factors *restrict f)
 {
     /* omni_jacobian_eval; one loop over the lanes per stage, each small
@@ -167,7 +167,7 @@ OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restri
     {
         const omni_real gl = g[l];
         WHEELS(i) {
-            const omni_real D = OMNI_MUL(-aux->dmu[i][l], bt->normal[i][l]);
+            const omni_real D = OMNI_MUL(-aux->dmu[i][l], normal[i][l]);
             AXES(a) {
                 AXES(c) body[a][c][l] += OMNI_MUL(D, bt->jb[i][a][c][l]);
                 body_wheel[a][i][l] = OMNI_MUL(D, bt->jbw[i][a][l]);
@@ -323,7 +323,8 @@ OMNI_KERNEL void lane_curve_angles(const omni_batch *restrict b, omni_lanes *res
  * forces, the drive train and the rigid body. */
 OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
                           const omni_lanes hs, omni_lanes *restrict u, omni_lanes *restrict ext,
-                          omni_lanes *restrict dy, omni_lane_eval *restrict aux, const omni_lane_eval *restrict anchor)
+                          const omni_lanes *restrict normal, omni_lanes *restrict dy, omni_lane_eval *restrict aux,
+                          const omni_lane_eval *restrict anchor)
 {
     omni_lanes ks[3], angle[3];
     LANES(l)
@@ -361,7 +362,7 @@ OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, 
         }
         WHEELS(i) {
             /* traction */
-            const omni_real F = OMNI_MUL(-aux->mu[i][l], b->normal[i][l]);
+            const omni_real F = OMNI_MUL(-aux->mu[i][l], normal[i][l]);
             aux->force[i][l] = F;
             q0 += OMNI_MUL(F, b->dir[i][0][l]);
             q1 += OMNI_MUL(F, b->dir[i][1][l]);
@@ -407,8 +408,9 @@ OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, 
 }
 
 /* Lane l's y and signals as the scalar code holds them (for w_refactor). */
-OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *restrict aux, const omni_batch *b,
-                          int l, omni_real *restrict y_l, omni_eval *restrict aux_l)
+OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *restrict aux,
+                               const omni_lanes *restrict normal, int l, omni_real *restrict y_l,
+                               omni_eval *restrict aux_l)
 {
     for (int k = 0; k < LANE_ROWS; k++)
         y_l[k] = y[k][l];
@@ -419,7 +421,7 @@ OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *res
         aux_l->curve_angle[i] = aux->curve_angle[i][l];
         aux_l->force[i] = aux->force[i][l];
         aux_l->roller[i] = aux->roller[i][l];
-        aux_l->normal[i] = b->normal[i][l];
+        aux_l->normal[i] = normal[i][l];
         aux_l->current[i] = aux->current[i][l];
         aux_l->voltage[i] = aux->voltage[i][l];
         aux_l->du_dw[i] = OMNI_R(0.0);
@@ -434,7 +436,8 @@ OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *res
  * 1e30 where W is singular. */
 OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict k1,
                             omni_lanes *restrict k2, omni_lanes *restrict incr, const omni_lanes h, const omni_lanes half,
-                            const lane_w *restrict w, const omni_lane_eval *restrict aux, omni_lanes err)
+                            const lane_w *restrict w, const omni_lanes *restrict normal,
+                            const omni_lane_eval *restrict aux, omni_lanes err)
 {
     /* ros2_error_norm */
     omni_lanes e[6], poison;
@@ -469,7 +472,7 @@ OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y
             const omni_real a0 = omni_fabs(aux->slip[i][l]) + b->knee_slip[l], a1 = omni_fabs(s1) + b->knee_slip[l];
             const omni_real hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
             omni_real change = OMNI_DIV(hi - lo, OMNI_MUL(lo, ROS2_CHORD_RATIO - OMNI_R(1.0)));
-            change = b->normal[i][l] > OMNI_R(0.0) ? change : OMNI_R(0.0);
+            change = normal[i][l] > OMNI_R(0.0) ? change : OMNI_R(0.0);
             err[l] = change > err[l] ? change : err[l];
             poison[l] = omni_poison(poison[l], change);
         }
@@ -481,7 +484,8 @@ OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y
  * active only. */
 OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
                           const omni_lanes hs, omni_lanes *restrict incr, omni_lanes *restrict u,
-                          omni_lanes *restrict ext, const omni_inputs *const *in, const omni_lanes h,
+                          omni_lanes *restrict ext, const omni_lanes *restrict normal,
+                          const omni_inputs *const *in, const omni_lanes h,
                           omni_state *const *s, unsigned active, lane_w *restrict w,
                           omni_lane_eval *restrict aux, omni_lanes err)
 {
@@ -489,13 +493,13 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     omni_lane_eval aux2;
     int serves[OMNI_BATCH_LANES];
 
-    lane_rhs(b, y, hc, hs, u, ext, k1, aux, NULL);
+    lane_rhs(b, y, hc, hs, u, ext, normal, k1, aux, NULL);
     /* the gamma of each lane's substep, from its stiffest mode (ros2_try) */
     LANES(l)
     {
         omni_real rate = OMNI_R(0.0);
         WHEELS(i) {
-            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], b->normal[i][l], w->w_weight[i][l]);
+            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], normal[i][l], w->w_weight[i][l]);
             rate = r > rate ? r : rate;
         }
         const int small = ros2_small_gamma(OMNI_MUL(h[l], rate), h[l], w->g[l]);
@@ -509,7 +513,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         for (int a = 0; a < 3; a++)
             ok &= !(omni_fabs(y[Y_VEL + a][l] - w->vel[a][l]) > w->vel_drift[l]);
         for (int i = 0; i < 3; i++) {
-            const omni_real D = OMNI_MUL(-aux->dmu[i][l], b->normal[i][l]);
+            const omni_real D = OMNI_MUL(-aux->dmu[i][l], normal[i][l]);
             ok &= !(omni_fabs(D - w->stiffness[i][l]) > w->stiffness_drift[i][l]);
             ok &= !(omni_fabs(OMNI_R(0.0) - w->du_dw[i][l]) > OMNI_R(0.0));
         }
@@ -520,7 +524,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     stale &= active;
     if (stale != 0u) { /* W factored anew for every lane, kept where it is stale */
         lane_factors fresh;
-        lane_w_factor(b, y, aux, g, &fresh);
+        lane_w_factor(b, y, normal, aux, g, &fresh);
         EACH_LANE(l) if (stale & (1u << l))
         {
             omni_w_cache *cache = &s[l]->w_cache;
@@ -529,7 +533,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
             } else {
                 omni_eval aux_l;
                 omni_real y_l[LANE_ROWS];
-                lane_unstripe(y, aux, b, l, y_l, &aux_l);
+                lane_unstripe(y, aux, normal, l, y_l, &aux_l);
                 omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
             }
             lane_w_gather_one(w, cache, b->model[l], in[l], l);
@@ -550,7 +554,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         ROWS(k, Y_VEL, Y_CURRENT(3)) y2[k][l] = y[k][l] + OMNI_MUL(h[l], k1[k][l]);
     }
     lane_trig_turned(c2, s2, th2, dth);
-    lane_rhs(b, y2, c2, s2, u, ext, k2, &aux2, aux);
+    lane_rhs(b, y2, c2, s2, u, ext, normal, k2, &aux2, aux);
     LANES(l)
     {
         ROWS(k, Y_VEL, Y_CURRENT(3)) k2[k][l] -= OMNI_MUL(OMNI_R(2.0), k1[k][l]);
@@ -566,7 +570,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         ROWS(k, Y_ANGLE(3), LANE_ROWS) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
     }
 
-    lane_error(b, y, k1, k2, incr, h, half, w, aux, err);
+    lane_error(b, y, k1, k2, incr, h, half, w, normal, aux, err);
 }
 
 OMNI_LANE_TARGETS
@@ -586,7 +590,8 @@ unsigned omni_lanes_sane(const omni_lanes *restrict y)
 
 OMNI_LANE_TARGETS
 void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict u,
-                               omni_lanes *restrict ext, const omni_inputs *const *in, omni_state *const *s,
+                               omni_lanes *restrict ext, const omni_lanes *restrict normal,
+                               const omni_inputs *const *in, omni_state *const *s,
                                unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,
                                int *substeps)
 {
@@ -615,7 +620,7 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         /* The first try's signals are at every lane's y at the step's start;
          * a lane that retries with substeps 0 evaluates there again, to the
          * same numbers. */
-        lane_try(b, y, hc, hs, incr, u, ext, in, h, s, going, &w, tries == 0 ? first : &aux, err);
+        lane_try(b, y, hc, hs, incr, u, ext, normal, in, h, s, going, &w, tries == 0 ? first : &aux, err);
         tries++;
         unsigned accepted = 0u, broken = 0u;
         omni_lanes before, th, turn, c1, s1;

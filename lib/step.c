@@ -477,14 +477,14 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
 }
 
 
-/* The inputs the batch's kernel takes: every wheel driven in speed mode, no
- * extra load, and (check) finite. */
+/* The inputs the batch's kernel takes: every wheel driven in speed mode and
+ * (check) finite. */
 static int batch_inputs(const omni_model *m, const omni_inputs *in, const int check)
 {
     int speed = in->enabled;
     for (int i = 0; i < 3; i++)
         speed &= omni_drive_of(in, i) == OMNI_DRIVE_SPEED;
-    return speed && !has_extra_load(in) && (!check || omni_inputs_fit(m, in));
+    return speed && (!check || omni_inputs_fit(m, in));
 }
 
 OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
@@ -512,15 +512,17 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
         return;
 #if !OMNI_SATURATING
 
-    omni_lanes y[LANE_ROWS], u[3], ext[3], hc, hs;
+    omni_lanes y[LANE_ROWS], u[3], ext[3], normal[3], hc, hs;
     omni_lane_eval first;
     int substeps[OMNI_BATCH_LANES];
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         if (!(lanes & (1u << l))) { /* an idle lane: finite numbers to compute on */
             for (int k = 0; k < LANE_ROWS; k++)
                 y[k][l] = OMNI_R(0.0);
-            for (int k = 0; k < 3; k++)
+            for (int k = 0; k < 3; k++) {
                 u[k][l] = ext[k][l] = OMNI_R(0.0);
+                normal[k][l] = b->normal[k][l];
+            }
             hc[l] = OMNI_R(1.0);
             hs[l] = OMNI_R(0.0);
             continue;
@@ -532,11 +534,14 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
         ext[0][l] = in[l]->force[0];
         ext[1][l] = in[l]->force[1];
         ext[2][l] = in[l]->torque;
+        const int loaded = has_extra_load(in[l]);
+        for (int i = 0; i < 3; i++) /* (as base_loads has them: dynamics.h) */
+            normal[i][l] = loaded ? extra_loaded(b->model[l], in[l], i) : b->normal[i][l];
         const omni_heading_trig t = omni_state_trig(st);
         hc[l] = t.c;
         hs[l] = t.s;
     }
-    omni_integrate_ros2_lanes(b, y, u, ext, in, s, lanes, &first, hc, hs, substeps);
+    omni_integrate_ros2_lanes(b, y, u, ext, (const omni_lanes *)normal, in, s, lanes, &first, hc, hs, substeps);
     const unsigned sane = omni_lanes_sane((const omni_lanes *)y);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         if (!(lanes & (1u << l)))
@@ -551,7 +556,7 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
                 f.mu[i] = first.mu[i][l];
                 f.force[i] = first.force[i][l];
                 f.roller[i] = first.roller[i][l];
-                f.normal[i] = m->load_static[i];
+                f.normal[i] = normal[i][l];
                 f.current[i] = first.current[i][l];
                 f.voltage[i] = first.voltage[i][l];
                 f.accel[i] = first.accel[i][l];

@@ -51,8 +51,9 @@ static void lane_params(int lane, omni_params *p)
     }
 }
 
-/* The inputs of lane l at step k: set-points that change, and for lanes 1
- * and 2 a while with a wheel off or in current mode (the scalar step's). */
+/* The inputs of lane l at step k: set-points that change, for lanes 1 and 2
+ * a while with a wheel off or in current mode (the scalar step's), and extra
+ * loads and forces on lanes 2 and 6. */
 static void lane_inputs(int lane, long k, omni_inputs *in)
 {
     const double phase = (double)(k / 400 + lane);
@@ -63,6 +64,16 @@ static void lane_inputs(int lane, long k, omni_inputs *in)
     in->drive[2] = (unsigned char)(lane == 2 && k >= 900 && k < 950 ? OMNI_DRIVE_CURRENT : OMNI_DRIVE_SPEED);
     in->current_set[2] = OMNI_R(1.5);
     in->enabled = !(lane == 0 && k >= 1200 && k < 1250);
+    /* an extra load on lanes 2 and 6 (as a held ball's), on lane 6 for a
+     * while one that lifts a wheel, and a push */
+    if (lane == 2 || lane == 6) {
+        const double lift = lane == 6 && k >= 300 && k < 500 ? 60.0 : 0.0;
+        in->load[0] = omni_from_double(4.0 + 0.002 * (double)(k % 700));
+        in->load[1] = omni_from_double(0.4 + lift);
+        in->load[2] = omni_from_double(-0.2);
+        in->force[0] = omni_from_double(k >= 200 && k < 800 ? 3.0 : 0.0);
+        in->torque = omni_from_double(-0.5);
+    }
 }
 
 static int outputs_equal(const omni_outputs *a, const omni_outputs *b)

@@ -11,7 +11,8 @@
  *     rc[l] = omni_advance_observed(models[l], s[l], in[l], out ? &out[l] : NULL)
  * does, in any order of lanes and whatever the other lanes hold. Lanes in the
  * batch's shape (three wheels, the atan curve, a quasi-static armature, wheel
- * loads given or from the centre of gravity, no current limit, the default
+ * loads given or from the centre of gravity, with or without an extra load
+ * from the inputs, no current limit, the default
  * integrator; floating point) step together while every wheel is driven in
  * speed mode; a lane outside that shape, or at a step where a wheel is off or
  * in current mode, takes the scalar step on its own (docs/sweep.md).
