@@ -131,6 +131,7 @@ static void add_contact(contact_list *list, int a, int b, vec2 point, vec2 norma
     c->restitution = restitution;
     c->friction = friction;
     c->target = c->mass_n = c->mass_t = c->jn = c->jt = OMNI_R(0.0);
+    c->arm_a = c->arm_b = v2(OMNI_R(0.0), OMNI_R(0.0));
     c->deepest = deepest;
 }
 
@@ -293,36 +294,43 @@ vec2 team_point_velocity(const body *b, vec2 point)
     return v_add(b->vel, v_scale(v_perp(r), b->omega));
 }
 
-static vec2 relative_velocity(const body *bodies, const contact *c)
+/* (the bodies do not move while the impulses are found: each contact's arms,
+ * point minus centre, are taken once) */
+OMNI_INLINE vec2 arm_velocity(const body *b, vec2 arm)
 {
-    vec2 v = team_point_velocity(&bodies[c->b], c->point);
+    return v_add(b->vel, v_scale(v_perp(arm), b->omega));
+}
+
+OMNI_INLINE vec2 relative_velocity(const body *bodies, const contact *c)
+{
+    vec2 v = arm_velocity(&bodies[c->b], c->arm_b);
     if (c->a != NO_BODY)
-        v = v_sub(v, team_point_velocity(&bodies[c->a], c->point));
+        v = v_sub(v, arm_velocity(&bodies[c->a], c->arm_a));
     return v;
 }
 
-static void push(body *b, vec2 point, vec2 impulse)
+OMNI_INLINE void push(body *b, vec2 arm, vec2 impulse)
 {
     b->vel = v_add(b->vel, v_scale(impulse, b->inv_mass));
-    b->omega += OMNI_MUL(b->inv_inertia, v_cross(v_sub(point, b->pos), impulse));
+    b->omega += OMNI_MUL(b->inv_inertia, v_cross(arm, impulse));
 }
 
-static void apply_impulse(body *bodies, const contact *c, vec2 impulse)
+OMNI_INLINE void apply_impulse(body *bodies, const contact *c, vec2 impulse)
 {
-    push(&bodies[c->b], c->point, impulse);
+    push(&bodies[c->b], c->arm_b, impulse);
     if (c->a != NO_BODY)
-        push(&bodies[c->a], c->point, v_scale(impulse, OMNI_R(-1.0)));
+        push(&bodies[c->a], c->arm_a, v_scale(impulse, OMNI_R(-1.0)));
 }
 
 /* 1 / (the inverse effective mass along direction d at the contact). */
 static omni_real effective_mass(const body *bodies, const contact *c, vec2 d)
 {
     const body *b = &bodies[c->b];
-    const omni_real rb = v_cross(v_sub(c->point, b->pos), d);
+    const omni_real rb = v_cross(c->arm_b, d);
     omni_real k = b->inv_mass + OMNI_MUL(b->inv_inertia, OMNI_MUL(rb, rb));
     if (c->a != NO_BODY) {
         const body *a = &bodies[c->a];
-        const omni_real ra = v_cross(v_sub(c->point, a->pos), d);
+        const omni_real ra = v_cross(c->arm_a, d);
         k += a->inv_mass + OMNI_MUL(a->inv_inertia, OMNI_MUL(ra, ra));
     }
     return k > OMNI_R(0.0) ? OMNI_DIV(OMNI_R(1.0), k) : OMNI_R(0.0);
@@ -336,6 +344,8 @@ void team_resolve(body *bodies, contact_list *list)
 {
     for (int i = 0; i < list->count; i++) {
         contact *c = &list->c[i];
+        c->arm_b = v_sub(c->point, bodies[c->b].pos);
+        c->arm_a = c->a != NO_BODY ? v_sub(c->point, bodies[c->a].pos) : v2(OMNI_R(0.0), OMNI_R(0.0));
         const omni_real vn = v_dot(relative_velocity(bodies, c), c->normal);
         c->target = vn < -BOUNCE_SPEED ? OMNI_MUL(-c->restitution, vn) : OMNI_R(0.0);
         c->mass_n = effective_mass(bodies, c, c->normal);

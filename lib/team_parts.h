@@ -75,6 +75,7 @@ typedef struct {
     omni_real target;  /* m/s, normal velocity to reach */
     omni_real mass_n, mass_t;
     omni_real jn, jt;  /* N s, accumulated impulses */
+    vec2 arm_a, arm_b; /* m, the point from a's and b's centres (set by the solver) */
     int deepest;       /* the deepest contact of its pair: the one that moves the bodies apart */
 } contact;
 
