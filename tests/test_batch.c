@@ -46,6 +46,13 @@ static void lane_params(int lane, omni_params *p)
         p->dt = OMNI_R(0.0005);
         p->period = OMNI_R(0.001);
         break;
+    case 6: /* a derivative term and a ramped set-point */
+        p->kd = OMNI_R(0.0005);
+        p->accel_limit = OMNI_R(4.0);
+        break;
+    case 7: /* the open-loop controller (its tick is its own) */
+        p->controller_type = OMNI_CONTROLLER_OPEN_LOOP;
+        break;
     default:
         break;
     }
@@ -64,6 +71,15 @@ static void lane_inputs(int lane, long k, omni_inputs *in)
     in->drive[2] = (unsigned char)(lane == 2 && k >= 900 && k < 950 ? OMNI_DRIVE_CURRENT : OMNI_DRIVE_SPEED);
     in->current_set[2] = OMNI_R(1.5);
     in->enabled = !(lane == 0 && k >= 1200 && k < 1250);
+    if (lane == 2 && k >= 1500 && k < 1600) /* beyond what the supply can drive: saturated controllers */
+        in->setpoint[0] = omni_from_double(6.0);
+    /* lane 6 in wheel speeds for a while (its command converted at the switches) */
+    in->frame = lane == 6 && k >= 1000 && k < 1400 ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
+    if (in->frame == OMNI_FRAME_WHEELS) {
+        in->setpoint[0] = omni_from_double(8.0);
+        in->setpoint[1] = omni_from_double(-3.0);
+        in->setpoint[2] = omni_from_double((double)(k % 200) * 0.05);
+    }
     /* an extra load on lanes 2 and 6 (as a held ball's), on lane 6 for a
      * while one that lifts a wheel, and a push */
     if (lane == 2 || lane == 6) {
