@@ -111,6 +111,15 @@ typedef struct {
     unsigned flags[OMNI_BATCH_LANES];
 } omni_lane_eval;
 
+/* The batch's lane kernel (integrate_lanes.c): in floating point, and not in
+ * a motor controller's build (OMNI_NO_LANES, the Cortex-M images: the batch
+ * is for hosts), where every lane of a batch takes the scalar step. */
+#if !OMNI_SATURATING && !defined(OMNI_NO_LANES)
+#define OMNI_LANE_KERNEL 1
+#else
+#define OMNI_LANE_KERNEL 0
+#endif
+
 /* The batch's rows of y: Y_SIZE(3), lane by lane. */
 #define LANE_ROWS Y_SIZE(3)
 

@@ -7,7 +7,7 @@
 #include "contact.h"
 #include "integrate.h"
 
-#if !OMNI_SATURATING /* (the fixed-point build steps a batch's lanes alone: batch.h) */
+#if OMNI_LANE_KERNEL /* (the fixed-point and MCU builds step a batch's lanes alone: batch.h) */
 
 /* ---- the batch: the same scheme over OMNI_BATCH_LANES robots at once ----------
  *

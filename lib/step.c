@@ -411,7 +411,7 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
 static int batch_shape(const omni_model *m)
 {
     const omni_params *p = &m->p;
-    return !OMNI_SATURATING && m->n == 3 && !(p->inductance > OMNI_R(0.0)) &&
+    return OMNI_LANE_KERNEL && m->n == 3 && !(p->inductance > OMNI_R(0.0)) &&
            p->friction_model == OMNI_FRICTION_ATAN && p->integrator == OMNI_INTEGRATOR_DEFAULT &&
            p->load_mode != OMNI_LOAD_DYNAMIC && !(p->current_limit > OMNI_R(0.0));
 }
@@ -510,7 +510,7 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
     }
     if (lanes == 0u)
         return;
-#if !OMNI_SATURATING
+#if OMNI_LANE_KERNEL
 
     omni_lanes y[LANE_ROWS], u[3], ext[3], normal[3], hc, hs;
     omni_lane_eval first;
