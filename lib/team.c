@@ -389,8 +389,8 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
     /* Each robot's controller tick, then the robots' steps together in one
      * batch (omnisim/batch.h: each robot's numbers are its omni_advance_observed's). */
     {
-        /* (every robot's inputs were found fit above; the holder's loads, added
-         * here, are checked again) */
+        /* (every robot's inputs were found fit above; the holder's, with the
+         * loads added here, are checked again before any robot ticks) */
         omni_inputs held;
         omni_state *states[OMNI_BATCH_LANES];
         const omni_inputs *inputs[OMNI_BATCH_LANES];
@@ -409,8 +409,9 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
                 }
                 inputs[k] = &held;
             }
-            omni_control_fitted(&tm->model[k], &s->robot[k], inputs[k]);
         }
+        for (int k = 0; k < n; k++)
+            omni_control_fitted(&tm->model[k], &s->robot[k], inputs[k]);
         /* The batch points at the models of the struct omni_team_init set up;
          * a team model copied since then steps with a copy pointed at its own. */
         const omni_batch *batch = &tm->batch;
