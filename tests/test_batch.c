@@ -189,6 +189,50 @@ START_TEST(batch_lane_that_diverges_stops_as_alone)
 }
 END_TEST
 
+/* A lane whose W cannot be factored (a state that is not a number, W
+ * factored for the first time) is factored by the scalar code, as alone:
+ * the same state, rejected substeps and W included, and the same outcome. */
+START_TEST(batch_lane_without_a_w_factors_as_alone)
+{
+    omni_model models[LANES];
+    const omni_model *mp[LANES];
+    omni_state batched[LANES], alone;
+    omni_inputs in;
+    omni_state *sp[LANES];
+    const omni_inputs *ip[LANES];
+    for (int l = 0; l < LANES; l++) {
+        omni_params p;
+        paper_params(&p);
+        make_model(&models[l], &p);
+        mp[l] = &models[l];
+        omni_reset(&models[l], &batched[l]);
+        sp[l] = &batched[l];
+        ip[l] = &in;
+    }
+    omni_inputs_init(&models[0], &in);
+    in.setpoint[0] = OMNI_R(1.0);
+    omni_batch b;
+    omni_batch_init(&b, mp, LANES);
+    batched[4].vel[1] = OMNI_NAN;
+    alone = batched[4];
+    omni_outputs out[LANES], out_a;
+    int rc[LANES];
+    for (int l = 0; l < LANES; l++)
+        omni_control(&models[l], &batched[l], &in);
+    omni_control(&models[4], &alone, &in);
+    omni_batch_advance_observed(&b, sp, ip, out, rc, (1u << LANES) - 1u);
+    ck_assert_int_eq(rc[4], omni_advance_observed(&models[4], &alone, &in, &out_a));
+    ck_assert_int_eq(rc[4], OMNI_ERR_DIVERGED);
+    ck_assert_int_eq(batched[4].w_cache.invertible, 0);
+    ck_assert(memcmp(&batched[4], &alone, sizeof alone) == 0);
+    for (int l = 0; l < LANES; l++)
+        if (l != 4) {
+            ck_assert_int_eq(rc[l], OMNI_OK);
+            ck_assert_int_eq(batched[l].w_cache.invertible, 1);
+        }
+}
+END_TEST
+
 START_TEST(batch_init_refuses_a_bad_count)
 {
     omni_model m;
@@ -212,6 +256,7 @@ Suite *suite_batch(void)
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, batch_lanes_equal_the_scalar_step);
     tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
+    tcase_add_test(tc, batch_lane_without_a_w_factors_as_alone);
     tcase_add_test(tc, batch_init_refuses_a_bad_count);
     suite_add_tcase(s, tc);
     return s;
