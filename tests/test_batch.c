@@ -151,11 +151,14 @@ START_TEST(batch_lanes_equal_the_scalar_step)
 }
 END_TEST
 
-START_TEST(batch_lane_that_diverges_stops_as_alone)
+/* Eight of the paper's robots at rest, set off at vx 2 m/s, lane odd's body
+ * velocity component axis set to value: one step of the batch, and of lane
+ * odd alone from the same state (into *alone, its return code the result). */
+static int step_with_an_odd_lane(int odd, int axis, omni_real value, omni_state batched[LANES], int rc[LANES],
+                                 omni_state *alone)
 {
     omni_model models[LANES];
     const omni_model *mp[LANES];
-    omni_state batched[LANES], alone;
     omni_inputs in;
     omni_state *sp[LANES];
     const omni_inputs *ip[LANES];
@@ -172,16 +175,23 @@ START_TEST(batch_lane_that_diverges_stops_as_alone)
     in.setpoint[0] = OMNI_R(2.0);
     omni_batch b;
     omni_batch_init(&b, mp, LANES);
-    /* lane 2 is handed a state far beyond any robot: diverged at once, as alone */
-    batched[2].vel[0] = OMNI_R(5e3);
-    alone = batched[2];
+    batched[odd].vel[axis] = value;
+    *alone = batched[odd];
     omni_outputs out[LANES], out_a;
-    int rc[LANES];
     for (int l = 0; l < LANES; l++)
         omni_control(&models[l], &batched[l], &in);
-    omni_control(&models[2], &alone, &in);
+    omni_control(&models[odd], alone, &in);
     omni_batch_advance_observed(&b, sp, ip, out, rc, (1u << LANES) - 1u);
-    ck_assert_int_eq(rc[2], omni_advance_observed(&models[2], &alone, &in, &out_a));
+    return omni_advance_observed(&models[odd], alone, &in, &out_a);
+}
+
+START_TEST(batch_lane_that_diverges_stops_as_alone)
+{
+    /* lane 2 is handed a state far beyond any robot: diverged at once, as alone */
+    omni_state batched[LANES], alone;
+    int rc[LANES];
+    const int rc_alone = step_with_an_odd_lane(2, 0, OMNI_R(5e3), batched, rc, &alone);
+    ck_assert_int_eq(rc[2], rc_alone);
     ck_assert_int_eq(rc[2], OMNI_ERR_DIVERGED);
     ck_assert(memcmp(&batched[2], &alone, sizeof alone) == 0);
     ck_assert_int_eq(rc[0], OMNI_OK);
@@ -194,34 +204,10 @@ END_TEST
  * the same state, rejected substeps and W included, and the same outcome. */
 START_TEST(batch_lane_without_a_w_factors_as_alone)
 {
-    omni_model models[LANES];
-    const omni_model *mp[LANES];
     omni_state batched[LANES], alone;
-    omni_inputs in;
-    omni_state *sp[LANES];
-    const omni_inputs *ip[LANES];
-    for (int l = 0; l < LANES; l++) {
-        omni_params p;
-        paper_params(&p);
-        make_model(&models[l], &p);
-        mp[l] = &models[l];
-        omni_reset(&models[l], &batched[l]);
-        sp[l] = &batched[l];
-        ip[l] = &in;
-    }
-    omni_inputs_init(&models[0], &in);
-    in.setpoint[0] = OMNI_R(1.0);
-    omni_batch b;
-    omni_batch_init(&b, mp, LANES);
-    batched[4].vel[1] = OMNI_NAN;
-    alone = batched[4];
-    omni_outputs out[LANES], out_a;
     int rc[LANES];
-    for (int l = 0; l < LANES; l++)
-        omni_control(&models[l], &batched[l], &in);
-    omni_control(&models[4], &alone, &in);
-    omni_batch_advance_observed(&b, sp, ip, out, rc, (1u << LANES) - 1u);
-    ck_assert_int_eq(rc[4], omni_advance_observed(&models[4], &alone, &in, &out_a));
+    const int rc_alone = step_with_an_odd_lane(4, 1, OMNI_NAN, batched, rc, &alone);
+    ck_assert_int_eq(rc[4], rc_alone);
     ck_assert_int_eq(rc[4], OMNI_ERR_DIVERGED);
     ck_assert_int_eq(batched[4].w_cache.invertible, 0);
     ck_assert(memcmp(&batched[4], &alone, sizeof alone) == 0);
