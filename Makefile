@@ -363,7 +363,7 @@ MCU_OPT_m0plus := -Os
 MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
 # -DOMNI_NO_LANES: the batch's lane kernel is for hosts (include/omnisim/batch.h);
-# on a motor controller every lane would step alone, and its 20 kB leave the library.
+# on a motor controller every lane steps alone, and its 18.5 kB leave the M4F library.
 MCU_CFLAGS := $(WARN) -DOMNI_NO_LANES -fno-math-errno -ffp-contract=off -fopenmp-simd -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 # The plant a motor controller's firmware simulates: not the team of robots on a field.

@@ -216,7 +216,7 @@ OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restri
         const omni_real c01 = OMNI_MUL(M(1, 2), M(2, 0)) - OMNI_MUL(M(1, 0), M(2, 2));
         const omni_real c02 = OMNI_MUL(M(1, 0), M(2, 1)) - OMNI_MUL(M(1, 1), M(2, 0));
         const omni_real det = OMNI_MUL(M(0, 0), c00) + OMNI_MUL(M(0, 1), c01) + OMNI_MUL(M(0, 2), c02);
-        f->regular[l] &= (omni_fabs(det) > OMNI_R(0.0)) & omni_isfinite(det);
+        f->regular[l] &= (omni_fabs(det) > OMNI_R(0.0)) & (omni_isfinite(det) != 0); /* (C99: "nonzero") */
         const omni_real r = OMNI_DIV(OMNI_R(1.0), det);
         f->s_inv[0][0][l] = OMNI_MUL(c00, r);
         f->s_inv[1][0][l] = OMNI_MUL(c01, r);

@@ -80,7 +80,7 @@ static vec2 piece_support(omni_real R, half_plane h, vec2 d)
     return v_dot(corner[0], d) >= v_dot(corner[1], d) ? corner[0] : corner[1];
 }
 
-int team_disk_near_robot(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3])
+int team_disk_on_robot_exact(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3])
 {
     const omni_real R = tm->p.robot[k].shape.radius, reach = R + r;
     const vec2 rel = v_sub(q, rb->pos);

@@ -92,15 +92,16 @@ typedef struct {
 /* ---- team_contact.c ------------------------------------------------------------- */
 
 /* A disk (centre q in W, radius r) against robot k's outline: up to three
- * hits, one per piece of the outline it overlaps; the deepest of count. */
-int team_disk_near_robot(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3]);
+ * hits, one per piece of the outline it overlaps; the deepest of count.
+ * team_disk_on_robot_exact is the outline's geometry behind the boxes' test. */
+int team_disk_on_robot_exact(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3]);
 OMNI_INLINE int team_disk_on_robot(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3])
 {
     /* (most disks are far from most robots: their boxes first, without a call) */
     const omni_real reach = tm->p.robot[k].shape.radius + r;
     if (omni_fabs(q.x - rb->pos.x) > reach || omni_fabs(q.y - rb->pos.y) > reach)
         return 0;
-    return team_disk_near_robot(tm, k, rb, q, r, out);
+    return team_disk_on_robot_exact(tm, k, rb, q, r, out);
 }
 int team_deepest_hit(const hit *h, int count);
 

@@ -202,7 +202,7 @@ END_TEST
 /* A lane whose W cannot be factored (a state that is not a number, W
  * factored for the first time) is factored by the scalar code, as alone:
  * the same state, rejected substeps and W included, and the same outcome. */
-START_TEST(batch_lane_without_a_w_factors_as_alone)
+START_TEST(batch_lane_with_a_singular_w_is_factored_as_alone)
 {
     omni_state batched[LANES], alone;
     int rc[LANES];
@@ -242,7 +242,7 @@ Suite *suite_batch(void)
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, batch_lanes_equal_the_scalar_step);
     tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
-    tcase_add_test(tc, batch_lane_without_a_w_factors_as_alone);
+    tcase_add_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone);
     tcase_add_test(tc, batch_init_refuses_a_bad_count);
     suite_add_tcase(s, tc);
     return s;

@@ -18,7 +18,7 @@
  * in current mode, takes the scalar step on its own (docs/sweep.md).
  *
  * Memory: the batch is owned by the caller (6.7 kB); a step takes about
- * 20 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
+ * 22 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
  * is meant for a host, not a motor controller (the Cortex-M builds leave the
  * lane kernel out, docs/mcu.md). Nothing here allocates, keeps
  * static mutable data, does I/O or reads a clock.
