@@ -434,17 +434,12 @@ OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *res
 /* ros2_error_norm and knee_change of lane_try's substep, lane by lane: err
  * the largest scaled error or knee criterion, NaN where one is not finite,
  * 1e30 where W is singular. */
-OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict k1,
-                            omni_lanes *restrict k2, omni_lanes *restrict incr, const omni_lanes h, const omni_lanes half,
-                            const lane_w *restrict w, const omni_lanes *restrict normal,
+OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict e,
+                            omni_lanes *restrict incr, const lane_w *restrict w, const omni_lanes *restrict normal,
                             const omni_lane_eval *restrict aux, omni_lanes err)
 {
-    /* ros2_error_norm */
-    omni_lanes e[6], poison;
-    LANES(l)
-    {
-        ROWS(k, 0, 6) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
-    }
+    /* ros2_error_norm of the estimate e (h half (k1 + k2) on the velocity block) */
+    omni_lanes poison;
     lane_w_solve(w, e);
     LANES(l)
     {
@@ -489,7 +484,9 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
                           omni_state *const *s, unsigned active, lane_w *restrict w,
                           omni_lane_eval *restrict aux, omni_lanes err)
 {
-    omni_lanes k1[LANE_ROWS], k2[LANE_ROWS], y2[LANE_ROWS], g, half, c2, s2, th2, dth;
+    omni_lanes k1[LANE_ROWS], y2[LANE_ROWS], e[6], g, half, c2, s2, th2, dth;
+    omni_lanes *k2 = incr; /* (the second stage formed where its increment goes: 1.5 kB less of
+                            * the kernel's data in the cache, 1 % faster) */
     omni_lane_eval aux2;
     int serves[OMNI_BATCH_LANES];
 
@@ -563,6 +560,10 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
 
     LANES(l)
     {
+        ROWS(k, 0, 6) e[k][l] = OMNI_MUL(OMNI_MUL(h[l], half[l]), k1[Y_VEL + k][l] + k2[Y_VEL + k][l]);
+    }
+    LANES(l)
+    {
         ROWS(k, 0, Y_VEL) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
         ROWS(k, Y_VEL, Y_CURRENT(3))
         incr[k][l] = OMNI_MUL(h[l], OMNI_MUL(OMNI_R(1.5), k1[k][l]) + OMNI_MUL(OMNI_R(0.5), k2[k][l]));
@@ -570,7 +571,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         ROWS(k, Y_ANGLE(3), LANE_ROWS) incr[k][l] = OMNI_MUL(OMNI_MUL(h[l], OMNI_R(0.5)), k1[k][l] + k2[k][l]);
     }
 
-    lane_error(b, y, k1, k2, incr, h, half, w, normal, aux, err);
+    lane_error(b, y, e, incr, w, normal, aux, err);
 }
 
 OMNI_LANE_TARGETS
