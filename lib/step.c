@@ -321,14 +321,15 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
     return OMNI_OK;
 }
 
-int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
+/* (one instantiation for both: the check is a branch, not a second copy of the step) */
+static int advance(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
 {
-    return m->n == 3 ? advance_kernel(m, s, in, out, 3, 1) : advance_kernel(m, s, in, out, m->n, 1);
+    return m->n == 3 ? advance_kernel(m, s, in, out, 3, check) : advance_kernel(m, s, in, out, m->n, check);
 }
 
-static int advance_fitted(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
+int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
 {
-    return m->n == 3 ? advance_kernel(m, s, in, out, 3, 0) : advance_kernel(m, s, in, out, m->n, 0);
+    return advance(m, s, in, out, 1);
 }
 
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in)
@@ -497,15 +498,13 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
         if ((b->together & (1u << l)) && batch_inputs(b->model[l], in[l], check))
             lanes |= 1u << l;
         else
-            rc[l] = check ? omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL)
-                          : advance_fitted(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
+            rc[l] = advance(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL, check);
     }
     if (lanes != 0u && (lanes & (lanes - 1u)) == 0u) { /* one lane: the scalar step is the cheaper */
         int l = 0;
         while (!(lanes & (1u << l)))
             l++;
-        rc[l] = check ? omni_advance_observed(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL)
-                      : advance_fitted(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL);
+        rc[l] = advance(b->model[l], s[l], in[l], out != NULL ? &out[l] : NULL, check);
         return;
     }
     if (lanes == 0u)

@@ -333,6 +333,57 @@ static uint32_t ball_and_contacts(const omni_team_model *tm, omni_team_state *s,
     return contacts;
 }
 
+/* Each robot's controller tick, then the robots' steps together in one batch
+ * (omnisim/batch.h: each robot's numbers are its omni_advance_observed's);
+ * the holder's inputs carry the dribbler's reaction (pull). Every robot's
+ * inputs were found fit by the caller; the holder's, with the loads added
+ * here, are checked again before any robot ticks. (Inlined: as a call of its
+ * own, whose frame moves the kernel's below it, the team's step took 5 % longer.) */
+OMNI_KERNEL int step_robots(const omni_team_model *tm, omni_team_state *s, const omni_team_inputs *in, const body *bodies,
+                       int holder, vec2 pull, omni_team_outputs *out, int *culprit)
+{
+    const int n = tm->robots;
+    omni_inputs held;
+    omni_state *states[OMNI_BATCH_LANES] = {NULL};
+    const omni_inputs *inputs[OMNI_BATCH_LANES] = {NULL};
+    omni_outputs scratch[OMNI_BATCH_LANES];
+    int rc[OMNI_BATCH_LANES];
+    for (int k = 0; k < n; k++) {
+        states[k] = &s->robot[k];
+        inputs[k] = &in->robot[k];
+        if (k == holder) {
+            held = in->robot[k];
+            team_dribbler_reaction(tm, k, &bodies[k], pull, &held);
+            if (!omni_inputs_fit(&tm->model[k], &held)) {
+                if (culprit != NULL)
+                    *culprit = k;
+                return OMNI_ERR_INPUT;
+            }
+            inputs[k] = &held;
+        }
+    }
+    for (int k = 0; k < n; k++)
+        omni_control_fitted(&tm->model[k], &s->robot[k], inputs[k]);
+    /* The batch points at the models of the struct omni_team_init set up;
+     * a team model copied since then steps with a copy pointed at its own. */
+    const omni_batch *batch = &tm->batch;
+    omni_batch moved;
+    if (tm->batch.model[0] != &tm->model[0]) {
+        moved = tm->batch;
+        for (int k = 0; k < n; k++)
+            moved.model[k] = &tm->model[k];
+        batch = &moved;
+    }
+    omni_batch_advance_fitted(batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
+    for (int k = 0; k < n; k++)
+        if (rc[k] != OMNI_OK) {
+            if (culprit != NULL)
+                *culprit = k;
+            return rc[k];
+        }
+    return OMNI_OK;
+}
+
 /* (every robot of a team in the one batch) */
 typedef char team_fits_one_batch[OMNI_TEAM_MAX_ROBOTS <= OMNI_BATCH_LANES ? 1 : -1];
 
@@ -386,50 +437,9 @@ int omni_team_step(const omni_team_model *tm, omni_team_state *s, const omni_tea
         ball->holder = holder;
     }
 
-    /* Each robot's controller tick, then the robots' steps together in one
-     * batch (omnisim/batch.h: each robot's numbers are its omni_advance_observed's). */
-    {
-        /* (every robot's inputs were found fit above; the holder's, with the
-         * loads added here, are checked again before any robot ticks) */
-        omni_inputs held;
-        omni_state *states[OMNI_BATCH_LANES];
-        const omni_inputs *inputs[OMNI_BATCH_LANES];
-        omni_outputs scratch[OMNI_BATCH_LANES];
-        int rc[OMNI_BATCH_LANES];
-        for (int k = 0; k < n; k++) {
-            states[k] = &s->robot[k];
-            inputs[k] = &in->robot[k];
-            if (k == holder) {
-                held = in->robot[k];
-                team_dribbler_reaction(tm, k, &bodies[k], pull, &held);
-                if (!omni_inputs_fit(&tm->model[k], &held)) {
-                    if (culprit != NULL)
-                        *culprit = k;
-                    return OMNI_ERR_INPUT;
-                }
-                inputs[k] = &held;
-            }
-        }
-        for (int k = 0; k < n; k++)
-            omni_control_fitted(&tm->model[k], &s->robot[k], inputs[k]);
-        /* The batch points at the models of the struct omni_team_init set up;
-         * a team model copied since then steps with a copy pointed at its own. */
-        const omni_batch *batch = &tm->batch;
-        omni_batch moved;
-        if (tm->batch.model[0] != &tm->model[0]) {
-            moved = tm->batch;
-            for (int k = 0; k < n; k++)
-                moved.model[k] = &tm->model[k];
-            batch = &moved;
-        }
-        omni_batch_advance_fitted(batch, states, inputs, out != NULL ? out->robot : scratch, rc, (1u << n) - 1u);
-        for (int k = 0; k < n; k++)
-            if (rc[k] != OMNI_OK) {
-                if (culprit != NULL)
-                    *culprit = k;
-                return rc[k];
-            }
-    }
+    const int rc = step_robots(tm, s, in, bodies, holder, pull, out, culprit);
+    if (rc != OMNI_OK)
+        return rc;
 
     const uint32_t contacts = ball_and_contacts(tm, s, bodies, start, holder, pull);
     if (out != NULL)

@@ -84,7 +84,7 @@ int team_disk_on_robot_exact(const omni_team_model *tm, int k, const body *rb, v
 {
     const omni_real R = tm->p.robot[k].shape.radius, reach = R + r;
     const vec2 rel = v_sub(q, rb->pos);
-    if (omni_fabs(rel.x) > reach || omni_fabs(rel.y) > reach || v_dot(rel, rel) > OMNI_MUL(reach, reach))
+    if (v_dot(rel, rel) > OMNI_MUL(reach, reach)) /* (the boxes overlap: team_disk_on_robot) */
         return 0;
     const vec2 ql = v_unrot(rel, rb->c, rb->s);
     half_plane piece[3];

@@ -93,7 +93,8 @@ typedef struct {
 
 /* A disk (centre q in W, radius r) against robot k's outline: up to three
  * hits, one per piece of the outline it overlaps; the deepest of count.
- * team_disk_on_robot_exact is the outline's geometry behind the boxes' test. */
+ * team_disk_on_robot_exact is the outline's geometry, for a disk whose box
+ * overlaps the robot's. */
 int team_disk_on_robot_exact(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3]);
 OMNI_INLINE int team_disk_on_robot(const omni_team_model *tm, int k, const body *rb, vec2 q, omni_real r, hit out[3])
 {
