@@ -103,12 +103,21 @@ void omni_w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const om
 /* Solves W z = r in place; z is the velocity block (vx, vy, omega, w_1..n, I_1..n). */
 void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z);
 
+/* A lane's flags or yes/no, as wide as its reals: the vectoriser gives a loop
+ * over the lanes that mixes 32-bit integers with doubles half the vector
+ * width AVX-512 has (8 ints fill 256 bits, 8 doubles 512). */
+#if defined(OMNI_NUM_FLOAT)
+typedef int32_t omni_lane_int;
+#else
+typedef int64_t omni_lane_int;
+#endif
+
 /* The signals of an evaluation lane by lane, in the batch's shape (three
  * wheels; the loads are the step's, given to the kernel; dU/dw is 0). */
 typedef struct {
     omni_lanes slip[3], mu[3], dmu[3], curve_angle[3], force[3], roller[3], current[3], voltage[3], accel[3];
     omni_lanes power;
-    unsigned flags[OMNI_BATCH_LANES];
+    omni_lane_int flags[OMNI_BATCH_LANES];
 } omni_lane_eval;
 
 /* The batch's lane kernel (integrate_lanes.c): in floating point, and not in

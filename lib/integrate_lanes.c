@@ -50,9 +50,8 @@
 typedef struct {
     omni_lanes s_inv[3][3], b[3][3], c[3][3], d00[3];
     omni_lanes g, vel[3], vel_drift, stiffness[3], stiffness_drift[3], du_dw[3];
-    omni_lanes w_weight[3]; /* the lane's model's, for its slip rates */
-    int invertible[OMNI_BATCH_LANES];
-    int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
+    omni_lane_int invertible[OMNI_BATCH_LANES];
+    omni_lane_int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
 } lane_w;
 
 OMNI_KERNEL void lane_w_gather_one(lane_w *restrict w, const omni_w_cache *restrict c, const omni_model *m,
@@ -70,7 +69,6 @@ OMNI_KERNEL void lane_w_gather_one(lane_w *restrict w, const omni_w_cache *restr
         w->stiffness_drift[i][l] = c->stiffness_drift[i];
         w->du_dw[i][l] = c->du_dw[i];
         w->vel[i][l] = c->vel[i];
-        w->w_weight[i][l] = m->wd[i].w_weight;
     }
     w->g[l] = c->g;
     w->vel_drift[l] = c->vel_drift;
@@ -145,7 +143,7 @@ OMNI_KERNEL void lane_w_solve(const lane_w *restrict w, omni_lanes *restrict z)
  * does). */
 typedef struct {
     omni_lanes s_inv[3][3], b[3][3], c[3][3], d_inv[3][2][2], stiffness[3], stiffness_drift[3], vel_drift;
-    int regular[OMNI_BATCH_LANES];
+    omni_lane_int regular[OMNI_BATCH_LANES];
 } lane_factors;
 
 OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restrict y, const omni_lanes *restrict normal,
@@ -189,7 +187,7 @@ OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restri
     {
         const omni_real gl = g[l];
         AXES(a) AXES(c) schur[a][c][l] = (a == c ? OMNI_R(1.0) : OMNI_R(0.0)) - OMNI_MUL(gl, body[a][c][l]);
-        int regular = 1;
+        omni_lane_int regular = 1;
         WHEELS(i) {
             const omni_real d00 = OMNI_R(1.0) - OMNI_MUL(gl, ww[i][l]), d01 = OMNI_MUL(-gl, OMNI_R(0.0));
             const omni_real d10 = OMNI_MUL(-gl, OMNI_R(0.0)), d11 = OMNI_R(1.0) - OMNI_MUL(gl, OMNI_R(0.0));
@@ -231,6 +229,37 @@ OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restri
     }
 }
 
+/* The fresh factors into w for the lanes keep[l], as lane_w_gather_one would
+ * read them back from the caches lane_w_store fills. */
+OMNI_KERNEL void lane_w_keep(lane_w *restrict w, const lane_factors *restrict f, const omni_lane_int *keep,
+                             omni_lanes *restrict y, const omni_lanes g)
+{
+    LANES(l)
+    {
+        const omni_lane_int k = keep[l];
+        AXES(a) AXES(c) {
+            w->s_inv[a][c][l] = k ? f->s_inv[a][c][l] : w->s_inv[a][c][l];
+            w->b[a][c][l] = k ? f->b[a][c][l] : w->b[a][c][l];
+            w->c[a][c][l] = k ? f->c[a][c][l] : w->c[a][c][l];
+        }
+    }
+    LANES(l)
+    {
+        const omni_lane_int k = keep[l];
+        WHEELS(i) {
+            w->d00[i][l] = k ? f->d_inv[i][0][0][l] : w->d00[i][l];
+            w->stiffness[i][l] = k ? f->stiffness[i][l] : w->stiffness[i][l];
+            w->stiffness_drift[i][l] = k ? f->stiffness_drift[i][l] : w->stiffness_drift[i][l];
+            w->du_dw[i][l] = k ? OMNI_R(0.0) : w->du_dw[i][l];
+            w->vel[i][l] = k ? y[Y_VEL + i][l] : w->vel[i][l];
+        }
+        w->g[l] = k ? g[l] : w->g[l];
+        w->vel_drift[l] = k ? f->vel_drift[l] : w->vel_drift[l];
+        w->invertible[l] = k ? 1 : w->invertible[l];
+        w->same_model[l] = k ? 1 : w->same_model[l];
+    }
+}
+
 /* Lane l's fresh factors into its cache, as omni_w_refactor records them. */
 OMNI_KERNEL void lane_w_store(const lane_factors *restrict f, int l, const omni_model *m, omni_real g,
                               omni_lanes *restrict y, const omni_inputs *in, omni_w_cache *restrict c)
@@ -262,7 +291,7 @@ OMNI_KERNEL void lane_w_store(const lane_factors *restrict f, int l, const omni_
 OMNI_KERNEL void lane_trig_turned(omni_lanes c, omni_lanes sn, const omni_lanes theta_new, const omni_lanes delta)
 {
     omni_lanes nc, ns;
-    int large_l[OMNI_BATCH_LANES], large = 0;
+    omni_lane_int large_l[OMNI_BATCH_LANES], large = 0;
     LANES(l)
     {
         const omni_real d = delta[l], d2 = OMNI_MUL(d, d);
@@ -344,15 +373,15 @@ OMNI_KERNEL void lane_rhs(const omni_batch *restrict b, omni_lanes *restrict y, 
         omni_real q0 = ext[0][l], q1 = ext[1][l], q2 = ext[2][l];
         omni_real p_slip = OMNI_R(0.0), p_el = OMNI_R(0.0), p_cu = OMNI_R(0.0), p_gear = OMNI_R(0.0);
         omni_real p_bear = OMNI_R(0.0);
-        unsigned flags = 0u;
+        omni_lane_int flags = 0;
         WHEELS(i) { /* contact and friction */
             const omni_real c = b->fric_c[i][l], k = b->friction_k[l], x = ks[i][l];
             const omni_real mu = OMNI_MUL(c, angle[i][l]);
             aux->curve_angle[i][l] = angle[i][l];
             aux->mu[i][l] = mu;
             aux->dmu[i][l] = OMNI_DIV(OMNI_MUL(c, k), OMNI_R(1.0) + OMNI_MUL(x, x));
-            flags |= (unsigned)((omni_fabs(mu) >= b->slipping_mu[i][l]) & (b->slipping_mu[i][l] > OMNI_R(0.0))) *
-                     OMNI_FLAG_SLIPPING;
+            flags |= (omni_lane_int)((omni_fabs(mu) >= b->slipping_mu[i][l]) & (b->slipping_mu[i][l] > OMNI_R(0.0))) *
+                     (omni_lane_int)OMNI_FLAG_SLIPPING;
             const omni_real v_r = OMNI_MUL(b->roll[i][0][l], v0) + OMNI_MUL(b->roll[i][1][l], v1);
             const omni_real roller = OMNI_MUL(-b->roller_damping[l], v_r);
             aux->roller[i][l] = roller;
@@ -428,7 +457,7 @@ OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *res
         aux_l->accel[i] = aux->accel[i][l];
     }
     aux_l->power = aux->power[l];
-    aux_l->flags = aux->flags[l];
+    aux_l->flags = (unsigned)aux->flags[l];
 }
 
 /* ros2_error_norm and knee_change of lane_try's substep, lane by lane: err
@@ -488,7 +517,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     omni_lanes *k2 = incr; /* (the second stage formed where its increment goes: 1.5 kB less of
                             * the kernel's data in the cache, 1 % faster) */
     omni_lane_eval aux2;
-    int serves[OMNI_BATCH_LANES];
+    omni_lane_int serves[OMNI_BATCH_LANES];
 
     lane_rhs(b, y, hc, hs, u, ext, normal, k1, aux, NULL);
     /* the gamma of each lane's substep, from its stiffest mode (ros2_try) */
@@ -496,7 +525,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     {
         omni_real rate = OMNI_R(0.0);
         WHEELS(i) {
-            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], normal[i][l], w->w_weight[i][l]);
+            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], normal[i][l], b->w_weight[i][l]);
             rate = r > rate ? r : rate;
         }
         const int small = ros2_small_gamma(OMNI_MUL(h[l], rate), h[l], w->g[l]);
@@ -506,7 +535,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     /* w_still_serves, lane by lane */
     LANES(l)
     {
-        int ok = omni_fabs(w->g[l] - g[l]) <= OMNI_MUL(OMNI_R(1e-12), g[l]);
+        omni_lane_int ok = omni_fabs(w->g[l] - g[l]) <= OMNI_MUL(OMNI_R(1e-12), g[l]);
         for (int a = 0; a < 3; a++)
             ok &= !(omni_fabs(y[Y_VEL + a][l] - w->vel[a][l]) > w->vel_drift[l]);
         for (int i = 0; i < 3; i++) {
@@ -522,18 +551,21 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     if (stale != 0u) { /* W factored anew for every lane, kept where it is stale */
         lane_factors fresh;
         lane_w_factor(b, y, normal, aux, g, &fresh);
+        omni_lane_int keep[OMNI_BATCH_LANES];
+        EACH_LANE(l) keep[l] = (omni_lane_int)((stale >> l) & 1u) & fresh.regular[l];
+        lane_w_keep(w, &fresh, keep, y, g);
         EACH_LANE(l) if (stale & (1u << l))
         {
             omni_w_cache *cache = &s[l]->w_cache;
-            if (fresh.regular[l]) {
+            if (keep[l]) {
                 lane_w_store(&fresh, l, b->model[l], g[l], y, in[l], cache);
             } else {
                 omni_eval aux_l;
                 omni_real y_l[LANE_ROWS];
                 lane_unstripe(y, aux, normal, l, y_l, &aux_l);
                 omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
+                lane_w_gather_one(w, cache, b->model[l], in[l], l);
             }
-            lane_w_gather_one(w, cache, b->model[l], in[l], l);
         }
     }
     lane_w_solve(w, &k1[Y_VEL]);
@@ -577,10 +609,10 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
 OMNI_LANE_TARGETS
 unsigned omni_lanes_sane(const omni_lanes *restrict y)
 {
-    int ok[OMNI_BATCH_LANES];
+    omni_lane_int ok[OMNI_BATCH_LANES];
     LANES(l)
     {
-        int all = 1;
+        omni_lane_int all = 1;
         ROWS(k, 0, LANE_ROWS) all &= omni_fabs(y[k][l]) <= absurd_row(k, 3);
         ok[l] = all;
     }
@@ -599,7 +631,8 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
     omni_lanes done, h, h_min, err, incr[LANE_ROWS];
     omni_lane_eval aux;
     lane_w w;
-    int last[OMNI_BATCH_LANES], retry[OMNI_BATCH_LANES], tries = 0;
+    omni_lane_int last[OMNI_BATCH_LANES], retry[OMNI_BATCH_LANES];
+    int tries = 0;
     lane_w_gather(&w, b, s, in, active);
     EACH_LANE(l)
     {
@@ -636,7 +669,7 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
             if (err[l] <= OMNI_R(1.0) || h[l] <= OMNI_MUL(h_min[l], OMNI_R(1.0) + OMNI_R(1e-6)))
                 accepted |= 1u << l;
         }
-        int take[OMNI_BATCH_LANES];
+        omni_lane_int take[OMNI_BATCH_LANES];
         EACH_LANE(l)
         {
             take[l] = (accepted >> l) & 1u;

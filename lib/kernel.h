@@ -22,15 +22,17 @@
 #endif
 
 /* The batch's kernel (integrate_lanes.c), built for the baseline and, on x86-64,
- * for AVX2 too (four doubles a vector), the processor's chosen when the
- * program starts. Both round alike: no fused multiply-adds (-ffp-contract=off,
- * and the avx2 target has none), the same IEEE operations in the same order.
+ * for AVX2 (four doubles a vector) and x86-64-v4 (AVX-512: the eight lanes in
+ * one vector) too, the processor's chosen when the program starts. All round
+ * alike: no fused multiply-adds (-ffp-contract=off, which is also ISO C mode's
+ * default; the avx2 target has none), the same IEEE operations in the same
+ * order.
  * GCC only: with clang 14 a caller in another file is left with an undefined
  * reference to the function's plain name. */
 #if defined(__x86_64__) && defined(__ELF__) && defined(__GNUC__) && !defined(__clang__) && \
     defined(__OPTIMIZE__) && !defined(__OPTIMIZE_SIZE__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
-#define OMNI_LANE_TARGETS __attribute__((target_clones("avx2", "default")))
+#define OMNI_LANE_TARGETS __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #endif
 #endif
 #ifndef OMNI_LANE_TARGETS

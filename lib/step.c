@@ -561,7 +561,7 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
                 f.accel[i] = first.accel[i][l];
             }
             f.power = first.power[l];
-            f.flags = first.flags[l];
+            f.flags = (unsigned)first.flags[l];
             fill_outputs(m, st, &f, &out[l], 3); /* (reads no other field of f) */
         }
         if (!(sane & (1u << l))) {

@@ -3,8 +3,8 @@
  * omnisim batch: several robots stepped together, for studies that run many
  * variants of one robot (omnisim sweep). The state of up to OMNI_BATCH_LANES
  * robots is laid out lane by lane, so that the compiler vectorises the
- * default integrator across them (AVX2 on x86-64 where the processor has it,
- * NEON on arm64); each lane keeps its own substep control, W and heading.
+ * default integrator across them (AVX-512 or AVX2 on x86-64 where the
+ * processor has it, NEON on arm64); each lane keeps its own substep control, W and heading.
  *
  * Every lane's result is the scalar step's, bit for bit: for each active lane
  * l, omni_batch_advance_observed does exactly what
@@ -32,9 +32,10 @@
 extern "C" {
 #endif
 
-/* Eight lanes: two AVX2 vectors of doubles a statement, whose independent
- * chains hide each other's latency (400 runs of paper_fig5 in 0.89 of the
- * time four lanes took; sixteen gained nothing more). */
+/* Eight lanes: one AVX-512 vector of doubles a statement, or two AVX2
+ * vectors whose independent chains hide each other's latency (400 runs of
+ * paper_fig5 in 0.89 of the time four lanes took with AVX2; sixteen gained
+ * nothing more). */
 #define OMNI_BATCH_LANES 8
 
 /* One quantity of every lane. */
