@@ -153,8 +153,9 @@ $(YARDSTICK): $(BUILD)/bench/rk4_yardstick.o $(BUILD)/bench/bench_scenario.o $(B
 # then with clang's sanitizers, the fuzzing corpus replayed, the suite against
 # the float and the fixed-point builds (per-build tolerances: tests/test_util.h),
 # the fixed-point one under the sanitizers too, then the Cortex-M images under
-# qemu against the host builds of their number types (test-mcu), then the
-# Debian packages (test-deb).
+# qemu against the host builds of their number types (test-mcu), the batch's
+# lane kernel as each of its x86-64 builds (test-lanes), then the Debian
+# packages (test-deb).
 #
 # Which run covers what. Every run has every suite, with two exceptions. The
 # test case tagged vm (serve/socketcan: the SocketCAN backend on vcan0 in a qemu
@@ -185,7 +186,7 @@ $(YARDSTICK): $(BUILD)/bench/rk4_yardstick.o $(BUILD)/bench/bench_scenario.o $(B
 # prints each part's output whole when it ends.
 TEST_JOBS ?= 2
 TEST_PARTS := test-sanitize test-unit test-sanitize-clang test-sanitize-fixed test-deb test-float test-fixed \
-              test-fuzz test-mcu
+              test-fuzz test-mcu test-lanes
 test:
 	$(MAKE) --no-print-directory -j$(TEST_JOBS) -Otarget $(TEST_PARTS)
 
@@ -241,6 +242,50 @@ fixed-build:
 
 test-fixed: fixed-build
 	$(MAKE) --no-print-directory NUM=fixed BUILD=build-fixed TEST_EXCLUDE_TAGS="vm http" test-unit
+
+# The batch's lane kernel as each of its x86-64 builds (lib/kernel.h: the
+# baseline, AVX2, x86-64-v4) against the scalar step, bit for bit (the batch
+# suite) and in the team (the team suite): the suite's other runs test only the
+# build this processor chooses. Each is its own runner, the double build with
+# the kernel pinned (OMNI_LANE_ISA); a build this processor cannot run is left
+# out with the reason printed (no skip: no package installs an instruction set).
+LANE_ISAS := 0 1 2
+LANE_ISA_NAME_0 := the baseline (SSE2)
+LANE_ISA_NAME_1 := AVX2
+LANE_ISA_NAME_2 := x86-64-v4 (AVX-512)
+LANE_ISA_FLAGS_0 :=
+LANE_ISA_FLAGS_1 := avx2
+LANE_ISA_FLAGS_2 := avx2 fma avx512f avx512bw avx512cd avx512dq avx512vl
+LANE_LIB_OBJ := $(filter-out $(BUILD)/lib/integrate_lanes.o,$(LIB_OBJ))
+# (kept: make would delete them as a pattern chain's intermediates)
+.SECONDARY: $(foreach i,$(LANE_ISAS),$(BUILD)/lanes/isa$(i)/integrate_lanes.o)
+$(BUILD)/lanes/isa%/integrate_lanes.o: lib/integrate_lanes.c Makefile
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) -DOMNI_LANE_ISA=$* -Iinclude $(CPPFLAGS) $(CFLAGS_ALL) -fno-trapping-math -MMD -MP \
+	    -c $< -o $@
+$(BUILD)/lanes/isa%/run-tests: $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LANE_LIB_OBJ) $(BUILD)/lanes/isa%/integrate_lanes.o
+	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) $(shell pkg-config --libs $(PKGS_TEST)) -o $@
+define lane_isa_run
+@if [ -z "$(LANE_ISA_FLAGS_$(1))" ] || \
+	    [ $$(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -cxE '$(subst $() ,|,$(LANE_ISA_FLAGS_$(1)))') \
+	      -eq $(words $(LANE_ISA_FLAGS_$(1))) ]; then \
+	    echo "test-lanes: the lane kernel built for $(LANE_ISA_NAME_$(1))"; \
+	    OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) $(BUILD)/lanes/isa$(1)/run-tests batch team; \
+	else \
+	    echo "test-lanes: not run for $(LANE_ISA_NAME_$(1)): this processor lacks it (needs $(LANE_ISA_FLAGS_$(1)))"; \
+	fi
+endef
+.PHONY: test-lanes
+LANE_GCC := $(shell $(CC) -v 2>&1 | grep -q '^gcc version' && echo yes)
+ifeq ($(shell uname -m)-$(NUM)-$(LANE_GCC),x86_64-double-yes)
+test-lanes: $(foreach i,$(LANE_ISAS),$(BUILD)/lanes/isa$(i)/run-tests) $(CLI)
+	$(call lane_isa_run,0)
+	$(call lane_isa_run,1)
+	$(call lane_isa_run,2)
+else
+test-lanes:
+	@echo "test-lanes: the lane kernel has one build here (only GCC on x86-64 builds several)"
+endif
 
 bench: $(BENCH) $(CLI)
 	OMNISIM_CLI=$(abspath $(CLI)) $(BENCH) scenarios/paper_fig5.ini

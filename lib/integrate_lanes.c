@@ -45,8 +45,9 @@
 #endif
 
 /* W's factors of the three-wheel shape without inductance, and what
- * w_still_serves checks, lane by lane: gathered from the states once a step
- * and again for a lane whose W is factored anew. */
+ * w_still_serves checks, lane by lane: gathered from the states once a step;
+ * W factored anew stays here (lane_w_keep), or, for a lane the scalar code
+ * factors, is gathered again from its cache. */
 typedef struct {
     omni_lanes s_inv[3][3], b[3][3], c[3][3], d00[3];
     omni_lanes g, vel[3], vel_drift, stiffness[3], stiffness_drift[3], du_dw[3];

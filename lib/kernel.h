@@ -24,15 +24,30 @@
 /* The batch's kernel (integrate_lanes.c), built for the baseline and, on x86-64,
  * for AVX2 (four doubles a vector) and x86-64-v4 (AVX-512: the eight lanes in
  * one vector) too, the processor's chosen when the program starts. All round
- * alike: no fused multiply-adds (-ffp-contract=off, which is also ISO C mode's
- * default; the avx2 target has none), the same IEEE operations in the same
- * order.
+ * alike: the same IEEE operations in the same order, and no fused
+ * multiply-adds. The baseline and avx2 targets have none; x86-64-v4 has them,
+ * so it is built only where contraction is off: in ISO C mode (-std=c99, whose
+ * default -ffp-contract=off the Makefile also states) without -ffast-math. A
+ * build that asks for -ffp-contract=fast in ISO mode is on its own.
  * GCC only: with clang 14 a caller in another file is left with an undefined
- * reference to the function's plain name. */
-#if defined(__x86_64__) && defined(__ELF__) && defined(__GNUC__) && !defined(__clang__) && \
+ * reference to the function's plain name; x86-64-v4 as a clone from GCC 12 on.
+ * OMNI_LANE_ISA pins the kernel to one of them (0 the baseline, 1 AVX2, 2
+ * x86-64-v4), so that each is tested against the scalar step on a processor
+ * that would choose another (make test-lanes). */
+#if defined(OMNI_LANE_ISA)
+#if OMNI_LANE_ISA == 2
+#define OMNI_LANE_TARGETS __attribute__((target("arch=x86-64-v4")))
+#elif OMNI_LANE_ISA == 1
+#define OMNI_LANE_TARGETS __attribute__((target("avx2")))
+#endif
+#elif defined(__x86_64__) && defined(__ELF__) && defined(__GNUC__) && !defined(__clang__) && \
     defined(__OPTIMIZE__) && !defined(__OPTIMIZE_SIZE__) && defined(__has_attribute)
 #if __has_attribute(target_clones)
+#if __GNUC__ >= 12 && defined(__STRICT_ANSI__) && !defined(__FAST_MATH__)
 #define OMNI_LANE_TARGETS __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#else
+#define OMNI_LANE_TARGETS __attribute__((target_clones("avx2", "default")))
+#endif
 #endif
 #endif
 #ifndef OMNI_LANE_TARGETS

@@ -4,7 +4,8 @@
  * variants of one robot (omnisim sweep). The state of up to OMNI_BATCH_LANES
  * robots is laid out lane by lane, so that the compiler vectorises the
  * default integrator across them (AVX-512 or AVX2 on x86-64 where the
- * processor has it, NEON on arm64); each lane keeps its own substep control, W and heading.
+ * processor has it, NEON on arm64); each lane keeps its own substep control,
+ * W and heading.
  *
  * Every lane's result is the scalar step's, bit for bit: for each active lane
  * l, omni_batch_advance_observed does exactly what
@@ -35,7 +36,7 @@ extern "C" {
 /* Eight lanes: one AVX-512 vector of doubles a statement, or two AVX2
  * vectors whose independent chains hide each other's latency (400 runs of
  * paper_fig5 in 0.89 of the time four lanes took with AVX2; sixteen gained
- * nothing more). */
+ * nothing more there, measured before the AVX-512 build). */
 #define OMNI_BATCH_LANES 8
 
 /* One quantity of every lane. */
