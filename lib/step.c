@@ -371,8 +371,10 @@ int omni_state_check(const omni_model *m, const omni_state *s)
 
 int omni_step(const omni_model *m, omni_state *s, const omni_inputs *in)
 {
-    int rc = omni_control(m, s, in);
-    return rc != OMNI_OK ? rc : omni_advance(m, s, in);
+    if (!omni_inputs_fit(m, in)) /* (once: omni_control and omni_advance would each check) */
+        return OMNI_ERR_INPUT;
+    omni_control_fitted(m, s, in);
+    return advance(m, s, in, NULL, 0);
 }
 
 int omni_run_period(const omni_model *m, omni_state *s, const omni_inputs *in)
@@ -582,6 +584,23 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
                                  omni_outputs *out, int *rc, unsigned active)
 {
     batch_advance(b, s, in, out, rc, active, 1);
+}
+
+void omni_batch_step_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
+                              omni_outputs *out, int *rc, unsigned active)
+{
+    unsigned fit = 0u;
+    for (int l = 0; l < b->count; l++) {
+        if (!(active & (1u << l)))
+            continue;
+        if (omni_inputs_fit(b->model[l], in[l])) {
+            omni_control_fitted(b->model[l], s[l], in[l]);
+            fit |= 1u << l;
+        } else {
+            rc[l] = OMNI_ERR_INPUT;
+        }
+    }
+    batch_advance(b, s, in, out, rc, fit, 0);
 }
 
 void omni_batch_advance_fitted(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,

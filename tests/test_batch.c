@@ -98,29 +98,44 @@ static int outputs_equal(const omni_outputs *a, const omni_outputs *b)
     return memcmp(a, b, offsetof(omni_outputs, flags)) == 0 && a->flags == b->flags;
 }
 
-START_TEST(batch_lanes_equal_the_scalar_step)
-{
+/* The eight lanes' robots (lane_params) at rest, each twice: batched[l] for
+ * the batch, alone[l] for its own scalar step. */
+typedef struct {
     omni_model models[LANES];
     const omni_model *mp[LANES];
     omni_state batched[LANES], alone[LANES];
     omni_inputs in[LANES];
     omni_state *sp[LANES];
     const omni_inputs *ip[LANES];
-    int in_shape = 0;
+    omni_batch b;
+} lane_set;
+
+static int lane_set_init(lane_set *ls)
+{
     for (int l = 0; l < LANES; l++) {
         omni_params p;
         lane_params(l, &p);
-        make_model(&models[l], &p);
-        mp[l] = &models[l];
-        omni_reset(&models[l], &batched[l]);
-        alone[l] = batched[l];
-        omni_inputs_init(&models[l], &in[l]);
-        sp[l] = &batched[l];
-        ip[l] = &in[l];
-        in_shape += l % 8 != 3 && l % 8 != 4;
+        make_model(&ls->models[l], &p);
+        ls->mp[l] = &ls->models[l];
+        omni_reset(&ls->models[l], &ls->batched[l]);
+        ls->alone[l] = ls->batched[l];
+        omni_inputs_init(&ls->models[l], &ls->in[l]);
+        ls->sp[l] = &ls->batched[l];
+        ls->ip[l] = &ls->in[l];
     }
-    omni_batch b;
-    ck_assert_int_eq(omni_batch_init(&b, mp, LANES), OMNI_NUM_IS_FIXED ? 0 : in_shape);
+    return omni_batch_init(&ls->b, ls->mp, LANES);
+}
+
+START_TEST(batch_lanes_equal_the_scalar_step)
+{
+    static lane_set ls;
+    omni_model *models = ls.models;
+    omni_state *batched = ls.batched, *alone = ls.alone;
+    omni_inputs *in = ls.in;
+    int in_shape = 0;
+    for (int l = 0; l < LANES; l++)
+        in_shape += l % 8 != 3 && l % 8 != 4;
+    ck_assert_int_eq(lane_set_init(&ls), OMNI_NUM_IS_FIXED ? 0 : in_shape);
     long compared = 0;
     for (long k = 0; k < 2000; k++) {
         unsigned active = 0u;
@@ -133,7 +148,7 @@ START_TEST(batch_lanes_equal_the_scalar_step)
         }
         omni_outputs out_b[LANES], out_a;
         int rc[LANES];
-        omni_batch_advance_observed(&b, sp, ip, out_b, rc, active);
+        omni_batch_advance_observed(&ls.b, ls.sp, ls.ip, out_b, rc, active);
         for (int l = 0; l < LANES; l++) {
             if (!(active & (1u << l)))
                 continue;
@@ -147,6 +162,52 @@ START_TEST(batch_lanes_equal_the_scalar_step)
     }
     ck_assert_int_gt(compared, 2000 * (LANES - 1));
     /* the lanes went somewhere: a run that did nothing would compare trivially */
+    ck_assert(omni_to_double(batched[0].pose[0]) != 0.0 && batched[0].substeps > 1000u);
+}
+END_TEST
+
+/* omni_batch_step_observed is omni_control then omni_advance_observed lane by
+ * lane, the inputs checked once: lane 5's are refused for a few steps (a
+ * set-point that is not a number), and then neither its state nor its
+ * outputs are touched, as omni_control leaves them. */
+START_TEST(batch_step_is_control_then_advance)
+{
+    static lane_set ls;
+    omni_model *models = ls.models;
+    omni_state *batched = ls.batched, *alone = ls.alone;
+    omni_inputs *in = ls.in;
+    lane_set_init(&ls);
+    int refused = 0;
+    for (long k = 0; k < 1500; k++) {
+        const unsigned active = k % 5 == 0 ? 0xF7u : 0xFFu; /* lane 3 sits some steps out */
+        for (int l = 0; l < LANES; l++) {
+            lane_inputs(l, k, &in[l]);
+            if (l == 5 && k >= 300 && k < 304)
+                in[l].setpoint[1] = OMNI_NAN;
+        }
+        omni_outputs out_b[LANES], out_a, untouched;
+        memset(out_b, 0xA5, sizeof out_b);
+        memset(&untouched, 0xA5, sizeof untouched);
+        int rc[LANES];
+        omni_batch_step_observed(&ls.b, ls.sp, ls.ip, out_b, rc, active);
+        for (int l = 0; l < LANES; l++) {
+            if (!(active & (1u << l)))
+                continue;
+            int rc_a = omni_control(&models[l], &alone[l], &in[l]);
+            if (rc_a == OMNI_OK)
+                rc_a = omni_advance_observed(&models[l], &alone[l], &in[l], &out_a);
+            ck_assert_msg(rc[l] == rc_a, "lane %d step %ld: rc %d, alone %d", l, k, rc[l], rc_a);
+            ck_assert_msg(memcmp(&batched[l], &alone[l], sizeof alone[l]) == 0, "lane %d step %ld: the state differs",
+                          l, k);
+            if (rc_a == OMNI_ERR_INPUT) {
+                ck_assert(memcmp(&out_b[l], &untouched, sizeof untouched) == 0);
+                refused++;
+            } else {
+                ck_assert_msg(outputs_equal(&out_b[l], &out_a), "lane %d step %ld: the outputs differ", l, k);
+            }
+        }
+    }
+    ck_assert_int_eq(refused, 4);
     ck_assert(omni_to_double(batched[0].pose[0]) != 0.0 && batched[0].substeps > 1000u);
 }
 END_TEST
@@ -241,6 +302,7 @@ Suite *suite_batch(void)
     TCase *tc = tcase_create("batch");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, batch_lanes_equal_the_scalar_step);
+    tcase_add_test(tc, batch_step_is_control_then_advance);
     tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
     tcase_add_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone);
     tcase_add_test(tc, batch_init_refuses_a_bad_count);

@@ -133,6 +133,11 @@ int scenario_run_sample(scenario_run *r, omni_outputs *out);
  * sample (r->last) omni_observe, otherwise the step with its signals. */
 int scenario_run_tick(scenario_run *r);
 
+/* scenario_run_tick without the controller tick (the next sample's time and
+ * inputs only), for a caller that ticks it with the step
+ * (omni_batch_step_observed). */
+void scenario_run_schedule(scenario_run *r);
+
 /* Writes every resolved parameter with its unit, one "section.key = value unit" a line. */
 void scenario_print(const scenario *sc, FILE *stream);
 

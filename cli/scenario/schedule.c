@@ -210,7 +210,7 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
     r->next_event = -(double)INFINITY;
 }
 
-int scenario_run_tick(scenario_run *r)
+void scenario_run_schedule(scenario_run *r)
 {
     r->k = r->next++;
     r->t = (double)r->k * r->dt;
@@ -219,6 +219,11 @@ int scenario_run_tick(scenario_run *r)
         scenario_inputs_at(r->sc, r->t, &r->in);
         r->next_event = scenario_next_event(r->sc, r->t);
     }
+}
+
+int scenario_run_tick(scenario_run *r)
+{
+    scenario_run_schedule(r);
     /* (the loader admits finite numbers only) */
     return omni_control(r->m, &r->s, &r->in) != OMNI_OK ? OMNI_ERR_INPUT : OMNI_OK;
 }

@@ -135,7 +135,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         omni_batch_init(&batch, models, count);
     }
     while (going != 0u) {
-        /* Each lane's sample: inputs and controller; the last sample observed. */
+        /* Each lane's next inputs; the last sample ticked and observed, the others tick with the step. */
         unsigned stepping = 0u;
         omni_outputs out[POINTS_AT_ONCE];
         int rc[POINTS_AT_ONCE];
@@ -143,24 +143,30 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
             if (!(going & (1u << p)))
                 continue;
             lane *ln = &lanes[p];
-            if (scenario_run_tick(&ln->sr) != OMNI_OK) {
+            scenario_run_schedule(&ln->sr);
+            if (!ln->sr.last) {
+                stepping |= 1u << p; /* (the controller ticks with the step) */
+            } else if (omni_control(&w->model[p], &ln->sr.s, &ln->sr.in) != OMNI_OK) {
                 snprintf(ln->err, sizeof ln->err, "inputs rejected at t = %.6g s", ln->sr.t);
                 going &= ~(1u << p);
-            } else if (ln->sr.last) {
+            } else {
                 omni_observe(&w->model[p], &ln->sr.s, &ln->sr.in, &out[p]);
                 lane_record(ln, &w->model[p], &out[p]);
                 going &= ~(1u << p);
-            } else {
-                stepping |= 1u << p;
             }
         }
         if (stepping == 0u)
             break;
-        omni_batch_advance_observed(&batch, states, inputs, out, rc, stepping);
+        omni_batch_step_observed(&batch, states, inputs, out, rc, stepping);
         for (int p = 0; p < count; p++) {
             if (!(stepping & (1u << p)))
                 continue;
             lane *ln = &lanes[p];
+            if (rc[p] == OMNI_ERR_INPUT) {
+                snprintf(ln->err, sizeof ln->err, "inputs rejected at t = %.6g s", ln->sr.t);
+                going &= ~(1u << p);
+                continue;
+            }
             lane_record(ln, &w->model[p], &out[p]); /* the signals at t, also of a step that failed */
             if (rc[p] != OMNI_OK) {
                 snprintf(ln->err, sizeof ln->err, "diverged at t = %.6g s", ln->sr.t);

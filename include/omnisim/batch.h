@@ -71,6 +71,14 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count);
 void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
                                  omni_outputs *out, int *rc, unsigned active);
 
+/* omni_control, then omni_batch_advance_observed, for every lane in active,
+ * with each lane's inputs checked once instead of by each: rc[l] is
+ * OMNI_ERR_INPUT, the state s[l] and out[l] untouched, where omni_control
+ * refuses lane l's inputs, and otherwise what omni_advance_observed returns. */
+#define omni_batch_step_observed OMNI_ABI(omni_batch_step_observed)
+void omni_batch_step_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
+                              omni_outputs *out, int *rc, unsigned active);
+
 #ifdef __cplusplus
 }
 #endif
