@@ -167,32 +167,41 @@ START_TEST(batch_lanes_equal_the_scalar_step)
 END_TEST
 
 /* omni_batch_step_observed is omni_control then omni_advance_observed lane by
- * lane, the inputs checked once: lane 5's are refused for a few steps (a
- * set-point that is not a number), and then neither its state nor its
- * outputs are touched, as omni_control leaves them. */
-START_TEST(batch_step_is_control_then_advance)
+ * lane, the inputs checked once, in a batch of count lanes: lane 5's inputs
+ * (it steps in the kernel) and lane 4's (it steps alone, outside the shape)
+ * are refused for a few steps (a set-point that is not a number), and then
+ * neither their states nor their outputs are touched, as omni_control leaves
+ * them; nor are those of a lane not in active or beyond count. */
+static void check_step_against_control(int count)
 {
     static lane_set ls;
     omni_model *models = ls.models;
     omni_state *batched = ls.batched, *alone = ls.alone;
     omni_inputs *in = ls.in;
     lane_set_init(&ls);
+    ck_assert_int_eq(omni_batch_init(&ls.b, ls.mp, count), OMNI_NUM_IS_FIXED ? 0 : count - 2);
+    const omni_state at_rest = batched[LANES - 1];
     int refused = 0;
     for (long k = 0; k < 1500; k++) {
         const unsigned active = k % 5 == 0 ? 0xF7u : 0xFFu; /* lane 3 sits some steps out */
         for (int l = 0; l < LANES; l++) {
             lane_inputs(l, k, &in[l]);
-            if (l == 5 && k >= 300 && k < 304)
+            if ((l == 5 && k >= 300 && k < 304) || (l == 4 && k >= 700 && k < 702))
                 in[l].setpoint[1] = OMNI_NAN;
         }
         omni_outputs out_b[LANES], out_a, untouched;
         memset(out_b, 0xA5, sizeof out_b);
         memset(&untouched, 0xA5, sizeof untouched);
         int rc[LANES];
+        for (int l = 0; l < LANES; l++)
+            rc[l] = 99;
         omni_batch_step_observed(&ls.b, ls.sp, ls.ip, out_b, rc, active);
         for (int l = 0; l < LANES; l++) {
-            if (!(active & (1u << l)))
+            if (!(active & (1u << l)) || l >= count) {
+                ck_assert_msg(rc[l] == 99 && memcmp(&out_b[l], &untouched, sizeof untouched) == 0,
+                              "lane %d step %ld: touched though not stepped", l, k);
                 continue;
+            }
             int rc_a = omni_control(&models[l], &alone[l], &in[l]);
             if (rc_a == OMNI_OK)
                 rc_a = omni_advance_observed(&models[l], &alone[l], &in[l], &out_a);
@@ -207,8 +216,21 @@ START_TEST(batch_step_is_control_then_advance)
             }
         }
     }
-    ck_assert_int_eq(refused, 4);
+    ck_assert_int_eq(refused, 6);
     ck_assert(omni_to_double(batched[0].pose[0]) != 0.0 && batched[0].substeps > 1000u);
+    if (count < LANES) /* a lane beyond count is not stepped */
+        ck_assert(memcmp(&batched[LANES - 1], &at_rest, sizeof at_rest) == 0);
+}
+
+START_TEST(batch_step_is_control_then_advance)
+{
+    check_step_against_control(LANES);
+}
+END_TEST
+
+START_TEST(batch_step_of_fewer_lanes_leaves_the_rest_alone)
+{
+    check_step_against_control(6);
 }
 END_TEST
 
@@ -303,6 +325,7 @@ Suite *suite_batch(void)
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, batch_lanes_equal_the_scalar_step);
     tcase_add_test(tc, batch_step_is_control_then_advance);
+    tcase_add_test(tc, batch_step_of_fewer_lanes_leaves_the_rest_alone);
     tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
     tcase_add_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone);
     tcase_add_test(tc, batch_init_refuses_a_bad_count);

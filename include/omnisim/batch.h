@@ -10,7 +10,8 @@
  * Every lane's result is the scalar step's, bit for bit: for each active lane
  * l, omni_batch_advance_observed does exactly what
  *     rc[l] = omni_advance_observed(models[l], s[l], in[l], out ? &out[l] : NULL)
- * does, in any order of lanes and whatever the other lanes hold. Lanes in the
+ * does (omni_batch_step_observed: omni_control, then that), in any order of
+ * lanes and whatever the other lanes hold. Lanes in the
  * batch's shape (three wheels, the atan curve, a quasi-static armature, wheel
  * loads given or from the centre of gravity, with or without an extra load
  * from the inputs, no current limit, the default
@@ -71,10 +72,11 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count);
 void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
                                  omni_outputs *out, int *rc, unsigned active);
 
-/* omni_control, then omni_batch_advance_observed, for every lane in active,
- * with each lane's inputs checked once instead of by each: rc[l] is
- * OMNI_ERR_INPUT, the state s[l] and out[l] untouched, where omni_control
- * refuses lane l's inputs, and otherwise what omni_advance_observed returns. */
+/* omni_control, then omni_batch_advance_observed, for every lane l whose bit
+ * is set in active (l < count; out may be NULL), with each lane's inputs
+ * checked once instead of by both: rc[l] is OMNI_ERR_INPUT, s[l] and out[l]
+ * untouched, where omni_control refuses lane l's inputs, and otherwise what
+ * omni_advance_observed returns. Lanes not in active are not touched. */
 #define omni_batch_step_observed OMNI_ABI(omni_batch_step_observed)
 void omni_batch_step_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
                               omni_outputs *out, int *rc, unsigned active);
