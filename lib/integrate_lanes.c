@@ -55,39 +55,44 @@ typedef struct {
     omni_lane_int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
 } lane_w;
 
-OMNI_KERNEL void lane_w_gather_one(lane_w *restrict w, const omni_w_cache *restrict c, const omni_model *m,
-                                   const omni_inputs *in, int l)
-{
-    for (int a = 0; a < 3; a++)
-        for (int k = 0; k < 3; k++) {
-            w->s_inv[a][k][l] = c->w.s_inv[a][k];
-            w->b[a][k][l] = c->w.b[a][k];
-            w->c[a][k][l] = c->w.c[a][k];
-        }
-    for (int i = 0; i < 3; i++) {
-        w->d00[i][l] = c->w.d_inv[i][0][0];
-        w->stiffness[i][l] = c->stiffness[i];
-        w->stiffness_drift[i][l] = c->stiffness_drift[i];
-        w->du_dw[i][l] = c->du_dw[i];
-        w->vel[i][l] = c->vel[i];
-    }
-    w->g[l] = c->g;
-    w->vel_drift[l] = c->vel_drift;
-    w->invertible[l] = c->invertible;
-    w->same_model[l] = c->drives == omni_drive_key(in, 3) && c->model_key == m->jacobian_key;
-}
-
 OMNI_KERNEL void lane_w_gather(lane_w *restrict w, const omni_batch *b, omni_state *const *s,
                                const omni_inputs *const *in, unsigned active)
 {
     static const omni_w_cache idle; /* for the lanes not stepping: any finite W */
     static const omni_inputs idle_inputs;
+    const omni_w_cache *cache[OMNI_BATCH_LANES];
     EACH_LANE(l)
     {
-        if (active & (1u << l))
-            lane_w_gather_one(w, &s[l]->w_cache, b->model[l], in[l], l);
-        else
-            lane_w_gather_one(w, &idle, b->model[0], &idle_inputs, l);
+        const int on = (active >> l) & 1u;
+        cache[l] = on ? &s[l]->w_cache : &idle;
+        const omni_inputs *lane_in = on ? in[l] : &idle_inputs;
+        const omni_model *m = on ? b->model[l] : b->model[0];
+        w->same_model[l] = cache[l]->drives == omni_drive_key(lane_in, 3) && cache[l]->model_key == m->jacobian_key;
+        w->invertible[l] = cache[l]->invertible;
+    }
+    /* field by field over the lanes (loads through the lanes' pointers, for
+     * the vectoriser) */
+    LANES(l)
+    {
+        const omni_w_cache *c = cache[l];
+        AXES(a) AXES(k) {
+            w->s_inv[a][k][l] = c->w.s_inv[a][k];
+            w->b[a][k][l] = c->w.b[a][k];
+            w->c[a][k][l] = c->w.c[a][k];
+        }
+    }
+    LANES(l)
+    {
+        const omni_w_cache *c = cache[l];
+        WHEELS(i) {
+            w->d00[i][l] = c->w.d_inv[i][0][0];
+            w->stiffness[i][l] = c->stiffness[i];
+            w->stiffness_drift[i][l] = c->stiffness_drift[i];
+            w->du_dw[i][l] = c->du_dw[i];
+            w->vel[i][l] = c->vel[i];
+        }
+        w->g[l] = c->g;
+        w->vel_drift[l] = c->vel_drift;
     }
 }
 
@@ -230,7 +235,7 @@ OMNI_KERNEL void lane_w_factor(const omni_batch *restrict bt, omni_lanes *restri
     }
 }
 
-/* The fresh factors into w for the lanes keep[l], as lane_w_gather_one would
+/* The fresh factors into w for the lanes keep[l], as lane_w_gather would
  * read them back from the caches lane_w_store fills. */
 OMNI_KERNEL void lane_w_keep(lane_w *restrict w, const lane_factors *restrict f, const omni_lane_int *keep,
                              omni_lanes *restrict y, const omni_lanes g)
@@ -555,6 +560,7 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
         omni_lane_int keep[OMNI_BATCH_LANES];
         EACH_LANE(l) keep[l] = (omni_lane_int)((stale >> l) & 1u) & fresh.regular[l];
         lane_w_keep(w, &fresh, keep, y, g);
+        unsigned alone = 0u;
         EACH_LANE(l) if (stale & (1u << l))
         {
             omni_w_cache *cache = &s[l]->w_cache;
@@ -565,9 +571,13 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
                 omni_real y_l[LANE_ROWS];
                 lane_unstripe(y, aux, normal, l, y_l, &aux_l);
                 omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
-                lane_w_gather_one(w, cache, b->model[l], in[l], l);
+                alone |= 1u << l;
             }
         }
+        /* (w holds what every active lane's cache holds: gathering them all
+         * again brings in the scalar code's factors) */
+        if (alone != 0u)
+            lane_w_gather(w, b, s, in, active);
     }
     lane_w_solve(w, &k1[Y_VEL]);
 

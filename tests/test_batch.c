@@ -234,11 +234,12 @@ START_TEST(batch_step_of_fewer_lanes_leaves_the_rest_alone)
 }
 END_TEST
 
-/* Eight of the paper's robots at rest, set off at vx 2 m/s, lane odd's body
- * velocity component axis set to value: one step of the batch, and of lane
- * odd alone from the same state (into *alone, its return code the result). */
-static int step_with_an_odd_lane(int odd, int axis, omni_real value, omni_state batched[LANES], int rc[LANES],
-                                 omni_state *alone)
+/* Eight of the paper's robots at rest, set off at vx 2 m/s for warmup steps
+ * together, then lane odd's body velocity component axis set to value: one
+ * step of the batch, and of lane odd alone from the same state (into *alone,
+ * its return code the result). */
+static int step_with_an_odd_lane(int odd, int axis, omni_real value, int warmup, omni_state batched[LANES],
+                                 int rc[LANES], omni_state *alone)
 {
     omni_model models[LANES];
     const omni_model *mp[LANES];
@@ -258,6 +259,11 @@ static int step_with_an_odd_lane(int odd, int axis, omni_real value, omni_state 
     in.setpoint[0] = OMNI_R(2.0);
     omni_batch b;
     omni_batch_init(&b, mp, LANES);
+    for (int k = 0; k < warmup; k++) {
+        omni_batch_step_observed(&b, sp, ip, NULL, rc, (1u << LANES) - 1u);
+        for (int l = 0; l < LANES; l++)
+            ck_assert_int_eq(rc[l], OMNI_OK);
+    }
     batched[odd].vel[axis] = value;
     *alone = batched[odd];
     omni_outputs out[LANES], out_a;
@@ -273,7 +279,7 @@ START_TEST(batch_lane_that_diverges_stops_as_alone)
     /* lane 2 is handed a state far beyond any robot: diverged at once, as alone */
     omni_state batched[LANES], alone;
     int rc[LANES];
-    const int rc_alone = step_with_an_odd_lane(2, 0, OMNI_R(5e3), batched, rc, &alone);
+    const int rc_alone = step_with_an_odd_lane(2, 0, OMNI_R(5e3), 0, batched, rc, &alone);
     ck_assert_int_eq(rc[2], rc_alone);
     ck_assert_int_eq(rc[2], OMNI_ERR_DIVERGED);
     ck_assert(memcmp(&batched[2], &alone, sizeof alone) == 0);
@@ -289,7 +295,7 @@ START_TEST(batch_lane_with_a_singular_w_is_factored_as_alone)
 {
     omni_state batched[LANES], alone;
     int rc[LANES];
-    const int rc_alone = step_with_an_odd_lane(4, 1, OMNI_NAN, batched, rc, &alone);
+    const int rc_alone = step_with_an_odd_lane(4, 1, OMNI_NAN, 0, batched, rc, &alone);
     ck_assert_int_eq(rc[4], rc_alone);
     ck_assert_int_eq(rc[4], OMNI_ERR_DIVERGED);
     ck_assert_int_eq(batched[4].w_cache.invertible, 0);
@@ -301,6 +307,32 @@ START_TEST(batch_lane_with_a_singular_w_is_factored_as_alone)
         }
 }
 END_TEST
+
+/* A lane whose W overflows (a finite state, but a spin so large that the
+ * Schur complement's determinant is not), after steps with a good W: its W
+ * factored by the scalar code (singular), and the step as alone. (Such a spin
+ * is absurd, so the step diverges and keeps its last good state whichever W
+ * the lane then used: W overflows only there.) */
+#if !defined(OMNI_NUM_FIXED) /* (a Q31.32 value ends at 2^31: its W does not overflow so) */
+START_TEST(batch_lane_with_an_overflowing_w_is_factored_as_alone)
+{
+    omni_state batched[LANES], alone;
+    int rc[LANES];
+#if defined(OMNI_NUM_FLOAT)
+    const omni_real spin = OMNI_R(1e30);
+#else
+    const omni_real spin = OMNI_R(1e200);
+#endif
+    const int rc_alone = step_with_an_odd_lane(6, 2, spin, 20, batched, rc, &alone);
+    ck_assert_int_eq(rc[6], rc_alone);
+    ck_assert_int_eq(batched[6].w_cache.invertible, 0);
+    ck_assert(memcmp(&batched[6], &alone, sizeof alone) == 0);
+    for (int l = 0; l < LANES; l++)
+        if (l != 6)
+            ck_assert_int_eq(rc[l], OMNI_OK);
+}
+END_TEST
+#endif
 
 START_TEST(batch_init_refuses_a_bad_count)
 {
@@ -328,6 +360,9 @@ Suite *suite_batch(void)
     tcase_add_test(tc, batch_step_of_fewer_lanes_leaves_the_rest_alone);
     tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
     tcase_add_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone);
+#if !defined(OMNI_NUM_FIXED)
+    tcase_add_test(tc, batch_lane_with_an_overflowing_w_is_factored_as_alone);
+#endif
     tcase_add_test(tc, batch_init_refuses_a_bad_count);
     suite_add_tcase(s, tc);
     return s;
