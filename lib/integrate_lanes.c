@@ -509,36 +509,16 @@ OMNI_KERNEL void lane_error(const omni_batch *restrict b, omni_lanes *restrict y
     LANES(l) err[l] = omni_poisoned(poison[l]) ? OMNI_NAN : (w->invertible[l] ? err[l] : OMNI_R(1e30));
 }
 
-/* ros2_try for every lane: incr and the error norm err per lane, aux the
- * signals at y; W (in w) is checked and factored again for the lanes in
- * active only. */
-OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
-                          const omni_lanes hs, omni_lanes *restrict incr, omni_lanes *restrict u,
-                          omni_lanes *restrict ext, const omni_lanes *restrict normal,
-                          const omni_inputs *const *in, const omni_lanes h,
-                          omni_state *const *s, unsigned active, lane_w *restrict w,
-                          omni_lane_eval *restrict aux, omni_lanes err)
+/* w_still_serves lane by lane at y with the signals aux and the substeps'
+ * g; where W does not serve an active lane, W factored anew for every lane at
+ * once and kept for those lanes (in w and their caches), or, where it comes
+ * out irregular, factored by the scalar code as the lane alone would be. */
+OMNI_KERNEL void lane_w_refresh(const omni_batch *restrict b, omni_lanes *restrict y,
+                                const omni_lanes *restrict normal, const omni_inputs *const *in,
+                                omni_state *const *s, unsigned active, const omni_lane_eval *restrict aux,
+                                const omni_lanes g, lane_w *restrict w)
 {
-    omni_lanes k1[LANE_ROWS], y2[LANE_ROWS], e[6], g, half, c2, s2, th2, dth;
-    omni_lanes *k2 = incr; /* (the second stage formed where its increment goes: 1.5 kB less of
-                            * the kernel's data in the cache, 1 % faster) */
-    omni_lane_eval aux2;
     omni_lane_int serves[OMNI_BATCH_LANES];
-
-    lane_rhs(b, y, hc, hs, u, ext, normal, k1, aux, NULL);
-    /* the gamma of each lane's substep, from its stiffest mode (ros2_try) */
-    LANES(l)
-    {
-        omni_real rate = OMNI_R(0.0);
-        WHEELS(i) {
-            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], normal[i][l], b->w_weight[i][l]);
-            rate = r > rate ? r : rate;
-        }
-        const int small = ros2_small_gamma(OMNI_MUL(h[l], rate), h[l], w->g[l]);
-        g[l] = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h[l]);
-        half[l] = ros2_estimate_half(small);
-    }
-    /* w_still_serves, lane by lane */
     LANES(l)
     {
         omni_lane_int ok = omni_fabs(w->g[l] - g[l]) <= OMNI_MUL(OMNI_R(1e-12), g[l]);
@@ -554,31 +534,62 @@ OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, 
     unsigned stale = 0u;
     EACH_LANE(l) stale |= (unsigned)(!(serves[l] && w->same_model[l])) << l;
     stale &= active;
-    if (stale != 0u) { /* W factored anew for every lane, kept where it is stale */
-        lane_factors fresh;
-        lane_w_factor(b, y, normal, aux, g, &fresh);
-        omni_lane_int keep[OMNI_BATCH_LANES];
-        EACH_LANE(l) keep[l] = (omni_lane_int)((stale >> l) & 1u) & fresh.regular[l];
-        lane_w_keep(w, &fresh, keep, y, g);
-        unsigned alone = 0u;
-        EACH_LANE(l) if (stale & (1u << l))
-        {
-            omni_w_cache *cache = &s[l]->w_cache;
-            if (keep[l]) {
-                lane_w_store(&fresh, l, b->model[l], g[l], y, in[l], cache);
-            } else {
-                omni_eval aux_l;
-                omni_real y_l[LANE_ROWS];
-                lane_unstripe(y, aux, normal, l, y_l, &aux_l);
-                omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
-                alone |= 1u << l;
-            }
+    if (stale == 0u)
+        return;
+    lane_factors fresh;
+    lane_w_factor(b, y, normal, aux, g, &fresh);
+    omni_lane_int keep[OMNI_BATCH_LANES];
+    EACH_LANE(l) keep[l] = (omni_lane_int)((stale >> l) & 1u) & fresh.regular[l];
+    lane_w_keep(w, &fresh, keep, y, g);
+    unsigned alone = 0u;
+    EACH_LANE(l) if (stale & (1u << l))
+    {
+        omni_w_cache *cache = &s[l]->w_cache;
+        if (keep[l]) {
+            lane_w_store(&fresh, l, b->model[l], g[l], y, in[l], cache);
+        } else {
+            omni_eval aux_l;
+            omni_real y_l[LANE_ROWS];
+            lane_unstripe(y, aux, normal, l, y_l, &aux_l);
+            omni_w_refactor(b->model[l], cache, g[l], y_l, in[l], omni_drive_key(in[l], 3), &aux_l);
+            alone |= 1u << l;
         }
-        /* (w holds what every active lane's cache holds: gathering them all
-         * again brings in the scalar code's factors) */
-        if (alone != 0u)
-            lane_w_gather(w, b, s, in, active);
     }
+    /* (w holds what every active lane's cache holds: gathering them all
+     * again brings in the scalar code's factors) */
+    if (alone != 0u)
+        lane_w_gather(w, b, s, in, active);
+}
+
+/* ros2_try for every lane: incr and the error norm err per lane, aux the
+ * signals at y; W (in w) is checked and factored again for the lanes in
+ * active only. */
+OMNI_KERNEL void lane_try(const omni_batch *restrict b, omni_lanes *restrict y, const omni_lanes hc,
+                          const omni_lanes hs, omni_lanes *restrict incr, omni_lanes *restrict u,
+                          omni_lanes *restrict ext, const omni_lanes *restrict normal,
+                          const omni_inputs *const *in, const omni_lanes h,
+                          omni_state *const *s, unsigned active, lane_w *restrict w,
+                          omni_lane_eval *restrict aux, omni_lanes err)
+{
+    omni_lanes k1[LANE_ROWS], y2[LANE_ROWS], e[6], g, half, c2, s2, th2, dth;
+    omni_lanes *k2 = incr; /* (the second stage formed where its increment goes: 1.5 kB less of
+                            * the kernel's data in the cache, 1 % faster) */
+    omni_lane_eval aux2;
+
+    lane_rhs(b, y, hc, hs, u, ext, normal, k1, aux, NULL);
+    /* the gamma of each lane's substep, from its stiffest mode (ros2_try) */
+    LANES(l)
+    {
+        omni_real rate = OMNI_R(0.0);
+        WHEELS(i) {
+            const omni_real r = ros2_wheel_rate(aux->dmu[i][l], normal[i][l], b->w_weight[i][l]);
+            rate = r > rate ? r : rate;
+        }
+        const int small = ros2_small_gamma(OMNI_MUL(h[l], rate), h[l], w->g[l]);
+        g[l] = OMNI_MUL(small ? ROS2_GAMMA_SMALL : ROS2_GAMMA_LARGE, h[l]);
+        half[l] = ros2_estimate_half(small);
+    }
+    lane_w_refresh(b, y, normal, in, s, active, aux, g, w);
     lane_w_solve(w, &k1[Y_VEL]);
 
     LANES(l)

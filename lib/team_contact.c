@@ -288,17 +288,17 @@ void team_ball_contacts(const omni_team_model *tm, const body *bodies, int ball,
 
 /* ---- the impulse solver ----------------------------------------------------------- */
 
-vec2 team_point_velocity(const body *b, vec2 point)
-{
-    const vec2 r = v_sub(point, b->pos);
-    return v_add(b->vel, v_scale(v_perp(r), b->omega));
-}
-
-/* (the bodies do not move while the impulses are found: each contact's arms,
- * point minus centre, are taken once) */
+/* The velocity of a body's point at arm from its centre. (The bodies do not
+ * move while the impulses are found: each contact's arms, point minus
+ * centre, are taken once.) */
 OMNI_INLINE vec2 arm_velocity(const body *b, vec2 arm)
 {
     return v_add(b->vel, v_scale(v_perp(arm), b->omega));
+}
+
+vec2 team_point_velocity(const body *b, vec2 point)
+{
+    return arm_velocity(b, v_sub(point, b->pos));
 }
 
 OMNI_INLINE vec2 relative_velocity(const body *bodies, const contact *c)
