@@ -103,15 +103,6 @@ void omni_w_refactor(const omni_model *m, omni_w_cache *c, omni_real g, const om
 /* Solves W z = r in place; z is the velocity block (vx, vy, omega, w_1..n, I_1..n). */
 void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f, omni_real *restrict z);
 
-/* A lane's flags or yes/no, as wide as its reals: the vectoriser gives a loop
- * over the lanes that mixes 32-bit integers with doubles half the vector
- * width AVX-512 has (8 ints fill 256 bits, 8 doubles 512). */
-#if defined(OMNI_NUM_FLOAT)
-typedef int32_t omni_lane_int;
-#else
-typedef int64_t omni_lane_int;
-#endif
-
 /* The signals of an evaluation lane by lane, in the batch's shape (three
  * wheels; the loads are the step's, given to the kernel; dU/dw is 0). */
 typedef struct {
@@ -134,15 +125,33 @@ typedef struct {
 
 /* omni_integrate_ros2 for each lane l in active, in step with the others: y
  * (LANE_ROWS rows), the held voltages u, the external force and torque ext
- * and the wheel loads normal lane by lane; the substep, W and the rejected-substep count from and
- * into s[l]; *first the signals at the step's start; the heading's cos and
- * sin in hc and hs, on return the new y's; substeps[l] the substeps taken.
- * Each lane's numbers are omni_integrate_ros2's. */
+ * and the wheel loads normal lane by lane; the substep to try first in
+ * h_next, updated; W in w as omni_lanes_w_gather gives it from the lanes'
+ * caches (s[l]->w_cache), W factored anew into both; the rejected-substep
+ * count into s[l]; *first the signals at the step's start; the heading's cos
+ * and sin in hc and hs, on return the new y's; substeps[l] the substeps
+ * taken. Each lane's numbers are omni_integrate_ros2's. */
 void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restrict y, omni_lanes *restrict u,
                                omni_lanes *restrict ext, const omni_lanes *restrict normal,
                                const omni_inputs *const *in, omni_state *const *s,
                                unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,
-                               int *substeps);
+                               omni_lanes h_next, omni_batch_w *restrict w, int *substeps);
+
+/* W of the lanes in active from their caches (s[l]->w_cache), with whether
+ * each cache was factored for in[l]'s drives and lane l's model. */
+void omni_lanes_w_gather(omni_batch_w *restrict w, const omni_batch *b, omni_state *const *s,
+                         const omni_inputs *const *in, unsigned active);
+
+/* control_tick of the held lanes in lanes at once, each as its own
+ * controller ticks (a PID, every wheel in speed mode, the local frame): the
+ * set-points setpoint[j][l], tick[l] nonzero where lane l's controller ticks
+ * at this step. */
+void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict h,
+                        const omni_lanes *restrict setpoint, const omni_lane_int *restrict tick);
+
+/* unpack's encoders over the lanes in ok: the phases gained from the shaft
+ * angles y[Y_ANGLE(3) + i], whole counts into enc_count. */
+void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, const omni_lane_int *restrict ok);
 
 /* sane() of every lane's y at once: bit l set where lane l's rows are all
  * finite and within their limits (absurd_row). */

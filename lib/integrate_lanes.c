@@ -44,19 +44,11 @@
 #define ROWS(k, from, to) for (int k = (from); k < (to); k++)
 #endif
 
-/* W's factors of the three-wheel shape without inductance, and what
- * w_still_serves checks, lane by lane: gathered from the states once a step;
- * W factored anew stays here (lane_w_keep), or, for a lane the scalar code
- * factors, is gathered again from its cache. */
-typedef struct {
-    omni_lanes s_inv[3][3], b[3][3], c[3][3], d00[3];
-    omni_lanes g, vel[3], vel_drift, stiffness[3], stiffness_drift[3], du_dw[3];
-    omni_lane_int invertible[OMNI_BATCH_LANES];
-    omni_lane_int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
-} lane_w;
+typedef omni_batch_w lane_w;
 
-OMNI_KERNEL void lane_w_gather(lane_w *restrict w, const omni_batch *b, omni_state *const *s,
-                               const omni_inputs *const *in, unsigned active)
+OMNI_LANE_TARGETS
+void omni_lanes_w_gather(lane_w *restrict w, const omni_batch *b, omni_state *const *s,
+                         const omni_inputs *const *in, unsigned active)
 {
     static const omni_w_cache idle; /* for the lanes not stepping: any finite W */
     static const omni_inputs idle_inputs;
@@ -558,7 +550,7 @@ OMNI_KERNEL void lane_w_refresh(const omni_batch *restrict b, omni_lanes *restri
     /* (w holds what every active lane's cache holds: gathering them all
      * again brings in the scalar code's factors) */
     if (alone != 0u)
-        lane_w_gather(w, b, s, in, active);
+        omni_lanes_w_gather(w, b, s, in, active);
 }
 
 /* ros2_try for every lane: incr and the error norm err per lane, aux the
@@ -648,20 +640,18 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
                                omni_lanes *restrict ext, const omni_lanes *restrict normal,
                                const omni_inputs *const *in, omni_state *const *s,
                                unsigned active, omni_lane_eval *restrict first, omni_lanes hc, omni_lanes hs,
-                               int *substeps)
+                               omni_lanes h_next, omni_batch_w *restrict w, int *substeps)
 {
     omni_lanes done, h, h_min, err, incr[LANE_ROWS];
     omni_lane_eval aux;
-    lane_w w;
     omni_lane_int last[OMNI_BATCH_LANES], retry[OMNI_BATCH_LANES];
     int tries = 0;
-    lane_w_gather(&w, b, s, in, active);
     EACH_LANE(l)
     {
-        const omni_real dt = b->dt[l], h_next = active & (1u << l) ? s[l]->substep : dt;
+        const omni_real dt = b->dt[l], h_try = active & (1u << l) ? h_next[l] : dt;
         h_min[l] = OMNI_MUL(dt, ROS2_MIN_FRACTION);
         done[l] = OMNI_R(0.0);
-        h[l] = h_next > OMNI_R(0.0) && h_next < dt ? h_next : dt;
+        h[l] = h_try > OMNI_R(0.0) && h_try < dt ? h_try : dt;
         substeps[l] = 0;
         retry[l] = 0;
     }
@@ -676,7 +666,7 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
         /* The first try's signals are at every lane's y at the step's start;
          * a lane that retries with substeps 0 evaluates there again, to the
          * same numbers. */
-        lane_try(b, y, hc, hs, incr, u, ext, normal, in, h, s, going, &w, tries == 0 ? first : &aux, err);
+        lane_try(b, y, hc, hs, incr, u, ext, normal, in, h, s, going, w, tries == 0 ? first : &aux, err);
         tries++;
         unsigned accepted = 0u, broken = 0u;
         omni_lanes before, th, turn, c1, s1;
@@ -732,14 +722,93 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
             if (!last[l] || e > OMNI_R(1.0))
                 h[l] = proposal;
             else
-                s[l]->substep = proposal;
+                h_next[l] = proposal;
             if (h[l] < h_min[l])
                 h[l] = h_min[l];
             if ((broken & accepted & (1u << l)) || !(done[l] < b->dt[l])) {
                 going &= ~(1u << l);
-                if (s[l]->substep > b->dt[l])
-                    s[l]->substep = b->dt[l];
+                if (h_next[l] > b->dt[l])
+                    h_next[l] = b->dt[l];
             }
+        }
+    }
+}
+
+OMNI_LANE_TARGETS
+void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict h,
+                        const omni_lanes *restrict setpoint, const omni_lane_int *restrict tick)
+{
+    omni_lane_int saturated[OMNI_BATCH_LANES];
+    /* ramp_command in the local frame: every component arrives together */
+    LANES(l)
+    {
+        omni_real delta[3], largest = OMNI_R(0.0);
+        AXES(j) {
+            delta[j] = setpoint[j][l] - h->command[j][l];
+            largest = omni_fabs(delta[j]) > largest ? omni_fabs(delta[j]) : largest;
+        }
+        const omni_real allowed = OMNI_MUL(b->accel_limit[l], b->period[l]);
+        const omni_lane_int limited = b->accel_limit[l] > OMNI_R(0.0) && largest > allowed;
+        const omni_real share = OMNI_DIV(allowed, limited ? largest : OMNI_R(1.0));
+        AXES(j) {
+            const omni_real c = limited ? h->command[j][l] + OMNI_MUL(delta[j], share) : setpoint[j][l];
+            h->command[j][l] = tick[l] ? c : h->command[j][l];
+        }
+    }
+    LANES(l)
+    {
+        omni_lane_int sat = 0;
+        const omni_real supply = b->supply[l];
+        WHEELS(i) {
+            const omni_real ground = OMNI_MUL(b->dir[i][0][l], h->command[0][l]) +
+                                     OMNI_MUL(b->dir[i][1][l], h->command[1][l]) +
+                                     OMNI_MUL(b->dir[i][2][l], h->command[2][l]);
+            const omni_real set = OMNI_MUL(b->gear_ratio[l], OMNI_MUL(ground, b->inv_radius[i][l]));
+            const int32_t counts = (int32_t)(h->enc_count[i][l] - h->enc_prev[i][l]);
+            const omni_real meas = b->encoder[l] ? OMNI_MUL(omni_from_int(counts), b->counts_to_speed[l])
+                                                 : OMNI_MUL(b->gear_ratio[l], h->y[Y_WHEEL + i][l]);
+            const omni_real previous = h->ticked[l] ? h->motor_meas[i][l] : meas;
+            const omni_real e = set - meas;
+            const omni_real deriv =
+                b->kd[l] > OMNI_R(0.0)
+                    ? OMNI_MUL(OMNI_MUL(b->kd_filter[l], h->deriv[i][l]) - OMNI_MUL(b->kd[l], meas - previous),
+                               b->inv_kd_filter[l])
+                    : h->deriv[i][l];
+            const omni_real step_i = OMNI_MUL(OMNI_MUL(b->ki[l], b->period[l]), e);
+            omni_real u = OMNI_MUL(b->kp[l], e) + h->integral[i][l] + step_i + deriv;
+            const omni_lane_int inside = u <= supply && u >= -supply;
+            const omni_real integral = inside ? h->integral[i][l] + step_i : h->integral[i][l];
+            u = inside ? u : omni_clamp(u, -supply, supply);
+            sat |= tick[l] & !inside;
+            h->motor_set[i][l] = tick[l] ? set : h->motor_set[i][l];
+            h->enc_prev[i][l] = tick[l] && b->encoder[l] ? h->enc_count[i][l] : h->enc_prev[i][l];
+            h->motor_meas[i][l] = tick[l] ? meas : h->motor_meas[i][l];
+            h->deriv[i][l] = tick[l] ? deriv : h->deriv[i][l];
+            h->integral[i][l] = tick[l] ? integral : h->integral[i][l];
+            h->voltage_cmd[i][l] = tick[l] ? u : h->voltage_cmd[i][l];
+        }
+        saturated[l] = sat;
+    }
+    EACH_LANE(l) if (tick[l])
+    {
+        h->flags[l] = OMNI_FLAG_ENABLED | (saturated[l] ? OMNI_FLAG_SATURATED : 0u);
+        h->ticked[l] = 1;
+    }
+}
+
+OMNI_LANE_TARGETS
+void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, const omni_lane_int *restrict ok)
+{
+    LANES(l)
+    {
+        WHEELS(i) {
+            const omni_real phase = h->enc_phase[i][l] + OMNI_MUL(h->y[Y_ANGLE(3) + i][l], b->counts_per_rad[l]);
+            /* floor(phase) by truncation: |phase| is a step's counts, small */
+            int64_t whole = (int64_t)omni_to_int(phase);
+            whole -= omni_from_int(whole) > phase;
+            const omni_lane_int on = ok[l] & b->encoder[l];
+            h->enc_count[i][l] = on ? h->enc_count[i][l] + (uint32_t)whole : h->enc_count[i][l];
+            h->enc_phase[i][l] = on ? phase - omni_from_int(whole) : h->enc_phase[i][l];
         }
     }
 }

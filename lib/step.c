@@ -2,6 +2,8 @@
 /* Reset, the discrete controller tick, the step, and the observed signals. */
 #include <omnisim/model.h>
 
+#include <string.h>
+
 #include "contact.h"
 #include "inputs.h"
 #include "integrate.h"
@@ -259,12 +261,20 @@ OMNI_INLINE void unpack(const omni_model *m, omni_state *s, const omni_real *y, 
     unpack_strided(m, s, y, n, 1);
 }
 
+/* The wheels' outputs beyond n as 0: every field written (a struct copy of
+ * zeros, rep movs, costs as much as the rest). */
+OMNI_INLINE void outputs_zero_beyond(omni_outputs *out, const int n)
+{
+    for (int i = n; i < OMNI_MAX_WHEELS; i++)
+        out->wheel[i] = out->slip[i] = out->mu[i] = out->force[i] = out->roller_force[i] = out->normal[i] =
+            out->current[i] = out->voltage[i] = out->torque[i] = out->wheel_set[i] = out->wheel_meas[i] =
+                OMNI_R(0.0);
+}
+
 /* The outputs at s's time from the signals of an evaluation there. */
 OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const omni_eval *aux, omni_outputs *out,
                               const int n)
 {
-    /* Every field written, wheels beyond n as 0 (a struct copy of zeros, rep movs,
-     * cost as much as the rest) */
     out->t = omni_time(m, s);
     for (int k = 0; k < 3; k++) {
         out->pose[k] = s->pose[k];
@@ -285,10 +295,7 @@ OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const om
         out->wheel_set[i] = OMNI_MUL(s->motor_set[i], inv_gear);
         out->wheel_meas[i] = OMNI_MUL(s->motor_meas[i], inv_gear);
     }
-    for (int i = n; i < OMNI_MAX_WHEELS; i++)
-        out->wheel[i] = out->slip[i] = out->mu[i] = out->force[i] = out->roller_force[i] = out->normal[i] =
-            out->current[i] = out->voltage[i] = out->torque[i] = out->wheel_set[i] = out->wheel_meas[i] =
-                OMNI_R(0.0);
+    outputs_zero_beyond(out, n);
     out->power = aux->power;
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
 }
@@ -427,6 +434,7 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
      * size would be as large again as the step's code on a small MCU). */
     b->count = count;
     b->together = 0u;
+    b->controlled = 0u;
     int together = 0;
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         /* lanes beyond count get lane 0's constants: finite numbers to compute on */
@@ -475,6 +483,21 @@ int omni_batch_init(omni_batch *b, const omni_model *const *models, int count)
         b->inv_inertia[l] = m->inv_inertia;
         b->knee_slip[l] = m->knee_slip;
         b->dt[l] = p->dt;
+        if (l < count && batch_shape(m) && p->controller_type == OMNI_CONTROLLER_PID)
+            b->controlled |= 1u << l;
+        b->steps_per_tick[l] = m->steps_per_tick;
+        for (int i = 0; i < 3; i++)
+            b->inv_radius[i][l] = m->wd[i].inv_radius;
+        b->kp[l] = p->kp;
+        b->ki[l] = p->ki;
+        b->kd[l] = p->kd;
+        b->kd_filter[l] = p->kd_filter;
+        b->inv_kd_filter[l] = m->inv_kd_filter;
+        b->period[l] = p->period;
+        b->accel_limit[l] = p->accel_limit;
+        b->counts_to_speed[l] = m->counts_to_speed;
+        b->counts_per_rad[l] = m->counts_per_rad;
+        b->encoder[l] = p->cpr > 0;
     }
     return together;
 }
@@ -489,6 +512,31 @@ static int batch_inputs(const omni_model *m, const omni_inputs *in, const int ch
         speed &= omni_drive_of(in, i) == OMNI_DRIVE_SPEED;
     return speed && (!check || omni_inputs_fit(m, in));
 }
+
+#if OMNI_LANE_KERNEL
+/* The lanes' external force and torque and their wheel loads from their
+ * inputs (as base_loads has them: dynamics.h); lanes not in lanes: none,
+ * and the static loads. */
+static void lane_loads(const omni_batch *b, const omni_inputs *const *in, unsigned lanes, omni_lanes ext[3],
+                       omni_lanes normal[3])
+{
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        if (!(lanes & (1u << l))) {
+            for (int k = 0; k < 3; k++) {
+                ext[k][l] = OMNI_R(0.0);
+                normal[k][l] = b->normal[k][l];
+            }
+            continue;
+        }
+        ext[0][l] = in[l]->force[0];
+        ext[1][l] = in[l]->force[1];
+        ext[2][l] = in[l]->torque;
+        const int loaded = has_extra_load(in[l]);
+        for (int i = 0; i < 3; i++)
+            normal[i][l] = loaded ? extra_loaded(b->model[l], in[l], i) : b->normal[i][l];
+    }
+}
+#endif
 
 OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
                                omni_outputs *out, int *rc, unsigned active, const int check)
@@ -513,36 +561,34 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
         return;
 #if OMNI_LANE_KERNEL
 
-    omni_lanes y[LANE_ROWS], u[3], ext[3], normal[3], hc, hs;
+    omni_lanes y[LANE_ROWS], u[3], ext[3], normal[3], hc, hs, h_next;
     omni_lane_eval first;
+    omni_batch_w w;
     int substeps[OMNI_BATCH_LANES];
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         if (!(lanes & (1u << l))) { /* an idle lane: finite numbers to compute on */
             for (int k = 0; k < LANE_ROWS; k++)
                 y[k][l] = OMNI_R(0.0);
-            for (int k = 0; k < 3; k++) {
-                u[k][l] = ext[k][l] = OMNI_R(0.0);
-                normal[k][l] = b->normal[k][l];
-            }
+            for (int k = 0; k < 3; k++)
+                u[k][l] = OMNI_R(0.0);
             hc[l] = OMNI_R(1.0);
             hs[l] = OMNI_R(0.0);
+            h_next[l] = b->dt[l];
             continue;
         }
         const omni_state *st = s[l];
         pack_strided(st, &y[0][l], 3, OMNI_BATCH_LANES);
         for (int i = 0; i < 3; i++)
             u[i][l] = st->voltage_cmd[i];
-        ext[0][l] = in[l]->force[0];
-        ext[1][l] = in[l]->force[1];
-        ext[2][l] = in[l]->torque;
-        const int loaded = has_extra_load(in[l]);
-        for (int i = 0; i < 3; i++) /* (as base_loads has them: dynamics.h) */
-            normal[i][l] = loaded ? extra_loaded(b->model[l], in[l], i) : b->normal[i][l];
         const omni_heading_trig t = omni_state_trig(st);
         hc[l] = t.c;
         hs[l] = t.s;
+        h_next[l] = st->substep;
     }
-    omni_integrate_ros2_lanes(b, y, u, ext, (const omni_lanes *)normal, in, s, lanes, &first, hc, hs, substeps);
+    lane_loads(b, in, lanes, ext, normal);
+    omni_lanes_w_gather(&w, b, s, in, lanes);
+    omni_integrate_ros2_lanes(b, y, u, ext, (const omni_lanes *)normal, in, s, lanes, &first, hc, hs, h_next, &w,
+                              substeps);
     const unsigned sane = omni_lanes_sane((const omni_lanes *)y);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         if (!(lanes & (1u << l)))
@@ -550,6 +596,7 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
         const omni_model *m = b->model[l];
         omni_state *st = s[l];
         st->substeps += (uint64_t)substeps[l];
+        st->substep = h_next[l];
         if (out != NULL) {
             omni_eval f;
             for (int i = 0; i < 3; i++) {
@@ -607,4 +654,268 @@ void omni_batch_advance_fitted(const omni_batch *b, omni_state *const *s, const 
                                omni_outputs *out, int *rc, unsigned active)
 {
     batch_advance(b, s, in, out, rc, active, 0);
+}
+
+/* ---- held lanes (omni_batch_state) ------------------------------------------ */
+
+#if OMNI_LANE_KERNEL
+/* Every field of omni_batch_w is a row of one value per lane, all of one
+ * size: lane l of a W is copied row by row. */
+typedef char w_rows_are_lanes[sizeof(omni_lane_int) == sizeof(omni_real) &&
+                                      sizeof(omni_batch_w) % sizeof(omni_lanes) == 0
+                                  ? 1
+                                  : -1];
+typedef char rows_are_the_kernels[OMNI_BATCH_ROWS == LANE_ROWS ? 1 : -1];
+
+static void w_lane_copy(omni_batch_w *to, const omni_batch_w *from, int l)
+{
+    const size_t rows = sizeof(omni_batch_w) / sizeof(omni_lanes);
+    unsigned char *dst = (unsigned char *)to;
+    const unsigned char *src = (const unsigned char *)from;
+    for (size_t r = 0; r < rows; r++) {
+        const size_t at = r * sizeof(omni_lanes) + (size_t)l * sizeof(omni_real);
+        memcpy(dst + at, src + at, sizeof(omni_real));
+    }
+}
+
+static void hold_lane(omni_batch_state *h, const omni_state *st, int l)
+{
+    pack_strided(st, &h->y[0][l], 3, OMNI_BATCH_LANES);
+    const omni_heading_trig t = omni_state_trig(st);
+    h->trig_c[l] = t.c;
+    h->trig_s[l] = t.s;
+    h->trig_held[l] = st->trig;
+    h->moved[l] = 0;
+    h->substep[l] = st->substep;
+    for (int i = 0; i < 3; i++) {
+        h->enc_phase[i][l] = st->enc_phase[i];
+        h->enc_count[i][l] = st->enc_count[i];
+        h->enc_prev[i][l] = st->enc_prev[i];
+        h->command[i][l] = st->command[i];
+        h->motor_set[i][l] = st->motor_set[i];
+        h->motor_meas[i][l] = st->motor_meas[i];
+        h->integral[i][l] = st->integral[i];
+        h->deriv[i][l] = st->deriv[i];
+        h->voltage_cmd[i][l] = st->voltage_cmd[i];
+    }
+    h->flags[l] = st->flags;
+    h->ticked[l] = st->ticked;
+    h->step[l] = st->step;
+    h->substeps[l] = st->substeps;
+    h->held |= 1u << l;
+}
+
+static void release_lane(omni_batch_state *h, omni_state *st, int l)
+{
+    for (int k = 0; k < 3; k++) {
+        st->pose[k] = h->y[Y_POSE + k][l];
+        st->vel[k] = h->y[Y_VEL + k][l];
+    }
+    for (int i = 0; i < 3; i++) {
+        st->wheel[i] = h->y[Y_WHEEL + i][l];
+        st->current[i] = OMNI_R(0.0); /* (no inductance in the batch's shape: as unpack) */
+        st->enc_phase[i] = h->enc_phase[i][l];
+        st->enc_count[i] = h->enc_count[i][l];
+        st->enc_prev[i] = h->enc_prev[i][l];
+        st->command[i] = h->command[i][l];
+        st->motor_set[i] = h->motor_set[i][l];
+        st->motor_meas[i] = h->motor_meas[i][l];
+        st->integral[i] = h->integral[i][l];
+        st->deriv[i] = h->deriv[i][l];
+        st->voltage_cmd[i] = h->voltage_cmd[i][l];
+    }
+    const omni_real *e = &h->y[Y_ENERGY(3)][l];
+#define RELEASE_ENERGY(name) st->energy.name = e[E_##name * OMNI_BATCH_LANES];
+    OMNI_ENERGY_FIELDS(RELEASE_ENERGY)
+#undef RELEASE_ENERGY
+    if (h->moved[l]) {
+        st->trig.heading = h->y[Y_POSE + 2][l];
+        st->trig.c = h->trig_c[l];
+        st->trig.s = h->trig_s[l];
+    } else {
+        st->trig = h->trig_held[l];
+    }
+    st->substep = h->substep[l];
+    st->flags = h->flags[l];
+    st->ticked = (int)h->ticked[l];
+    st->step = h->step[l];
+    st->substeps = h->substeps[l];
+    h->held &= ~(1u << l);
+}
+
+/* Holds the lanes of lanes, their W gathered from their caches. */
+static void hold_lanes(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes)
+{
+    if (lanes == 0u)
+        return;
+    omni_inputs none;
+    omni_inputs_init(b->model[0], &none);
+    const omni_inputs *in[OMNI_BATCH_LANES];
+    for (int l = 0; l < OMNI_BATCH_LANES; l++)
+        in[l] = &none; /* (the drives W was factored for are checked at each step) */
+    omni_batch_w w;
+    omni_lanes_w_gather(&w, b, s, in, lanes);
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        if (!(lanes & (1u << l)))
+            continue;
+        hold_lane(h, s[l], l);
+        w_lane_copy(&h->w, &w, l);
+    }
+}
+
+/* The outputs at the step's start of held lane l, from its rows then (y0),
+ * its controller's tick and the kernel's first evaluation: fill_outputs'. */
+static void held_outputs(const omni_model *m, const omni_batch_state *h, int l, const omni_lanes *y0,
+                         const omni_lane_eval *first, const omni_lanes *normal, omni_outputs *out)
+{
+    out->t = omni_mul_int(m->p.dt, h->step[l]);
+    for (int k = 0; k < 3; k++) {
+        out->pose[k] = y0[Y_POSE + k][l];
+        out->vel[k] = y0[Y_VEL + k][l];
+        out->accel[k] = first->accel[k][l];
+    }
+    const omni_real inv_gear = m->inv_gear_ratio;
+    for (int i = 0; i < 3; i++) {
+        out->wheel[i] = y0[Y_WHEEL + i][l];
+        out->slip[i] = first->slip[i][l];
+        out->mu[i] = first->mu[i][l];
+        out->force[i] = first->force[i][l];
+        out->roller_force[i] = first->roller[i][l];
+        out->normal[i] = normal[i][l];
+        out->current[i] = first->current[i][l];
+        out->voltage[i] = first->voltage[i][l];
+        out->torque[i] = OMNI_MUL(m->p.kt, first->current[i][l]);
+        out->wheel_set[i] = OMNI_MUL(h->motor_set[i][l], inv_gear);
+        out->wheel_meas[i] = OMNI_MUL(h->motor_meas[i][l], inv_gear);
+    }
+    outputs_zero_beyond(out, 3);
+    out->power = first->power[l];
+    out->flags = (h->flags[l] & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | (unsigned)first->flags[l];
+}
+
+/* omni_control then the step of the held lanes in lanes, in h. */
+static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *const *s, const omni_inputs *const *in,
+                      omni_outputs *out, int *rc, unsigned lanes)
+{
+    omni_lanes setpoint[3], ext[3], normal[3], y0[LANE_ROWS], c0, s0;
+    omni_lane_int tick[OMNI_BATCH_LANES], ok[OMNI_BATCH_LANES];
+    omni_lane_eval first;
+    int substeps[OMNI_BATCH_LANES];
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        const int on = (lanes >> l) & 1u;
+        const int every = b->steps_per_tick[l];
+        /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
+        tick[l] = on && (every <= 1 || h->step[l] % (uint64_t)every == 0u);
+        for (int j = 0; j < 3; j++)
+            setpoint[j][l] = on ? in[l]->setpoint[j] : OMNI_R(0.0);
+        if (on) {
+            const omni_w_cache *c = &s[l]->w_cache;
+            h->w.same_model[l] = c->drives == omni_drive_key(in[l], 3) && c->model_key == b->model[l]->jacobian_key;
+        }
+    }
+    omni_lanes_control(b, h, (const omni_lanes *)setpoint, tick);
+    lane_loads(b, in, lanes, ext, normal);
+    for (int l = 0; l < OMNI_BATCH_LANES; l++)
+        for (int i = 0; i < 3; i++)
+            h->y[Y_ANGLE(3) + i][l] = OMNI_R(0.0); /* (as pack has them) */
+    memcpy(y0, h->y, sizeof y0);
+    memcpy(c0, h->trig_c, sizeof c0);
+    memcpy(s0, h->trig_s, sizeof s0);
+    omni_integrate_ros2_lanes(b, h->y, h->voltage_cmd, ext, (const omni_lanes *)normal, in, s, lanes, &first,
+                              h->trig_c, h->trig_s, h->substep, &h->w, substeps);
+    const unsigned sane = omni_lanes_sane((const omni_lanes *)h->y);
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        ok[l] = 0;
+        if (!(lanes & (1u << l)))
+            continue;
+        h->substeps[l] += (uint64_t)substeps[l];
+        if (out != NULL)
+            held_outputs(b->model[l], h, l, (const omni_lanes *)y0, &first, (const omni_lanes *)normal, &out[l]);
+        if (!(sane & (1u << l))) { /* the state as it was, as the scalar step leaves it */
+            for (int k = 0; k < LANE_ROWS; k++)
+                h->y[k][l] = y0[k][l];
+            h->trig_c[l] = c0[l];
+            h->trig_s[l] = s0[l];
+            rc[l] = OMNI_ERR_DIVERGED;
+            continue;
+        }
+        ok[l] = 1;
+        h->step[l]++;
+        h->moved[l] = 1;
+        rc[l] = OMNI_OK;
+    }
+    omni_lanes_encoders(b, h, ok);
+}
+
+/* Whether a fitting input steps held lane l in the batch's layout. */
+static int held_takes(const omni_batch *b, const omni_state *st, const omni_inputs *in, int l)
+{
+    return (b->controlled & (1u << l)) && in->frame == OMNI_FRAME_LOCAL && st->command_frame == OMNI_FRAME_LOCAL &&
+           batch_inputs(b->model[l], in, 0);
+}
+#endif
+
+void omni_batch_hold(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes)
+{
+#if OMNI_LANE_KERNEL
+    if (h->held == 0u) { /* every lane finite for the kernel to compute on, held or not */
+        memset(h, 0, sizeof *h);
+        for (int l = 0; l < OMNI_BATCH_LANES; l++)
+            h->trig_c[l] = OMNI_R(1.0);
+    }
+    lanes &= b->controlled & ~h->held & ((1u << b->count) - 1u);
+    hold_lanes(b, h, s, lanes);
+#else
+    (void)b;
+    (void)s;
+    (void)lanes;
+    h->held = 0u;
+#endif
+}
+
+void omni_batch_release(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes)
+{
+    (void)b;
+#if OMNI_LANE_KERNEL
+    for (int l = 0; l < OMNI_BATCH_LANES; l++)
+        if (lanes & h->held & (1u << l))
+            release_lane(h, s[l], l);
+#else
+    (void)s;
+    (void)lanes;
+    h->held = 0u;
+#endif
+}
+
+void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *const *s,
+                          const omni_inputs *const *in, omni_outputs *out, int *rc, unsigned active)
+{
+#if OMNI_LANE_KERNEL
+    unsigned lanes = 0u, rehold = 0u;
+    for (int l = 0; l < b->count; l++) {
+        if (!(active & (1u << l)))
+            continue;
+        const omni_model *m = b->model[l];
+        if (!omni_inputs_fit(m, in[l])) {
+            rc[l] = OMNI_ERR_INPUT;
+            continue;
+        }
+        if (held_takes(b, s[l], in[l], l)) {
+            if (!(h->held & (1u << l)))
+                rehold |= 1u << l;
+            lanes |= 1u << l;
+            continue;
+        }
+        if (h->held & (1u << l))
+            release_lane(h, s[l], l);
+        omni_control_fitted(m, s[l], in[l]);
+        rc[l] = advance(m, s[l], in[l], out != NULL ? &out[l] : NULL, 0);
+    }
+    hold_lanes(b, h, s, rehold);
+    if (lanes != 0u)
+        held_step(b, h, s, in, out, rc, lanes);
+#else
+    (void)h;
+    omni_batch_step_observed(b, s, in, out, rc, active);
+#endif
 }

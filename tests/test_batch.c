@@ -26,10 +26,11 @@ static void lane_params(int lane, omni_params *p)
     paper_params(p);
     p->cpr = 2000;
     switch (lane % 8) {
-    case 1: /* a softer carpet, lighter, an ideal encoder */
+    case 1: /* a softer carpet, lighter, an ideal encoder, a derivative term (and it starts moving: lane_set_init) */
         p->wheel[0].mu_max = p->wheel[1].mu_max = p->wheel[2].mu_max = OMNI_R(0.6);
         p->mass = OMNI_R(11.0);
         p->cpr = 0;
+        p->kd = OMNI_R(0.0003);
         break;
     case 2: /* a steep curve, the loads from the centre of gravity */
         p->friction_k = OMNI_R(400.0);
@@ -118,6 +119,11 @@ static int lane_set_init(lane_set *ls)
         make_model(&ls->models[l], &p);
         ls->mp[l] = &ls->models[l];
         omni_reset(&ls->models[l], &ls->batched[l]);
+        if (l == 1) { /* moving before the controller's first tick, whose derivative starts from that measure */
+            ls->batched[l].vel[0] = OMNI_R(0.4);
+            for (int i = 0; i < 3; i++)
+                ls->batched[l].wheel[i] = omni_from_double(3.0 * (double)(i + 1));
+        }
         ls->alone[l] = ls->batched[l];
         omni_inputs_init(&ls->models[l], &ls->in[l]);
         ls->sp[l] = &ls->batched[l];
@@ -172,9 +178,13 @@ END_TEST
  * are refused for a few steps (a set-point that is not a number), and then
  * neither their states nor their outputs are touched, as omni_control leaves
  * them; nor are those of a lane not in active or beyond count. */
-static void check_step_against_control(int count)
+/* held: the lanes held (omni_batch_step_held): their states compared when
+ * released, every 331 steps and at the end, and held again; the outputs
+ * and return codes at every step. */
+static void check_step_against_control(int count, int held)
 {
     static lane_set ls;
+    static omni_batch_state h;
     omni_model *models = ls.models;
     omni_state *batched = ls.batched, *alone = ls.alone;
     omni_inputs *in = ls.in;
@@ -182,6 +192,12 @@ static void check_step_against_control(int count)
     ck_assert_int_eq(omni_batch_init(&ls.b, ls.mp, count), OMNI_NUM_IS_FIXED ? 0 : count - 2);
     const omni_state at_rest = batched[LANES - 1];
     int refused = 0;
+    h.held = 0u;
+    if (held) {
+        omni_batch_hold(&ls.b, &h, ls.sp, 0xFFu);
+        /* the lanes with the shape and a PID (not 3 and 4, outside it, nor 7, open loop) */
+        ck_assert_uint_eq(h.held, OMNI_NUM_IS_FIXED ? 0u : 0x67u & ((1u << count) - 1u));
+    }
     for (long k = 0; k < 1500; k++) {
         const unsigned active = k % 5 == 0 ? 0xF7u : 0xFFu; /* lane 3 sits some steps out */
         for (int l = 0; l < LANES; l++) {
@@ -195,7 +211,13 @@ static void check_step_against_control(int count)
         int rc[LANES];
         for (int l = 0; l < LANES; l++)
             rc[l] = 99;
-        omni_batch_step_observed(&ls.b, ls.sp, ls.ip, out_b, rc, active);
+        if (held)
+            omni_batch_step_held(&ls.b, &h, ls.sp, ls.ip, out_b, rc, active);
+        else
+            omni_batch_step_observed(&ls.b, ls.sp, ls.ip, out_b, rc, active);
+        const int compare_states = !held || k % 331 == 0 || k == 1499;
+        if (held && compare_states)
+            omni_batch_release(&ls.b, &h, ls.sp, 0xFFu);
         for (int l = 0; l < LANES; l++) {
             if (!(active & (1u << l)) || l >= count) {
                 ck_assert_msg(rc[l] == 99 && memcmp(&out_b[l], &untouched, sizeof untouched) == 0,
@@ -206,8 +228,8 @@ static void check_step_against_control(int count)
             if (rc_a == OMNI_OK)
                 rc_a = omni_advance_observed(&models[l], &alone[l], &in[l], &out_a);
             ck_assert_msg(rc[l] == rc_a, "lane %d step %ld: rc %d, alone %d", l, k, rc[l], rc_a);
-            ck_assert_msg(memcmp(&batched[l], &alone[l], sizeof alone[l]) == 0, "lane %d step %ld: the state differs",
-                          l, k);
+            ck_assert_msg(!compare_states || memcmp(&batched[l], &alone[l], sizeof alone[l]) == 0,
+                          "lane %d step %ld: the state differs", l, k);
             if (rc_a == OMNI_ERR_INPUT) {
                 ck_assert(memcmp(&out_b[l], &untouched, sizeof untouched) == 0);
                 refused++;
@@ -215,6 +237,8 @@ static void check_step_against_control(int count)
                 ck_assert_msg(outputs_equal(&out_b[l], &out_a), "lane %d step %ld: the outputs differ", l, k);
             }
         }
+        if (held && compare_states && k < 1499)
+            omni_batch_hold(&ls.b, &h, ls.sp, 0xFFu);
     }
     ck_assert_int_eq(refused, 6);
     ck_assert(omni_to_double(batched[0].pose[0]) != 0.0 && batched[0].substeps > 1000u);
@@ -224,13 +248,60 @@ static void check_step_against_control(int count)
 
 START_TEST(batch_step_is_control_then_advance)
 {
-    check_step_against_control(LANES);
+    check_step_against_control(LANES, 0);
 }
 END_TEST
 
 START_TEST(batch_step_of_fewer_lanes_leaves_the_rest_alone)
 {
-    check_step_against_control(6);
+    check_step_against_control(6, 0);
+}
+END_TEST
+
+/* Held lanes step as the scalar step does, through every mode above: a
+ * wheel off or in current mode, the drivers off, the wheels' frame (each
+ * sends the lane to the scalar step, released and held again), two steps a
+ * controller tick, a derivative term and a ramp, refused inputs. */
+START_TEST(batch_held_lanes_step_as_control_then_advance)
+{
+    check_step_against_control(LANES, 1);
+}
+END_TEST
+
+START_TEST(batch_held_lanes_of_fewer_lanes_leave_the_rest_alone)
+{
+    check_step_against_control(6, 1);
+}
+END_TEST
+
+/* Lanes held and released again before they step are their states, bit
+ * for bit: from rest, after steps, and with a heading moved by the caller
+ * (its cos and sin no longer the state's), whose cache stays as it was. */
+START_TEST(batch_hold_then_release_is_the_state)
+{
+    static lane_set ls;
+    static omni_batch_state h;
+    lane_set_init(&ls);
+    for (int round = 0; round < 3; round++) {
+        if (round == 1)
+            for (long k = 0; k < 50; k++)
+                for (int l = 0; l < LANES; l++) {
+                    lane_inputs(l, k, &ls.in[l]);
+                    omni_step(&ls.models[l], &ls.batched[l], &ls.in[l]);
+                }
+        if (round == 2)
+            for (int l = 0; l < LANES; l++)
+                ls.batched[l].pose[2] += OMNI_R(0.5);
+        for (int l = 0; l < LANES; l++)
+            ls.alone[l] = ls.batched[l];
+        h.held = 0u;
+        omni_batch_hold(&ls.b, &h, ls.sp, 0xFFu);
+        ck_assert_uint_eq(h.held, OMNI_NUM_IS_FIXED ? 0u : 0x67u);
+        omni_batch_release(&ls.b, &h, ls.sp, 0xFFu);
+        ck_assert_uint_eq(h.held, 0u);
+        for (int l = 0; l < LANES; l++)
+            ck_assert_msg(memcmp(&ls.batched[l], &ls.alone[l], sizeof ls.alone[l]) == 0, "round %d lane %d", round, l);
+    }
 }
 END_TEST
 
@@ -239,8 +310,9 @@ END_TEST
  * step of the batch, and of lane odd alone from the same state (into *alone,
  * its return code the result). */
 static int step_with_an_odd_lane(int odd, int axis, omni_real value, int warmup, omni_state batched[LANES],
-                                 int rc[LANES], omni_state *alone)
+                                 int rc[LANES], omni_state *alone, int held)
 {
+    static omni_batch_state h;
     omni_model models[LANES];
     const omni_model *mp[LANES];
     omni_inputs in;
@@ -259,27 +331,45 @@ static int step_with_an_odd_lane(int odd, int axis, omni_real value, int warmup,
     in.setpoint[0] = OMNI_R(2.0);
     omni_batch b;
     omni_batch_init(&b, mp, LANES);
+    const unsigned all = (1u << LANES) - 1u;
+    h.held = 0u;
+    if (held)
+        omni_batch_hold(&b, &h, sp, all);
     for (int k = 0; k < warmup; k++) {
-        omni_batch_step_observed(&b, sp, ip, NULL, rc, (1u << LANES) - 1u);
+        if (held)
+            omni_batch_step_held(&b, &h, sp, ip, NULL, rc, all);
+        else
+            omni_batch_step_observed(&b, sp, ip, NULL, rc, all);
         for (int l = 0; l < LANES; l++)
             ck_assert_int_eq(rc[l], OMNI_OK);
     }
+    omni_batch_release(&b, &h, sp, all);
     batched[odd].vel[axis] = value;
     *alone = batched[odd];
     omni_outputs out[LANES], out_a;
-    for (int l = 0; l < LANES; l++)
-        omni_control(&models[l], &batched[l], &in);
     omni_control(&models[odd], alone, &in);
-    omni_batch_advance_observed(&b, sp, ip, out, rc, (1u << LANES) - 1u);
-    return omni_advance_observed(&models[odd], alone, &in, &out_a);
+    const int rc_alone = omni_advance_observed(&models[odd], alone, &in, &out_a);
+    if (held) { /* held again: the lane's first step from its new state */
+        omni_batch_hold(&b, &h, sp, all);
+        omni_batch_step_held(&b, &h, sp, ip, out, rc, all);
+        omni_batch_release(&b, &h, sp, all);
+    } else {
+        for (int l = 0; l < LANES; l++)
+            omni_control(&models[l], &batched[l], &in);
+        omni_batch_advance_observed(&b, sp, ip, out, rc, all);
+    }
+    if (omni_isfinite(value)) /* (a NaN's bits are not a value: which operand's a sum passes on is the compiler's) */
+        ck_assert(outputs_equal(&out[odd], &out_a));
+    return rc_alone;
 }
 
 START_TEST(batch_lane_that_diverges_stops_as_alone)
 {
+    const int held = _i; /* 0: stepped by omni_batch_step_observed, 1: held */
     /* lane 2 is handed a state far beyond any robot: diverged at once, as alone */
     omni_state batched[LANES], alone;
     int rc[LANES];
-    const int rc_alone = step_with_an_odd_lane(2, 0, OMNI_R(5e3), 0, batched, rc, &alone);
+    const int rc_alone = step_with_an_odd_lane(2, 0, OMNI_R(5e3), 0, batched, rc, &alone, held);
     ck_assert_int_eq(rc[2], rc_alone);
     ck_assert_int_eq(rc[2], OMNI_ERR_DIVERGED);
     ck_assert(memcmp(&batched[2], &alone, sizeof alone) == 0);
@@ -293,9 +383,10 @@ END_TEST
  * the same state, rejected substeps and W included, and the same outcome. */
 START_TEST(batch_lane_with_a_singular_w_is_factored_as_alone)
 {
+    const int held = _i; /* 0: stepped by omni_batch_step_observed, 1: held */
     omni_state batched[LANES], alone;
     int rc[LANES];
-    const int rc_alone = step_with_an_odd_lane(4, 1, OMNI_NAN, 0, batched, rc, &alone);
+    const int rc_alone = step_with_an_odd_lane(4, 1, OMNI_NAN, 0, batched, rc, &alone, held);
     ck_assert_int_eq(rc[4], rc_alone);
     ck_assert_int_eq(rc[4], OMNI_ERR_DIVERGED);
     ck_assert_int_eq(batched[4].w_cache.invertible, 0);
@@ -316,6 +407,7 @@ END_TEST
 #if !defined(OMNI_NUM_FIXED) /* (a Q31.32 value ends at 2^31: its W does not overflow so) */
 START_TEST(batch_lane_with_an_overflowing_w_is_factored_as_alone)
 {
+    const int held = _i; /* 0: stepped by omni_batch_step_observed, 1: held */
     omni_state batched[LANES], alone;
     int rc[LANES];
 #if defined(OMNI_NUM_FLOAT)
@@ -323,7 +415,7 @@ START_TEST(batch_lane_with_an_overflowing_w_is_factored_as_alone)
 #else
     const omni_real spin = OMNI_R(1e200);
 #endif
-    const int rc_alone = step_with_an_odd_lane(6, 2, spin, 20, batched, rc, &alone);
+    const int rc_alone = step_with_an_odd_lane(6, 2, spin, 20, batched, rc, &alone, held);
     ck_assert_int_eq(rc[6], rc_alone);
     ck_assert_int_eq(batched[6].w_cache.invertible, 0);
     ck_assert(memcmp(&batched[6], &alone, sizeof alone) == 0);
@@ -358,10 +450,13 @@ Suite *suite_batch(void)
     tcase_add_test(tc, batch_lanes_equal_the_scalar_step);
     tcase_add_test(tc, batch_step_is_control_then_advance);
     tcase_add_test(tc, batch_step_of_fewer_lanes_leaves_the_rest_alone);
-    tcase_add_test(tc, batch_lane_that_diverges_stops_as_alone);
-    tcase_add_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone);
+    tcase_add_test(tc, batch_held_lanes_step_as_control_then_advance);
+    tcase_add_test(tc, batch_held_lanes_of_fewer_lanes_leave_the_rest_alone);
+    tcase_add_test(tc, batch_hold_then_release_is_the_state);
+    tcase_add_loop_test(tc, batch_lane_that_diverges_stops_as_alone, 0, 2);
+    tcase_add_loop_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone, 0, 2);
 #if !defined(OMNI_NUM_FIXED)
-    tcase_add_test(tc, batch_lane_with_an_overflowing_w_is_factored_as_alone);
+    tcase_add_loop_test(tc, batch_lane_with_an_overflowing_w_is_factored_as_alone, 0, 2);
 #endif
     tcase_add_test(tc, batch_init_refuses_a_bad_count);
     suite_add_tcase(s, tc);

@@ -124,7 +124,9 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         ln->going = 1;
         going |= 1u << p;
     }
-    omni_batch batch;
+    static omni_batch batch;          /* (6.7 kB and 6 kB) */
+    static omni_batch_state held;
+    held.held = 0u;
     if (loaded > 0) {
         int first = 0;
         while (!(going & (1u << first)))
@@ -133,6 +135,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
             if (!(going & (1u << p)))
                 models[p] = models[first];
         omni_batch_init(&batch, models, count);
+        omni_batch_hold(&batch, &held, states, going); /* (the lanes that step in the batch's layout) */
     }
     while (going != 0u) {
         /* Each lane's next inputs; the last sample ticked and observed, the others tick with the step. */
@@ -146,7 +149,10 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
             scenario_run_schedule(&ln->sr);
             if (!ln->sr.last) {
                 stepping |= 1u << p; /* (the controller ticks with the step) */
-            } else if (omni_control(&w->model[p], &ln->sr.s, &ln->sr.in) != OMNI_OK) {
+                continue;
+            }
+            omni_batch_release(&batch, &held, states, 1u << p);
+            if (omni_control(&w->model[p], &ln->sr.s, &ln->sr.in) != OMNI_OK) {
                 snprintf(ln->err, sizeof ln->err, "inputs rejected at t = %.6g s", ln->sr.t);
                 going &= ~(1u << p);
             } else {
@@ -157,7 +163,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         }
         if (stepping == 0u)
             break;
-        omni_batch_step_observed(&batch, states, inputs, out, rc, stepping);
+        omni_batch_step_held(&batch, &held, states, inputs, out, rc, stepping);
         for (int p = 0; p < count; p++) {
             if (!(stepping & (1u << p)))
                 continue;
@@ -174,6 +180,8 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
             }
         }
     }
+    if (loaded > 0)
+        omni_batch_release(&batch, &held, states, held.held);
     for (int p = 0; p < count; p++)
         lane_row(st, &lanes[p], &w->model[p], rows + (size_t)p * row_size, row_size);
 }

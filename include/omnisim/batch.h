@@ -43,6 +43,15 @@ extern "C" {
 /* One quantity of every lane. */
 typedef omni_real omni_lanes[OMNI_BATCH_LANES];
 
+/* A lane's flags or yes/no, as wide as its reals: the vectoriser gives a loop
+ * over the lanes that mixes 32-bit integers with doubles half the vector
+ * width AVX-512 has (8 ints fill 256 bits, 8 doubles 512). */
+#if defined(OMNI_NUM_FLOAT)
+typedef int32_t omni_lane_int;
+#else
+typedef int64_t omni_lane_int;
+#endif
+
 /* The lanes' models and their constants lane by lane (derived by
  * omni_batch_init; the fields are the integrator's, not an interface). */
 typedef struct {
@@ -55,7 +64,47 @@ typedef struct {
     omni_lanes inv_mass, inv_inertia, knee_slip, dt;
     /* the Jacobian's constants (omni_wheel_derived's jb.. w_weight, the rollers') */
     omni_lanes jb[3][3][3], jbw[3][3], jwb[3][3], jww[3], w_weight[3], jac_roller[2][2];
+    /* the controller's (a PID in the local frame, control_tick) and the encoder's */
+    unsigned controlled; /* bit l: lane l has the shape and a PID: held lanes (omni_batch_hold) */
+    int steps_per_tick[OMNI_BATCH_LANES];
+    omni_lanes inv_radius[3], kp, ki, kd, kd_filter, inv_kd_filter, period, accel_limit;
+    omni_lanes counts_to_speed, counts_per_rad;
+    omni_lane_int encoder[OMNI_BATCH_LANES]; /* cpr > 0 */
 } omni_batch;
+
+/* The rows of a lane's state vector in the kernel (three wheels). */
+#define OMNI_BATCH_ROWS 21
+
+/* W's factors and what decides whether they still serve, lane by lane: a
+ * copy of the lanes' omni_w_cache as the kernel reads it (the caches stay
+ * whole: a lane factored anew writes its own). */
+typedef struct {
+    omni_lanes s_inv[3][3], b[3][3], c[3][3], d00[3];
+    omni_lanes g, vel[3], vel_drift, stiffness[3], stiffness_drift[3], du_dw[3];
+    omni_lane_int invertible[OMNI_BATCH_LANES];
+    omni_lane_int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
+} omni_batch_w;
+
+/* Lanes' states held in the kernel's layout from step to step
+ * (omni_batch_hold): what a step reads and writes, so that a lane that
+ * steps with the others is not copied out of its omni_state and back at
+ * every step. While lane l is held, s[l] is the batch's: its fields that a
+ * step changes are stale until omni_batch_release writes them back, and the
+ * caller neither reads nor writes it. (6 kB; the fields are the batch's, not
+ * an interface.) */
+typedef struct {
+    unsigned held; /* bit l: lane l's state is here */
+    omni_lanes y[OMNI_BATCH_ROWS];
+    omni_lanes trig_c, trig_s, substep;
+    omni_lanes enc_phase[3], command[3], motor_set[3], motor_meas[3], integral[3], deriv[3], voltage_cmd[3];
+    uint32_t enc_count[3][OMNI_BATCH_LANES], enc_prev[3][OMNI_BATCH_LANES];
+    omni_heading_trig trig_held[OMNI_BATCH_LANES]; /* s[l]->trig when held, until a step moves it */
+    int moved[OMNI_BATCH_LANES];
+    unsigned flags[OMNI_BATCH_LANES];
+    omni_lane_int ticked[OMNI_BATCH_LANES];
+    uint64_t step[OMNI_BATCH_LANES], substeps[OMNI_BATCH_LANES];
+    omni_batch_w w;
+} omni_batch_state;
 
 /* Sets up a batch of count (1..OMNI_BATCH_LANES) models, each initialised
  * by omni_model_init and left unchanged while the batch is used. Returns the
@@ -80,6 +129,27 @@ void omni_batch_advance_observed(const omni_batch *b, omni_state *const *s, cons
 #define omni_batch_step_observed OMNI_ABI(omni_batch_step_observed)
 void omni_batch_step_observed(const omni_batch *b, omni_state *const *s, const omni_inputs *const *in,
                               omni_outputs *out, int *rc, unsigned active);
+
+/* Takes the lanes of lanes (bits l < count) that step in the batch's layout
+ * (omni_batch.controlled) from s[l] into h, as held lanes; the others stay
+ * in their omni_state and step there. Call it with h->held = 0 (a fresh
+ * omni_batch_state) or for lanes not held yet. */
+#define omni_batch_hold OMNI_ABI(omni_batch_hold)
+void omni_batch_hold(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes);
+
+/* Writes the held lanes of lanes back into s[l] and lets them go: s[l] is
+ * then exactly the state omni_batch_step_observed's steps would have left. */
+#define omni_batch_release OMNI_ABI(omni_batch_release)
+void omni_batch_release(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes);
+
+/* omni_batch_step_observed for held lanes too: rc[l] and out[l] as it gives
+ * them, the state in h for a held lane, in s[l] for the others. A held lane
+ * whose inputs the layout does not take (a wheel off or in current mode,
+ * the wheels' frame, a change of frame) is released, steps on its own and
+ * is held again. */
+#define omni_batch_step_held OMNI_ABI(omni_batch_step_held)
+void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *const *s,
+                          const omni_inputs *const *in, omni_outputs *out, int *rc, unsigned active);
 
 #ifdef __cplusplus
 }
