@@ -10,12 +10,13 @@
 #include "test_util.h"
 
 static char dir[] = "/tmp/omnisim-scenario-XXXXXX";
-static scenario *sc;
+static scenario *sc, *from_source;
 
 static void setup(void)
 {
     make_temp_dir(dir);
     sc = malloc(sizeof *sc);
+    from_source = malloc(sizeof *from_source);
 }
 
 static void teardown(void)
@@ -23,6 +24,29 @@ static void teardown(void)
     remove_temp_dir(dir);
     strcpy(dir, "/tmp/omnisim-scenario-XXXXXX");
     free(sc);
+    free(from_source);
+}
+
+/* scenario_load, checked against the file read once (scenario_source, as a
+ * sweep loads its points): the same outcome, message and scenario, also
+ * when the source is loaded a second time. */
+static int load_both(const char *path, const char *const *sets, size_t set_count, char *err, size_t size)
+{
+    memset(sc, 0x5A, sizeof *sc);
+    const int rc = scenario_load(sc, path, sets, set_count, err, size);
+    char source_err[4096];
+    scenario_source *src = scenario_source_read(path, source_err, sizeof source_err);
+    for (int round = 0; round < 2; round++) {
+        int source_rc = -1;
+        memset(from_source, 0x5A, sizeof *from_source);
+        if (src != NULL)
+            source_rc = scenario_source_load(from_source, src, sets, set_count, source_err, sizeof source_err);
+        ck_assert_int_eq(source_rc, rc);
+        ck_assert_msg(rc == 0 || strncmp(source_err, err, size - 1) == 0, "'%s' read once: '%s'", err, source_err);
+        ck_assert_msg(rc != 0 || memcmp(sc, from_source, sizeof *sc) == 0, "%s read once: another scenario", path);
+    }
+    scenario_source_free(src);
+    return rc;
 }
 
 /* Writes text to DIR/name.ini and loads it; returns the loader's status. */
@@ -34,7 +58,7 @@ static int load_text(const char *text, const char *const *sets, size_t set_count
     ck_assert_ptr_nonnull(f);
     fputs(text, f);
     fclose(f);
-    return scenario_load(sc, path, sets, set_count, err, size);
+    return load_both(path, sets, set_count, err, size);
 }
 
 static void expect_error(const char *text, int line, const char *fragment)
@@ -56,7 +80,7 @@ static int load_bytes(const char *bytes, size_t size, char *err, size_t err_size
     ck_assert_ptr_nonnull(f);
     ck_assert_uint_eq(fwrite(bytes, 1, size, f), size);
     fclose(f);
-    return scenario_load(sc, path, NULL, 0, err, err_size);
+    return load_both(path, NULL, 0, err, err_size);
 }
 
 static void expect_bytes_error(const char *bytes, size_t size, int line, const char *fragment)
@@ -304,9 +328,9 @@ END_TEST
 START_TEST(missing_file_is_an_error)
 {
     char err[4096];
-    ck_assert_int_ne(scenario_load(sc, "/nonexistent/x.ini", NULL, 0, err, sizeof err), 0);
+    ck_assert_int_ne(load_both("/nonexistent/x.ini", NULL, 0, err, sizeof err), 0);
     ck_assert_msg(strstr(err, "/nonexistent/x.ini: cannot open") != NULL, "%s", err);
-    ck_assert_int_ne(scenario_load(sc, dir, NULL, 0, err, sizeof err), 0); /* a folder */
+    ck_assert_int_ne(load_both(dir, NULL, 0, err, sizeof err), 0); /* a folder */
     ck_assert_msg(strstr(err, "not a regular file") != NULL, "%s", err);
     /* Binary garbage: an error, and a printable one. */
     char path[256];
@@ -315,7 +339,7 @@ START_TEST(missing_file_is_an_error)
     for (int k = 0; k < 3000; k++)
         fputc((k * 7919 + 13) % 256, f);
     fclose(f);
-    ck_assert_int_ne(scenario_load(sc, path, NULL, 0, err, sizeof err), 0);
+    ck_assert_int_ne(load_both(path, NULL, 0, err, sizeof err), 0);
     for (const char *c = err; *c; c++)
         ck_assert_msg((unsigned char)*c >= 0x20 && (unsigned char)*c < 0x7f, "unprintable byte in '%s'", err);
 }
@@ -328,7 +352,9 @@ START_TEST(every_shipped_scenario_loads)
     for (size_t k = 0; k < sizeof names / sizeof names[0]; k++) {
         char path[4096], err[4096];
         snprintf(path, sizeof path, "%s/scenarios/%s.ini", source_root(), names[k]);
-        ck_assert_msg(scenario_load(sc, path, NULL, 0, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(load_both(path, NULL, 0, err, sizeof err) == 0, "%s", err);
+        static const char *const sets[] = {"robot.mass=12", "friction.k=300", "sim.seed=7"};
+        ck_assert_msg(load_both(path, sets, 3, err, sizeof err) == 0, "%s", err);
     }
 }
 END_TEST

@@ -204,45 +204,66 @@ static int split_set(const char *arg, char *section, char *key, const char **val
     return 1;
 }
 
+/* Reads the open file (closed here) into ld's entries: 0, or -1 after failf. */
+static int read_file(loader *ld, const char *path, FILE *file, char *err, size_t err_size)
+{
+    static const loader empty;
+    *ld = empty;
+    ld->path = path;
+    ld->err = err;
+    ld->err_size = err_size;
+    ld->file = file;
+    int rc = ini_parse_stream(read_line, ld, on_key, ld);
+    int read_error = ferror(ld->file);
+    fclose(ld->file);
+    ld->file = NULL;
+    if (!ld->failed && read_error)
+        failf(ld, NULL, "read error");
+    if (!ld->failed && rc > 0) {
+        entry probe = {{0}, {0}, {0}, rc, NULL, 0};
+        failf(ld, &probe, "syntax error: expected [section], key = value, or a comment");
+    }
+    return ld->failed ? -1 : 0;
+}
+
+/* The --set strings into the file's entries in ld, and all of them resolved
+ * into sc, or a team into ts (NULL: the caller takes one robot, and a team is
+ * an error); ld's memory freed. */
+static int finish_load(loader *ld, scenario *sc, team_scenario *ts, const char *const *sets, size_t set_count)
+{
+    for (size_t k = 0; k < set_count && !ld->failed; k++) {
+        char section[SECTION_SIZE], key[KEY_SIZE];
+        const char *value;
+        entry probe = {{0}, {0}, {0}, 0, sets[k], 0};
+        if (!split_set(sets[k], section, key, &value))
+            failf(ld, &probe, "expected SECTION.KEY=VALUE (e.g. wheel.2.normal=48)");
+        else
+            add_entry(ld, section, key, value, 0, sets[k]);
+    }
+    ld->team = !ld->failed && section_given(ld, "team");
+    if (!ld->failed && ld->team && ts == NULL)
+        refuse_team(ld);
+    else if (!ld->failed && ld->team)
+        resolve_team(ld, ts);
+    else if (!ld->failed)
+        resolve(ld, sc);
+    free(ld->entries);
+    free(ld->slots);
+    return ld->failed ? -1 : 0;
+}
+
 /* Reads the open file (closed here) and the --set strings into sc, or a team
  * into ts (NULL: the caller takes one robot, and a team is an error). */
 static int load_from(scenario *sc, team_scenario *ts, const char *path, FILE *file, const char *const *sets,
                      size_t set_count, char *err, size_t err_size)
 {
-    static const loader empty;
-    loader ld = empty;
-    ld.path = path;
-    ld.err = err;
-    ld.err_size = err_size;
-    ld.file = file;
-    int rc = ini_parse_stream(read_line, &ld, on_key, &ld);
-    int read_error = ferror(ld.file);
-    fclose(ld.file);
-    if (!ld.failed && read_error)
-        failf(&ld, NULL, "read error");
-    if (!ld.failed && rc > 0) {
-        entry probe = {{0}, {0}, {0}, rc, NULL, 0};
-        failf(&ld, &probe, "syntax error: expected [section], key = value, or a comment");
+    loader ld;
+    if (read_file(&ld, path, file, err, err_size) != 0) {
+        free(ld.entries);
+        free(ld.slots);
+        return -1;
     }
-    for (size_t k = 0; k < set_count && !ld.failed; k++) {
-        char section[SECTION_SIZE], key[KEY_SIZE];
-        const char *value;
-        entry probe = {{0}, {0}, {0}, 0, sets[k], 0};
-        if (!split_set(sets[k], section, key, &value))
-            failf(&ld, &probe, "expected SECTION.KEY=VALUE (e.g. wheel.2.normal=48)");
-        else
-            add_entry(&ld, section, key, value, 0, sets[k]);
-    }
-    ld.team = !ld.failed && section_given(&ld, "team");
-    if (!ld.failed && ld.team && ts == NULL)
-        refuse_team(&ld);
-    else if (!ld.failed && ld.team)
-        resolve_team(&ld, ts);
-    else if (!ld.failed)
-        resolve(&ld, sc);
-    free(ld.entries);
-    free(ld.slots);
-    return ld.failed ? -1 : 0;
+    return finish_load(&ld, sc, ts, sets, set_count);
 }
 
 static void start_scenario(scenario *sc, const char *path, char *err)
@@ -308,4 +329,71 @@ int scenario_load_text(scenario *sc, const char *path, const char *text, size_t 
     if (size == 0)
         (void)getc(file);
     return load_from(sc, NULL, path, file, sets, set_count, err, err_size);
+}
+
+/* The file's entries as read, copied for each load (resolving marks them used). */
+struct scenario_source {
+    char path[4096];
+    loader ld;
+};
+
+scenario_source *scenario_source_read(const char *path, char *err, size_t err_size)
+{
+    err[0] = '\0';
+    scenario_source *src = malloc(sizeof *src);
+    if (src == NULL) {
+        snprintf(err, err_size, "%s: out of memory", path);
+        return NULL;
+    }
+    snprintf(src->path, sizeof src->path, "%s", path);
+    FILE *file = open_scenario(src->path, err, err_size);
+    if (file == NULL || read_file(&src->ld, src->path, file, err, err_size) != 0) {
+        if (file != NULL)
+            scenario_source_free(src);
+        else
+            free(src);
+        return NULL;
+    }
+    src->ld.err = NULL;
+    src->ld.err_size = 0;
+    return src;
+}
+
+int scenario_source_load(scenario *sc, const scenario_source *src, const char *const *sets, size_t set_count,
+                         char *err, size_t err_size)
+{
+    start_scenario(sc, src->path, err);
+    loader *ld = malloc(sizeof *ld); /* (17 kB: its sections' names) */
+    if (ld == NULL) {
+        snprintf(err, err_size, "%s: out of memory", src->path);
+        return -1;
+    }
+    *ld = src->ld;
+    ld->err = err;
+    ld->err_size = err_size;
+    ld->entries = malloc(src->ld.capacity * sizeof *ld->entries);
+    ld->slots = malloc(src->ld.slot_count * sizeof *ld->slots);
+    if ((src->ld.capacity > 0 && ld->entries == NULL) || (src->ld.slot_count > 0 && ld->slots == NULL)) {
+        free(ld->entries);
+        free(ld->slots);
+        free(ld);
+        snprintf(err, err_size, "%s: out of memory", src->path);
+        return -1;
+    }
+    if (src->ld.count > 0)
+        memcpy(ld->entries, src->ld.entries, src->ld.count * sizeof *ld->entries);
+    if (src->ld.slot_count > 0)
+        memcpy(ld->slots, src->ld.slots, src->ld.slot_count * sizeof *ld->slots);
+    int rc = finish_load(ld, sc, NULL, sets, set_count);
+    free(ld);
+    return rc;
+}
+
+void scenario_source_free(scenario_source *src)
+{
+    if (src == NULL)
+        return;
+    free(src->ld.entries);
+    free(src->ld.slots);
+    free(src);
 }

@@ -57,6 +57,18 @@ int scenario_load(scenario *sc, const char *path, const char *const *sets, size_
 int scenario_load_text(scenario *sc, const char *path, const char *text, size_t size, const char *const *sets,
                        size_t set_count, char *err, size_t err_size);
 
+/* A scenario file read once, for a process that loads it many times with
+ * other --set strings (sweep's points): scenario_source_load(sc, src, sets,
+ * n) does what scenario_load(sc, path, sets, n) does for the file as it was
+ * when src was read, without reading and parsing it again. Read returns
+ * NULL with the reason in err, as scenario_load gives it, if the file cannot
+ * be read or parsed. */
+typedef struct scenario_source scenario_source;
+scenario_source *scenario_source_read(const char *path, char *err, size_t err_size);
+int scenario_source_load(scenario *sc, const scenario_source *src, const char *const *sets, size_t set_count,
+                         char *err, size_t err_size);
+void scenario_source_free(scenario_source *src);
+
 /* Fills in with what the schedule commands at time t (the latest command and
  * external force at or before t); in must have been set up by omni_inputs_init. */
 void scenario_inputs_at(const scenario *sc, double t, omni_inputs *in);

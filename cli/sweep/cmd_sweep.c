@@ -209,7 +209,8 @@ static int parse_args(study *st, int argc, char **argv)
 static int prepare(study *st, scenario *sc)
 {
     char err[SWEEP_ERR_MAX];
-    if (scenario_load(sc, st->path, st->sets, st->set_count, err, sizeof err) != 0) {
+    st->source = scenario_source_read(st->path, err, sizeof err);
+    if (st->source == NULL || scenario_source_load(sc, st->source, st->sets, st->set_count, err, sizeof err) != 0) {
         fprintf(stderr, "%s\n", err);
         return EXIT_BAD_INPUT;
     }

@@ -245,7 +245,7 @@ static int validate_values(const study *st, scenario *sc, char *err, size_t err_
                 format_value(value, sizeof value, i == 0 ? v->start : v->stop);
             snprintf(text, sizeof text, "%s=%s", v->key, sampled_range ? value : v->values[i]);
             sets[st->set_count] = text;
-            if (scenario_load(sc, st->path, sets, st->set_count + 1, err, err_size) != 0) {
+            if (scenario_source_load(sc, st->source, sets, st->set_count + 1, err, err_size) != 0) {
                 if (strncmp(err, "--set ", 6) == 0)
                     fprintf(stderr, "%s\n", err);
                 else
@@ -268,7 +268,7 @@ int points_validate(const study *st, scenario *sc, char *const *done)
             continue;
         point_sets ps;
         point_build(st, run, &ps);
-        if (scenario_load(sc, st->path, ps.sets, ps.count, err, sizeof err) != 0) {
+        if (scenario_source_load(sc, st->source, ps.sets, ps.count, err, sizeof err) != 0) {
             fprintf(stderr, "%s (run %ld:", err, run);
             for (int j = 0; j < st->vary_count; j++)
                 fprintf(stderr, " --set %s", ps.text[j]);

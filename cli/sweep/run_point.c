@@ -41,7 +41,7 @@ void point_runner_free(point_runner *w)
 static int load_point(const study *st, scenario *sc, omni_model *m, const point_sets *ps, char *err,
                       size_t err_size)
 {
-    if (scenario_load(sc, st->path, ps->sets, ps->count, err, err_size) != 0)
+    if (scenario_source_load(sc, st->source, ps->sets, ps->count, err, err_size) != 0)
         return -1;
     omni_error perr;
     if (omni_model_init(m, &sc->params, &perr) != OMNI_OK) {

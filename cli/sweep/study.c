@@ -64,4 +64,6 @@ void study_free(study *st)
 {
     for (int j = 0; j < st->vary_count; j++)
         vary_spec_free(&st->vary[j]);
+    scenario_source_free(st->source);
+    st->source = NULL;
 }

@@ -15,6 +15,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "scenario/scenario.h"
+
 #define SWEEP_MAX_SETS 256     /* --set options */
 #define SWEEP_MAX_KEYS 16      /* --vary options */
 #define SWEEP_MAX_RUNS 1000000 /* points of one study */
@@ -40,6 +42,7 @@ typedef struct {
 
 typedef struct {
     const char *path;
+    scenario_source *source; /* the file at path, read once (prepare), for every point's load */
     const char *sets[SWEEP_MAX_SETS];
     size_t set_count;
     vary_spec vary[SWEEP_MAX_KEYS];
