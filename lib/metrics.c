@@ -117,11 +117,14 @@ static void segment_sample(omni_metrics_segment *g, int first, omni_real t0, omn
     g->inside = inside;
 }
 
-void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_inputs *in,
-                       const omni_outputs *out)
+/* One sample: its time t, and the outputs' arrays pose, vel, wheel, slip
+ * and current with their values stride apart (1 in omni_outputs,
+ * OMNI_BATCH_LANES in omni_batch_signals). */
+static inline void sample(omni_metrics_acc *acc, const omni_model *m, const omni_inputs *in, const omni_real t,
+                          const omni_real *pose, const omni_real *vel, const omni_real *wheel,
+                          const omni_real *slip, const omni_real *current, const int stride)
 {
     const int n = m->n;
-    const omni_real t = out->t;
     if (acc->samples == 0) {
         acc->frame = in->frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
         acc->axes = acc->frame == OMNI_FRAME_WHEELS ? n : 3;
@@ -132,7 +135,7 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
     /* The reference pose catches up with t under the command held since the last sample. */
     if (acc->samples > 0)
         reference_advance(acc->ref_pose, acc->ref_body, t - acc->prev_t, acc->ref_trig);
-    omni_real ex = out->pose[0] - acc->ref_pose[0], ey = out->pose[1] - acc->ref_pose[1];
+    omni_real ex = pose[0] - acc->ref_pose[0], ey = pose[stride] - acc->ref_pose[1];
     omni_real dist2 = OMNI_MUL(ex, ex) + OMNI_MUL(ey, ey); /* the root only when it is a new worst */
     if (dist2 > OMNI_MUL(acc->path_error, acc->path_error))
         acc->path_error = omni_sqrt(dist2);
@@ -140,7 +143,7 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
     /* Steps and their responses, per axis. */
     const int in_window = t >= acc->window_start;
     for (int j = 0; j < acc->axes; j++) {
-        omni_real y = acc->frame == OMNI_FRAME_WHEELS ? out->wheel[j] : out->vel[j];
+        omni_real y = acc->frame == OMNI_FRAME_WHEELS ? wheel[j * stride] : vel[j * stride];
         omni_real sp = in->setpoint[j];
         omni_metrics_segment *g = &acc->seg[j];
         int first = 0;
@@ -161,11 +164,11 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
         acc->window_samples++;
 
     for (int i = 0; i < n; i++) {
-        omni_real slip = omni_fabs(out->slip[i]), current = omni_fabs(out->current[i]);
-        if (slip > acc->peak_slip[i])
-            acc->peak_slip[i] = slip;
-        if (current > acc->peak_current)
-            acc->peak_current = current;
+        omni_real slip_i = omni_fabs(slip[i * stride]), current_i = omni_fabs(current[i * stride]);
+        if (slip_i > acc->peak_slip[i])
+            acc->peak_slip[i] = slip_i;
+        if (current_i > acc->peak_current)
+            acc->peak_current = current_i;
     }
 
     /* The command held from t on, as a body velocity. */
@@ -177,6 +180,21 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
     }
     acc->prev_t = t;
     acc->samples++;
+}
+
+void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_inputs *in,
+                       const omni_outputs *out)
+{
+    sample(acc, m, in, out->t, out->pose, out->vel, out->wheel, out->slip, out->current, 1);
+}
+
+void omni_metrics_step_lanes(omni_metrics_acc *const *acc, const omni_model *const *m,
+                             const omni_inputs *const *in, const omni_batch_signals *sig, unsigned lanes)
+{
+    for (int l = 0; l < OMNI_BATCH_LANES; l++)
+        if (lanes & (1u << l))
+            sample(acc[l], m[l], in[l], sig->t[l], &sig->pose[0][l], &sig->vel[0][l], &sig->wheel[0][l],
+                   &sig->slip[0][l], &sig->current[0][l], OMNI_BATCH_LANES);
 }
 
 void omni_metrics_finish(const omni_metrics_acc *acc, const omni_model *m, const omni_state *s,

@@ -658,6 +658,21 @@ void omni_batch_advance_fitted(const omni_batch *b, omni_state *const *s, const 
 
 /* ---- held lanes (omni_batch_state) ------------------------------------------ */
 
+/* Lane l's signals from its outputs. */
+static void signals_of(omni_batch_signals *sig, int l, const omni_outputs *out)
+{
+    sig->t[l] = out->t;
+    for (int k = 0; k < 3; k++) {
+        sig->pose[k][l] = out->pose[k];
+        sig->vel[k][l] = out->vel[k];
+    }
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
+        sig->wheel[i][l] = out->wheel[i];
+        sig->slip[i][l] = out->slip[i];
+        sig->current[i][l] = out->current[i];
+    }
+}
+
 #if OMNI_LANE_KERNEL
 /* Every field of omni_batch_w is a row of one value per lane, all of one
  * size: lane l of a W is copied row by row. */
@@ -793,9 +808,37 @@ static void held_outputs(const omni_model *m, const omni_batch_state *h, int l, 
     out->flags = (h->flags[l] & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | (unsigned)first->flags[l];
 }
 
+/* The held lanes' signals at the step's start, lane l's where lanes has
+ * it (the other lanes' are the scalar step's): rows y0, the first
+ * evaluation's. */
+static void held_signals(const omni_batch *b, const omni_batch_state *h, unsigned lanes, const omni_lanes *y0,
+                         const omni_lane_eval *first, omni_batch_signals *sig)
+{
+    omni_lane_int on[OMNI_BATCH_LANES];
+    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+        on[l] = (lanes >> l) & 1u;
+        if (on[l])
+            sig->t[l] = omni_mul_int(b->dt[l], h->step[l]);
+    }
+    for (int k = 0; k < 3; k++)
+        for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+            sig->pose[k][l] = on[l] ? y0[Y_POSE + k][l] : sig->pose[k][l];
+            sig->vel[k][l] = on[l] ? y0[Y_VEL + k][l] : sig->vel[k][l];
+            sig->wheel[k][l] = on[l] ? y0[Y_WHEEL + k][l] : sig->wheel[k][l];
+            sig->slip[k][l] = on[l] ? first->slip[k][l] : sig->slip[k][l];
+            sig->current[k][l] = on[l] ? first->current[k][l] : sig->current[k][l];
+        }
+    for (int i = 3; i < OMNI_MAX_WHEELS; i++)
+        for (int l = 0; l < OMNI_BATCH_LANES; l++) {
+            sig->wheel[i][l] = on[l] ? OMNI_R(0.0) : sig->wheel[i][l];
+            sig->slip[i][l] = on[l] ? OMNI_R(0.0) : sig->slip[i][l];
+            sig->current[i][l] = on[l] ? OMNI_R(0.0) : sig->current[i][l];
+        }
+}
+
 /* omni_control then the step of the held lanes in lanes, in h. */
 static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *const *s, const omni_inputs *const *in,
-                      omni_outputs *out, int *rc, unsigned lanes)
+                      omni_outputs *out, omni_batch_signals *sig, int *rc, unsigned lanes)
 {
     omni_lanes setpoint[3], ext[3], normal[3], y0[LANE_ROWS], c0, s0;
     omni_lane_int tick[OMNI_BATCH_LANES], ok[OMNI_BATCH_LANES];
@@ -815,15 +858,17 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
     }
     omni_lanes_control(b, h, (const omni_lanes *)setpoint, tick);
     lane_loads(b, in, lanes, ext, normal);
-    for (int l = 0; l < OMNI_BATCH_LANES; l++)
-        for (int i = 0; i < 3; i++)
+    memcpy(y0, h->y, sizeof y0); /* (its shaft angles are not read: they start at 0) */
+    for (int i = 0; i < 3; i++)
+        for (int l = 0; l < OMNI_BATCH_LANES; l++)
             h->y[Y_ANGLE(3) + i][l] = OMNI_R(0.0); /* (as pack has them) */
-    memcpy(y0, h->y, sizeof y0);
     memcpy(c0, h->trig_c, sizeof c0);
     memcpy(s0, h->trig_s, sizeof s0);
     omni_integrate_ros2_lanes(b, h->y, h->voltage_cmd, ext, (const omni_lanes *)normal, in, s, lanes, &first,
                               h->trig_c, h->trig_s, h->substep, &h->w, substeps);
     const unsigned sane = omni_lanes_sane((const omni_lanes *)h->y);
+    if (sig != NULL)
+        held_signals(b, h, lanes, (const omni_lanes *)y0, &first, sig);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         ok[l] = 0;
         if (!(lanes & (1u << l)))
@@ -833,7 +878,7 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
             held_outputs(b->model[l], h, l, (const omni_lanes *)y0, &first, (const omni_lanes *)normal, &out[l]);
         if (!(sane & (1u << l))) { /* the state as it was, as the scalar step leaves it */
             for (int k = 0; k < LANE_ROWS; k++)
-                h->y[k][l] = y0[k][l];
+                h->y[k][l] = k >= Y_ANGLE(3) && k < Y_ENERGY(3) ? OMNI_R(0.0) : y0[k][l];
             h->trig_c[l] = c0[l];
             h->trig_s[l] = s0[l];
             rc[l] = OMNI_ERR_DIVERGED;
@@ -888,7 +933,8 @@ void omni_batch_release(const omni_batch *b, omni_batch_state *h, omni_state *co
 }
 
 void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *const *s,
-                          const omni_inputs *const *in, omni_outputs *out, int *rc, unsigned active)
+                          const omni_inputs *const *in, omni_outputs *out, omni_batch_signals *sig, int *rc,
+                          unsigned active)
 {
 #if OMNI_LANE_KERNEL
     unsigned lanes = 0u, rehold = 0u;
@@ -909,13 +955,22 @@ void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *
         if (h->held & (1u << l))
             release_lane(h, s[l], l);
         omni_control_fitted(m, s[l], in[l]);
-        rc[l] = advance(m, s[l], in[l], out != NULL ? &out[l] : NULL, 0);
+        omni_outputs mine;
+        omni_outputs *o = out != NULL ? &out[l] : sig != NULL ? &mine : NULL;
+        rc[l] = advance(m, s[l], in[l], o, 0);
+        if (sig != NULL)
+            signals_of(sig, l, o);
     }
     hold_lanes(b, h, s, rehold);
     if (lanes != 0u)
-        held_step(b, h, s, in, out, rc, lanes);
+        held_step(b, h, s, in, out, sig, rc, lanes);
 #else
     (void)h;
-    omni_batch_step_observed(b, s, in, out, rc, active);
+    omni_outputs mine[OMNI_BATCH_LANES];
+    omni_outputs *o = out != NULL ? out : sig != NULL ? mine : NULL;
+    omni_batch_step_observed(b, s, in, o, rc, active);
+    for (int l = 0; l < b->count && sig != NULL; l++)
+        if ((active & (1u << l)) && rc[l] != OMNI_ERR_INPUT)
+            signals_of(sig, l, &o[l]);
 #endif
 }

@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include <omnisim/batch.h>
+#include <omnisim/metrics.h>
 
 #include "suites.h"
 #include "test_util.h"
@@ -97,6 +98,20 @@ static int outputs_equal(const omni_outputs *a, const omni_outputs *b)
 {
     /* field by field: the padding after flags is not part of the value */
     return memcmp(a, b, offsetof(omni_outputs, flags)) == 0 && a->flags == b->flags;
+}
+
+/* Lane l's signals are those of out, bit for bit. */
+static int signals_equal(const omni_batch_signals *sig, int l, const omni_outputs *out)
+{
+    int same = memcmp(&sig->t[l], &out->t, sizeof out->t) == 0;
+    for (int k = 0; k < 3; k++)
+        same &= memcmp(&sig->pose[k][l], &out->pose[k], sizeof out->t) == 0 &&
+                memcmp(&sig->vel[k][l], &out->vel[k], sizeof out->t) == 0;
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++)
+        same &= memcmp(&sig->wheel[i][l], &out->wheel[i], sizeof out->t) == 0 &&
+                memcmp(&sig->slip[i][l], &out->slip[i], sizeof out->t) == 0 &&
+                memcmp(&sig->current[i][l], &out->current[i], sizeof out->t) == 0;
+    return same;
 }
 
 /* The eight lanes' robots (lane_params) at rest, each twice: batched[l] for
@@ -192,6 +207,13 @@ static void check_step_against_control(int count, int held)
     ck_assert_int_eq(omni_batch_init(&ls.b, ls.mp, count), OMNI_NUM_IS_FIXED ? 0 : count - 2);
     const omni_state at_rest = batched[LANES - 1];
     int refused = 0;
+    static omni_metrics_acc acc_batch[LANES], acc_alone[LANES];
+    omni_metrics_acc *accs[LANES];
+    for (int l = 0; l < LANES; l++) {
+        omni_metrics_init(&acc_batch[l], &models[l], OMNI_R(1.5));
+        omni_metrics_init(&acc_alone[l], &models[l], OMNI_R(1.5));
+        accs[l] = &acc_batch[l];
+    }
     h.held = 0u;
     if (held) {
         omni_batch_hold(&ls.b, &h, ls.sp, 0xFFu);
@@ -206,13 +228,17 @@ static void check_step_against_control(int count, int held)
                 in[l].setpoint[1] = OMNI_NAN;
         }
         omni_outputs out_b[LANES], out_a, untouched;
+        unsigned recorded = 0u;
         memset(out_b, 0xA5, sizeof out_b);
         memset(&untouched, 0xA5, sizeof untouched);
         int rc[LANES];
         for (int l = 0; l < LANES; l++)
             rc[l] = 99;
+        /* half the steps with outputs and signals, the others with the signals alone */
+        omni_batch_signals sig;
+        const int whole = k % 2 == 0;
         if (held)
-            omni_batch_step_held(&ls.b, &h, ls.sp, ls.ip, out_b, rc, active);
+            omni_batch_step_held(&ls.b, &h, ls.sp, ls.ip, whole ? out_b : NULL, &sig, rc, active);
         else
             omni_batch_step_observed(&ls.b, ls.sp, ls.ip, out_b, rc, active);
         const int compare_states = !held || k % 331 == 0 || k == 1499;
@@ -234,12 +260,23 @@ static void check_step_against_control(int count, int held)
                 ck_assert(memcmp(&out_b[l], &untouched, sizeof untouched) == 0);
                 refused++;
             } else {
-                ck_assert_msg(outputs_equal(&out_b[l], &out_a), "lane %d step %ld: the outputs differ", l, k);
+                ck_assert_msg((held && !whole) || outputs_equal(&out_b[l], &out_a),
+                              "lane %d step %ld: the outputs differ", l, k);
+                if (held) {
+                    ck_assert_msg(signals_equal(&sig, l, &out_a), "lane %d step %ld: the signals differ", l, k);
+                    omni_metrics_step(&acc_alone[l], &models[l], &in[l], &out_a);
+                    recorded |= 1u << l;
+                }
             }
         }
         if (held && compare_states && k < 1499)
             omni_batch_hold(&ls.b, &h, ls.sp, 0xFFu);
+        if (held)
+            omni_metrics_step_lanes(accs, ls.mp, ls.ip, &sig, recorded);
     }
+    if (held) /* the metrics from the signals: those from the outputs */
+        for (int l = 0; l < count; l++)
+            ck_assert_msg(memcmp(&acc_batch[l], &acc_alone[l], sizeof acc_alone[l]) == 0, "lane %d: metrics", l);
     ck_assert_int_eq(refused, 6);
     ck_assert(omni_to_double(batched[0].pose[0]) != 0.0 && batched[0].substeps > 1000u);
     if (count < LANES) /* a lane beyond count is not stepped */
@@ -337,7 +374,7 @@ static int step_with_an_odd_lane(int odd, int axis, omni_real value, int warmup,
         omni_batch_hold(&b, &h, sp, all);
     for (int k = 0; k < warmup; k++) {
         if (held)
-            omni_batch_step_held(&b, &h, sp, ip, NULL, rc, all);
+            omni_batch_step_held(&b, &h, sp, ip, NULL, NULL, rc, all);
         else
             omni_batch_step_observed(&b, sp, ip, NULL, rc, all);
         for (int l = 0; l < LANES; l++)
@@ -351,7 +388,7 @@ static int step_with_an_odd_lane(int odd, int axis, omni_real value, int warmup,
     const int rc_alone = omni_advance_observed(&models[odd], alone, &in, &out_a);
     if (held) { /* held again: the lane's first step from its new state */
         omni_batch_hold(&b, &h, sp, all);
-        omni_batch_step_held(&b, &h, sp, ip, out, rc, all);
+        omni_batch_step_held(&b, &h, sp, ip, out, NULL, rc, all);
         omni_batch_release(&b, &h, sp, all);
     } else {
         for (int l = 0; l < LANES; l++)

@@ -95,6 +95,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
     const omni_model *models[POINTS_AT_ONCE];
     omni_state *states[POINTS_AT_ONCE];
     const omni_inputs *inputs[POINTS_AT_ONCE];
+    omni_metrics_acc *accs[POINTS_AT_ONCE];
     unsigned going = 0u;
     int loaded = 0;
     for (int p = 0; p < count; p++) {
@@ -118,14 +119,16 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         ln->err[0] = '\0';
         ln->every = scenario_output_every(w->sc[p], m);
         omni_metrics_init(&ln->acc, m, omni_from_double(w->sc[p]->duration));
+        accs[p] = &ln->acc;
         scenario_run_start(&ln->sr, w->sc[p], m);
         states[p] = &ln->sr.s;
         inputs[p] = &ln->sr.in;
         ln->going = 1;
         going |= 1u << p;
     }
-    static omni_batch batch;          /* (6.7 kB and 6 kB) */
+    static omni_batch batch;          /* (6.7 kB, 6 kB and 2.8 kB) */
     static omni_batch_state held;
+    static omni_batch_signals signals;
     held.held = 0u;
     if (loaded > 0) {
         int first = 0;
@@ -163,7 +166,9 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         }
         if (stepping == 0u)
             break;
-        omni_batch_step_held(&batch, &held, states, inputs, out, rc, stepping);
+        /* the metrics from the lanes' signals; whole outputs only for the runs' CSVs */
+        omni_batch_step_held(&batch, &held, states, inputs, st->keep_runs ? out : NULL, &signals, rc, stepping);
+        unsigned recorded = 0u;
         for (int p = 0; p < count; p++) {
             if (!(stepping & (1u << p)))
                 continue;
@@ -173,12 +178,15 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
                 going &= ~(1u << p);
                 continue;
             }
-            lane_record(ln, &w->model[p], &out[p]); /* the signals at t, also of a step that failed */
+            recorded |= 1u << p; /* the signals at t, also of a step that failed */
+            if (ln->csv != NULL && (ln->sr.k % ln->every == 0 || ln->sr.last))
+                csv_row(ln->csv, ln->sr.t, &out[p]);
             if (rc[p] != OMNI_OK) {
                 snprintf(ln->err, sizeof ln->err, "diverged at t = %.6g s", ln->sr.t);
                 going &= ~(1u << p);
             }
         }
+        omni_metrics_step_lanes(accs, models, inputs, &signals, recorded);
     }
     if (loaded > 0)
         omni_batch_release(&batch, &held, states, held.held);

@@ -85,6 +85,14 @@ typedef struct {
     omni_lane_int same_model[OMNI_BATCH_LANES]; /* drives and model key as the cache's */
 } omni_batch_w;
 
+/* The signals at a step's start that the metrics read (omni_outputs' t,
+ * pose, vel, wheel, slip and current), lane by lane: what
+ * omni_batch_step_held gives for omni_metrics_step_lanes without filling
+ * whole omni_outputs. Wheels beyond a lane's count are 0. */
+typedef struct {
+    omni_lanes t, pose[3], vel[3], wheel[OMNI_MAX_WHEELS], slip[OMNI_MAX_WHEELS], current[OMNI_MAX_WHEELS];
+} omni_batch_signals;
+
 /* Lanes' states held in the kernel's layout from step to step
  * (omni_batch_hold): what a step reads and writes, so that a lane that
  * steps with the others is not copied out of its omni_state and back at
@@ -143,13 +151,15 @@ void omni_batch_hold(const omni_batch *b, omni_batch_state *h, omni_state *const
 void omni_batch_release(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes);
 
 /* omni_batch_step_observed for held lanes too: rc[l] and out[l] as it gives
- * them, the state in h for a held lane, in s[l] for the others. A held lane
- * whose inputs the layout does not take (a wheel off or in current mode,
- * the wheels' frame, a change of frame) is released, steps on its own and
- * is held again. */
+ * them (out may be NULL), and the same signals in sig (may be NULL) for
+ * every lane that omni_batch_step_observed would give outputs; the state in
+ * h for a held lane, in s[l] for the others. A held lane whose inputs the
+ * layout does not take (a wheel off or in current mode, the wheels' frame,
+ * a change of frame) is released, steps on its own and is held again. */
 #define omni_batch_step_held OMNI_ABI(omni_batch_step_held)
 void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *const *s,
-                          const omni_inputs *const *in, omni_outputs *out, int *rc, unsigned active);
+                          const omni_inputs *const *in, omni_outputs *out, omni_batch_signals *sig, int *rc,
+                          unsigned active);
 
 #ifdef __cplusplus
 }

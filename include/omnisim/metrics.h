@@ -62,6 +62,7 @@
 #ifndef OMNISIM_METRICS_H
 #define OMNISIM_METRICS_H
 
+#include "batch.h"
 #include "model.h"
 
 #ifdef __cplusplus
@@ -164,6 +165,13 @@ void omni_metrics_init(omni_metrics_acc *acc, const omni_model *m, omni_real dur
 #define omni_metrics_step OMNI_ABI(omni_metrics_step)
 void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_inputs *in,
                        const omni_outputs *out);
+
+/* omni_metrics_step(acc[l], m[l], in[l], out) for each lane l in lanes, out
+ * holding lane l's signals in sig (omni_batch_step_held): the metrics of a
+ * batch's lanes without their outputs. */
+#define omni_metrics_step_lanes OMNI_ABI(omni_metrics_step_lanes)
+void omni_metrics_step_lanes(omni_metrics_acc *const *acc, const omni_model *const *m,
+                             const omni_inputs *const *in, const omni_batch_signals *sig, unsigned lanes);
 
 /* The metrics of what was fed, with s the last state fed (for the heading
  * and the energy). Does not change the accumulator, so it may be called
