@@ -87,7 +87,8 @@ $(BUILD)/%.o: %.c Makefile
 # reduction, series or arctangent) and keep one: GCC vectorises such code only
 # when it may evaluate a floating-point operation whose flags nobody reads. The
 # values are the same IEEE operations (tests/test_batch.c: bit for bit).
-$(BUILD)/lib/integrate_lanes.o: FILE_CFLAGS := -fno-trapping-math
+LANE_SRC := lib/integrate_lanes.c lib/metrics_lanes.c
+$(LANE_SRC:%.c=$(BUILD)/%.o): FILE_CFLAGS := -fno-trapping-math
 
 $(BUILD)/cli/%.o $(BUILD)/tests/%.o $(BUILD)/bench/%.o $(BUILD)/fmu/%.o: INCLUDES := -Iinclude -Icli
 $(BUILD)/gen/view_page.c: cli/view/page.html scripts/embed.py
@@ -256,21 +257,27 @@ LANE_ISA_NAME_2 := x86-64-v4 (AVX-512)
 LANE_ISA_FLAGS_0 :=
 LANE_ISA_FLAGS_1 := avx2
 LANE_ISA_FLAGS_2 := avx2 fma avx512f avx512bw avx512cd avx512dq avx512vl
-LANE_LIB_OBJ := $(filter-out $(BUILD)/lib/integrate_lanes.o,$(LIB_OBJ))
+LANE_LIB_OBJ := $(filter-out $(LANE_SRC:%.c=$(BUILD)/%.o),$(LIB_OBJ))
+LANE_PINNED = $(LANE_SRC:lib/%.c=$(BUILD)/lanes/isa$(1)/%.o)
 # (kept: make would delete them as a pattern chain's intermediates)
-.SECONDARY: $(foreach i,$(LANE_ISAS),$(BUILD)/lanes/isa$(i)/integrate_lanes.o)
+.SECONDARY: $(foreach i,$(LANE_ISAS),$(call LANE_PINNED,$(i)))
 $(BUILD)/lanes/isa%/integrate_lanes.o: lib/integrate_lanes.c Makefile
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS_ALL) -DOMNI_LANE_ISA=$* -Iinclude $(CPPFLAGS) $(CFLAGS_ALL) -fno-trapping-math -MMD -MP \
-	    -c $< -o $@
-$(BUILD)/lanes/isa%/run-tests: $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LANE_LIB_OBJ) $(BUILD)/lanes/isa%/integrate_lanes.o
+	$(CC) $(CPPFLAGS_ALL) -DOMNI_LANE_ISA=$* -Iinclude $(CPPFLAGS) $(CFLAGS_ALL) \
+	    -fno-trapping-math -MMD -MP -c $< -o $@
+$(BUILD)/lanes/isa%/metrics_lanes.o: lib/metrics_lanes.c Makefile
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS_ALL) -DOMNI_LANE_ISA=$* -Iinclude $(CPPFLAGS) $(CFLAGS_ALL) \
+	    -fno-trapping-math -MMD -MP -c $< -o $@
+$(BUILD)/lanes/isa%/run-tests: $(TEST_OBJ) $(BUILD)/libomnisim-cli.a $(LANE_LIB_OBJ) $(BUILD)/lanes/isa%/integrate_lanes.o \
+	    $(BUILD)/lanes/isa%/metrics_lanes.o
 	$(CC) $(LDFLAGS_ALL) $^ $(CLI_LIBS) $(shell pkg-config --libs $(PKGS_TEST)) -o $@
 define lane_isa_run
 @if [ -z "$(LANE_ISA_FLAGS_$(1))" ] || \
 	    [ $$(grep -m1 '^flags' /proc/cpuinfo | tr ' ' '\n' | grep -cxE '$(subst $() ,|,$(LANE_ISA_FLAGS_$(1)))') \
 	      -eq $(words $(LANE_ISA_FLAGS_$(1))) ]; then \
 	    echo "test-lanes: the lane kernel built for $(LANE_ISA_NAME_$(1))"; \
-	    OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) $(BUILD)/lanes/isa$(1)/run-tests batch team; \
+	    OMNISIM_CLI=$(abspath $(CLI)) OMNISIM_ROOT=$(CURDIR) $(BUILD)/lanes/isa$(1)/run-tests batch team metrics; \
 	else \
 	    echo "test-lanes: not run for $(LANE_ISA_NAME_$(1)): this processor lacks it (needs $(LANE_ISA_FLAGS_$(1)))"; \
 	fi
@@ -412,7 +419,7 @@ MCU_QEMU_m0plus := -M microbit
 MCU_CFLAGS := $(WARN) -DOMNI_NO_LANES -fno-math-errno -ffp-contract=off -fopenmp-simd -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 # The plant a motor controller's firmware simulates: not the team of robots on a field.
-MCU_LIB_SRC := $(filter-out lib/team%.c,$(LIB_SRC))
+MCU_LIB_SRC := $(filter-out lib/team%.c lib/metrics_lanes.c,$(LIB_SRC))
 
 define MCU_RULES
 build-mcu/$(1)/%.o: %.c Makefile

@@ -268,6 +268,102 @@ START_TEST(paper_fig5_metrics)
 }
 END_TEST
 
+/* The inputs of lane l at step k for the lanes' metrics: set-point steps up
+ * and down on every axis, turning commands (the reference's cos and sin),
+ * lanes 5 to 7 in the wheels frame, lane 3 sitting some steps out, lane 4
+ * switching frames (those samples ignored). */
+static void lanes_inputs(int l, long k, omni_inputs *in)
+{
+    const long phase = k / 300 + l;
+    in->frame = l >= 5 || (l == 4 && k >= 900 && k < 1000) ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
+    if (in->frame == OMNI_FRAME_LOCAL) {
+        in->setpoint[0] = omni_from_double(phase % 3 == 0 ? 1.2 : -0.4);
+        in->setpoint[1] = omni_from_double(phase % 2 == 0 ? 0.5 : 0.0);
+        in->setpoint[2] = omni_from_double(l % 2 == 0 ? 0.8 * (double)(phase % 3 - 1) : 0.0);
+    } else {
+        for (int i = 0; i < 3; i++)
+            in->setpoint[i] = omni_from_double((double)((phase + i) % 4) * 6.0 - 8.0);
+    }
+}
+
+/* The lanes' accumulator (metrics.h) against eight omni_metrics_acc fed the
+ * same samples: the same metrics, bit for bit, the last sample fed to the
+ * accumulator it gives, and a lane of four wheels left to its own. */
+START_TEST(lanes_equal_their_accumulators)
+{
+    enum { LANES = OMNI_BATCH_LANES };
+    static omni_model models[LANES];
+    static omni_state states[LANES];
+    static omni_inputs in[LANES];
+    static omni_metrics_acc alone[LANES], from_lanes;
+    static omni_metrics_lanes ml;
+    const omni_model *mp[LANES];
+    const omni_inputs *ip[LANES];
+    omni_real duration[LANES];
+    for (int l = 0; l < LANES; l++) {
+        omni_params p;
+        paper_params(&p);
+        if (l == 2)
+            omni_default_params(&p, 4);
+        p.mass = omni_from_double(12.0 + (double)l);
+        make_model(&models[l], &p);
+        mp[l] = &models[l];
+        ip[l] = &in[l];
+        omni_reset(&models[l], &states[l]);
+        omni_inputs_init(&models[l], &in[l]);
+        duration[l] = omni_from_double(2.0 + 0.1 * (double)l);
+        omni_metrics_init(&alone[l], &models[l], duration[l]);
+    }
+    const unsigned taken = omni_metrics_lanes_init(&ml, mp, duration, 0xFFu);
+    ck_assert_uint_eq(taken, 0xFBu); /* not lane 2's four wheels */
+    const long steps = 2400;
+    for (long k = 0; k < steps; k++) {
+        omni_batch_signals sig;
+        unsigned fed = 0u;
+        for (int l = 0; l < LANES; l++) {
+            lanes_inputs(l, k, &in[l]);
+            omni_outputs out;
+            ck_assert_int_eq(omni_control(&models[l], &states[l], &in[l]), OMNI_OK);
+            ck_assert_int_eq(omni_advance_observed(&models[l], &states[l], &in[l], &out), OMNI_OK);
+            if (l == 3 && k % 5 == 1)
+                continue;
+            omni_metrics_step(&alone[l], &models[l], &in[l], &out);
+            fed |= 1u << l;
+            sig.t[l] = out.t;
+            for (int a = 0; a < 3; a++) {
+                sig.pose[a][l] = out.pose[a];
+                sig.vel[a][l] = out.vel[a];
+            }
+            for (int i = 0; i < OMNI_MAX_WHEELS; i++) {
+                sig.wheel[i][l] = out.wheel[i];
+                sig.slip[i][l] = out.slip[i];
+                sig.current[i][l] = out.current[i];
+            }
+        }
+        omni_metrics_lanes_step(&ml, mp, ip, &sig, fed & taken);
+    }
+    int crossed = 0;
+    for (int l = 0; l < LANES; l++) {
+        if (!(taken & (1u << l)))
+            continue;
+        omni_metrics_lanes_acc(&ml, l, &from_lanes);
+        ck_assert_msg(memcmp(&from_lanes, &alone[l], sizeof alone[l]) == 0, "lane %d: the accumulators differ", l);
+        /* a last sample, fed to both one by one */
+        omni_outputs out;
+        omni_observe(&models[l], &states[l], &in[l], &out);
+        omni_metrics_step(&from_lanes, &models[l], &in[l], &out);
+        omni_metrics_step(&alone[l], &models[l], &in[l], &out);
+        omni_metrics r_lanes, r_alone;
+        omni_metrics_finish(&from_lanes, &models[l], &states[l], &r_lanes);
+        omni_metrics_finish(&alone[l], &models[l], &states[l], &r_alone);
+        ck_assert_msg(memcmp(&r_lanes, &r_alone, sizeof r_alone) == 0, "lane %d: the metrics differ", l);
+        for (int j = 0; j < 3; j++)
+            crossed += alone[l].steps[j] > 0 && alone[l].seg[j].t_low > alone[l].seg[j].t_step;
+    }
+    ck_assert_int_gt(crossed, 4); /* levels crossed between samples, not only at steps */
+}
+END_TEST
+
 Suite *suite_metrics(void)
 {
     Suite *s = suite_create("metrics");
@@ -280,6 +376,7 @@ Suite *suite_metrics(void)
     tc = tcase_create("model runs");
     tcase_add_test(tc, overshooting_pid_on_a_lifted_robot);
     tcase_add_test(tc, paper_fig5_metrics);
+    tcase_add_test(tc, lanes_equal_their_accumulators);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -96,6 +96,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
     omni_state *states[POINTS_AT_ONCE];
     const omni_inputs *inputs[POINTS_AT_ONCE];
     omni_metrics_acc *accs[POINTS_AT_ONCE];
+    omni_real durations[POINTS_AT_ONCE];
     unsigned going = 0u;
     int loaded = 0;
     for (int p = 0; p < count; p++) {
@@ -118,7 +119,8 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         }
         ln->err[0] = '\0';
         ln->every = scenario_output_every(w->sc[p], m);
-        omni_metrics_init(&ln->acc, m, omni_from_double(w->sc[p]->duration));
+        durations[p] = omni_from_double(w->sc[p]->duration);
+        omni_metrics_init(&ln->acc, m, durations[p]);
         accs[p] = &ln->acc;
         scenario_run_start(&ln->sr, w->sc[p], m);
         states[p] = &ln->sr.s;
@@ -126,10 +128,12 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         ln->going = 1;
         going |= 1u << p;
     }
-    static omni_batch batch;          /* (6.7 kB, 6 kB and 2.8 kB) */
+    static omni_batch batch;          /* (6.7 kB, 6 kB, 2.8 kB and 3.5 kB) */
     static omni_batch_state held;
     static omni_batch_signals signals;
+    static omni_metrics_lanes metrics; /* the lanes' metrics at once; the others' in their accumulators */
     held.held = 0u;
+    unsigned in_lanes = 0u;
     if (loaded > 0) {
         int first = 0;
         while (!(going & (1u << first)))
@@ -139,6 +143,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
                 models[p] = models[first];
         omni_batch_init(&batch, models, count);
         omni_batch_hold(&batch, &held, states, going); /* (the lanes that step in the batch's layout) */
+        in_lanes = omni_metrics_lanes_init(&metrics, models, durations, going);
     }
     while (going != 0u) {
         /* Each lane's next inputs; the last sample ticked and observed, the others tick with the step. */
@@ -155,6 +160,9 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
                 continue;
             }
             omni_batch_release(&batch, &held, states, 1u << p);
+            if (in_lanes & (1u << p)) /* (the last sample fed one by one) */
+                omni_metrics_lanes_acc(&metrics, p, &ln->acc);
+            in_lanes &= ~(1u << p);
             if (omni_control(&w->model[p], &ln->sr.s, &ln->sr.in) != OMNI_OK) {
                 snprintf(ln->err, sizeof ln->err, "inputs rejected at t = %.6g s", ln->sr.t);
                 going &= ~(1u << p);
@@ -186,8 +194,12 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
                 going &= ~(1u << p);
             }
         }
-        omni_metrics_step_lanes(accs, models, inputs, &signals, recorded);
+        omni_metrics_lanes_step(&metrics, models, inputs, &signals, recorded & in_lanes);
+        omni_metrics_step_lanes(accs, models, inputs, &signals, recorded & ~in_lanes);
     }
+    for (int p = 0; p < count; p++)
+        if (in_lanes & (1u << p))
+            omni_metrics_lanes_acc(&metrics, p, &lanes[p].acc);
     if (loaded > 0)
         omni_batch_release(&batch, &held, states, held.held);
     for (int p = 0; p < count; p++)

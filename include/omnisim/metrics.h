@@ -173,6 +173,40 @@ void omni_metrics_step(omni_metrics_acc *acc, const omni_model *m, const omni_in
 void omni_metrics_step_lanes(omni_metrics_acc *const *acc, const omni_model *const *m,
                              const omni_inputs *const *in, const omni_batch_signals *sig, unsigned lanes);
 
+/* The accumulators of a batch's lanes of three wheels in the lanes' layout,
+ * so that one step's samples of all of them are taken at once: lane l's
+ * numbers are those of an omni_metrics_acc fed the same samples, bit for
+ * bit (omni_metrics_lanes_acc gives it). About 3.5 kB; the fields are the
+ * accumulator's, not an interface. */
+typedef struct {
+    omni_lanes window_start, prev_t, path_error, peak_current;
+    omni_lanes setpoint[3], prev_y[3], error_sum[3], peak_slip[3];
+    omni_lanes ref_pose[3], ref_body[3], ref_trig[3];
+    omni_lanes t_step[3], from[3], to[3], t_low[3], t_high[3], excursion[3], t_entered[3]; /* the segments' */
+    omni_lanes rise[3], settling[3], overshoot[3];
+    omni_lane_int active[3][OMNI_BATCH_LANES], inside[3][OMNI_BATCH_LANES];
+    int steps[3][OMNI_BATCH_LANES], rise_missed[3][OMNI_BATCH_LANES], settle_missed[3][OMNI_BATCH_LANES];
+    omni_lane_int frame[OMNI_BATCH_LANES], samples[OMNI_BATCH_LANES], window_samples[OMNI_BATCH_LANES];
+} omni_metrics_lanes;
+
+/* omni_metrics_init(lane l, m[l], duration[l]) for each lane l of lanes
+ * whose robot has three wheels; returns the lanes taken (the others are
+ * left to omni_metrics_acc). */
+#define omni_metrics_lanes_init OMNI_ABI(omni_metrics_lanes_init)
+unsigned omni_metrics_lanes_init(omni_metrics_lanes *ml, const omni_model *const *m, const omni_real *duration,
+                                 unsigned lanes);
+
+/* omni_metrics_step(lane l, m[l], in[l], out) for each lane l of lanes
+ * (taken by omni_metrics_lanes_init), out holding lane l's signals in sig. */
+#define omni_metrics_lanes_step OMNI_ABI(omni_metrics_lanes_step)
+void omni_metrics_lanes_step(omni_metrics_lanes *ml, const omni_model *const *m, const omni_inputs *const *in,
+                             const omni_batch_signals *sig, unsigned lanes);
+
+/* Lane l's accumulator as an omni_metrics_acc, for omni_metrics_finish or
+ * for more samples fed one by one. */
+#define omni_metrics_lanes_acc OMNI_ABI(omni_metrics_lanes_acc)
+void omni_metrics_lanes_acc(const omni_metrics_lanes *ml, int l, omni_metrics_acc *acc);
+
 /* The metrics of what was fed, with s the last state fed (for the heading
  * and the energy). Does not change the accumulator, so it may be called
  * mid-run for the metrics so far. O(axes + wheels); cannot fail. */
