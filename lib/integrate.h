@@ -149,6 +149,18 @@ void omni_lanes_w_gather(omni_batch_w *restrict w, const omni_batch *b, omni_sta
 void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict h,
                         const omni_lanes *restrict setpoint, const omni_lane_int *restrict tick);
 
+/* A held step's start (held_step): the rows y0 and the heading's cos and
+ * sin (c0, s0) kept, in case a lane's step turns out absurd, and the shaft
+ * angles zeroed, as pack has them. */
+void omni_lanes_begin(omni_batch_state *restrict h, omni_lanes *restrict y0, omni_lanes c0, omni_lanes s0);
+
+/* The held lanes' signals at the step's start into sig, lane l's where
+ * lanes has it (the others' are the scalar step's): the rows y0, the first
+ * evaluation's slips and currents, the time of h->step. */
+void omni_lanes_signals(const omni_batch *restrict b, const omni_batch_state *restrict h, unsigned lanes,
+                        const omni_lanes *restrict y0, const omni_lane_eval *restrict first,
+                        omni_batch_signals *restrict sig);
+
 /* unpack's encoders over the lanes in ok: the phases gained from the shaft
  * angles y[Y_ANGLE(3) + i], whole counts into enc_count. */
 void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, const omni_lane_int *restrict ok);

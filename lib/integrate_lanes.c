@@ -718,7 +718,9 @@ void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict
                         const omni_lanes *restrict setpoint, const omni_lane_int *restrict tick)
 {
     omni_lane_int saturated[OMNI_BATCH_LANES];
-    /* ramp_command in the local frame: every component arrives together */
+    omni_lanes command[3]; /* (the ramped command kept here for the next loop, stored at the end) */
+    /* ramp_command in the local frame: every component arrives together;
+     * conditions joined by &, not &&, which the vectoriser would take as branches */
     LANES(l)
     {
         omni_real delta[3], largest = OMNI_R(0.0);
@@ -727,11 +729,22 @@ void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict
             largest = omni_fabs(delta[j]) > largest ? omni_fabs(delta[j]) : largest;
         }
         const omni_real allowed = OMNI_MUL(b->accel_limit[l], b->period[l]);
-        const omni_lane_int limited = b->accel_limit[l] > OMNI_R(0.0) && largest > allowed;
+        const omni_lane_int limited =
+            (omni_lane_int)(b->accel_limit[l] > OMNI_R(0.0)) & (omni_lane_int)(largest > allowed);
         const omni_real share = OMNI_DIV(allowed, limited ? largest : OMNI_R(1.0));
         AXES(j) {
             const omni_real c = limited ? h->command[j][l] + OMNI_MUL(delta[j], share) : setpoint[j][l];
-            h->command[j][l] = tick[l] ? c : h->command[j][l];
+            command[j][l] = tick[l] ? c : h->command[j][l];
+        }
+    }
+    /* the encoders' counts since the last tick, and enc_prev then (32-bit
+     * integers: a loop of their own, so that the reals' go at full width) */
+    omni_lanes counted[3];
+    LANES(l)
+    {
+        WHEELS(i) {
+            counted[i][l] = omni_from_int((int32_t)(h->enc_count[i][l] - h->enc_prev[i][l]));
+            h->enc_prev[i][l] = tick[l] & b->encoder[l] ? h->enc_count[i][l] : h->enc_prev[i][l];
         }
     }
     LANES(l)
@@ -739,12 +752,11 @@ void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict
         omni_lane_int sat = 0;
         const omni_real supply = b->supply[l];
         WHEELS(i) {
-            const omni_real ground = OMNI_MUL(b->dir[i][0][l], h->command[0][l]) +
-                                     OMNI_MUL(b->dir[i][1][l], h->command[1][l]) +
-                                     OMNI_MUL(b->dir[i][2][l], h->command[2][l]);
+            const omni_real ground = OMNI_MUL(b->dir[i][0][l], command[0][l]) +
+                                     OMNI_MUL(b->dir[i][1][l], command[1][l]) +
+                                     OMNI_MUL(b->dir[i][2][l], command[2][l]);
             const omni_real set = OMNI_MUL(b->gear_ratio[l], OMNI_MUL(ground, b->inv_radius[i][l]));
-            const int32_t counts = (int32_t)(h->enc_count[i][l] - h->enc_prev[i][l]);
-            const omni_real meas = b->encoder[l] ? OMNI_MUL(omni_from_int(counts), b->counts_to_speed[l])
+            const omni_real meas = b->encoder[l] ? OMNI_MUL(counted[i][l], b->counts_to_speed[l])
                                                  : OMNI_MUL(b->gear_ratio[l], h->y[Y_WHEEL + i][l]);
             const omni_real previous = h->ticked[l] ? h->motor_meas[i][l] : meas;
             const omni_real e = set - meas;
@@ -755,18 +767,21 @@ void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict
                     : h->deriv[i][l];
             const omni_real step_i = OMNI_MUL(OMNI_MUL(b->ki[l], b->period[l]), e);
             omni_real u = OMNI_MUL(b->kp[l], e) + h->integral[i][l] + step_i + deriv;
-            const omni_lane_int inside = u <= supply && u >= -supply;
+            const omni_lane_int inside = (omni_lane_int)(u <= supply) & (omni_lane_int)(u >= -supply);
             const omni_real integral = inside ? h->integral[i][l] + step_i : h->integral[i][l];
             u = inside ? u : omni_clamp(u, -supply, supply);
             sat |= tick[l] & !inside;
             h->motor_set[i][l] = tick[l] ? set : h->motor_set[i][l];
-            h->enc_prev[i][l] = tick[l] && b->encoder[l] ? h->enc_count[i][l] : h->enc_prev[i][l];
             h->motor_meas[i][l] = tick[l] ? meas : h->motor_meas[i][l];
             h->deriv[i][l] = tick[l] ? deriv : h->deriv[i][l];
             h->integral[i][l] = tick[l] ? integral : h->integral[i][l];
             h->voltage_cmd[i][l] = tick[l] ? u : h->voltage_cmd[i][l];
         }
         saturated[l] = sat;
+    }
+    LANES(l)
+    {
+        AXES(j) h->command[j][l] = command[j][l];
     }
     EACH_LANE(l) if (tick[l])
     {
@@ -778,18 +793,67 @@ void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict
 OMNI_LANE_TARGETS
 void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, const omni_lane_int *restrict ok)
 {
+    /* (integers and masks, and the phases' selects in a loop of their own: the
+     * vectoriser takes these selects as branches in the first) */
+    omni_lanes fresh[3];
     LANES(l)
     {
         WHEELS(i) {
             const omni_real phase = h->enc_phase[i][l] + OMNI_MUL(h->y[Y_ANGLE(3) + i][l], b->counts_per_rad[l]);
             /* floor(phase) by truncation: |phase| is a step's counts, small */
-            int64_t whole = (int64_t)omni_to_int(phase);
-            whole -= omni_from_int(whole) > phase;
+            const int64_t truncated = (int64_t)omni_to_int(phase);
+            const int64_t whole = truncated - (int64_t)(omni_from_int(truncated) > phase);
             const omni_lane_int on = ok[l] & b->encoder[l];
-            h->enc_count[i][l] = on ? h->enc_count[i][l] + (uint32_t)whole : h->enc_count[i][l];
-            h->enc_phase[i][l] = on ? phase - omni_from_int(whole) : h->enc_phase[i][l];
+            h->enc_count[i][l] += (uint32_t)(whole & -(int64_t)on);
+            fresh[i][l] = phase - omni_from_int(whole);
         }
     }
+    LANES(l)
+    {
+        const omni_lane_int on = ok[l] & b->encoder[l];
+        WHEELS(i) h->enc_phase[i][l] = on ? fresh[i][l] : h->enc_phase[i][l];
+    }
+}
+
+OMNI_LANE_TARGETS
+void omni_lanes_begin(omni_batch_state *restrict h, omni_lanes *restrict y0, omni_lanes c0, omni_lanes s0)
+{
+    LANES(l)
+    {
+        ROWS(k, 0, LANE_ROWS) y0[k][l] = h->y[k][l];
+        c0[l] = h->trig_c[l];
+        s0[l] = h->trig_s[l];
+        WHEELS(i) h->y[Y_ANGLE(3) + i][l] = OMNI_R(0.0);
+    }
+}
+
+OMNI_LANE_TARGETS
+void omni_lanes_signals(const omni_batch *restrict b, const omni_batch_state *restrict h, unsigned lanes,
+                        const omni_lanes *restrict y0, const omni_lane_eval *restrict first,
+                        omni_batch_signals *restrict sig)
+{
+    omni_lane_int on[OMNI_BATCH_LANES];
+    EACH_LANE(l) on[l] = (lanes >> l) & 1u;
+    LANES(l)
+    {
+        sig->t[l] = on[l] ? omni_mul_int(b->dt[l], h->step[l]) : sig->t[l];
+        AXES(k) {
+            sig->pose[k][l] = on[l] ? y0[Y_POSE + k][l] : sig->pose[k][l];
+            sig->vel[k][l] = on[l] ? y0[Y_VEL + k][l] : sig->vel[k][l];
+        }
+        WHEELS(i) {
+            sig->wheel[i][l] = on[l] ? y0[Y_WHEEL + i][l] : sig->wheel[i][l];
+            sig->slip[i][l] = on[l] ? first->slip[i][l] : sig->slip[i][l];
+            sig->current[i][l] = on[l] ? first->current[i][l] : sig->current[i][l];
+        }
+    }
+    for (int i = 3; i < OMNI_MAX_WHEELS; i++)
+        LANES(l)
+        {
+            sig->wheel[i][l] = on[l] ? OMNI_R(0.0) : sig->wheel[i][l];
+            sig->slip[i][l] = on[l] ? OMNI_R(0.0) : sig->slip[i][l];
+            sig->current[i][l] = on[l] ? OMNI_R(0.0) : sig->current[i][l];
+        }
 }
 
 #endif

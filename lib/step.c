@@ -808,34 +808,6 @@ static void held_outputs(const omni_model *m, const omni_batch_state *h, int l, 
     out->flags = (h->flags[l] & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | (unsigned)first->flags[l];
 }
 
-/* The held lanes' signals at the step's start, lane l's where lanes has
- * it (the other lanes' are the scalar step's): rows y0, the first
- * evaluation's. */
-static void held_signals(const omni_batch *b, const omni_batch_state *h, unsigned lanes, const omni_lanes *y0,
-                         const omni_lane_eval *first, omni_batch_signals *sig)
-{
-    omni_lane_int on[OMNI_BATCH_LANES];
-    for (int l = 0; l < OMNI_BATCH_LANES; l++) {
-        on[l] = (lanes >> l) & 1u;
-        if (on[l])
-            sig->t[l] = omni_mul_int(b->dt[l], h->step[l]);
-    }
-    for (int k = 0; k < 3; k++)
-        for (int l = 0; l < OMNI_BATCH_LANES; l++) {
-            sig->pose[k][l] = on[l] ? y0[Y_POSE + k][l] : sig->pose[k][l];
-            sig->vel[k][l] = on[l] ? y0[Y_VEL + k][l] : sig->vel[k][l];
-            sig->wheel[k][l] = on[l] ? y0[Y_WHEEL + k][l] : sig->wheel[k][l];
-            sig->slip[k][l] = on[l] ? first->slip[k][l] : sig->slip[k][l];
-            sig->current[k][l] = on[l] ? first->current[k][l] : sig->current[k][l];
-        }
-    for (int i = 3; i < OMNI_MAX_WHEELS; i++)
-        for (int l = 0; l < OMNI_BATCH_LANES; l++) {
-            sig->wheel[i][l] = on[l] ? OMNI_R(0.0) : sig->wheel[i][l];
-            sig->slip[i][l] = on[l] ? OMNI_R(0.0) : sig->slip[i][l];
-            sig->current[i][l] = on[l] ? OMNI_R(0.0) : sig->current[i][l];
-        }
-}
-
 /* omni_control then the step of the held lanes in lanes, in h. */
 static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *const *s, const omni_inputs *const *in,
                       omni_outputs *out, omni_batch_signals *sig, int *rc, unsigned lanes)
@@ -858,17 +830,12 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
     }
     omni_lanes_control(b, h, (const omni_lanes *)setpoint, tick);
     lane_loads(b, in, lanes, ext, normal);
-    memcpy(y0, h->y, sizeof y0); /* (its shaft angles are not read: they start at 0) */
-    for (int i = 0; i < 3; i++)
-        for (int l = 0; l < OMNI_BATCH_LANES; l++)
-            h->y[Y_ANGLE(3) + i][l] = OMNI_R(0.0); /* (as pack has them) */
-    memcpy(c0, h->trig_c, sizeof c0);
-    memcpy(s0, h->trig_s, sizeof s0);
+    omni_lanes_begin(h, y0, c0, s0);
     omni_integrate_ros2_lanes(b, h->y, h->voltage_cmd, ext, (const omni_lanes *)normal, in, s, lanes, &first,
                               h->trig_c, h->trig_s, h->substep, &h->w, substeps);
     const unsigned sane = omni_lanes_sane((const omni_lanes *)h->y);
     if (sig != NULL)
-        held_signals(b, h, lanes, (const omni_lanes *)y0, &first, sig);
+        omni_lanes_signals(b, h, lanes, (const omni_lanes *)y0, &first, sig);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         ok[l] = 0;
         if (!(lanes & (1u << l)))
