@@ -84,6 +84,12 @@ static entry *wheel_entry(loader *ld, int robot, int wheel, const char *key)
         e = find(ld, name, key);
     }
     if (e == NULL) {
+        /* (named without snprintf: a load looks up every wheel's every key, and
+         * a sweep loads every point twice) */
+        static const char *const named[] = {"wheel.0", "wheel.1", "wheel.2", "wheel.3", "wheel.4", "wheel.5",
+                                            "wheel.6", "wheel.7", "wheel.8", "wheel.9"};
+        if (wheel >= 0 && wheel < (int)(sizeof named / sizeof named[0]))
+            return find(ld, named[wheel], key);
         snprintf(name, sizeof name, "wheel.%d", wheel);
         e = find(ld, name, key);
     }
@@ -132,7 +138,7 @@ static int check_sections(loader *ld, int wheels)
         entry header = {{0}, {0}, {0}, 0, NULL, 0};
         entry *e = &header;
         if (k < ld->section_count) {
-            snprintf(header.section, sizeof header.section, "%s", ld->sections[k]);
+            memcpy(header.section, ld->sections[k], sizeof header.section);
             header.line = ld->section_lines[k];
         } else {
             e = &ld->entries[k - ld->section_count];
