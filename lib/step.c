@@ -763,11 +763,13 @@ static void hold_lanes(const omni_batch *b, omni_batch_state *h, omni_state *con
 {
     if (lanes == 0u)
         return;
-    omni_inputs none;
-    omni_inputs_init(b->model[0], &none);
+    omni_inputs speed; /* every wheel in speed mode, as at every held step (held_takes) */
+    omni_inputs_init(b->model[0], &speed);
+    for (int i = 0; i < OMNI_MAX_WHEELS; i++)
+        speed.drive[i] = OMNI_DRIVE_SPEED;
     const omni_inputs *in[OMNI_BATCH_LANES];
     for (int l = 0; l < OMNI_BATCH_LANES; l++)
-        in[l] = &none; /* (the drives W was factored for are checked at each step) */
+        in[l] = &speed;
     omni_batch_w w;
     omni_lanes_w_gather(&w, b, s, in, lanes);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
@@ -823,13 +825,13 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
         tick[l] = on && (every <= 1 || h->step[l] % (uint64_t)every == 0u);
         for (int j = 0; j < 3; j++)
             setpoint[j][l] = on ? in[l]->setpoint[j] : OMNI_R(0.0);
-        if (on) {
-            const omni_w_cache *c = &s[l]->w_cache;
-            h->w.same_model[l] = c->drives == omni_drive_key(in[l], 3) && c->model_key == b->model[l]->jacobian_key;
-        }
     }
-    omni_lanes_control(b, h, (const omni_lanes *)setpoint, tick);
+    /* (W's same_model needs no check here: a held step's wheels are all in
+     * speed mode, which hold_lanes gathered W for, and the kernel keeps it) */
+    /* (the loads between: the vector loads of what the loop above stored lane
+     * by lane would otherwise wait for the stores) */
     lane_loads(b, in, lanes, ext, normal);
+    omni_lanes_control(b, h, (const omni_lanes *)setpoint, tick);
     omni_lanes_begin(h, y0, c0, s0);
     omni_integrate_ros2_lanes(b, h->y, h->voltage_cmd, ext, (const omni_lanes *)normal, in, s, lanes, &first,
                               h->trig_c, h->trig_s, h->substep, &h->w, substeps);
