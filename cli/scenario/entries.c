@@ -42,13 +42,15 @@ int failf(loader *ld, const entry *e, const char *fmt, ...)
  * linear in its keys. */
 static size_t hash_of(const char *section, const char *key)
 {
-    size_t h = 2166136261u;
+    /* h 33 + c (Bernstein's): a shift and two additions a character, where a
+     * product would wait on the last (a load makes some 200 lookups) */
+    size_t h = 5381u;
     for (const char *c = section; *c != '\0'; c++)
-        h = (h ^ (unsigned char)*c) * 16777619u;
-    h = (h ^ '.') * 16777619u;
+        h = (h << 5) + h + (unsigned char)*c;
+    h = (h << 5) + h + '.';
     for (const char *c = key; *c != '\0'; c++)
-        h = (h ^ (unsigned char)*c) * 16777619u;
-    return h;
+        h = (h << 5) + h + (unsigned char)*c;
+    return h ^ (h >> 15); /* (the slots are the low bits) */
 }
 
 entry *find(loader *ld, const char *section, const char *key)

@@ -368,7 +368,11 @@ int scenario_source_load(scenario *sc, const scenario_source *src, const char *c
         snprintf(err, err_size, "%s: out of memory", src->path);
         return -1;
     }
-    *ld = src->ld;
+    /* (the fields and the sections in use: the names of 256 are 16 kB) */
+    memcpy(ld, &src->ld, offsetof(loader, sections));
+    memcpy(ld->sections, src->ld.sections, src->ld.section_count * sizeof ld->sections[0]);
+    memcpy(ld->section_lines, src->ld.section_lines, src->ld.section_count * sizeof ld->section_lines[0]);
+    memcpy(&ld->section_count, &src->ld.section_count, sizeof *ld - offsetof(loader, section_count));
     ld->err = err;
     ld->err_size = err_size;
     ld->entries = malloc(src->ld.capacity * sizeof *ld->entries);

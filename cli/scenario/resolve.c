@@ -154,8 +154,9 @@ static int check_sections(loader *ld, int wheels)
         if (n > 0 || strcmp(e->section, "wheel") == 0)
             continue;
         int known = 0;
-        for (size_t t = 0; t < omni_param_count && !known; t++)
-            known = strcmp(omni_param_table[t].section, e->section) == 0;
+        for (size_t t = 0; t < omni_param_count && !known; t++) /* (a section's keys follow each other) */
+            known = (t == 0 || omni_param_table[t].section != omni_param_table[t - 1].section) &&
+                    strcmp(omni_param_table[t].section, e->section) == 0;
         known = known || scenario_keys_section(e->section);
         if (!known)
             return failf(ld, e, "unknown section [%s]", e->section);
