@@ -93,7 +93,7 @@ static void worker_main(const study *st, int task_fd, int result_fd, int solo)
     size_t have = 0;
     long runs[POINTS_AT_ONCE];
     static char rows[POINTS_AT_ONCE][SWEEP_ROW_MAX];
-    static char msg[SWEEP_ROW_MAX + 64];
+    static char msg[POINTS_AT_ONCE * (SWEEP_ROW_MAX + 64)]; /* a batch's rows in one write: one wakeup of the parent */
     const int most = solo ? 1 : POINTS_AT_ONCE;
     while (read_task(task_fd, in, sizeof in, &have, &runs[0]) == 0) {
         /* the runs already sent join the first: a batch (the results do not depend on it) */
@@ -102,12 +102,18 @@ static void worker_main(const study *st, int task_fd, int result_fd, int solo)
                read_task(task_fd, in, sizeof in, &have, &runs[count]) == 0)
             count++;
         run_points(st, &w, runs, count, &rows[0][0], sizeof rows[0]);
+        size_t used = 0;
         for (int p = 0; p < count; p++) {
-            int len = snprintf(msg, sizeof msg, "%ld\t%s\n", runs[p], rows[p]);
-            if (len < 0 || (size_t)len >= sizeof msg || write_all(result_fd, msg, (size_t)len) != 0) {
+            int len = snprintf(msg + used, sizeof msg - used, "%ld\t%s\n", runs[p], rows[p]);
+            if (len < 0 || (size_t)len >= sizeof msg - used) {
                 point_runner_free(&w);
                 _exit(0);
             }
+            used += (size_t)len;
+        }
+        if (write_all(result_fd, msg, used) != 0) {
+            point_runner_free(&w);
+            _exit(0);
         }
     }
     point_runner_free(&w);
