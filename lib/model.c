@@ -116,16 +116,17 @@ static void derive_wheels(omni_model *m)
     }
 }
 
-/* FNV-1a over the bytes of n reals. */
+/* FNV-1a over n reals, 32 bits at a time (a byte at a time, a product each,
+ * made every model's set-up wait some 1500 cycles on the chain). */
 static uint32_t hash_reals(uint32_t h, const omni_real *x, size_t n)
 {
     for (size_t k = 0; k < n; k++) {
-        unsigned char bytes[sizeof x[k]];
-        memcpy(bytes, &x[k], sizeof bytes);
-        for (size_t b = 0; b < sizeof bytes; b++)
-            h = (h ^ bytes[b]) * 16777619u;
+        uint32_t words[(sizeof x[k] + 3) / 4] = {0};
+        memcpy(words, &x[k], sizeof x[k]);
+        for (size_t w = 0; w < sizeof words / sizeof words[0]; w++)
+            h = (h ^ words[w]) * 16777619u;
     }
-    return h;
+    return h ^ (h >> 16);
 }
 
 /* A key of the constants the velocity block's Jacobian is made of, so that a
