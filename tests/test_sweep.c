@@ -382,6 +382,11 @@ START_TEST(bad_input_is_an_error_before_anything_runs)
     /* a point that only fails in combination: found before anything runs */
     expect_bad(SHORT " --vary sim.dt=0.001,0.0005 --vary controller.period=0.001,0.0015",
                "controller.period must be a whole multiple of sim.dt");
+    /* the columns are the base scenario's: a value that changes the wheel count, alone (every
+     * point is one of the values checked) or with another key */
+    expect_bad(SHORT " --vary robot.wheels=3,4", "--set robot.wheels=4: every point of a sweep must keep");
+    expect_bad(SHORT " --vary sim.seed=1,2 --vary robot.wheels=3,4",
+               "--set robot.wheels=4: every point of a sweep must keep");
 }
 END_TEST
 

@@ -227,6 +227,14 @@ void point_build(const study *st, long run, point_sets *ps)
 
 /* ---- the checks ------------------------------------------------------------------------ */
 
+/* The loaded point keeps the base scenario's wheel count and command frame (they fix the
+ * columns). */
+static int keeps_the_columns(const study *st, const scenario *sc)
+{
+    return sc->params.wheel_count == st->wheels &&
+           (sc->command_frame == OMNI_FRAME_WHEELS) == (st->frame == OMNI_FRAME_WHEELS);
+}
+
 /* Each value of every key alone (for a sampled range its two ends) with the fixed --set
  * options. */
 static int validate_values(const study *st, scenario *sc, char *err, size_t err_size)
@@ -252,6 +260,10 @@ static int validate_values(const study *st, scenario *sc, char *err, size_t err_
                     fprintf(stderr, "%s (with --set %s)\n", err, text);
                 return EXIT_BAD_INPUT;
             }
+            if (!keeps_the_columns(st, sc))
+                return usage_error("--set %s: every point of a sweep must keep the scenario's wheel count and "
+                                   "command frame",
+                                   text);
         }
     }
     return 0;
@@ -263,6 +275,9 @@ int points_validate(const study *st, scenario *sc, char *const *done)
     int status = validate_values(st, sc, err, sizeof err);
     if (status != 0)
         return status;
+    /* One key, every value of it loaded above: each point is one of those loads. */
+    if (st->vary_count == 1 && !(st->vary[0].range && st->sample != SAMPLE_GRID))
+        return 0;
     for (long run = 0; run < st->runs; run++) {
         if (!study_in_shard(st, run) || done[run] != NULL)
             continue;
@@ -275,8 +290,7 @@ int points_validate(const study *st, scenario *sc, char *const *done)
             fputs(")\n", stderr);
             return EXIT_BAD_INPUT;
         }
-        if (sc->params.wheel_count != st->wheels ||
-            (sc->command_frame == OMNI_FRAME_WHEELS) != (st->frame == OMNI_FRAME_WHEELS))
+        if (!keeps_the_columns(st, sc))
             return usage_error("run %ld: every point of a sweep must keep the scenario's wheel count and "
                                "command frame",
                                run);
