@@ -142,6 +142,9 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
 void omni_lanes_w_gather(omni_batch_w *restrict w, const omni_batch *b, omni_state *const *s,
                          const omni_inputs *const *in, unsigned active);
 
+/* Lane l of W from from into to. */
+void omni_lanes_w_copy(omni_batch_w *restrict to, const omni_batch_w *restrict from, int l);
+
 /* control_tick of the held lanes in lanes at once, each as its own
  * controller ticks (a PID, every wheel in speed mode, the local frame): the
  * set-points setpoint[j][l], tick[l] nonzero where lane l's controller ticks

@@ -4,6 +4,8 @@
  * the lanes for the compiler to vectorise. */
 #include <omnisim/model.h>
 
+#include <string.h>
+
 #include "contact.h"
 #include "integrate.h"
 #include "lanes.h"
@@ -24,6 +26,24 @@
  * idles while the others end theirs. */
 
 typedef omni_batch_w lane_w;
+
+/* Every field of omni_batch_w is a row of one value per lane, all of one
+ * size: lane l of a W is copied row by row. */
+typedef char w_rows_are_lanes[sizeof(omni_lane_int) == sizeof(omni_real) &&
+                                      sizeof(omni_batch_w) % sizeof(omni_lanes) == 0
+                                  ? 1
+                                  : -1];
+
+void omni_lanes_w_copy(omni_batch_w *restrict to, const omni_batch_w *restrict from, int l)
+{
+    const size_t rows = sizeof(omni_batch_w) / sizeof(omni_lanes);
+    unsigned char *dst = (unsigned char *)to;
+    const unsigned char *src = (const unsigned char *)from;
+    for (size_t r = 0; r < rows; r++) {
+        const size_t at = r * sizeof(omni_lanes) + (size_t)l * sizeof(omni_real);
+        memcpy(dst + at, src + at, sizeof(omni_real));
+    }
+}
 
 OMNI_LANE_TARGETS
 void omni_lanes_w_gather(lane_w *restrict w, const omni_batch *b, omni_state *const *s,
@@ -526,10 +546,15 @@ OMNI_KERNEL void lane_w_refresh(const omni_batch *restrict b, omni_lanes *restri
             alone |= 1u << l;
         }
     }
-    /* (w holds what every active lane's cache holds: gathering them all
-     * again brings in the scalar code's factors) */
-    if (alone != 0u)
-        omni_lanes_w_gather(w, b, s, in, active);
+    /* the scalar code's factors of those lanes into w, the other lanes' left
+     * as they are (a held batch keeps w from step to step, also of lanes
+     * done or idle in this one) */
+    if (alone != 0u) {
+        lane_w again;
+        omni_lanes_w_gather(&again, b, s, in, alone);
+        EACH_LANE(l) if (alone & (1u << l))
+            omni_lanes_w_copy(w, &again, l);
+    }
 }
 
 /* ros2_try for every lane: incr and the error norm err per lane, aux the

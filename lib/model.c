@@ -117,16 +117,20 @@ static void derive_wheels(omni_model *m)
 }
 
 /* FNV-1a over n reals, 32 bits at a time (a byte at a time, a product each,
- * made every model's set-up wait some 1500 cycles on the chain). */
+ * made every model's set-up wait some 1500 cycles on the chain), each
+ * word's high bits folded down after its product: a product moves bits up
+ * only, and two sign bits flipped would cancel. */
 static uint32_t hash_reals(uint32_t h, const omni_real *x, size_t n)
 {
     for (size_t k = 0; k < n; k++) {
         uint32_t words[(sizeof x[k] + 3) / 4] = {0};
         memcpy(words, &x[k], sizeof x[k]);
-        for (size_t w = 0; w < sizeof words / sizeof words[0]; w++)
+        for (size_t w = 0; w < sizeof words / sizeof words[0]; w++) {
             h = (h ^ words[w]) * 16777619u;
+            h ^= h >> 15;
+        }
     }
-    return h ^ (h >> 16);
+    return h;
 }
 
 /* A key of the constants the velocity block's Jacobian is made of, so that a

@@ -50,7 +50,9 @@ static int bounded(omni_real x, omni_real bound)
 
 /* The inputs fit the model: a known frame, a known drive mode of every wheel
  * (whether or not the drivers are enabled), finite numbers. */
-int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
+/* omni_inputs_fit for count wheels' inputs (instantiated for three: the
+ * held lanes check theirs at every step) */
+OMNI_KERNEL int inputs_fit(const omni_inputs *in, const int count)
 {
     if (in->frame != OMNI_FRAME_LOCAL && in->frame != OMNI_FRAME_WHEELS)
         return 0;
@@ -60,7 +62,6 @@ int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
     loads = omni_poison(omni_poison(omni_poison(loads, in->load[0]), in->load[1]), in->load[2]);
     omni_real set = OMNI_R(0.0), volts = OMNI_R(0.0), amps = OMNI_R(0.0);
     int unknown_drive = 0;
-    const int count = m->n > 3 ? m->n : 3;
     for (int i = 0; i < count; i++) {
         set = omni_poison(set, in->setpoint[i]);
         volts = omni_poison(volts, in->voltage[i]);
@@ -68,6 +69,11 @@ int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
         unknown_drive |= in->drive[i] > OMNI_DRIVE_CURRENT;
     }
     return !(omni_poisoned(loads) | omni_poisoned(set) | omni_poisoned(volts) | omni_poisoned(amps)) && !unknown_drive;
+}
+
+int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
+{
+    return inputs_fit(in, m->n > 3 ? m->n : 3);
 }
 
 /* Converts the ramped set-point to another frame, so a frame switch does not jump. */
@@ -674,24 +680,7 @@ static void signals_of(omni_batch_signals *sig, int l, const omni_outputs *out)
 }
 
 #if OMNI_LANE_KERNEL
-/* Every field of omni_batch_w is a row of one value per lane, all of one
- * size: lane l of a W is copied row by row. */
-typedef char w_rows_are_lanes[sizeof(omni_lane_int) == sizeof(omni_real) &&
-                                      sizeof(omni_batch_w) % sizeof(omni_lanes) == 0
-                                  ? 1
-                                  : -1];
 typedef char rows_are_the_kernels[OMNI_BATCH_ROWS == LANE_ROWS ? 1 : -1];
-
-static void w_lane_copy(omni_batch_w *to, const omni_batch_w *from, int l)
-{
-    const size_t rows = sizeof(omni_batch_w) / sizeof(omni_lanes);
-    unsigned char *dst = (unsigned char *)to;
-    const unsigned char *src = (const unsigned char *)from;
-    for (size_t r = 0; r < rows; r++) {
-        const size_t at = r * sizeof(omni_lanes) + (size_t)l * sizeof(omni_real);
-        memcpy(dst + at, src + at, sizeof(omni_real));
-    }
-}
 
 static void hold_lane(omni_batch_state *h, const omni_state *st, int l)
 {
@@ -728,7 +717,7 @@ static void release_lane(omni_batch_state *h, omni_state *st, int l)
     }
     for (int i = 0; i < 3; i++) {
         st->wheel[i] = h->y[Y_WHEEL + i][l];
-        st->current[i] = OMNI_R(0.0); /* (no inductance in the batch's shape: as unpack) */
+        st->current[i] = h->y[Y_CURRENT(3) + i][l]; /* (0 after a step: held_step) */
         st->enc_phase[i] = h->enc_phase[i][l];
         st->enc_count[i] = h->enc_count[i][l];
         st->enc_prev[i] = h->enc_prev[i][l];
@@ -776,7 +765,7 @@ static void hold_lanes(const omni_batch *b, omni_batch_state *h, omni_state *con
         if (!(lanes & (1u << l)))
             continue;
         hold_lane(h, s[l], l);
-        w_lane_copy(&h->w, &w, l);
+        omni_lanes_w_copy(&h->w, &w, l);
     }
 }
 
@@ -854,6 +843,8 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
             continue;
         }
         ok[l] = 1;
+        for (int i = 0; i < 3; i++) /* (no inductance in the batch's shape: as unpack) */
+            h->y[Y_CURRENT(3) + i][l] = OMNI_R(0.0);
         h->step[l]++;
         h->moved[l] = 1;
         rc[l] = OMNI_OK;
@@ -894,6 +885,7 @@ void omni_batch_release(const omni_batch *b, omni_batch_state *h, omni_state *co
     for (int l = 0; l < OMNI_BATCH_LANES; l++)
         if (lanes & h->held & (1u << l))
             release_lane(h, s[l], l);
+    h->parked &= ~lanes;
 #else
     (void)s;
     (void)lanes;
@@ -911,18 +903,21 @@ void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *
         if (!(active & (1u << l)))
             continue;
         const omni_model *m = b->model[l];
-        if (!omni_inputs_fit(m, in[l])) {
+        if (!(m->n == 3 ? inputs_fit(in[l], 3) : omni_inputs_fit(m, in[l]))) {
             rc[l] = OMNI_ERR_INPUT;
             continue;
         }
-        if (held_takes(b, s[l], in[l], l)) {
-            if (!(h->held & (1u << l)))
-                rehold |= 1u << l;
-            lanes |= 1u << l;
+        const unsigned bit = 1u << l;
+        if ((h->held | h->parked) & bit && held_takes(b, s[l], in[l], l)) {
+            if (!(h->held & bit))
+                rehold |= bit; /* (parked by an earlier step: held again) */
+            lanes |= bit;
             continue;
         }
-        if (h->held & (1u << l))
+        if (h->held & bit) { /* released to step alone, and parked to be held again */
             release_lane(h, s[l], l);
+            h->parked |= bit;
+        }
         omni_control_fitted(m, s[l], in[l]);
         omni_outputs mine;
         omni_outputs *o = out != NULL ? &out[l] : sig != NULL ? &mine : NULL;
@@ -931,6 +926,7 @@ void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *
             signals_of(sig, l, o);
     }
     hold_lanes(b, h, s, rehold);
+    h->parked &= ~rehold;
     if (lanes != 0u)
         held_step(b, h, s, in, out, sig, rc, lanes);
 #else

@@ -221,7 +221,8 @@ static void check_step_against_control(int count, int held)
         ck_assert_uint_eq(h.held, OMNI_NUM_IS_FIXED ? 0u : 0x67u & ((1u << count) - 1u));
     }
     for (long k = 0; k < 1500; k++) {
-        const unsigned active = k % 5 == 0 ? 0xF7u : 0xFFu; /* lane 3 sits some steps out */
+        /* lane 3 (alone) and lane 5 (held) sit some steps out */
+        const unsigned active = (k % 5 == 0 ? 0xF7u : 0xFFu) & (k % 7 == 3 ? 0xDFu : 0xFFu);
         for (int l = 0; l < LANES; l++) {
             lane_inputs(l, k, &in[l]);
             if ((l == 5 && k >= 300 && k < 304) || (l == 4 && k >= 700 && k < 702))
@@ -235,7 +236,7 @@ static void check_step_against_control(int count, int held)
         for (int l = 0; l < LANES; l++)
             rc[l] = 99;
         /* half the steps with outputs and signals, the others with the signals alone */
-        omni_batch_signals sig;
+        static omni_batch_signals sig; /* (lanes not stepped keep what they held) */
         const int whole = k % 2 == 0;
         if (held)
             omni_batch_step_held(&ls.b, &h, ls.sp, ls.ip, whole ? out_b : NULL, &sig, rc, active);
@@ -342,6 +343,32 @@ START_TEST(batch_hold_then_release_is_the_state)
 }
 END_TEST
 
+/* Eight of the paper's robots at rest in a batch, all fed one input (vx 2 m/s). */
+typedef struct {
+    omni_model models[LANES];
+    const omni_model *mp[LANES];
+    omni_state *sp[LANES];
+    const omni_inputs *ip[LANES];
+    omni_inputs in;
+    omni_batch b;
+} paper_set;
+
+static void paper_set_init(paper_set *ps, omni_state batched[LANES])
+{
+    for (int l = 0; l < LANES; l++) {
+        omni_params p;
+        paper_params(&p);
+        make_model(&ps->models[l], &p);
+        ps->mp[l] = &ps->models[l];
+        omni_reset(&ps->models[l], &batched[l]);
+        ps->sp[l] = &batched[l];
+        ps->ip[l] = &ps->in;
+    }
+    omni_inputs_init(&ps->models[0], &ps->in);
+    ps->in.setpoint[0] = OMNI_R(2.0);
+    omni_batch_init(&ps->b, ps->mp, LANES);
+}
+
 /* Eight of the paper's robots at rest, set off at vx 2 m/s for warmup steps
  * together, then lane odd's body velocity component axis set to value: one
  * step of the batch, and of lane odd alone from the same state (into *alone,
@@ -350,50 +377,39 @@ static int step_with_an_odd_lane(int odd, int axis, omni_real value, int warmup,
                                  int rc[LANES], omni_state *alone, int held)
 {
     static omni_batch_state h;
-    omni_model models[LANES];
-    const omni_model *mp[LANES];
-    omni_inputs in;
-    omni_state *sp[LANES];
-    const omni_inputs *ip[LANES];
-    for (int l = 0; l < LANES; l++) {
-        omni_params p;
-        paper_params(&p);
-        make_model(&models[l], &p);
-        mp[l] = &models[l];
-        omni_reset(&models[l], &batched[l]);
-        sp[l] = &batched[l];
-        ip[l] = &in;
-    }
-    omni_inputs_init(&models[0], &in);
-    in.setpoint[0] = OMNI_R(2.0);
-    omni_batch b;
-    omni_batch_init(&b, mp, LANES);
+    static paper_set ps;
+    paper_set_init(&ps, batched);
+    omni_model *models = ps.models;
+    omni_state **sp = ps.sp;
+    const omni_inputs **ip = ps.ip;
+    const omni_inputs *in = &ps.in;
+    const omni_batch *b = &ps.b;
     const unsigned all = (1u << LANES) - 1u;
     h.held = 0u;
     if (held)
-        omni_batch_hold(&b, &h, sp, all);
+        omni_batch_hold(b, &h, sp, all);
     for (int k = 0; k < warmup; k++) {
         if (held)
-            omni_batch_step_held(&b, &h, sp, ip, NULL, NULL, rc, all);
+            omni_batch_step_held(b, &h, sp, ip, NULL, NULL, rc, all);
         else
-            omni_batch_step_observed(&b, sp, ip, NULL, rc, all);
+            omni_batch_step_observed(b, sp, ip, NULL, rc, all);
         for (int l = 0; l < LANES; l++)
             ck_assert_int_eq(rc[l], OMNI_OK);
     }
-    omni_batch_release(&b, &h, sp, all);
+    omni_batch_release(b, &h, sp, all);
     batched[odd].vel[axis] = value;
     *alone = batched[odd];
     omni_outputs out[LANES], out_a;
-    omni_control(&models[odd], alone, &in);
-    const int rc_alone = omni_advance_observed(&models[odd], alone, &in, &out_a);
+    omni_control(&models[odd], alone, in);
+    const int rc_alone = omni_advance_observed(&models[odd], alone, in, &out_a);
     if (held) { /* held again: the lane's first step from its new state */
-        omni_batch_hold(&b, &h, sp, all);
-        omni_batch_step_held(&b, &h, sp, ip, out, NULL, rc, all);
-        omni_batch_release(&b, &h, sp, all);
+        omni_batch_hold(b, &h, sp, all);
+        omni_batch_step_held(b, &h, sp, ip, out, NULL, rc, all);
+        omni_batch_release(b, &h, sp, all);
     } else {
         for (int l = 0; l < LANES; l++)
-            omni_control(&models[l], &batched[l], &in);
-        omni_batch_advance_observed(&b, sp, ip, out, rc, all);
+            omni_control(&models[l], &batched[l], in);
+        omni_batch_advance_observed(b, sp, ip, out, rc, all);
     }
     if (omni_isfinite(value)) /* (a NaN's bits are not a value: which operand's a sum passes on is the compiler's) */
         ck_assert(outputs_equal(&out[odd], &out_a));
@@ -463,6 +479,54 @@ START_TEST(batch_lane_with_an_overflowing_w_is_factored_as_alone)
 END_TEST
 #endif
 
+/* Held lanes keep their W when another lane's is factored by the scalar code
+ * (a state that is not a number) while one of them sits the step out: the
+ * others step on as alone, bit for bit, through 200 more steps; and a lane
+ * the caller does not hold stays its own. */
+START_TEST(batch_held_lanes_keep_their_w_when_one_is_factored_alone)
+{
+    static omni_state batched[LANES], twin_on, twin_out;
+    static omni_batch_state h;
+    static paper_set ps;
+    paper_set_init(&ps, batched);
+    const omni_batch *b = &ps.b;
+    twin_on = twin_out = batched[0];
+    const unsigned all = (1u << LANES) - 1u, unheld = 1u << 7;
+    h.held = 0u;
+    omni_batch_hold(b, &h, ps.sp, all & ~unheld);
+    int rc[LANES];
+    for (int k = 0; k < 230; k++) {
+        unsigned active = all;
+        if (k == 30) { /* lane 4 handed a state that is not a number, lane 2 sitting out */
+            omni_batch_release(b, &h, ps.sp, 1u << 4);
+            batched[4].vel[1] = OMNI_NAN;
+            omni_batch_hold(b, &h, ps.sp, 1u << 4);
+            active &= ~(1u << 2);
+        }
+        if (k > 30)
+            active &= ~(1u << 4);
+        omni_batch_step_held(b, &h, ps.sp, ps.ip, NULL, NULL, rc, active);
+        ck_assert_int_eq(omni_step(&ps.models[0], &twin_on, &ps.in), OMNI_OK);
+        if (k != 30)
+            ck_assert_int_eq(omni_step(&ps.models[0], &twin_out, &ps.in), OMNI_OK);
+        for (int l = 0; l < LANES; l++)
+            if (active & (1u << l))
+                ck_assert_msg(rc[l] == (l == 4 && k == 30 ? OMNI_ERR_DIVERGED : OMNI_OK), "lane %d step %d: rc %d", l, k,
+                              rc[l]);
+    }
+    ck_assert_uint_eq(h.held & unheld, 0u); /* never held: stepped in its own state */
+    ck_assert(memcmp(&batched[7], &twin_on, sizeof twin_on) == 0);
+    omni_batch_release(b, &h, ps.sp, all);
+    for (int l = 0; l < LANES; l++) {
+        if (l == 4)
+            continue;
+        const omni_state *twin = l == 2 ? &twin_out : &twin_on;
+        ck_assert_msg(memcmp(&batched[l], twin, sizeof *twin) == 0, "lane %d differs from its twin", l);
+    }
+    ck_assert(batched[0].w_cache.factorizations > 10u);
+}
+END_TEST
+
 START_TEST(batch_init_refuses_a_bad_count)
 {
     omni_model m;
@@ -490,6 +554,7 @@ Suite *suite_batch(void)
     tcase_add_test(tc, batch_held_lanes_step_as_control_then_advance);
     tcase_add_test(tc, batch_held_lanes_of_fewer_lanes_leave_the_rest_alone);
     tcase_add_test(tc, batch_hold_then_release_is_the_state);
+    tcase_add_test(tc, batch_held_lanes_keep_their_w_when_one_is_factored_alone);
     tcase_add_loop_test(tc, batch_lane_that_diverges_stops_as_alone, 0, 2);
     tcase_add_loop_test(tc, batch_lane_with_a_singular_w_is_factored_as_alone, 0, 2);
 #if !defined(OMNI_NUM_FIXED)

@@ -188,6 +188,14 @@ START_TEST(w_is_factored_again_for_another_model)
     p.resistance = OMNI_MUL(p.resistance, OMNI_R(0.5));
     make_model(&b, &p);
     ck_assert_uint_ne(a.jacobian_key, b.jacobian_key);
+    /* nor one whose constants differ in sign only: a wheel turned half round
+     * (its slip direction's x and y, and so its rows' entries, negated) */
+    omni_params q;
+    omni_model mirrored;
+    paper_params(&q);
+    q.wheel[0].angle += OMNI_PI;
+    make_model(&mirrored, &q);
+    ck_assert_uint_ne(a.jacobian_key, mirrored.jacobian_key);
     in.setpoint[0] = OMNI_R(1.0);
     for (int k = 0; k < 2000; k++)
         ck_assert_int_eq(omni_step(&a, &s, &in), OMNI_OK);

@@ -318,7 +318,7 @@ START_TEST(lanes_equal_their_accumulators)
     ck_assert_uint_eq(taken, 0xFBu); /* not lane 2's four wheels */
     const long steps = 2400;
     for (long k = 0; k < steps; k++) {
-        omni_batch_signals sig;
+        static omni_batch_signals sig; /* (lanes not fed keep what they held) */
         unsigned fed = 0u;
         for (int l = 0; l < LANES; l++) {
             lanes_inputs(l, k, &in[l]);

@@ -205,7 +205,7 @@ END_TEST
 
 /* A worker steps up to eight points together (omni_batch): points of other shapes in one batch
  * (an inductive armature takes the scalar step inside it) give the rows they give alone, in
- * their order. Alone: eight shards of one point each, which the scalar step runs. (The rows'
+ * their order. Alone: eight shards of one point each, a batch of one lane each. (The rows'
  * 9 digits would not show a last bit: tests/test_batch.c compares the states' bytes.) */
 START_TEST(points_stepped_together_equal_points_alone)
 {
@@ -216,6 +216,26 @@ START_TEST(points_stepped_together_equal_points_alone)
     ck_assert_int_eq(sh("$OMNISIM merge $TMP/alone -o $TMP/merged"), 0);
     assert_same_file("together/paper_fig5-sweep.csv", "merged/paper_fig5-sweep.csv");
 #undef MIXED
+}
+END_TEST
+
+/* A held point's run (--keep-runs), from the lanes' outputs, is `omnisim run`'s of the same
+ * point, from the scalar step, byte for byte: PIDs with and without a ramp and a derivative,
+ * and open loops (which are not held), in one batch. */
+START_TEST(held_points_run_as_omnisim_run)
+{
+    ck_assert_int_eq(sh("$OMNISIM sweep " SHORT " --vary controller.type=pid,open_loop --vary command.accel_limit=0,3"
+                        " --vary controller.kd=0,0.0004 --keep-runs --no-plots -o $TMP/held"),
+                     0);
+    int run = 0;
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++)
+            for (int c = 0; c < 2; c++, run++)
+                ck_assert_msg(sh("$OMNISIM run " SHORT " --set controller.type=%s --set command.accel_limit=%s "
+                                 "--set controller.kd=%s --no-plots -o $TMP/one%d > /dev/null && "
+                                 "cmp $TMP/one%d/paper_fig5.csv $TMP/held/runs/paper_fig5-%d.csv",
+                                 a ? "open_loop" : "pid", b ? "3" : "0", c ? "0.0004" : "0", run, run, run) == 0,
+                              "run %d differs", run);
 }
 END_TEST
 
@@ -506,6 +526,7 @@ Suite *suite_sweep(void)
     tcase_add_test(tc, jobs_do_not_change_the_results);
     tcase_add_test(tc, shards_merged_equal_the_whole);
     tcase_add_test(tc, points_stepped_together_equal_points_alone);
+    tcase_add_test(tc, held_points_run_as_omnisim_run);
     tcase_add_test(tc, merge_checks_every_row);
     tcase_add_test(tc, resume_reruns_a_corrupt_journal_row);
     tcase_add_test(tc, journal_write_failure_exits_1);

@@ -128,7 +128,7 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
         ln->going = 1;
         going |= 1u << p;
     }
-    static omni_batch batch;          /* (6.7 kB, 6 kB, 2.8 kB and 3.5 kB) */
+    static omni_batch batch;          /* (7.7 kB, 6.5 kB, 1.6 kB and 4.4 kB) */
     static omni_batch_state held;
     static omni_batch_signals signals;
     static omni_metrics_lanes metrics; /* the lanes' metrics at once; the others' in their accumulators */

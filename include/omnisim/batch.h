@@ -19,7 +19,15 @@
  * speed mode; a lane outside that shape, or at a step where a wheel is off or
  * in current mode, takes the scalar step on its own (docs/sweep.md).
  *
- * Memory: the batch is owned by the caller (6.7 kB); a step takes about
+ * A caller that steps the same lanes many times (a study's runs) holds
+ * them: omni_batch_hold takes the lanes' states into an omni_batch_state in
+ * the kernel's layout, omni_batch_step_held steps them there (the PID's
+ * tick, the integrator and the encoders over the lanes at once, and the
+ * signals the metrics read lane by lane, omni_batch_signals, for
+ * omni_metrics_lanes_step), and omni_batch_release writes them back.
+ *
+ * Memory: the batch is owned by the caller (7.7 kB, a held state 6.5 kB,
+ * the signals 1.6 kB); a step takes about
  * 22 kB of stack (the lanes' stages), against 4 kB for the scalar step, so it
  * is meant for a host, not a motor controller (the Cortex-M builds leave the
  * lane kernel out, docs/mcu.md). Nothing here allocates, keeps
@@ -98,10 +106,11 @@ typedef struct {
  * steps with the others is not copied out of its omni_state and back at
  * every step. While lane l is held, s[l] is the batch's: its fields that a
  * step changes are stale until omni_batch_release writes them back, and the
- * caller neither reads nor writes it. (6 kB; the fields are the batch's, not
- * an interface.) */
+ * caller neither reads nor writes it. (6.5 kB; the fields are the batch's,
+ * not an interface.) */
 typedef struct {
-    unsigned held; /* bit l: lane l's state is here */
+    unsigned held;   /* bit l: lane l's state is here */
+    unsigned parked; /* bit l: released by omni_batch_step_held to step alone, held again when it can */
     omni_lanes y[OMNI_BATCH_ROWS];
     omni_lanes trig_c, trig_s, substep;
     omni_lanes enc_phase[3], command[3], motor_set[3], motor_meas[3], integral[3], deriv[3], voltage_cmd[3];
@@ -151,11 +160,14 @@ void omni_batch_hold(const omni_batch *b, omni_batch_state *h, omni_state *const
 void omni_batch_release(const omni_batch *b, omni_batch_state *h, omni_state *const *s, unsigned lanes);
 
 /* omni_batch_step_observed for held lanes too: rc[l] and out[l] as it gives
- * them (out may be NULL), and the same signals in sig (may be NULL) for
- * every lane that omni_batch_step_observed would give outputs; the state in
- * h for a held lane, in s[l] for the others. A held lane whose inputs the
- * layout does not take (a wheel off or in current mode, the wheels' frame,
- * a change of frame) is released, steps on its own and is held again. */
+ * them (out may be NULL), and the same signals in sig (may be NULL; lanes
+ * without outputs keep what sig held) for every lane that
+ * omni_batch_step_observed would give outputs; the state in h for a held
+ * lane, in s[l] for the others (which step alone). A held lane whose inputs
+ * the layout does not take (a wheel off or in current mode, the wheels'
+ * frame, a change of frame) is released, steps on its own and is held
+ * again when they do. h must have been through omni_batch_hold (of no
+ * lanes, if need be). */
 #define omni_batch_step_held OMNI_ABI(omni_batch_step_held)
 void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *const *s,
                           const omni_inputs *const *in, omni_outputs *out, omni_batch_signals *sig, int *rc,

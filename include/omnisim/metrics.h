@@ -176,7 +176,7 @@ void omni_metrics_step_lanes(omni_metrics_acc *const *acc, const omni_model *con
 /* The accumulators of a batch's lanes of three wheels in the lanes' layout,
  * so that one step's samples of all of them are taken at once: lane l's
  * numbers are those of an omni_metrics_acc fed the same samples, bit for
- * bit (omni_metrics_lanes_acc gives it). About 3.5 kB; the fields are the
+ * bit (omni_metrics_lanes_acc gives it). About 4.4 kB; the fields are the
  * accumulator's, not an interface. */
 typedef struct {
     omni_lanes window_start, prev_t, path_error, peak_current;
