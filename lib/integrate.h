@@ -145,12 +145,12 @@ void omni_lanes_w_gather(omni_batch_w *restrict w, const omni_batch *b, omni_sta
 /* Lane l of W from from into to. */
 void omni_lanes_w_copy(omni_batch_w *restrict to, const omni_batch_w *restrict from, int l);
 
-/* control_tick of the held lanes in lanes at once, each as its own
- * controller ticks (a PID, every wheel in speed mode, the local frame): the
- * set-points setpoint[j][l], tick[l] nonzero where lane l's controller ticks
- * at this step. */
+/* control_tick of the held lanes at once, each as its own controller ticks
+ * (a PID, every wheel in speed mode, the local frame): the set-points
+ * setpoint[j][l], bit l of ticking set where lane l's controller ticks at
+ * this step. */
 void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict h,
-                        const omni_lanes *restrict setpoint, const omni_lane_int *restrict tick);
+                        const omni_lanes *restrict setpoint, unsigned ticking);
 
 /* A held step's start (held_step): the rows y0 and the heading's cos and
  * sin (c0, s0) kept, in case a lane's step turns out absurd, and the shaft
@@ -164,9 +164,11 @@ void omni_lanes_signals(const omni_batch *restrict b, const omni_batch_state *re
                         const omni_lanes *restrict y0, const omni_lane_eval *restrict first,
                         omni_batch_signals *restrict sig);
 
-/* unpack's encoders over the lanes in ok: the phases gained from the shaft
- * angles y[Y_ANGLE(3) + i], whole counts into enc_count. */
-void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, const omni_lane_int *restrict ok);
+/* unpack's encoders over the lanes in lanes: the phases gained from the
+ * shaft angles y[Y_ANGLE(3) + i], whole counts into enc_count. (A mask, not
+ * an array of yes/no: a vector load of what scalar code has just stored
+ * waits for the stores.) */
+void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, unsigned lanes);
 
 /* sane() of every lane's y at once: bit l set where lane l's rows are all
  * finite and within their limits (absurd_row). */

@@ -740,8 +740,10 @@ void omni_integrate_ros2_lanes(const omni_batch *restrict b, omni_lanes *restric
 
 OMNI_LANE_TARGETS
 void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict h,
-                        const omni_lanes *restrict setpoint, const omni_lane_int *restrict tick)
+                        const omni_lanes *restrict setpoint, unsigned ticking)
 {
+    omni_lane_int tick[OMNI_BATCH_LANES];
+    LANES(l) tick[l] = (omni_lane_int)((ticking >> l) & 1u); /* (a mask: see omni_lanes_encoders) */
     omni_lane_int saturated[OMNI_BATCH_LANES];
     omni_lanes command[3]; /* (the ramped command kept here for the next loop, stored at the end) */
     /* ramp_command in the local frame: every component arrives together;
@@ -816,7 +818,7 @@ void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict
 }
 
 OMNI_LANE_TARGETS
-void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, const omni_lane_int *restrict ok)
+void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restrict h, unsigned lanes)
 {
     /* (integers and masks, and the phases' selects in a loop of their own: the
      * vectoriser takes these selects as branches in the first) */
@@ -828,14 +830,14 @@ void omni_lanes_encoders(const omni_batch *restrict b, omni_batch_state *restric
             /* floor(phase) by truncation: |phase| is a step's counts, small */
             const int64_t truncated = (int64_t)omni_to_int(phase);
             const int64_t whole = truncated - (int64_t)(omni_from_int(truncated) > phase);
-            const omni_lane_int on = ok[l] & b->encoder[l];
+            const omni_lane_int on = (omni_lane_int)((lanes >> l) & 1u) & b->encoder[l];
             h->enc_count[i][l] += (uint32_t)(whole & -(int64_t)on);
             fresh[i][l] = phase - omni_from_int(whole);
         }
     }
     LANES(l)
     {
-        const omni_lane_int on = ok[l] & b->encoder[l];
+        const omni_lane_int on = (omni_lane_int)((lanes >> l) & 1u) & b->encoder[l];
         WHEELS(i) h->enc_phase[i][l] = on ? fresh[i][l] : h->enc_phase[i][l];
     }
 }

@@ -804,14 +804,14 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
                       omni_outputs *out, omni_batch_signals *sig, int *rc, unsigned lanes)
 {
     omni_lanes setpoint[3], ext[3], normal[3], y0[LANE_ROWS], c0, s0;
-    omni_lane_int tick[OMNI_BATCH_LANES], ok[OMNI_BATCH_LANES];
+    unsigned ticking = 0u, ok = 0u;
     omni_lane_eval first;
     int substeps[OMNI_BATCH_LANES];
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
         const int on = (lanes >> l) & 1u;
         const int every = b->steps_per_tick[l];
         /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
-        tick[l] = on && (every <= 1 || h->step[l] % (uint64_t)every == 0u);
+        ticking |= (unsigned)(on && (every <= 1 || h->step[l] % (uint64_t)every == 0u)) << l;
         for (int j = 0; j < 3; j++)
             setpoint[j][l] = on ? in[l]->setpoint[j] : OMNI_R(0.0);
     }
@@ -820,7 +820,7 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
     /* (the loads between: the vector loads of what the loop above stored lane
      * by lane would otherwise wait for the stores) */
     lane_loads(b, in, lanes, ext, normal);
-    omni_lanes_control(b, h, (const omni_lanes *)setpoint, tick);
+    omni_lanes_control(b, h, (const omni_lanes *)setpoint, ticking);
     omni_lanes_begin(h, y0, c0, s0);
     omni_integrate_ros2_lanes(b, h->y, h->voltage_cmd, ext, (const omni_lanes *)normal, in, s, lanes, &first,
                               h->trig_c, h->trig_s, h->substep, &h->w, substeps);
@@ -828,7 +828,6 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
     if (sig != NULL)
         omni_lanes_signals(b, h, lanes, (const omni_lanes *)y0, &first, sig);
     for (int l = 0; l < OMNI_BATCH_LANES; l++) {
-        ok[l] = 0;
         if (!(lanes & (1u << l)))
             continue;
         h->substeps[l] += (uint64_t)substeps[l];
@@ -842,7 +841,7 @@ static void held_step(const omni_batch *b, omni_batch_state *h, omni_state *cons
             rc[l] = OMNI_ERR_DIVERGED;
             continue;
         }
-        ok[l] = 1;
+        ok |= 1u << l;
         for (int i = 0; i < 3; i++) /* (no inductance in the batch's shape: as unpack) */
             h->y[Y_CURRENT(3) + i][l] = OMNI_R(0.0);
         h->step[l]++;

@@ -195,7 +195,8 @@ void run_points(const study *st, point_runner *w, const long *runs, int count, c
             }
         }
         omni_metrics_lanes_step(&metrics, models, inputs, &signals, recorded & in_lanes);
-        omni_metrics_step_lanes(accs, models, inputs, &signals, recorded & ~in_lanes);
+        if (recorded & ~in_lanes)
+            omni_metrics_step_lanes(accs, models, inputs, &signals, recorded & ~in_lanes);
     }
     for (int p = 0; p < count; p++)
         if (in_lanes & (1u << p))
