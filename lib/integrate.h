@@ -152,9 +152,9 @@ void omni_lanes_w_copy(omni_batch_w *restrict to, const omni_batch_w *restrict f
 void omni_lanes_control(const omni_batch *restrict b, omni_batch_state *restrict h,
                         const omni_lanes *restrict setpoint, unsigned ticking);
 
-/* A held step's start (held_step): the rows y0 and the heading's cos and
- * sin (c0, s0) kept, in case a lane's step turns out absurd, and the shaft
- * angles zeroed, as pack has them. */
+/* A held step's start (held_step): the rows y0 but the shaft angles, and
+ * the heading's cos and sin (c0, s0), kept in case a lane's step turns out
+ * absurd, and the shaft angles zeroed, as pack has them. */
 void omni_lanes_begin(omni_batch_state *restrict h, omni_lanes *restrict y0, omni_lanes c0, omni_lanes s0);
 
 /* The held lanes' signals at the step's start into sig, lane l's where

@@ -847,7 +847,9 @@ void omni_lanes_begin(omni_batch_state *restrict h, omni_lanes *restrict y0, omn
 {
     LANES(l)
     {
-        ROWS(k, 0, LANE_ROWS) y0[k][l] = h->y[k][l];
+        /* (not the shaft angles: they start every step at 0) */
+        ROWS(k, 0, Y_ANGLE(3)) y0[k][l] = h->y[k][l];
+        ROWS(k, Y_ENERGY(3), LANE_ROWS) y0[k][l] = h->y[k][l];
         c0[l] = h->trig_c[l];
         s0[l] = h->trig_s[l];
         WHEELS(i) h->y[Y_ANGLE(3) + i][l] = OMNI_R(0.0);

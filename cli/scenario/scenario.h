@@ -147,8 +147,17 @@ int scenario_run_tick(scenario_run *r);
 
 /* scenario_run_tick without the controller tick (the next sample's time and
  * inputs only), for a caller that ticks it with the step
- * (omni_batch_step_observed). */
-void scenario_run_schedule(scenario_run *r);
+ * (omni_batch_step_held). Inline: a sweep calls it for every lane at every
+ * step, and the inputs change only at the schedule's events. */
+void scenario_run_inputs(scenario_run *r);
+static inline void scenario_run_schedule(scenario_run *r)
+{
+    r->k = r->next++;
+    r->t = (double)r->k * r->dt;
+    r->last = r->k >= r->steps;
+    if (r->t + 1e-9 >= r->next_event) /* the schedule changes only at its events */
+        scenario_run_inputs(r);
+}
 
 /* Writes every resolved parameter with its unit, one "section.key = value unit" a line. */
 void scenario_print(const scenario *sc, FILE *stream);

@@ -210,15 +210,10 @@ void scenario_run_start(scenario_run *r, const scenario *sc, const omni_model *m
     r->next_event = -(double)INFINITY;
 }
 
-void scenario_run_schedule(scenario_run *r)
+void scenario_run_inputs(scenario_run *r)
 {
-    r->k = r->next++;
-    r->t = (double)r->k * r->dt;
-    r->last = r->k >= r->steps;
-    if (r->t + 1e-9 >= r->next_event) { /* the schedule changes only at its events */
-        scenario_inputs_at(r->sc, r->t, &r->in);
-        r->next_event = scenario_next_event(r->sc, r->t);
-    }
+    scenario_inputs_at(r->sc, r->t, &r->in);
+    r->next_event = scenario_next_event(r->sc, r->t);
 }
 
 int scenario_run_tick(scenario_run *r)
