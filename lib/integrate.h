@@ -111,6 +111,28 @@ typedef struct {
     omni_lane_int flags[OMNI_BATCH_LANES];
 } omni_lane_eval;
 
+/* Lane l's signals of an evaluation, and its wheel loads normal, as the
+ * scalar step's omni_eval (dU/dw 0: the batch's shape). */
+static inline void omni_lanes_eval_of(const omni_lane_eval *restrict aux, const omni_lanes *restrict normal,
+                                      int l, omni_eval *restrict aux_l)
+{
+    for (int i = 0; i < 3; i++) {
+        aux_l->slip[i] = aux->slip[i][l];
+        aux_l->mu[i] = aux->mu[i][l];
+        aux_l->dmu[i] = aux->dmu[i][l];
+        aux_l->curve_angle[i] = aux->curve_angle[i][l];
+        aux_l->force[i] = aux->force[i][l];
+        aux_l->roller[i] = aux->roller[i][l];
+        aux_l->normal[i] = normal[i][l];
+        aux_l->current[i] = aux->current[i][l];
+        aux_l->voltage[i] = aux->voltage[i][l];
+        aux_l->du_dw[i] = OMNI_R(0.0);
+        aux_l->accel[i] = aux->accel[i][l];
+    }
+    aux_l->power = aux->power[l];
+    aux_l->flags = (unsigned)aux->flags[l];
+}
+
 /* The batch's lane kernel (integrate_lanes.c): in floating point, and not in
  * a motor controller's build (OMNI_NO_LANES, the Cortex-M images: the batch
  * is for hosts), where every lane of a batch takes the scalar step. */

@@ -440,21 +440,7 @@ OMNI_KERNEL void lane_unstripe(omni_lanes *restrict y, const omni_lane_eval *res
 {
     for (int k = 0; k < LANE_ROWS; k++)
         y_l[k] = y[k][l];
-    for (int i = 0; i < 3; i++) {
-        aux_l->slip[i] = aux->slip[i][l];
-        aux_l->mu[i] = aux->mu[i][l];
-        aux_l->dmu[i] = aux->dmu[i][l];
-        aux_l->curve_angle[i] = aux->curve_angle[i][l];
-        aux_l->force[i] = aux->force[i][l];
-        aux_l->roller[i] = aux->roller[i][l];
-        aux_l->normal[i] = normal[i][l];
-        aux_l->current[i] = aux->current[i][l];
-        aux_l->voltage[i] = aux->voltage[i][l];
-        aux_l->du_dw[i] = OMNI_R(0.0);
-        aux_l->accel[i] = aux->accel[i][l];
-    }
-    aux_l->power = aux->power[l];
-    aux_l->flags = (unsigned)aux->flags[l];
+    omni_lanes_eval_of(aux, normal, l, aux_l);
 }
 
 /* ros2_error_norm and knee_change of lane_try's substep, lane by lane: err

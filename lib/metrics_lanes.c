@@ -92,27 +92,14 @@ static void lane_step_segment(omni_metrics_lanes *ml, int j, int l, omni_real t,
     ml->setpoint[j][l] = to;
 }
 
-OMNI_LANE_TARGETS
-void omni_metrics_lanes_step(omni_metrics_lanes *restrict ml, const omni_model *const *m,
-                             const omni_inputs *const *in, const omni_batch_signals *restrict sig, unsigned lanes)
+/* The reference pose caught up with each sample's time under the command
+ * held since the last sample (metrics.c's reference_advance), and the path
+ * error against it. */
+OMNI_KERNEL void lanes_reference(omni_metrics_lanes *restrict ml, const omni_batch_signals *restrict sig,
+                                 const omni_lane_int *restrict on)
 {
-    omni_lane_int on[OMNI_BATCH_LANES], wheels_frame[OMNI_BATCH_LANES], advance[OMNI_BATCH_LANES],
-        series[OMNI_BATCH_LANES], turned[OMNI_BATCH_LANES], changed[3][OMNI_BATCH_LANES];
-    omni_lanes setpoint[3], dt, half, mid, sinc_half, prev_t, prev_y[3];
-    omni_lane_int cross[3][OMNI_BATCH_LANES]; /* 1, 2, 4: the 10 %, 90 % level or the band crossed between samples */
-    EACH_LANE(l)
-    {
-        const int given = (lanes >> l) & 1u;
-        const int frame = given && in[l]->frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
-        if (given && ml->samples[l] == 0)
-            ml->frame[l] = frame;
-        on[l] = given && frame == ml->frame[l]; /* (a sample in another frame is ignored) */
-        wheels_frame[l] = ml->frame[l] == OMNI_FRAME_WHEELS;
-        for (int j = 0; j < 3; j++)
-            setpoint[j][l] = given ? in[l]->setpoint[j] : OMNI_R(0.0);
-    }
-
-    /* The reference pose catches up with t under the command held since the last sample. */
+    omni_lane_int advance[OMNI_BATCH_LANES], series[OMNI_BATCH_LANES], turned[OMNI_BATCH_LANES];
+    omni_lanes dt, half, mid, sinc_half;
     LANES(l)
     {
         advance[l] = on[l] & (omni_lane_int)(ml->samples[l] > 0);
@@ -154,7 +141,18 @@ void omni_metrics_lanes_step(omni_metrics_lanes *restrict ml, const omni_model *
         ml->path_error[l] = worse ? omni_sqrt(dist2) : ml->path_error[l];
     }
 
-    /* Steps and their responses, per axis: a step lane by lane, the samples at once. */
+}
+
+/* Steps and their responses, per axis (metrics.c's fold_segment,
+ * segment_start and segment_sample): a step lane by lane, the samples at
+ * once, a crossing between samples lane by lane. */
+OMNI_KERNEL void lanes_segments(omni_metrics_lanes *restrict ml, const omni_batch_signals *restrict sig,
+                                const omni_lane_int *restrict on, const omni_lane_int *restrict wheels_frame,
+                                const omni_lanes *restrict setpoint)
+{
+    omni_lane_int changed[3][OMNI_BATCH_LANES];
+    omni_lane_int cross[3][OMNI_BATCH_LANES]; /* 1, 2, 4: the 10 %, 90 % level or the band crossed between samples */
+    omni_lanes prev_t, prev_y[3];
     LANES(l)
     {
         AXES(j) changed[j][l] = on[l] & ((omni_lane_int)(setpoint[j][l] < ml->setpoint[j][l]) |
@@ -203,21 +201,6 @@ void omni_metrics_lanes_step(omni_metrics_lanes *restrict ml, const omni_model *
             ml->prev_y[j][l] = on[l] ? y : y0;
         }
     }
-    LANES(l)
-    {
-        ml->window_samples[l] += on[l] & (omni_lane_int)(sig->t[l] >= ml->window_start[l]);
-        WHEELS(i) {
-            const omni_real slip = omni_fabs(sig->slip[i][l]), current = omni_fabs(sig->current[i][l]);
-            const omni_lane_int slips = on[l] & (omni_lane_int)(slip > ml->peak_slip[i][l]);
-            const omni_lane_int draws = on[l] & (omni_lane_int)(current > ml->peak_current[l]);
-            ml->peak_slip[i][l] = slips ? slip : ml->peak_slip[i][l];
-            ml->peak_current[l] = draws ? current : ml->peak_current[l];
-        }
-        /* the command held from t on, as a body velocity (the wheels frame's below) */
-        AXES(j) ml->ref_body[j][l] = on[l] ? setpoint[j][l] : ml->ref_body[j][l];
-        ml->prev_t[l] = on[l] ? sig->t[l] : ml->prev_t[l];
-        ml->samples[l] += on[l];
-    }
     EACH_LANE(l) /* the crossings between the samples (metrics.c's segment_sample) */
     {
         for (int j = 0; j < 3; j++) {
@@ -239,6 +222,42 @@ void omni_metrics_lanes_step(omni_metrics_lanes *restrict ml, const omni_model *
                 ml->t_entered[j][l] = crossing(t0, y0 - edge, t, y - edge);
             }
         }
+    }
+}
+
+OMNI_LANE_TARGETS
+void omni_metrics_lanes_step(omni_metrics_lanes *restrict ml, const omni_model *const *m,
+                             const omni_inputs *const *in, const omni_batch_signals *restrict sig, unsigned lanes)
+{
+    omni_lane_int on[OMNI_BATCH_LANES], wheels_frame[OMNI_BATCH_LANES];
+    omni_lanes setpoint[3];
+    EACH_LANE(l)
+    {
+        const int given = (lanes >> l) & 1u;
+        const int frame = given && in[l]->frame == OMNI_FRAME_WHEELS ? OMNI_FRAME_WHEELS : OMNI_FRAME_LOCAL;
+        if (given && ml->samples[l] == 0)
+            ml->frame[l] = frame;
+        on[l] = given && frame == ml->frame[l]; /* (a sample in another frame is ignored) */
+        wheels_frame[l] = ml->frame[l] == OMNI_FRAME_WHEELS;
+        for (int j = 0; j < 3; j++)
+            setpoint[j][l] = given ? in[l]->setpoint[j] : OMNI_R(0.0);
+    }
+    lanes_reference(ml, sig, on);
+    lanes_segments(ml, sig, on, wheels_frame, (const omni_lanes *)setpoint);
+    LANES(l)
+    {
+        ml->window_samples[l] += on[l] & (omni_lane_int)(sig->t[l] >= ml->window_start[l]);
+        WHEELS(i) {
+            const omni_real slip = omni_fabs(sig->slip[i][l]), current = omni_fabs(sig->current[i][l]);
+            const omni_lane_int slips = on[l] & (omni_lane_int)(slip > ml->peak_slip[i][l]);
+            const omni_lane_int draws = on[l] & (omni_lane_int)(current > ml->peak_current[l]);
+            ml->peak_slip[i][l] = slips ? slip : ml->peak_slip[i][l];
+            ml->peak_current[l] = draws ? current : ml->peak_current[l];
+        }
+        /* the command held from t on, as a body velocity (the wheels frame's below) */
+        AXES(j) ml->ref_body[j][l] = on[l] ? setpoint[j][l] : ml->ref_body[j][l];
+        ml->prev_t[l] = on[l] ? sig->t[l] : ml->prev_t[l];
+        ml->samples[l] += on[l];
     }
     EACH_LANE(l)
     {

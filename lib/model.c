@@ -116,8 +116,8 @@ static void derive_wheels(omni_model *m)
     }
 }
 
-/* FNV-1a over n reals, 32 bits at a time (a byte at a time, a product each,
- * made every model's set-up wait some 1500 cycles on the chain), each
+/* FNV-1a over n reals, 32 bits a product (a product a byte made every
+ * model's set-up wait some 1500 cycles on the chain), each
  * word's high bits folded down after its product: a product moves bits up
  * only, and two sign bits flipped would cancel. */
 static uint32_t hash_reals(uint32_t h, const omni_real *x, size_t n)

@@ -605,19 +605,8 @@ OMNI_KERNEL void batch_advance(const omni_batch *b, omni_state *const *s, const 
         st->substep = h_next[l];
         if (out != NULL) {
             omni_eval f;
-            for (int i = 0; i < 3; i++) {
-                f.slip[i] = first.slip[i][l];
-                f.mu[i] = first.mu[i][l];
-                f.force[i] = first.force[i][l];
-                f.roller[i] = first.roller[i][l];
-                f.normal[i] = normal[i][l];
-                f.current[i] = first.current[i][l];
-                f.voltage[i] = first.voltage[i][l];
-                f.accel[i] = first.accel[i][l];
-            }
-            f.power = first.power[l];
-            f.flags = (unsigned)first.flags[l];
-            fill_outputs(m, st, &f, &out[l], 3); /* (reads no other field of f) */
+            omni_lanes_eval_of(&first, (const omni_lanes *)normal, l, &f);
+            fill_outputs(m, st, &f, &out[l], 3);
         }
         if (!(sane & (1u << l))) {
             rc[l] = OMNI_ERR_DIVERGED;
@@ -770,33 +759,26 @@ static void hold_lanes(const omni_batch *b, omni_batch_state *h, omni_state *con
 }
 
 /* The outputs at the step's start of held lane l, from its rows then (y0),
- * its controller's tick and the kernel's first evaluation: fill_outputs'. */
+ * its controller's tick and the kernel's first evaluation: fill_outputs of
+ * the fields of the state it reads (only with --keep-runs in a sweep). */
 static void held_outputs(const omni_model *m, const omni_batch_state *h, int l, const omni_lanes *y0,
                          const omni_lane_eval *first, const omni_lanes *normal, omni_outputs *out)
 {
-    out->t = omni_mul_int(m->p.dt, h->step[l]);
+    omni_state at;
+    at.step = h->step[l];
     for (int k = 0; k < 3; k++) {
-        out->pose[k] = y0[Y_POSE + k][l];
-        out->vel[k] = y0[Y_VEL + k][l];
-        out->accel[k] = first->accel[k][l];
+        at.pose[k] = y0[Y_POSE + k][l];
+        at.vel[k] = y0[Y_VEL + k][l];
     }
-    const omni_real inv_gear = m->inv_gear_ratio;
     for (int i = 0; i < 3; i++) {
-        out->wheel[i] = y0[Y_WHEEL + i][l];
-        out->slip[i] = first->slip[i][l];
-        out->mu[i] = first->mu[i][l];
-        out->force[i] = first->force[i][l];
-        out->roller_force[i] = first->roller[i][l];
-        out->normal[i] = normal[i][l];
-        out->current[i] = first->current[i][l];
-        out->voltage[i] = first->voltage[i][l];
-        out->torque[i] = OMNI_MUL(m->p.kt, first->current[i][l]);
-        out->wheel_set[i] = OMNI_MUL(h->motor_set[i][l], inv_gear);
-        out->wheel_meas[i] = OMNI_MUL(h->motor_meas[i][l], inv_gear);
+        at.wheel[i] = y0[Y_WHEEL + i][l];
+        at.motor_set[i] = h->motor_set[i][l];
+        at.motor_meas[i] = h->motor_meas[i][l];
     }
-    outputs_zero_beyond(out, 3);
-    out->power = first->power[l];
-    out->flags = (h->flags[l] & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | (unsigned)first->flags[l];
+    at.flags = h->flags[l];
+    omni_eval f;
+    omni_lanes_eval_of(first, normal, l, &f);
+    fill_outputs(m, &at, &f, out, 3);
 }
 
 /* omni_control then the step of the held lanes in lanes, in h. */
