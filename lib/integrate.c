@@ -406,6 +406,14 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
     /* The paper's robot and most others get their own instantiation, with
      * the shape as constants: three wheels, quasi-static armature, the atan
      * curve (about 15 % fewer instructions per step; the same numbers). */
+#if defined(OMNI_NUM_FIXED)
+    /* the fixed-point build's 32-bit kernel, for the steps within its formats */
+    if (omni_q_takes(m, in) && dt == m->p.dt) {
+        const int substeps = omni_integrate_ros2_q(m, y, u, in, h_next, cache, first, trig);
+        if (substeps >= 0)
+            return substeps;
+    }
+#endif
     const omni_shape shape = omni_shape_of(m);
     if (shape.n == 3 && !shape.inductive && shape.atan_curve) {
         const omni_shape common = {3, 0, 1};

@@ -79,6 +79,21 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
                         omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
                         omni_heading_trig *trig, uint64_t *nonfinite);
 
+#if defined(OMNI_NUM_FIXED)
+/* The fixed-point build's 32-bit kernel (integrate_q.c): its constants,
+ * derived with the model; whether it takes a step of m with inputs in; and
+ * omni_integrate_ros2 by it (m's dt), or -1 with y as it was where a value
+ * leaves the kernel's formats (the Q31.32 kernel then takes the step). */
+void omni_q_model_init(omni_model *m);
+int omni_q_takes(const omni_model *m, const omni_inputs *in);
+int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
+                          omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig);
+/* The signals of the kernel's first evaluation of a step from y (what the
+ * step reports: omni_observe when the kernel takes the step). */
+void omni_rhs_q_signals(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,
+                        omni_heading_trig t, omni_eval *aux);
+#endif
+
 /* cos and sin of s->pose[2]: the ones the last step carried while they
  * belong to it, libm's otherwise. */
 omni_heading_trig omni_state_trig(const omni_state *s);

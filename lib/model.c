@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "contact.h"
+#include "integrate.h"
 #include "param_check.h"
 
 /* Inverts a 3x3 matrix; returns 0 if it is singular relative to its scale.
@@ -316,6 +317,9 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         if (rc != OMNI_OK)
             return rc;
     }
+#if defined(OMNI_NUM_FIXED)
+    omni_q_model_init(m);
+#endif
     return OMNI_OK;
 }
 

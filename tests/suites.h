@@ -24,6 +24,7 @@
     X(harness)                 \
     X(fixed)                   \
     X(q32)                     \
+    X(qformat)                 \
     X(integrate)               \
     X(batch)                   \
     X(team)                    \

@@ -299,8 +299,12 @@ START_TEST(fitted_scenario_reruns_with_the_reported_residual)
     ck_assert_int_eq(omnisim("rerun", args), 0);
     snprintf(path, sizeof path, "%s/rerun/carpet_drive-fit.csv", tmp);
     const double again = chi_square_of_run(path);
-    /* the printed value has 6 digits, the CSV's 9 */
-    ck_assert_msg(fabs(again - reported) <= 2e-5 * reported, "rerun chi-square %.9g, reported %.9g", again, reported);
+    /* the printed value has 6 digits, the CSV's 9; in the fixed-point build
+     * the fit's runs take the Q31.32 kernel and the rerun the 32-bit one
+     * (cli/fit/simulate.c), which differ by some 1e-6 m: 4e-4 of this
+     * chi-square measured */
+    ck_assert_msg(fabs(again - reported) <= TOL3(2e-5, 2e-5, 2e-3) * reported, "rerun chi-square %.9g, reported %.9g",
+                  again, reported);
     /* sigmas all given: the errors are not scaled by chi-square per degree of freedom */
     char *out = output_of("fit", "out");
     ck_assert_ptr_null(strstr(out, "scaled by it"));

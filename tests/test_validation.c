@@ -54,10 +54,12 @@ START_TEST(case2_no_slip_limit)
     ck_assert_int_eq(run_constant(&m, 1.0, 0.5, 0.0, 2.0, 10.0, &r), OMNI_OK);
     omni_real odo[3];
     omni_forward_kinematics(&m, r.s.wheel, odo);
+    /* (the fixed-point build's 32-bit kernel resolves velocities and slips to
+     * 9.5e-7 m/s, QF_V: at k = 1000 the slip settles within a few counts) */
     for (int k = 0; k < 3; k++)
-        ck_assert_near(omni_to_double(r.s.vel[k]), omni_to_double(odo[k]), 1e-6);
+        ck_assert_near(omni_to_double(r.s.vel[k]), omni_to_double(odo[k]), TOL3(1e-6, 1e-6, 5e-6));
     for (int i = 0; i < 3; i++)
-        ck_assert_near(omni_to_double(r.out.slip[i]), 0.0, 1e-6);
+        ck_assert_near(omni_to_double(r.out.slip[i]), 0.0, TOL3(1e-6, 1e-6, 5e-6));
 }
 END_TEST
 

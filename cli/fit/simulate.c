@@ -220,5 +220,13 @@ int fit_sim_residuals(fit_sim *fs, const double *p, double *r, char *err, size_t
         set_error(err, err_size, "%s.%s %s", perr.section, perr.key, perr.message);
         return -1;
     }
+#if defined(OMNI_NUM_FIXED)
+    /* A fit differentiates the run by its parameters: the 32-bit kernel's
+     * rounding moves a run by some 1e-6 m in steps as a parameter changes
+     * (docs/numeric.md), and the finite differences of a weakly determined
+     * parameter would follow those steps. The Q31.32 kernel takes the fit's
+     * runs, a smooth function of the parameters. */
+    fs->model.q.usable = 0;
+#endif
     return pb->log.kind == FIT_LOG_CANDUMP ? run_candump(fs, r, err, err_size) : run_csv(fs, r, err, err_size);
 }

@@ -29,6 +29,13 @@ extern "C" {
 
 typedef int32_t omni_q;
 
+/* A value with its own exponent, m / 2^f: the constants and W's factors of
+ * the fixed-point build's 32-bit kernel (lib/integrate_q.c, docs/numeric.md),
+ * with as many fraction bits f as leave |m| in [2^25, 2^26) (0 is {0, 0}). */
+typedef struct {
+    int32_t m, f;
+} omni_qc;
+
 #define OMNI_Q_MAX INT32_MAX
 #define OMNI_Q_ANGLE_FRAC 28 /* angles: Q3.28 rad, +-8 rad */
 #define OMNI_Q_UNIT_FRAC 30  /* sin, cos: Q1.30 */

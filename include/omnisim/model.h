@@ -184,6 +184,26 @@ typedef struct {
 
 /* ---- the model: parameters plus what is derived from them ------------------ */
 
+#if defined(OMNI_NUM_FIXED)
+/* The 32-bit kernel's constants, derived with the model: the robot's
+ * (three wheels) in the formats of lib/qformat.h. */
+typedef struct {
+    omni_qc dir[3][3], roll[3][2], radius[3], fric_c[3], fric_ck[3];
+    omni_qc dw_di[3], dw_df[3], dw_dw[3], damping[3], w_weight[3];
+    /* the Jacobian's (omni_wheel_derived's jb, jbw, jwb, jww; the rollers'
+     * constant part; dw_di k_e G / R, the back-EMF's term where U is held) */
+    omni_qc jb[3][3][3], jbw[3][3], jwb[3][3], jww[3], jac_roller[2][2], emf_damping[3];
+    omni_qc k, c_roll, resistance, emf_k, inv_resistance, inv_mass, inv_inertia, gear_ratio, gear_loss;
+    int32_t slipping_mu[3]; /* QF_MU */
+    int32_t knee_slip;      /* m/s, QF_V */
+    int32_t supply, limit_drop; /* V, QF_U: the supply, R times the current limit (0: none) */
+    int32_t dt;             /* s, QF_H */
+    int32_t usable;         /* the kernel takes this model's steps (omni_model_init sets it
+                               where the model fits the kernel; a caller may clear it to
+                               have the Q31.32 kernel take every step) */
+} omni_q_model;
+#endif
+
 /* Per-wheel constants of the right-hand side and its Jacobian (derived). */
 typedef struct {
     omni_real dir[3];   /* slip direction: s = dir . (vx, vy, omega) - r w; the
@@ -229,6 +249,9 @@ typedef struct {
     omni_real jac_roller[2][2];          /* d(vx, vy rates)/d(vx, vy) of the rollers, constant */
     omni_wheel_derived wd[OMNI_MAX_WHEELS];
     uint32_t jacobian_key;               /* hash of every constant the Jacobian uses */
+#if defined(OMNI_NUM_FIXED)
+    omni_q_model q;                      /* the 32-bit kernel's constants */
+#endif
 } omni_model;
 
 /* Checks *p and derives the model. Returns OMNI_OK, or OMNI_ERR_PARAM with
@@ -267,8 +290,30 @@ typedef struct {
     omni_real d_inv[OMNI_MAX_WHEELS][2][2];  /* inverse per-wheel blocks (w, I) */
 } omni_w_factors;
 
+#if defined(OMNI_NUM_FIXED)
+/* W as the 32-bit kernel uses it: the factors' nonzero entries (the wheels'
+ * blocks are 1x1 there; b and c multiplied by them), each row with one
+ * exponent (m / 2^f), and what W was factored for in the kernel's formats;
+ * converted from the rest of omni_w_cache whenever that is factored anew,
+ * or factored by the kernel together with it. */
+typedef struct {
+    int32_t s_inv[3][3], bd[3][3], cd[3][3]; /* mantissas */
+    int32_t s_inv_f[3], bd_f[3], cd_f[3];    /* each row's fraction bits */
+    omni_qc d_inv[3];
+    int32_t g;                    /* QF_H */
+    int32_t vel[3], vel_drift;    /* QF_V */
+    int32_t stiffness[3], stiffness_drift[3]; /* QF_D */
+    uint32_t limited;             /* bit i: wheel i's dU/dw was not 0 */
+    uint32_t factorization;       /* the omni_w_cache.factorizations it was converted at */
+    int32_t invertible;           /* (a whole number of 8 bytes: no padding) */
+} omni_w_q;
+#endif
+
 typedef struct {
     omni_w_factors w;
+#if defined(OMNI_NUM_FIXED)
+    omni_w_q q;
+#endif
     omni_real g;                          /* s, gamma h it was factored for; 0: none yet */
     omni_real stiffness[OMNI_MAX_WHEELS]; /* N s/m, each wheel's dF/ds then */
     omni_real stiffness_drift[OMNI_MAX_WHEELS]; /* N s/m, how far it may move with this W */

@@ -1,0 +1,501 @@
+/* SPDX-License-Identifier: MIT */
+/* 32-bit fixed-point arithmetic for the fixed-point build's hot path
+ * (integrate_q.c, docs/numeric.md "The 32-bit kernel"); not part of the API,
+ * header only (tests/test_qformat.c checks it in every build).
+ *
+ * A value is an int32_t with a number of fraction bits that the code states
+ * at every operation: its format. Variables have formats chosen per quantity
+ * (QF_* below, from the ranges in docs/numeric.md); a model constant carries
+ * its own (omni_qc: as many fraction bits as its value leaves room for,
+ * chosen when the model is built).
+ *
+ * A value is finite below Q_LIMIT (2^27) in magnitude. A product, ratio or
+ * conversion whose result reaches it, or that has a non-finite operand,
+ * gives +-Q_INF (2^28): sticky through products, and a sum of up to seven
+ * infinite terms still fits an int32_t, so the kernel's sums (seven terms at
+ * most) never wrap. Every operation rounds to nearest, ties away from zero,
+ * and is exact before rounding, so that every target computes the same bits:
+ * on a Cortex-M0+, whose only multiply is 32 x 32 -> 32, a product is built
+ * from four 16 x 16-bit products, and no operation divides 64-bit numbers.
+ */
+#ifndef OMNISIM_LIB_QFORMAT_H
+#define OMNISIM_LIB_QFORMAT_H
+
+#include <omnisim/q32.h>
+
+#include <stdint.h>
+
+#include "kernel.h"
+
+/* The longer routines out of line on a target that optimises for size
+ * (each caller's copy would cost more than the call). */
+#if defined(__GNUC__)
+#define QF_OUTLINE static __attribute__((noinline, unused))
+#define QF_UNUSED __attribute__((unused))
+#else
+#define QF_OUTLINE static
+#define QF_UNUSED
+#endif
+
+#define Q_LIMIT ((int32_t)1 << 27)
+#define Q_INF ((int32_t)1 << 28)
+
+/* Fraction bits of the kernel's quantities (the finite range is 2^27 over
+ * 2^bits): */
+#define QF_V 22   /* body velocities, slips, the error estimate: m/s, rad/s, +-32 */
+#define QF_W 20   /* wheel speeds: rad/s, +-128 */
+#define QF_H 30   /* substep, gamma h: s, +-0.125 */
+#define QF_ANG 26 /* the curve's angle atan(k s), headings turned in a substep: rad, +-2 */
+#define QF_MU 23  /* friction coefficients: +-16 */
+#define QF_DMU 15 /* d mu / d s: s/m, +-4096 */
+#define QF_N 17   /* loads and forces: N, +-1024 */
+#define QF_AB 20  /* the body's accelerations: m/s^2, rad/s^2, +-128 */
+#define QF_AW 12  /* the wheels' accelerations, motor shaft speeds: +-32768 */
+#define QF_EW 14  /* the error estimate's wheel rows: rad/s, +-8192 */
+/* The W solve's vectors (the stages, the error) hold the wheels' rows with
+ * this many fraction bits fewer than the body's: QF_AB - QF_AW, QF_V - QF_EW. */
+#define QF_WHEEL_OFFSET 8
+#define QF_U 17   /* voltages: V, +-1024 */
+#define QF_I 17   /* currents: A, +-1024 */
+#define QF_P 9    /* powers: W, +-262144 */
+#define QF_T 26   /* cos and sin of the heading */
+#define QF_D 9    /* dF/ds: N s/m, +-262144 */
+#define QF_ONE 26 /* dimensionless factors: +-2 */
+
+static inline uint32_t q_mag(int32_t x)
+{
+    return x < 0 ? 0u - (uint32_t)x : (uint32_t)x;
+}
+
+static inline int q_finite(int32_t x)
+{
+    return x > -Q_LIMIT && x < Q_LIMIT;
+}
+
+/* A magnitude with a sign, infinite from Q_LIMIT on. */
+static inline int32_t q_signed(uint32_t magnitude, int negative)
+{
+    const int32_t v = magnitude >= (uint32_t)Q_LIMIT ? Q_INF : (int32_t)magnitude;
+    return negative ? -v : v;
+}
+
+/* A 64-bit value saturated to the finite range (or +-Q_INF). */
+static inline int32_t q_sat64(int64_t v)
+{
+    return v >= Q_LIMIT ? Q_INF : (v <= -Q_LIMIT ? -Q_INF : (int32_t)v);
+}
+
+/* round(a b / 2^shift) for magnitudes a, b <= 2^28 and 0 <= shift < 64,
+ * saturated at Q_LIMIT. In 32-bit halves throughout, on every target: a
+ * Cortex-M0+ has only a 32 x 32 -> 32 multiply (the product is built from
+ * four 16 x 16-bit ones; with 28-bit factors their middle sum cannot carry)
+ * and no 64-bit shift but libgcc's. */
+OMNI_INLINE uint32_t q_mul_mag(uint32_t a, uint32_t b, int shift)
+{
+    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
+    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
+    uint32_t lo = ll + (mid << 16), hi = ah * bh + (mid >> 16) + (lo < ll);
+    uint32_t r;
+    if (shift <= 0) {
+        r = hi != 0u ? (uint32_t)Q_LIMIT : lo;
+    } else if (shift < 32) {
+        const uint32_t half = 1u << (shift - 1), sum = lo + half;
+        hi += sum < lo;
+        r = (hi >> shift) != 0u ? (uint32_t)Q_LIMIT : (hi << (32 - shift)) | (sum >> shift);
+    } else {
+        if (shift == 32)
+            hi += lo >= 0x80000000u;
+        else
+            hi += 1u << (shift - 33);
+        r = shift < 64 ? hi >> (shift - 32) : 0u;
+    }
+    return r >= (uint32_t)Q_LIMIT ? (uint32_t)Q_LIMIT : r;
+}
+
+/* The exact 64-bit product of two magnitudes, one below 2^30 and the other
+ * below 2^28 (the middle sum stays below 2^31): the increments' products,
+ * and comparisons of ratios. */
+OMNI_INLINE uint64_t q_mul28(uint32_t a, uint32_t b)
+{
+    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
+    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
+    const uint32_t lo = ll + (mid << 16), hi = ah * bh + (mid >> 16) + (lo < ll);
+    return ((uint64_t)hi << 32) | lo;
+}
+
+/* a b / 2^shift to a Q31.32 omni_real (0 < shift < 32) for a finite b and
+ * |a| below 2^30 (a sum of up to four values within +-Q_INF: the stages'
+ * combination in an increment added to the state); beyond, Q31.32's
+ * infinity. */
+OMNI_INLINE int64_t q_mul_wide(int32_t a, int32_t b, int shift)
+{
+    const int negative = (a < 0) != (b < 0);
+    if (q_mag(a) >= (1u << 30) || !q_finite(b))
+        return negative ? -OMNI_Q32_INF : OMNI_Q32_INF;
+    const uint64_t p = (q_mul28(q_mag(a), q_mag(b)) + ((uint64_t)1 << (shift - 1))) >> shift;
+    return negative ? -(int64_t)p : (int64_t)p;
+}
+
+/* a b / 2^shift: a product of a value with fa fraction bits and one with fb
+ * to fa + fb - shift. A negative shift multiplies by 2^-shift. */
+QF_OUTLINE int32_t q_mul(int32_t a, int32_t b, int shift)
+{
+    const int negative = (a < 0) != (b < 0);
+    if (!q_finite(a) || !q_finite(b))
+        return negative ? -Q_INF : Q_INF;
+    if (shift < 0) /* (a constant beyond 2^26: its product shifted up) */
+        return q_signed(q_mul_mag(q_mag(a), q_mag(b), 0) >= ((uint32_t)Q_LIMIT >> -shift)
+                            ? (uint32_t)Q_LIMIT
+                            : q_mul_mag(q_mag(a), q_mag(b), 0) << -shift,
+                        negative);
+    return q_signed(q_mul_mag(q_mag(a), q_mag(b), shift), negative);
+}
+
+/* One term of q_dot into the 64-bit two's-complement sum (lo, hi), in
+ * 32-bit halves; returns the operands' magnitudes or'ed (for the finite
+ * check). */
+OMNI_INLINE uint32_t q_dot_term(int32_t a, int32_t b, uint32_t *lo, uint32_t *hi)
+{
+    const uint32_t ua = q_mag(a), ub = q_mag(b);
+    const uint32_t al = ua & 0xFFFFu, ah = ua >> 16, bl = ub & 0xFFFFu, bh = ub >> 16;
+    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
+    uint32_t pl = ll + (mid << 16), ph = ah * bh + (mid >> 16) + (pl < ll);
+    if ((a ^ b) < 0) { /* negate the product */
+        ph = ~ph + (pl == 0u);
+        pl = 0u - pl;
+    }
+    const uint32_t sum = *lo + pl;
+    *hi += ph + (sum < pl);
+    *lo = sum;
+    return ua | ub;
+}
+
+/* round(sum a[k] b[k] / 2^shift) over n terms, 0 <= shift < 64: the exact
+ * products summed in 64 bits, rounded once; saturated (a non-finite a[k] or
+ * b[k] gives an infinite sum). Every a[k] b[k] must have the same format:
+ * the callers give each row of factors one exponent. */
+QF_OUTLINE int32_t q_dot(const int32_t *a, const int32_t *b, int n, int shift)
+{
+    uint32_t lo = 0u, hi = 0u, seen = 0u;
+    for (int k = 0; k < n; k++)
+        seen |= q_dot_term(a[k], b[k], &lo, &hi);
+    const int negative = (hi >> 31) != 0u;
+    if (seen >= (uint32_t)Q_LIMIT) /* a non-finite operand */
+        return negative ? -Q_INF : Q_INF;
+    if (negative) {
+        hi = ~hi + (lo == 0u);
+        lo = 0u - lo;
+    }
+    /* the magnitude rounded and shifted (q_mul_mag) */
+    uint32_t r;
+    if (shift == 0) {
+        r = hi != 0u ? (uint32_t)Q_LIMIT : lo;
+    } else if (shift < 32) {
+        const uint32_t sum_lo = lo + (1u << (shift - 1));
+        hi += sum_lo < lo;
+        r = (hi >> shift) != 0u ? (uint32_t)Q_LIMIT : (hi << (32 - shift)) | (sum_lo >> shift);
+    } else {
+        hi += shift == 32 ? lo >> 31 : 1u << (shift - 33);
+        r = hi >> (shift - 32);
+    }
+    return q_signed(r >= (uint32_t)Q_LIMIT ? (uint32_t)Q_LIMIT : r, negative);
+}
+
+/* num / den with frac fraction bits for 0 <= num < 2^28 and 0 < den < 2^28
+ * (magnitudes), saturated: the integer part by a 32-bit division, the rest a
+ * bit at a time. */
+QF_OUTLINE uint32_t q_ratio(uint32_t num, uint32_t den, int frac)
+{
+    const uint32_t whole = num / den; /* (32-bit: a library call on a Cortex-M0+, not a 64-bit one) */
+    if (whole >= ((uint32_t)Q_LIMIT >> frac))
+        return (uint32_t)Q_LIMIT;
+    uint32_t r = num - whole * den, q = whole;
+    for (int k = 0; k < frac; k++) { /* r < den < 2^28: 2 r fits */
+        r <<= 1;
+        q <<= 1;
+        if (r >= den) {
+            r -= den;
+            q |= 1u;
+        }
+    }
+    q += r >= den - r; /* round to nearest: 2 r >= den */
+    return q >= (uint32_t)Q_LIMIT ? (uint32_t)Q_LIMIT : q;
+}
+
+/* The integer nearest sqrt(x) (0 for x <= 0): with 2 f fraction bits in x,
+ * f in the root. */
+QF_OUTLINE int32_t q_sqrt(int32_t x)
+{
+    if (x <= 0)
+        return 0;
+    uint32_t n = (uint32_t)x, root = 0u, bit = 1u << 30;
+    while (bit > n)
+        bit >>= 2;
+    while (bit != 0u) { /* digit by digit */
+        if (n >= root + bit) {
+            n -= root + bit;
+            root = (root >> 1) + bit;
+        } else {
+            root >>= 1;
+        }
+        bit >>= 2;
+    }
+    return (int32_t)(root + (n > root)); /* rounded: (r + 1/2)^2 = r^2 + r + 1/4 */
+}
+
+/* A Q31.32 value (q32.h) to f fraction bits (0 <= f <= 32; rounded,
+ * saturated, a non-finite one infinite), and back. */
+QF_OUTLINE int32_t q_from_q32(int64_t x, int f)
+{
+    if (!omni_q32_isfinite(x))
+        return x < 0 ? -Q_INF : Q_INF;
+    /* |x| < 2^59 in 32-bit halves, shifted right by 32 - f (0 < f <= 32), rounded */
+    const uint64_t m = omni_q32_magnitude(x);
+    const uint32_t hi = (uint32_t)(m >> 32), lo = (uint32_t)m;
+    const int shift = OMNI_Q32_FRAC - f;
+    uint32_t r;
+    if (shift == 0) {
+        r = hi != 0u ? (uint32_t)Q_LIMIT : lo;
+    } else {
+        const uint32_t sum = lo + (1u << (shift - 1)), top = hi + (sum < lo);
+        r = (top >> shift) != 0u ? (uint32_t)Q_LIMIT : (top << (32 - shift)) | (sum >> shift);
+    }
+    return q_signed(r >= (uint32_t)Q_LIMIT ? (uint32_t)Q_LIMIT : r, x < 0);
+}
+
+QF_OUTLINE int64_t q_to_q32(int32_t x, int f)
+{
+    if (!q_finite(x))
+        return x < 0 ? -OMNI_Q32_INF : OMNI_Q32_INF;
+    const uint64_t m = (uint64_t)q_mag(x) << (OMNI_Q32_FRAC - f);
+    return x < 0 ? -(int64_t)m : (int64_t)m;
+}
+
+/* A Q31.32 value as an omni_qc, m / 2^f with 2^25 <= |m| < 2^26 (0 as 0). */
+QF_OUTLINE omni_qc qc_of(int64_t x)
+{
+    omni_qc c = {0, 0};
+    const uint64_t m = omni_q32_magnitude(x);
+    if (m == 0u)
+        return c;
+    int bits = 1; /* m's bit length, by halves */
+    for (int step = 32; step > 0; step >>= 1)
+        if (bits - 1 + step < 64 && (m >> (bits - 1 + step)) != 0u)
+            bits += step;
+    c.f = 58 - bits; /* |x| 2^(f - 32) in [2^25, 2^26) */
+    const int shift = OMNI_Q32_FRAC - c.f;
+    const uint64_t v = shift > 0 ? (m + ((uint64_t)1 << (shift - 1))) >> shift : m << -shift;
+    c.m = x < 0 ? -(int32_t)v : (int32_t)v;
+    return c;
+}
+
+/* Arithmetic on omni_qc, each value with its own exponent (W's factoring):
+ * 25 significant bits and more, the exponent unbounded. */
+
+/* The bit length of a (0 for 0): a Cortex-M0+ has no count-leading-zeros. */
+OMNI_INLINE int q_bit_length(uint32_t a)
+{
+    int n = 0;
+    if (a >= (1u << 16)) {
+        n += 16;
+        a >>= 16;
+    }
+    if (a >= (1u << 8)) {
+        n += 8;
+        a >>= 8;
+    }
+    if (a >= (1u << 4)) {
+        n += 4;
+        a >>= 4;
+    }
+    if (a >= (1u << 2)) {
+        n += 2;
+        a >>= 2;
+    }
+    if (a >= 2u) {
+        n += 1;
+        a >>= 1;
+    }
+    return n + (int)a;
+}
+
+/* m / 2^f (|m| < 2^31) with its magnitude brought into [2^25, 2^26). */
+QF_OUTLINE omni_qc qc_norm(int32_t m, int f)
+{
+    omni_qc c = {0, 0};
+    uint32_t a = q_mag(m);
+    if (a == 0u)
+        return c;
+    const int shift = q_bit_length(a) - 26;
+    if (shift > 0) {
+        a = (a + (1u << (shift - 1))) >> shift;
+        f -= shift;
+        if (a >= (1u << 26)) { /* (rounded up to the next power) */
+            a >>= 1;
+            f--;
+        }
+    } else {
+        a <<= -shift;
+        f -= shift;
+    }
+    c.m = m < 0 ? -(int32_t)a : (int32_t)a;
+    c.f = f;
+    return c;
+}
+
+QF_OUTLINE omni_qc qc_mul(omni_qc x, omni_qc y)
+{
+    if (x.m == 0 || y.m == 0) {
+        const omni_qc zero = {0, 0};
+        return zero;
+    }
+    const int32_t p = (int32_t)q_mul_mag(q_mag(x.m), q_mag(y.m), 26); /* [2^24, 2^26) */
+    return qc_norm((x.m < 0) != (y.m < 0) ? -p : p, x.f + y.f - 26);
+}
+
+/* x + y, with four guard bits in the alignment */
+QF_OUTLINE omni_qc qc_add(omni_qc x, omni_qc y)
+{
+    if (x.m == 0)
+        return y;
+    if (y.m == 0)
+        return x;
+    if (x.f > y.f) { /* x the larger */
+        const omni_qc t = x;
+        x = y;
+        y = t;
+    }
+    const int d = y.f - x.f;
+    const int32_t xs = x.m * 16, ys = d > 30 ? 0 : (y.m < 0 ? -(int32_t)((q_mag(y.m) * 16u) >> d)
+                                                            : (int32_t)((q_mag(y.m) * 16u) >> d));
+    return qc_norm(xs + ys, x.f + 4);
+}
+
+static inline omni_qc qc_neg(omni_qc x)
+{
+    x.m = -x.m;
+    return x;
+}
+
+QF_OUTLINE omni_qc qc_sub(omni_qc x, omni_qc y)
+{
+    return qc_add(x, qc_neg(y));
+}
+
+/* 1 / x; 1 / 0 gives 0 (the callers check for it) */
+QF_OUTLINE omni_qc qc_recip(omni_qc x)
+{
+    if (x.m == 0)
+        return x;
+    const int32_t r = (int32_t)q_ratio(1u << 25, q_mag(x.m), 26); /* 2^51 / |m|: (2^25, 2^26] */
+    return qc_norm(x.m < 0 ? -r : r, 51 - x.f);
+}
+
+QF_OUTLINE omni_qc qc_of_q(int32_t x, int f)
+{
+    return qc_norm(x, f);
+}
+
+/* x with f fraction bits, rounded, saturated */
+QF_OUTLINE int32_t qc_to_q(omni_qc x, int f)
+{
+    const int shift = x.f - f;
+    const uint32_t a = q_mag(x.m);
+    uint32_t r;
+    if (shift >= 0)
+        r = shift > 31 ? 0u : (shift == 0 ? a : (a + (1u << (shift - 1))) >> shift);
+    else
+        r = -shift > 5 ? (uint32_t)Q_LIMIT : a << -shift; /* (a < 2^26) */
+    return q_signed(r, x.m < 0);
+}
+
+QF_OUTLINE int64_t qc_to_q32(omni_qc x)
+{
+    /* m 2^(32 - f), in 64 bits: |m| < 2^26 */
+    const int shift = OMNI_Q32_FRAC - x.f;
+    const uint64_t a = q_mag(x.m);
+    uint64_t r;
+    if (shift >= 0)
+        r = shift > 33 ? (uint64_t)OMNI_Q32_INF : a << shift;
+    else
+        r = -shift > 40 ? 0u : (a + ((uint64_t)1 << (-shift - 1))) >> -shift;
+    if (r >= (uint64_t)OMNI_Q32_LIMIT)
+        r = (uint64_t)OMNI_Q32_INF;
+    return x.m < 0 ? -(int64_t)r : (int64_t)r;
+}
+
+/* x rounded toward zero by 2^i (CORDIC; on magnitudes: a right shift of a
+ * negative value is implementation-defined in C99). */
+OMNI_INLINE int32_t q_shr(int32_t x, int i)
+{
+    return x < 0 ? -(int32_t)(q_mag(x) >> i) : x >> i;
+}
+
+/* atan(2^-i) with 3 more fraction bits than QF_ANG, i = 0..28: the table's
+ * roundings then add up to below one output count. */
+#define Q_CORDIC_STEPS 29
+static const int32_t q_cordic_angle[Q_CORDIC_STEPS] QF_UNUSED = {
+    421657428, 248918915, 131521918, 66762579, 33510843, 16771758, 8387925, 4194219, 2097141, 1048575, 524288, 262144, 131072, 65536, 32768, 16384, 8192, 4096, 2048, 1024, 512, 256, 128, 64, 32, 16, 8, 4, 2};
+
+/* atan(y / x) for x > 0 (both in any one format), with QF_ANG fraction bits:
+ * a CORDIC of 29 steps in 32 bits, the vector first scaled to [2^28, 2^29)
+ * (error below 3e-8 rad, tests/test_qformat.c). */
+QF_OUTLINE int32_t q_atan2(int32_t y, int32_t x)
+{
+    /* both scaled together until the larger is in [2^28, 2^29) (x > 0) */
+    uint32_t big = q_mag(y) > (uint32_t)x ? q_mag(y) : (uint32_t)x;
+    if (big == 0u)
+        return 0;
+    while (big >= (1u << 29)) {
+        x = q_shr(x, 1);
+        y = q_shr(y, 1);
+        big >>= 1;
+    }
+    while (big < (1u << 28)) {
+        x *= 2;
+        y *= 2;
+        big <<= 1;
+    }
+    int32_t z = 0; /* (x grows by the CORDIC gain, 1.65, times sqrt 2: below 2^30) */
+    for (int i = 0; i < Q_CORDIC_STEPS; i++) {
+        const int32_t dx = q_shr(y, i), dy = q_shr(x, i);
+        if (y > 0) {
+            x += dx;
+            y -= dy;
+            z += q_cordic_angle[i];
+        } else {
+            x -= dx;
+            y += dy;
+            z -= q_cordic_angle[i];
+        }
+    }
+    return z < 0 ? -(int32_t)((q_mag(z) + 4u) >> 3) : (int32_t)(((uint32_t)z + 4u) >> 3);
+}
+
+/* cos^2 of an angle within +-pi/2 (QF_ANG) in QF_ONE: 1 - sin^2, sin by its
+ * series through x^11 (truncation below 6e-8 at pi/2). */
+QF_OUTLINE int32_t q_cos_squared(int32_t angle)
+{
+    static const int32_t series[5] = {/* -1/6, 1/120, -1/5040, 1/362880, -1/39916800 in QF_ONE */
+                                      -11184811, 559241, -13315, 185, -2};
+    const int32_t u = q_mul(angle, angle, QF_ANG + QF_ANG - 24); /* Q24: up to (pi/2)^2 */
+    int32_t p = series[4];
+    for (int k = 3; k >= 0; k--)
+        p = series[k] + q_mul(u, p, 24);
+    const int32_t sine = angle + q_mul(angle, q_mul(u, p, 24), QF_ONE);
+    return ((int32_t)1 << QF_ONE) - q_mul(sine, sine, QF_ANG + QF_ANG - QF_ONE);
+}
+
+/* variable x (fx fraction bits) times constant c, to fo fraction bits */
+static inline int32_t q_mulc(int32_t x, int fx, omni_qc c, int fo)
+{
+    return q_mul(x, c.m, fx + c.f - fo);
+}
+
+/* a value times a factor of W */
+static inline int32_t q_fac(int32_t z, omni_qc c)
+{
+    return q_mul(z, c.m, c.f);
+}
+
+#endif
