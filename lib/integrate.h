@@ -86,6 +86,10 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
  * leaves the kernel's formats (the Q31.32 kernel then takes the step). */
 void omni_q_model_init(omni_model *m);
 int omni_q_takes(const omni_model *m, const omni_inputs *in);
+/* The controller's tick by the kernel, where it takes it (a PID without
+ * derivative, no ramp, the local frame, every driver in speed mode):
+ * returns 0 and leaves s alone otherwise. */
+int omni_q_control(const omni_model *m, omni_state *s, const omni_inputs *in);
 int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
                           omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig);
 /* The signals of the kernel's first evaluation of a step from y (what the

@@ -49,7 +49,9 @@ void omni_q_model_init(omni_model *m)
         }
         q->jww[i] = qc_of(d->jww);
         q->emf_damping[i] = qc_of(OMNI_MUL(OMNI_MUL(d->dw_di, m->emf_per_wheel), m->inv_resistance));
-        q->slipping_mu[i] = q_from_q32(d->slipping_mu, QF_MU);
+        /* |mu| >= 0.9 mu_max where the atan curve's angle is 0.9 pi / 2 or more */
+        q->slipping_angle[i] = d->slipping_mu > OMNI_R(0.0) ? (int32_t)(0.45 * 3.14159265358979323846 * (1 << QF_ANG))
+                                                           : Q_INF;
     }
     for (int a = 0; a < 2; a++)
         for (int b = 0; b < 2; b++)
@@ -67,6 +69,13 @@ void omni_q_model_init(omni_model *m)
     q->supply = q_from_q32(p->supply, QF_U);
     q->limit_drop = p->current_limit > OMNI_R(0.0) ? q_from_q32(OMNI_MUL(p->resistance, p->current_limit), QF_U) : 0;
     q->dt = q_from_q32(p->dt, QF_H);
+    for (int i = 0; i < 3 && i < m->n; i++)
+        for (int a = 0; a < 3; a++)
+            q->set_gain[i][a] = qc_of(OMNI_MUL(OMNI_MUL(p->gear_ratio, m->wd[i].dir[a]), m->wd[i].inv_radius));
+    q->counts_gain = qc_of(m->counts_to_speed);
+    q->kp = qc_of(p->kp);
+    q->ki_period = qc_of(OMNI_MUL(p->ki, p->period));
+    q->pid = p->controller_type == OMNI_CONTROLLER_PID && !(p->kd > OMNI_R(0.0)) && !(p->accel_limit > OMNI_R(0.0));
     /* The kernel's shape, and the ranges its formats hold: the supply, the
      * static loads and a dt whose gamma h stays within QF_H (0.125 s). */
     int fits = m->n == 3 && p->friction_model == OMNI_FRICTION_ATAN && !(p->inductance > OMNI_R(0.0)) &&
@@ -87,11 +96,13 @@ typedef struct {
     int32_t u[3];      /* the held voltages, clamped to the supply: QF_U */
     int32_t normal[3]; /* loads: QF_N */
     int32_t force[3];  /* external force and torque: QF_N */
+    int32_t pushed;    /* some of them is not 0 */
+    int32_t cn[3];     /* each wheel's curve factor times its load, c N: QF_CN */
 } q_step;
 
 /* The signals of an evaluation (omni_eval's, in the kernel's formats). */
 typedef struct {
-    int32_t slip[3], mu[3], dmu[3], angle[3], force[3], roller[3], current[3], voltage[3], accel[3];
+    int32_t slip[3], dmu[3], angle[3], force[3], roller[3], current[3], voltage[3], accel[3];
     int32_t power;
     unsigned flags;
     unsigned limited; /* bit i: wheel i's current limit acts (dU/dw = k_e G) */
@@ -119,12 +130,10 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
                              q_mulc(v[2], QF_V, q->dir[i][2], QF_V) - q_mulc(w[i], QF_W, q->radius[i], QF_V);
         /* atan(k s) as the angle of (s, 1/k): no product rounds the slip */
         const int32_t angle = q_atan2(slip, q->knee_slip);
-        const int32_t mu = q_mulc(angle, QF_ANG, q->fric_c[i], QF_MU);
         aux->slip[i] = slip;
         aux->angle[i] = angle;
-        aux->mu[i] = mu;
         aux->dmu[i] = slope ? q_mulc(q_cos_squared(angle), QF_ONE, q->fric_ck[i], QF_DMU) : 0;
-        if (q_mag(mu) >= (uint32_t)q->slipping_mu[i] && q->slipping_mu[i] > 0)
+        if (q_mag(angle) >= (uint32_t)q->slipping_angle[i])
             flags |= OMNI_FLAG_SLIPPING;
         const int32_t v_r = q_mulc(v[0], QF_V, q->roll[i][0], QF_V) + q_mulc(v[1], QF_V, q->roll[i][1], QF_V);
         const int32_t roller = -q_mulc(v_r, QF_V, q->c_roll, QF_N);
@@ -135,7 +144,7 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
     }
     for (int i = 0; i < 3; i++) {
         /* traction */
-        const int32_t F = -q_mul(aux->mu[i], st->normal[i], QF_MU);
+        const int32_t F = -q_mul(aux->angle[i], st->cn[i], QF_ANG + QF_CN - QF_N); /* -mu N = -c atan(k s) N */
         aux->force[i] = F;
         for (int a = 0; a < 3; a++)
             Q[a] += q_mulc(F, QF_N, q->dir[i][a], QF_N);
@@ -164,7 +173,7 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         dy[Y_CURRENT(3) + i] = 0;
         dy[Y_ANGLE(3) + i] = q_mulc(w[i], QF_W, q->gear_ratio, QF_AW);
         elec += q_mul(U, I, QF_U + QF_I - QF_P);
-        copper += q_mul(q_mulc(I, QF_I, q->resistance, QF_U), I, QF_U + QF_I - QF_P);
+        copper += q_mul(U - emf, I, QF_U + QF_I - QF_P); /* (R I^2: I = (U - emf) / R) */
         gear += q_mul(q_mulc(I, QF_I, q->gear_loss, QF_U), w[i], QF_U + QF_W - QF_P);
         bearing += q_mul(q_mulc(w[i], QF_W, q->damping[i], QF_N), w[i], QF_N + QF_W - QF_P);
     }
@@ -185,11 +194,21 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
     e[E_gear] = gear;
     e[E_bearing] = bearing;
     e[E_slip] = p_slip;
-    e[E_external] = q_mul(st->force[0], v[0], QF_N + QF_V - QF_P) + q_mul(st->force[1], v[1], QF_N + QF_V - QF_P) +
-                    q_mul(st->force[2], v[2], QF_N + QF_V - QF_P);
+    e[E_external] = st->pushed ? q_mul(st->force[0], v[0], QF_N + QF_V - QF_P) +
+                                     q_mul(st->force[1], v[1], QF_N + QF_V - QF_P) +
+                                     q_mul(st->force[2], v[2], QF_N + QF_V - QF_P)
+                               : 0;
     aux->power = elec;
     aux->flags = flags;
     aux->limited = limited;
+}
+
+/* A row of W's factors (mantissas m with fraction bits f) times x: each
+ * product rounded on its own (fewer instructions on a Cortex-M0+ than an
+ * exact sum in 64 bits). */
+static inline int32_t q_row_product(const int32_t *m, int32_t f, const int32_t *x)
+{
+    return q_mul(x[0], m[0], f) + q_mul(x[1], m[1], f) + q_mul(x[2], m[2], f);
 }
 
 /* W z = r solved in place on the velocity block z (vx, vy, omega, w_1..3),
@@ -204,13 +223,13 @@ static void w_solve_q(const omni_w_q *w, int32_t *z)
         z[k] = z[k] > Q_INF ? Q_INF : (z[k] < -Q_INF ? -Q_INF : z[k]);
     int32_t rb[3];
     for (int a = 0; a < 3; a++)
-        rb[a] = z[a] - q_dot(&z[3], w->bd[a], 3, w->bd_f[a]);
+        rb[a] = z[a] - q_row_product(w->bd[a], w->bd_f[a], &z[3]);
     for (int i = 0; i < 3; i++)
         z[3 + i] = q_fac(z[3 + i], w->d_inv[i]);
     for (int a = 0; a < 3; a++)
-        z[a] = q_dot(rb, w->s_inv[a], 3, w->s_inv_f[a]);
+        z[a] = q_row_product(w->s_inv[a], w->s_inv_f[a], rb);
     for (int i = 0; i < 3; i++)
-        z[3 + i] -= q_dot(z, w->cd[i], 3, w->cd_f[i]);
+        z[3 + i] -= q_row_product(w->cd[i], w->cd_f[i], z);
 }
 
 /* A row of values with one exponent: that of its largest (the others lose
@@ -303,7 +322,7 @@ static void eval_to_real(const omni_model *m, const q_eval *a, const int32_t *no
 {
     for (int i = 0; i < 3; i++) {
         out->slip[i] = q_to_q32(a->slip[i], QF_V);
-        out->mu[i] = q_to_q32(a->mu[i], QF_MU);
+        out->mu[i] = q_to_q32(q_mulc(a->angle[i], QF_ANG, m->q.fric_c[i], QF_MU), QF_MU);
         out->dmu[i] = q_to_q32(a->dmu[i], QF_DMU);
         out->curve_angle[i] = q_to_q32(a->angle[i], QF_ANG);
         out->force[i] = q_to_q32(a->force[i], QF_N);
@@ -454,11 +473,11 @@ static q_trig trig_turned_q(q_trig t, int32_t delta, omni_real heading_new)
         return r;
     }
     const int32_t one = (int32_t)1 << QF_ONE;
+    /* sin d = d - d^3 / 6, cos d = 1 - d^2 / 2 for |d| < 0.005: the next
+     * terms, d^5 / 120 and d^4 / 24, are below 3e-11 */
     const int32_t d2 = q_mul(delta, delta, QF_ANG + QF_ANG - QF_ONE);
-    /* sin d = d - d^3 (1/6 - d^2/120), cos d = 1 - d^2 (1/2 - d^2 (1/24 - d^2/720)) */
-    const int32_t sd = delta - q_mul(q_mul(delta, d2, QF_ONE), 11184811 - q_mul(d2, 559241, QF_ONE), QF_ONE);
-    const int32_t cd =
-        one - q_mul(d2, (one >> 1) - q_mul(d2, 2796203 - q_mul(d2, 93207, QF_ONE), QF_ONE), QF_ONE);
+    const int32_t sd = delta - q_mul(q_mul(delta, d2, QF_ONE), 11184811, QF_ONE);
+    const int32_t cd = one - (d2 >> 1);
     const int32_t c = q_mul(t.c, cd, QF_ONE) - q_mul(t.s, sd, QF_ANG);
     const int32_t s = q_mul(t.s, cd, QF_ONE) + q_mul(t.c, sd, QF_ANG);
     /* back to unit length */
@@ -589,10 +608,10 @@ static q_try ros2_try_q(const omni_model *m, const omni_real *y, q_trig t, omni_
         norm = ratio_max(norm, q_mag(z[k]), (uint32_t)tol);
     }
     /* the knee: the change of each curve's chord slope, (hi / lo - 1) / (2 - 1) */
+    int32_t v1[3];
+    for (int a = 0; a < 3; a++)
+        v1[a] = v[a] + q_from_q32(incr[Y_VEL + a], QF_V);
     for (int i = 0; i < 3; i++) {
-        int32_t v1[3];
-        for (int a = 0; a < 3; a++)
-            v1[a] = v[a] + q_from_q32(incr[Y_VEL + a], QF_V);
         const int32_t w1 = w[i] + q_from_q32(incr[Y_WHEEL + i], QF_W);
         const int32_t s1 = q_mulc(v1[0], QF_V, q->dir[i][0], QF_V) + q_mulc(v1[1], QF_V, q->dir[i][1], QF_V) +
                            q_mulc(v1[2], QF_V, q->dir[i][2], QF_V) - q_mulc(w1, QF_W, q->radius[i], QF_V);
@@ -637,6 +656,9 @@ static q_step step_inputs(const omni_model *m, const omni_real *u, const omni_in
     st.force[0] = q_from_q32(in->force[0], QF_N);
     st.force[1] = q_from_q32(in->force[1], QF_N);
     st.force[2] = q_from_q32(in->torque, QF_N);
+    st.pushed = st.force[0] != 0 || st.force[1] != 0 || st.force[2] != 0;
+    for (int i = 0; i < 3; i++)
+        st.cn[i] = q_mulc(st.normal[i], QF_N, q->fric_c[i], QF_CN);
     return st;
 }
 
@@ -652,6 +674,51 @@ void omni_rhs_q_signals(const omni_model *m, const omni_real *y, const omni_real
     q_eval signals;
     rhs_q(m, &st, v, w, q_from_q32(t.c, QF_T), q_from_q32(t.s, QF_T), dy, &signals, 1);
     eval_to_real(m, &signals, st.normal, aux);
+}
+
+int omni_q_control(const omni_model *m, omni_state *s, const omni_inputs *in)
+{
+    const omni_q_model *q = &m->q;
+    if (!q->pid || in->frame != OMNI_FRAME_LOCAL || s->command_frame != OMNI_FRAME_LOCAL || !omni_q_takes(m, in))
+        return 0;
+    /* step.c's control_tick for a PID without derivative, the local frame
+     * and no ramp, every driver in speed mode: the set-point as it is, the
+     * motor set speed G v_t / r, the measured speed, the PID with its
+     * clamping anti-windup */
+    int32_t command[3];
+    for (int j = 0; j < 3; j++) {
+        s->command[j] = in->setpoint[j];
+        command[j] = q_from_q32(in->setpoint[j], QF_V);
+    }
+    unsigned flags = OMNI_FLAG_ENABLED;
+    for (int i = 0; i < 3; i++) {
+        const int32_t set = q_mulc(command[0], QF_V, q->set_gain[i][0], QF_AW) +
+                            q_mulc(command[1], QF_V, q->set_gain[i][1], QF_AW) +
+                            q_mulc(command[2], QF_V, q->set_gain[i][2], QF_AW);
+        int32_t meas;
+        if (m->p.cpr > 0) {
+            const int32_t counts = (int32_t)(s->enc_count[i] - s->enc_prev[i]);
+            meas = q_mulc(counts, 0, q->counts_gain, QF_AW);
+            s->enc_prev[i] = s->enc_count[i];
+        } else {
+            meas = q_mulc(q_from_q32(s->wheel[i], QF_W), QF_W, q->gear_ratio, QF_AW);
+        }
+        s->motor_set[i] = q_to_q32(set, QF_AW);
+        s->motor_meas[i] = q_to_q32(meas, QF_AW);
+        const int32_t e = set - meas, step_i = q_mulc(e, QF_AW, q->ki_period, QF_U);
+        const int32_t u = q_mulc(e, QF_AW, q->kp, QF_U) + q_from_q32(s->integral[i], QF_U) + step_i +
+                          q_from_q32(s->deriv[i], QF_U);
+        if (u <= q->supply && u >= -q->supply && q_finite(u)) {
+            s->integral[i] += q_to_q32(step_i, QF_U);
+            s->voltage_cmd[i] = q_to_q32(u, QF_U);
+        } else {
+            s->voltage_cmd[i] = u > 0 ? m->p.supply : -m->p.supply;
+            flags |= OMNI_FLAG_SATURATED;
+        }
+    }
+    s->flags = flags;
+    s->ticked = 1;
+    return 1;
 }
 
 int omni_q_takes(const omni_model *m, const omni_inputs *in)

@@ -49,6 +49,7 @@
 #define QF_MU 23  /* friction coefficients: +-16 */
 #define QF_DMU 15 /* d mu / d s: s/m, +-4096 */
 #define QF_N 17   /* loads and forces: N, +-1024 */
+#define QF_CN 15  /* the curve's factor times a load, c N: N, +-4096 */
 #define QF_AB 20  /* the body's accelerations: m/s^2, rad/s^2, +-128 */
 #define QF_AW 12  /* the wheels' accelerations, motor shaft speeds: +-32768 */
 #define QF_EW 14  /* the error estimate's wheel rows: rad/s, +-8192 */
@@ -85,6 +86,45 @@ static inline int32_t q_sat64(int64_t v)
     return v >= Q_LIMIT ? Q_INF : (v <= -Q_LIMIT ? -Q_INF : (int32_t)v);
 }
 
+/* The exact product of two magnitudes, one below 2^30 and the other at most
+ * 2^28, as its low word (the high one in *hi): from four 16 x 16-bit
+ * products, whose middle sum then stays below 2^31 and cannot carry. On a
+ * Thumb-1 core (Cortex-M0+: only a 32 x 32 -> 32 multiply) in 14
+ * instructions, written out (at -Os GCC spills half of them); elsewhere the
+ * same sum in C (the same bits). */
+OMNI_INLINE uint32_t q_product(uint32_t a, uint32_t b, uint32_t *hi)
+{
+#if defined(__ARM_ARCH_ISA_THUMB) && __ARM_ARCH_ISA_THUMB == 1 && defined(__GNUC__)
+    uint32_t lo, t1, t2;
+    /* (GCC passes inline assembly in divided syntax on Thumb-1) */
+    __asm__("uxth %[t1], %[a]\n\t"
+            "lsr %[a], %[a], #16\n\t"
+            "uxth %[t2], %[b]\n\t"
+            "lsr %[b], %[b], #16\n\t"
+            "mov %[lo], %[t1]\n\t"
+            "mul %[lo], %[t2]\n\t" /* al bl */
+            "mul %[t1], %[b]\n\t"  /* al bh */
+            "mul %[t2], %[a]\n\t"  /* ah bl */
+            "mul %[a], %[b]\n\t"   /* ah bh */
+            "add %[t1], %[t1], %[t2]\n\t"
+            "lsl %[t2], %[t1], #16\n\t"
+            "lsr %[t1], %[t1], #16\n\t"
+            "add %[lo], %[lo], %[t2]\n\t"
+            "adc %[a], %[t1]"
+            : [lo] "=&l"(lo), [t1] "=&l"(t1), [t2] "=&l"(t2), [a] "+l"(a), [b] "+l"(b)
+            :
+            : "cc");
+    *hi = a;
+    return lo;
+#else
+    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
+    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
+    const uint32_t lo = ll + (mid << 16);
+    *hi = ah * bh + (mid >> 16) + (lo < ll);
+    return lo;
+#endif
+}
+
 /* round(a b / 2^shift) for magnitudes a, b <= 2^28 and 0 <= shift < 64,
  * saturated at Q_LIMIT. In 32-bit halves throughout, on every target: a
  * Cortex-M0+ has only a 32 x 32 -> 32 multiply (the product is built from
@@ -92,10 +132,7 @@ static inline int32_t q_sat64(int64_t v)
  * and no 64-bit shift but libgcc's. */
 OMNI_INLINE uint32_t q_mul_mag(uint32_t a, uint32_t b, int shift)
 {
-    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
-    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
-    uint32_t lo = ll + (mid << 16), hi = ah * bh + (mid >> 16) + (lo < ll);
-    uint32_t r;
+    uint32_t hi, lo = q_product(a, b, &hi), r;
     if (shift <= 0) {
         r = hi != 0u ? (uint32_t)Q_LIMIT : lo;
     } else if (shift < 32) {
@@ -117,9 +154,8 @@ OMNI_INLINE uint32_t q_mul_mag(uint32_t a, uint32_t b, int shift)
  * and comparisons of ratios. */
 OMNI_INLINE uint64_t q_mul28(uint32_t a, uint32_t b)
 {
-    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
-    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
-    const uint32_t lo = ll + (mid << 16), hi = ah * bh + (mid >> 16) + (lo < ll);
+    uint32_t hi;
+    const uint32_t lo = q_product(a, b, &hi);
     return ((uint64_t)hi << 32) | lo;
 }
 
@@ -140,65 +176,62 @@ OMNI_INLINE int64_t q_mul_wide(int32_t a, int32_t b, int shift)
  * to fa + fb - shift. A negative shift multiplies by 2^-shift. */
 QF_OUTLINE int32_t q_mul(int32_t a, int32_t b, int shift)
 {
-    const int negative = (a < 0) != (b < 0);
-    if (!q_finite(a) || !q_finite(b))
-        return negative ? -Q_INF : Q_INF;
-    if (shift < 0) /* (a constant beyond 2^26: its product shifted up) */
-        return q_signed(q_mul_mag(q_mag(a), q_mag(b), 0) >= ((uint32_t)Q_LIMIT >> -shift)
-                            ? (uint32_t)Q_LIMIT
-                            : q_mul_mag(q_mag(a), q_mag(b), 0) << -shift,
-                        negative);
-    return q_signed(q_mul_mag(q_mag(a), q_mag(b), shift), negative);
-}
-
-/* One term of q_dot into the 64-bit two's-complement sum (lo, hi), in
- * 32-bit halves; returns the operands' magnitudes or'ed (for the finite
- * check). */
-OMNI_INLINE uint32_t q_dot_term(int32_t a, int32_t b, uint32_t *lo, uint32_t *hi)
-{
     const uint32_t ua = q_mag(a), ub = q_mag(b);
-    const uint32_t al = ua & 0xFFFFu, ah = ua >> 16, bl = ub & 0xFFFFu, bh = ub >> 16;
-    const uint32_t ll = al * bl, mid = al * bh + ah * bl;
-    uint32_t pl = ll + (mid << 16), ph = ah * bh + (mid >> 16) + (pl < ll);
-    if ((a ^ b) < 0) { /* negate the product */
-        ph = ~ph + (pl == 0u);
-        pl = 0u - pl;
-    }
-    const uint32_t sum = *lo + pl;
-    *hi += ph + (sum < pl);
-    *lo = sum;
-    return ua | ub;
-}
-
-/* round(sum a[k] b[k] / 2^shift) over n terms, 0 <= shift < 64: the exact
- * products summed in 64 bits, rounded once; saturated (a non-finite a[k] or
- * b[k] gives an infinite sum). Every a[k] b[k] must have the same format:
- * the callers give each row of factors one exponent. */
-QF_OUTLINE int32_t q_dot(const int32_t *a, const int32_t *b, int n, int shift)
-{
-    uint32_t lo = 0u, hi = 0u, seen = 0u;
-    for (int k = 0; k < n; k++)
-        seen |= q_dot_term(a[k], b[k], &lo, &hi);
-    const int negative = (hi >> 31) != 0u;
-    if (seen >= (uint32_t)Q_LIMIT) /* a non-finite operand */
-        return negative ? -Q_INF : Q_INF;
-    if (negative) {
-        hi = ~hi + (lo == 0u);
-        lo = 0u - lo;
-    }
-    /* the magnitude rounded and shifted (q_mul_mag) */
+    /* all ones where the product is negative */
+    const uint32_t sign = 0u - (((uint32_t)a ^ (uint32_t)b) >> 31);
+    if ((ua | ub) >= (uint32_t)Q_LIMIT) /* (Q_LIMIT a power of two) */
+        return (int32_t)(((uint32_t)Q_INF ^ sign) - sign);
     uint32_t r;
-    if (shift == 0) {
-        r = hi != 0u ? (uint32_t)Q_LIMIT : lo;
-    } else if (shift < 32) {
-        const uint32_t sum_lo = lo + (1u << (shift - 1));
-        hi += sum_lo < lo;
-        r = (hi >> shift) != 0u ? (uint32_t)Q_LIMIT : (hi << (32 - shift)) | (sum_lo >> shift);
-    } else {
-        hi += shift == 32 ? lo >> 31 : 1u << (shift - 33);
-        r = hi >> (shift - 32);
+#if defined(__ARM_ARCH_ISA_THUMB) && __ARM_ARCH_ISA_THUMB == 1 && defined(__GNUC__)
+    if (shift >= 1 && shift <= 31) {
+        /* q_mul_mag's usual case written out for Thumb-1 (GCC's -Os code for
+         * it is some 20 instructions longer): the product, plus half a
+         * count, shifted right in 32-bit halves; what is left of the high
+         * half says whether it overflows. */
+        uint32_t hi = ua, m = ub, lo, t1, t2;
+        __asm__("uxth %[t1], %[hi]\n\t"
+                "lsr %[hi], %[hi], #16\n\t"
+                "uxth %[t2], %[m]\n\t"
+                "lsr %[m], %[m], #16\n\t"
+                "mov %[lo], %[t1]\n\t"
+                "mul %[lo], %[t2]\n\t"
+                "mul %[t1], %[m]\n\t"
+                "mul %[t2], %[hi]\n\t"
+                "mul %[hi], %[m]\n\t"
+                "add %[t1], %[t1], %[t2]\n\t"
+                "lsl %[t2], %[t1], #16\n\t"
+                "lsr %[t1], %[t1], #16\n\t"
+                "add %[lo], %[lo], %[t2]\n\t"
+                "adc %[hi], %[t1]\n\t"
+                "sub %[t1], %[sh], #1\n\t"
+                "mov %[t2], #1\n\t"
+                "lsl %[t2], %[t1]\n\t"
+                "mov %[t1], #0\n\t"
+                "add %[lo], %[lo], %[t2]\n\t"
+                "adc %[hi], %[t1]\n\t"
+                "mov %[t1], %[hi]\n\t"
+                "lsr %[t1], %[sh]\n\t"
+                "lsr %[lo], %[sh]\n\t"
+                "mov %[t2], #32\n\t"
+                "sub %[t2], %[t2], %[sh]\n\t"
+                "lsl %[hi], %[t2]\n\t"
+                "orr %[lo], %[hi]\n\t"
+                "lsr %[t2], %[lo], #27\n\t" /* the result's bits from Q_LIMIT on */
+                "orr %[t1], %[t2]"
+                : [lo] "=&l"(lo), [t1] "=&l"(t1), [t2] "=&l"(t2), [hi] "+l"(hi), [m] "+l"(m)
+                : [sh] "l"(shift)
+                : "cc");
+        r = t1 != 0u ? (uint32_t)Q_INF : lo;
+        return (int32_t)((r ^ sign) - sign);
     }
-    return q_signed(r >= (uint32_t)Q_LIMIT ? (uint32_t)Q_LIMIT : r, negative);
+#endif
+    if (shift < 0) { /* (a constant beyond 2^26: its product shifted up) */
+        const uint32_t p = q_mul_mag(ua, ub, 0);
+        r = p >= ((uint32_t)Q_LIMIT >> -shift) ? (uint32_t)Q_LIMIT : p << -shift;
+    } else {
+        r = q_mul_mag(ua, ub, shift);
+    }
+    return q_signed(r, sign != 0u);
 }
 
 /* num / den with frac fraction bits for 0 <= num < 2^28 and 0 < den < 2^28
@@ -349,8 +382,17 @@ QF_OUTLINE omni_qc qc_mul(omni_qc x, omni_qc y)
         const omni_qc zero = {0, 0};
         return zero;
     }
-    const int32_t p = (int32_t)q_mul_mag(q_mag(x.m), q_mag(y.m), 26); /* [2^24, 2^26) */
-    return qc_norm((x.m < 0) != (y.m < 0) ? -p : p, x.f + y.f - 26);
+    /* of normalised values in [2^25, 2^27): one step to normalise */
+    uint32_t p = (uint32_t)q_mul((int32_t)q_mag(x.m), (int32_t)q_mag(y.m), 25); /* (finite: below 2^27) */
+    int f = x.f + y.f - 25;
+    if (p >= (1u << 26)) {
+        p = (p + 1u) >> 1;
+        f--;
+    }
+    if (p < (1u << 25) || p >= (1u << 26)) /* (not normalised, or rounded up to 2^26) */
+        return qc_norm((x.m < 0) != (y.m < 0) ? -(int32_t)p : (int32_t)p, f);
+    omni_qc c = {(x.m < 0) != (y.m < 0) ? -(int32_t)p : (int32_t)p, f};
+    return c;
 }
 
 /* x + y, with four guard bits in the alignment */
@@ -458,13 +500,14 @@ QF_OUTLINE int32_t q_atan2(int32_t y, int32_t x)
     }
     int32_t z = 0; /* (x grows by the CORDIC gain, 1.65, times sqrt 2: below 2^30) */
     for (int i = 0; i < Q_CORDIC_STEPS; i++) {
-        const int32_t dx = q_shr(y, i), dy = q_shr(x, i);
+        /* rotating towards y = 0 from either side adds |y| 2^-i to x (y's
+         * part rounded toward zero); x stays positive */
+        const int32_t dy = x >> i;
+        x += (int32_t)(q_mag(y) >> i);
         if (y > 0) {
-            x += dx;
             y -= dy;
             z += q_cordic_angle[i];
         } else {
-            x -= dx;
             y += dy;
             z -= q_cordic_angle[i];
         }
@@ -473,14 +516,16 @@ QF_OUTLINE int32_t q_atan2(int32_t y, int32_t x)
 }
 
 /* cos^2 of an angle within +-pi/2 (QF_ANG) in QF_ONE: 1 - sin^2, sin by its
- * series through x^11 (truncation below 6e-8 at pi/2). */
+ * series through x^9 (truncation below 4e-6 at pi/2: the friction curve's
+ * slope only sets W, the gamma and when W is factored again, which any
+ * near value serves). */
 QF_OUTLINE int32_t q_cos_squared(int32_t angle)
 {
-    static const int32_t series[5] = {/* -1/6, 1/120, -1/5040, 1/362880, -1/39916800 in QF_ONE */
-                                      -11184811, 559241, -13315, 185, -2};
+    static const int32_t series[4] = {/* -1/6, 1/120, -1/5040, 1/362880 in QF_ONE */
+                                      -11184811, 559241, -13315, 185};
     const int32_t u = q_mul(angle, angle, QF_ANG + QF_ANG - 24); /* Q24: up to (pi/2)^2 */
-    int32_t p = series[4];
-    for (int k = 3; k >= 0; k--)
+    int32_t p = series[3];
+    for (int k = 2; k >= 0; k--)
         p = series[k] + q_mul(u, p, 24);
     const int32_t sine = angle + q_mul(angle, q_mul(u, p, 24), QF_ONE);
     return ((int32_t)1 << QF_ONE) - q_mul(sine, sine, QF_ANG + QF_ANG - QF_ONE);

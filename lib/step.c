@@ -192,6 +192,10 @@ void omni_control_fitted(const omni_model *m, omni_state *s, const omni_inputs *
     /* (a 64-bit modulo costs tens of cycles: only when ticks are sparse) */
     if (m->steps_per_tick > 1 && s->step % (uint64_t)m->steps_per_tick != 0u)
         return;
+#if defined(OMNI_NUM_FIXED)
+    if (omni_q_control(m, s, in)) /* (the fixed-point build's 32-bit tick) */
+        return;
+#endif
     if (m->n == 3)
         control_tick(m, s, in, 3);
     else

@@ -432,6 +432,65 @@ START_TEST(advance_observed_matches_observe_then_advance)
 }
 END_TEST
 
+#if defined(OMNI_NUM_FIXED)
+/* The fixed-point build's 32-bit kernel (lib/integrate_q.c) takes the paper
+ * robot's steps: W is factored by it (its part of the cache is current), and
+ * its run stays within 1e-4 m and 1e-4 m/s of the Q31.32 kernel's, which
+ * takes every step once omni_q_model.usable is cleared. */
+START_TEST(the_32_bit_kernel_takes_the_common_robots_steps)
+{
+    omni_params p;
+    omni_model m;
+    omni_state a, b;
+    omni_inputs in;
+    paper_params(&p);
+    start_at_rest(&m, &p, &a, &in);
+    ck_assert_int_eq(m.q.usable, 1);
+    in.setpoint[0] = OMNI_R(2.0);
+    omni_model reference = m;
+    reference.q.usable = 0;
+    omni_reset(&reference, &b);
+    for (int k = 0; k < 3000; k++) {
+        ck_assert_int_eq(omni_step(&m, &a, &in), OMNI_OK);
+        ck_assert_int_eq(omni_step(&reference, &b, &in), OMNI_OK);
+    }
+    ck_assert_uint_eq(a.w_cache.q.factorization, a.w_cache.factorizations);
+    ck_assert_int_ne(a.w_cache.q.g, 0);
+    ck_assert_uint_ne(b.w_cache.q.factorization, b.w_cache.factorizations); /* (never converted) */
+    for (int j = 0; j < 3; j++) {
+        ck_assert_near(omni_to_double(a.pose[j]), omni_to_double(b.pose[j]), 1e-4);
+        ck_assert_near(omni_to_double(a.vel[j]), omni_to_double(b.vel[j]), 1e-4);
+    }
+    /* they are different arithmetic: the runs are not the same bits */
+    ck_assert(a.pose[0] != b.pose[0] || a.pose[1] != b.pose[1]);
+}
+END_TEST
+
+/* A step with a value beyond the kernel's formats (a wheel at 200 rad/s, its
+ * format holds 128) is the Q31.32 kernel's, from the same state: the very
+ * step that kernel takes. */
+START_TEST(a_step_beyond_the_kernels_formats_is_the_q31_32_kernels)
+{
+    omni_params p;
+    omni_model m;
+    omni_state a, b;
+    omni_inputs in;
+    paper_params(&p);
+    p.cpr = 0;
+    start_at_rest(&m, &p, &a, &in);
+    omni_model reference = m;
+    reference.q.usable = 0;
+    a.wheel[0] = OMNI_R(200.0);
+    b = a;
+    ck_assert_int_eq(omni_step(&m, &a, &in), OMNI_OK);
+    ck_assert_int_eq(omni_step(&reference, &b, &in), OMNI_OK);
+    ck_assert(memcmp(a.pose, b.pose, sizeof a.pose) == 0 && memcmp(a.vel, b.vel, sizeof a.vel) == 0);
+    ck_assert(memcmp(a.wheel, b.wheel, sizeof a.wheel) == 0 && memcmp(&a.energy, &b.energy, sizeof a.energy) == 0);
+    ck_assert_uint_eq(a.substeps, b.substeps);
+}
+END_TEST
+#endif
+
 Suite *suite_integrate(void)
 {
     Suite *s = suite_create("integrate");
@@ -449,6 +508,10 @@ Suite *suite_integrate(void)
     tcase_add_test(tc, w_is_factored_again_when_a_drive_changes_mode);
     tcase_add_test(tc, carried_heading_trig_keeps_unit_length_in_a_long_turn);
     tcase_add_test(tc, hard_stop_within_the_targets);
+#if defined(OMNI_NUM_FIXED)
+    tcase_add_test(tc, the_32_bit_kernel_takes_the_common_robots_steps);
+    tcase_add_test(tc, a_step_beyond_the_kernels_formats_is_the_q31_32_kernels);
+#endif
     suite_add_tcase(s, tc);
     return s;
 }

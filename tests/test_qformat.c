@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 /* The 32-bit arithmetic of the fixed-point build's kernel (lib/qformat.h),
- * in every build: products, dot products, ratios and roots against the exact
+ * in every build: products, ratios and roots against the exact
  * results, the CORDIC arctangent against double, the values with their own
  * exponent (omni_qc) against double, saturation and the Q31.32 conversions. */
 #include <math.h>
@@ -44,25 +44,6 @@ START_TEST(products_are_the_rounded_exact_products)
     ck_assert_int_eq(q_mul(Q_INF, 0, 10), Q_INF);       /* infinities are sticky */
     ck_assert_int_eq(q_mul(-Q_INF, 1, 40), -Q_INF);
     ck_assert_int_eq(q_mul(5, 7, -2), 140); /* a negative shift multiplies */
-}
-END_TEST
-
-START_TEST(dot_products_round_the_exact_sum_once)
-{
-    for (int k = 0; k < 100000; k++) {
-        int32_t a[3], b[3];
-        int64_t sum = 0;
-        for (int j = 0; j < 3; j++) {
-            a[j] = random_q(27);
-            b[j] = random_q(27);
-            sum += (int64_t)a[j] * b[j];
-        }
-        const int shift = 10 + (int)(xorshift64(&rng) % 46u);
-        const int32_t got = q_dot(a, b, 3, shift), want = expected_rounded(sum, shift);
-        ck_assert_msg(got == want, "dot >> %d = %d, expected %d", shift, got, want);
-    }
-    const int32_t a[2] = {Q_INF, 1}, b[2] = {1, 1};
-    ck_assert_int_eq(q_dot(a, b, 2, 0), Q_INF);
 }
 END_TEST
 
@@ -143,7 +124,6 @@ Suite *suite_qformat(void)
     Suite *s = suite_create("qformat");
     TCase *tc = tcase_create("qformat");
     tcase_add_test(tc, products_are_the_rounded_exact_products);
-    tcase_add_test(tc, dot_products_round_the_exact_sum_once);
     tcase_add_test(tc, ratios_and_roots_are_exact_to_the_last_bit);
     tcase_add_test(tc, the_cordic_arctangent_is_within_3e_8_rad);
     tcase_add_test(tc, values_with_their_own_exponent_keep_25_bits);

@@ -194,10 +194,14 @@ typedef struct {
      * constant part; dw_di k_e G / R, the back-EMF's term where U is held) */
     omni_qc jb[3][3][3], jbw[3][3], jwb[3][3], jww[3], jac_roller[2][2], emf_damping[3];
     omni_qc k, c_roll, resistance, emf_k, inv_resistance, inv_mass, inv_inertia, gear_ratio, gear_loss;
-    int32_t slipping_mu[3]; /* QF_MU */
+    int32_t slipping_angle[3]; /* the curve's angle from which a wheel slips: QF_ANG */
     int32_t knee_slip;      /* m/s, QF_V */
     int32_t supply, limit_drop; /* V, QF_U: the supply, R times the current limit (0: none) */
     int32_t dt;             /* s, QF_H */
+    /* the controller's tick (omni_q_control): motor set speed per local
+     * set-point component, G dir / r; rad/s per count; kp; ki T_c */
+    omni_qc set_gain[3][3], counts_gain, kp, ki_period;
+    int32_t pid;            /* the tick is the kernel's: a PID without derivative, no ramp */
     int32_t usable;         /* the kernel takes this model's steps (omni_model_init sets it
                                where the model fits the kernel; a caller may clear it to
                                have the Q31.32 kernel take every step) */

@@ -91,13 +91,32 @@ static inline int64_t omni_q32_signed(uint64_t magnitude, int negative)
  * instructions. The same exact product either way. */
 OMNI_Q32_INLINE uint64_t omni_q32_mul32(uint32_t a, uint32_t b) /* (a call at -Os otherwise) */
 {
-#if defined(__ARM_ARCH_ISA_THUMB) && __ARM_ARCH_ISA_THUMB == 1
-    const uint32_t al = a & 0xFFFFu, ah = a >> 16, bl = b & 0xFFFFu, bh = b >> 16;
-    const uint32_t ll = al * bl, lh = al * bh, hl = ah * bl, hh = ah * bh;
-    const uint32_t mid = lh + hl, mid_carry = mid < lh;
-    const uint32_t lo = ll + (mid << 16), lo_carry = lo < ll;
-    const uint32_t hi = hh + (mid >> 16) + (mid_carry << 16) + lo_carry;
-    return ((uint64_t)hi << 32) | lo;
+#if defined(__ARM_ARCH_ISA_THUMB) && __ARM_ARCH_ISA_THUMB == 1 && defined(__GNUC__)
+    /* written out: at -Os GCC spills half of the C version's temporaries
+     * (divided syntax: GCC passes inline assembly so on Thumb-1) */
+    uint32_t lo, t1, t2, carry;
+    __asm__("uxth %[t1], %[a]\n\t"
+            "lsr %[a], %[a], #16\n\t"
+            "uxth %[t2], %[b]\n\t"
+            "lsr %[b], %[b], #16\n\t"
+            "mov %[lo], %[t1]\n\t"
+            "mul %[lo], %[t2]\n\t" /* al bl */
+            "mul %[t1], %[b]\n\t"  /* al bh */
+            "mul %[t2], %[a]\n\t"  /* ah bl */
+            "mul %[a], %[b]\n\t"   /* ah bh */
+            "mov %[carry], #0\n\t"
+            "add %[t1], %[t1], %[t2]\n\t" /* the middle sum, and its carry */
+            "adc %[carry], %[carry]\n\t"
+            "lsl %[carry], %[carry], #16\n\t"
+            "add %[a], %[a], %[carry]\n\t"
+            "lsl %[t2], %[t1], #16\n\t"
+            "lsr %[t1], %[t1], #16\n\t"
+            "add %[lo], %[lo], %[t2]\n\t"
+            "adc %[a], %[t1]"
+            : [lo] "=&l"(lo), [t1] "=&l"(t1), [t2] "=&l"(t2), [carry] "=&l"(carry), [a] "+l"(a), [b] "+l"(b)
+            :
+            : "cc");
+    return ((uint64_t)a << 32) | lo;
 #else
     return (uint64_t)a * b;
 #endif
