@@ -69,6 +69,10 @@ void omni_q_model_init(omni_model *m)
     q->supply = q_from_q32(p->supply, QF_U);
     q->limit_drop = p->current_limit > OMNI_R(0.0) ? q_from_q32(OMNI_MUL(p->resistance, p->current_limit), QF_U) : 0;
     q->dt = q_from_q32(p->dt, QF_H);
+    for (int i = 0; i < 3 && i < m->n; i++) {
+        q->load_static[i] = q_from_q32(m->load_static[i], QF_N);
+        q->cn_static[i] = q_mulc(q->load_static[i], QF_N, q->fric_c[i], QF_CN);
+    }
     for (int i = 0; i < 3 && i < m->n; i++)
         for (int a = 0; a < 3; a++)
             q->set_gain[i][a] = qc_of(OMNI_MUL(OMNI_MUL(p->gear_ratio, m->wd[i].dir[a]), m->wd[i].inv_radius));
@@ -114,6 +118,24 @@ typedef struct {
  * (the currents' rows, 0 without inductance, are not formed). */
 #define QY_SIZE Y_SIZE(3)
 
+/* 1 / (1 + (k s)^2) = knee^2 / (knee^2 + s^2) (knee = 1/k) in QF_ONE, the
+ * atan curve's slope over its peak's: both squares exact in 64 bits, scaled
+ * together into 28 bits for one 32-bit ratio. */
+static uint32_t atan_slope(int32_t slip, int32_t knee)
+{
+    if (!q_finite(slip))
+        return 0u;
+    const uint64_t k2 = q_mul28((uint32_t)knee, (uint32_t)knee), den = k2 + q_mul28(q_mag(slip), q_mag(slip));
+    const uint32_t hi = (uint32_t)(den >> 32);
+    const int excess = (hi != 0u ? 32 + q_bit_length(hi) : q_bit_length((uint32_t)den)) - 28;
+    if (excess <= 0)
+        return q_ratio((uint32_t)k2, (uint32_t)den, QF_ONE);
+    /* (>> excess in 32-bit halves: excess < 32, the results below 2^28) */
+    const uint32_t d = (hi << (32 - excess)) | ((uint32_t)den >> excess);
+    const uint32_t n = ((uint32_t)(k2 >> 32) << (32 - excess)) | ((uint32_t)k2 >> excess);
+    return d == 0u ? 0u : q_ratio(n, d, QF_ONE);
+}
+
 /* dy = f(y) at body velocity v (QF_V) and wheel speeds w (QF_W), the heading's cos
  * and sin (QF_T); dynamics.h's rhs_kernel for the kernel's shape, every
  * driver in speed mode. The slopes d mu / d s only where slope is set (the
@@ -132,15 +154,18 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         const int32_t angle = q_atan2(slip, q->knee_slip);
         aux->slip[i] = slip;
         aux->angle[i] = angle;
-        aux->dmu[i] = slope ? q_mulc(q_cos_squared(angle), QF_ONE, q->fric_ck[i], QF_DMU) : 0;
+        aux->dmu[i] = slope ? q_mulc((int32_t)atan_slope(slip, q->knee_slip), QF_ONE, q->fric_ck[i], QF_DMU) : 0;
         if (q_mag(angle) >= (uint32_t)q->slipping_angle[i])
             flags |= OMNI_FLAG_SLIPPING;
-        const int32_t v_r = q_mulc(v[0], QF_V, q->roll[i][0], QF_V) + q_mulc(v[1], QF_V, q->roll[i][1], QF_V);
-        const int32_t roller = -q_mulc(v_r, QF_V, q->c_roll, QF_N);
-        aux->roller[i] = roller;
-        Q[0] += q_mulc(roller, QF_N, q->roll[i][0], QF_N);
-        Q[1] += q_mulc(roller, QF_N, q->roll[i][1], QF_N);
-        p_slip -= q_mul(roller, v_r, QF_N + QF_V - QF_P);
+        aux->roller[i] = 0;
+        if (q->c_roll.m != 0) { /* (the rollers' resistance, 0 by default) */
+            const int32_t v_r = q_mulc(v[0], QF_V, q->roll[i][0], QF_V) + q_mulc(v[1], QF_V, q->roll[i][1], QF_V);
+            const int32_t roller = -q_mulc(v_r, QF_V, q->c_roll, QF_N);
+            aux->roller[i] = roller;
+            Q[0] += q_mulc(roller, QF_N, q->roll[i][0], QF_N);
+            Q[1] += q_mulc(roller, QF_N, q->roll[i][1], QF_N);
+            p_slip -= q_mul(roller, v_r, QF_N + QF_V - QF_P);
+        }
     }
     for (int i = 0; i < 3; i++) {
         /* traction */
@@ -168,14 +193,16 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         const int32_t I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
         aux->voltage[i] = U;
         aux->current[i] = I;
+        /* (the bearings' friction, 0 by default, only where there is one) */
+        const int32_t bearing_torque = q->damping[i].m != 0 ? q_mulc(w[i], QF_W, q->damping[i], QF_N) : 0;
         dy[Y_WHEEL + i] = q_mulc(I, QF_I, q->dw_di[i], QF_AW) - q_mulc(F, QF_N, q->dw_df[i], QF_AW) -
-                          q_mulc(w[i], QF_W, q->dw_dw[i], QF_AW);
+                          (bearing_torque != 0 ? q_mulc(w[i], QF_W, q->dw_dw[i], QF_AW) : 0);
         dy[Y_CURRENT(3) + i] = 0;
         dy[Y_ANGLE(3) + i] = q_mulc(w[i], QF_W, q->gear_ratio, QF_AW);
         elec += q_mul(U, I, QF_U + QF_I - QF_P);
         copper += q_mul(U - emf, I, QF_U + QF_I - QF_P); /* (R I^2: I = (U - emf) / R) */
         gear += q_mul(q_mulc(I, QF_I, q->gear_loss, QF_U), w[i], QF_U + QF_W - QF_P);
-        bearing += q_mul(q_mulc(w[i], QF_W, q->damping[i], QF_N), w[i], QF_N + QF_W - QF_P);
+        bearing += bearing_torque != 0 ? q_mul(bearing_torque, w[i], QF_N + QF_W - QF_P) : 0;
     }
     /* rigid body */
     aux->accel[0] = q_mulc(Q[0], QF_N, q->inv_mass, QF_AB);
@@ -228,8 +255,10 @@ static void w_solve_q(const omni_w_q *w, int32_t *z)
         z[3 + i] = q_fac(z[3 + i], w->d_inv[i]);
     for (int a = 0; a < 3; a++)
         z[a] = q_row_product(w->s_inv[a], w->s_inv_f[a], rb);
-    for (int i = 0; i < 3; i++)
+    for (int i = 0; i < 3; i++) {
         z[3 + i] -= q_row_product(w->cd[i], w->cd_f[i], z);
+        z[3 + i] = z[3 + i] > Q_INF ? Q_INF : (z[3 + i] < -Q_INF ? -Q_INF : z[3 + i]); /* (2 z fits) */
+    }
 }
 
 /* A row of values with one exponent: that of its largest (the others lose
@@ -462,7 +491,7 @@ typedef struct {
     int32_t c, s;
 } q_trig;
 
-static q_trig trig_turned_q(q_trig t, int32_t delta, omni_real heading_new)
+static q_trig trig_turned_q(q_trig t, int32_t delta, omni_real heading_new, int unit)
 {
     q_trig r;
     if (!(q_mag(delta) < (uint32_t)(0.005 * (1 << QF_ANG)))) {
@@ -480,6 +509,10 @@ static q_trig trig_turned_q(q_trig t, int32_t delta, omni_real heading_new)
     const int32_t cd = one - (d2 >> 1);
     const int32_t c = q_mul(t.c, cd, QF_ONE) - q_mul(t.s, sd, QF_ANG);
     const int32_t s = q_mul(t.s, cd, QF_ONE) + q_mul(t.c, sd, QF_ANG);
+    r.c = c;
+    r.s = s;
+    if (!unit) /* (a stage's: used once) */
+        return r;
     /* back to unit length */
     const int32_t f = one + (one >> 1) - ((q_mul(c, c, QF_T + QF_T - QF_ONE) + q_mul(s, s, QF_T + QF_T - QF_ONE)) >> 1);
     r.c = q_mul(c, f, QF_ONE);
@@ -565,21 +598,25 @@ static q_try ros2_try_q(const omni_model *m, const omni_real *y, q_trig t, omni_
         w2[a] = w[a] + q_mul(h, k1[Y_WHEEL + a], QF_H + QF_AW - QF_W);
     }
     const int32_t turn = q_mul(h, k1[Y_POSE + 2], QF_H + QF_V - QF_ANG);
-    const q_trig t2 = trig_turned_q(t, turn, y[Y_POSE + 2] + q_to_q32(turn, QF_ANG));
+    const q_trig t2 = trig_turned_q(t, turn, y[Y_POSE + 2] + q_to_q32(turn, QF_ANG), 0);
     rhs_q(m, st, v2, w2, t2.c, t2.s, k2, &aux2, 0);
     for (int k = Y_VEL; k < Y_VEL + 6; k++)
         k2[k] -= 2 * k1[k];
     if (invertible)
         w_solve_q(W, &k2[Y_VEL]);
 
-    /* a stage that saturated, even where k1 and k2 cancel; then every row
-     * within +-Q_INF, so that the increments' sums below fit */
-    int broken = 0;
-    for (int k = 0; k < QY_SIZE; k++) {
-        broken |= !q_finite(k1[k]) | !q_finite(k2[k]);
-        k1[k] = k1[k] > Q_INF ? Q_INF : (k1[k] < -Q_INF ? -Q_INF : k1[k]);
-        k2[k] = k2[k] > Q_INF ? Q_INF : (k2[k] < -Q_INF ? -Q_INF : k2[k]);
+    /* a stage that saturated, even where k1 and k2 cancel: the step is not
+     * the kernel's (and every sum below fits once both are finite) */
+    uint32_t seen = 0u;
+    for (int k = 0; k < QY_SIZE; k++)
+        seen |= q_mag(k1[k]) | q_mag(k2[k]);
+    if (seen >= (uint32_t)Q_LIMIT) { /* (Q_LIMIT a power of two) */
+        out.err.num = out.err.den = 1u;
+        out.broken = 1;
+        out.invertible = invertible;
+        return out;
     }
+    int broken = 0;
 
     /* the increments, in Q31.32: h (3/2 k1 + 1/2 k2) on the velocity block,
      * Heun's h/2 (k1 + k2) elsewhere (the currents' rows stay 0) */
@@ -643,29 +680,27 @@ static int32_t step_factor(q_ratio_pair e)
 }
 
 /* The inputs of a step in the kernel's formats. */
-static q_step step_inputs(const omni_model *m, const omni_real *u, const omni_inputs *in)
+static void step_inputs(const omni_model *m, const omni_real *u, const omni_inputs *in, q_step *st)
 {
     const omni_q_model *q = &m->q;
     const int loaded = has_extra_load(in); /* (dynamics.h's base_loads) */
-    q_step st;
     for (int i = 0; i < 3; i++) {
         const int32_t ui = q_from_q32(u[i], QF_U);
-        st.u[i] = ui > q->supply ? q->supply : (ui < -q->supply ? -q->supply : ui);
-        st.normal[i] = q_from_q32(loaded ? extra_loaded(m, in, i) : m->load_static[i], QF_N);
+        st->u[i] = ui > q->supply ? q->supply : (ui < -q->supply ? -q->supply : ui);
+        st->normal[i] = loaded ? q_from_q32(extra_loaded(m, in, i), QF_N) : q->load_static[i];
+        st->cn[i] = loaded ? q_mulc(st->normal[i], QF_N, q->fric_c[i], QF_CN) : q->cn_static[i];
     }
-    st.force[0] = q_from_q32(in->force[0], QF_N);
-    st.force[1] = q_from_q32(in->force[1], QF_N);
-    st.force[2] = q_from_q32(in->torque, QF_N);
-    st.pushed = st.force[0] != 0 || st.force[1] != 0 || st.force[2] != 0;
-    for (int i = 0; i < 3; i++)
-        st.cn[i] = q_mulc(st.normal[i], QF_N, q->fric_c[i], QF_CN);
-    return st;
+    st->pushed = in->force[0] != 0 || in->force[1] != 0 || in->torque != 0;
+    st->force[0] = st->pushed ? q_from_q32(in->force[0], QF_N) : 0;
+    st->force[1] = st->pushed ? q_from_q32(in->force[1], QF_N) : 0;
+    st->force[2] = st->pushed ? q_from_q32(in->torque, QF_N) : 0;
 }
 
 void omni_rhs_q_signals(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,
                         omni_heading_trig t, omni_eval *aux)
 {
-    const q_step st = step_inputs(m, u, in);
+    q_step st;
+    step_inputs(m, u, in, &st);
     int32_t dy[QY_SIZE], v[3], w[3];
     for (int a = 0; a < 3; a++) {
         v[a] = q_from_q32(y[Y_VEL + a], QF_V);
@@ -735,7 +770,8 @@ int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u,
                           omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig)
 {
     const omni_q_model *q = &m->q;
-    const q_step st = step_inputs(m, u, in);
+    q_step st;
+    step_inputs(m, u, in, &st);
     if (cache->q.factorization != cache->factorizations)
         w_convert(cache);
     const int32_t dt = q->dt, h_min = dt >> 12; /* ROS2_MIN_FRACTION */
@@ -773,7 +809,7 @@ int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u,
             const int32_t turn = q_from_q32(incr[Y_POSE + 2], QF_ANG);
             for (int k = 0; k < QY_SIZE; k++)
                 y[k] += incr[k];
-            t = trig_turned_q(t, turn, y[Y_POSE + 2]);
+            t = trig_turned_q(t, turn, y[Y_POSE + 2], 1);
             done = last ? dt : done + h;
             substeps++;
         }

@@ -515,22 +515,6 @@ QF_OUTLINE int32_t q_atan2(int32_t y, int32_t x)
     return z < 0 ? -(int32_t)((q_mag(z) + 4u) >> 3) : (int32_t)(((uint32_t)z + 4u) >> 3);
 }
 
-/* cos^2 of an angle within +-pi/2 (QF_ANG) in QF_ONE: 1 - sin^2, sin by its
- * series through x^9 (truncation below 4e-6 at pi/2: the friction curve's
- * slope only sets W, the gamma and when W is factored again, which any
- * near value serves). */
-QF_OUTLINE int32_t q_cos_squared(int32_t angle)
-{
-    static const int32_t series[4] = {/* -1/6, 1/120, -1/5040, 1/362880 in QF_ONE */
-                                      -11184811, 559241, -13315, 185};
-    const int32_t u = q_mul(angle, angle, QF_ANG + QF_ANG - 24); /* Q24: up to (pi/2)^2 */
-    int32_t p = series[3];
-    for (int k = 2; k >= 0; k--)
-        p = series[k] + q_mul(u, p, 24);
-    const int32_t sine = angle + q_mul(angle, q_mul(u, p, 24), QF_ONE);
-    return ((int32_t)1 << QF_ONE) - q_mul(sine, sine, QF_ANG + QF_ANG - QF_ONE);
-}
-
 /* variable x (fx fraction bits) times constant c, to fo fraction bits */
 static inline int32_t q_mulc(int32_t x, int fx, omni_qc c, int fo)
 {

@@ -196,6 +196,7 @@ typedef struct {
     omni_qc k, c_roll, resistance, emf_k, inv_resistance, inv_mass, inv_inertia, gear_ratio, gear_loss;
     int32_t slipping_angle[3]; /* the curve's angle from which a wheel slips: QF_ANG */
     int32_t knee_slip;      /* m/s, QF_V */
+    int32_t load_static[3], cn_static[3]; /* the static loads, QF_N, and c N, QF_CN */
     int32_t supply, limit_drop; /* V, QF_U: the supply, R times the current limit (0: none) */
     int32_t dt;             /* s, QF_H */
     /* the controller's tick (omni_q_control): motor set speed per local
