@@ -1,16 +1,17 @@
 /* SPDX-License-Identifier: MIT */
 /* The fixed-point build's default integrator for the common robot in 32-bit
  * formats (docs/numeric.md, "The 32-bit kernel"): ROS2 as integrate.c has it,
- * with the right-hand side, the W solve, the error estimate and the substep
- * control in int32 values of the formats of qformat.h, so that a Cortex-M0+
- * steps the model in real time. The state stays Q31.32: each substep's
- * increments are formed as Q31.32 products and added to it, so that the pose
- * and the energies accumulate at Q31.32's resolution. W is factored by
- * integrate.c's Q31.32 code (a few times in ten steps) and converted.
+ * with the right-hand side, the W solve, the error estimate, the substep
+ * control and W's factoring in int32 values of the formats of qformat.h, and
+ * the controller's usual PID tick, so that a Cortex-M0+ steps the model
+ * without 64-bit arithmetic in its hot path. The state stays Q31.32: each
+ * substep's increments are formed as Q31.32 products and added to it, so
+ * that the pose and the energies accumulate at Q31.32's resolution.
  *
  * It takes the steps of a model of three wheels, the atan curve, a
  * quasi-static armature and static loads (omni_q_model.usable) while every
- * driver is in speed mode; integrate.c's kernel takes the others. */
+ * driver is in speed mode; integrate.c's kernel takes the others, and any
+ * step in which a value leaves its format. */
 #include <omnisim/model.h>
 
 #if defined(OMNI_NUM_FIXED)
@@ -56,9 +57,7 @@ void omni_q_model_init(omni_model *m)
     for (int a = 0; a < 2; a++)
         for (int b = 0; b < 2; b++)
             q->jac_roller[a][b] = qc_of(m->jac_roller[a][b]);
-    q->k = qc_of(p->friction_k);
     q->c_roll = qc_of(p->roller_damping);
-    q->resistance = qc_of(p->resistance);
     q->emf_k = qc_of(m->emf_per_wheel);
     q->inv_resistance = qc_of(m->inv_resistance);
     q->inv_mass = qc_of(m->inv_mass);
@@ -114,8 +113,7 @@ typedef struct {
 
 /* Rows of the kernel's derivative, each in its format: the pose rates QF_V,
  * the body's accelerations QF_AB, the wheels' QF_AW, the shaft angles' rates
- * QF_AW, the powers QF_P
- * (the currents' rows, 0 without inductance, are not formed). */
+ * QF_AW, the powers QF_P (the currents' rows are 0 without inductance). */
 #define QY_SIZE Y_SIZE(3)
 
 /* 1 / (1 + (k s)^2) = knee^2 / (knee^2 + s^2) (knee = 1/k) in QF_ONE, the

@@ -80,12 +80,6 @@ static inline int32_t q_signed(uint32_t magnitude, int negative)
     return negative ? -v : v;
 }
 
-/* A 64-bit value saturated to the finite range (or +-Q_INF). */
-static inline int32_t q_sat64(int64_t v)
-{
-    return v >= Q_LIMIT ? Q_INF : (v <= -Q_LIMIT ? -Q_INF : (int32_t)v);
-}
-
 /* The exact product of two magnitudes, one below 2^30 and the other at most
  * 2^28, as its low word (the high one in *hi): from four 16 x 16-bit
  * products, whose middle sum then stays below 2^31 and cannot carry. On a
@@ -239,7 +233,9 @@ QF_OUTLINE int32_t q_mul(int32_t a, int32_t b, int shift)
  * bit at a time. */
 QF_OUTLINE uint32_t q_ratio(uint32_t num, uint32_t den, int frac)
 {
-    const uint32_t whole = num / den; /* (32-bit: a library call on a Cortex-M0+, not a 64-bit one) */
+    /* (a 32-bit division, a library call on a Cortex-M0+, only where the
+     * whole part is more than 1: the slopes' ratios are at most 1) */
+    const uint32_t whole = num < den ? 0u : (num - den < den ? 1u : num / den);
     if (whole >= ((uint32_t)Q_LIMIT >> frac))
         return (uint32_t)Q_LIMIT;
     uint32_t r = num - whole * den, q = whole;
@@ -300,7 +296,10 @@ QF_OUTLINE int64_t q_to_q32(int32_t x, int f)
 {
     if (!q_finite(x))
         return x < 0 ? -OMNI_Q32_INF : OMNI_Q32_INF;
-    const uint64_t m = (uint64_t)q_mag(x) << (OMNI_Q32_FRAC - f);
+    /* |x| 2^(32 - f) from 32-bit halves (0 <= f <= 32): no libgcc shift */
+    const uint32_t a = q_mag(x), shift = (uint32_t)(OMNI_Q32_FRAC - f);
+    const uint32_t hi = shift == 0u ? 0u : a >> (32u - shift), lo = a << shift;
+    const uint64_t m = ((uint64_t)hi << 32) | lo;
     return x < 0 ? -(int64_t)m : (int64_t)m;
 }
 

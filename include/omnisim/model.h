@@ -193,7 +193,7 @@ typedef struct {
     /* the Jacobian's (omni_wheel_derived's jb, jbw, jwb, jww; the rollers'
      * constant part; dw_di k_e G / R, the back-EMF's term where U is held) */
     omni_qc jb[3][3][3], jbw[3][3], jwb[3][3], jww[3], jac_roller[2][2], emf_damping[3];
-    omni_qc k, c_roll, resistance, emf_k, inv_resistance, inv_mass, inv_inertia, gear_ratio, gear_loss;
+    omni_qc c_roll, emf_k, inv_resistance, inv_mass, inv_inertia, gear_ratio, gear_loss;
     int32_t slipping_angle[3]; /* the curve's angle from which a wheel slips: QF_ANG */
     int32_t knee_slip;      /* m/s, QF_V */
     int32_t load_static[3], cn_static[3]; /* the static loads, QF_N, and c N, QF_CN */
