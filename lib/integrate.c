@@ -406,20 +406,25 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
     /* The paper's robot and most others get their own instantiation, with
      * the shape as constants: three wheels, quasi-static armature, the atan
      * curve (about 15 % fewer instructions per step; the same numbers). */
+    int substeps = 0;
 #if defined(OMNI_NUM_FIXED)
-    /* the fixed-point build's 32-bit kernel, for the steps within its formats */
+    /* the fixed-point build's 32-bit kernel, for the substeps within its
+     * formats; the rest of the step, if any, below */
     if (omni_q_takes(m, in) && dt == m->p.dt) {
-        const int substeps = omni_integrate_ros2_q(m, y, u, in, h_next, cache, first, trig);
-        if (substeps >= 0)
+        omni_real rest;
+        substeps = omni_integrate_ros2_q(m, y, u, in, h_next, cache, first, trig, &rest);
+        if (!(rest > OMNI_R(0.0)))
             return substeps;
+        dt = rest;
+        first = substeps == 0 ? first : NULL;
     }
 #endif
     const omni_shape shape = omni_shape_of(m);
     if (shape.n == 3 && !shape.inductive && shape.atan_curve) {
         const omni_shape common = {3, 0, 1};
-        return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, common);
+        return substeps + ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, common);
     }
-    return ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, shape);
+    return substeps + ros2_kernel(m, y, u, in, dt, h_next, cache, first, trig, nonfinite, shape);
 }
 
 int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,

@@ -82,8 +82,9 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
 #if defined(OMNI_NUM_FIXED)
 /* The fixed-point build's 32-bit kernel (integrate_q.c): its constants,
  * derived with the model; whether it takes a step of m with inputs in; and
- * omni_integrate_ros2 by it (m's dt), or -1 with y as it was where a value
- * leaves the kernel's formats (the Q31.32 kernel then takes the step). */
+ * omni_integrate_ros2 by it (m's dt): the substeps it took, and in *rest the
+ * time left of the step, 0 unless a value left the kernel's formats (the
+ * Q31.32 kernel then takes the rest from y and *trig as they are). */
 void omni_q_model_init(omni_model *m);
 int omni_q_takes(const omni_model *m, const omni_inputs *in);
 /* The controller's tick by the kernel, where it takes it (a PID without
@@ -91,7 +92,8 @@ int omni_q_takes(const omni_model *m, const omni_inputs *in);
  * returns 0 and leaves s alone otherwise. */
 int omni_q_control(const omni_model *m, omni_state *s, const omni_inputs *in);
 int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                          omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig);
+                          omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig,
+                          omni_real *rest);
 /* The signals of the kernel's first evaluation of a step from y (what the
  * step reports: omni_observe when the kernel takes the step). */
 void omni_rhs_q_signals(const omni_model *m, const omni_real *y, const omni_real *u, const omni_inputs *in,

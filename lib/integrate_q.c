@@ -116,9 +116,12 @@ typedef struct {
  * QF_AW, the powers QF_P (the currents' rows are 0 without inductance). */
 #define QY_SIZE Y_SIZE(3)
 
-/* 1 / (1 + (k s)^2) = knee^2 / (knee^2 + s^2) (knee = 1/k) in QF_ONE, the
- * atan curve's slope over its peak's: both squares exact in 64 bits, scaled
- * together into 28 bits for one 32-bit ratio. */
+/* 1 / (1 + (k s)^2) = knee^2 / (knee^2 + s^2) (knee = 1/k) with
+ * QF_SLOPE fraction bits, the atan curve's slope over its peak's: both
+ * squares exact in 64 bits, scaled together into 28 bits for one 32-bit
+ * ratio. (16 bits: the slope sets W, the gamma and when W is factored again,
+ * which any near value serves.) */
+#define QF_SLOPE 16
 static uint32_t atan_slope(int32_t slip, int32_t knee)
 {
     if (!q_finite(slip))
@@ -127,11 +130,11 @@ static uint32_t atan_slope(int32_t slip, int32_t knee)
     const uint32_t hi = (uint32_t)(den >> 32);
     const int excess = (hi != 0u ? 32 + q_bit_length(hi) : q_bit_length((uint32_t)den)) - 28;
     if (excess <= 0)
-        return q_ratio((uint32_t)k2, (uint32_t)den, QF_ONE);
+        return q_ratio((uint32_t)k2, (uint32_t)den, QF_SLOPE);
     /* (>> excess in 32-bit halves: excess < 32, the results below 2^28) */
     const uint32_t d = (hi << (32 - excess)) | ((uint32_t)den >> excess);
     const uint32_t n = ((uint32_t)(k2 >> 32) << (32 - excess)) | ((uint32_t)k2 >> excess);
-    return d == 0u ? 0u : q_ratio(n, d, QF_ONE);
+    return d == 0u ? 0u : q_ratio(n, d, QF_SLOPE);
 }
 
 /* dy = f(y) at body velocity v (QF_V) and wheel speeds w (QF_W), the heading's cos
@@ -152,7 +155,7 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         const int32_t angle = q_atan2(slip, q->knee_slip);
         aux->slip[i] = slip;
         aux->angle[i] = angle;
-        aux->dmu[i] = slope ? q_mulc((int32_t)atan_slope(slip, q->knee_slip), QF_ONE, q->fric_ck[i], QF_DMU) : 0;
+        aux->dmu[i] = slope ? q_mulc((int32_t)atan_slope(slip, q->knee_slip), QF_SLOPE, q->fric_ck[i], QF_DMU) : 0;
         if (q_mag(angle) >= (uint32_t)q->slipping_angle[i])
             flags |= OMNI_FLAG_SLIPPING;
         aux->roller[i] = 0;
@@ -279,17 +282,14 @@ static void qc_row(const omni_qc *in, int32_t *m, int32_t *f)
     }
 }
 
-/* The kernel's factors from omni_qc ones: b and c times the wheels'
- * inverse blocks, with the offset of the wheels' rows, blocked by row. */
-static void w_store(omni_w_q *w, omni_qc s_inv[3][3], omni_qc b[3][3], omni_qc c[3][3], const omni_qc d_inv[3])
+/* The kernel's factors from omni_qc ones (b and c already times the wheels'
+ * inverse blocks): with the offset of the wheels' rows, blocked by row. */
+static void w_store(omni_w_q *w, omni_qc s_inv[3][3], omni_qc bd[3][3], omni_qc cd[3][3], const omni_qc d_inv[3])
 {
-    omni_qc bd[3][3], cd[3][3];
     for (int a = 0; a < 3; a++)
         for (int k = 0; k < 3; k++) {
             /* (body rows from wheel values, wheel rows from body values: their formats' offset) */
-            bd[a][k] = qc_mul(b[a][k], d_inv[k]);
             bd[a][k].f -= QF_WHEEL_OFFSET;
-            cd[a][k] = qc_mul(c[a][k], d_inv[a]);
             cd[a][k].f += QF_WHEEL_OFFSET;
         }
     for (int a = 0; a < 3; a++) {
@@ -304,25 +304,28 @@ static void w_store(omni_w_q *w, omni_qc s_inv[3][3], omni_qc b[3][3], omni_qc c
 static void w_convert(omni_w_cache *c)
 {
     omni_w_q *q = &c->q;
-    omni_qc s_inv[3][3], b[3][3], cw[3][3], d_inv[3];
+    omni_qc s_inv[3][3], bd[3][3], cd[3][3], d_inv[3];
+    for (int a = 0; a < 3; a++)
+        d_inv[a] = qc_of(c->w.d_inv[a][0][0]);
     for (int a = 0; a < 3; a++) {
         for (int k = 0; k < 3; k++) {
             s_inv[a][k] = qc_of(c->w.s_inv[a][k]);
-            b[a][k] = qc_of(c->w.b[a][k]);
-            cw[a][k] = qc_of(c->w.c[a][k]);
+            bd[a][k] = qc_mul(qc_of(c->w.b[a][k]), d_inv[k]);
+            cd[a][k] = qc_mul(qc_of(c->w.c[a][k]), d_inv[a]);
         }
-        d_inv[a] = qc_of(c->w.d_inv[a][0][0]);
         q->vel[a] = q_from_q32(c->vel[a], QF_V);
         q->stiffness[a] = q_from_q32(c->stiffness[a], QF_D);
         q->stiffness_drift[a] = q_from_q32(c->stiffness_drift[a], QF_D);
     }
-    w_store(q, s_inv, b, cw, d_inv);
+    w_store(q, s_inv, bd, cd, d_inv);
     q->vel_drift = q_from_q32(c->vel_drift, QF_V);
     q->g = q_from_q32(c->g, QF_H);
     q->limited = 0u;
     for (int i = 0; i < 3; i++)
         q->limited |= (uint32_t)(c->du_dw[i] != 0) << i;
     q->factorization = c->factorizations;
+    q->drives = c->drives;
+    q->model_key = c->model_key;
     q->invertible = c->invertible;
 }
 
@@ -331,8 +334,8 @@ static int w_still_serves_q(const omni_model *m, const omni_w_cache *c, int32_t 
                             const int32_t *v, const int32_t *D, uint32_t drives)
 {
     const omni_w_q *q = &c->q;
-    if (q->factorization != c->factorizations || q->g != g || c->g != q_to_q32(g, QF_H) || c->drives != drives ||
-        c->model_key != m->jacobian_key || q->limited != aux->limited)
+    if (q->factorization != c->factorizations || q->g != g || c->g != q_to_q32(g, QF_H) || q->drives != drives ||
+        q->model_key != m->jacobian_key || q->limited != aux->limited)
         return 0;
     for (int a = 0; a < 3; a++)
         if (q_mag(v[a] - q->vel[a]) > (uint32_t)q->vel_drift)
@@ -391,94 +394,74 @@ static int invert3_q(omni_qc a[3][3], omni_qc inv[3][3])
 /* W factored anew at g (QF_H) for the velocity v (QF_V) and the signals aux
  * (the slopes D = dF/ds, QF_D, and the drivers' limits): integrate.c's
  * omni_jacobian_eval, omni_w_factor and omni_w_refactor for the kernel's
- * shape, on omni_qc. Both parts of the cache are written: the kernel's, and
- * the Q31.32 one from it, so that integrate.c's kernel, if it takes a later
- * step, finds W as factored. */
+ * shape, on omni_qc, into the kernel's part of the cache (omni_w_q). */
 static void w_refactor_q(const omni_model *m, omni_w_cache *c, int32_t g, const int32_t *v, const int32_t *D,
                          uint32_t drives, const q_eval *aux)
 {
     const omni_q_model *q = &m->q;
     omni_w_q *w = &c->q;
     const omni_qc one = {1 << 25, 25}, minus_g = qc_neg(qc_of_q(g, QF_H));
-    omni_qc body[3][3], dq[3], schur[3][3];
+    /* The body's part of W, I - g J_body, without the wheels: the rollers'
+     * constant part and the rotating frame's terms. */
+    omni_qc schur[3][3];
     for (int a = 0; a < 3; a++)
         for (int b = 0; b < 3; b++)
-            body[a][b] = a < 2 && b < 2 ? q->jac_roller[a][b] : qc_of_q(0, 0);
-    /* the rotating frame's terms */
-    body[0][1] = qc_add(body[0][1], qc_of_q(v[2], QF_V));
-    body[0][2] = qc_add(body[0][2], qc_of_q(v[1], QF_V));
-    body[1][0] = qc_sub(body[1][0], qc_of_q(v[2], QF_V));
-    body[1][2] = qc_sub(body[1][2], qc_of_q(v[0], QF_V));
-    for (int i = 0; i < 3; i++) {
-        dq[i] = qc_of_q(D[i], QF_D);
-        for (int a = 0; a < 3; a++)
-            for (int b = 0; b < 3; b++)
-                body[a][b] = qc_add(body[a][b], qc_mul(dq[i], q->jb[i][a][b]));
-    }
+            schur[a][b] = a < 2 && b < 2 ? qc_mul(minus_g, q->jac_roller[a][b]) : qc_of_q(0, 0);
+    schur[0][1] = qc_sub(schur[0][1], qc_mul(qc_of_q(g, QF_H), qc_of_q(v[2], QF_V)));
+    schur[0][2] = qc_sub(schur[0][2], qc_mul(qc_of_q(g, QF_H), qc_of_q(v[1], QF_V)));
+    schur[1][0] = qc_add(schur[1][0], qc_mul(qc_of_q(g, QF_H), qc_of_q(v[2], QF_V)));
+    schur[1][2] = qc_add(schur[1][2], qc_mul(qc_of_q(g, QF_H), qc_of_q(v[0], QF_V)));
     for (int a = 0; a < 3; a++)
-        for (int b = 0; b < 3; b++)
-            schur[a][b] = qc_add(a == b ? one : qc_of_q(0, 0), qc_mul(minus_g, body[a][b]));
+        schur[a][a] = qc_add(schur[a][a], one);
     int invertible = 1;
-    omni_qc bw[3][3], cw[3][3], d_invs[3];
+    omni_qc bd[3][3], cd[3][3], d_invs[3];
     for (int i = 0; i < 3; i++) {
         /* the wheel's own entry: dF/ds r^2/J - b/J, and the back-EMF's damping where U is held */
-        omni_qc ww = qc_sub(qc_mul(dq[i], q->jww[i]), q->dw_dw[i]);
+        const omni_qc dq = qc_of_q(D[i], QF_D), gD = qc_mul(qc_neg(minus_g), dq);
+        omni_qc ww = qc_sub(qc_mul(dq, q->jww[i]), q->dw_dw[i]);
         if (!((aux->limited >> i) & 1u))
             ww = qc_sub(ww, q->emf_damping[i]);
         const omni_qc d00 = qc_add(one, qc_mul(minus_g, ww));
         invertible &= d00.m != 0;
-        const omni_qc d_inv = qc_recip(d00);
+        const omni_qc d_inv = qc_recip(d00), beta = qc_neg(qc_mul(gD, d_inv));
         d_invs[i] = d_inv;
-        c->w.d_inv[i][0][0] = qc_to_q32(d_inv);
-        c->w.d_inv[i][0][1] = c->w.d_inv[i][1][0] = OMNI_R(0.0);
-        c->w.d_inv[i][1][1] = OMNI_R(1.0);
+        /* W's body rows in the wheel's column, -g D jbw, and its row in the
+         * body's columns, -g D jwb, both times the wheel's inverse block */
         for (int a = 0; a < 3; a++) {
-            bw[a][i] = qc_mul(minus_g, qc_mul(dq[i], q->jbw[i][a]));
-            cw[i][a] = qc_mul(minus_g, qc_mul(dq[i], q->jwb[i][a]));
+            bd[a][i] = qc_mul(beta, q->jbw[i][a]);
+            cd[i][a] = qc_mul(beta, q->jwb[i][a]);
         }
-        for (int a = 0; a < 3; a++) {
-            const omni_qc bd = qc_mul(bw[a][i], d_inv);
+        /* The wheel's share of the Schur complement, -g D jb - b d_inv c: both are
+         * multiples of jb (jbw_a jwb_b = jww jb_ab, model.c's constants), so
+         * -alpha jb with alpha = g D (1 + g D jww d_inv). */
+        const omni_qc alpha = qc_mul(gD, qc_add(one, qc_mul(qc_mul(gD, q->jww[i]), d_inv)));
+        for (int a = 0; a < 3; a++)
             for (int b = 0; b < 3; b++)
-                schur[a][b] = qc_sub(schur[a][b], qc_mul(bd, cw[i][b]));
-        }
+                schur[a][b] = qc_sub(schur[a][b], qc_mul(alpha, q->jb[i][a][b]));
     }
     omni_qc s_inv[3][3];
     invertible &= invert3_q(schur, s_inv);
-    w_store(w, s_inv, bw, cw, d_invs);
-    for (int a = 0; a < 3; a++)
-        for (int b = 0; b < 3; b++) {
-            c->w.s_inv[a][b] = qc_to_q32(s_inv[a][b]);
-            c->w.b[a][b] = qc_to_q32(bw[a][b]);
-            c->w.c[a][b] = qc_to_q32(cw[a][b]);
-        }
-    for (int i = 3; i < OMNI_MAX_WHEELS; i++)
-        for (int a = 0; a < 3; a++)
-            c->w.b[a][i] = c->w.c[i][a] = OMNI_R(0.0);
-    /* what it was factored for, and how far each may drift (integrate.c's omni_w_refactor) */
+    w_store(w, s_inv, bd, cd, d_invs);
+    /* what it was factored for, and how far each may drift (integrate.c's
+     * omni_w_refactor); the rest of the cache marked as no model's */
     const omni_qc gq = qc_neg(minus_g), drift = qc_of(ROS2_W_DRIFT);
     c->invertible = w->invertible = invertible;
     c->factorizations++;
     w->factorization = c->factorizations;
     c->g = q_to_q32(g, QF_H);
     w->g = g;
-    c->model_key = m->jacobian_key;
-    c->drives = drives;
-    for (int a = 0; a < 3; a++) {
+    c->model_key = ~m->jacobian_key;
+    w->model_key = m->jacobian_key;
+    c->drives = w->drives = drives;
+    for (int a = 0; a < 3; a++)
         w->vel[a] = v[a];
-        c->vel[a] = q_to_q32(v[a], QF_V);
-    }
-    const omni_qc vel_drift = qc_mul(drift, qc_recip(gq));
-    w->vel_drift = qc_to_q(vel_drift, QF_V);
-    c->vel_drift = qc_to_q32(vel_drift);
+    w->vel_drift = qc_to_q(qc_mul(drift, qc_recip(gq)), QF_V);
     w->limited = aux->limited;
     for (int i = 0; i < 3; i++) {
         const omni_qc g_sigma = qc_mul(gq, q->w_weight[i]), D_abs = qc_of_q((int32_t)q_mag(D[i]), QF_D);
         const omni_qc allowed = qc_mul(qc_mul(drift, qc_add(one, qc_mul(g_sigma, D_abs))), qc_recip(g_sigma));
         w->stiffness[i] = D[i];
-        c->stiffness[i] = q_to_q32(D[i], QF_D);
         w->stiffness_drift[i] = qc_to_q(allowed, QF_D);
-        c->stiffness_drift[i] = qc_to_q32(allowed);
-        c->du_dw[i] = (aux->limited >> i) & 1u ? m->emf_per_wheel : OMNI_R(0.0);
     }
 }
 
@@ -765,7 +748,8 @@ int omni_q_takes(const omni_model *m, const omni_inputs *in)
 }
 
 int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,
-                          omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig)
+                          omni_real *h_next, omni_w_cache *cache, omni_eval *first, omni_heading_trig *trig,
+                          omni_real *rest)
 {
     const omni_q_model *q = &m->q;
     q_step st;
@@ -778,9 +762,7 @@ int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u,
         const int32_t proposed = q_from_q32(*h_next, QF_H);
         h = proposed < dt ? proposed : dt;
     }
-    omni_real incr[QY_SIZE], y0[QY_SIZE];
-    for (int k = 0; k < QY_SIZE; k++)
-        y0[k] = y[k];
+    omni_real incr[QY_SIZE];
     q_trig t = {q_from_q32(trig->c, QF_T), q_from_q32(trig->s, QF_T)};
     int substeps = 0, retry = 0;
     while (done < dt) {
@@ -791,11 +773,8 @@ int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u,
         const q_try r = ros2_try_q(m, y, t, incr, &st, in, h, cache, &aux);
         if (substeps == 0 && first != NULL)
             eval_to_real(m, &aux, st.normal, first);
-        if (r.broken) { /* a value beyond the formats: the step is not the kernel's */
-            for (int k = 0; k < QY_SIZE; k++)
-                y[k] = y0[k];
-            return -1;
-        }
+        if (r.broken) /* a value beyond the formats: the rest of the step is not the kernel's */
+            break;
         q_ratio_pair err = r.err;
         if (!r.invertible) { /* 1e30: shrink */
             err.num = 1u;
@@ -825,6 +804,7 @@ int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u,
     trig->heading = y[Y_POSE + 2];
     trig->c = q_to_q32(t.c, QF_T);
     trig->s = q_to_q32(t.s, QF_T);
+    *rest = done < dt ? m->p.dt - q_to_q32(done, QF_H) : OMNI_R(0.0); /* (the whole dt where none is done) */
     return substeps;
 }
 

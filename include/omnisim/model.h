@@ -299,8 +299,10 @@ typedef struct {
 /* W as the 32-bit kernel uses it: the factors' nonzero entries (the wheels'
  * blocks are 1x1 there; b and c multiplied by them), each row with one
  * exponent (m / 2^f), and what W was factored for in the kernel's formats;
- * converted from the rest of omni_w_cache whenever that is factored anew,
- * or factored by the kernel together with it. */
+ * converted from the rest of omni_w_cache whenever that is factored anew.
+ * Where the kernel factors W, it writes only this part and marks the rest as
+ * no model's (model_key), so that the Q31.32 kernel factors W again before it
+ * uses it. */
 typedef struct {
     int32_t s_inv[3][3], bd[3][3], cd[3][3]; /* mantissas */
     int32_t s_inv_f[3], bd_f[3], cd_f[3];    /* each row's fraction bits */
@@ -309,8 +311,9 @@ typedef struct {
     int32_t vel[3], vel_drift;    /* QF_V */
     int32_t stiffness[3], stiffness_drift[3]; /* QF_D */
     uint32_t limited;             /* bit i: wheel i's dU/dw was not 0 */
-    uint32_t factorization;       /* the omni_w_cache.factorizations it was converted at */
-    int32_t invertible;           /* (a whole number of 8 bytes: no padding) */
+    uint32_t factorization;       /* the omni_w_cache.factorizations it holds */
+    uint32_t drives, model_key;   /* as in omni_w_cache, for this part */
+    int32_t invertible;           /* (58 words: a whole number of 8 bytes, no padding) */
 } omni_w_q;
 #endif
 
