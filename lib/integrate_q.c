@@ -128,13 +128,30 @@ static uint32_t atan_slope(int32_t slip, int32_t knee)
         return 0u;
     const uint64_t k2 = q_mul28((uint32_t)knee, (uint32_t)knee), den = k2 + q_mul28(q_mag(slip), q_mag(slip));
     const uint32_t hi = (uint32_t)(den >> 32);
-    const int excess = (hi != 0u ? 32 + q_bit_length(hi) : q_bit_length((uint32_t)den)) - 28;
+    const int excess = q_bit_length64(den) - 28;
     if (excess <= 0)
         return q_ratio((uint32_t)k2, (uint32_t)den, QF_SLOPE);
     /* (>> excess in 32-bit halves: excess < 32, the results below 2^28) */
     const uint32_t d = (hi << (32 - excess)) | ((uint32_t)den >> excess);
     const uint32_t n = ((uint32_t)(k2 >> 32) << (32 - excess)) | ((uint32_t)k2 >> excess);
     return d == 0u ? 0u : q_ratio(n, d, QF_SLOPE);
+}
+
+/* contact.h's slip_velocity of wheel i: dir . v - r w (QF_V), at the body
+ * velocity v (QF_V) and the wheel's speed w (QF_W) */
+static int32_t slip_q(const omni_q_model *q, int i, const int32_t v[3], int32_t w)
+{
+    return q_mulc(v[0], QF_V, q->dir[i][0], QF_V) + q_mulc(v[1], QF_V, q->dir[i][1], QF_V) +
+           q_mulc(v[2], QF_V, q->dir[i][2], QF_V) - q_mulc(w, QF_W, q->radius[i], QF_V);
+}
+
+/* The velocity block of a Q31.32 y in the kernel's formats. */
+static void speeds_q(const omni_real *y, int32_t v[3], int32_t w[3])
+{
+    for (int a = 0; a < 3; a++) {
+        v[a] = q_from_q32(y[Y_VEL + a], QF_V);
+        w[a] = q_from_q32(y[Y_WHEEL + a], QF_W);
+    }
 }
 
 /* dy = f(y) at body velocity v (QF_V) and wheel speeds w (QF_W), the heading's cos
@@ -149,8 +166,7 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
     int32_t p_slip = 0, elec = 0, copper = 0, gear = 0, bearing = 0;
     unsigned flags = 0u, limited = 0u;
     for (int i = 0; i < 3; i++) {
-        const int32_t slip = q_mulc(v[0], QF_V, q->dir[i][0], QF_V) + q_mulc(v[1], QF_V, q->dir[i][1], QF_V) +
-                             q_mulc(v[2], QF_V, q->dir[i][2], QF_V) - q_mulc(w[i], QF_W, q->radius[i], QF_V);
+        const int32_t slip = slip_q(q, i, v, w[i]);
         /* atan(k s) as the angle of (s, 1/k): no product rounds the slip */
         const int32_t angle = q_atan2(slip, q->knee_slip);
         aux->slip[i] = slip;
@@ -537,22 +553,59 @@ typedef struct {
 #define Q_ATOL_WHEEL ((int32_t)(3e-2 * (1 << QF_EW) + 0.5))
 #define Q_RTOL ((int32_t)(3e-3 * (1 << QF_ONE) + 0.5))
 
+/* The scaled error of a substep from the velocity block v, w with stages
+ * k1 and k2 (W solved) and its increment incr, the signals aux at its start
+ * (integrate.c's ros2_error_norm and knee_change): the largest of the
+ * velocity block's |e| / (atol + rtol |y|), e = h half (k1 + k2) filtered
+ * through W^-1, and each wheel's change of the curve's chord slope,
+ * (hi / lo - 1) / (2 - 1). *broken is set where a value is not finite. */
+static q_ratio_pair substep_error(const omni_model *m, const q_step *st, const q_eval *aux, const int32_t *v,
+                                  const int32_t *w, const int32_t *k1, const int32_t *k2, const omni_real *incr,
+                                  int32_t h, int32_t half, const omni_w_q *W, int *broken)
+{
+    const omni_q_model *q = &m->q;
+    int32_t z[6];
+    const int32_t hh = q_mul(h, half, QF_ONE);
+    for (int k = 0; k < 6; k++)
+        z[k] = q_mul(hh, k1[Y_VEL + k] + k2[Y_VEL + k], k < 3 ? QF_H + QF_AB - QF_V : QF_H + QF_AW - QF_EW);
+    if (W->invertible)
+        w_solve_q(W, z);
+    q_ratio_pair norm = {0u, 1u};
+    int bad = 0;
+    for (int k = 0; k < 6; k++) {
+        const int32_t tol = k < 3 ? Q_ATOL_BODY + q_mul(Q_RTOL, (int32_t)q_mag(v[k]), QF_ONE)
+                                  : Q_ATOL_WHEEL + q_mul(Q_RTOL, (int32_t)q_mag(w[k - 3]), QF_ONE + QF_W - QF_EW);
+        bad |= !q_finite(z[k]) | !q_finite(tol);
+        norm = ratio_max(norm, q_mag(z[k]), (uint32_t)tol);
+    }
+    int32_t v1[3];
+    for (int a = 0; a < 3; a++)
+        v1[a] = v[a] + q_from_q32(incr[Y_VEL + a], QF_V);
+    for (int i = 0; i < 3; i++) {
+        const int32_t s1 = slip_q(q, i, v1, w[i] + q_from_q32(incr[Y_WHEEL + i], QF_W));
+        const uint32_t a0 = q_mag(aux->slip[i]) + (uint32_t)q->knee_slip, a1 = q_mag(s1) + (uint32_t)q->knee_slip;
+        const uint32_t hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
+        bad |= hi >= (uint32_t)Q_LIMIT;
+        if (st->normal[i] > 0 && lo > 0u)
+            norm = ratio_max(norm, hi - lo, lo);
+    }
+    *broken = bad;
+    return norm;
+}
+
 /* One ROS2 substep of h (QF_H) from y (Q31.32, whose heading's trig is t):
  * incr gets the second-order solution's increment (Q31.32); the return, the
- * scaled error (integrate.c's ros2_try). first: where the signals of the
- * first evaluation go, or NULL. */
+ * scaled error (integrate.c's ros2_try); aux, the signals of its first
+ * evaluation. */
 static q_try ros2_try_q(const omni_model *m, const omni_real *y, q_trig t, omni_real *incr, const q_step *st,
                         const omni_inputs *in, int32_t h, omni_w_cache *cache, q_eval *aux)
 {
     const omni_q_model *q = &m->q;
-    int32_t k1[QY_SIZE], k2[QY_SIZE], z[6], D[3];
+    int32_t k1[QY_SIZE], k2[QY_SIZE], D[3];
     q_eval aux2;
     q_try out;
     int32_t v[3], w[3];
-    for (int a = 0; a < 3; a++) {
-        v[a] = q_from_q32(y[Y_VEL + a], QF_V);
-        w[a] = q_from_q32(y[Y_WHEEL + a], QF_W);
-    }
+    speeds_q(y, v, w);
     rhs_q(m, st, v, w, t.c, t.s, k1, aux, 1);
     /* the gamma, from the stiffest mode at the substep's start: h |dF/ds| w_weight */
     int32_t stiffest = 0;
@@ -597,7 +650,6 @@ static q_try ros2_try_q(const omni_model *m, const omni_real *y, q_trig t, omni_
         out.invertible = invertible;
         return out;
     }
-    int broken = 0;
 
     /* the increments, in Q31.32: h (3/2 k1 + 1/2 k2) on the velocity block,
      * Heun's h/2 (k1 + k2) elsewhere (the currents' rows stay 0) */
@@ -612,35 +664,7 @@ static q_try ros2_try_q(const omni_model *m, const omni_real *y, q_trig t, omni_
     for (int k = Y_ENERGY(3); k < QY_SIZE; k++)
         incr[k] = q_mul_wide(k1[k] + k2[k], h, QF_H + QF_P + 1 - OMNI_Q32_FRAC);
 
-    /* the error: h half (k1 + k2) on the velocity block, filtered through W^-1 */
-    const int32_t hh = q_mul(h, half, QF_ONE);
-    for (int k = 0; k < 6; k++)
-        z[k] = q_mul(hh, k1[Y_VEL + k] + k2[Y_VEL + k], k < 3 ? QF_H + QF_AB - QF_V : QF_H + QF_AW - QF_EW);
-    if (invertible)
-        w_solve_q(W, z);
-    q_ratio_pair norm = {0u, 1u};
-    for (int k = 0; k < 6; k++) {
-        const int32_t tol = k < 3 ? Q_ATOL_BODY + q_mul(Q_RTOL, (int32_t)q_mag(v[k]), QF_ONE)
-                                  : Q_ATOL_WHEEL + q_mul(Q_RTOL, (int32_t)q_mag(w[k - 3]), QF_ONE + QF_W - QF_EW);
-        broken |= !q_finite(z[k]) | !q_finite(tol);
-        norm = ratio_max(norm, q_mag(z[k]), (uint32_t)tol);
-    }
-    /* the knee: the change of each curve's chord slope, (hi / lo - 1) / (2 - 1) */
-    int32_t v1[3];
-    for (int a = 0; a < 3; a++)
-        v1[a] = v[a] + q_from_q32(incr[Y_VEL + a], QF_V);
-    for (int i = 0; i < 3; i++) {
-        const int32_t w1 = w[i] + q_from_q32(incr[Y_WHEEL + i], QF_W);
-        const int32_t s1 = q_mulc(v1[0], QF_V, q->dir[i][0], QF_V) + q_mulc(v1[1], QF_V, q->dir[i][1], QF_V) +
-                           q_mulc(v1[2], QF_V, q->dir[i][2], QF_V) - q_mulc(w1, QF_W, q->radius[i], QF_V);
-        const uint32_t a0 = q_mag(aux->slip[i]) + (uint32_t)q->knee_slip, a1 = q_mag(s1) + (uint32_t)q->knee_slip;
-        const uint32_t hi = a0 > a1 ? a0 : a1, lo = a0 > a1 ? a1 : a0;
-        broken |= hi >= (uint32_t)Q_LIMIT;
-        if (st->normal[i] > 0 && lo > 0u)
-            norm = ratio_max(norm, hi - lo, lo);
-    }
-    out.err = norm;
-    out.broken = broken;
+    out.err = substep_error(m, st, aux, v, w, k1, k2, incr, h, half, W, &out.broken);
     out.invertible = invertible;
     return out;
 }
@@ -683,10 +707,7 @@ void omni_rhs_q_signals(const omni_model *m, const omni_real *y, const omni_real
     q_step st;
     step_inputs(m, u, in, &st);
     int32_t dy[QY_SIZE], v[3], w[3];
-    for (int a = 0; a < 3; a++) {
-        v[a] = q_from_q32(y[Y_VEL + a], QF_V);
-        w[a] = q_from_q32(y[Y_WHEEL + a], QF_W);
-    }
+    speeds_q(y, v, w);
     q_eval signals;
     rhs_q(m, &st, v, w, q_from_q32(t.c, QF_T), q_from_q32(t.s, QF_T), dy, &signals, 1);
     eval_to_real(m, &signals, st.normal, aux);

@@ -303,27 +303,6 @@ QF_OUTLINE int64_t q_to_q32(int32_t x, int f)
     return x < 0 ? -(int64_t)m : (int64_t)m;
 }
 
-/* A Q31.32 value as an omni_qc, m / 2^f with 2^25 <= |m| < 2^26 (0 as 0). */
-QF_OUTLINE omni_qc qc_of(int64_t x)
-{
-    omni_qc c = {0, 0};
-    const uint64_t m = omni_q32_magnitude(x);
-    if (m == 0u)
-        return c;
-    int bits = 1; /* m's bit length, by halves */
-    for (int step = 32; step > 0; step >>= 1)
-        if (bits - 1 + step < 64 && (m >> (bits - 1 + step)) != 0u)
-            bits += step;
-    c.f = 58 - bits; /* |x| 2^(f - 32) in [2^25, 2^26) */
-    const int shift = OMNI_Q32_FRAC - c.f;
-    const uint64_t v = shift > 0 ? (m + ((uint64_t)1 << (shift - 1))) >> shift : m << -shift;
-    c.m = x < 0 ? -(int32_t)v : (int32_t)v;
-    return c;
-}
-
-/* Arithmetic on omni_qc, each value with its own exponent (W's factoring):
- * 25 significant bits and more, the exponent unbounded. */
-
 /* The bit length of a (0 for 0): a Cortex-M0+ has no count-leading-zeros. */
 OMNI_INLINE int q_bit_length(uint32_t a)
 {
@@ -350,6 +329,31 @@ OMNI_INLINE int q_bit_length(uint32_t a)
     }
     return n + (int)a;
 }
+
+/* The bit length of a 64-bit a, from its halves' */
+OMNI_INLINE int q_bit_length64(uint64_t a)
+{
+    const uint32_t hi = (uint32_t)(a >> 32);
+    return hi != 0u ? 32 + q_bit_length(hi) : q_bit_length((uint32_t)a);
+}
+
+/* A Q31.32 value as an omni_qc, m / 2^f with 2^25 <= |m| < 2^26 (0 as 0). */
+QF_OUTLINE omni_qc qc_of(int64_t x)
+{
+    omni_qc c = {0, 0};
+    const uint64_t m = omni_q32_magnitude(x);
+    if (m == 0u)
+        return c;
+    c.f = 58 - q_bit_length64(m); /* |x| 2^(f - 32) in [2^25, 2^26) */
+    const int shift = OMNI_Q32_FRAC - c.f;
+    const uint64_t v = shift > 0 ? (m + ((uint64_t)1 << (shift - 1))) >> shift : m << -shift;
+    c.m = x < 0 ? -(int32_t)v : (int32_t)v;
+    return c;
+}
+
+/* Arithmetic on omni_qc, each value with its own exponent (W's factoring):
+ * 25 significant bits and more, the exponent unbounded. */
+
 
 /* m / 2^f (|m| < 2^31) with its magnitude brought into [2^25, 2^26). */
 QF_OUTLINE omni_qc qc_norm(int32_t m, int f)

@@ -419,13 +419,11 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
     } else { /* the heading's trig as the next step will take it */
         omni_heading_trig t = omni_state_trig(s);
 #if defined(OMNI_NUM_FIXED)
-        if (omni_q_takes(m, in)) { /* the signals its 32-bit kernel would report */
+        if (omni_q_takes(m, in)) /* the signals its 32-bit kernel would report */
             omni_rhs_q_signals(m, y, s->voltage_cmd, in, t, &aux);
-            fill_outputs(m, s, &aux, out, m->n);
-            return;
-        }
+        else
 #endif
-        omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
+            omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
     }
     fill_outputs(m, s, &aux, out, m->n);
 }
