@@ -187,7 +187,7 @@ $(YARDSTICK): $(BUILD)/bench/rk4_yardstick.o $(BUILD)/bench/bench_scenario.o $(B
 # prints each part's output whole when it ends.
 TEST_JOBS ?= 2
 TEST_PARTS := test-sanitize test-unit test-sanitize-clang test-sanitize-fixed test-deb test-float test-fixed \
-              test-fuzz test-mcu test-lanes
+              test-fuzz test-mcu test-realtime test-lanes
 test:
 	$(MAKE) --no-print-directory -j$(TEST_JOBS) -Otarget $(TEST_PARTS)
 
@@ -400,32 +400,52 @@ test-deb: deb
 # `make test-mcu` runs the test firmware (mcu/fig5.c: paper_fig5's parameters)
 # under qemu-system-arm and compares its trajectory with the host build's.
 MCU_CC := arm-none-eabi-gcc
-MCU_TARGETS := m4f m0plus
+MCU_TARGETS := m4f m0plus m0plus-rt
 MCU_ARCH_m4f := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
 MCU_ARCH_m0plus := -mcpu=cortex-m0plus -mthumb
+MCU_ARCH_m0plus-rt := $(MCU_ARCH_m0plus)
 MCU_NUM_m4f := float
 MCU_NUM_m0plus := fixed
+MCU_NUM_m0plus-rt := fixed
+# The M0+ images keep one copy of q32.h's routines (lib/q32.c); m0plus-rt is
+# the real-time profile (docs/mcu.md): three wheels, the 32-bit kernel only.
+MCU_DEFS_m0plus := -DOMNI_Q32_EXTERN
+MCU_DEFS_m0plus-rt := -DOMNI_Q32_EXTERN -DOMNI_RT32
 MCU_LABEL_m4f := Cortex-M4F, float on the FPU (qemu mps2-an386)
 MCU_LABEL_m0plus := Cortex-M0+, fixed point Q31.32, integer only (qemu microbit)
+MCU_LABEL_m0plus-rt := Cortex-M0+, the real-time profile OMNI_RT32, integer only (qemu microbit)
+# The step each report is rooted at: its ABI name (the type letter: f float,
+# x fixed, r the real-time profile).
+MCU_STEP_m4f := omni_step_f$(ABI_VERSION)
+MCU_STEP_m0plus := omni_step_x$(ABI_VERSION)
+MCU_STEP_m0plus-rt := omni_step_r$(ABI_VERSION)
 # -Os on the M0+: one copy of the step's kernels (lib/kernel.h), 52 KB of
 # library instead of 80, and no slower (159 000 instructions a step against
 # 164 000 at -O2).
 MCU_OPT_m4f := -O2
 MCU_OPT_m0plus := -Os
+MCU_OPT_m0plus-rt := -Os
 MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
+MCU_QEMU_m0plus-rt := -M microbit
+# The real-time profile's budgets (issue targets, docs/mcu.md): `make mcu` fails above them.
+MCU_BUDGET_m0plus-rt := TEXT_BUDGET=32768 STACK_BUDGET=2048
 # -DOMNI_NO_LANES: the batch's lane kernel is for hosts (include/omnisim/batch.h);
 # on a motor controller every lane steps alone, and its 18.5 kB leave the M4F library.
 MCU_CFLAGS := $(WARN) -DOMNI_NO_LANES -fno-math-errno -ffp-contract=off -fopenmp-simd -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su
 MCU_FW_SRC := mcu/startup.c mcu/semihost.c mcu/fig5.c
 # The plant a motor controller's firmware simulates: not the team of robots on a field.
-MCU_LIB_SRC := $(filter-out lib/team%.c lib/metrics_lanes.c,$(LIB_SRC))
+MCU_LIB_SRC_m4f := $(filter-out lib/team%.c lib/metrics_lanes.c,$(LIB_SRC))
+MCU_LIB_SRC_m0plus := $(MCU_LIB_SRC_m4f)
+# The real-time profile's plant: the model, its step and the controller; not
+# the Q31.32 kernels, CAN, CANopen, the metrics or parameters by name.
+MCU_LIB_SRC_m0plus-rt := lib/model.c lib/params.c lib/step.c lib/integrate.c lib/integrate_q.c lib/q32.c
 
 define MCU_RULES
 build-mcu/$(1)/%.o: %.c Makefile
 	@mkdir -p $$(dir $$@)
-	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -MMD -MP -c $$< -o $$@
-build-mcu/$(1)/libomnisim.a: $(MCU_LIB_SRC:%.c=build-mcu/$(1)/%.o)
+	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) $(MCU_DEFS_$(1)) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -MMD -MP -c $$< -o $$@
+build-mcu/$(1)/libomnisim.a: $(MCU_LIB_SRC_$(1):%.c=build-mcu/$(1)/%.o)
 	rm -f $$@
 	arm-none-eabi-ar rcs $$@ $$^
 build-mcu/$(1)/fig5.elf: $(MCU_FW_SRC:%.c=build-mcu/$(1)/%.o) build-mcu/$(1)/libomnisim.a mcu/$(1).ld mcu/sections.ld
@@ -437,12 +457,8 @@ $(foreach t,$(MCU_TARGETS),$(eval $(call MCU_RULES,$(t))))
 
 .PHONY: mcu test-mcu
 mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
-	@for t in $(MCU_TARGETS); do \
-	    case $$t in m4f) label="$(MCU_LABEL_m4f)"; qemu="$(MCU_QEMU_m4f)"; num=$(MCU_NUM_m4f); step=omni_step_f$(ABI_VERSION);; \
-	                m0plus) label="$(MCU_LABEL_m0plus)"; qemu="$(MCU_QEMU_m0plus)"; num=$(MCU_NUM_m0plus); \
-	                        step=omni_step_x$(ABI_VERSION);; esac; \
-	    scripts/mcu-report.sh build-mcu/$$t "$$t: $$label" $$step $$num $$qemu || exit 1; \
-	done
+	@$(foreach t,$(MCU_TARGETS),$(MCU_BUDGET_$(t)) scripts/mcu-report.sh build-mcu/$(t) "$(t): $(MCU_LABEL_$(t))" $(MCU_STEP_$(t)) \
+	    $(MCU_NUM_$(t)) $(MCU_QEMU_$(t)) &&) true
 
 # Each image against the host build of its number type.
 test-mcu: mcu float-build fixed-build
@@ -450,6 +466,28 @@ test-mcu: mcu float-build fixed-build
 	build-fixed/omnisim run scenarios/paper_fig5.ini -o build-mcu/host-fixed --no-plots > /dev/null
 	python3 scripts/mcu-compare.py m4f float build-mcu/m4f/fig5.out build-mcu/host-float/paper_fig5.csv
 	python3 scripts/mcu-compare.py m0plus fixed build-mcu/m0plus/fig5.out build-mcu/host-fixed/paper_fig5.csv
+	python3 scripts/mcu-compare.py m0plus-rt fixed build-mcu/m0plus-rt/fig5.out build-mcu/host-fixed/paper_fig5.csv
+
+# The real-time profile on the host, under ASan and UBSan: its own library and
+# test program (tests/realtime/: its structs and names are its own), against
+# the full fixed build's run of paper_fig5 and the double build's golden CSV.
+RT_BUILD := build-realtime
+RT_CFLAGS := -DOMNI_NUM_FIXED -DOMNI_RT32 $(WARN) -O1 -g -fno-math-errno -ffp-contract=off \
+             -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+RT_OBJ := $(MCU_LIB_SRC_m0plus-rt:%.c=$(RT_BUILD)/%.o) $(RT_BUILD)/tests/realtime/test_realtime.o \
+          $(RT_BUILD)/tests/test_util.o
+$(RT_BUILD)/tests/%.o: RT_TEST_WARN := -Itests -Wno-sign-conversion -Wno-double-promotion -Wno-float-equal
+$(RT_BUILD)/%.o: %.c Makefile
+	@mkdir -p $(dir $@)
+	$(CC) -D_POSIX_C_SOURCE=200809L -Iinclude $(RT_CFLAGS) $(RT_TEST_WARN) -MMD -MP -c $< -o $@
+$(RT_BUILD)/test-realtime: $(RT_OBJ)
+	$(CC) $(RT_CFLAGS) $^ $(shell pkg-config --libs check) -lm -o $@
+-include $(shell find $(RT_BUILD) -name '*.d' 2>/dev/null)
+
+.PHONY: test-realtime
+test-realtime: $(RT_BUILD)/test-realtime fixed-build
+	build-fixed/omnisim run scenarios/paper_fig5.ini -o $(RT_BUILD)/host-fixed --no-plots > /dev/null
+	OMNISIM_ROOT=$(CURDIR) OMNISIM_FIXED_CSV=$(RT_BUILD)/host-fixed/paper_fig5.csv $(RT_BUILD)/test-realtime
 
 # `omnisim serve` benchmarks (latency, realtime jitter, TCP throughput): their own program.
 BENCH_SERVE := $(BUILD)/bench/omnisim-bench-serve

@@ -36,6 +36,9 @@
 #include "dynamics.h"
 #include "integrate.h"
 
+/* (The real-time profile, OMNI_RT32, has the 32-bit kernel only: of this file it keeps the heading's trig.) */
+#if !defined(OMNI_RT32)
+
 /* Inverts a 3x3 matrix by cofactors; returns 0 if it is singular. */
 static int invert3(const omni_real a[3][3], omni_real inv[3][3])
 {
@@ -121,6 +124,8 @@ void omni_w_solve(const omni_model *restrict m, const omni_w_factors *restrict f
     w_solve_kernel(f, z, omni_shape_of(m));
 }
 
+
+#endif /* !OMNI_RT32 */
 /* Heading's cosine and sine carried across stages and steps: cos and sin of
  * theta + delta from those of theta, by the angle sum with a series for the
  * small angle a substep turns (|delta| < 0.005, 5 rad/s at 1 ms: truncation
@@ -159,6 +164,8 @@ omni_heading_trig omni_state_trig(const omni_state *s)
     return trig_of(s->pose[2]);
 }
 
+
+#if !defined(OMNI_RT32)
 /* Whether the cached W still serves at g = gamma h with the signals aux at
  * the substep's start: the same g, the same effective drive mode of every
  * wheel (drives: omni_drive_key) and driver regime, and no wheel's entry of
@@ -456,3 +463,4 @@ int omni_integrate_rk4(const omni_model *m, omni_real *y, const omni_real *u, co
         y[j] += OMNI_MUL(OMNI_DIV(h, OMNI_R(6.0)), acc[j]);
     return omni_poisoned(bad);
 }
+#endif /* !OMNI_RT32 */

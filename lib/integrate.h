@@ -79,6 +79,14 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
                         omni_real dt, omni_real *h_next, omni_w_cache *cache, omni_eval *first,
                         omni_heading_trig *trig, uint64_t *nonfinite);
 
+/* The real-time profile (OMNI_RT32, docs/mcu.md) has the 32-bit kernel's
+ * model only: the branches of the others compile away. */
+#if defined(OMNI_RT32)
+#define OMNI_KERNEL32_ONLY 1
+#else
+#define OMNI_KERNEL32_ONLY 0
+#endif
+
 #if defined(OMNI_NUM_FIXED)
 /* The fixed-point build's 32-bit kernel (integrate_q.c): its constants,
  * derived with the model; whether it takes a step of m with inputs in; and

@@ -316,6 +316,7 @@ static void w_store(omni_w_q *w, omni_qc s_inv[3][3], omni_qc bd[3][3], omni_qc 
     }
 }
 
+#if !defined(OMNI_RT32)
 /* The kernel's part of the cache, from the rest of it (after a factoring). */
 static void w_convert(omni_w_cache *c)
 {
@@ -344,6 +345,7 @@ static void w_convert(omni_w_cache *c)
     q->model_key = c->model_key;
     q->invertible = c->invertible;
 }
+#endif
 
 /* integrate.c's w_still_serves, on the kernel's values. */
 static int w_still_serves_q(const omni_model *m, const omni_w_cache *c, int32_t g, const q_eval *aux,
@@ -775,8 +777,10 @@ int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u,
     const omni_q_model *q = &m->q;
     q_step st;
     step_inputs(m, u, in, &st);
+#if !defined(OMNI_RT32) /* (the real-time profile's W is the kernel's alone) */
     if (cache->q.factorization != cache->factorizations)
         w_convert(cache);
+#endif
     const int32_t dt = q->dt, h_min = dt >> 12; /* ROS2_MIN_FRACTION */
     int32_t done = 0, h = dt;
     if (*h_next > OMNI_R(0.0)) {

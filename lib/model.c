@@ -280,11 +280,50 @@ static int check_reciprocals(const omni_model *m, omni_error *err)
     return OMNI_OK;
 }
 
+#if defined(OMNI_RT32)
+/* The real-time profile steps by the 32-bit kernel alone: a model it does
+ * not take is refused, by the first parameter that keeps it out
+ * (omni_q_model_init's conditions): first what the parameters say, before
+ * anything is derived from them, then the loads and the curve's slope. */
+#define BEYOND_KERNEL "is beyond the real-time profile's kernel (docs/mcu.md)"
+static int check_realtime_params(const omni_params *p, omni_error *err)
+{
+    if (p->integrator != OMNI_INTEGRATOR_DEFAULT)
+        return omni_param_fail(err, "sim", "integrator", 0, BEYOND_KERNEL);
+    if (p->friction_model != OMNI_FRICTION_ATAN)
+        return omni_param_fail(err, "friction", "model", 0, BEYOND_KERNEL);
+    if (p->inductance > OMNI_R(0.0))
+        return omni_param_fail(err, "motor", "inductance", 0, BEYOND_KERNEL);
+    if (p->load_mode == OMNI_LOAD_DYNAMIC)
+        return omni_param_fail(err, "load", "mode", 0, BEYOND_KERNEL);
+    if (p->dt > OMNI_R(0.05))
+        return omni_param_fail(err, "sim", "dt", 0, BEYOND_KERNEL);
+    if (p->supply >= OMNI_R(500.0))
+        return omni_param_fail(err, "motor", "supply", 0, BEYOND_KERNEL);
+    return OMNI_OK;
+}
+
+static int check_realtime_model(const omni_model *m, omni_error *err)
+{
+    for (int i = 0; i < m->n; i++)
+        if (!(m->load_static[i] < OMNI_R(500.0)))
+            return omni_param_fail(err, "wheel", "normal", i + 1, BEYOND_KERNEL);
+    if (!m->q.usable) /* what is left: the curve's slope dF/ds, k mu_max N */
+        return omni_param_fail(err, "friction", "k", 0, "with these loads and mu_max " BEYOND_KERNEL);
+    return OMNI_OK;
+}
+#endif
+
 int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 {
     int rc = omni_check_table_ranges(p, err);
     if (rc != OMNI_OK)
         return rc;
+#if defined(OMNI_RT32)
+    rc = check_realtime_params(p, err);
+    if (rc != OMNI_OK)
+        return rc;
+#endif
 
     m->p = *p;
     m->n = p->wheel_count;
@@ -312,7 +351,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
         return rc;
 
     m->table_peak = OMNI_R(1.0);
-    if (p->friction_model == OMNI_FRICTION_TABLE) {
+    if (!OMNI_KERNEL32_ONLY && p->friction_model == OMNI_FRICTION_TABLE) {
         rc = check_friction_table(p, &m->table_peak, err);
         if (rc != OMNI_OK)
             return rc;
@@ -320,7 +359,11 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
 #if defined(OMNI_NUM_FIXED)
     omni_q_model_init(m);
 #endif
+#if defined(OMNI_RT32)
+    return check_realtime_model(m, err);
+#else
     return OMNI_OK;
+#endif
 }
 
 omni_real omni_time(const omni_model *m, const omni_state *s)
@@ -348,9 +391,9 @@ omni_real omni_friction(const omni_model *m, omni_real mu_max, omni_real s, omni
 {
     const omni_params *p = &m->p;
     omni_real mu, dmu;
-    if (p->friction_model == OMNI_FRICTION_LINEAR) {
+    if (!OMNI_KERNEL32_ONLY && p->friction_model == OMNI_FRICTION_LINEAR) {
         mu = friction_linear(mu_max, p->friction_knee, s, &dmu);
-    } else if (p->friction_model == OMNI_FRICTION_TABLE) {
+    } else if (!OMNI_KERNEL32_ONLY && p->friction_model == OMNI_FRICTION_TABLE) {
         mu = friction_table(p, m->table_peak, mu_max, s, &dmu);
     } else {
         const omni_real ks = OMNI_MUL(p->friction_k, s);

@@ -7,6 +7,8 @@
 #include "param_check.h"
 
 #define DEG (3.14159265358979323846 / 180.0)
+#define WHEELS_TEXT(n) WHEELS_TEXT_(n)
+#define WHEELS_TEXT_(n) #n
 
 static const char *const integrator_names[] = {"default", "rk4", NULL};
 static const char *const friction_names[] = {"atan", "linear", "table", NULL};
@@ -16,12 +18,20 @@ static const char *const controller_names[] = {"pid", "open_loop", "none", NULL}
 #define P_OFF(field) offsetof(omni_params, field), sizeof(((omni_params *)0)->field)
 #define W_OFF(field) offsetof(omni_wheel_params, field), sizeof(((omni_wheel_params *)0)->field)
 
+/* The real-time profile's image has no use for the lines of help (the CLI's
+ * `omnisim params`): they would be a quarter of its parameter table. */
+#if defined(OMNI_RT32)
+#define HELP(text) ""
+#else
+#define HELP(text) text
+#endif
+
 #define REAL(sec, key, unit, help, scope, off, def, lo, hi, fl) \
-    {sec, key, unit, help, OMNI_PARAM_REAL, scope, off, def, lo, hi, fl, 1.0, NULL}
+    {sec, key, unit, HELP(help), OMNI_PARAM_REAL, scope, off, def, lo, hi, fl, 1.0, NULL}
 #define INT(sec, key, unit, help, off, def, lo, hi) \
-    {sec, key, unit, help, OMNI_PARAM_INT, OMNI_SCOPE_GLOBAL, off, def, lo, hi, 0u, 1.0, NULL}
+    {sec, key, unit, HELP(help), OMNI_PARAM_INT, OMNI_SCOPE_GLOBAL, off, def, lo, hi, 0u, 1.0, NULL}
 #define ENUM(sec, key, help, off, names) \
-    {sec, key, "", help, OMNI_PARAM_ENUM, OMNI_SCOPE_GLOBAL, off, 0.0, 0.0, 0.0, 0u, 1.0, names}
+    {sec, key, "", HELP(help), OMNI_PARAM_ENUM, OMNI_SCOPE_GLOBAL, off, 0.0, 0.0, 0.0, 0u, 1.0, names}
 
 #define G OMNI_SCOPE_GLOBAL
 #define W OMNI_SCOPE_WHEEL
@@ -43,7 +53,7 @@ const omni_param_info omni_param_table[] = {
     INT("robot", "wheels", "", "number of wheels", P_OFF(wheel_count), 3.0, OMNI_MIN_WHEELS,
         OMNI_MAX_WHEELS),
 
-    {"wheel", "angle_deg", "deg", "polar angle of the wheel, CCW from forward (default: layout)",
+    {"wheel", "angle_deg", "deg", HELP("polar angle of the wheel, CCW from forward (default: layout)"),
      OMNI_PARAM_REAL, WO, W_OFF(angle), 0.0, -360.0, 360.0, 0u, DEG, NULL},
     REAL("wheel", "radius", "m", "wheel radius", W, W_OFF(radius), 0.05, 0.0, 1.0, OPEN_MIN),
     REAL("wheel", "distance", "m", "distance of the wheel's contact from the centre", W, W_OFF(distance),
@@ -69,7 +79,7 @@ const omni_param_info omni_param_table[] = {
          OPEN_MIN),
     REAL("friction", "knee", "m/s", "slip at which the linear curve reaches mu_max", G,
          P_OFF(friction_knee), 0.02, 0.0, 100.0, OPEN_MIN),
-    {"friction", "table", "m/s:1", "slip:mu points of the table curve, first 0:0",
+    {"friction", "table", "m/s:1", HELP("slip:mu points of the table curve, first 0:0"),
      OMNI_PARAM_TABLE, G, P_OFF(table_count), 0.0, 0.0, 0.0, 0u, 1.0, NULL},
     REAL("friction", "roller_damping", "N s/m", "roller resistance along the wheel axis", G,
          P_OFF(roller_damping), 0.0, 0.0, 1e4, 0u),
@@ -213,7 +223,7 @@ int omni_param_fail(omni_error *err, const char *section, const char *key, int w
 int omni_check_table_ranges(const omni_params *p, omni_error *err)
 {
     if (p->wheel_count < OMNI_MIN_WHEELS || p->wheel_count > OMNI_MAX_WHEELS)
-        return omni_param_fail(err, "robot", "wheels", 0, "must be between 3 and 6");
+        return omni_param_fail(err, "robot", "wheels", 0, "must be between 3 and " WHEELS_TEXT(OMNI_MAX_WHEELS));
     for (size_t k = 0; k < omni_param_count; k++) {
         const omni_param_info *info = &omni_param_table[k];
         if (info->kind == OMNI_PARAM_TABLE)

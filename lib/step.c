@@ -73,6 +73,10 @@ OMNI_KERNEL int inputs_fit(const omni_inputs *in, const int count)
 
 int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
 {
+#if defined(OMNI_RT32)
+    if (!omni_q_takes(m, in)) /* the real-time profile's kernel: every driver in speed mode */
+        return 0;
+#endif
     return inputs_fit(in, m->n > 3 ? m->n : 3);
 }
 
@@ -310,26 +314,36 @@ OMNI_KERNEL void fill_outputs(const omni_model *m, const omni_state *s, const om
     out->flags = (s->flags & (OMNI_FLAG_ENABLED | OMNI_FLAG_SATURATED)) | aux->flags;
 }
 
-/* check: the inputs are checked here (0: the caller has, omni_inputs_fit) */
+/* check: the inputs are checked here (0: the caller has, omni_inputs_fit);
+ * out: the outputs at the step's start, from the signals in *first (both
+ * NULL for a step that reports none) */
 OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out,
-                               const int n, const int check)
+                               omni_eval *first, const int n, const int check)
 {
     omni_real y[Y_MAX];
-    omni_eval first;
     if (check && !omni_inputs_fit(m, in))
         return OMNI_ERR_INPUT;
     pack(s, y, n);
     omni_heading_trig trig = {OMNI_R(0.0), OMNI_R(0.0), OMNI_R(0.0)}; /* none (RK4 keeps none) */
     int broken = 0;
+#if defined(OMNI_RT32)
+    /* the 32-bit kernel alone: a step beyond its formats is not taken */
+    omni_real rest;
+    trig = omni_state_trig(s);
+    s->substeps += (uint64_t)omni_integrate_ros2_q(m, y, s->voltage_cmd, in, &s->substep, &s->w_cache, first, &trig,
+                                                   &rest);
+    broken = rest > OMNI_R(0.0);
+#else
     if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
-        broken = omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, out != NULL ? &first : NULL);
+        broken = omni_integrate_rk4(m, y, s->voltage_cmd, in, m->p.dt, first);
     } else {
         trig = omni_state_trig(s);
         s->substeps += (uint64_t)omni_integrate_ros2(m, y, s->voltage_cmd, in, m->p.dt, &s->substep, &s->w_cache,
-                                                     out != NULL ? &first : NULL, &trig, &s->nonfinite_substeps);
+                                                     first, &trig, &s->nonfinite_substeps);
     }
+#endif
     if (out != NULL)
-        fill_outputs(m, s, &first, out, n);
+        fill_outputs(m, s, first, out, n);
     if (broken || !sane(y, n))
         return OMNI_ERR_DIVERGED;
     unpack(m, s, y, n);
@@ -339,9 +353,27 @@ OMNI_KERNEL int advance_kernel(const omni_model *m, omni_state *s, const omni_in
 }
 
 /* (one instantiation for both: the check is a branch, not a second copy of the step) */
+static int advance_n(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, omni_eval *first,
+                     int check)
+{
+    return m->n == 3 ? advance_kernel(m, s, in, out, first, 3, check)
+                     : advance_kernel(m, s, in, out, first, m->n, check);
+}
+
+/* The signals of the step's start on a frame of their own, which a step that
+ * reports none does not take (a small target's stack: docs/mcu.md). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static int advance_reported(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
+{
+    omni_eval first;
+    return advance_n(m, s, in, out, &first, check);
+}
+
 static int advance(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
 {
-    return m->n == 3 ? advance_kernel(m, s, in, out, 3, check) : advance_kernel(m, s, in, out, m->n, check);
+    return out != NULL ? advance_reported(m, s, in, out, check) : advance_n(m, s, in, NULL, NULL, check);
 }
 
 int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
@@ -411,9 +443,13 @@ uint32_t omni_encoder_count(const omni_state *s, int wheel)
 
 void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *in, omni_outputs *out)
 {
-    omni_real y[Y_MAX], dy[Y_MAX];
+    omni_real y[Y_MAX];
     omni_eval aux;
     pack(s, y, m->n);
+#if defined(OMNI_RT32)
+    omni_rhs_q_signals(m, y, s->voltage_cmd, in, omni_state_trig(s), &aux);
+#else
+    omni_real dy[Y_MAX];
     if (m->p.integrator == OMNI_INTEGRATOR_RK4) {
         omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
     } else { /* the heading's trig as the next step will take it */
@@ -425,8 +461,11 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
 #endif
             omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
     }
+#endif
     fill_outputs(m, s, &aux, out, m->n);
 }
+
+#if !defined(OMNI_RT32) /* (the batch is for studies on a host) */
 
 /* ---- the batch (omnisim/batch.h) ------------------------------------------------ */
 
@@ -929,3 +968,5 @@ void omni_batch_step_held(const omni_batch *b, omni_batch_state *h, omni_state *
             signals_of(sig, l, &o[l]);
 #endif
 }
+
+#endif /* !OMNI_RT32 */

@@ -5,6 +5,9 @@
 # and the instructions per step counted under qemu (docs/mcu.md).
 # usage: mcu-report.sh DIR LABEL ROOT NUM QEMU-MACHINE-ARGS...
 # (NUM fixed: the step's call tree must be integer only)
+# With TEXT_BUDGET and STACK_BUDGET in the environment (bytes), the library's
+# text and the step's stack bound must be within them (the real-time profile's
+# targets, docs/mcu.md).
 set -eu
 dir=$1 label=$2 root=$3 num=$4
 shift 4
@@ -18,10 +21,21 @@ arm-none-eabi-size -t "$dir/libomnisim.a" | tail -n 1 | {
         echo "  FAIL: the library has writable data" >&2
         exit 1
     fi
+    if [ -n "${TEXT_BUDGET:-}" ] && [ "$text" -gt "$TEXT_BUDGET" ]; then
+        echo "  FAIL: the library's text is above its budget of $TEXT_BUDGET B" >&2
+        exit 1
+    fi
 }
 python3 scripts/stack-usage.py $only arm-none-eabi-objdump "$dir/fig5.elf" "$root" "$dir"/lib/*.ci > "$dir/stack.txt" ||
     { sed 's/^/  /' "$dir/stack.txt"; exit 1; }
 sed 's/^/  /' "$dir/stack.txt"
+if [ -n "${STACK_BUDGET:-}" ]; then
+    bound=$(sed -n 's/^worst-case stack of [^:]*: \([0-9]*\) bytes$/\1/p' "$dir/stack.txt")
+    if [ -z "$bound" ] || [ "$bound" -gt "$STACK_BUDGET" ]; then
+        echo "  FAIL: the step's stack bound (${bound:-none}) is above its budget of $STACK_BUDGET B" >&2
+        exit 1
+    fi
+fi
 qemu-system-arm -nographic -monitor none -serial none -semihosting-config enable=on,target=native \
     -icount shift=0 "$@" -kernel "$dir/fig5.elf" 2> "$dir/fig5.out"
 awk '/^STEPS/ { printf "  instructions per step (paper_fig5, qemu -icount): mean %d, largest %d over %d steps\n", $3, $4, $2 }

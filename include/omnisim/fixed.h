@@ -161,11 +161,13 @@ static inline int64_t omni_q_cordic_shift(int64_t v, int i)
 #define OMNI_Q_HALF_PI_56 113187804032455044LL /* pi / 2, Q7.56 */
 #define OMNI_Q_TWO_PI_56 452751216129820178LL  /* 2 pi, Q7.56 */
 #define OMNI_Q_CORDIC_GAIN 700114967507363238LL /* prod 1/sqrt(1 + 2^-2i) over the steps, Q60 */
+/* (one table for both directions: a file that uses both keeps one copy) */
+static const int64_t omni_q_cordic_table[OMNI_Q_CORDIC_STEPS] = OMNI_Q_CORDIC_TABLE;
 
 /* atan2(y, x) in Q3.28 rad, (-pi, pi]; x and y in any one format. atan2(0, 0) = 0. */
 static inline omni_q omni_q_atan2(omni_q y, omni_q x)
 {
-    static const int64_t table[OMNI_Q_CORDIC_STEPS] = OMNI_Q_CORDIC_TABLE;
+    const int64_t *const table = omni_q_cordic_table;
     if (y == 0)
         return x >= 0 ? 0 : OMNI_Q_PI;
     if (x == 0)
@@ -204,7 +206,7 @@ static inline omni_q omni_q_atan2(omni_q y, omni_q x)
 /* sin and cos of an angle in Q3.28 rad (any value: +-8 rad), in Q1.30. */
 static inline void omni_q_sincos(omni_q angle, omni_q *sine, omni_q *cosine)
 {
-    static const int64_t table[OMNI_Q_CORDIC_STEPS] = OMNI_Q_CORDIC_TABLE;
+    const int64_t *const table = omni_q_cordic_table;
     int64_t a = (int64_t)angle * ((int64_t)1 << 28); /* Q7.56 */
     while (a > OMNI_Q_PI_56)
         a -= OMNI_Q_TWO_PI_56;

@@ -41,7 +41,11 @@ extern "C" {
 #endif
 
 #define OMNI_MIN_WHEELS 3
+#if defined(OMNI_RT32)
+#define OMNI_MAX_WHEELS 3 /* the real-time profile: the 32-bit kernel's robot */
+#else
 #define OMNI_MAX_WHEELS 6
+#endif
 #define OMNI_MAX_TABLE 16 /* points of a tabulated friction curve */
 
 /* Return codes: 0 is success, errors are negative. */

@@ -41,14 +41,31 @@ extern "C" {
 #endif
 
 /* The longer routines are kept out of line: on a Cortex-M0+ each product
- * is some 40 instructions, and the model has some 600 of them. */
-#if defined(__GNUC__)
+ * is some 40 instructions, and the model has some 600 of them. Each
+ * translation unit has its own copy of them, unless OMNI_Q32_EXTERN is
+ * defined: then they are external functions, defined once by the library
+ * (lib/q32.c, lib/q32_counts.c), which saves a small target's flash a copy
+ * per file. */
+#if defined(OMNI_Q32_EXTERN)
+#define OMNI_Q32_OUTLINE
+#elif defined(__GNUC__)
 #define OMNI_Q32_OUTLINE static __attribute__((noinline, unused))
-#define OMNI_Q32_INLINE static inline __attribute__((always_inline))
 #else
 #define OMNI_Q32_OUTLINE static inline
+#endif
+#if defined(__GNUC__)
+#define OMNI_Q32_INLINE static inline __attribute__((always_inline))
+#else
 #define OMNI_Q32_INLINE static inline
 #endif
+
+OMNI_Q32_OUTLINE int64_t omni_q32_mul(int64_t a, int64_t b);
+OMNI_Q32_OUTLINE int64_t omni_q32_div(int64_t a, int64_t b);
+OMNI_Q32_OUTLINE int64_t omni_q32_counts(int64_t value, int64_t scale);
+OMNI_Q32_OUTLINE int64_t omni_q32_of_counts(int64_t count, int64_t scale);
+OMNI_Q32_OUTLINE int64_t omni_q32_sqrt(int64_t x);
+OMNI_Q32_OUTLINE int64_t omni_q32_atan2(int64_t y, int64_t x);
+OMNI_Q32_OUTLINE void omni_q32_sincos(int64_t angle, int64_t *sine, int64_t *cosine);
 
 #define OMNI_Q32_FRAC 32
 #define OMNI_Q32_ONE ((int64_t)1 << 32)
@@ -122,6 +139,116 @@ OMNI_Q32_INLINE uint64_t omni_q32_mul32(uint32_t a, uint32_t b) /* (a call at -O
 #endif
 }
 
+/* NaN, and sums with it (it lies 2 INF below zero; -INF and sums of a few
+ * finite values with it stay above -1.5 INF). */
+static inline int omni_q32_isnan(int64_t x)
+{
+    return x <= OMNI_Q32_NAN + OMNI_Q32_INF / 2;
+}
+
+/* n x, saturated: for integers beyond the range of a value (a 32-bit CAN
+ * signal's count times its scale). */
+static inline int64_t omni_q32_mul_int(int64_t x, int64_t n)
+{
+    const uint64_t ux = omni_q32_magnitude(x), un = omni_q32_magnitude(n);
+    const int negative = (x < 0) != (n < 0);
+    if (!omni_q32_isfinite(x) || (ux != 0 && un > (uint64_t)(OMNI_Q32_LIMIT - 1) / ux))
+        return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
+    return omni_q32_signed(ux * un, negative);
+}
+
+/* The integer nearest a / b (ties away from zero), beyond the range of a
+ * value: the quotient of two Q31.32 values is the ratio of their integers. */
+static inline int64_t omni_q32_round_ratio(int64_t a, int64_t b)
+{
+    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
+    const int negative = (a < 0) != (b < 0);
+    if (ub == 0)
+        return ua == 0 ? 0 : (a < 0 ? -INT64_MAX : INT64_MAX);
+    const uint64_t r = ua % ub, q = ua / ub + (r >= ub - r);
+    const int64_t v = q > (uint64_t)INT64_MAX ? INT64_MAX : (int64_t)q;
+    return negative ? -v : v;
+}
+
+/* 1 / scale when that is a whole number (the CAN table's 0.001, 0.01, 1),
+ * else 0. */
+static inline int64_t omni_q32_per_unit(int64_t scale)
+{
+    if (scale <= 0 || scale > OMNI_Q32_ONE)
+        return 0;
+    const int64_t n = omni_q32_round_ratio(OMNI_Q32_ONE, scale);
+    if (n >= ((int64_t)1 << 27))
+        return 0;
+    return omni_q32_div(OMNI_Q32_ONE, n * OMNI_Q32_ONE) == scale ? n : 0;
+}
+
+static inline int64_t omni_q32_from_int(int64_t n)
+{
+    const int64_t limit = (int64_t)1 << 27;
+    return n >= limit ? OMNI_Q32_INF : (n <= -limit ? -OMNI_Q32_INF : n * OMNI_Q32_ONE);
+}
+
+/* Truncation toward zero, as C's conversion of a float to an integer. */
+static inline int64_t omni_q32_to_int(int64_t x)
+{
+    return x < 0 ? -(int64_t)(omni_q32_magnitude(x) >> 32) : x >> 32;
+}
+
+/* Two's complement (as every target of this library): clearing the fraction
+ * bits rounds toward minus infinity. */
+static inline int64_t omni_q32_floor(int64_t x)
+{
+    return (int64_t)((uint64_t)x & ~(uint64_t)0xFFFFFFFFu);
+}
+
+static inline int64_t omni_q32_fabs(int64_t x)
+{
+    return x < 0 ? -x : x;
+}
+
+static inline int64_t omni_q32_atan(int64_t x)
+{
+    return omni_q32_atan2(x, OMNI_Q32_ONE);
+}
+
+static inline int64_t omni_q32_sin(int64_t angle)
+{
+    int64_t s, c;
+    omni_q32_sincos(angle, &s, &c);
+    return s;
+}
+
+static inline int64_t omni_q32_cos(int64_t angle)
+{
+    int64_t s, c;
+    omni_q32_sincos(angle, &s, &c);
+    return c;
+}
+
+/* Conversions for the boundary (file values, printing): floating point. */
+static inline int64_t omni_q32_from_double(double d)
+{
+    if (isnan(d))
+        return OMNI_Q32_NAN;
+    if (d >= 134217728.0)
+        return OMNI_Q32_INF;
+    if (d <= -134217728.0)
+        return -OMNI_Q32_INF;
+    return (int64_t)(d * 4294967296.0 + (d < 0 ? -0.5 : 0.5));
+}
+
+static inline double omni_q32_to_double(int64_t x)
+{
+    if (omni_q32_isnan(x))
+        return (double)NAN;
+    if (!omni_q32_isfinite(x))
+        return x > 0 ? (double)INFINITY : -(double)INFINITY;
+    return (double)x / 4294967296.0;
+}
+
+/* ---- the out-of-line routines (with OMNI_Q32_EXTERN, in lib/q32.c only) ---- */
+#if !defined(OMNI_Q32_EXTERN) || defined(OMNI_Q32_DEFINE)
+
 OMNI_Q32_OUTLINE int64_t omni_q32_mul(int64_t a, int64_t b)
 {
     const int negative = (a < 0) != (b < 0);
@@ -178,104 +305,6 @@ OMNI_Q32_OUTLINE int64_t omni_q32_div(int64_t a, int64_t b)
     return omni_q32_signed((whole << 32) + frac, negative);
 }
 
-/* NaN, and sums with it (it lies 2 INF below zero; -INF and sums of a few
- * finite values with it stay above -1.5 INF). */
-static inline int omni_q32_isnan(int64_t x)
-{
-    return x <= OMNI_Q32_NAN + OMNI_Q32_INF / 2;
-}
-
-/* n x, saturated: for integers beyond the range of a value (a 32-bit CAN
- * signal's count times its scale). */
-static inline int64_t omni_q32_mul_int(int64_t x, int64_t n)
-{
-    const uint64_t ux = omni_q32_magnitude(x), un = omni_q32_magnitude(n);
-    const int negative = (x < 0) != (n < 0);
-    if (!omni_q32_isfinite(x) || (ux != 0 && un > (uint64_t)(OMNI_Q32_LIMIT - 1) / ux))
-        return omni_q32_signed((uint64_t)OMNI_Q32_INF, negative);
-    return omni_q32_signed(ux * un, negative);
-}
-
-/* The integer nearest a / b (ties away from zero), beyond the range of a
- * value: the quotient of two Q31.32 values is the ratio of their integers. */
-static inline int64_t omni_q32_round_ratio(int64_t a, int64_t b)
-{
-    const uint64_t ua = omni_q32_magnitude(a), ub = omni_q32_magnitude(b);
-    const int negative = (a < 0) != (b < 0);
-    if (ub == 0)
-        return ua == 0 ? 0 : (a < 0 ? -INT64_MAX : INT64_MAX);
-    const uint64_t r = ua % ub, q = ua / ub + (r >= ub - r);
-    const int64_t v = q > (uint64_t)INT64_MAX ? INT64_MAX : (int64_t)q;
-    return negative ? -v : v;
-}
-
-/* 1 / scale when that is a whole number (the CAN table's 0.001, 0.01, 1),
- * else 0. */
-static inline int64_t omni_q32_per_unit(int64_t scale)
-{
-    if (scale <= 0 || scale > OMNI_Q32_ONE)
-        return 0;
-    const int64_t n = omni_q32_round_ratio(OMNI_Q32_ONE, scale);
-    if (n >= ((int64_t)1 << 27))
-        return 0;
-    return omni_q32_div(OMNI_Q32_ONE, n * OMNI_Q32_ONE) == scale ? n : 0;
-}
-
-/* A value in counts of scale, to the nearest count (ties away from zero):
- * with a whole 1 / scale exactly, value * (1 / scale) from 32-bit halves,
- * so that 2^32 counts of 1 ms come out to the count. Infinities saturate;
- * the caller handles NaN. */
-OMNI_Q32_OUTLINE int64_t omni_q32_counts(int64_t value, int64_t scale)
-{
-    const int64_t per_unit = omni_q32_per_unit(scale);
-    if (!omni_q32_isfinite(value))
-        return value < 0 ? -INT64_MAX : INT64_MAX;
-    if (per_unit == 0)
-        return omni_q32_round_ratio(value, scale);
-    const uint64_t u = omni_q32_magnitude(value), n = (uint64_t)per_unit;
-    const uint64_t counts = (u >> 32) * n + (((u & 0xFFFFFFFFu) * n + 0x80000000u) >> 32);
-    return value < 0 ? -(int64_t)counts : (int64_t)counts;
-}
-
-/* The value of a count of scale, rounded: count / (1 / scale) exactly when
- * that is whole, so that 2000 counts of 0.001 are 2 and not 1.99999986. */
-OMNI_Q32_OUTLINE int64_t omni_q32_of_counts(int64_t count, int64_t scale)
-{
-    const int64_t per_unit = omni_q32_per_unit(scale);
-    if (per_unit == 0)
-        return omni_q32_mul_int(scale, count);
-    const uint64_t c = omni_q32_magnitude(count), n = (uint64_t)per_unit;
-    const uint64_t whole = c / n, rest = c % n;
-    if (whole >= ((uint64_t)1 << 27))
-        return count < 0 ? -OMNI_Q32_INF : OMNI_Q32_INF;
-    const uint64_t frac = ((rest << 32) + n / 2) / n; /* rest < n <= 2^32 */
-    return omni_q32_signed((whole << 32) + frac, count < 0);
-}
-
-static inline int64_t omni_q32_from_int(int64_t n)
-{
-    const int64_t limit = (int64_t)1 << 27;
-    return n >= limit ? OMNI_Q32_INF : (n <= -limit ? -OMNI_Q32_INF : n * OMNI_Q32_ONE);
-}
-
-/* Truncation toward zero, as C's conversion of a float to an integer. */
-static inline int64_t omni_q32_to_int(int64_t x)
-{
-    return x < 0 ? -(int64_t)(omni_q32_magnitude(x) >> 32) : x >> 32;
-}
-
-/* Two's complement (as every target of this library): clearing the fraction
- * bits rounds toward minus infinity. */
-static inline int64_t omni_q32_floor(int64_t x)
-{
-    return (int64_t)((uint64_t)x & ~(uint64_t)0xFFFFFFFFu);
-}
-
-static inline int64_t omni_q32_fabs(int64_t x)
-{
-    return x < 0 ? -x : x;
-}
-
 /* sqrt, rounded to nearest: the integer root of x 2^32, digit by digit
  * (48 steps of 2 bits over 96 bits). A negative x gives OMNI_Q32_NAN. */
 OMNI_Q32_OUTLINE int64_t omni_q32_sqrt(int64_t x)
@@ -313,11 +342,6 @@ OMNI_Q32_OUTLINE int64_t omni_q32_atan2(int64_t y, int64_t x)
     return (int64_t)omni_q_atan2((omni_q)(y < 0 ? -sy : sy), (omni_q)(x < 0 ? -sx : sx)) * 16;
 }
 
-static inline int64_t omni_q32_atan(int64_t x)
-{
-    return omni_q32_atan2(x, OMNI_Q32_ONE);
-}
-
 /* sin and cos: the angle reduced by whole turns to [-pi, pi], rounded to
  * Q3.28 for omni_q_sincos (CORDIC), the Q1.30 results widened (error below
  * 5e-9). A non-finite angle gives NaN. */
@@ -337,40 +361,44 @@ OMNI_Q32_OUTLINE void omni_q32_sincos(int64_t angle, int64_t *sine, int64_t *cos
     *cosine = (int64_t)c * 4;
 }
 
-static inline int64_t omni_q32_sin(int64_t angle)
+#endif
+
+/* (the CAN signals' conversions: lib/q32_counts.c, which the real-time
+ * profile, without CAN, leaves out) */
+#if !defined(OMNI_Q32_EXTERN) || defined(OMNI_Q32_DEFINE_COUNTS)
+
+/* A value in counts of scale, to the nearest count (ties away from zero):
+ * with a whole 1 / scale exactly, value * (1 / scale) from 32-bit halves,
+ * so that 2^32 counts of 1 ms come out to the count. Infinities saturate;
+ * the caller handles NaN. */
+OMNI_Q32_OUTLINE int64_t omni_q32_counts(int64_t value, int64_t scale)
 {
-    int64_t s, c;
-    omni_q32_sincos(angle, &s, &c);
-    return s;
+    const int64_t per_unit = omni_q32_per_unit(scale);
+    if (!omni_q32_isfinite(value))
+        return value < 0 ? -INT64_MAX : INT64_MAX;
+    if (per_unit == 0)
+        return omni_q32_round_ratio(value, scale);
+    const uint64_t u = omni_q32_magnitude(value), n = (uint64_t)per_unit;
+    const uint64_t counts = (u >> 32) * n + (((u & 0xFFFFFFFFu) * n + 0x80000000u) >> 32);
+    return value < 0 ? -(int64_t)counts : (int64_t)counts;
 }
 
-static inline int64_t omni_q32_cos(int64_t angle)
+/* The value of a count of scale, rounded: count / (1 / scale) exactly when
+ * that is whole, so that 2000 counts of 0.001 are 2 and not 1.99999986. */
+OMNI_Q32_OUTLINE int64_t omni_q32_of_counts(int64_t count, int64_t scale)
 {
-    int64_t s, c;
-    omni_q32_sincos(angle, &s, &c);
-    return c;
+    const int64_t per_unit = omni_q32_per_unit(scale);
+    if (per_unit == 0)
+        return omni_q32_mul_int(scale, count);
+    const uint64_t c = omni_q32_magnitude(count), n = (uint64_t)per_unit;
+    const uint64_t whole = c / n, rest = c % n;
+    if (whole >= ((uint64_t)1 << 27))
+        return count < 0 ? -OMNI_Q32_INF : OMNI_Q32_INF;
+    const uint64_t frac = ((rest << 32) + n / 2) / n; /* rest < n <= 2^32 */
+    return omni_q32_signed((whole << 32) + frac, count < 0);
 }
 
-/* Conversions for the boundary (file values, printing): floating point. */
-static inline int64_t omni_q32_from_double(double d)
-{
-    if (isnan(d))
-        return OMNI_Q32_NAN;
-    if (d >= 134217728.0)
-        return OMNI_Q32_INF;
-    if (d <= -134217728.0)
-        return -OMNI_Q32_INF;
-    return (int64_t)(d * 4294967296.0 + (d < 0 ? -0.5 : 0.5));
-}
-
-static inline double omni_q32_to_double(int64_t x)
-{
-    if (omni_q32_isnan(x))
-        return (double)NAN;
-    if (!omni_q32_isfinite(x))
-        return x > 0 ? (double)INFINITY : -(double)INFINITY;
-    return (double)x / 4294967296.0;
-}
+#endif
 
 #ifdef __cplusplus
 }

@@ -30,6 +30,10 @@
 #define OMNI_ABI_CAT(name, version) OMNI_ABI_CAT_(name, version)
 #define OMNI_ABI_CAT_(name, version) name##version
 
+#if defined(OMNI_RT32) && !defined(OMNI_NUM_FIXED)
+#error "OMNI_RT32 is a profile of the fixed-point build: define OMNI_NUM_FIXED too"
+#endif
+
 #if defined(OMNI_NUM_FIXED)
 
 /* Q31.32 in an int64_t (include/omnisim/q32.h). Sums, differences, negation
@@ -40,7 +44,13 @@
 typedef int64_t omni_real;
 #define OMNI_R(x) OMNI_Q32_CONST(x)
 #define OMNI_NUM_NAME "fixed"
+#if defined(OMNI_RT32)
+/* The real-time profile of the fixed build (docs/mcu.md): three wheels, the
+ * 32-bit kernel only; its own names, as its structs are smaller. */
+#define OMNI_ABI(name) OMNI_ABI_CAT(name##_r, OMNI_ABI_VERSION)
+#else
 #define OMNI_ABI(name) OMNI_ABI_CAT(name##_x, OMNI_ABI_VERSION)
+#endif
 #define OMNI_MUL(a, b) omni_q32_mul((a), (b))
 #define OMNI_DIV(a, b) omni_q32_div((a), (b))
 #define omni_from_int(n) omni_q32_from_int((int64_t)(n))
