@@ -417,7 +417,7 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
 #if defined(OMNI_NUM_FIXED)
     /* the fixed-point build's 32-bit kernel, for the substeps within its
      * formats; the rest of the step, if any, below */
-    if (omni_q_takes(m, in) && dt == m->p.dt) {
+    if (omni_q_takes(m) && dt == m->p.dt) {
         omni_real rest;
         substeps = omni_integrate_ros2_q(m, y, u, in, h_next, cache, first, trig, &rest);
         if (!(rest > OMNI_R(0.0)))

@@ -89,12 +89,12 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
 
 #if defined(OMNI_NUM_FIXED)
 /* The fixed-point build's 32-bit kernel (integrate_q.c): its constants,
- * derived with the model; whether it takes a step of m with inputs in; and
+ * derived with the model; whether it takes m's steps (in every drive mode); and
  * omni_integrate_ros2 by it (m's dt): the substeps it took, and in *rest the
  * time left of the step, 0 unless a value left the kernel's formats (the
  * Q31.32 kernel then takes the rest from y and *trig as they are). */
 void omni_q_model_init(omni_model *m);
-int omni_q_takes(const omni_model *m, const omni_inputs *in);
+int omni_q_takes(const omni_model *m);
 /* The controller's tick by the kernel, where it takes it (a PID without
  * derivative, no ramp, the local frame, every driver in speed mode):
  * returns 0 and leaves s alone otherwise. */

@@ -9,8 +9,8 @@
  * that the pose and the energies accumulate at Q31.32's resolution.
  *
  * It takes the steps of a model of three wheels, the atan curve, a
- * quasi-static armature and static loads (omni_q_model.usable) while every
- * driver is in speed mode; integrate.c's kernel takes the others, and any
+ * quasi-static armature and static loads (omni_q_model.usable), in every
+ * drive mode; integrate.c's kernel takes the others, and the rest of any
  * step in which a value leaves its format. */
 #include <omnisim/model.h>
 
@@ -67,6 +67,8 @@ void omni_q_model_init(omni_model *m)
     q->knee_slip = q_from_q32(m->knee_slip, QF_V);
     q->supply = q_from_q32(p->supply, QF_U);
     q->limit_drop = p->current_limit > OMNI_R(0.0) ? q_from_q32(OMNI_MUL(p->resistance, p->current_limit), QF_U) : 0;
+    q->current_limit = p->current_limit > OMNI_R(0.0) ? q_from_q32(p->current_limit, QF_I) : 0;
+    q->resistance = qc_of(p->resistance);
     q->dt = q_from_q32(p->dt, QF_H);
     for (int i = 0; i < 3 && i < m->n; i++) {
         q->load_static[i] = q_from_q32(m->load_static[i], QF_N);
@@ -96,7 +98,9 @@ void omni_q_model_init(omni_model *m)
 
 /* What the kernel holds constant over a step: the inputs in its formats. */
 typedef struct {
-    int32_t u[3];      /* the held voltages, clamped to the supply: QF_U */
+    int32_t u[3];      /* speed mode: the held voltage, clamped to the supply, QF_U;
+                          current mode: the set current, QF_I */
+    uint32_t modes;    /* each wheel's effective drive mode (omni_drive_key) */
     int32_t normal[3]; /* loads: QF_N */
     int32_t force[3];  /* external force and torque: QF_N */
     int32_t pushed;    /* some of them is not 0 */
@@ -155,8 +159,7 @@ static void speeds_q(const omni_real *y, int32_t v[3], int32_t w[3])
 }
 
 /* dy = f(y) at body velocity v (QF_V) and wheel speeds w (QF_W), the heading's cos
- * and sin (QF_T); dynamics.h's rhs_kernel for the kernel's shape, every
- * driver in speed mode. The slopes d mu / d s only where slope is set (the
+ * and sin (QF_T); dynamics.h's rhs_kernel for the kernel's shape. The slopes d mu / d s only where slope is set (the
  * first evaluation of a substep: W and the gamma read those). */
 static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], const int32_t w[3], int32_t c,
                   int32_t s, int32_t *dy, q_eval *aux, int slope)
@@ -191,23 +194,44 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         for (int a = 0; a < 3; a++)
             Q[a] += q_mulc(F, QF_N, q->dir[i][a], QF_N);
         p_slip -= q_mul(F, aux->slip[i], QF_N + QF_V - QF_P);
-        /* drive train, speed mode: the held voltage within the supply, then
-         * the current limit, then the supply again */
+        /* drive train (dynamics.h's drive_train without inductance); limited
+         * bit i: U moves with the back-EMF, dU/dw = k_e G */
         const int32_t emf = q_mulc(w[i], QF_W, q->emf_k, QF_U);
-        int32_t U = st->u[i];
-        if (q->limit_drop > 0) {
-            const int32_t lo = emf - q->limit_drop, hi = emf + q->limit_drop;
-            if (U < lo || U > hi) {
-                U = U < lo ? lo : hi;
-                limited |= 1u << i;
+        const unsigned mode = (st->modes >> (2 * i)) & 3u;
+        int32_t U = st->u[i], I;
+        if (mode == OMNI_DRIVE_SPEED) { /* the held voltage within the supply, the current limit, the supply */
+            if (q->limit_drop > 0) {
+                const int32_t lo = emf - q->limit_drop, hi = emf + q->limit_drop;
+                if (U < lo || U > hi) {
+                    U = U < lo ? lo : hi;
+                    limited |= 1u << i;
+                    flags |= OMNI_FLAG_CURRENT_LIMITED;
+                }
+                if (U > q->supply || U < -q->supply) {
+                    U = U > q->supply ? q->supply : -q->supply;
+                    limited &= ~(1u << i);
+                }
+            }
+            I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
+        } else if (mode == OMNI_DRIVE_OFF) { /* open terminals */
+            U = emf;
+            I = 0;
+            limited |= 1u << i;
+        } else { /* the driver's current loop: the set current within the limit, U within the supply */
+            I = st->u[i];
+            if (q->current_limit > 0 && (I > q->current_limit || I < -q->current_limit)) {
+                I = I > 0 ? q->current_limit : -q->current_limit;
                 flags |= OMNI_FLAG_CURRENT_LIMITED;
             }
+            U = emf + q_mulc(I, QF_I, q->resistance, QF_U);
+            limited |= 1u << i;
             if (U > q->supply || U < -q->supply) {
                 U = U > q->supply ? q->supply : -q->supply;
+                I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
                 limited &= ~(1u << i);
+                flags |= OMNI_FLAG_SATURATED;
             }
         }
-        const int32_t I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
         aux->voltage[i] = U;
         aux->current[i] = I;
         /* (the bearings' friction, 0 by default, only where there is one) */
@@ -390,7 +414,7 @@ static void eval_to_real(const omni_model *m, const q_eval *a, const int32_t *no
 }
 
 /* integrate.c's invert3 on omni_qc; returns 0 if the matrix is singular. */
-static int invert3_q(omni_qc a[3][3], omni_qc inv[3][3])
+OMNI_OWN_FRAME static int invert3_q(omni_qc a[3][3], omni_qc inv[3][3])
 {
     omni_qc cof[3][3];
     for (int r = 0; r < 3; r++)
@@ -691,9 +715,13 @@ static void step_inputs(const omni_model *m, const omni_real *u, const omni_inpu
 {
     const omni_q_model *q = &m->q;
     const int loaded = has_extra_load(in); /* (dynamics.h's base_loads) */
+    st->modes = omni_drive_key(in, 3);
     for (int i = 0; i < 3; i++) {
         const int32_t ui = q_from_q32(u[i], QF_U);
-        st->u[i] = ui > q->supply ? q->supply : (ui < -q->supply ? -q->supply : ui);
+        st->u[i] = omni_drive_of(in, i) == OMNI_DRIVE_CURRENT ? q_from_q32(in->current_set[i], QF_I)
+                   : ui > q->supply                          ? q->supply
+                   : ui < -q->supply                         ? -q->supply
+                                                             : ui;
         st->normal[i] = loaded ? q_from_q32(extra_loaded(m, in, i), QF_N) : q->load_static[i];
         st->cn[i] = loaded ? q_mulc(st->normal[i], QF_N, q->fric_c[i], QF_CN) : q->cn_static[i];
     }
@@ -718,7 +746,8 @@ void omni_rhs_q_signals(const omni_model *m, const omni_real *y, const omni_real
 int omni_q_control(const omni_model *m, omni_state *s, const omni_inputs *in)
 {
     const omni_q_model *q = &m->q;
-    if (!q->pid || in->frame != OMNI_FRAME_LOCAL || s->command_frame != OMNI_FRAME_LOCAL || !omni_q_takes(m, in))
+    if (!q->pid || in->frame != OMNI_FRAME_LOCAL || s->command_frame != OMNI_FRAME_LOCAL || !m->q.usable ||
+        omni_drive_key(in, 3) != 0u) /* (0: every driver in speed mode) */
         return 0;
     /* step.c's control_tick for a PID without derivative, the local frame
      * and no ramp, every driver in speed mode: the set-point as it is, the
@@ -760,14 +789,9 @@ int omni_q_control(const omni_model *m, omni_state *s, const omni_inputs *in)
     return 1;
 }
 
-int omni_q_takes(const omni_model *m, const omni_inputs *in)
+int omni_q_takes(const omni_model *m)
 {
-    if (!m->q.usable || !in->enabled)
-        return 0;
-    for (int i = 0; i < 3; i++)
-        if (in->drive[i] != OMNI_DRIVE_SPEED)
-            return 0;
-    return 1;
+    return m->q.usable;
 }
 
 int omni_integrate_ros2_q(const omni_model *m, omni_real *y, const omni_real *u, const omni_inputs *in,

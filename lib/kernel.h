@@ -21,6 +21,15 @@
 #define OMNI_INLINE static inline
 #endif
 
+/* A function on a frame of its own: kept out of its callers, so that its
+ * locals are not added to theirs on the step's deepest path (the real-time
+ * profile's 2 KB stack, docs/mcu.md). */
+#if defined(__GNUC__)
+#define OMNI_OWN_FRAME __attribute__((noinline))
+#else
+#define OMNI_OWN_FRAME
+#endif
+
 /* The batch's kernel (integrate_lanes.c), built for the baseline and, on x86-64,
  * for AVX2 (four doubles a vector) and x86-64-v4 (AVX-512: the eight lanes in
  * one vector) too, the processor's chosen when the program starts. All round

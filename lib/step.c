@@ -73,10 +73,6 @@ OMNI_KERNEL int inputs_fit(const omni_inputs *in, const int count)
 
 int omni_inputs_fit(const omni_model *m, const omni_inputs *in)
 {
-#if defined(OMNI_RT32)
-    if (!omni_q_takes(m, in)) /* the real-time profile's kernel: every driver in speed mode */
-        return 0;
-#endif
     return inputs_fit(in, m->n > 3 ? m->n : 3);
 }
 
@@ -361,11 +357,8 @@ static int advance_n(const omni_model *m, omni_state *s, const omni_inputs *in, 
 }
 
 /* The signals of the step's start on a frame of their own, which a step that
- * reports none does not take (a small target's stack: docs/mcu.md). */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
-static int advance_reported(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
+ * reports none does not take. */
+OMNI_OWN_FRAME static int advance_reported(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
 {
     omni_eval first;
     return advance_n(m, s, in, out, &first, check);
@@ -455,7 +448,7 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
     } else { /* the heading's trig as the next step will take it */
         omni_heading_trig t = omni_state_trig(s);
 #if defined(OMNI_NUM_FIXED)
-        if (omni_q_takes(m, in)) /* the signals its 32-bit kernel would report */
+        if (omni_q_takes(m)) /* the signals its 32-bit kernel would report */
             omni_rhs_q_signals(m, y, s->voltage_cmd, in, t, &aux);
         else
 #endif

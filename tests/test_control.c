@@ -336,8 +336,11 @@ START_TEST(current_mode_holds_its_set_point)
             step_observed(&m, &s, &in, &out);
         ck_assert_near(omni_to_double(out.voltage[0]), 24.0, 0.0);
         ck_assert_uint_ne(out.flags & OMNI_FLAG_SATURATED, 0);
+        /* (fixed: the 32-bit kernel's voltages resolve 7.6e-6 V, QF_U, and at
+         * the no-load speed the current is the difference of two of them over
+         * R = 0.3 ohm: 2.5e-5 A a count) */
         ck_assert_near(omni_to_double(out.current[0]), (24.0 - ke * G * omni_to_double(out.wheel[0])) / R,
-                       TOL3(1e-9, 1e-4, 1e-6));
+                       TOL3(1e-9, 1e-4, 5e-5));
         ck_assert_near(omni_to_double(out.wheel[0]), 24.0 / (ke * G), 1e-6 * 66.2);
     }
 }

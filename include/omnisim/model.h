@@ -202,6 +202,8 @@ typedef struct {
     int32_t knee_slip;      /* m/s, QF_V */
     int32_t load_static[3], cn_static[3]; /* the static loads, QF_N, and c N, QF_CN */
     int32_t supply, limit_drop; /* V, QF_U: the supply, R times the current limit (0: none) */
+    int32_t current_limit;      /* A, QF_I (0: none) */
+    omni_qc resistance;         /* ohm: a current-mode driver's U - emf = R I */
     int32_t dt;             /* s, QF_H */
     /* the controller's tick (omni_q_control): motor set speed per local
      * set-point component, G dir / r; rad/s per count; kp; ki T_c */

@@ -24,7 +24,7 @@
 
 /* Bumped whenever a public struct's layout or a public function's
  * parameters change: it is part of every exported name. */
-#define OMNI_ABI_VERSION 8
+#define OMNI_ABI_VERSION 9
 /* (the type letter is pasted at once, so that no macro named d or f can
  * change it; the version goes through one level, to be expanded first) */
 #define OMNI_ABI_CAT(name, version) OMNI_ABI_CAT_(name, version)

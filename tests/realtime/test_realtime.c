@@ -189,26 +189,66 @@ START_TEST(refuses_what_the_kernel_does_not_take)
 }
 END_TEST
 
-/* Inputs in another drive mode than speed are refused before anything moves. */
-START_TEST(refuses_other_drive_modes)
+/* The body's and the wheels' kinetic energy (the rotors' in the wheels' j_eff). */
+static double kinetic_energy(const omni_model *m, const omni_state *s)
+{
+    const double vx = omni_to_double(s->vel[0]), vy = omni_to_double(s->vel[1]), w = omni_to_double(s->vel[2]);
+    double e = 0.5 * omni_to_double(m->p.mass) * (vx * vx + vy * vy) + 0.5 * omni_to_double(m->p.inertia) * w * w;
+    for (int i = 0; i < m->n; i++) {
+        const double wi = omni_to_double(s->wheel[i]);
+        e += 0.5 * omni_to_double(m->j_eff[i]) * wi * wi;
+    }
+    return e;
+}
+
+/* The kernel drives in every mode: a driver off leaves its terminals open
+ * (no current, the back-EMF at them), a current-mode driver holds its set
+ * current (within the supply), enabled = 0 turns every driver off; an
+ * unknown mode is refused before anything moves. */
+START_TEST(drive_modes)
 {
     omni_model m;
-    omni_state s, before;
+    omni_state s;
     omni_inputs in;
-    fig5_after(&m, &s, &in, 100);
-    for (int mode = 0; mode < 3; mode++) {
-        omni_inputs bad = in;
-        if (mode == 0)
-            bad.drive[1] = OMNI_DRIVE_OFF;
-        else if (mode == 1)
-            bad.drive[2] = OMNI_DRIVE_CURRENT;
-        else
-            bad.enabled = 0;
-        before = s;
-        ck_assert_int_eq(omni_step(&m, &s, &bad), OMNI_ERR_INPUT);
-        ck_assert_msg(memcmp(&before, &s, sizeof s) == 0, "case %d: the refused step changed the state", mode);
-    }
-    ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    omni_outputs out;
+    fig5_after(&m, &s, &in, 500);
+    const double emf_k = omni_to_double(m.p.ke) * omni_to_double(m.p.gear_ratio);
+
+    in.drive[1] = OMNI_DRIVE_OFF;
+    in.drive[2] = OMNI_DRIVE_CURRENT;
+    in.current_set[2] = OMNI_R(1.5);
+    for (int k = 0; k < 20; k++)
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    ck_assert_int_eq(omni_advance_observed(&m, &s, &in, &out), OMNI_OK);
+    ck_assert(out.current[1] == 0);
+    ck_assert_msg(fabs(omni_to_double(out.voltage[1]) - emf_k * omni_to_double(out.wheel[1])) < 1e-4,
+                  "the open terminals' voltage %.6f V, not the back-EMF", omni_to_double(out.voltage[1]));
+    ck_assert_msg(fabs(omni_to_double(out.current[2]) - 1.5) < 1e-5, "the current-mode driver's %.6f A",
+                  omni_to_double(out.current[2]));
+    ck_assert(fabs(omni_to_double(out.current[0])) > 0.01); /* (the speed-mode wheel drives) */
+
+    /* every driver off: the robot coasts (the wheels' slip still pushes it
+     * until it is gone), no current anywhere, no energy from the supply, and
+     * the motion's energy can only fall */
+    in.enabled = 0;
+    const double before_kinetic = kinetic_energy(&m, &s);
+    const omni_real electrical = s.energy.electrical;
+    for (int k = 0; k < 100; k++)
+        ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_OK);
+    ck_assert_int_eq(omni_advance_observed(&m, &s, &in, &out), OMNI_OK);
+    for (int i = 0; i < 3; i++)
+        ck_assert(out.current[i] == 0);
+    ck_assert(s.energy.electrical == electrical);
+    const double after_kinetic = kinetic_energy(&m, &s);
+    ck_assert_msg(after_kinetic <= before_kinetic && after_kinetic > 0.5 * before_kinetic,
+                  "coasting, the kinetic energy went from %.6f J to %.6f J", before_kinetic, after_kinetic);
+
+    omni_inputs bad = in;
+    bad.enabled = 1;
+    bad.drive[0] = 3;
+    const omni_state before = s;
+    ck_assert_int_eq(omni_step(&m, &s, &bad), OMNI_ERR_INPUT);
+    ck_assert_msg(memcmp(&before, &s, sizeof s) == 0, "the refused step changed the state");
 }
 END_TEST
 
@@ -267,7 +307,7 @@ int main(void)
     tcase_add_test(tc, fig5_near_double);
     tcase_add_loop_test(tc, refuses_what_the_kernel_does_not_take, 0,
                         (int)(sizeof refusals / sizeof refusals[0]));
-    tcase_add_test(tc, refuses_other_drive_modes);
+    tcase_add_test(tc, drive_modes);
     tcase_add_test(tc, a_step_beyond_the_formats_is_not_taken);
     tcase_add_test(tc, observed_step_reports_its_start);
     suite_add_tcase(suite, tc);
