@@ -444,7 +444,8 @@ MCU_LIB_SRC_m0plus-rt := lib/model.c lib/params.c lib/step.c lib/integrate.c lib
 define MCU_RULES
 build-mcu/$(1)/%.o: %.c Makefile
 	@mkdir -p $$(dir $$@)
-	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) $(MCU_DEFS_$(1)) -Iinclude $(MCU_CFLAGS) $(MCU_OPT_$(1)) -MMD -MP -c $$< -o $$@
+	$(MCU_CC) $(MCU_ARCH_$(1)) $(NUM_CPPFLAGS_$(MCU_NUM_$(1))) $(MCU_DEFS_$(1)) -Iinclude $(MCU_CFLAGS) \
+	    $(MCU_OPT_$(1)) -MMD -MP -c $$< -o $$@
 build-mcu/$(1)/libomnisim.a: $(MCU_LIB_SRC_$(1):%.c=build-mcu/$(1)/%.o)
 	rm -f $$@
 	arm-none-eabi-ar rcs $$@ $$^
@@ -457,8 +458,8 @@ $(foreach t,$(MCU_TARGETS),$(eval $(call MCU_RULES,$(t))))
 
 .PHONY: mcu test-mcu
 mcu: $(foreach t,$(MCU_TARGETS),build-mcu/$(t)/fig5.elf)
-	@$(foreach t,$(MCU_TARGETS),$(MCU_BUDGET_$(t)) scripts/mcu-report.sh build-mcu/$(t) "$(t): $(MCU_LABEL_$(t))" $(MCU_STEP_$(t)) \
-	    $(MCU_NUM_$(t)) $(MCU_QEMU_$(t)) &&) true
+	@$(foreach t,$(MCU_TARGETS),$(MCU_BUDGET_$(t)) scripts/mcu-report.sh build-mcu/$(t) "$(t): $(MCU_LABEL_$(t))" \
+	    $(MCU_STEP_$(t)) $(MCU_NUM_$(t)) $(MCU_QEMU_$(t)) &&) true
 
 # Each image against the host build of its number type.
 test-mcu: mcu float-build fixed-build

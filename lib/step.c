@@ -358,7 +358,8 @@ static int advance_n(const omni_model *m, omni_state *s, const omni_inputs *in, 
 
 /* The signals of the step's start on a frame of their own, which a step that
  * reports none does not take. */
-OMNI_OWN_FRAME static int advance_reported(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
+OMNI_OWN_FRAME static int advance_reported(const omni_model *m, omni_state *s, const omni_inputs *in,
+                                           omni_outputs *out, int check)
 {
     omni_eval first;
     return advance_n(m, s, in, out, &first, check);
