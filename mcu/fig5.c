@@ -9,7 +9,9 @@
  * Output lines:
  *     T <ms> <x> <y> <heading> <vx> <vy> <omega>   (omni_real bits, hex)
  *     CAL <instructions per SysTick tick, x1000>
- *     STEPS <count> <mean instructions> <max instructions>
+ *     STEPS <count> <mean instructions> <max instructions> <max after the
+ *         first step> <steps above 40 000 instructions: a 1 kHz budget at
+ *         48 MHz with room for the firmware's own loop>
  *     STACK <bytes of stack the whole firmware used, painted and measured>
  *     OPS <instructions per operation, x10>: omni_real multiply, divide,
  *         atan, sin; then fixed.h's omni_q_mul, omni_q_div, omni_q_atan2,
@@ -159,7 +161,8 @@ int main(void)
     in.setpoint[0] = OMNI_R(2.0);
 
     uint64_t total = 0u;
-    uint32_t worst = 0u, steps = 0u;
+    uint32_t worst = 0u, worst_later = 0u, over_budget = 0u, steps = 0u;
+    const uint64_t budget_ticks = 40000000ull / per_tick_milli; /* 40 000 instructions */
     for (uint32_t k = 0;; k++) {
         if (k % 100u == 0u) {
             at = put_text(line, "T ");
@@ -183,6 +186,9 @@ int main(void)
         }
         total += spent;
         worst = spent > worst ? spent : worst;
+        if (k > 0u)
+            worst_later = spent > worst_later ? spent : worst_later;
+        over_budget += spent > budget_ticks;
         steps++;
     }
     at = put_text(line, "CAL ");
@@ -193,6 +199,10 @@ int main(void)
     at = put_dec(at, (uint32_t)(total * per_tick_milli / steps / 1000u));
     at = put_text(at, " ");
     at = put_dec(at, (uint32_t)((uint64_t)worst * per_tick_milli / 1000u));
+    at = put_text(at, " ");
+    at = put_dec(at, (uint32_t)((uint64_t)worst_later * per_tick_milli / 1000u));
+    at = put_text(at, " ");
+    at = put_dec(at, over_budget);
     at = put_text(at, "\nSTACK ");
     at = put_dec(at, stack_high_water());
     at = put_text(at, "\n");

@@ -38,7 +38,8 @@ if [ -n "${STACK_BUDGET:-}" ]; then
 fi
 qemu-system-arm -nographic -monitor none -serial none -semihosting-config enable=on,target=native \
     -icount shift=0 "$@" -kernel "$dir/fig5.elf" 2> "$dir/fig5.out"
-awk '/^STEPS/ { printf "  instructions per step (paper_fig5, qemu -icount): mean %d, largest %d over %d steps\n", $3, $4, $2 }
+awk '/^STEPS/ { printf "  instructions per step (paper_fig5, qemu -icount): mean %d, largest %d over %d steps\n", $3, $4, $2
+               printf "  after the first step: largest %d; steps above 40 000: %d\n", $5, $6 }
      /^STACK/ { printf "  stack used by the whole test firmware, measured: %d B\n", $2 }
      /^OPS/ { printf "  instructions per operation: omni_real * %.1f, / %.1f, atan %.1f, sin %.1f;", $2 / 10, $3 / 10, $4 / 10, $5 / 10
               printf " fixed.h mul %.1f, div %.1f, atan2 %.1f, sincos %.1f\n", $6 / 10, $7 / 10, $8 / 10, $9 / 10 }' "$dir/fig5.out"
