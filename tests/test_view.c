@@ -278,12 +278,23 @@ START_TEST(hostile_clients_are_refused_or_time_out)
                       strstr(doc, "\"friction.model\": {\"text\": \"atan\"}") != NULL,
                   "/scenario: %.600s", doc);
 
-    /* viewers past --max-viewers: 503 */
+    /* viewers past --max-viewers: 503. The padded stream above counts as a
+     * viewer until the server's next write to it finds it closed, which on a
+     * loaded machine can come after the first of these: a 503 is retried
+     * while the simulation steps on, for up to 3 s (a count that leaked
+     * would stay). */
     int viewers[VIEW_MAX_VIEWERS_DEFAULT];
     for (int i = 0; i < VIEW_MAX_VIEWERS_DEFAULT; i++) {
-        viewers[i] = connect_to(port);
-        send_literal(viewers[i], "GET /events HTTP/1.1\r\nHost: x\r\n\r\n");
-        answer(viewers[i], buf, sizeof buf);
+        const double since = now_s();
+        for (;;) {
+            viewers[i] = connect_to(port);
+            send_literal(viewers[i], "GET /events HTTP/1.1\r\nHost: x\r\n\r\n");
+            answer(viewers[i], buf, sizeof buf);
+            if (strncmp(buf, "HTTP/1.1 503", 12) != 0 || now_s() - since > 3.0)
+                break;
+            close(viewers[i]);
+            syncs_answered(&c, &k, 5);
+        }
         ck_assert_msg(strncmp(buf, "HTTP/1.1 200", 12) == 0, "viewer %d: " MSG_TEXT, i, buf);
     }
     ck_assert_int_eq(get_status(port, "/events"), 503);
