@@ -429,7 +429,8 @@ MCU_QEMU_m4f := -M mps2-an386 -cpu cortex-m4
 MCU_QEMU_m0plus := -M microbit
 MCU_QEMU_m0plus-rt := -M microbit
 # The real-time profile's budgets (issue targets, docs/mcu.md): `make mcu` fails above them.
-MCU_BUDGET_m0plus-rt := TEXT_BUDGET=32768 STACK_BUDGET=2048
+MCU_BUDGET_m0plus-rt := TEXT_BUDGET=32768 STACK_BUDGET=2048 STACK_ROOTS="$(foreach f,advance advance_observed \
+                         run_period observe control,omni_$(f)_r$(ABI_VERSION))"
 # -DOMNI_NO_LANES: the batch's lane kernel is for hosts (include/omnisim/batch.h);
 # on a motor controller every lane steps alone, and its 18.5 kB leave the M4F library.
 MCU_CFLAGS := $(WARN) -DOMNI_NO_LANES -fno-math-errno -ffp-contract=off -fopenmp-simd -ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su

@@ -67,7 +67,7 @@ void omni_q_model_init(omni_model *m)
     q->knee_slip = q_from_q32(m->knee_slip, QF_V);
     q->supply = q_from_q32(p->supply, QF_U);
     q->limit_drop = p->current_limit > OMNI_R(0.0) ? q_from_q32(OMNI_MUL(p->resistance, p->current_limit), QF_U) : 0;
-    q->current_limit = p->current_limit > OMNI_R(0.0) ? q_from_q32(p->current_limit, QF_I) : 0;
+    q->current_limit = p->current_limit > OMNI_R(0.0) ? q_from_q32(p->current_limit, QF_I) : 0; /* (QF_I) */
     q->resistance = qc_of(p->resistance);
     q->dt = q_from_q32(p->dt, QF_H);
     for (int i = 0; i < 3 && i < m->n; i++) {
@@ -85,6 +85,7 @@ void omni_q_model_init(omni_model *m)
      * static loads and a dt whose gamma h stays within QF_H (0.125 s). */
     int fits = m->n == 3 && p->friction_model == OMNI_FRICTION_ATAN && !(p->inductance > OMNI_R(0.0)) &&
                p->load_mode != OMNI_LOAD_DYNAMIC && p->dt <= OMNI_R(0.05) && p->supply < OMNI_R(500.0) &&
+               p->current_limit < OMNI_R(1000.0) && /* (QF_I: 1024 A) */
                q->knee_slip >= 2048 && q_finite(q->knee_slip) && q_finite(q->limit_drop); /* (k up to 2048 s/m) */
     for (int i = 0; i < 3 && i < m->n; i++) { /* the loads, d mu / d s and dF / ds within QF_N, QF_DMU, QF_D */
         const omni_real slope = OMNI_MUL(m->wd[i].fric_c, p->friction_k);
@@ -199,25 +200,12 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         const int32_t emf = q_mulc(w[i], QF_W, q->emf_k, QF_U);
         const unsigned mode = (st->modes >> (2 * i)) & 3u;
         int32_t U = st->u[i], I;
-        if (mode == OMNI_DRIVE_SPEED) { /* the held voltage within the supply, the current limit, the supply */
-            if (q->limit_drop > 0) {
-                const int32_t lo = emf - q->limit_drop, hi = emf + q->limit_drop;
-                if (U < lo || U > hi) {
-                    U = U < lo ? lo : hi;
-                    limited |= 1u << i;
-                    flags |= OMNI_FLAG_CURRENT_LIMITED;
-                }
-                if (U > q->supply || U < -q->supply) {
-                    U = U > q->supply ? q->supply : -q->supply;
-                    limited &= ~(1u << i);
-                }
-            }
-            I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
-        } else if (mode == OMNI_DRIVE_OFF) { /* open terminals */
+        if (mode == OMNI_DRIVE_OFF) { /* open terminals */
             U = emf;
             I = 0;
             limited |= 1u << i;
-        } else { /* the driver's current loop: the set current within the limit, U within the supply */
+        } else if (mode == OMNI_DRIVE_CURRENT) { /* the driver's loop: the set current within the limit,
+                                                    U within the supply */
             I = st->u[i];
             if (q->current_limit > 0 && (I > q->current_limit || I < -q->current_limit)) {
                 I = I > 0 ? q->current_limit : -q->current_limit;
@@ -231,6 +219,20 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
                 limited &= ~(1u << i);
                 flags |= OMNI_FLAG_SATURATED;
             }
+        } else { /* speed: the held voltage within the supply, the current limit, the supply again */
+            if (q->limit_drop > 0) {
+                const int32_t lo = emf - q->limit_drop, hi = emf + q->limit_drop;
+                if (U < lo || U > hi) {
+                    U = U < lo ? lo : hi;
+                    limited |= 1u << i;
+                    flags |= OMNI_FLAG_CURRENT_LIMITED;
+                }
+                if (U > q->supply || U < -q->supply) {
+                    U = U > q->supply ? q->supply : -q->supply;
+                    limited &= ~(1u << i);
+                }
+            }
+            I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
         }
         aux->voltage[i] = U;
         aux->current[i] = I;

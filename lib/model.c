@@ -300,15 +300,18 @@ static int check_realtime_params(const omni_params *p, omni_error *err)
         return omni_param_fail(err, "sim", "dt", 0, BEYOND_KERNEL);
     if (p->supply >= OMNI_R(500.0))
         return omni_param_fail(err, "motor", "supply", 0, BEYOND_KERNEL);
+    if (p->current_limit >= OMNI_R(1000.0))
+        return omni_param_fail(err, "motor", "current_limit", 0, BEYOND_KERNEL);
     return OMNI_OK;
 }
 
 static int check_realtime_model(const omni_model *m, omni_error *err)
 {
-    for (int i = 0; i < m->n; i++)
+    for (int i = 0; i < m->n; i++) /* (the loads are given, or the mass's in load mode cog) */
         if (!(m->load_static[i] < OMNI_R(500.0)))
-            return omni_param_fail(err, "wheel", "normal", i + 1, BEYOND_KERNEL);
-    if (!m->q.usable) /* what is left: the curve's slope dF/ds, k mu_max N */
+            return m->p.load_mode == OMNI_LOAD_GIVEN ? omni_param_fail(err, "wheel", "normal", i + 1, BEYOND_KERNEL)
+                                                     : omni_param_fail(err, "robot", "mass", 0, BEYOND_KERNEL);
+    if (!m->q.usable) /* what is left: the curve's slope dF/ds, k mu_max N, and R times the current limit */
         return omni_param_fail(err, "friction", "k", 0, "with these loads and mu_max " BEYOND_KERNEL);
     return OMNI_OK;
 }

@@ -356,6 +356,20 @@ static int advance_n(const omni_model *m, omni_state *s, const omni_inputs *in, 
                      : advance_kernel(m, s, in, out, first, m->n, check);
 }
 
+#if defined(OMNI_RT32)
+/* The real-time profile reports a step's start by omni_observe, whose
+ * signals are the kernel's first evaluation's: one evaluation more, and
+ * the step's stack (docs/mcu.md) without them. */
+static int advance(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out, int check)
+{
+    if (out == NULL)
+        return advance_n(m, s, in, NULL, NULL, check);
+    if (check && !omni_inputs_fit(m, in))
+        return OMNI_ERR_INPUT;
+    omni_observe(m, s, in, out);
+    return advance_n(m, s, in, NULL, NULL, 0);
+}
+#else
 /* The signals of the step's start on a frame of their own, which a step that
  * reports none does not take. */
 OMNI_OWN_FRAME static int advance_reported(const omni_model *m, omni_state *s, const omni_inputs *in,
@@ -369,6 +383,7 @@ static int advance(const omni_model *m, omni_state *s, const omni_inputs *in, om
 {
     return out != NULL ? advance_reported(m, s, in, out, check) : advance_n(m, s, in, NULL, NULL, check);
 }
+#endif
 
 int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out)
 {
@@ -435,6 +450,19 @@ uint32_t omni_encoder_count(const omni_state *s, int wheel)
     return s->enc_count[wheel];
 }
 
+#if defined(OMNI_NUM_FIXED) && !defined(OMNI_RT32)
+/* The signals are finite numbers (the 32-bit kernel's, converted: a value
+ * beyond its format comes out infinite). */
+static int signals_finite(const omni_eval *a, int n)
+{
+    int ok = omni_isfinite(a->power) && all_finite(a->accel, 3);
+    for (int i = 0; i < n; i++)
+        ok &= omni_isfinite(a->slip[i]) & omni_isfinite(a->force[i]) & omni_isfinite(a->current[i]) &
+              omni_isfinite(a->voltage[i]);
+    return ok;
+}
+#endif
+
 void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *in, omni_outputs *out)
 {
     omni_real y[Y_MAX];
@@ -448,11 +476,14 @@ void omni_observe(const omni_model *m, const omni_state *s, const omni_inputs *i
         omni_rhs(m, y, s->voltage_cmd, in, dy, &aux, NULL);
     } else { /* the heading's trig as the next step will take it */
         omni_heading_trig t = omni_state_trig(s);
+        int taken = 0;
 #if defined(OMNI_NUM_FIXED)
-        if (omni_q_takes(m)) /* the signals its 32-bit kernel would report */
+        if (omni_q_takes(m)) { /* the signals its 32-bit kernel would report, within its formats */
             omni_rhs_q_signals(m, y, s->voltage_cmd, in, t, &aux);
-        else
+            taken = signals_finite(&aux, m->n);
+        }
 #endif
+        if (!taken) /* (beyond them, the step is the Q31.32 kernel's) */
             omni_rhs_rotated(m, y, t.c, t.s, s->voltage_cmd, in, dy, &aux, NULL, NULL);
     }
 #endif

@@ -7,7 +7,8 @@
 # (NUM fixed: the step's call tree must be integer only)
 # With TEXT_BUDGET and STACK_BUDGET in the environment (bytes), the library's
 # text and the step's stack bound must be within them (the real-time profile's
-# targets, docs/mcu.md).
+# targets, docs/mcu.md); STACK_ROOTS names the other entry points a firmware
+# steps the plant with, each bounded and held to STACK_BUDGET too.
 set -eu
 dir=$1 label=$2 root=$3 num=$4
 shift 4
@@ -29,12 +30,19 @@ arm-none-eabi-size -t "$dir/libomnisim.a" | tail -n 1 | {
 python3 scripts/stack-usage.py $only arm-none-eabi-objdump "$dir/fig5.elf" "$root" "$dir"/lib/*.ci > "$dir/stack.txt" ||
     { sed 's/^/  /' "$dir/stack.txt"; exit 1; }
 sed 's/^/  /' "$dir/stack.txt"
+for other in ${STACK_ROOTS:-}; do
+    python3 scripts/stack-usage.py $only arm-none-eabi-objdump "$dir/fig5.elf" "$other" "$dir"/lib/*.ci \
+        > "$dir/stack-$other.txt" || { sed 's/^/  /' "$dir/stack-$other.txt"; exit 1; }
+    sed -n 's/^\(worst-case stack of .*\)$/  \1/p' "$dir/stack-$other.txt"
+done
 if [ -n "${STACK_BUDGET:-}" ]; then
-    bound=$(sed -n 's/^worst-case stack of [^:]*: \([0-9]*\) bytes$/\1/p' "$dir/stack.txt")
-    if [ -z "$bound" ] || [ "$bound" -gt "$STACK_BUDGET" ]; then
-        echo "  FAIL: the step's stack bound (${bound:-none}) is above its budget of $STACK_BUDGET B" >&2
-        exit 1
-    fi
+    for file in "$dir/stack.txt" ${STACK_ROOTS:+$(for other in $STACK_ROOTS; do echo "$dir/stack-$other.txt"; done)}; do
+        bound=$(sed -n 's/^worst-case stack of [^:]*: \([0-9]*\) bytes$/\1/p' "$file")
+        if [ -z "$bound" ] || [ "$bound" -gt "$STACK_BUDGET" ]; then
+            echo "  FAIL: $(head -n 1 "$file"), above the budget of $STACK_BUDGET B" >&2
+            exit 1
+        fi
+    done
 fi
 qemu-system-arm -nographic -monitor none -serial none -semihosting-config enable=on,target=native \
     -icount shift=0 "$@" -kernel "$dir/fig5.elf" 2> "$dir/fig5.out"

@@ -489,6 +489,63 @@ START_TEST(a_step_beyond_the_kernels_formats_is_the_q31_32_kernels)
     ck_assert_uint_eq(a.substeps, b.substeps);
 }
 END_TEST
+
+/* The kernel's drive train in each mode against dynamics.h's drive_train
+ * (omni_observe of the same state with omni_q_model.usable cleared): random
+ * wheel speeds, body velocities and modes (speed with held voltages, off,
+ * current mode with set currents inside and beyond the current limit and the
+ * supply, enabled = 0), a current limit or none. The same flags and limits
+ * acting; voltages within 2e-5 V and currents within 1e-4 A (the kernel's
+ * QF_U and QF_I resolve 7.6e-6, and a current is a voltage over 0.3 ohm),
+ * the power within 0.02 W (QF_P: 2e-3 W). */
+START_TEST(the_32_bit_kernels_drive_modes_are_drive_trains)
+{
+    omni_params p;
+    paper_params(&p);
+    uint32_t rng = 12345u;
+    int modes_seen[3] = {0, 0, 0}, limited = 0, saturated = 0;
+    for (int trial = 0; trial < 4000; trial++) {
+        p.current_limit = trial % 2 ? OMNI_R(8.0) : OMNI_R(0.0);
+        omni_model m;
+        omni_state s;
+        omni_inputs in;
+        start_at_rest(&m, &p, &s, &in);
+        omni_model reference = m;
+        reference.q.usable = 0;
+        for (int j = 0; j < 3; j++)
+            s.vel[j] = omni_from_double(((double)((rng = rng * 1664525u + 1013904223u) >> 8) / 16777216.0 - 0.5) *
+                                        (j < 2 ? 4.0 : 6.0));
+        for (int i = 0; i < 3; i++) {
+            const double u = (double)((rng = rng * 1664525u + 1013904223u) >> 8) / 16777216.0;
+            s.wheel[i] = omni_from_double((u - 0.5) * 120.0);
+            in.drive[i] = (unsigned char)((rng = rng * 1664525u + 1013904223u) >> 30) % 3u;
+            in.current_set[i] = omni_from_double((u - 0.3) * 60.0);
+            s.voltage_cmd[i] = omni_from_double((0.7 - u) * 40.0);
+        }
+        in.enabled = trial % 7 != 0;
+        omni_outputs a, b;
+        omni_observe(&m, &s, &in, &a);
+        omni_observe(&reference, &s, &in, &b);
+        ck_assert_msg(a.flags == b.flags, "trial %d: flags 0x%x against drive_train's 0x%x", trial, a.flags, b.flags);
+        for (int i = 0; i < 3; i++) {
+            ck_assert_msg(fabs(omni_to_double(a.voltage[i]) - omni_to_double(b.voltage[i])) <= 2e-5,
+                          "trial %d wheel %d (mode %d): %.7f V against %.7f V", trial, i, in.drive[i],
+                          omni_to_double(a.voltage[i]), omni_to_double(b.voltage[i]));
+            ck_assert_msg(fabs(omni_to_double(a.current[i]) - omni_to_double(b.current[i])) <= 1e-4,
+                          "trial %d wheel %d (mode %d): %.7f A against %.7f A", trial, i, in.drive[i],
+                          omni_to_double(a.current[i]), omni_to_double(b.current[i]));
+            modes_seen[in.enabled ? in.drive[i] : OMNI_DRIVE_OFF]++;
+        }
+        ck_assert_msg(fabs(omni_to_double(a.power) - omni_to_double(b.power)) <= 0.02, "trial %d: %.4f W against %.4f W",
+                      trial, omni_to_double(a.power), omni_to_double(b.power));
+        limited += (b.flags & OMNI_FLAG_CURRENT_LIMITED) != 0;
+        saturated += (b.flags & OMNI_FLAG_SATURATED) != 0;
+    }
+    /* (the draws reach every mode and both limits) */
+    ck_assert(modes_seen[0] > 1000 && modes_seen[1] > 1000 && modes_seen[2] > 1000);
+    ck_assert(limited > 100 && saturated > 100);
+}
+END_TEST
 #endif
 
 Suite *suite_integrate(void)
@@ -511,6 +568,7 @@ Suite *suite_integrate(void)
 #if defined(OMNI_NUM_FIXED)
     tcase_add_test(tc, the_32_bit_kernel_takes_the_common_robots_steps);
     tcase_add_test(tc, a_step_beyond_the_kernels_formats_is_the_q31_32_kernels);
+    tcase_add_test(tc, the_32_bit_kernels_drive_modes_are_drive_trains);
 #endif
     suite_add_tcase(s, tc);
     return s;

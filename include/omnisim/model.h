@@ -470,9 +470,11 @@ int omni_control(const omni_model *m, omni_state *s, const omni_inputs *in);
 
 /* Advances the state by one dt with the held voltages, the inputs' drive
  * modes and current set-points, and their forces. Returns OMNI_ERR_INPUT for
- * inputs that omni_control refuses (the state unchanged), OMNI_ERR_DIVERGED if the new state is non-finite or absurd (then
- * the state keeps its last good value; only the integrator's bookkeeping,
- * w_cache and substep, may have moved). */
+ * inputs that omni_control refuses (the state unchanged), OMNI_ERR_DIVERGED
+ * if the new state is non-finite or absurd, or, in the real-time profile
+ * (OMNI_RT32, docs/mcu.md), if a value leaves the 32-bit kernel's formats:
+ * then the state keeps its last good value; only the integrator's
+ * bookkeeping, w_cache and substep, may have moved. */
 #define omni_advance OMNI_ABI(omni_advance)
 int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in);
 
@@ -484,7 +486,10 @@ int omni_advance(const omni_model *m, omni_state *s, const omni_inputs *in);
 #define omni_advance_observed OMNI_ABI(omni_advance_observed)
 int omni_advance_observed(const omni_model *m, omni_state *s, const omni_inputs *in, omni_outputs *out);
 
-/* omni_control then omni_advance. */
+/* omni_control then omni_advance. OMNI_ERR_INPUT: nothing has run;
+ * OMNI_ERR_DIVERGED is the advance's, after the controller's tick, which has
+ * run and stays (a retry of the same step is omni_advance, which does not
+ * tick again; a copy of the state taken before omni_step undoes both). */
 #define omni_step OMNI_ABI(omni_step)
 int omni_step(const omni_model *m, omni_state *s, const omni_inputs *in);
 

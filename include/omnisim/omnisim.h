@@ -8,9 +8,11 @@
 #include "scalar.h"
 #include "model.h"
 #include "params.h"
+#if !defined(OMNI_RT32) /* (the real-time profile is the plant's step alone: docs/mcu.md) */
 #include "can.h"
 #include "metrics.h"
 #include "batch.h"
 #include "team.h"
+#endif
 
 #endif

@@ -83,8 +83,10 @@ const char *omni_param_set(const omni_param_info *info, omni_params *p, int whee
  * scenario file writes it: every item given, spaces around numbers allowed.
  * Returns NULL, or why not (then *p is unchanged) with *item the 1-based item
  * at fault. The points' order and values are omni_model_init's to check. */
+#if !defined(OMNI_RT32) /* (lib/param_text.c: not in the real-time profile, whose curve is the atan one) */
 #define omni_param_set_table OMNI_ABI(omni_param_set_table)
 const char *omni_param_set_table(omni_params *p, const char *text, int *item);
+#endif
 
 #ifdef __cplusplus
 }

@@ -160,6 +160,12 @@ static void change(omni_params *p, int which)
     case 6: p->wheel[1].normal = OMNI_R(600.0); break;
     case 7: p->friction_k = OMNI_R(5000.0); break;
     case 8: p->wheel_count = 4; break;
+    case 9: p->current_limit = OMNI_R(2000.0); break;
+    case 10:
+        p->load_mode = OMNI_LOAD_COG;
+        p->mass = OMNI_R(170.0);
+        p->inertia = OMNI_R(2.27);
+        break;
     default: break;
     }
 }
@@ -169,7 +175,8 @@ static const refusal refusals[] = {
     {"an inductance", "motor", "inductance", 0}, {"load transfer", "load", "mode", 0},
     {"dt 80 ms", "sim", "dt", 0},            {"a 600 V supply", "motor", "supply", 0},
     {"600 N on wheel 2", "wheel", "normal", 2}, {"k 5000 s/m", "friction", "k", 0},
-    {"four wheels", "robot", "wheels", 0},
+    {"four wheels", "robot", "wheels", 0},   {"a 2000 A current limit", "motor", "current_limit", 0},
+    {"170 kg on the cog's loads", "robot", "mass", 0},
 };
 
 START_TEST(refuses_what_the_kernel_does_not_take)
@@ -225,7 +232,33 @@ START_TEST(drive_modes)
                   "the open terminals' voltage %.6f V, not the back-EMF", omni_to_double(out.voltage[1]));
     ck_assert_msg(fabs(omni_to_double(out.current[2]) - 1.5) < 1e-5, "the current-mode driver's %.6f A",
                   omni_to_double(out.current[2]));
+    const double R = omni_to_double(m.p.resistance);
+    ck_assert_msg(fabs(omni_to_double(out.voltage[2]) - emf_k * omni_to_double(out.wheel[2]) - R * 1.5) < 1e-4,
+                  "the current-mode driver's voltage %.6f V, not the back-EMF plus R I",
+                  omni_to_double(out.voltage[2]));
     ck_assert(fabs(omni_to_double(out.current[0])) > 0.01); /* (the speed-mode wheel drives) */
+    ck_assert_uint_eq(out.flags & (OMNI_FLAG_SATURATED | OMNI_FLAG_CURRENT_LIMITED), 0);
+    /* a set current beyond the supply: the voltage at it, the flag */
+    in.current_set[2] = OMNI_R(200.0);
+    const omni_real copper = s.energy.copper;
+    ck_assert_int_eq(omni_advance_observed(&m, &s, &in, &out), OMNI_OK);
+    ck_assert(out.voltage[2] == m.p.supply);
+    ck_assert_uint_ne(out.flags & OMNI_FLAG_SATURATED, 0);
+    ck_assert(s.energy.copper > copper);
+    /* and beyond the current limit: the limit, the flag */
+    in.current_set[2] = OMNI_R(1.5);
+    {
+        omni_params with_limit = m.p;
+        with_limit.current_limit = OMNI_R(1.0);
+        omni_error e;
+        omni_model limited;
+        ck_assert_int_eq(omni_model_init(&limited, &with_limit, &e), OMNI_OK);
+        ck_assert_int_eq(omni_advance_observed(&limited, &s, &in, &out), OMNI_OK);
+    }
+    ck_assert_msg(fabs(omni_to_double(out.current[2]) - 1.0) < 1e-5, "a current beyond its limit: %.6f A",
+                  omni_to_double(out.current[2]));
+    ck_assert_uint_ne(out.flags & OMNI_FLAG_CURRENT_LIMITED, 0);
+    in.current_set[2] = OMNI_R(1.5);
 
     /* every driver off: the robot coasts (the wheels' slip still pushes it
      * until it is gone), no current anywhere, no energy from the supply, and
@@ -264,7 +297,16 @@ START_TEST(a_step_beyond_the_formats_is_not_taken)
     fig5_after(&m, &s, &in, 100);
     s.wheel[0] = OMNI_R(200.0);
     const omni_state before = s;
+    /* omni_step: its controller's tick has run (OMNI_ERR_DIVERGED is the
+     * advance's: model.h), the motion is where it was */
+    ck_assert_int_eq(omni_step(&m, &s, &in), OMNI_ERR_DIVERGED);
+    const omni_state ticked = s;
+    ck_assert(memcmp(before.pose, s.pose, sizeof s.pose) == 0);
+    /* a retry of the advance alone leaves the controller as the tick left it */
     ck_assert_int_eq(omni_advance(&m, &s, &in), OMNI_ERR_DIVERGED);
+    ck_assert(memcmp(ticked.integral, s.integral, sizeof s.integral) == 0);
+    ck_assert(memcmp(ticked.voltage_cmd, s.voltage_cmd, sizeof s.voltage_cmd) == 0);
+    ck_assert(memcmp(ticked.enc_prev, s.enc_prev, sizeof s.enc_prev) == 0);
     ck_assert(memcmp(before.pose, s.pose, sizeof s.pose) == 0);
     ck_assert(memcmp(before.vel, s.vel, sizeof s.vel) == 0);
     ck_assert(memcmp(before.wheel, s.wheel, sizeof s.wheel) == 0);
