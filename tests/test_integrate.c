@@ -503,7 +503,7 @@ START_TEST(the_32_bit_kernels_drive_modes_are_drive_trains)
     omni_params p;
     paper_params(&p);
     uint32_t rng = 12345u;
-    int modes_seen[3] = {0, 0, 0}, limited = 0, saturated = 0;
+    int modes_seen[3] = {0, 0, 0}, limited = 0, saturated = 0, factored_once = 0;
     for (int trial = 0; trial < 4000; trial++) {
         p.current_limit = trial % 2 ? OMNI_R(8.0) : OMNI_R(0.0);
         omni_model m;
@@ -540,7 +540,22 @@ START_TEST(the_32_bit_kernels_drive_modes_are_drive_trains)
                       trial, omni_to_double(a.power), omni_to_double(b.power));
         limited += (b.flags & OMNI_FLAG_CURRENT_LIMITED) != 0;
         saturated += (b.flags & OMNI_FLAG_SATURATED) != 0;
+        /* and where U moves with the back-EMF (the wheel's dU/dw, which
+         * shapes W): the kernel's limited bits against drive_train's du_dw,
+         * both recorded by a step's one factoring of W from the same start */
+        omni_state sa = s, sb = s;
+        if (omni_advance(&m, &sa, &in) == OMNI_OK && omni_advance(&reference, &sb, &in) == OMNI_OK &&
+            sa.w_cache.factorizations == 1u && sb.w_cache.factorizations == 1u &&
+            sa.w_cache.q.factorization == 1u) {
+            for (int i = 0; i < 3; i++)
+                ck_assert_msg(((sa.w_cache.q.limited >> i) & 1u) == (sb.w_cache.du_dw[i] != 0),
+                              "trial %d wheel %d (mode %d): the kernel's dU/dw is %s drive_train's", trial, i,
+                              in.enabled ? in.drive[i] : OMNI_DRIVE_OFF,
+                              (sa.w_cache.q.limited >> i) & 1u ? "k_e G, not" : "0, not");
+            factored_once++;
+        }
     }
+    ck_assert_msg(factored_once > 1000, "%d trials factored W once", factored_once);
     /* (the draws reach every mode and both limits) */
     ck_assert(modes_seen[0] > 1000 && modes_seen[1] > 1000 && modes_seen[2] > 1000);
     ck_assert(limited > 100 && saturated > 100);
