@@ -94,6 +94,15 @@ int omni_integrate_ros2(const omni_model *m, omni_real *y, const omni_real *u, c
  * time left of the step, 0 unless a value left the kernel's formats (the
  * Q31.32 kernel then takes the rest from y and *trig as they are). */
 void omni_q_model_init(omni_model *m);
+/* Whether the kernel takes m's steps (omni_q_model.usable); where it does
+ * not, *why (if not NULL) names the first parameter that keeps it out, and
+ * by_loads says the curve's slope is too steep for the loads. */
+typedef struct {
+    const char *section, *key;
+    int wheel; /* 1-based, 0: not a wheel's */
+    int by_loads;
+} omni_q_misfit;
+int omni_q_fits(const omni_model *m, omni_q_misfit *why);
 int omni_q_takes(const omni_model *m);
 /* The controller's tick by the kernel, where it takes it (a PID without
  * derivative, no ramp, the local frame, every driver in speed mode):

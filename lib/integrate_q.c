@@ -81,18 +81,47 @@ void omni_q_model_init(omni_model *m)
     q->kp = qc_of(p->kp);
     q->ki_period = qc_of(OMNI_MUL(p->ki, p->period));
     q->pid = p->controller_type == OMNI_CONTROLLER_PID && !(p->kd > OMNI_R(0.0)) && !(p->accel_limit > OMNI_R(0.0));
-    /* The kernel's shape, and the ranges its formats hold: the supply, the
-     * static loads and a dt whose gamma h stays within QF_H (0.125 s). */
-    int fits = m->n == 3 && p->friction_model == OMNI_FRICTION_ATAN && !(p->inductance > OMNI_R(0.0)) &&
-               p->load_mode != OMNI_LOAD_DYNAMIC && p->dt <= OMNI_R(0.05) && p->supply < OMNI_R(500.0) &&
-               p->current_limit < OMNI_R(1000.0) && /* (QF_I: 1024 A) */
-               q->knee_slip >= 2048 && q_finite(q->knee_slip) && q_finite(q->limit_drop); /* (k up to 2048 s/m) */
-    for (int i = 0; i < 3 && i < m->n; i++) { /* the loads, d mu / d s and dF / ds within QF_N, QF_DMU, QF_D */
+    q->usable = omni_q_fits(m, NULL);
+}
+
+/* The kernel's shape, and the ranges its formats hold, in the order a
+ * refusal names them (model.c's real-time profile): the supply, the current
+ * limit and R times it, k, the static loads, d mu / d s and dF / ds, and a
+ * dt whose gamma h stays within QF_H (0.125 s). */
+int omni_q_fits(const omni_model *m, omni_q_misfit *why)
+{
+    const omni_params *p = &m->p;
+    const omni_q_model *q = &m->q;
+    omni_q_misfit miss = {NULL, NULL, 0, 0};
+    if (m->n != 3)
+        miss.section = "robot", miss.key = "wheels";
+    else if (p->friction_model != OMNI_FRICTION_ATAN)
+        miss.section = "friction", miss.key = "model";
+    else if (p->inductance > OMNI_R(0.0))
+        miss.section = "motor", miss.key = "inductance";
+    else if (p->load_mode == OMNI_LOAD_DYNAMIC)
+        miss.section = "load", miss.key = "mode";
+    else if (p->dt > OMNI_R(0.05))
+        miss.section = "sim", miss.key = "dt";
+    else if (!(p->supply < OMNI_R(500.0)))
+        miss.section = "motor", miss.key = "supply";
+    else if (!(p->current_limit < OMNI_R(1000.0)) || !q_finite(q->limit_drop)) /* (QF_I: 1024 A; QF_U) */
+        miss.section = "motor", miss.key = "current_limit";
+    else if (!(q->knee_slip >= 2048 && q_finite(q->knee_slip))) /* (k up to 2048 s/m) */
+        miss.section = "friction", miss.key = "k";
+    for (int i = 0; i < 3 && miss.section == NULL; i++) { /* the loads, d mu / d s and dF / ds: QF_N, QF_DMU, QF_D */
         const omni_real slope = OMNI_MUL(m->wd[i].fric_c, p->friction_k);
-        fits &= m->load_static[i] < OMNI_R(500.0) && slope < OMNI_R(4000.0) &&
-                OMNI_MUL(slope, m->load_static[i]) < OMNI_R(2.5e5);
+        if (!(m->load_static[i] < OMNI_R(500.0))) { /* (given, or the mass's in load mode cog) */
+            miss.section = p->load_mode == OMNI_LOAD_GIVEN ? "wheel" : "robot";
+            miss.key = p->load_mode == OMNI_LOAD_GIVEN ? "normal" : "mass";
+            miss.wheel = p->load_mode == OMNI_LOAD_GIVEN ? i + 1 : 0;
+        } else if (!(slope < OMNI_R(4000.0) && OMNI_MUL(slope, m->load_static[i]) < OMNI_R(2.5e5))) {
+            miss.section = "friction", miss.key = "k", miss.by_loads = 1;
+        }
     }
-    q->usable = fits;
+    if (why != NULL)
+        *why = miss;
+    return miss.section == NULL;
 }
 
 /* ---- the step ------------------------------------------------------------------ */
@@ -159,6 +188,53 @@ static void speeds_q(const omni_real *y, int32_t v[3], int32_t w[3])
     }
 }
 
+/* Wheel i's drive train at the back-EMF emf (dynamics.h's drive_train
+ * without inductance): its terminal voltage *U and current *I; bit i of
+ * *limited where U moves with the back-EMF (dU/dw = k_e G), and the flags of
+ * the limits that act. */
+static void drive_q(const omni_q_model *q, const q_step *st, int i, int32_t emf, int32_t *U_out, int32_t *I_out,
+                    unsigned *limited, unsigned *flags)
+{
+    const unsigned mode = (st->modes >> (2 * i)) & 3u;
+    int32_t U = st->u[i], I;
+    if (mode == OMNI_DRIVE_OFF) { /* open terminals */
+        U = emf;
+        I = 0;
+        *limited |= 1u << i;
+    } else if (mode == OMNI_DRIVE_CURRENT) { /* the driver's loop: the set current within the limit,
+                                                U within the supply */
+        I = st->u[i];
+        if (q->current_limit > 0 && (I > q->current_limit || I < -q->current_limit)) {
+            I = I > 0 ? q->current_limit : -q->current_limit;
+            *flags |= OMNI_FLAG_CURRENT_LIMITED;
+        }
+        U = emf + q_mulc(I, QF_I, q->resistance, QF_U);
+        *limited |= 1u << i;
+        if (U > q->supply || U < -q->supply) {
+            U = U > q->supply ? q->supply : -q->supply;
+            I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
+            *limited &= ~(1u << i);
+            *flags |= OMNI_FLAG_SATURATED;
+        }
+    } else { /* speed: the held voltage within the supply, the current limit, the supply again */
+        if (q->limit_drop > 0) {
+            const int32_t lo = emf - q->limit_drop, hi = emf + q->limit_drop;
+            if (U < lo || U > hi) {
+                U = U < lo ? lo : hi;
+                *limited |= 1u << i;
+                *flags |= OMNI_FLAG_CURRENT_LIMITED;
+            }
+            if (U > q->supply || U < -q->supply) {
+                U = U > q->supply ? q->supply : -q->supply;
+                *limited &= ~(1u << i);
+            }
+        }
+        I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
+    }
+    *U_out = U;
+    *I_out = I;
+}
+
 /* dy = f(y) at body velocity v (QF_V) and wheel speeds w (QF_W), the heading's cos
  * and sin (QF_T); dynamics.h's rhs_kernel for the kernel's shape. The slopes d mu / d s only where slope is set (the
  * first evaluation of a substep: W and the gamma read those). */
@@ -195,45 +271,9 @@ static void rhs_q(const omni_model *m, const q_step *st, const int32_t v[3], con
         for (int a = 0; a < 3; a++)
             Q[a] += q_mulc(F, QF_N, q->dir[i][a], QF_N);
         p_slip -= q_mul(F, aux->slip[i], QF_N + QF_V - QF_P);
-        /* drive train (dynamics.h's drive_train without inductance); limited
-         * bit i: U moves with the back-EMF, dU/dw = k_e G */
         const int32_t emf = q_mulc(w[i], QF_W, q->emf_k, QF_U);
-        const unsigned mode = (st->modes >> (2 * i)) & 3u;
-        int32_t U = st->u[i], I;
-        if (mode == OMNI_DRIVE_OFF) { /* open terminals */
-            U = emf;
-            I = 0;
-            limited |= 1u << i;
-        } else if (mode == OMNI_DRIVE_CURRENT) { /* the driver's loop: the set current within the limit,
-                                                    U within the supply */
-            I = st->u[i];
-            if (q->current_limit > 0 && (I > q->current_limit || I < -q->current_limit)) {
-                I = I > 0 ? q->current_limit : -q->current_limit;
-                flags |= OMNI_FLAG_CURRENT_LIMITED;
-            }
-            U = emf + q_mulc(I, QF_I, q->resistance, QF_U);
-            limited |= 1u << i;
-            if (U > q->supply || U < -q->supply) {
-                U = U > q->supply ? q->supply : -q->supply;
-                I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
-                limited &= ~(1u << i);
-                flags |= OMNI_FLAG_SATURATED;
-            }
-        } else { /* speed: the held voltage within the supply, the current limit, the supply again */
-            if (q->limit_drop > 0) {
-                const int32_t lo = emf - q->limit_drop, hi = emf + q->limit_drop;
-                if (U < lo || U > hi) {
-                    U = U < lo ? lo : hi;
-                    limited |= 1u << i;
-                    flags |= OMNI_FLAG_CURRENT_LIMITED;
-                }
-                if (U > q->supply || U < -q->supply) {
-                    U = U > q->supply ? q->supply : -q->supply;
-                    limited &= ~(1u << i);
-                }
-            }
-            I = q_mulc(U - emf, QF_U, q->inv_resistance, QF_I);
-        }
+        int32_t U, I;
+        drive_q(q, st, i, emf, &U, &I, &limited, &flags);
         aux->voltage[i] = U;
         aux->current[i] = I;
         /* (the bearings' friction, 0 by default, only where there is one) */

@@ -283,36 +283,16 @@ static int check_reciprocals(const omni_model *m, omni_error *err)
 #if defined(OMNI_RT32)
 /* The real-time profile steps by the 32-bit kernel alone: a model it does
  * not take is refused, by the first parameter that keeps it out
- * (omni_q_model_init's conditions): first what the parameters say, before
- * anything is derived from them, then the loads and the curve's slope. */
+ * (omni_q_fits), and so is the RK4 integrator, which the profile leaves out. */
 #define BEYOND_KERNEL "is beyond the real-time profile's kernel (docs/mcu.md)"
-static int check_realtime_params(const omni_params *p, omni_error *err)
+static int check_realtime(const omni_model *m, omni_error *err)
 {
-    if (p->integrator != OMNI_INTEGRATOR_DEFAULT)
+    omni_q_misfit why;
+    if (m->p.integrator != OMNI_INTEGRATOR_DEFAULT)
         return omni_param_fail(err, "sim", "integrator", 0, BEYOND_KERNEL);
-    if (p->friction_model != OMNI_FRICTION_ATAN)
-        return omni_param_fail(err, "friction", "model", 0, BEYOND_KERNEL);
-    if (p->inductance > OMNI_R(0.0))
-        return omni_param_fail(err, "motor", "inductance", 0, BEYOND_KERNEL);
-    if (p->load_mode == OMNI_LOAD_DYNAMIC)
-        return omni_param_fail(err, "load", "mode", 0, BEYOND_KERNEL);
-    if (p->dt > OMNI_R(0.05))
-        return omni_param_fail(err, "sim", "dt", 0, BEYOND_KERNEL);
-    if (p->supply >= OMNI_R(500.0))
-        return omni_param_fail(err, "motor", "supply", 0, BEYOND_KERNEL);
-    if (p->current_limit >= OMNI_R(1000.0))
-        return omni_param_fail(err, "motor", "current_limit", 0, BEYOND_KERNEL);
-    return OMNI_OK;
-}
-
-static int check_realtime_model(const omni_model *m, omni_error *err)
-{
-    for (int i = 0; i < m->n; i++) /* (the loads are given, or the mass's in load mode cog) */
-        if (!(m->load_static[i] < OMNI_R(500.0)))
-            return m->p.load_mode == OMNI_LOAD_GIVEN ? omni_param_fail(err, "wheel", "normal", i + 1, BEYOND_KERNEL)
-                                                     : omni_param_fail(err, "robot", "mass", 0, BEYOND_KERNEL);
-    if (!m->q.usable) /* what is left: the curve's slope dF/ds, k mu_max N, and R times the current limit */
-        return omni_param_fail(err, "friction", "k", 0, "with these loads and mu_max " BEYOND_KERNEL);
+    if (!omni_q_fits(m, &why))
+        return omni_param_fail(err, why.section, why.key, why.wheel,
+                               why.by_loads ? "with these loads and mu_max " BEYOND_KERNEL : BEYOND_KERNEL);
     return OMNI_OK;
 }
 #endif
@@ -322,11 +302,6 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     int rc = omni_check_table_ranges(p, err);
     if (rc != OMNI_OK)
         return rc;
-#if defined(OMNI_RT32)
-    rc = check_realtime_params(p, err);
-    if (rc != OMNI_OK)
-        return rc;
-#endif
 
     m->p = *p;
     m->n = p->wheel_count;
@@ -363,7 +338,7 @@ int omni_model_init(omni_model *m, const omni_params *p, omni_error *err)
     omni_q_model_init(m);
 #endif
 #if defined(OMNI_RT32)
-    return check_realtime_model(m, err);
+    return check_realtime(m, err);
 #else
     return OMNI_OK;
 #endif
